@@ -1,0 +1,421 @@
+"""platoon_bridge: batch wrapper around libsumo for the Rust `platoon` crate (imported through PyO3).
+
+The Rust side does ``sys.path.insert(0, "<repo>/python_bridge")`` and
+``site.addsitedir("<repo>/.venv/lib/python3.X/site-packages")`` and then ``import platoon_bridge``.
+libsumo allows ONE simulation per process, so at most one :class:`Bridge` may be open at a time.
+
+API
+===
+
+``Bridge(sumocfg: str, step_length_s: float, extra_args: list[str])``
+    Starts libsumo with::
+
+        ["sumo", "-c", sumocfg, "--step-length", str(step_length_s),
+         "--step-method.ballistic", "true", "--no-step-log", "true", "--no-warnings", "true",
+         "--collision.action", "warn", "--collision.check-junctions", "true", *extra_args]
+
+    Raises ``ValueError`` (naming the file and the reason) if the .sumocfg is missing or malformed, if a
+    net-file / route-file it names is missing, or if SUMO refuses to load (libsumo's TraCIException /
+    FatalTraCIError is re-raised as ``ValueError("...: <reason>")``). After a failed start libsumo is
+    closed again, so the process can exit cleanly or try again. ``RuntimeError`` if another Bridge is open.
+
+``add_platoon(route_id: str, type_id: str, vehicles: list[tuple[str, float, float, int]]) -> None``
+    ``vehicles`` = ``(vehicle_id, depart_pos_m, depart_speed_mps, lane_index)``; depart_pos_m is the
+    FRONT bumper position on the route's first edge. Validates first (route/type exist, unique ids,
+    finite numbers, speed >= 0, lane exists, ``length <= pos <= lane length``, and on each lane the gap
+    between consecutive vehicles is >= 0 (else "overlap") and >= the vType minGap (else "insufficient
+    space", SUMO would refuse the insertion)). Then ``vehicle.add(depart="now", ...)``, speedMode 32,
+    laneChangeMode 0, ONE simulationStep, checks that every vehicle is in the network (else
+    ``ValueError`` naming the missing vehicles and the reason) and fixes each vehicle's speed at its
+    depart speed with ``setSpeed`` (without it SUMO's car-following would accelerate it at ``accel``
+    until the first :meth:`step` sets a speed). Each vehicle is then subscribed to speed, acceleration,
+    lane position, road id, position, odometer and ``subscribeLeader(id, 200.0)``, and appended to the
+    watch list.
+
+``add_sumo_leader(vehicle_id: str, max_wait_s: float = 60.0) -> None``
+    For a leader that is a real SUMO vehicle from the .rou.xml, driven by SUMO's own car-following
+    model. If it is not yet in the network, simulationStep is called (at most ``ceil(max_wait_s /
+    step_length)`` times) until it has departed; ``ValueError`` if it never does. Collision/teleport/
+    arrival events of those extra steps are kept and returned by the next :meth:`step`. Its speed mode is
+    left alone. It is subscribed like a platoon vehicle and appended to the watch list.
+
+``step(speeds_mps: list[float], ids: list[str]) -> tuple``
+    ``vehicle.setSpeed(ids[k], speeds_mps[k])`` for each k (the vehicles whose motion Rust integrates),
+    ``ValueError`` on a length mismatch or a non-finite / negative speed (nothing is sent to SUMO then);
+    then ONE simulationStep and one getAllSubscriptionResults. Returns ``(time_s, rows, events)``:
+
+    * ``rows``: one tuple per watched vehicle, in the order added (add_platoon / add_sumo_leader)::
+
+        (present, speed_mps, accel_mps2, lane_pos_m, road_id, x_m, y_m, odometer_m,
+         leader_id, leader_gap_m)
+
+      ``leader_gap_m`` is bumper-to-bumper (getLeader's distance + the follower's minGap); without a
+      leader within 200 m it is ``-1.0`` and ``leader_id`` is ``""``. A vehicle that is no longer in
+      the network gives ``(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)``. No NaN anywhere.
+    * ``events``: ``{"collisions": [(collider, victim, type), ...], "teleports": [ids that started a
+      teleport], "arrived": [ids that arrived], "removed": [watched ids that left the network in this
+      step (reported once)]}``. Arrivals and teleports cover every vehicle, background traffic too.
+
+``close() -> None``
+    Closes libsumo; idempotent.
+
+Semantics measured with SUMO 1.28.0 (details and numbers in python_bridge/FINDINGS.md):
+
+* ``time_s`` is the simulation time after the step (``k * step_length`` after k steps).
+* speedMode 32 turns every check off (bits 0..4 = 0: safe speed, max accel, max decel, right of way
+  before junctions, red lights; bit 5 = 1: disregard right of way inside junctions). Mode 0 would still
+  respect vehicles already inside a junction.
+* With ``--step-method.ballistic``, ``setSpeed(v)`` makes the lane position advance by exactly
+  ``(v_old + v) / 2 * dt`` and VAR_ACCELERATION reports ``(v - v_old) / dt``.
+* Collisions are reported when gap < minGap * collisionMinGapFactor; the scenario vTypes use
+  collisionMinGapFactor = 0, so "collision" means the bumpers overlap (gap < 0).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+
+import libsumo
+
+__all__ = ["Bridge"]
+
+_C = libsumo.constants
+_VAR_SPEED = _C.VAR_SPEED
+_VAR_ACCEL = _C.VAR_ACCELERATION
+_VAR_LANEPOS = _C.VAR_LANEPOSITION
+_VAR_ROAD = _C.VAR_ROAD_ID
+_VAR_POS = _C.VAR_POSITION
+_VAR_DIST = _C.VAR_DISTANCE
+_VAR_LEADER = _C.VAR_LEADER
+_VEH_VARS = [_VAR_SPEED, _VAR_ACCEL, _VAR_LANEPOS, _VAR_ROAD, _VAR_POS, _VAR_DIST]
+_SIM_COLLISIONS = _C.VAR_COLLIDING_VEHICLES_NUMBER
+_SIM_TELEPORTS = _C.VAR_TELEPORT_STARTING_VEHICLES_IDS
+_SIM_ARRIVED = _C.VAR_ARRIVED_VEHICLES_IDS
+_SIM_VARS = [_SIM_COLLISIONS, _SIM_TELEPORTS, _SIM_ARRIVED]
+
+LEADER_LOOKAHEAD_M = 200.0
+# speedMode 32 = only bit 5 ("disregard right of way within intersections") set: every check off.
+SPEED_MODE_ALL_CHECKS_OFF = 32
+LANE_CHANGE_MODE_NONE = 0
+_ABSENT_ROW = (False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
+_SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
+
+_active = None  # the open Bridge, if any (libsumo: one simulation per process)
+
+
+def _sumo_reason(exc: BaseException) -> str:
+    msg = str(exc).strip()
+    return msg if msg else type(exc).__name__
+
+
+def _check_sumocfg(sumocfg: str) -> None:
+    """Fail early, with the file named, on a missing/malformed config or missing input files."""
+    if not os.path.isfile(sumocfg):
+        raise ValueError(f"SUMO config {sumocfg!r}: file not found")
+    try:
+        root = ET.parse(sumocfg).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(f"SUMO config {sumocfg!r}: malformed XML: {exc}") from None
+    except OSError as exc:
+        raise ValueError(f"SUMO config {sumocfg!r}: cannot read: {exc}") from None
+    if root.tag != "configuration" and not root.tag.endswith("Configuration"):
+        raise ValueError(
+            f"SUMO config {sumocfg!r}: root element is <{root.tag}>, expected <configuration>")
+    base = os.path.dirname(os.path.abspath(sumocfg))
+    for key in ("net-file", "route-files", "additional-files"):
+        for elem in root.iter(key):
+            value = elem.get("value", "")
+            for name in (s.strip() for s in value.split(",")):
+                if not name:
+                    continue
+                path = name if os.path.isabs(name) else os.path.join(base, name)
+                if not os.path.isfile(path):
+                    raise ValueError(
+                        f"SUMO config {sumocfg!r}: {key} {name!r} not found (looked for {path})")
+
+
+class Bridge:
+    """One libsumo simulation plus the watched platoon vehicles. See the module docstring."""
+
+    def __init__(self, sumocfg: str, step_length_s: float, extra_args: list[str]):
+        global _active
+        if _active is not None and not _active._closed:
+            raise RuntimeError("a platoon_bridge.Bridge is already open (libsumo: one per process)")
+        self._closed = True
+        sumocfg = str(sumocfg)
+        step_length_s = float(step_length_s)
+        if not math.isfinite(step_length_s) or step_length_s <= 0.0:
+            raise ValueError(f"step_length_s must be finite and > 0, got {step_length_s!r}")
+        _check_sumocfg(sumocfg)
+        self.sumocfg = sumocfg
+        self.step_length_s = step_length_s
+        self.cmd = ["sumo", "-c", sumocfg, "--step-length", repr(step_length_s),
+                    "--step-method.ballistic", "true", "--no-step-log", "true",
+                    "--no-warnings", "true", "--collision.action", "warn",
+                    "--collision.check-junctions", "true"] + [str(a) for a in extra_args]
+        try:
+            libsumo.start(self.cmd)
+        except _SUMO_ERRORS as exc:
+            _safe_close()
+            raise ValueError(f"SUMO could not load {sumocfg!r}: {_sumo_reason(exc)}") from None
+        except Exception as exc:  # noqa: BLE001 - anything else from SWIG: still close and re-raise
+            _safe_close()
+            raise ValueError(f"SUMO could not load {sumocfg!r}: {_sumo_reason(exc)}") from None
+        self._closed = False
+        _active = self
+        # watch list: ids in order added, and the follower minGap per id (added to getLeader's dist)
+        self._watch: list[str] = []
+        self._min_gap: list[float] = []
+        self._watch_set: set[str] = set()
+        self._gone: set[str] = set()
+        self._pending = {"collisions": [], "teleports": [], "arrived": []}
+        self._has_pending = False
+        self._vtype_cache: dict[str, tuple[float, float]] = {}
+        try:
+            libsumo.simulation.subscribe(_SIM_VARS)
+        except _SUMO_ERRORS as exc:
+            self.close()
+            raise ValueError(f"SUMO simulation subscription failed: {_sumo_reason(exc)}") from None
+
+    # ------------------------------------------------------------------ helpers
+    def _require_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("platoon_bridge.Bridge is closed")
+
+    def _vtype(self, type_id: str) -> tuple[float, float]:
+        cached = self._vtype_cache.get(type_id)
+        if cached is None:
+            cached = (libsumo.vehicletype.getLength(type_id), libsumo.vehicletype.getMinGap(type_id))
+            self._vtype_cache[type_id] = cached
+        return cached
+
+    def _subscribe(self, vid: str, min_gap: float) -> None:
+        libsumo.vehicle.subscribe(vid, _VEH_VARS)
+        libsumo.vehicle.subscribeLeader(vid, LEADER_LOOKAHEAD_M)  # merged into the same subscription
+        self._watch.append(vid)
+        self._min_gap.append(float(min_gap))
+        self._watch_set.add(vid)
+
+    def _sim_step_collect(self) -> None:
+        """simulationStep outside step(): keep its events for the next step()."""
+        libsumo.simulationStep()
+        self._collect_sim_events(self._pending)
+
+    def _collect_sim_events(self, ev: dict) -> None:
+        res = libsumo.simulation.getSubscriptionResults()
+        if res[_SIM_COLLISIONS]:
+            ev["collisions"].extend(
+                (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())
+            self._has_pending = True
+        if res[_SIM_TELEPORTS]:
+            ev["teleports"].extend(res[_SIM_TELEPORTS])
+            self._has_pending = True
+        if res[_SIM_ARRIVED]:
+            ev["arrived"].extend(res[_SIM_ARRIVED])
+            self._has_pending = True
+
+    # ------------------------------------------------------------------ API
+    def add_platoon(self, route_id: str, type_id: str,
+                    vehicles: list[tuple[str, float, float, int]]) -> None:
+        self._require_open()
+        veh = libsumo.vehicle
+        if route_id not in libsumo.route.getIDList():
+            raise ValueError(f"add_platoon: unknown route {route_id!r}")
+        if type_id not in libsumo.vehicletype.getIDList():
+            raise ValueError(f"add_platoon: unknown vehicle type {type_id!r}")
+        if not vehicles:
+            raise ValueError("add_platoon: no vehicles given")
+        length, min_gap = self._vtype(type_id)
+        first_edge = libsumo.route.getEdges(route_id)[0]
+        n_lanes = libsumo.edge.getLaneNumber(first_edge)
+        existing = set(veh.getIDList()) | set(libsumo.simulation.getPendingVehicles())
+        parsed = []
+        seen = set()
+        for item in vehicles:
+            try:
+                vid, pos, speed, lane = item
+                vid = str(vid)
+                pos = float(pos)
+                speed = float(speed)
+                lane = int(lane)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"add_platoon: bad vehicle entry {item!r}: {exc}") from None
+            if vid in seen or vid in self._watch_set or vid in existing:
+                raise ValueError(f"add_platoon: duplicate vehicle id {vid!r}")
+            seen.add(vid)
+            if not math.isfinite(pos) or not math.isfinite(speed):
+                raise ValueError(f"add_platoon: vehicle {vid}: non-finite depart pos/speed "
+                                 f"({pos!r}, {speed!r})")
+            if speed < 0.0:
+                raise ValueError(f"add_platoon: vehicle {vid}: negative depart speed {speed} m/s")
+            if not 0 <= lane < n_lanes:
+                raise ValueError(f"add_platoon: vehicle {vid}: lane index {lane} does not exist on "
+                                 f"edge {first_edge} ({n_lanes} lane(s))")
+            lane_len = libsumo.lane.getLength(f"{first_edge}_{lane}")
+            if pos > lane_len:
+                raise ValueError(f"vehicle {vid} does not fit: depart position {pos:g} m beyond edge "
+                                 f"{first_edge} length {lane_len:g} m")
+            if pos - length < 0.0:
+                raise ValueError(f"vehicle {vid} does not fit: depart position {pos:g} m minus length "
+                                 f"{length:g} m is before the start of edge {first_edge}")
+            parsed.append((vid, pos, speed, lane))
+        by_lane: dict[int, list] = {}
+        for p in parsed:
+            by_lane.setdefault(p[3], []).append(p)
+        for lane, lst in by_lane.items():
+            lst.sort(key=lambda p: -p[1])
+            for front, rear in zip(lst, lst[1:]):
+                gap = front[1] - length - rear[1]
+                if gap < 0.0:
+                    raise ValueError(f"vehicles {front[0]} and {rear[0]} overlap on {first_edge}_{lane}:"
+                                     f" bumper gap {gap:g} m")
+                if gap < min_gap:
+                    raise ValueError(f"vehicles {front[0]} and {rear[0]}: insufficient space on "
+                                     f"{first_edge}_{lane}: bumper gap {gap:g} m < minGap {min_gap:g} m "
+                                     f"of vType {type_id} (SUMO refuses the insertion)")
+        added = []
+        try:
+            for vid, pos, speed, lane in parsed:
+                veh.add(vid, route_id, typeID=type_id, depart="now", departLane=str(lane),
+                        departPos=repr(pos), departSpeed=repr(speed))
+                added.append(vid)
+                # modes set before insertion are kept (checked: 32/0 after the insertion step)
+                veh.setSpeedMode(vid, SPEED_MODE_ALL_CHECKS_OFF)
+                veh.setLaneChangeMode(vid, LANE_CHANGE_MODE_NONE)
+        except _SUMO_ERRORS as exc:
+            for vid in added:
+                _try(veh.remove, vid)
+            raise ValueError(f"add_platoon: SUMO rejected vehicle {vid}: {_sumo_reason(exc)}") from None
+        self._sim_step_collect()
+        present = set(veh.getIDList())
+        missing = [p for p in parsed if p[0] not in present]
+        if missing:
+            pending = set(libsumo.simulation.getPendingVehicles())
+            reasons = []
+            for vid, pos, speed, lane in missing:
+                why = ("not inserted (overlap/insufficient space with a vehicle already on the lane, "
+                       "or depart speed unsafe/too high)" if vid in pending
+                       else "not inserted (rejected by SUMO)")
+                reasons.append(f"{vid} at {pos:g} m on {first_edge}_{lane}, {speed:g} m/s: {why}")
+            for vid, *_ in parsed:  # leave nothing half-inserted behind
+                _try(veh.remove, vid)
+            raise ValueError("add_platoon: vehicles could not be inserted: " + "; ".join(reasons))
+        for vid, pos, speed, lane in parsed:
+            veh.setSpeed(vid, speed)  # hold depart speed until Rust sets one
+            self._subscribe(vid, min_gap)
+
+    def add_sumo_leader(self, vehicle_id: str, max_wait_s: float = 60.0) -> None:
+        self._require_open()
+        vid = str(vehicle_id)
+        if vid in self._watch_set:
+            raise ValueError(f"add_sumo_leader: vehicle {vid!r} is already watched")
+        max_steps = max(1, int(math.ceil(float(max_wait_s) / self.step_length_s)))
+        veh = libsumo.vehicle
+        steps = 0
+        while vid not in veh.getIDList():
+            if steps >= max_steps:
+                raise ValueError(f"add_sumo_leader: vehicle {vid!r} did not depart within "
+                                 f"{max_wait_s:g} s ({steps} steps; is it in the .rou.xml, does its "
+                                 f"depart time/position fit?)")
+            if vid in self._pending["arrived"]:
+                raise ValueError(f"add_sumo_leader: vehicle {vid!r} already arrived")
+            self._sim_step_collect()
+            steps += 1
+        self._subscribe(vid, veh.getMinGap(vid))
+
+    def step(self, speeds_mps: list[float], ids: list[str]) -> tuple:
+        if self._closed:
+            raise RuntimeError("platoon_bridge.Bridge is closed")
+        if len(speeds_mps) != len(ids):
+            raise ValueError(f"step: {len(speeds_mps)} speeds for {len(ids)} ids")
+        isfinite = math.isfinite
+        for vid, v in zip(ids, speeds_mps):
+            if not isfinite(v) or v < 0.0:
+                raise ValueError(f"step: invalid speed {v!r} m/s for vehicle {vid!r} (must be finite "
+                                 f"and >= 0; nothing was sent to SUMO)")
+        set_speed = libsumo.vehicle.setSpeed
+        try:
+            for vid, v in zip(ids, speeds_mps):
+                set_speed(vid, v)
+        except _SUMO_ERRORS as exc:
+            raise ValueError(f"step: setSpeed failed: {_sumo_reason(exc)}") from None
+        libsumo.simulationStep()
+        results = libsumo.vehicle.getAllSubscriptionResults()
+        sim = libsumo.simulation.getSubscriptionResults()
+
+        rows = []
+        append = rows.append
+        removed = None
+        for vid, mg in zip(self._watch, self._min_gap):
+            r = results.get(vid)
+            if r is None:
+                append(_ABSENT_ROW)
+                if vid not in self._gone:
+                    self._gone.add(vid)
+                    if removed is None:
+                        removed = []
+                    removed.append(vid)
+                continue
+            pos = r[_VAR_POS]
+            lid, ldist = r[_VAR_LEADER]
+            append((True, r[_VAR_SPEED], r[_VAR_ACCEL], r[_VAR_LANEPOS], r[_VAR_ROAD],
+                    pos[0], pos[1], r[_VAR_DIST], lid, ldist + mg if lid else -1.0))
+
+        if self._has_pending:
+            ev = self._pending
+            self._pending = {"collisions": [], "teleports": [], "arrived": []}
+            self._has_pending = False
+        else:
+            ev = {"collisions": [], "teleports": [], "arrived": []}
+        if sim[_SIM_COLLISIONS]:
+            ev["collisions"].extend(
+                (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())
+        if sim[_SIM_TELEPORTS]:
+            ev["teleports"].extend(sim[_SIM_TELEPORTS])
+        if sim[_SIM_ARRIVED]:
+            ev["arrived"].extend(sim[_SIM_ARRIVED])
+        ev["removed"] = removed if removed is not None else []
+        return libsumo.simulation.getTime(), rows, ev
+
+    @property
+    def watch(self) -> list[str]:
+        """Watched vehicle ids, in the order of the rows returned by step()."""
+        return list(self._watch)
+
+    def close(self) -> None:
+        global _active
+        if self._closed:
+            return
+        self._closed = True
+        _safe_close()
+        if _active is self:
+            _active = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+def _try(fn, *args) -> None:
+    try:
+        fn(*args)
+    except Exception:  # noqa: BLE001
+        pass
+
+
+def _safe_close() -> None:
+    try:
+        libsumo.close()
+    except Exception:  # noqa: BLE001 - not loaded / already closed
+        pass

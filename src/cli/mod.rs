@@ -1,0 +1,67 @@
+//! The command line: argument parsing and the exit-code contract (0 ok, 1 run failed, 2 bad input).
+
+pub mod sim;
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use clap::{Parser, Subcommand};
+
+/// Platoon control with an event-triggered ESO, in a pure model or in SUMO.
+#[derive(Parser, Debug)]
+#[command(name = "platoon", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Flags shared by every command that runs a scenario.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunArgs {
+    /// Scenario file (TOML), e.g. sumo_scenarios/paper_straight/eps_0_1.toml
+    pub scenario: PathBuf,
+    /// Output directory for trace.csv, summary.json and the PNG figures [default: runs/<scenario name>]
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Do not draw the PNG figures
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Do not show a progress bar, even on a terminal
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scenario in the pure-model backend (straight road in Rust, controllers in process)
+    Sim(RunArgs),
+}
+
+/// Installs the Ctrl-C handler once; the runner polls the flag every step.
+pub fn stop_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    // A second installation (in tests) fails harmlessly; the flag then never trips.
+    let _ = ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::Relaxed));
+    flag
+}
+
+/// Runs the parsed command and returns the process exit code.
+pub fn main(cli: Cli) -> i32 {
+    let result = match cli.command {
+        Command::Sim(args) => sim::sim(&args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            let input = e.downcast_ref::<crate::InputError>().is_some();
+            eprintln!("error: {e:#}");
+            if input {
+                2
+            } else {
+                1
+            }
+        }
+    }
+}

@@ -1,0 +1,137 @@
+//! Vehicle models: the virtual leader (eq. Model0) and the nonlinear follower (eq. Model),
+//! integrated with classical RK4.
+
+use nalgebra::Vector3;
+
+/// Gravitational acceleration g, m/s^2.
+pub const G: f64 = 9.81;
+
+/// State x = (p, v, a): position m, speed m/s, acceleration m/s^2.
+pub type State = Vector3<f64>;
+
+/// The external disturbance sigma(t) = l1*exp(-l2*t) + l3*sin(l4*t), m/s^3 (Section 5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Disturbance {
+    pub l1: f64,
+    pub l2: f64,
+    pub l3: f64,
+    pub l4: f64,
+}
+
+impl Disturbance {
+    /// sigma(t).
+    pub fn at(&self, t: f64) -> f64 {
+        self.l1 * (-self.l2 * t).exp() + self.l3 * (self.l4 * t).sin()
+    }
+}
+
+/// The hidden true parameters of one follower (eq. Model).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FollowerParams {
+    /// m_i, kg.
+    pub m: f64,
+    /// c_i, total air-resistance coefficient, kg/m.
+    pub c: f64,
+    /// mu_i, rolling-resistance coefficient.
+    pub mu: f64,
+    /// tau_i, inertial delay, s.
+    pub tau: f64,
+    /// sigma_i(t).
+    pub sigma: Disturbance,
+}
+
+impl FollowerParams {
+    /// b_i = 1/(m_i tau_i), the true input gain (Section 3).
+    pub fn b(&self) -> f64 {
+        1.0 / (self.m * self.tau)
+    }
+
+    /// The input-free part of eq. Model's a-dot: -a/tau - c v^2/(m tau) - g mu/tau - 2 c v a/m + sigma(t).
+    /// The unmodelled dynamics of eq. q_i are then drift + (b - b_hat) u.
+    pub fn drift(&self, x: &State, t: f64) -> f64 {
+        let (v, a) = (x[1], x[2]);
+        -a / self.tau
+            - self.c * v * v / (self.m * self.tau)
+            - G * self.mu / self.tau
+            - 2.0 * self.c * v * a / self.m
+            + self.sigma.at(t)
+    }
+
+    /// Right-hand side of eq. Model under a held input u.
+    pub fn derivative(&self, x: &State, u: f64, t: f64) -> State {
+        State::new(x[1], x[2], self.drift(x, t) + self.b() * u)
+    }
+}
+
+/// Right-hand side of eq. Model0 for the virtual leader with inertial delay tau_0.
+pub fn leader_derivative(tau0: f64, x: &State, u0: f64) -> State {
+    State::new(x[1], x[2], (u0 - x[2]) / tau0)
+}
+
+/// One classical RK4 step of x' = f(t, x) from t over h.
+pub fn rk4(f: impl Fn(f64, &State) -> State, t: f64, x: &State, h: f64) -> State {
+    let k1 = f(t, x);
+    let k2 = f(t + 0.5 * h, &(x + 0.5 * h * k1));
+    let k3 = f(t + 0.5 * h, &(x + 0.5 * h * k2));
+    let k4 = f(t + h, &(x + h * k3));
+    x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+}
+
+/// Integrates x' = f(t, x) over [t0, t0 + n*h] in n RK4 sub-steps.
+pub fn integrate(f: impl Fn(f64, &State) -> State, t0: f64, x: &State, h: f64, n: u32) -> State {
+    let mut x = *x;
+    for j in 0..n {
+        x = rk4(&f, t0 + j as f64 * h, &x, h);
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> FollowerParams {
+        FollowerParams {
+            m: 1600.0,
+            c: 0.3,
+            mu: 0.03,
+            tau: 0.25,
+            sigma: Disturbance {
+                l1: 10.0,
+                l2: 0.2,
+                l3: 0.7,
+                l4: 5.0,
+            },
+        }
+    }
+
+    #[test]
+    fn drift_matches_hand_computation() {
+        // v = 10, a = 1, t = 0: -4 - 0.3*100/400 - 9.81*0.03/0.25 - 2*0.3*10/1600 + 10
+        let p = params();
+        let expected = -4.0 - 0.075 - 1.1772 - 0.00375 + 10.0;
+        assert!((p.drift(&State::new(0.0, 10.0, 1.0), 0.0) - expected).abs() < 1e-12);
+        assert!((p.b() - 1.0 / 400.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn rk4_is_exact_for_a_cubic_position() {
+        // Constant jerk 6 from rest: p = t^3, v = 3t^2, a = 6t; RK4 is exact for this polynomial.
+        let f = |_t: f64, x: &State| State::new(x[1], x[2], 6.0);
+        let x = integrate(f, 0.0, &State::zeros(), 0.1, 10);
+        assert!((x - State::new(1.0, 3.0, 6.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn leader_acceleration_relaxes_to_input() {
+        // a' = (u0 - a)/tau0: after one tau0 from 0 under u0 = 1, a = 1 - e^-1.
+        let x = integrate(
+            |_, x| leader_derivative(0.5, x, 1.0),
+            0.0,
+            &State::zeros(),
+            1e-3,
+            500,
+        );
+        assert!((x[2] - (1.0 - (-1.0f64).exp())).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,51 @@
+//! Input errors: each names the file, the key and the reason, and maps to exit code 2.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Bad user input (scenario, envelope, trace or command-line value).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputError {
+    pub file: PathBuf,
+    pub key: String,
+    pub reason: String,
+}
+
+impl InputError {
+    /// An error about `key` in `file`.
+    pub fn new(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            file: file.to_path_buf(),
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// A TOML parse or shape error, located at its table and line.
+    pub fn from_toml(file: &Path, text: &str, err: &toml::de::Error) -> Self {
+        let (key, line) = match err.span() {
+            Some(span) => {
+                let before = &text[..span.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let table = before
+                    .lines()
+                    .rev()
+                    .map(str::trim)
+                    .find(|l| l.starts_with('['))
+                    .unwrap_or("(top level)")
+                    .to_string();
+                (table, format!("line {line}: "))
+            }
+            None => ("(document)".to_string(), String::new()),
+        };
+        Self::new(file, key, format!("{line}{}", err.message().trim()))
+    }
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}: {}", self.file.display(), self.key, self.reason)
+    }
+}
+
+impl std::error::Error for InputError {}

@@ -1,0 +1,184 @@
+//! PNG figures in the style of the paper's Figs. 2-6.
+
+use std::path::Path;
+
+use anyhow::anyhow;
+use plotters::prelude::*;
+
+use super::trace::Trace;
+
+const SIZE: (u32, u32) = (1000, 600);
+
+fn err(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow!("plotting: {e}")
+}
+
+fn range(xs: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+        (lo.min(x), hi.max(x))
+    });
+    if !lo.is_finite() || hi - lo < 1e-9 {
+        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+    } else {
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    }
+}
+
+fn end_time(trace: &Trace) -> f64 {
+    trace
+        .followers
+        .iter()
+        .filter_map(|s| s.time_s.last().copied())
+        .fold(1e-3, f64::max)
+}
+
+/// Spacing errors e_i(t) of every follower (Figs. 2, 3 and 6).
+pub fn spacing_errors(trace: &Trace, path: &Path, title: &str) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (lo, hi) = range(
+        trace
+            .followers
+            .iter()
+            .flat_map(|s| s.spacing_error_m.iter().copied()),
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..end_time(trace), lo..hi)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("spacing error e_i (m)")
+        .draw()
+        .map_err(err)?;
+    for (i, s) in trace.followers.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                s.time_s
+                    .iter()
+                    .copied()
+                    .zip(s.spacing_error_m.iter().copied()),
+                color.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(format!("e_{}", i + 1))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// True and estimated unmodelled dynamics q, q_hat for two followers (Fig. 4).
+pub fn unmodelled(trace: &Trace, path: &Path, followers: [usize; 2]) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 * 3 / 2)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let t_end = end_time(trace);
+    for (area, &i) in root.split_evenly((2, 1)).iter().zip(&followers) {
+        let Some(s) = trace.followers.get(i - 1) else {
+            continue;
+        };
+        // The first 50 ms hold the start-up peak; the paper's scale shows the rest.
+        let after = |t: &f64| *t >= 0.05;
+        let vals = s
+            .time_s
+            .iter()
+            .zip(s.q_mps3.iter().zip(&s.q_hat_mps3))
+            .filter(|(t, _)| after(t))
+            .flat_map(|(_, (q, qh))| q.iter().chain(qh.iter()).copied());
+        let (lo, hi) = range(vals);
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("follower {i}: q and q_hat"), ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(35)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t_end, lo..hi)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc("m/s^3")
+            .draw()
+            .map_err(err)?;
+        for (label, series, color) in [
+            ("q (true)", &s.q_mps3, BLUE),
+            ("q_hat (ESO)", &s.q_hat_mps3, RED),
+        ] {
+            let pts = s
+                .time_s
+                .iter()
+                .zip(series)
+                .filter(|(t, _)| after(t))
+                .filter_map(|(t, v)| v.map(|v| (*t, v.clamp(lo, hi))));
+            chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                .map_err(err)?
+                .label(label)
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)
+}
+
+/// Triggering instants of each follower's ESO (Fig. 5).
+pub fn triggers(trace: &Trace, path: &Path) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let n = trace.followers.len();
+    let mut chart = ChartBuilder::on(&root)
+        .caption("ESO triggering instants", ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..end_time(trace), 0.5..n as f64 + 0.5)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("follower")
+        .y_labels(n.min(20))
+        .draw()
+        .map_err(err)?;
+    for (i, s) in trace.followers.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        let pts = s
+            .time_s
+            .iter()
+            .zip(&s.triggered)
+            .filter(|(_, fired)| **fired)
+            .map(|(t, _)| (*t, (i + 1) as f64));
+        chart
+            .draw_series(pts.map(|p| Circle::new(p, 2, color.filled())))
+            .map_err(err)?;
+    }
+    root.present().map_err(err)
+}
+
+/// All figures of a run into `dir`.
+pub fn write_all(trace: &Trace, dir: &Path, title: &str, has_eso: bool) -> anyhow::Result<()> {
+    spacing_errors(trace, &dir.join("spacing_errors.png"), title)?;
+    if has_eso {
+        let last = trace.followers.len().min(7);
+        unmodelled(trace, &dir.join("unmodelled_dynamics.png"), [1, last])?;
+        triggers(trace, &dir.join("triggers.png"))?;
+    }
+    Ok(())
+}

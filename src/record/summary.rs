@@ -1,0 +1,240 @@
+//! summary.json: envelope figures per follower and overall, trigger statistics and safety events.
+
+use serde::{Deserialize, Serialize};
+
+use super::trace::{FollowerSeries, Trace};
+use crate::scenario::file::ObjectivesSection;
+
+/// max|e| over a time window.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WindowFigure {
+    pub from_s: f64,
+    pub to_s: f64,
+    pub max_abs_error_m: f64,
+}
+
+/// One follower's figures (or the overall worst, with `vehicle` = 0).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FollowerFigures {
+    pub vehicle: u32,
+    pub max_abs_error_m: f64,
+    pub windows: Vec<WindowFigure>,
+    pub min_gap_m: f64,
+    pub max_abs_force_n: f64,
+    /// ESO triggering instants; null for laws without an event-triggered observer.
+    pub triggers: Option<u64>,
+    /// 1 - triggers/steps: the share of time-triggered ESO updates saved.
+    pub updates_saved_share: Option<f64>,
+    /// Smallest time between triggers after the transient; null when fewer than two triggers.
+    pub min_inter_event_s_after_transient: Option<f64>,
+    pub held_commands: u64,
+}
+
+/// The run as a whole.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub backend: String,
+    pub transport: String,
+    pub steps_recorded: u64,
+    pub steps_planned: u64,
+    pub completed: bool,
+    pub interrupted: bool,
+    pub delta_m: f64,
+    pub eps_m: f64,
+    pub settle_window_s: [f64; 2],
+    pub delta_held: bool,
+    pub eps_held_on_settle_window: bool,
+    pub collisions: Vec<String>,
+    pub teleports: Vec<String>,
+    pub other_events: Vec<String>,
+    pub late_commands: u64,
+    pub rejected_messages: u64,
+    pub followers: Vec<FollowerFigures>,
+    pub overall: FollowerFigures,
+    /// No collision, no teleport, run completed, delta and eps held.
+    pub ok: bool,
+}
+
+fn max_abs_in(s: &FollowerSeries, w: [f64; 2]) -> f64 {
+    s.time_s
+        .iter()
+        .zip(&s.spacing_error_m)
+        .filter(|(t, _)| **t >= w[0] - 1e-9 && **t <= w[1] + 1e-9)
+        .map(|(_, e)| e.abs())
+        .fold(0.0, f64::max)
+}
+
+fn figures(vehicle: u32, s: &FollowerSeries, o: &ObjectivesSection) -> FollowerFigures {
+    let max = |xs: &[f64]| xs.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    let instants: Vec<f64> = s
+        .time_s
+        .iter()
+        .zip(&s.triggered)
+        .filter(|(t, fired)| **fired && **t >= o.transient_s)
+        .map(|(t, _)| *t)
+        .collect();
+    let has_eso = s.q_hat_mps3.iter().any(Option::is_some);
+    let triggers = has_eso.then(|| s.triggered.iter().filter(|x| **x).count() as u64);
+    let steps = s.triggered.len().max(1) as f64;
+    FollowerFigures {
+        vehicle,
+        max_abs_error_m: max(&s.spacing_error_m),
+        windows: o
+            .windows_s
+            .iter()
+            .map(|w| WindowFigure {
+                from_s: w[0],
+                to_s: w[1],
+                max_abs_error_m: max_abs_in(s, *w),
+            })
+            .collect(),
+        min_gap_m: s.gap_m.iter().copied().fold(f64::INFINITY, f64::min),
+        max_abs_force_n: max(&s.force_n),
+        triggers,
+        updates_saved_share: triggers.map(|n| 1.0 - n as f64 / steps),
+        min_inter_event_s_after_transient: instants
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .reduce(f64::min),
+        held_commands: s.held_commands,
+    }
+}
+
+fn worst(all: &[FollowerFigures]) -> FollowerFigures {
+    let mut w = all[0].clone();
+    w.vehicle = 0;
+    for f in &all[1..] {
+        w.max_abs_error_m = w.max_abs_error_m.max(f.max_abs_error_m);
+        for (a, b) in w.windows.iter_mut().zip(&f.windows) {
+            a.max_abs_error_m = a.max_abs_error_m.max(b.max_abs_error_m);
+        }
+        w.min_gap_m = w.min_gap_m.min(f.min_gap_m);
+        w.max_abs_force_n = w.max_abs_force_n.max(f.max_abs_force_n);
+        w.triggers = w.triggers.zip(f.triggers).map(|(a, b)| a + b);
+        w.held_commands += f.held_commands;
+        w.min_inter_event_s_after_transient = match (
+            w.min_inter_event_s_after_transient,
+            f.min_inter_event_s_after_transient,
+        ) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+    }
+    w.updates_saved_share = all
+        .iter()
+        .map(|f| f.updates_saved_share)
+        .sum::<Option<f64>>()
+        .map(|x| x / all.len() as f64);
+    w
+}
+
+/// Everything the summary needs beyond the trace.
+pub struct RunFacts<'a> {
+    pub scenario: &'a str,
+    pub backend: &'a str,
+    pub transport: &'a str,
+    pub steps_planned: u64,
+    pub interrupted: bool,
+    pub collisions: Vec<String>,
+    pub teleports: Vec<String>,
+    pub other_events: Vec<String>,
+    pub late_commands: u64,
+    pub rejected_messages: u64,
+}
+
+impl Summary {
+    /// Figures of a trace against the scenario's objectives.
+    pub fn compute(trace: &Trace, o: &ObjectivesSection, facts: RunFacts) -> Self {
+        let followers: Vec<FollowerFigures> = trace
+            .followers
+            .iter()
+            .enumerate()
+            .map(|(i, s)| figures(i as u32 + 1, s, o))
+            .collect();
+        let overall = worst(&followers);
+        let delta_held = overall.max_abs_error_m <= o.delta_m;
+        let eps_held_on_settle_window = trace
+            .followers
+            .iter()
+            .all(|s| max_abs_in(s, o.settle_window_s) <= o.eps_m);
+        let completed = trace.steps == facts.steps_planned + 1;
+        Self {
+            scenario: facts.scenario.to_string(),
+            backend: facts.backend.to_string(),
+            transport: facts.transport.to_string(),
+            steps_recorded: trace.steps,
+            steps_planned: facts.steps_planned,
+            completed,
+            interrupted: facts.interrupted,
+            delta_m: o.delta_m,
+            eps_m: o.eps_m,
+            settle_window_s: o.settle_window_s,
+            delta_held,
+            eps_held_on_settle_window,
+            ok: completed
+                && delta_held
+                && eps_held_on_settle_window
+                && facts.collisions.is_empty()
+                && facts.teleports.is_empty(),
+            collisions: facts.collisions,
+            teleports: facts.teleports,
+            other_events: facts.other_events,
+            late_commands: facts.late_commands,
+            rejected_messages: facts.rejected_messages,
+            followers,
+            overall,
+        }
+    }
+
+    /// A plain-text envelope table for the terminal.
+    pub fn table(&self) -> String {
+        let mut out = format!(
+            "{:<9} {:>10} {}{:>9} {:>9} {:>8} {:>12}\n",
+            "follower",
+            "max|e| m",
+            self.overall
+                .windows
+                .iter()
+                .map(|w| format!("{:>13}", format!("[{},{}] s", w.from_s, w.to_s)))
+                .collect::<String>(),
+            "min gap",
+            "triggers",
+            "saved",
+            "max|u| N"
+        );
+        for f in self.followers.iter().chain(std::iter::once(&self.overall)) {
+            let name = if f.vehicle == 0 {
+                "all".to_string()
+            } else {
+                f.vehicle.to_string()
+            };
+            out += &format!(
+                "{:<9} {:>10.4} {}{:>9.3} {:>9} {:>8} {:>12.4e}\n",
+                name,
+                f.max_abs_error_m,
+                f.windows
+                    .iter()
+                    .map(|w| format!("{:>13.4}", w.max_abs_error_m))
+                    .collect::<String>(),
+                f.min_gap_m,
+                f.triggers.map_or("-".into(), |n| n.to_string()),
+                f.updates_saved_share
+                    .map_or("-".into(), |x| format!("{:.2}%", 100.0 * x)),
+                f.max_abs_force_n
+            );
+        }
+        out += &format!(
+            "|e| <= delta = {} m throughout: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {}; teleports: {}\n",
+            self.delta_m,
+            self.delta_held,
+            self.eps_m,
+            self.settle_window_s[0],
+            self.settle_window_s[1],
+            self.eps_held_on_settle_window,
+            self.collisions.len(),
+            self.teleports.len()
+        );
+        out
+    }
+}

@@ -1,0 +1,164 @@
+//! The one loop: measure, send, collect, record, apply, advance. The same for every world and transport.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::record::summary::RunFacts;
+use crate::record::{plots, Recorder, Summary, Trace};
+use crate::scenario::Scenario;
+use crate::transport::Transport;
+use crate::world::{World, WorldEvent};
+
+/// How a run is carried out.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out_dir: PathBuf,
+    /// Set by Ctrl-C: the loop stops after the current step and everything recorded is kept.
+    pub stop: Arc<AtomicBool>,
+    pub progress: bool,
+    pub plots: bool,
+}
+
+/// What a finished (or interrupted) run left behind.
+pub struct RunResult {
+    pub summary: Summary,
+    pub trace: Trace,
+}
+
+#[derive(Default)]
+struct Events {
+    collisions: Vec<String>,
+    teleports: Vec<String>,
+    other: Vec<String>,
+}
+
+impl Events {
+    fn note(&mut self, step: u64, t: f64, e: &WorldEvent) {
+        let at = format!("step {step} (t = {t:.3} s)");
+        match e {
+            WorldEvent::Collision { collider, victim } => self
+                .collisions
+                .push(format!("{at}: {collider} collided with {victim}")),
+            WorldEvent::Teleport { vehicle } => {
+                self.teleports.push(format!("{at}: {vehicle} teleported"))
+            }
+            WorldEvent::Arrived { vehicle } => self.other.push(format!("{at}: {vehicle} arrived")),
+            WorldEvent::Removed { vehicle } => self
+                .other
+                .push(format!("{at}: {vehicle} left the simulation")),
+        }
+    }
+}
+
+fn progress_bar(steps: u64, on: bool) -> ProgressBar {
+    if !on {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(steps);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps ({eta})")
+            .expect("static template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Runs the scenario in `world` with controllers behind `transport`, writing the run directory.
+pub fn run(
+    scenario: &Scenario,
+    world: &mut dyn World,
+    transport: &mut dyn Transport,
+    opts: &RunOptions,
+) -> anyhow::Result<RunResult> {
+    std::fs::create_dir_all(&opts.out_dir)
+        .with_context(|| format!("creating {}", opts.out_dir.display()))?;
+    let mut recorder = Recorder::create(
+        &opts.out_dir.join("trace.csv"),
+        scenario.follower_count(),
+        scenario.b_hat(),
+    )?;
+    let desired_gaps: Vec<f64> = scenario
+        .followers
+        .iter()
+        .map(|f| f.spacing_m - scenario.vehicle_length_m)
+        .collect();
+    let mut events = Events::default();
+    let bar = progress_bar(scenario.steps + 1, opts.progress);
+    let mut commands = Vec::with_capacity(scenario.follower_count());
+    let mut forces = vec![0.0; scenario.follower_count()];
+    let mut interrupted = false;
+    let looped: anyhow::Result<()> = (|| {
+        for k in 0..=scenario.steps {
+            if opts.stop.load(Ordering::Relaxed) {
+                interrupted = true;
+                break;
+            }
+            let obs = world.observe()?;
+            for e in &obs.events {
+                events.note(obs.step, obs.time_s, e);
+            }
+            transport.exchange(obs, &mut commands)?;
+            recorder.record(obs, &commands, &desired_gaps)?;
+            if obs.finished {
+                break;
+            }
+            if k < scenario.steps {
+                for (f, c) in forces.iter_mut().zip(&commands) {
+                    *f = c.force_n;
+                }
+                world.apply(&forces)?;
+            }
+            if k % 256 == 0 {
+                bar.set_position(k);
+            }
+        }
+        Ok(())
+    })();
+    bar.finish_and_clear();
+    world.close();
+    transport.finish(if looped.is_ok() { "finished" } else { "failed" });
+    let flushed = recorder.finish();
+    looped?;
+    flushed?;
+    let stats = transport.stats();
+    let summary = Summary::compute(
+        &recorder.trace,
+        &scenario.file.objectives,
+        RunFacts {
+            scenario: &scenario.file.name,
+            backend: world.backend(),
+            transport: transport.name(),
+            steps_planned: scenario.steps,
+            interrupted,
+            collisions: events.collisions,
+            teleports: events.teleports,
+            other_events: events.other,
+            late_commands: stats.late_commands,
+            rejected_messages: stats.rejected_messages,
+        },
+    );
+    write_summary(&summary, &opts.out_dir)?;
+    if opts.plots {
+        plots::write_all(
+            &recorder.trace,
+            &opts.out_dir,
+            &format!("{}: spacing errors", scenario.file.name),
+            scenario.b_hat().is_some(),
+        )?;
+    }
+    Ok(RunResult {
+        summary,
+        trace: recorder.trace,
+    })
+}
+
+/// Writes summary.json.
+pub fn write_summary(summary: &Summary, dir: &Path) -> anyhow::Result<()> {
+    let path = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(summary)?;
+    std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))
+}

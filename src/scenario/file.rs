@@ -1,0 +1,166 @@
+//! The scenario file's TOML shape, exactly as written by users. Validation is in `validate.rs`.
+
+use serde::Deserialize;
+
+/// A closed interval [lo, hi] for a randomly drawn parameter.
+pub type Bounds = [f64; 2];
+
+/// The whole scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub run: RunSection,
+    pub platoon: PlatoonSection,
+    pub vehicles: VehicleSection,
+    pub leader: LeaderSection,
+    pub controller: ControllerSection,
+    pub objectives: ObjectivesSection,
+    pub sumo: Option<SumoSection>,
+}
+
+/// `[run]`: timing and seed.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    pub duration_s: f64,
+    pub control_period_s: f64,
+    pub plant_step_s: f64,
+    pub seed: u64,
+}
+
+/// `[platoon]`: size, spacing and initial states (leader first).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatoonSection {
+    pub followers: usize,
+    /// r_i, desired front-to-front spacing, the same for every follower unless `spacing_per_follower_m` is given.
+    pub spacing_m: f64,
+    pub spacing_per_follower_m: Option<Vec<f64>>,
+    pub vehicle_length_m: f64,
+    pub initial_position_m: Vec<f64>,
+    pub initial_speed_mps: Vec<f64>,
+    pub initial_accel_mps2: Vec<f64>,
+}
+
+/// `[vehicles]`: bounds for seeded draws, or every follower's parameters given.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSection {
+    pub mass_kg: Bounds,
+    pub air_drag_kg_per_m: Bounds,
+    pub rolling_resistance: Bounds,
+    pub inertial_delay_s: Bounds,
+    pub disturbance: DisturbanceBounds,
+    pub given: Option<Vec<GivenVehicle>>,
+}
+
+/// `[vehicles.disturbance]`: bounds of sigma(t) = A exp(-r t) + B sin(w t), in m/s^3.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceBounds {
+    pub decay_amplitude_mps3: Bounds,
+    pub decay_rate_per_s: Bounds,
+    pub sine_amplitude_mps3: Bounds,
+    pub sine_freq_rad_per_s: Bounds,
+}
+
+/// One `[[vehicles.given]]` entry: a follower's parameters, not drawn.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GivenVehicle {
+    pub mass_kg: f64,
+    pub air_drag_kg_per_m: f64,
+    pub rolling_resistance: f64,
+    pub inertial_delay_s: f64,
+    pub decay_amplitude_mps3: f64,
+    pub decay_rate_per_s: f64,
+    pub sine_amplitude_mps3: f64,
+    pub sine_freq_rad_per_s: f64,
+}
+
+/// `[leader]`: a virtual leader model or a SUMO-driven vehicle.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum LeaderSection {
+    /// The virtual leader of eq. Model0, driven by sin^2 manoeuvres.
+    Virtual {
+        inertial_delay_s: f64,
+        #[serde(default)]
+        manoeuvres: Vec<Manoeuvre>,
+    },
+    /// A vehicle of the SUMO route file, driven by SUMO's own car-following model.
+    Sumo { vehicle_id: String },
+}
+
+/// One `[[leader.manoeuvres]]`: a_des = peak sin^2(pi (t - start)/duration).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manoeuvre {
+    pub start_s: f64,
+    pub duration_s: f64,
+    pub peak_accel_mps2: f64,
+}
+
+/// `[controller]`: the law and its gains, with the paper's symbols.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum ControllerSection {
+    /// The event-triggered ESO with dynamic-surface control (Section 3).
+    EtEsoDsc {
+        k1: f64,
+        k2: f64,
+        k3: f64,
+        kappa1: f64,
+        kappa2: f64,
+        l: f64,
+        b_hat: f64,
+        h1: f64,
+        h2: f64,
+        #[serde(default = "default_trigger_threshold")]
+        trigger_threshold_n: f64,
+    },
+    /// The linear comparison law, eq. su_i (needs V2V).
+    Linear { kp: f64, kv: f64, ka: f64, kd: f64 },
+}
+
+fn default_trigger_threshold() -> f64 {
+    50.0
+}
+
+/// `[objectives]`: the paper's delta and eps and the summary windows.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectivesSection {
+    pub delta_m: f64,
+    pub eps_m: f64,
+    pub settle_window_s: [f64; 2],
+    #[serde(default)]
+    pub windows_s: Vec<[f64; 2]>,
+    /// Inter-event times are reported after this instant, s.
+    #[serde(default = "default_transient")]
+    pub transient_s: f64,
+}
+
+fn default_transient() -> f64 {
+    1.0
+}
+
+/// `[sumo]`: how the platoon enters the SUMO network.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SumoSection {
+    /// The .sumocfg, relative to the scenario file.
+    pub config: String,
+    pub route: String,
+    pub vehicle_type: String,
+    #[serde(default)]
+    pub lane: u32,
+    /// Added to `initial_position_m` to give the depart position on the route's first edge, m.
+    #[serde(default)]
+    pub position_offset_m: f64,
+    #[serde(default)]
+    pub extra_args: Vec<String>,
+}

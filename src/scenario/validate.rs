@@ -1,0 +1,303 @@
+//! Checks a parsed scenario file; the first problem found is reported with its key.
+
+use std::path::Path;
+
+use super::file::{Bounds, ControllerSection, LeaderSection, RunSection, ScenarioFile};
+use crate::error::InputError;
+
+struct Check<'a> {
+    path: &'a Path,
+}
+
+impl Check<'_> {
+    fn fail(&self, key: &str, reason: impl Into<String>) -> Result<(), InputError> {
+        Err(InputError::new(self.path, key, reason))
+    }
+
+    fn finite(&self, key: &str, x: f64) -> Result<(), InputError> {
+        if x.is_finite() {
+            Ok(())
+        } else {
+            self.fail(key, format!("must be a finite number, got {x}"))
+        }
+    }
+
+    fn positive(&self, key: &str, x: f64) -> Result<(), InputError> {
+        self.finite(key, x)?;
+        if x > 0.0 {
+            Ok(())
+        } else {
+            self.fail(key, format!("must be positive, got {x}"))
+        }
+    }
+
+    fn non_negative(&self, key: &str, x: f64) -> Result<(), InputError> {
+        self.finite(key, x)?;
+        if x >= 0.0 {
+            Ok(())
+        } else {
+            self.fail(key, format!("must not be negative, got {x}"))
+        }
+    }
+
+    fn bounds(&self, key: &str, b: Bounds, positive: bool) -> Result<(), InputError> {
+        for x in b {
+            if positive {
+                self.positive(key, x)?
+            } else {
+                self.non_negative(key, x)?
+            }
+        }
+        if b[0] > b[1] {
+            return self.fail(
+                key,
+                format!("lower bound {} exceeds upper bound {}", b[0], b[1]),
+            );
+        }
+        Ok(())
+    }
+
+    fn all_finite(&self, key: &str, xs: &[f64]) -> Result<(), InputError> {
+        xs.iter().try_for_each(|&x| self.finite(key, x))
+    }
+
+    fn len(&self, key: &str, n: usize, want: usize) -> Result<(), InputError> {
+        if n == want {
+            Ok(())
+        } else {
+            self.fail(key, format!("has {n} entries, expected {want}"))
+        }
+    }
+
+    fn window(&self, key: &str, w: [f64; 2]) -> Result<(), InputError> {
+        self.all_finite(key, &w)?;
+        if w[0] > w[1] {
+            return self.fail(
+                key,
+                format!("window start {} is after its end {}", w[0], w[1]),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Control period divided by plant step, when it is a whole number.
+pub(super) fn substeps(run: &RunSection) -> Option<u32> {
+    let n = (run.control_period_s / run.plant_step_s).round();
+    let whole = (n * run.plant_step_s - run.control_period_s).abs() <= 1e-9 * run.control_period_s;
+    (whole && n >= 1.0 && n < 1e6).then_some(n as u32)
+}
+
+/// Validates every key of the scenario file.
+pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
+    let c = Check { path };
+    let run = &f.run;
+    c.positive("run.duration_s", run.duration_s)?;
+    c.positive("run.control_period_s", run.control_period_s)?;
+    c.positive("run.plant_step_s", run.plant_step_s)?;
+    if substeps(run).is_none() {
+        c.fail(
+            "run.plant_step_s",
+            format!(
+                "must divide run.control_period_s = {} into a whole number of steps, got {}",
+                run.control_period_s, run.plant_step_s
+            ),
+        )?;
+    }
+    if run.duration_s / run.control_period_s > 1e9 {
+        c.fail("run.duration_s", "more than 1e9 control periods")?;
+    }
+
+    let p = &f.platoon;
+    if p.followers == 0 {
+        c.fail("platoon.followers", "must be at least 1")?;
+    }
+    c.positive("platoon.spacing_m", p.spacing_m)?;
+    c.positive("platoon.vehicle_length_m", p.vehicle_length_m)?;
+    if let Some(s) = &p.spacing_per_follower_m {
+        c.len("platoon.spacing_per_follower_m", s.len(), p.followers)?;
+        s.iter()
+            .try_for_each(|&x| c.positive("platoon.spacing_per_follower_m", x))?;
+    }
+    let n = p.followers + 1;
+    c.len("platoon.initial_position_m", p.initial_position_m.len(), n)?;
+    c.len("platoon.initial_speed_mps", p.initial_speed_mps.len(), n)?;
+    c.len("platoon.initial_accel_mps2", p.initial_accel_mps2.len(), n)?;
+    c.all_finite("platoon.initial_position_m", &p.initial_position_m)?;
+    c.all_finite("platoon.initial_speed_mps", &p.initial_speed_mps)?;
+    c.all_finite("platoon.initial_accel_mps2", &p.initial_accel_mps2)?;
+    for (i, w) in p.initial_position_m.windows(2).enumerate() {
+        if w[0] - w[1] <= p.vehicle_length_m {
+            c.fail(
+                "platoon.initial_position_m",
+                format!(
+                    "vehicles {i} and {} overlap: {} m apart with vehicle_length_m = {}",
+                    i + 1,
+                    w[0] - w[1],
+                    p.vehicle_length_m
+                ),
+            )?;
+        }
+    }
+
+    let v = &f.vehicles;
+    c.bounds("vehicles.mass_kg", v.mass_kg, true)?;
+    c.bounds("vehicles.air_drag_kg_per_m", v.air_drag_kg_per_m, false)?;
+    c.bounds("vehicles.rolling_resistance", v.rolling_resistance, false)?;
+    c.bounds("vehicles.inertial_delay_s", v.inertial_delay_s, true)?;
+    let d = &v.disturbance;
+    c.bounds(
+        "vehicles.disturbance.decay_amplitude_mps3",
+        d.decay_amplitude_mps3,
+        false,
+    )?;
+    c.bounds(
+        "vehicles.disturbance.decay_rate_per_s",
+        d.decay_rate_per_s,
+        false,
+    )?;
+    c.bounds(
+        "vehicles.disturbance.sine_amplitude_mps3",
+        d.sine_amplitude_mps3,
+        false,
+    )?;
+    c.bounds(
+        "vehicles.disturbance.sine_freq_rad_per_s",
+        d.sine_freq_rad_per_s,
+        false,
+    )?;
+    if let Some(given) = &v.given {
+        c.len("vehicles.given", given.len(), p.followers)?;
+        for g in given {
+            c.positive("vehicles.given.mass_kg", g.mass_kg)?;
+            c.non_negative("vehicles.given.air_drag_kg_per_m", g.air_drag_kg_per_m)?;
+            c.non_negative("vehicles.given.rolling_resistance", g.rolling_resistance)?;
+            c.positive("vehicles.given.inertial_delay_s", g.inertial_delay_s)?;
+            c.non_negative(
+                "vehicles.given.decay_amplitude_mps3",
+                g.decay_amplitude_mps3,
+            )?;
+            c.non_negative("vehicles.given.decay_rate_per_s", g.decay_rate_per_s)?;
+            c.finite("vehicles.given.sine_amplitude_mps3", g.sine_amplitude_mps3)?;
+            c.finite("vehicles.given.sine_freq_rad_per_s", g.sine_freq_rad_per_s)?;
+        }
+    }
+
+    match &f.leader {
+        LeaderSection::Virtual {
+            inertial_delay_s,
+            manoeuvres,
+        } => {
+            c.positive("leader.inertial_delay_s", *inertial_delay_s)?;
+            for m in manoeuvres {
+                c.non_negative("leader.manoeuvres.start_s", m.start_s)?;
+                c.positive("leader.manoeuvres.duration_s", m.duration_s)?;
+                c.finite("leader.manoeuvres.peak_accel_mps2", m.peak_accel_mps2)?;
+            }
+        }
+        LeaderSection::Sumo { vehicle_id } => {
+            if vehicle_id.is_empty() {
+                c.fail("leader.vehicle_id", "must not be empty")?;
+            }
+            if f.sumo.is_none() {
+                c.fail("leader.kind", "\"sumo\" needs a [sumo] section")?;
+            }
+        }
+    }
+
+    check_controller(&c, f)?;
+
+    let o = &f.objectives;
+    c.positive("objectives.delta_m", o.delta_m)?;
+    c.positive("objectives.eps_m", o.eps_m)?;
+    c.window("objectives.settle_window_s", o.settle_window_s)?;
+    for w in &o.windows_s {
+        c.window("objectives.windows_s", *w)?;
+    }
+    c.non_negative("objectives.transient_s", o.transient_s)?;
+
+    if let Some(s) = &f.sumo {
+        c.finite("sumo.position_offset_m", s.position_offset_m)?;
+        if s.config.is_empty() {
+            c.fail("sumo.config", "must name a .sumocfg")?;
+        }
+    }
+    Ok(())
+}
+
+/// Gains must be positive, and the control period fine enough for forward Euler of the stiff loop.
+fn check_controller(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
+    let t = f.run.control_period_s;
+    match f.controller {
+        ControllerSection::EtEsoDsc {
+            k1,
+            k2,
+            k3,
+            kappa1,
+            kappa2,
+            l,
+            b_hat,
+            h1,
+            h2,
+            trigger_threshold_n,
+        } => {
+            for (key, x) in [
+                ("controller.k1", k1),
+                ("controller.k2", k2),
+                ("controller.k3", k3),
+                ("controller.kappa1", kappa1),
+                ("controller.kappa2", kappa2),
+                ("controller.l", l),
+                ("controller.b_hat", b_hat),
+                ("controller.h1", h1),
+                ("controller.h2", h2),
+            ] {
+                c.positive(key, x)?;
+            }
+            c.non_negative("controller.trigger_threshold_n", trigger_threshold_n)?;
+            let b_max = max_input_gain(f);
+            let margin = l * t * b_max / b_hat;
+            if margin >= 2.0 {
+                c.fail(
+                    "run.control_period_s",
+                    format!(
+                        "too coarse for the ESO gains: l*T*b_max/b_hat = {margin:.3} must be < 2 \
+                         (l = {l}, T = {t} s, b_max = {b_max:.3e}, b_hat = {b_hat}); use a smaller period"
+                    ),
+                )?;
+            }
+            for (key, kappa) in [("controller.kappa1", kappa1), ("controller.kappa2", kappa2)] {
+                if t / kappa >= 2.0 {
+                    c.fail(
+                        "run.control_period_s",
+                        format!("too coarse for {key} = {kappa} s: T/kappa must be < 2"),
+                    )?;
+                }
+            }
+            if k3 * t >= 2.0 {
+                c.fail(
+                    "run.control_period_s",
+                    format!("too coarse for controller.k3 = {k3}: k3*T must be < 2"),
+                )?;
+            }
+        }
+        ControllerSection::Linear { kp, kv, ka, kd } => {
+            c.finite("controller.kp", kp)?;
+            c.finite("controller.kv", kv)?;
+            c.finite("controller.ka", ka)?;
+            c.finite("controller.kd", kd)?;
+        }
+    }
+    Ok(())
+}
+
+/// The largest true b = 1/(m tau) the scenario can produce.
+fn max_input_gain(f: &ScenarioFile) -> f64 {
+    match &f.vehicles.given {
+        Some(g) => g
+            .iter()
+            .map(|g| 1.0 / (g.mass_kg * g.inertial_delay_s))
+            .fold(0.0, f64::max),
+        None => 1.0 / (f.vehicles.mass_kg[0] * f.vehicles.inertial_delay_s[0]),
+    }
+}
