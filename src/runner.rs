@@ -101,11 +101,11 @@ pub fn run(
             for e in &obs.events {
                 events.note(obs.step, obs.time_s, e);
             }
-            transport.exchange(obs, &mut commands)?;
-            recorder.record(obs, &commands, &desired_gaps)?;
             if obs.finished {
                 break;
             }
+            transport.exchange(obs, &mut commands)?;
+            recorder.record(obs, &commands, &desired_gaps)?;
             if k < scenario.steps {
                 for (f, c) in forces.iter_mut().zip(&commands) {
                     *f = c.force_n;

@@ -42,6 +42,7 @@ API
 ``step(speeds_mps: list[float], ids: list[str]) -> tuple``
     ``vehicle.setSpeed(ids[k], speeds_mps[k])`` for each k (the vehicles whose motion Rust integrates),
     ``ValueError`` on a length mismatch or a non-finite / negative speed (nothing is sent to SUMO then);
+    ids of watched vehicles that already left the network are skipped (their row says present=False);
     then ONE simulationStep and one getAllSubscriptionResults. Returns ``(time_s, rows, events)``:
 
     * ``rows``: one tuple per watched vehicle, in the order added (add_platoon / add_sumo_leader)::
@@ -56,6 +57,9 @@ API
       teleport], "arrived": [ids that arrived], "removed": [watched ids that left the network in this
       step (reported once)]}``. Arrivals and teleports cover every vehicle, background traffic too.
 
+``observe() -> tuple``
+    The same ``(time_s, rows, events)`` as :meth:`step`, for the current state, without stepping.
+
 ``close() -> None``
     Closes libsumo; idempotent.
 
@@ -67,8 +71,12 @@ Semantics measured with SUMO 1.28.0 (details and numbers in python_bridge/FINDIN
   respect vehicles already inside a junction.
 * With ``--step-method.ballistic``, ``setSpeed(v)`` makes the lane position advance by exactly
   ``(v_old + v) / 2 * dt`` and VAR_ACCELERATION reports ``(v - v_old) / dt``.
-* Collisions are reported when gap < minGap * collisionMinGapFactor; the scenario vTypes use
-  collisionMinGapFactor = 0, so "collision" means the bumpers overlap (gap < 0).
+* Collisions are reported when gap < minGap * collisionMinGapFactor - 0.001 m; the scenario vTypes
+  use collisionMinGapFactor = 0, so "collision" means the bumpers overlap (gap < -1 mm).
+* speedMode 32 also ignores the lane speed limit and the vType maxSpeed (setSpeed(60) on a 50 m/s
+  vType gave 60 m/s). Only the insertion (departSpeed) is checked against them.
+* add_platoon uses one simulationStep: afterwards the simulation time is one step later and the
+  vehicles stand exactly at their depart positions with their depart speeds (no movement yet).
 """
 
 from __future__ import annotations
@@ -105,9 +113,64 @@ _SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
 _active = None  # the open Bridge, if any (libsumo: one simulation per process)
 
 
-def _sumo_reason(exc: BaseException) -> str:
-    msg = str(exc).strip()
+def _sumo_reason(exc: BaseException, stderr_text: str = "") -> str:
+    """libsumo's exceptions are SWIG proxies: str(exc) is useless, the message is args[0]. SUMO also
+    prints "Error: ..." lines to stderr (captured during start); use those if args has nothing."""
+    msg = ""
+    if exc.args and isinstance(exc.args[0], str):
+        msg = exc.args[0].strip()
+    errors = [ln.strip() for ln in stderr_text.splitlines() if ln.strip() and not ln.startswith("Warning")]
+    if errors and (not msg or msg not in " ".join(errors)):
+        msg = (msg + " | " if msg else "") + " ".join(errors)
     return msg if msg else type(exc).__name__
+
+
+def _start_capturing_stderr(cmd: list) -> None:
+    """libsumo.start(cmd); on failure raise ValueError with SUMO's own error text (copied from fd 2)."""
+    import tempfile
+    try:
+        saved = os.dup(2)
+    except OSError:
+        saved = None
+    if saved is None:
+        libsumo.start(cmd)
+        return
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        try:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                libsumo.start(cmd)
+                exc = None
+            except Exception as e:  # noqa: BLE001 - TraCIException, FatalTraCIError, SWIG errors
+                exc = e
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        tmp.seek(0)
+        text = tmp.read().decode("utf-8", "replace")
+    if text:  # pass SUMO's messages on, as without the capture
+        try:
+            os.write(2, text.encode("utf-8"))
+        except OSError:
+            pass
+    if exc is not None:
+        _safe_close()
+        raise ValueError(f"SUMO could not load {cmd[2]!r}: {_sumo_reason(exc, text)}") from None
+
+
+def _check_xml(path: str, what: str, sumocfg: str, root_tags: tuple) -> None:
+    # A malformed (not well-formed) net file makes libsumo.start crash with SIGSEGV (seen with
+    # SUMO 1.28.0, e.g. a truncated .net.xml), so well-formedness is checked here first.
+    try:
+        for _event, elem in ET.iterparse(path, events=("start",)):
+            if elem.tag not in root_tags:
+                raise ValueError(f"SUMO config {sumocfg!r}: {what} {path!r}: root element is "
+                                 f"<{elem.tag}>, expected <{root_tags[0]}>")
+            break
+        for _ in ET.iterparse(path):
+            pass
+    except ET.ParseError as exc:
+        raise ValueError(f"SUMO config {sumocfg!r}: {what} {path!r} is malformed XML: {exc}") from None
 
 
 def _check_sumocfg(sumocfg: str) -> None:
@@ -134,6 +197,9 @@ def _check_sumocfg(sumocfg: str) -> None:
                 if not os.path.isfile(path):
                     raise ValueError(
                         f"SUMO config {sumocfg!r}: {key} {name!r} not found (looked for {path})")
+                roots = {"net-file": ("net",), "route-files": ("routes", "additional"),
+                         "additional-files": ("additional", "routes")}[key]
+                _check_xml(path, key, sumocfg, roots)
 
 
 class Bridge:
@@ -155,14 +221,7 @@ class Bridge:
                     "--step-method.ballistic", "true", "--no-step-log", "true",
                     "--no-warnings", "true", "--collision.action", "warn",
                     "--collision.check-junctions", "true"] + [str(a) for a in extra_args]
-        try:
-            libsumo.start(self.cmd)
-        except _SUMO_ERRORS as exc:
-            _safe_close()
-            raise ValueError(f"SUMO could not load {sumocfg!r}: {_sumo_reason(exc)}") from None
-        except Exception as exc:  # noqa: BLE001 - anything else from SWIG: still close and re-raise
-            _safe_close()
-            raise ValueError(f"SUMO could not load {sumocfg!r}: {_sumo_reason(exc)}") from None
+        _start_capturing_stderr(self.cmd)  # ValueError (libsumo closed again) on failure
         self._closed = False
         _active = self
         # watch list: ids in order added, and the follower minGap per id (added to getLeader's dist)
@@ -293,11 +352,19 @@ class Bridge:
         missing = [p for p in parsed if p[0] not in present]
         if missing:
             pending = set(libsumo.simulation.getPendingVehicles())
+            decel = libsumo.vehicletype.getDecel(type_id)
             reasons = []
             for vid, pos, speed, lane in missing:
-                why = ("not inserted (overlap/insufficient space with a vehicle already on the lane, "
-                       "or depart speed unsafe/too high)" if vid in pending
-                       else "not inserted (rejected by SUMO)")
+                ahead = [p for p in parsed if p[3] == lane and p[1] > pos]
+                if ahead:
+                    f = min(ahead, key=lambda p: p[1])
+                    ctx = (f"bumper gap {f[1] - length - pos:g} m to {f[0]} ({f[2]:g} m/s) is too "
+                           f"small for its depart speed: SUMO's insertion check wants roughly "
+                           f"v^2 <= v_ahead^2 + 2*decel*gap (decel {decel:g} m/s^2 of vType "
+                           f"{type_id}), or the lane is occupied by another vehicle")
+                else:
+                    ctx = "insufficient space / unsafe depart speed (lane occupied by another vehicle?)"
+                why = (f"not inserted ({ctx})" if vid in pending else "not inserted (rejected by SUMO)")
                 reasons.append(f"{vid} at {pos:g} m on {first_edge}_{lane}, {speed:g} m/s: {why}")
             for vid, *_ in parsed:  # leave nothing half-inserted behind
                 _try(veh.remove, vid)
@@ -336,12 +403,26 @@ class Bridge:
                 raise ValueError(f"step: invalid speed {v!r} m/s for vehicle {vid!r} (must be finite "
                                  f"and >= 0; nothing was sent to SUMO)")
         set_speed = libsumo.vehicle.setSpeed
+        gone = self._gone
         try:
-            for vid, v in zip(ids, speeds_mps):
-                set_speed(vid, v)
+            if gone:  # watched vehicles that left the network (arrived): their speeds are ignored
+                for vid, v in zip(ids, speeds_mps):
+                    if vid not in gone:
+                        set_speed(vid, v)
+            else:
+                for vid, v in zip(ids, speeds_mps):
+                    set_speed(vid, v)
         except _SUMO_ERRORS as exc:
             raise ValueError(f"step: setSpeed failed: {_sumo_reason(exc)}") from None
         libsumo.simulationStep()
+        return self._collect()
+
+    def observe(self) -> tuple:
+        """The current ``(time_s, rows, events)`` without stepping (subscriptions answer at once)."""
+        self._require_open()
+        return self._collect()
+
+    def _collect(self) -> tuple:
         results = libsumo.vehicle.getAllSubscriptionResults()
         sim = libsumo.simulation.getSubscriptionResults()
 
@@ -359,6 +440,8 @@ class Bridge:
                     removed.append(vid)
                 continue
             pos = r[_VAR_POS]
+            # VAR_LEADER: (id, dist) with dist = bumper gap - follower minGap; ("", -1.0) if none.
+            # Measured: followed correctly across edge ends, internal junction lanes and J2.
             lid, ldist = r[_VAR_LEADER]
             append((True, r[_VAR_SPEED], r[_VAR_ACCEL], r[_VAR_LANEPOS], r[_VAR_ROAD],
                     pos[0], pos[1], r[_VAR_DIST], lid, ldist + mg if lid else -1.0))
@@ -369,6 +452,8 @@ class Bridge:
             self._has_pending = False
         else:
             ev = {"collisions": [], "teleports": [], "arrived": []}
+        # SUMO reports a collision when gap < minGap * collisionMinGapFactor - 0.001 m (measured:
+        # gap -0.0010 m not reported, -0.0011 m reported); the vTypes use factor 0.
         if sim[_SIM_COLLISIONS]:
             ev["collisions"].extend(
                 (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())

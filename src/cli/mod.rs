@@ -1,5 +1,6 @@
 //! The command line: argument parsing and the exit-code contract (0 ok, 1 run failed, 2 bad input).
 
+pub mod run;
 pub mod sim;
 
 use std::path::PathBuf;
@@ -36,6 +37,8 @@ pub struct RunArgs {
 pub enum Command {
     /// Run a scenario in the pure-model backend (straight road in Rust, controllers in process)
     Sim(RunArgs),
+    /// Run a scenario in SUMO (libsumo embedded), headless
+    Run(RunArgs),
 }
 
 /// Installs the Ctrl-C handler once; the runner polls the flag every step.
@@ -51,6 +54,7 @@ pub fn stop_flag() -> Arc<AtomicBool> {
 pub fn main(cli: Cli) -> i32 {
     let result = match cli.command {
         Command::Sim(args) => sim::sim(&args),
+        Command::Run(args) => run::run(&args),
     };
     match result {
         Ok(code) => code,
