@@ -36,8 +36,6 @@ fi
 
 rm -f "$STAMP"
 echo "setup_venv.sh: installing $REQ"
-"$VENV/bin/python" -m pip install --disable-pip-version-check -q --upgrade pip \
-    || die "pip upgrade failed in $VENV (network to PyPI?)"
 "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$REQ" \
     || die "pip install -r $REQ failed (see pip output above)"
 "$VENV/bin/python" -c "import libsumo, sumolib, zenoh" \

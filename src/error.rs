@@ -25,9 +25,10 @@ impl InputError {
     pub fn from_toml(file: &Path, text: &str, err: &toml::de::Error) -> Self {
         let (key, line) = match err.span() {
             Some(span) => {
-                let before = &text[..span.start.min(text.len())];
-                let line = before.matches('\n').count() + 1;
-                let table = before
+                let start = span.start.min(text.len());
+                let line = text[..start].matches('\n').count() + 1;
+                let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+                let table = text[..line_end]
                     .lines()
                     .rev()
                     .map(str::trim)

@@ -6,6 +6,7 @@
 
 pub mod cli;
 pub mod core;
+pub mod envelope;
 pub mod error;
 pub mod record;
 pub mod runner;

@@ -50,6 +50,9 @@ impl Events {
             WorldEvent::Removed { vehicle } => self
                 .other
                 .push(format!("{at}: {vehicle} left the simulation")),
+            WorldEvent::Aborted { reason } => {
+                self.other.push(format!("{at}: run stopped: {reason}"))
+            }
         }
     }
 }

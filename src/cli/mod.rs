@@ -1,5 +1,7 @@
 //! The command line: argument parsing and the exit-code contract (0 ok, 1 run failed, 2 bad input).
 
+pub mod check;
+pub mod control;
 pub mod run;
 pub mod sim;
 
@@ -31,6 +33,26 @@ pub struct RunArgs {
     /// Do not show a progress bar, even on a terminal
     #[arg(long)]
     pub quiet: bool,
+    /// Do not check the run against the scenario's envelope (<stem>.envelope.toml) afterwards
+    #[arg(long)]
+    pub no_check: bool,
+    /// How measurements and commands travel [default: local for sim, zenoh for run]
+    #[arg(long, value_enum)]
+    pub transport: Option<TransportKind>,
+    /// Do not host the controllers: wait for `platoon control` processes (implies --transport zenoh)
+    #[arg(long)]
+    pub external_controllers: bool,
+    #[command(flatten)]
+    pub zenoh: crate::transport::zenoh::ZenohArgs,
+}
+
+/// The transports a run can use.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TransportKind {
+    /// Controllers called in this process (the reference)
+    Local,
+    /// Every measurement and command over Zenoh
+    Zenoh,
 }
 
 #[derive(Subcommand, Debug)]
@@ -39,6 +61,13 @@ pub enum Command {
     Sim(RunArgs),
     /// Run a scenario in SUMO (libsumo embedded), headless
     Run(RunArgs),
+    /// Check a run directory against a spacing-error envelope (exit 0 held, 1 violated, 2 bad input)
+    Check(check::CheckArgs),
+    /// Spacing-error envelopes: record one from a run
+    #[command(subcommand)]
+    Envelope(check::EnvelopeCommand),
+    /// Host followers' controllers and answer a bridge over Zenoh (`--vehicles 1,2,5`)
+    Control(control::ControlArgs),
 }
 
 /// Installs the Ctrl-C handler once; the runner polls the flag every step.
@@ -54,7 +83,10 @@ pub fn stop_flag() -> Arc<AtomicBool> {
 pub fn main(cli: Cli) -> i32 {
     let result = match cli.command {
         Command::Sim(args) => sim::sim(&args),
+        Command::Control(args) => control::control(&args),
         Command::Run(args) => run::run(&args),
+        Command::Check(args) => check::check(&args),
+        Command::Envelope(cmd) => check::envelope(&cmd),
     };
     match result {
         Ok(code) => code,

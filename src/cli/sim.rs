@@ -2,10 +2,14 @@
 
 use std::io::IsTerminal;
 
-use super::RunArgs;
+use std::thread::JoinHandle;
+
+use super::{RunArgs, TransportKind};
 use crate::runner::{self, RunOptions};
 use crate::scenario::Scenario;
 use crate::transport::local::LocalTransport;
+use crate::transport::zenoh::{self, NodeReport, ZenohBridge};
+use crate::transport::Transport;
 use crate::world::pure::PureWorld;
 
 /// Where a run writes: --out, or runs/<scenario name>.
@@ -30,10 +34,97 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let scenario = Scenario::load(&args.scenario)?;
     let mut world = PureWorld::new(&scenario)
         .map_err(|e| crate::InputError::new(&args.scenario, "leader.kind", format!("{e:#}")))?;
-    let mut transport = LocalTransport::new(scenario.controllers());
+    let mut transport = select_transport(args, &scenario, TransportKind::Local)?;
     let opts = options(args, &scenario);
-    let result = runner::run(&scenario, &mut world, &mut transport, &opts)?;
+    let result = runner::run(&scenario, &mut world, transport.as_dyn(), &opts);
+    let joined = transport.join();
+    let result = result?;
+    joined?;
     print!("{}", result.summary.table());
     println!("wrote {}", opts.out_dir.display());
     Ok(if result.summary.ok { 0 } else { 1 })
+}
+
+/// The transport a run uses, with the in-process controller thread when there is one.
+pub enum SelectedTransport {
+    Local(LocalTransport),
+    Zenoh {
+        bridge: Box<ZenohBridge>,
+        node: Option<JoinHandle<anyhow::Result<NodeReport>>>,
+    },
+}
+
+impl SelectedTransport {
+    /// The transport to hand to the runner.
+    pub fn as_dyn(&mut self) -> &mut dyn Transport {
+        match self {
+            SelectedTransport::Local(t) => t,
+            SelectedTransport::Zenoh { bridge, .. } => bridge.as_mut(),
+        }
+    }
+
+    /// Closes the bridge and joins the in-process controllers, returning their error if they failed.
+    pub fn join(self) -> anyhow::Result<()> {
+        if let SelectedTransport::Zenoh { bridge, node } = self {
+            drop(bridge);
+            if let Some(node) = node {
+                node.join()
+                    .map_err(|_| anyhow::anyhow!("the controller thread panicked"))??;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Picks the transport from --transport/--external-controllers (`default` when neither is given)
+/// and, for Zenoh, waits until every controller is live.
+pub fn select_transport(
+    args: &RunArgs,
+    scenario: &Scenario,
+    default: TransportKind,
+) -> anyhow::Result<SelectedTransport> {
+    let kind = match (args.transport, args.external_controllers) {
+        (Some(TransportKind::Local), true) => {
+            return Err(crate::InputError::new(
+                &args.scenario,
+                "--external-controllers",
+                "needs --transport zenoh, not local",
+            )
+            .into())
+        }
+        (_, true) => TransportKind::Zenoh,
+        (Some(k), false) => k,
+        (None, false) => default,
+    };
+    if kind == TransportKind::Local {
+        return Ok(SelectedTransport::Local(LocalTransport::new(
+            scenario.controllers(),
+        )));
+    }
+    let timeout = args.zenoh.startup_timeout()?;
+    let (mut bridge, node) = if args.external_controllers {
+        let bridge = ZenohBridge::open(&args.zenoh, scenario)?;
+        eprintln!(
+            "platoon: bridge for {} waiting up to {:.0} s for `platoon control` ({})",
+            bridge.key_prefix(),
+            timeout.as_secs_f64(),
+            if args.zenoh.listen.is_empty() && args.zenoh.connect.is_empty() {
+                format!("listening on tcp/127.0.0.1:{}", zenoh::DEFAULT_PORT)
+            } else {
+                format!(
+                    "listen {:?}, connect {:?}",
+                    args.zenoh.listen, args.zenoh.connect
+                )
+            }
+        );
+        (bridge, None)
+    } else {
+        let (bridge, node) = zenoh::spawn_in_process(scenario, &args.zenoh)?;
+        (bridge, Some(node))
+    };
+    bridge.wait_for_controllers(timeout)?;
+    Ok(SelectedTransport::Zenoh {
+        bridge: Box::new(bridge),
+        node,
+    })
 }

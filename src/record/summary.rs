@@ -225,7 +225,10 @@ impl Summary {
             );
         }
         out += &format!(
-            "|e| <= delta = {} m throughout: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {}; teleports: {}\n",
+            "steps: {}/{}{}; |e| <= delta = {} m throughout: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {}; teleports: {}\n",
+            self.steps_recorded,
+            self.steps_planned + 1,
+            if self.interrupted { " (interrupted)" } else { "" },
             self.delta_m,
             self.delta_held,
             self.eps_m,

@@ -2,6 +2,7 @@
 //! Only `zenoh.rs` knows Zenoh; `local.rs` calls the controllers in process.
 
 pub mod local;
+pub mod zenoh;
 
 use crate::core::Command;
 use crate::world::Observation;

@@ -28,10 +28,23 @@ pub struct HiddenDynamics {
 /// A safety event reported by the world.
 #[derive(Clone, Debug, PartialEq)]
 pub enum WorldEvent {
-    Collision { collider: String, victim: String },
-    Teleport { vehicle: String },
-    Arrived { vehicle: String },
-    Removed { vehicle: String },
+    Collision {
+        collider: String,
+        victim: String,
+    },
+    Teleport {
+        vehicle: String,
+    },
+    Arrived {
+        vehicle: String,
+    },
+    Removed {
+        vehicle: String,
+    },
+    /// The world cannot continue (e.g. a plant would drive backwards on a road).
+    Aborted {
+        reason: String,
+    },
 }
 
 /// Everything a world reports at one control instant.

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, bail, Context};
+use anyhow::{anyhow, Context};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -298,7 +298,13 @@ impl World for SumoWorld {
             .chain(self.plants.followers.iter().map(|f| f.state[1]));
         for (slot, (v, id)) in self.driven_speeds.iter_mut().zip(speeds.zip(&self.driven)) {
             if v < 0.0 {
-                bail!("{id}'s speed went negative ({v:.4} m/s): SUMO cannot drive it backwards");
+                self.obs.events = vec![WorldEvent::Aborted {
+                    reason: format!(
+                        "{id}'s plant speed went negative ({v:.4} m/s); SUMO cannot drive it backwards"
+                    ),
+                }];
+                self.obs.finished = true;
+                return Ok(());
             }
             *slot = v;
         }

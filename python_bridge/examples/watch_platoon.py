@@ -1,0 +1,170 @@
+#!/usr/bin/env python3
+"""Follow a live platoon run over Zenoh: spacing errors, and a count of messages per step.
+
+Subscribes to platoon/<name>/** and prints, every --every steps, each follower's spacing error
+(gap minus desired gap, the desired gap read from the scenario TOML) or its gap when no scenario
+is given. Declares the liveliness token platoon/<name>/observer/<pid>, so that a bridge started
+with --wait-for-observers 1 does not begin before this watcher listens. Exits when the run status
+says finished or failed, after the last step's messages are in (or --grace-s passed), and prints:
+
+    watch_platoon: status=finished steps=1001 first=0 last=1000 complete=1001 incomplete=0 measurements=8008 commands=8008 v2v=0
+
+Usage:
+    .venv/bin/python python_bridge/examples/watch_platoon.py --scenario sumo_scenarios/paper_straight/eps_0_1.toml \
+        --connect tcp/127.0.0.1:7447
+"""
+
+import argparse
+import json
+import os
+import sys
+import threading
+import time
+from collections import defaultdict
+
+import zenoh
+
+try:
+    import tomllib
+except ImportError:  # Python < 3.11
+    tomllib = None
+
+
+def parse_args():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--scenario", help="scenario TOML: gives the platoon name and the desired gaps")
+    p.add_argument("--platoon", help="platoon name (key prefix platoon/<name>) [default: the scenario name]")
+    p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
+    p.add_argument("--mode", default="client", choices=["client", "peer"], help="Zenoh mode [client]")
+    p.add_argument("--every", type=int, default=1000, help="print spacing errors every N steps (0: never)")
+    p.add_argument("--timeout-s", type=float, default=60.0, help="give up when the run has not finished by then")
+    p.add_argument("--grace-s", type=float, default=2.0, help="after the final status, wait this long at most for stragglers")
+    return p.parse_args()
+
+
+def main():
+    a = parse_args()
+    desired, name = None, a.platoon
+    if a.scenario:
+        if tomllib is None:
+            sys.exit("watch_platoon: --scenario needs Python >= 3.11 (tomllib); pass --platoon")
+        with open(a.scenario, "rb") as f:
+            sc = tomllib.load(f)
+        pl = sc["platoon"]
+        spacing = pl.get("spacing_per_follower_m") or [pl["spacing_m"]] * pl["followers"]
+        desired = [r - pl["vehicle_length_m"] for r in spacing]
+        name = name or sc["name"]
+    if not name:
+        sys.exit("watch_platoon: give --scenario or --platoon")
+    prefix = f"platoon/{name}"
+    endpoints = a.connect or ["tcp/127.0.0.1:7447"]
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(a.mode))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("connect/endpoints", json.dumps(endpoints))
+    # Started before the bridge: keep trying to connect until the timeout.
+    conf.insert_json5("connect/timeout_ms", str(int(a.timeout_s * 1000)))
+    conf.insert_json5("connect/exit_on_failure", "true")
+    conf.insert_json5("connect/retry/period_init_ms", "100")
+    conf.insert_json5("connect/retry/period_max_ms", "500")
+
+    lock = threading.Lock()
+    counts = defaultdict(lambda: [0, 0, 0])  # step -> [measurements, commands, v2v]
+    gaps = {}  # (step, vehicle) -> gap, kept only for printed steps
+    status = {}
+    done = threading.Event()
+    rejected = [0]
+    kinds = {"measurement": 0, "command": 1, "v2v": 2}
+
+    def on_sample(sample):
+        key = str(sample.key_expr)
+        parts = key[len(prefix) + 1:].split("/")
+        try:
+            msg = json.loads(sample.payload.to_bytes())
+        except ValueError:
+            with lock:
+                rejected[0] += 1
+            return
+        with lock:
+            if parts == ["status"]:
+                status.update(msg)
+                if msg.get("state") in ("finished", "failed"):
+                    done.set()
+                return
+            if len(parts) != 2 or parts[1] not in kinds:
+                return
+            seq = msg.get("seq")
+            counts[seq][kinds[parts[1]]] += 1
+            if parts[1] == "measurement" and a.every and seq % a.every == 0:
+                gaps[(seq, int(parts[0]))] = (msg["gap_m"], msg["time_s"])
+
+    session = zenoh.open(conf)
+    sub = session.declare_subscriber(f"{prefix}/**", on_sample)
+    token = session.liveliness().declare_token(f"{prefix}/observer/{os.getpid()}")
+    print(f"watch_platoon: listening on {prefix}/** via {endpoints}", flush=True)
+
+    printed = set()
+
+    def print_ready(final=False):
+        with lock:
+            n = status.get("followers")
+            ready = sorted(s for s in {s for s, _ in gaps} if s not in printed)
+            for s in ready:
+                row = {v: g for (k, v), g in gaps.items() if k == s}
+                if not final and n and len(row) < n:
+                    continue
+                printed.add(s)
+                t = next(iter(row.values()))[1]
+                cells = []
+                for v in sorted(row):
+                    g = row[v][0]
+                    e = None if g is None else (g - desired[v - 1] if desired else g)
+                    cells.append(f"{v}:{'nan' if e is None else format(e, '+.4f')}")
+                label = "e" if desired else "gap"
+                print(f"step {s:>6} t={t:8.3f} s {label} " + " ".join(cells), flush=True)
+
+    deadline = time.monotonic() + a.timeout_s
+    while not done.wait(0.2):
+        print_ready()
+        if time.monotonic() > deadline:
+            print(f"watch_platoon: no final run status within {a.timeout_s} s", file=sys.stderr)
+            break
+
+    # Commands reach us over other links than the status: wait for the last step's messages.
+    grace = time.monotonic() + a.grace_s
+    while done.is_set() and time.monotonic() < grace:
+        with lock:
+            last = status.get("steps_run", 0) - 1
+            n = status.get("followers", 0)
+            c = counts.get(last)
+            if last < 0 or (c and c[0] >= n and c[1] >= n):
+                break
+        time.sleep(0.02)
+    print_ready(final=True)
+    token.undeclare()
+    sub.undeclare()
+    session.close()
+
+    with lock:
+        n = status.get("followers", 0)
+        v2v_expected = counts and any(c[2] for c in counts.values())
+        steps = sorted(k for k in counts if isinstance(k, int))
+        first, last = (steps[0], steps[-1]) if steps else (-1, -1)
+        complete = sum(
+            1 for k in steps
+            if counts[k][0] == n and counts[k][1] == n and (not v2v_expected or counts[k][2] == n)
+        )
+        tot = [sum(c[i] for c in counts.values()) for i in range(3)]
+        state = status.get("state", "unknown")
+        print(
+            f"watch_platoon: status={state} steps={len(steps)} first={first} last={last} "
+            f"complete={complete} incomplete={len(steps) - complete} measurements={tot[0]} "
+            f"commands={tot[1]} v2v={tot[2]} undecodable={rejected[0]}",
+            flush=True,
+        )
+    sys.exit(0 if state == "finished" else 1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,54 @@
+//! `platoon control`: hosts followers' controllers in this process and serves a bridge over Zenoh.
+
+use std::path::PathBuf;
+
+use crate::scenario::Scenario;
+use crate::transport::zenoh::{ControllerNode, ZenohArgs};
+use crate::InputError;
+
+/// Arguments of `platoon control`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ControlArgs {
+    /// Scenario file (TOML): the same one the bridge runs
+    pub scenario: PathBuf,
+    /// Followers to control, e.g. 1,2,5 [default: every follower]
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub vehicles: Vec<usize>,
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// Serves until the bridge's run status says finished (exit 0) or failed (exit 1).
+pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let n = scenario.follower_count();
+    let vehicles: Vec<usize> = if args.vehicles.is_empty() {
+        (1..=n).collect()
+    } else {
+        args.vehicles.clone()
+    };
+    if let Some(v) = vehicles.iter().find(|v| !(1..=n).contains(*v)) {
+        return Err(InputError::new(
+            &args.scenario,
+            "--vehicles",
+            format!("{v} is not a follower: this scenario has followers 1..={n}"),
+        )
+        .into());
+    }
+    let node = ControllerNode::open(&args.zenoh, &scenario, &vehicles)?;
+    eprintln!(
+        "platoon control: serving follower(s) {} of platoon '{}'",
+        vehicles
+            .iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(","),
+        args.zenoh.platoon.as_deref().unwrap_or(&scenario.file.name)
+    );
+    let report = node.serve(super::stop_flag())?;
+    println!(
+        "run {}: {} commands sent, {} messages rejected",
+        report.run_status, report.commands_sent, report.rejected_messages
+    );
+    Ok(if report.run_status == "failed" { 1 } else { 0 })
+}

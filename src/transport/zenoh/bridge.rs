@@ -1,0 +1,438 @@
+//! The bridge: the world's side of the Zenoh transport, in lock-step.
+//!
+//! Each step it publishes every follower's V2V data (for laws that use it) and measurement, the last
+//! one express so that the whole step leaves in one batch, then waits once for all the commands.
+//! A command that misses the deadline is replaced by the previous command with status held_late.
+
+use std::collections::BTreeSet;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use zenoh::key_expr::KeyExpr;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Subscriber;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::SampleKind;
+use zenoh::{Session, Wait};
+
+use super::keys::{Keys, Topic};
+use super::wire::{self, RunStatus};
+use super::{Role, ZenohArgs};
+use crate::core::{Command, CommandStatus, Controller};
+use crate::scenario::Scenario;
+use crate::transport::{Transport, TransportStats};
+use crate::world::Observation;
+
+/// What the bridge's subscribers hand to the stepping thread.
+enum Incoming {
+    Command { vehicle: usize, command: Command },
+    Rejected { key: String, reason: String },
+    Controller { vehicle: usize, alive: bool },
+    Observer { key: String, alive: bool },
+}
+
+/// Rejections printed to stderr before the bridge falls silent about them (all are counted).
+const REJECTIONS_SHOWN: u64 = 5;
+
+/// The bridge side of the Zenoh transport; one per run.
+pub struct ZenohBridge {
+    session: Session,
+    keys: Keys,
+    measurement_keys: Vec<KeyExpr<'static>>,
+    /// Vehicle j's radio, j = 0..N-1 (follower j+1 listens), when the law uses V2V.
+    v2v_keys: Vec<KeyExpr<'static>>,
+    status_key: KeyExpr<'static>,
+    rx: mpsc::Receiver<Incoming>,
+    _subscribers: Vec<Subscriber<()>>,
+    _token: LivelinessToken,
+    alive: Vec<bool>,
+    observers: BTreeSet<String>,
+    wanted_observers: usize,
+    deadline: Duration,
+    startup_timeout: Duration,
+    max_consecutive_late: u32,
+    consecutive_late: Vec<u32>,
+    /// The command last handed to the runner, per follower: what a late command holds.
+    last: Vec<Command>,
+    got: Vec<Option<Command>>,
+    ready: bool,
+    started: bool,
+    steps_run: u64,
+    steps_planned: u64,
+    stats: TransportStats,
+    buf: Vec<u8>,
+}
+
+fn zerr(what: &str) -> impl FnOnce(zenoh::Error) -> anyhow::Error + '_ {
+    move |e| anyhow::anyhow!("{what}: {e}")
+}
+
+fn list(v: &[usize]) -> String {
+    v.iter()
+        .map(|i| i.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl ZenohBridge {
+    /// Opens the session, declares the publishers' keys and the subscribers; does not wait.
+    pub fn open(args: &ZenohArgs, scenario: &Scenario) -> anyhow::Result<Self> {
+        let keys = args.keys(scenario)?;
+        let n = scenario.follower_count();
+        let needs_v2v = scenario
+            .controllers()
+            .first()
+            .is_some_and(|c| c.needs_v2v());
+        let session = args.open(Role::Bridge)?;
+        let declare = |k: String| {
+            session
+                .declare_keyexpr(k)
+                .wait()
+                .map_err(zerr("declaring a key"))
+        };
+        let measurement_keys = (1..=n)
+            .map(|i| declare(keys.vehicle(i, Topic::Measurement)))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let v2v_keys = if needs_v2v {
+            (0..n)
+                .map(|j| declare(keys.vehicle(j, Topic::V2v)))
+                .collect::<anyhow::Result<Vec<_>>>()?
+        } else {
+            Vec::new()
+        };
+        let status_key = declare(keys.status())?;
+        let (tx, rx) = mpsc::channel();
+
+        let (k, t) = (keys.clone(), tx.clone());
+        let commands = session
+            .declare_subscriber(keys.every(Topic::Command))
+            .callback(move |s| {
+                let key = s.key_expr().as_str();
+                let msg = match k.parse_vehicle(key, Topic::Command) {
+                    None => Incoming::Rejected {
+                        key: key.to_string(),
+                        reason: "not a follower's command key".into(),
+                    },
+                    Some(vehicle) => match wire::decode_command(&s.payload().to_bytes()) {
+                        Ok(command) => Incoming::Command { vehicle, command },
+                        Err(reason) => Incoming::Rejected {
+                            key: key.to_string(),
+                            reason,
+                        },
+                    },
+                };
+                let _ = t.send(msg);
+            })
+            .wait()
+            .map_err(zerr("subscribing to commands"))?;
+        let (k, t) = (keys.clone(), tx.clone());
+        let controllers = session
+            .liveliness()
+            .declare_subscriber(keys.every(Topic::Controller))
+            .history(true)
+            .callback(move |s| {
+                if let Some(vehicle) = k.parse_vehicle(s.key_expr().as_str(), Topic::Controller) {
+                    let alive = s.kind() == SampleKind::Put;
+                    let _ = t.send(Incoming::Controller { vehicle, alive });
+                }
+            })
+            .wait()
+            .map_err(zerr("subscribing to controllers' liveliness"))?;
+        let t = tx;
+        let observers = session
+            .liveliness()
+            .declare_subscriber(keys.observers())
+            .history(true)
+            .callback(move |s| {
+                let _ = t.send(Incoming::Observer {
+                    key: s.key_expr().as_str().to_string(),
+                    alive: s.kind() == SampleKind::Put,
+                });
+            })
+            .wait()
+            .map_err(zerr("subscribing to observers' liveliness"))?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.bridge())
+            .wait()
+            .map_err(zerr("declaring the bridge's liveliness"))?;
+        let zero = Command {
+            seq: 0,
+            force_n: 0.0,
+            unmodelled_estimate_mps3: None,
+            triggered: false,
+            status: CommandStatus::HeldLate,
+        };
+        Ok(Self {
+            session,
+            keys,
+            measurement_keys,
+            v2v_keys,
+            status_key,
+            rx,
+            _subscribers: vec![commands, controllers, observers],
+            _token: token,
+            alive: vec![false; n],
+            observers: BTreeSet::new(),
+            wanted_observers: args.wait_for_observers,
+            deadline: args.deadline(),
+            startup_timeout: args.startup_timeout()?,
+            max_consecutive_late: args.max_consecutive_late,
+            consecutive_late: vec![0; n],
+            last: vec![zero; n],
+            got: vec![None; n],
+            ready: false,
+            started: false,
+            steps_run: 0,
+            steps_planned: scenario.steps,
+            stats: TransportStats::default(),
+            buf: Vec::with_capacity(256),
+        })
+    }
+
+    /// The platoon's key prefix, `platoon/<name>`.
+    pub fn key_prefix(&self) -> &str {
+        self.keys.prefix()
+    }
+
+    /// Waits for every follower's controller (and the observers asked for) to declare liveliness.
+    pub fn wait_for_controllers(&mut self, timeout: Duration) -> anyhow::Result<()> {
+        let until = Instant::now() + timeout;
+        loop {
+            let missing = self.missing_controllers();
+            if missing.is_empty() && self.observers.len() >= self.wanted_observers {
+                self.ready = true;
+                return Ok(());
+            }
+            let left = until.saturating_duration_since(Instant::now());
+            match self.rx.recv_timeout(left) {
+                Ok(msg) => self.handle_idle(msg),
+                Err(_) if !missing.is_empty() => anyhow::bail!(
+                    "no controller for follower(s) {} of platoon '{}' within {:.1} s: start `platoon control <scenario>` (or check the --listen/--connect endpoints)",
+                    list(&missing),
+                    self.keys.prefix().trim_start_matches("platoon/"),
+                    timeout.as_secs_f64()
+                ),
+                Err(_) => anyhow::bail!(
+                    "{} of {} observer(s) on {} within {:.1} s (--wait-for-observers)",
+                    self.observers.len(),
+                    self.wanted_observers,
+                    self.keys.observers(),
+                    timeout.as_secs_f64()
+                ),
+            }
+        }
+    }
+
+    fn missing_controllers(&self) -> Vec<usize> {
+        (1..=self.alive.len())
+            .filter(|&i| !self.alive[i - 1])
+            .collect()
+    }
+
+    fn reject(&mut self, key: &str, reason: &str) {
+        self.stats.rejected_messages += 1;
+        if self.stats.rejected_messages <= REJECTIONS_SHOWN {
+            eprintln!("zenoh bridge: rejected a message on {key}: {reason}");
+        }
+    }
+
+    /// Handles a message outside a step's wait (start-up, finish): commands then are stale.
+    fn handle_idle(&mut self, msg: Incoming) {
+        match msg {
+            Incoming::Command { vehicle, command } => self.reject(
+                &self.keys.vehicle(vehicle, Topic::Command),
+                &format!("command for step {} outside any step", command.seq),
+            ),
+            Incoming::Rejected { key, reason } => self.reject(&key, &reason),
+            Incoming::Controller { vehicle, alive } => {
+                if (1..=self.alive.len()).contains(&vehicle) {
+                    self.alive[vehicle - 1] = alive;
+                }
+            }
+            Incoming::Observer { key, alive } => {
+                if alive {
+                    self.observers.insert(key);
+                } else {
+                    self.observers.remove(&key);
+                }
+            }
+        }
+    }
+
+    fn put(&self, key: &KeyExpr<'static>, payload: Vec<u8>, express: bool) -> anyhow::Result<()> {
+        self.session
+            .put(key, payload)
+            .congestion_control(CongestionControl::Block)
+            .priority(Priority::RealTime)
+            .express(express)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("publishing on {key}: {e}"))
+    }
+
+    fn publish_status(&mut self, state: &str) -> anyhow::Result<()> {
+        let status = RunStatus {
+            state: state.to_string(),
+            steps_run: self.steps_run,
+            steps_planned: self.steps_planned,
+            followers: self.alive.len(),
+        };
+        wire::encode(&status, &mut self.buf);
+        self.put(&self.status_key, self.buf.clone(), true)
+    }
+
+    fn disappeared(&mut self, first: usize, seq: u64) -> anyhow::Error {
+        // Other tokens of the same node usually drop in the same instant: name them all.
+        std::thread::sleep(Duration::from_millis(20));
+        while let Ok(msg) = self.rx.try_recv() {
+            self.handle_idle(msg);
+        }
+        let mut gone = self.missing_controllers();
+        if !gone.contains(&first) {
+            gone.insert(0, first);
+        }
+        anyhow::anyhow!(
+            "the controller of follower(s) {} disappeared (liveliness token {} dropped) during step {seq}; the {} step(s) before it are in the trace",
+            list(&gone),
+            self.keys.vehicle(first, Topic::Controller),
+            self.steps_run
+        )
+    }
+}
+
+impl Transport for ZenohBridge {
+    fn exchange(&mut self, obs: &Observation, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+        let n = self.alive.len();
+        anyhow::ensure!(
+            obs.measurements.len() == n,
+            "{} measurements for {n} controllers",
+            obs.measurements.len()
+        );
+        if !self.ready {
+            self.wait_for_controllers(self.startup_timeout)?;
+        }
+        if !self.started {
+            self.publish_status("running")?;
+            self.started = true;
+        }
+        let seq = obs.step;
+        while let Ok(msg) = self.rx.try_recv() {
+            match msg {
+                Incoming::Controller {
+                    vehicle,
+                    alive: false,
+                } if (1..=n).contains(&vehicle) => {
+                    self.alive[vehicle - 1] = false;
+                    return Err(self.disappeared(vehicle, seq));
+                }
+                other => self.handle_idle(other),
+            }
+        }
+        for (key, v2v) in self.v2v_keys.iter().zip(&obs.v2v) {
+            wire::encode(v2v, &mut self.buf);
+            self.put(key, self.buf.clone(), false)?;
+        }
+        for (i, (key, m)) in self
+            .measurement_keys
+            .iter()
+            .zip(&obs.measurements)
+            .enumerate()
+        {
+            wire::encode(m, &mut self.buf);
+            self.put(key, self.buf.clone(), i + 1 == n)?;
+        }
+        self.got.iter_mut().for_each(|g| *g = None);
+        let mut pending = n;
+        let until = Instant::now() + self.deadline;
+        while pending > 0 {
+            let left = until.saturating_duration_since(Instant::now());
+            let Ok(msg) = self.rx.recv_timeout(left) else {
+                break;
+            };
+            match msg {
+                Incoming::Command { vehicle, command } => {
+                    let key = self.keys.vehicle(vehicle, Topic::Command);
+                    if !(1..=n).contains(&vehicle) {
+                        self.reject(&key, &format!("there is no follower {vehicle}"));
+                    } else if command.seq != obs.measurements[vehicle - 1].seq {
+                        self.reject(
+                            &key,
+                            &format!("command for step {} during step {seq}", command.seq),
+                        );
+                    } else if self.got[vehicle - 1].is_some() {
+                        self.reject(&key, &format!("second command for step {seq}"));
+                    } else {
+                        self.got[vehicle - 1] = Some(command);
+                        pending -= 1;
+                    }
+                }
+                Incoming::Controller {
+                    vehicle,
+                    alive: false,
+                } if (1..=n).contains(&vehicle) => {
+                    self.alive[vehicle - 1] = false;
+                    return Err(self.disappeared(vehicle, seq));
+                }
+                other => self.handle_idle(other),
+            }
+        }
+        commands.clear();
+        for i in 0..n {
+            let c = match self.got[i] {
+                Some(c) => {
+                    self.consecutive_late[i] = 0;
+                    c
+                }
+                None => {
+                    self.stats.late_commands += 1;
+                    self.consecutive_late[i] += 1;
+                    if self.max_consecutive_late > 0
+                        && self.consecutive_late[i] >= self.max_consecutive_late
+                    {
+                        anyhow::bail!(
+                            "the controller of follower {} missed the {} ms deadline {} steps in a row (last: step {seq}); is it alive? (--deadline-ms, --max-consecutive-late)",
+                            i + 1,
+                            self.deadline.as_millis(),
+                            self.consecutive_late[i]
+                        );
+                    }
+                    Command {
+                        seq: obs.measurements[i].seq,
+                        triggered: false,
+                        status: CommandStatus::HeldLate,
+                        ..self.last[i]
+                    }
+                }
+            };
+            self.last[i] = c;
+            commands.push(c);
+        }
+        self.steps_run += 1;
+        Ok(())
+    }
+
+    fn stats(&self) -> TransportStats {
+        self.stats
+    }
+
+    fn name(&self) -> &'static str {
+        "zenoh"
+    }
+
+    /// Publishes the final run status, then waits (at most 2 s) for the nodes and observers to leave,
+    /// so that the status has reached them before this session closes.
+    fn finish(&mut self, status: &str) {
+        if let Err(e) = self.publish_status(status) {
+            eprintln!("zenoh bridge: {e:#}");
+            return;
+        }
+        let until = Instant::now() + Duration::from_secs(2);
+        while self.alive.iter().any(|&a| a) || !self.observers.is_empty() {
+            let left = until.saturating_duration_since(Instant::now());
+            match self.rx.recv_timeout(left) {
+                Ok(msg) => self.handle_idle(msg),
+                Err(_) => break,
+            }
+        }
+    }
+}

@@ -1,0 +1,319 @@
+//! A controller node: hosts some followers' controllers and answers each measurement with a command.
+//!
+//! The controllers step inside the subscriber callbacks (no thread hop): a follower steps when its
+//! step-k measurement (and, for V2V laws, its predecessor's step-k V2V message) is in. The node's
+//! last command of a step is sent express, which flushes the step's commands in one batch.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use zenoh::key_expr::KeyExpr;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Subscriber;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::SampleKind;
+use zenoh::{Session, Wait};
+
+use super::keys::{Keys, Topic};
+use super::wire;
+use super::{Role, ZenohArgs};
+use crate::core::{AnyController, Controller, Measurement, V2v};
+use crate::scenario::Scenario;
+
+/// What a node did over a run.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct NodeReport {
+    /// Follower numbers served.
+    pub vehicles: Vec<usize>,
+    /// Commands published.
+    pub commands_sent: u64,
+    /// Measurements or V2V messages that failed to decode or were out of order, never used.
+    pub rejected_messages: u64,
+    /// The run status that ended the node: "finished", "failed" or "stopped" (by the stop flag).
+    pub run_status: String,
+    /// Event-triggered observer updates per served follower.
+    pub triggers: Vec<u64>,
+}
+
+/// One hosted follower.
+struct Slot {
+    controller: AnyController,
+    needs_v2v: bool,
+    command_key: KeyExpr<'static>,
+    measurement: Option<Measurement>,
+    v2v: Option<V2v>,
+    /// The last step answered: a measurement for it or an earlier one is out of order.
+    answered: Option<u64>,
+}
+
+struct State {
+    session: Session,
+    slots: Vec<Slot>,
+    /// The step the node is answering, and how many of its followers have answered it.
+    step: u64,
+    answered_in_step: usize,
+    commands_sent: u64,
+    rejected: u64,
+    buf: Vec<u8>,
+}
+
+impl State {
+    fn reject(&mut self, key: &str, reason: &str) {
+        self.rejected += 1;
+        if self.rejected <= 5 {
+            eprintln!("zenoh controllers: rejected a message on {key}: {reason}");
+        }
+    }
+
+    fn on_measurement(&mut self, j: usize, key: &str, bytes: &[u8]) {
+        let m = match wire::decode_measurement(bytes) {
+            Ok(m) => m,
+            Err(e) => return self.reject(key, &e),
+        };
+        if self.slots[j].answered.is_some_and(|a| m.seq <= a) {
+            return self.reject(key, &format!("step {} was already answered", m.seq));
+        }
+        self.slots[j].measurement = Some(m);
+        self.try_step(j);
+    }
+
+    fn on_v2v(&mut self, j: usize, key: &str, bytes: &[u8]) {
+        let v = match wire::decode_v2v(bytes) {
+            Ok(v) => v,
+            Err(e) => return self.reject(key, &e),
+        };
+        if self.slots[j].answered.is_some_and(|a| v.seq <= a) {
+            return self.reject(key, &format!("step {} was already answered", v.seq));
+        }
+        self.slots[j].v2v = Some(v);
+        self.try_step(j);
+    }
+
+    fn try_step(&mut self, j: usize) {
+        let s = &mut self.slots[j];
+        let Some(m) = s.measurement else { return };
+        let v2v = match (s.needs_v2v, s.v2v) {
+            (false, _) => None,
+            (true, Some(v)) if v.seq == m.seq => Some(v),
+            _ => return,
+        };
+        let command = s.controller.step(&m, v2v.as_ref());
+        s.measurement = None;
+        s.v2v = None;
+        s.answered = Some(m.seq);
+        if m.seq != self.step || self.answered_in_step == 0 {
+            self.step = m.seq;
+            self.answered_in_step = 0;
+        }
+        self.answered_in_step += 1;
+        let express = self.answered_in_step == self.slots.len();
+        wire::encode(&command, &mut self.buf);
+        let key = &self.slots[j].command_key;
+        let sent = self
+            .session
+            .put(key, self.buf.clone())
+            .congestion_control(CongestionControl::Block)
+            .priority(Priority::RealTime)
+            .express(express)
+            .wait();
+        match sent {
+            Ok(()) => self.commands_sent += 1,
+            Err(e) => eprintln!("zenoh controllers: publishing on {key}: {e}"),
+        }
+    }
+}
+
+/// Events the node's serving loop waits for.
+enum Event {
+    Status(Result<String, String>),
+    Bridge(bool),
+}
+
+/// Hosts one or more followers' controllers (`scenario.controllers()[i - 1]` for follower i).
+pub struct ControllerNode {
+    session: Session,
+    keys: Keys,
+    state: Arc<Mutex<State>>,
+    events: mpsc::Receiver<Event>,
+    vehicles: Vec<usize>,
+    startup_timeout: Duration,
+    _subscribers: Vec<Subscriber<()>>,
+    _tokens: Vec<LivelinessToken>,
+}
+
+impl ControllerNode {
+    /// Opens the session, subscribes for `vehicles` (follower numbers 1..=N) and declares their liveliness.
+    pub fn open(args: &ZenohArgs, scenario: &Scenario, vehicles: &[usize]) -> anyhow::Result<Self> {
+        let n = scenario.follower_count();
+        anyhow::ensure!(!vehicles.is_empty(), "no vehicles to control");
+        let mut seen = vec![false; n + 1];
+        for &v in vehicles {
+            anyhow::ensure!(
+                (1..=n).contains(&v),
+                "vehicle {v} is not a follower of this scenario (followers are 1..={n})"
+            );
+            anyhow::ensure!(!seen[v], "vehicle {v} is listed twice");
+            seen[v] = true;
+        }
+        let keys = args.keys(scenario)?;
+        let session = args.open(Role::Controllers)?;
+        let zerr = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
+        let all = scenario.controllers();
+        let mut slots = Vec::with_capacity(vehicles.len());
+        for &v in vehicles {
+            let controller = all[v - 1];
+            slots.push(Slot {
+                needs_v2v: controller.needs_v2v(),
+                controller,
+                command_key: session
+                    .declare_keyexpr(keys.vehicle(v, Topic::Command))
+                    .wait()
+                    .map_err(zerr("declaring a command key"))?,
+                measurement: None,
+                v2v: None,
+                answered: None,
+            });
+        }
+        let state = Arc::new(Mutex::new(State {
+            session: session.clone(),
+            slots,
+            step: 0,
+            answered_in_step: 0,
+            commands_sent: 0,
+            rejected: 0,
+            buf: Vec::with_capacity(256),
+        }));
+        let (tx, events) = mpsc::channel();
+        let mut subscribers = Vec::new();
+        for (j, &v) in vehicles.iter().enumerate() {
+            let st = state.clone();
+            subscribers.push(
+                session
+                    .declare_subscriber(keys.vehicle(v, Topic::Measurement))
+                    .callback(move |s| {
+                        let mut st = st.lock().unwrap_or_else(|p| p.into_inner());
+                        st.on_measurement(j, s.key_expr().as_str(), &s.payload().to_bytes());
+                    })
+                    .wait()
+                    .map_err(zerr("subscribing to measurements"))?,
+            );
+            if all[v - 1].needs_v2v() {
+                let st = state.clone();
+                subscribers.push(
+                    session
+                        .declare_subscriber(keys.vehicle(v - 1, Topic::V2v))
+                        .callback(move |s| {
+                            let mut st = st.lock().unwrap_or_else(|p| p.into_inner());
+                            st.on_v2v(j, s.key_expr().as_str(), &s.payload().to_bytes());
+                        })
+                        .wait()
+                        .map_err(zerr("subscribing to V2V"))?,
+                );
+            }
+        }
+        let t = tx.clone();
+        subscribers.push(
+            session
+                .declare_subscriber(keys.status())
+                .callback(move |s| {
+                    let status = wire::decode_status(&s.payload().to_bytes()).map(|r| r.state);
+                    let _ = t.send(Event::Status(status));
+                })
+                .wait()
+                .map_err(zerr("subscribing to the run status"))?,
+        );
+        subscribers.push(
+            session
+                .liveliness()
+                .declare_subscriber(keys.bridge())
+                .history(true)
+                .callback(move |s| {
+                    let _ = tx.send(Event::Bridge(s.kind() == SampleKind::Put));
+                })
+                .wait()
+                .map_err(zerr("subscribing to the bridge's liveliness"))?,
+        );
+        // Tokens last: a bridge that sees them can rely on the subscribers above.
+        let tokens = vehicles
+            .iter()
+            .map(|&v| {
+                session
+                    .liveliness()
+                    .declare_token(keys.vehicle(v, Topic::Controller))
+                    .wait()
+                    .map_err(zerr("declaring a controller's liveliness"))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Self {
+            session,
+            keys,
+            state,
+            events,
+            vehicles: vehicles.to_vec(),
+            startup_timeout: args.startup_timeout()?,
+            _subscribers: subscribers,
+            _tokens: tokens,
+        })
+    }
+
+    /// Serves until the run status says finished or failed, or `stop` is set.
+    ///
+    /// Errors when no bridge appears within the start-up timeout or the bridge disappears mid-run.
+    pub fn serve(self, stop: Arc<AtomicBool>) -> anyhow::Result<NodeReport> {
+        let started = Instant::now();
+        let mut bridge_seen = false;
+        let run_status = loop {
+            if stop.load(Ordering::Relaxed) {
+                break "stopped".to_string();
+            }
+            if !bridge_seen && started.elapsed() > self.startup_timeout {
+                anyhow::bail!(
+                    "no bridge for platoon '{}' within {:.1} s (is `platoon bridge`/`platoon sim --external-controllers` running, and do the endpoints match?)",
+                    self.keys.prefix().trim_start_matches("platoon/"),
+                    self.startup_timeout.as_secs_f64()
+                );
+            }
+            match self.events.recv_timeout(Duration::from_millis(100)) {
+                Ok(Event::Status(Ok(s))) if s == "finished" || s == "failed" => break s,
+                Ok(Event::Status(Ok(_))) => {}
+                Ok(Event::Status(Err(e))) => {
+                    let mut st = self.state.lock().unwrap_or_else(|p| p.into_inner());
+                    st.reject(&self.keys.status(), &e);
+                }
+                Ok(Event::Bridge(true)) => bridge_seen = true,
+                Ok(Event::Bridge(false)) => {
+                    anyhow::bail!(
+                        "the bridge of platoon '{}' disappeared before the run finished",
+                        self.keys.prefix().trim_start_matches("platoon/")
+                    )
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    anyhow::bail!("the Zenoh session closed")
+                }
+            }
+        };
+        let report = {
+            let st = self.state.lock().unwrap_or_else(|p| p.into_inner());
+            NodeReport {
+                vehicles: self.vehicles.clone(),
+                commands_sent: st.commands_sent,
+                rejected_messages: st.rejected,
+                run_status,
+                triggers: st.slots.iter().map(|s| s.controller.triggers()).collect(),
+            }
+        };
+        Ok(report)
+    }
+}
+
+impl Drop for ControllerNode {
+    /// Closes the session: the callbacks hold it through the shared state, so dropping alone would not.
+    fn drop(&mut self) {
+        if let Err(e) = self.session.close().wait() {
+            eprintln!("zenoh controllers: closing the session: {e}");
+        }
+    }
+}

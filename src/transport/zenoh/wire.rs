@@ -1,0 +1,138 @@
+//! The JSON encoding of every payload (serde_json with float_roundtrip: each f64 comes back bit for bit).
+//!
+//! JSON has no NaN or infinity: serde_json writes a non-finite number as `null`. A measurement or V2V
+//! field that arrives as `null` decodes as NaN, so the controller sees a non-finite input and holds its
+//! force exactly as it would in process. A command whose force is not a finite number is rejected.
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::{Command, CommandStatus, Measurement, V2v};
+
+/// The run-status message on `platoon/<platoon>/status`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunStatus {
+    /// "running", "finished" or "failed".
+    pub state: String,
+    /// Steps recorded so far (the last one is `steps_run - 1`).
+    pub steps_run: u64,
+    /// Steps the scenario plans (0..=steps_planned).
+    pub steps_planned: u64,
+    /// Number of followers.
+    pub followers: usize,
+}
+
+/// What the wire may carry for a Measurement: nulls stand for non-finite numbers.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MeasurementWire {
+    seq: u64,
+    time_s: Option<f64>,
+    speed_mps: Option<f64>,
+    accel_mps2: Option<f64>,
+    preceding_speed_mps: Option<f64>,
+    gap_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct V2vWire {
+    seq: u64,
+    accel_mps2: Option<f64>,
+}
+
+fn nan(x: Option<f64>) -> f64 {
+    x.unwrap_or(f64::NAN)
+}
+
+/// Appends the JSON of any message to `buf` (cleared first).
+pub fn encode<T: Serialize>(msg: &T, buf: &mut Vec<u8>) {
+    buf.clear();
+    serde_json::to_writer(&mut *buf, msg).expect("serialising a plain struct cannot fail");
+}
+
+/// Decodes a measurement; nulls become NaN.
+pub fn decode_measurement(bytes: &[u8]) -> Result<Measurement, String> {
+    let w: MeasurementWire = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    Ok(Measurement {
+        seq: w.seq,
+        time_s: nan(w.time_s),
+        speed_mps: nan(w.speed_mps),
+        accel_mps2: nan(w.accel_mps2),
+        preceding_speed_mps: nan(w.preceding_speed_mps),
+        gap_m: nan(w.gap_m),
+    })
+}
+
+/// Decodes a V2V message; a null acceleration becomes NaN.
+pub fn decode_v2v(bytes: &[u8]) -> Result<V2v, String> {
+    let w: V2vWire = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    Ok(V2v {
+        seq: w.seq,
+        accel_mps2: nan(w.accel_mps2),
+    })
+}
+
+/// Decodes a command and checks it can be applied: a finite force and a status a controller may claim.
+pub fn decode_command(bytes: &[u8]) -> Result<Command, String> {
+    let c: Command = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    if !c.force_n.is_finite() {
+        return Err(format!("force_n {} is not finite", c.force_n));
+    }
+    if c.status == CommandStatus::HeldLate {
+        return Err("status held_late is the bridge's fallback, not a controller's".into());
+    }
+    Ok(c)
+}
+
+/// Decodes a run status.
+pub fn decode_status(bytes: &[u8]) -> Result<RunStatus, String> {
+    serde_json::from_slice(bytes).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_measurement_fields_travel_as_null_and_come_back_non_finite() {
+        let m = Measurement {
+            seq: 7,
+            time_s: 0.007,
+            speed_mps: f64::NAN,
+            accel_mps2: f64::INFINITY,
+            preceding_speed_mps: 1.0,
+            gap_m: 4.0,
+        };
+        let mut buf = Vec::new();
+        encode(&m, &mut buf);
+        let back = decode_measurement(&buf).unwrap();
+        assert!(!back.is_finite());
+        assert_eq!(back.gap_m, 4.0);
+    }
+
+    #[test]
+    fn held_late_and_nan_commands_are_rejected() {
+        let c = Command {
+            seq: 1,
+            force_n: 1.0,
+            unmodelled_estimate_mps3: None,
+            triggered: false,
+            status: CommandStatus::HeldLate,
+        };
+        let mut buf = Vec::new();
+        encode(&c, &mut buf);
+        assert!(decode_command(&buf).is_err());
+        encode(
+            &Command {
+                force_n: f64::NAN,
+                status: CommandStatus::Ok,
+                ..c
+            },
+            &mut buf,
+        );
+        assert!(decode_command(&buf).is_err());
+        assert!(decode_command(b"{\"seq\":1}").is_err());
+        assert!(decode_command(b"not json").is_err());
+    }
+}

@@ -1,0 +1,63 @@
+//! Helpers shared by the integration tests: the built binary, scenario paths and run outputs.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use platoon::record::Summary;
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A scenario file under sumo_scenarios/.
+pub fn scenario(rel: &str) -> PathBuf {
+    root().join("sumo_scenarios").join(rel)
+}
+
+/// Runs the platoon binary with `args`, without a progress bar.
+pub fn platoon(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("spawn platoon")
+}
+
+/// Runs `platoon <verb> <scenario> --out <dir> --no-plots` and returns the output.
+pub fn run_to(verb: &str, scenario: &Path, out: &Path) -> Output {
+    platoon(&[
+        verb,
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+    ])
+}
+
+/// Reads a run's summary.json.
+pub fn summary(dir: &Path) -> Summary {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary parses")
+}
+
+/// Stdout and stderr for assertion messages.
+pub fn show(o: &Output) -> String {
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Every follower's spacing error by (step, vehicle), from trace.csv.
+pub fn spacing_errors(dir: &Path) -> Vec<(u64, u32, f64)> {
+    let mut r = csv::Reader::from_path(dir.join("trace.csv")).expect("trace.csv");
+    r.deserialize::<platoon::record::TraceRow>()
+        .map(|row| row.expect("row"))
+        .filter_map(|row| row.spacing_error_m.map(|e| (row.step, row.vehicle, e)))
+        .collect()
+}

@@ -1,0 +1,134 @@
+//! Every scenario under sumo_scenarios/ has an envelope, and every backend that supports a
+//! scenario runs it and holds that envelope. Adding a backend is one line in `BACKENDS`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use platoon::envelope::{self, Envelope};
+
+/// A backend: its name in summary.json, the `platoon` verb that runs it, and which scenarios it takes.
+struct Backend {
+    name: &'static str,
+    verb: &'static str,
+    supports: fn(&toml::Table) -> bool,
+}
+
+fn virtual_leader(s: &toml::Table) -> bool {
+    s.get("leader")
+        .and_then(|l| l.get("kind"))
+        .and_then(|k| k.as_str())
+        == Some("virtual")
+}
+
+#[allow(dead_code)]
+fn has_sumo_section(s: &toml::Table) -> bool {
+    s.contains_key("sumo")
+}
+
+const BACKENDS: &[Backend] = &[
+    Backend {
+        name: "pure",
+        verb: "sim",
+        supports: virtual_leader,
+    },
+    // Backend { name: "sumo", verb: "run", supports: has_sumo_section },
+];
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Every scenario file: sumo_scenarios/*/*.toml except the envelopes.
+fn scenarios() -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for dir in std::fs::read_dir(root().join("sumo_scenarios")).unwrap() {
+        let dir = dir.unwrap().path();
+        if !dir.is_dir() {
+            continue;
+        }
+        for f in std::fs::read_dir(&dir).unwrap() {
+            let p = f.unwrap().path();
+            let name = p.file_name().unwrap().to_str().unwrap().to_string();
+            if name.ends_with(".toml") && !name.ends_with(".envelope.toml") {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    assert!(!out.is_empty(), "no scenarios found");
+    out
+}
+
+fn table(p: &Path) -> toml::Table {
+    toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+#[test]
+fn every_scenario_has_a_valid_envelope() {
+    for s in scenarios() {
+        let path = envelope::find_envelope(&s, None).unwrap_or_else(|| {
+            panic!(
+                "{} has no envelope: record one with `platoon envelope record <run-dir> --out {}`",
+                s.display(),
+                envelope::envelope_path_for(&s).display()
+            )
+        });
+        let env = Envelope::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        for stated in ["# Made by:", "# Date:", "# Margin:", "# Backend:"] {
+            assert!(
+                text.contains(stated),
+                "{}: header lacks {stated:?}",
+                path.display()
+            );
+        }
+        assert!(env.rule_count() > 0, "{} states no bounds", path.display());
+    }
+}
+
+fn run_and_check(backend: &Backend) {
+    let out = tempfile::tempdir().unwrap();
+    let mut ran = 0;
+    for s in scenarios() {
+        if !(backend.supports)(&table(&s)) {
+            continue;
+        }
+        let dir = out.path().join(s.file_stem().unwrap());
+        let run = Command::new(env!("CARGO_BIN_EXE_platoon"))
+            .args([backend.verb, s.to_str().unwrap(), "--out"])
+            .arg(&dir)
+            .args(["--no-plots", "--quiet", "--no-check"])
+            .current_dir(root())
+            .output()
+            .unwrap();
+        // Exit 1 only says the scenario's own objectives failed (the linear baseline); the envelope decides.
+        assert!(
+            run.status.code() == Some(0) || run.status.code() == Some(1),
+            "{} {}: {}",
+            backend.verb,
+            s.display(),
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let path = envelope::find_envelope(&s, Some(backend.name)).expect("checked above");
+        let env = Envelope::load(&path).unwrap();
+        let report = envelope::check_run(&env, &dir).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(report.backend, backend.name);
+        assert!(
+            report.passed(),
+            "{} on {} left {}:\n{}",
+            s.display(),
+            backend.name,
+            path.display(),
+            report.table()
+        );
+        ran += 1;
+    }
+    assert!(ran > 0, "backend {} supports no scenario", backend.name);
+}
+
+#[test]
+fn scenarios_hold_their_envelopes_on_every_backend() {
+    for b in BACKENDS {
+        run_and_check(b);
+    }
+}

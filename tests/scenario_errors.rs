@@ -1,0 +1,102 @@
+//! Bad scenario input: exit code 2, a message naming the file, the key and the reason, nothing written.
+
+mod common;
+
+use common::{platoon, scenario, show};
+
+/// Writes a variant of the eps = 0.1 scenario with `from` replaced by `to` and runs `platoon sim` on it.
+fn check_rejected(from: &str, to: &str, expect: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scenario("paper_straight/eps_0_1.toml")).unwrap();
+    assert!(text.contains(from), "fixture lacks {from:?}");
+    let file = dir.path().join("bad.toml");
+    std::fs::write(&file, text.replacen(from, to, 1)).unwrap();
+    let out_dir = dir.path().join("out");
+    let out = platoon(&[
+        "sim",
+        file.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", show(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml"),
+        "message does not name the file: {err}"
+    );
+    for e in expect {
+        assert!(err.contains(e), "message lacks {e:?}: {err}");
+    }
+    assert!(!out_dir.exists(), "output written despite bad input");
+}
+
+#[test]
+fn unknown_key() {
+    check_rejected(
+        "k1 = 0.8",
+        "k1 = 0.8\nk9 = 1.0",
+        &["[controller]", "unknown field `k9`"],
+    );
+}
+
+#[test]
+fn missing_field() {
+    check_rejected("k2 = 1.5\n", "", &["[controller]", "missing field `k2`"]);
+}
+
+#[test]
+fn non_positive_mass() {
+    check_rejected(
+        "mass_kg = [1500.0, 2000.0]",
+        "mass_kg = [-1500.0, 2000.0]",
+        &["vehicles.mass_kg", "must be positive"],
+    );
+}
+
+#[test]
+fn non_positive_period() {
+    check_rejected(
+        "control_period_s = 0.001",
+        "control_period_s = 0.0",
+        &["run.control_period_s", "must be positive"],
+    );
+}
+
+#[test]
+fn nan_value() {
+    check_rejected("k3 = 300.0", "k3 = nan", &["controller.k3", "finite"]);
+}
+
+#[test]
+fn period_too_coarse_for_the_eso() {
+    check_rejected(
+        "control_period_s = 0.001",
+        "control_period_s = 0.002",
+        &["run.control_period_s", "too coarse for the ESO gains"],
+    );
+}
+
+#[test]
+fn wrong_number_of_initial_states() {
+    check_rejected(
+        "initial_speed_mps = [10.0, 10.0,",
+        "initial_speed_mps = [10.0,",
+        &["platoon.initial_speed_mps", "expected 9"],
+    );
+}
+
+#[test]
+fn missing_file() {
+    let out = platoon(&[
+        "sim",
+        "sumo_scenarios/nowhere/none.toml",
+        "--out",
+        "/tmp/never",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", show(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("none.toml") && err.contains("cannot read"),
+        "{err}"
+    );
+}

@@ -1,0 +1,131 @@
+//! The SUMO backend through embedded libsumo: envelope, agreement with the pure model, the network
+//! scenario and clear errors for broken SUMO inputs. Each run is its own process (libsumo allows
+//! one simulation per process).
+
+mod common;
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use common::{platoon, run_to, scenario, show, spacing_errors, summary};
+
+#[test]
+fn paper_straight_in_sumo_holds_the_paper_envelope_and_matches_the_pure_model() {
+    let sumo = tempfile::tempdir().unwrap();
+    let pure = tempfile::tempdir().unwrap();
+    let s = scenario("paper_straight/eps_0_1.toml");
+    let out = run_to("run", &s, sumo.path());
+    assert!(out.status.success(), "{}", show(&out));
+    let r = summary(sumo.path());
+    assert_eq!(r.backend, "sumo");
+    assert!(
+        r.completed && r.delta_held && r.eps_held_on_settle_window,
+        "{r:?}"
+    );
+    assert!(r.collisions.is_empty() && r.teleports.is_empty());
+
+    let out = run_to("sim", &s, pure.path());
+    assert!(out.status.success(), "{}", show(&out));
+    let pure_e: HashMap<(u64, u32), f64> = spacing_errors(pure.path())
+        .into_iter()
+        .map(|(k, v, e)| ((k, v), e))
+        .collect();
+    let sumo_e = spacing_errors(sumo.path());
+    assert_eq!(sumo_e.len(), pure_e.len());
+    let worst = sumo_e
+        .iter()
+        .map(|(k, v, e)| (e - pure_e[&(*k, *v)]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst <= 0.02,
+        "SUMO and pure-model spacing errors differ by {worst} m"
+    );
+}
+
+#[test]
+fn network_scenario_runs_over_curves_and_junction_without_collision() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_to(
+        "run",
+        &scenario("city_network/city_network.toml"),
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", show(&out));
+    let r = summary(dir.path());
+    assert!(r.completed, "{r:?}");
+    assert!(r.collisions.is_empty(), "{:?}", r.collisions);
+    assert!(r.teleports.is_empty(), "{:?}", r.teleports);
+    assert!(r.overall.min_gap_m > 0.0);
+    // The leader drives past the junction J2 (edge e2 ends about 1.14 km along the route).
+    let trace = std::fs::read_to_string(dir.path().join("trace.csv")).unwrap();
+    let last_leader = trace
+        .lines()
+        .rev()
+        .find(|l| l.split(',').nth(2) == Some("0"))
+        .unwrap();
+    let position: f64 = last_leader.split(',').nth(4).unwrap().parse().unwrap();
+    assert!(position > 1200.0, "leader only reached {position} m");
+}
+
+/// Copies a scenario folder to a temp dir, lets `edit` break it, runs it and expects exit 2.
+fn broken(folder: &str, file: &str, edit: impl Fn(&Path), expect: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let src = scenario(folder);
+    for entry in std::fs::read_dir(&src).unwrap() {
+        let p = entry.unwrap().path();
+        std::fs::copy(&p, dir.path().join(p.file_name().unwrap())).unwrap();
+    }
+    edit(dir.path());
+    let out_dir = dir.path().join("out");
+    let out = platoon(&[
+        "run",
+        dir.path().join(file).to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", show(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    for e in expect {
+        assert!(err.contains(e), "message lacks {e:?}: {err}");
+    }
+    assert!(!out_dir.exists(), "output written despite bad input");
+}
+
+#[test]
+fn malformed_sumocfg_is_a_clear_error() {
+    broken(
+        "paper_straight",
+        "eps_0_1.toml",
+        |d| std::fs::write(d.join("paper_straight.sumocfg"), "<configuration><input>").unwrap(),
+        &["paper_straight.sumocfg", "malformed"],
+    );
+}
+
+#[test]
+fn missing_network_is_a_clear_error() {
+    broken(
+        "paper_straight",
+        "eps_0_1.toml",
+        |d| std::fs::remove_file(d.join("paper_straight.net.xml")).unwrap(),
+        &["net-file", "paper_straight.net.xml", "not found"],
+    );
+}
+
+#[test]
+fn vehicles_that_do_not_fit_on_the_road_are_a_clear_error() {
+    broken(
+        "paper_straight",
+        "eps_0_1.toml",
+        |d| {
+            let f = d.join("eps_0_1.toml");
+            let t = std::fs::read_to_string(&f).unwrap();
+            std::fs::write(
+                f,
+                t.replace("position_offset_m = 20.0", "position_offset_m = 4950.0"),
+            )
+            .unwrap();
+        },
+        &["eps_0_1.toml", "does not fit", "e0"],
+    );
+}
