@@ -129,3 +129,20 @@ fn vehicles_that_do_not_fit_on_the_road_are_a_clear_error() {
         &["eps_0_1.toml", "does not fit", "e0"],
     );
 }
+
+#[test]
+fn missing_venv_names_the_command_that_fixes_it() {
+    let empty = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args([
+            "run",
+            scenario("paper_straight/eps_0_1.toml").to_str().unwrap(),
+            "--quiet",
+        ])
+        .env("PLATOON_HOME", empty.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "{}", show(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("venv") && err.contains("make venv"), "{err}");
+}

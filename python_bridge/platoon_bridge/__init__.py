@@ -82,6 +82,7 @@ Semantics measured with SUMO 1.28.0 (details and numbers in python_bridge/FINDIN
 from __future__ import annotations
 
 import math
+import time
 import os
 import xml.etree.ElementTree as ET
 
@@ -110,6 +111,7 @@ LANE_CHANGE_MODE_NONE = 0
 _ABSENT_ROW = (False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
 _SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
 
+_clock = time.perf_counter
 _active = None  # the open Bridge, if any (libsumo: one simulation per process)
 
 
@@ -232,6 +234,9 @@ class Bridge:
         self._pending = {"collisions": [], "teleports": [], "arrived": []}
         self._has_pending = False
         self._vtype_cache: dict[str, tuple[float, float]] = {}
+        # Seconds spent inside libsumo calls during step() (for the benchmark's time split).
+        self.libsumo_s = 0.0
+        self._glue_s = 0.0
         try:
             libsumo.simulation.subscribe(_SIM_VARS)
         except _SUMO_ERRORS as exc:
@@ -404,6 +409,7 @@ class Bridge:
                                  f"and >= 0; nothing was sent to SUMO)")
         set_speed = libsumo.vehicle.setSpeed
         gone = self._gone
+        t0 = _clock()
         try:
             if gone:  # watched vehicles that left the network (arrived): their speeds are ignored
                 for vid, v in zip(ids, speeds_mps):
@@ -415,7 +421,9 @@ class Bridge:
         except _SUMO_ERRORS as exc:
             raise ValueError(f"step: setSpeed failed: {_sumo_reason(exc)}") from None
         libsumo.simulationStep()
-        return self._collect()
+        out = self._collect()
+        self.libsumo_s += _clock() - t0 - self._glue_s
+        return out
 
     def observe(self) -> tuple:
         """The current ``(time_s, rows, events)`` without stepping (subscriptions answer at once)."""
@@ -425,6 +433,7 @@ class Bridge:
     def _collect(self) -> tuple:
         results = libsumo.vehicle.getAllSubscriptionResults()
         sim = libsumo.simulation.getSubscriptionResults()
+        t_glue = _clock()
 
         rows = []
         append = rows.append
@@ -462,6 +471,7 @@ class Bridge:
         if sim[_SIM_ARRIVED]:
             ev["arrived"].extend(sim[_SIM_ARRIVED])
         ev["removed"] = removed if removed is not None else []
+        self._glue_s = _clock() - t_glue
         return libsumo.simulation.getTime(), rows, ev
 
     @property

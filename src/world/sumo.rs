@@ -88,6 +88,17 @@ pub struct SumoWorld {
     step: u64,
     obs: Observation,
     closed: bool,
+    /// Wall time spent in calls into Python (PyO3 crossing, bridge code and libsumo), s.
+    python_s: f64,
+}
+
+/// Where a SUMO run's time went, for the benchmark.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TimeSplit {
+    /// Inside libsumo calls (setSpeed, simulationStep, subscription results), s.
+    pub libsumo_s: f64,
+    /// In calls into Python minus libsumo: PyO3 conversion and the bridge's Python glue, s.
+    pub pyo3_and_glue_s: f64,
 }
 
 impl SumoWorld {
@@ -162,6 +173,7 @@ impl SumoWorld {
             step: 0,
             obs: Observation::default(),
             closed: false,
+            python_s: 0.0,
         })
     }
 
@@ -251,7 +263,28 @@ impl SumoWorld {
         Ok(())
     }
 
+    /// Time spent in libsumo and in crossing into Python so far.
+    pub fn time_split(&self) -> anyhow::Result<TimeSplit> {
+        let libsumo_s: f64 =
+            Python::attach(|py| self.bridge.bind(py).getattr("libsumo_s")?.extract())?;
+        Ok(TimeSplit {
+            libsumo_s,
+            pyo3_and_glue_s: self.python_s - libsumo_s,
+        })
+    }
+
     fn call<A: for<'py> pyo3::call::PyCallArgs<'py>>(
+        &mut self,
+        method: &str,
+        args: A,
+    ) -> anyhow::Result<(Vec<Row>, Events)> {
+        let start = std::time::Instant::now();
+        let out = self.call_inner(method, args);
+        self.python_s += start.elapsed().as_secs_f64();
+        out
+    }
+
+    fn call_inner<A: for<'py> pyo3::call::PyCallArgs<'py>>(
         &self,
         method: &str,
         args: A,

@@ -1,0 +1,82 @@
+//! Core speed: one controller step (ns per vehicle-step) and the whole eps = 0.1 paper run in the
+//! pure-model backend. `cargo bench --bench core`.
+
+use std::hint::black_box;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use platoon::core::{Controller, Measurement, V2v};
+use platoon::runner::{self, RunOptions};
+use platoon::scenario::Scenario;
+use platoon::transport::local::LocalTransport;
+use platoon::world::pure::PureWorld;
+
+fn paper(name: &str) -> Scenario {
+    Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("sumo_scenarios/paper_straight")
+            .join(name),
+    )
+    .unwrap()
+}
+
+fn controller_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("controller_step");
+    for name in ["eps_0_1.toml", "linear.toml"] {
+        let mut ctrl = paper(name).controllers()[0];
+        let mut k = 0u64;
+        g.bench_function(name.trim_end_matches(".toml"), |b| {
+            b.iter(|| {
+                k += 1;
+                let x = (k % 1000) as f64 * 1e-3;
+                let m = Measurement {
+                    seq: k,
+                    time_s: x,
+                    speed_mps: 10.0 + 0.1 * x,
+                    accel_mps2: 0.05 * x,
+                    preceding_speed_mps: 10.0 + 0.1 * x,
+                    gap_m: 4.0 + 0.01 * x,
+                };
+                black_box(ctrl.step(
+                    black_box(&m),
+                    Some(&V2v {
+                        seq: k,
+                        accel_mps2: 0.0,
+                    }),
+                ))
+            })
+        });
+    }
+    g.finish();
+}
+
+fn whole_run(c: &mut Criterion) {
+    let scenario = paper("eps_0_1.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let opts = RunOptions {
+        out_dir: dir.path().to_path_buf(),
+        stop: Arc::new(AtomicBool::new(false)),
+        progress: false,
+        plots: false,
+    };
+    let mut g = c.benchmark_group("paper_run_eps_0_1");
+    g.sample_size(10);
+    g.bench_function("pure_with_trace_and_summary", |b| {
+        b.iter(|| {
+            let mut world = PureWorld::new(&scenario).unwrap();
+            let mut transport = LocalTransport::new(scenario.controllers());
+            black_box(
+                runner::run(&scenario, &mut world, &mut transport, &opts)
+                    .unwrap()
+                    .summary
+                    .ok,
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, controller_step, whole_run);
+criterion_main!(benches);
