@@ -15,3 +15,8 @@ pub mod transport;
 pub mod world;
 
 pub use error::InputError;
+
+/// The README's code examples, compiled and run by `cargo test --doc`.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -244,7 +244,7 @@ fn an_envelope_with_a_bad_value_names_its_key() {
         ],
     );
     let out = check_with_envelope("followers = 8", "followers = 9");
-    expect_bad_input(&out, &["envelope.followers", "the run has 8 followers"]);
+    expect_bad_input(&out, &["bad.envelope.toml", "max_abs_m", "expected 9"]);
     let out = check_with_envelope("max_abs_m = 7.0", "max_abs_m = \"seven\"");
     expect_bad_input(&out, &["[[spacing_error]]", "a number, or an array"]);
     let out = check_with_envelope("max_abs_m = 7.0", "max_abs_m = [7.0, 7.0]");
@@ -339,6 +339,6 @@ fn a_recorded_envelope_reads_back_states_its_origin_and_holds() {
     let out = platoon(&["check", s(linear_run()), "--envelope", s(&file)]);
     assert_eq!(out.status.code(), Some(1), "{}", show(&out));
 
-    let out = platoon(&["envelope", "record", s(eso_run()), "--margin", "-1"]);
+    let out = platoon(&["envelope", "record", s(eso_run()), "--margin=-1"]);
     expect_bad_input(&out, &["--margin", "non-negative"]);
 }

@@ -20,9 +20,15 @@ fn virtual_leader(s: &toml::Table) -> bool {
         == Some("virtual")
 }
 
-#[allow(dead_code)]
-fn has_sumo_section(s: &toml::Table) -> bool {
-    s.contains_key("sumo")
+/// SUMO takes every scenario with a [sumo] section except the linear baseline, whose follower 6
+/// collides at 2.6 s and would drive backwards at 3.2 s (tests/sumo_backend.rs checks that run).
+fn runs_in_sumo(s: &toml::Table) -> bool {
+    let linear = s
+        .get("controller")
+        .and_then(|c| c.get("kind"))
+        .and_then(|k| k.as_str())
+        == Some("linear");
+    s.contains_key("sumo") && !linear
 }
 
 const BACKENDS: &[Backend] = &[
@@ -31,7 +37,11 @@ const BACKENDS: &[Backend] = &[
         verb: "sim",
         supports: virtual_leader,
     },
-    // Backend { name: "sumo", verb: "run", supports: has_sumo_section },
+    Backend {
+        name: "sumo",
+        verb: "run",
+        supports: runs_in_sumo,
+    },
 ];
 
 fn root() -> PathBuf {
@@ -127,8 +137,11 @@ fn run_and_check(backend: &Backend) {
 }
 
 #[test]
-fn scenarios_hold_their_envelopes_on_every_backend() {
-    for b in BACKENDS {
-        run_and_check(b);
-    }
+fn scenarios_hold_their_envelopes_on_the_pure_backend() {
+    run_and_check(&BACKENDS[0]);
+}
+
+#[test]
+fn scenarios_hold_their_envelopes_in_sumo() {
+    run_and_check(&BACKENDS[1]);
 }

@@ -146,3 +146,77 @@ fn missing_venv_names_the_command_that_fixes_it() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("venv") && err.contains("make venv"), "{err}");
 }
+
+#[test]
+fn collisions_in_sumo_are_recorded_and_fail_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = platoon(&[
+        "run",
+        scenario("paper_straight/linear.toml").to_str().unwrap(),
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--no-check",
+        "--transport",
+        "local",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", show(&out));
+    let r = summary(dir.path());
+    assert!(!r.ok && !r.completed);
+    assert!(
+        r.collisions
+            .iter()
+            .any(|c| c.contains("f6 collided with f5")),
+        "{:?}",
+        r.collisions
+    );
+    assert!(
+        r.other_events.iter().any(|e| e.contains("backwards")),
+        "{:?}",
+        r.other_events
+    );
+    // Every step that ran is in the trace: a whole number of 9-vehicle steps.
+    let trace = platoon::record::Trace::from_csv(&dir.path().join("trace.csv")).unwrap();
+    assert_eq!(trace.steps, r.steps_recorded);
+}
+
+#[test]
+fn ctrl_c_closes_sumo_and_keeps_a_complete_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args([
+            "run",
+            scenario("city_network/city_network.toml").to_str().unwrap(),
+            "--out",
+        ])
+        .arg(dir.path())
+        .args([
+            "--no-plots",
+            "--quiet",
+            "--no-check",
+            "--transport",
+            "local",
+        ])
+        .spawn()
+        .unwrap();
+    let trace_path = dir.path().join("trace.csv");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while std::fs::metadata(&trace_path).map_or(0, |m| m.len()) < 1_000_000 {
+        assert!(std::time::Instant::now() < deadline, "run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let pid = child.id().to_string();
+    assert!(std::process::Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(1), "an interrupted run is not ok");
+    let r = summary(dir.path());
+    assert!(r.interrupted && !r.completed, "{r:?}");
+    let trace = platoon::record::Trace::from_csv(&trace_path).unwrap();
+    assert_eq!(trace.steps, r.steps_recorded);
+    assert!(trace.steps > 100 && trace.steps < 100_001);
+}

@@ -66,8 +66,7 @@ def main():
     # Started before the bridge: keep trying to connect until the timeout.
     conf.insert_json5("connect/timeout_ms", str(int(a.timeout_s * 1000)))
     conf.insert_json5("connect/exit_on_failure", "true")
-    conf.insert_json5("connect/retry/period_init_ms", "100")
-    conf.insert_json5("connect/retry/period_max_ms", "500")
+    conf.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}')
 
     lock = threading.Lock()
     counts = defaultdict(lambda: [0, 0, 0])  # step -> [measurements, commands, v2v]

@@ -106,12 +106,21 @@ fn fits(
     }
 }
 
-/// Pulls "follower N" and "t = X s" out of a world event line, when they are there.
+/// Pulls the follower ("follower 6" in the pure model, "f6" in SUMO) and "t = X s" out of a
+/// world event line, when they are there.
 fn event_place(event: &str) -> (Option<u32>, Option<f64>) {
-    let follower = event.split("follower ").nth(1).and_then(|rest| {
-        rest.split(|c: char| !c.is_ascii_digit())
-            .next()
-            .and_then(|d| d.parse().ok())
+    let message = event.split_once("): ").map_or(event, |(_, m)| m);
+    let words: Vec<&str> = message
+        .split(|c: char| c.is_whitespace() || c == '\'' || c == ',')
+        .collect();
+    let follower = words.iter().enumerate().find_map(|(k, w)| {
+        if *w == "follower" {
+            words.get(k + 1).and_then(|n| n.parse().ok())
+        } else {
+            w.strip_prefix('f')
+                .filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+                .and_then(|d| d.parse().ok())
+        }
     });
     let time = event
         .split("t = ")
@@ -206,6 +215,8 @@ pub fn evaluate(
             .with(Some(summary.steps_recorded as f64), None)
             .detail(if summary.interrupted {
                 "the run was interrupted".to_string()
+            } else if !summary.completed {
+                summary.other_events.last().cloned().unwrap_or_default()
             } else {
                 String::new()
             }),
@@ -453,5 +464,9 @@ mod tests {
         let e = "step 2611 (t = 2.611 s): follower 6 collided with vehicle 5";
         assert_eq!(event_place(e), (Some(6), Some(2.611)));
         assert_eq!(event_place("something else"), (None, None));
+        let e = "step 2611 (t = 2.611 s): f6 collided with f5";
+        assert_eq!(event_place(e), (Some(6), Some(2.611)));
+        let e = "step 77 (t = 0.077 s): run stopped: f4's plant speed went negative";
+        assert_eq!(event_place(e), (Some(4), Some(0.077)));
     }
 }

@@ -117,11 +117,19 @@ fn list(xs: &[String]) -> String {
     format!("[{}]", xs.join(", "))
 }
 
+/// A measured value for a comment: four decimals in [0.001, 1000), else four significant digits.
+fn shown(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else if (1e-3..1e3).contains(&x.abs()) {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
 fn measured(xs: &[f64]) -> String {
-    xs.iter()
-        .map(|&x| super::report::num(x))
-        .collect::<Vec<_>>()
-        .join(", ")
+    xs.iter().map(|&x| shown(x)).collect::<Vec<_>>().join(", ")
 }
 
 fn window_key(w: Option<[f64; 2]>) -> String {
@@ -413,7 +421,7 @@ pub fn record(
             let _ = writeln!(
                 o,
                 "[[string_stability]]             # largest measured growth {} m\n{}tolerance_m = {}\n",
-                super::report::num(growth),
+                shown(growth),
                 window_key(Some(*w)),
                 upper(g, rel, m.floor_m)
             );

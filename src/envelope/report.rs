@@ -137,17 +137,16 @@ impl Outcome {
     }
 }
 
-/// A number for people: whole numbers as they are, fixed point in the usual range, else scientific.
+/// A number for people: small whole numbers as they are, four decimals in [0.001, 1000), else
+/// four significant digits.
 pub(crate) fn num(x: f64) -> String {
     let a = x.abs();
-    if x.fract() == 0.0 && a < 1e9 {
+    if x.fract() == 0.0 && a < 1e5 {
         format!("{x}")
-    } else if (1e-3..1e5).contains(&a) {
+    } else if (1e-3..1e3).contains(&a) {
         format!("{x:.4}")
-    } else if x.is_finite() {
-        format!("{x:.3e}")
     } else {
-        format!("{x}")
+        format!("{x:.3e}")
     }
 }
 

@@ -163,4 +163,18 @@ pub struct SumoSection {
     pub position_offset_m: f64,
     #[serde(default)]
     pub extra_args: Vec<String>,
+    /// What a follower's own accelerometer reads.
+    #[serde(default)]
+    pub accel_sensor: AccelSensor,
+}
+
+/// The source of a vehicle's own acceleration measurement in SUMO.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelSensor {
+    /// The vehicle's own plant at the sample instant, as an on-board accelerometer reads it.
+    #[default]
+    Plant,
+    /// SUMO's reported acceleration: (v_k - v_{k-1})/T, the mean over the last step.
+    Sumo,
 }

@@ -13,6 +13,7 @@ use super::plants::Plants;
 use super::{Observation, VehicleTruth, World, WorldEvent};
 use crate::core::{Measurement, V2v};
 use crate::error::InputError;
+use crate::scenario::file::AccelSensor;
 use crate::scenario::{LeaderSpec, Scenario};
 
 /// One watched vehicle's row from `Bridge.step`/`Bridge.observe` (see the package docstring).
@@ -85,6 +86,7 @@ pub struct SumoWorld {
     driven_speeds: Vec<f64>,
     initial_position_m: Vec<f64>,
     control_period_s: f64,
+    accel_sensor: AccelSensor,
     step: u64,
     obs: Observation,
     closed: bool,
@@ -170,6 +172,7 @@ impl SumoWorld {
             plants,
             initial_position_m: p.initial_position_m.clone(),
             control_period_s: s.control_period_s,
+            accel_sensor: sumo.accel_sensor,
             step: 0,
             obs: Observation::default(),
             closed: false,
@@ -229,6 +232,17 @@ impl SumoWorld {
                 }),
         );
         o.finished = rows.iter().any(|r| !r.0);
+        // An on-board accelerometer reads the plant; SUMO's value is the mean over the last step.
+        let plant_accel = std::iter::once(self.plants.leader.as_ref().map(|l| l.state[2]))
+            .chain(self.plants.followers.iter().map(|f| Some(f.state[2])));
+        let accel: Vec<f64> = rows
+            .iter()
+            .zip(plant_accel)
+            .map(|(r, plant)| match (self.accel_sensor, plant) {
+                (AccelSensor::Plant, Some(a)) => a,
+                _ => r.2,
+            })
+            .collect();
         for (i, f) in self.plants.followers.iter().enumerate() {
             let (pre, own) = (&rows[i], &rows[i + 1]);
             if own.8 != self.ids[i] && own.0 && pre.0 {
@@ -250,13 +264,13 @@ impl SumoWorld {
                 seq: self.step,
                 time_s: t,
                 speed_mps: own.1,
-                accel_mps2: own.2,
+                accel_mps2: accel[i + 1],
                 preceding_speed_mps: pre.1,
                 gap_m: own.9,
             });
             o.v2v.push(V2v {
                 seq: self.step,
-                accel_mps2: pre.2,
+                accel_mps2: accel[i],
             });
             o.hidden.push(f.hidden(t));
         }

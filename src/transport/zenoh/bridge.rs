@@ -103,28 +103,29 @@ impl ZenohBridge {
         let status_key = declare(keys.status())?;
         let (tx, rx) = mpsc::channel();
 
-        let (k, t) = (keys.clone(), tx.clone());
-        let commands = session
-            .declare_subscriber(keys.every(Topic::Command))
-            .callback(move |s| {
-                let key = s.key_expr().as_str();
-                let msg = match k.parse_vehicle(key, Topic::Command) {
-                    None => Incoming::Rejected {
-                        key: key.to_string(),
-                        reason: "not a follower's command key".into(),
-                    },
-                    Some(vehicle) => match wire::decode_command(&s.payload().to_bytes()) {
-                        Ok(command) => Incoming::Command { vehicle, command },
-                        Err(reason) => Incoming::Rejected {
-                            key: key.to_string(),
-                            reason,
-                        },
-                    },
-                };
-                let _ = t.send(msg);
-            })
-            .wait()
-            .map_err(zerr("subscribing to commands"))?;
+        // One subscriber per follower rather than one wildcard: a sample on a key the receiver has
+        // declared is routed from a cached route; a wildcard leaves Zenoh matching each command
+        // against every resource, O(N) per command and O(N^2) per step.
+        let mut subscribers = Vec::with_capacity(n + 2);
+        for vehicle in 1..=n {
+            let t = tx.clone();
+            subscribers.push(
+                session
+                    .declare_subscriber(keys.vehicle(vehicle, Topic::Command))
+                    .callback(move |s| {
+                        let msg = match wire::decode_command(&s.payload().to_bytes()) {
+                            Ok(command) => Incoming::Command { vehicle, command },
+                            Err(reason) => Incoming::Rejected {
+                                key: s.key_expr().as_str().to_string(),
+                                reason,
+                            },
+                        };
+                        let _ = t.send(msg);
+                    })
+                    .wait()
+                    .map_err(zerr("subscribing to commands"))?,
+            );
+        }
         let (k, t) = (keys.clone(), tx.clone());
         let controllers = session
             .liveliness()
@@ -151,6 +152,7 @@ impl ZenohBridge {
             })
             .wait()
             .map_err(zerr("subscribing to observers' liveliness"))?;
+        subscribers.extend([controllers, observers]);
         let token = session
             .liveliness()
             .declare_token(keys.bridge())
@@ -170,7 +172,7 @@ impl ZenohBridge {
             v2v_keys,
             status_key,
             rx,
-            _subscribers: vec![commands, controllers, observers],
+            _subscribers: subscribers,
             _token: token,
             alive: vec![false; n],
             observers: BTreeSet::new(),

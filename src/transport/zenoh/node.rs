@@ -187,6 +187,7 @@ impl ControllerNode {
         }));
         let (tx, events) = mpsc::channel();
         let mut subscribers = Vec::new();
+        let needs_v2v = all.first().is_some_and(|c| c.needs_v2v());
         for (j, &v) in vehicles.iter().enumerate() {
             let st = state.clone();
             subscribers.push(
@@ -199,7 +200,7 @@ impl ControllerNode {
                     .wait()
                     .map_err(zerr("subscribing to measurements"))?,
             );
-            if all[v - 1].needs_v2v() {
+            if needs_v2v {
                 let st = state.clone();
                 subscribers.push(
                     session

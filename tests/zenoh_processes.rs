@@ -1,0 +1,254 @@
+//! The Zenoh transport across processes: same trace bytes as in process, faults detected and named.
+//! Real Zenoh sessions on loopback, multicast scouting off, a time limit on every wait.
+
+mod zenoh_support;
+
+use std::time::Duration;
+
+use platoon::record::Trace;
+use zenoh_support::{endpoint, finish, run, scenario, spawn};
+
+const LIMIT: Duration = Duration::from_secs(60);
+
+fn trace_bytes(dir: &std::path::Path) -> Vec<u8> {
+    std::fs::read(dir.join("trace.csv")).expect("trace.csv")
+}
+
+/// Local, in-process Zenoh, and a bridge with controllers in two other processes: one trace.
+fn same_trace_everywhere(base: &str, name: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), base, name, 0.5);
+    let s = s.to_str().unwrap();
+    let out = |d: &str| tmp.path().join(d).to_str().unwrap().to_string();
+    let common = ["--no-plots", "--quiet"];
+
+    let local = run(
+        &[&["sim", s, "--out", &out("local")][..], &common].concat(),
+        LIMIT,
+    );
+    assert!(local.status.code().is_some(), "{}", local.stderr);
+    let inproc = run(
+        &[
+            &["sim", s, "--out", &out("inproc"), "--transport", "zenoh"][..],
+            &common,
+        ]
+        .concat(),
+        LIMIT,
+    );
+    assert_eq!(
+        local.status.code(),
+        inproc.status.code(),
+        "{}",
+        inproc.stderr
+    );
+
+    let ep = endpoint();
+    let o = out("procs");
+    let bridge = spawn(
+        &[
+            &[
+                "sim",
+                s,
+                "--out",
+                &o,
+                "--external-controllers",
+                "--listen",
+                &ep,
+            ][..],
+            &["--startup-timeout-s", "20"],
+            &common,
+        ]
+        .concat(),
+    );
+    let c1 = spawn(&[
+        "control",
+        s,
+        "--connect",
+        &ep,
+        "--vehicles",
+        "1,2,3,4",
+        "--startup-timeout-s",
+        "20",
+    ]);
+    let c2 = spawn(&[
+        "control",
+        s,
+        "--connect",
+        &ep,
+        "--vehicles",
+        "5,6,7,8",
+        "--startup-timeout-s",
+        "20",
+    ]);
+    let b = finish(bridge, LIMIT, "bridge");
+    let r1 = finish(c1, LIMIT, "control 1-4");
+    let r2 = finish(c2, LIMIT, "control 5-8");
+    assert_eq!(local.status.code(), b.status.code(), "bridge: {}", b.stderr);
+    assert!(r1.status.success(), "control 1-4: {}", r1.stderr);
+    assert!(r2.status.success(), "control 5-8: {}", r2.stderr);
+    assert!(r1.stdout.contains("run finished"), "{}", r1.stdout);
+
+    let reference = trace_bytes(&tmp.path().join("local"));
+    assert!(reference.len() > 1000);
+    assert!(
+        reference == trace_bytes(&tmp.path().join("inproc")),
+        "in-process Zenoh trace differs from LocalTransport's"
+    );
+    assert!(
+        reference == trace_bytes(&tmp.path().join("procs")),
+        "three-process Zenoh trace differs from LocalTransport's"
+    );
+    let summary = std::fs::read_to_string(tmp.path().join("procs/summary.json")).unwrap();
+    assert!(summary.contains("\"transport\": \"zenoh\""), "{summary}");
+    assert!(summary.contains("\"late_commands\": 0"), "{summary}");
+    assert!(summary.contains("\"rejected_messages\": 0"), "{summary}");
+}
+
+#[test]
+fn eso_trace_is_byte_identical_local_in_process_and_across_processes() {
+    same_trace_everywhere("eps_0_1.toml", "zt_procs_eso");
+}
+
+#[test]
+fn linear_v2v_trace_is_byte_identical_local_in_process_and_across_processes() {
+    same_trace_everywhere("linear.toml", "zt_procs_linear");
+}
+
+#[test]
+fn killed_controller_fails_the_run_naming_its_vehicles_and_keeps_the_trace() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "zt_kill", 15.0);
+    let s = s.to_str().unwrap();
+    let o = tmp.path().join("run");
+    let ep = endpoint();
+    let bridge = spawn(&[
+        "sim",
+        s,
+        "--out",
+        o.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--external-controllers",
+        "--listen",
+        &ep,
+        "--startup-timeout-s",
+        "20",
+    ]);
+    let keep = spawn(&["control", s, "--connect", &ep, "--vehicles", "1,2,3,4,5,6"]);
+    let mut victim = spawn(&["control", s, "--connect", &ep, "--vehicles", "7,8"]);
+    // Let the run get going (it takes well over a second for 15 001 steps), then kill -9.
+    std::thread::sleep(Duration::from_millis(800));
+    victim.kill().expect("kill -9 the controller"); // SIGKILL on Unix
+    let _ = victim.wait();
+    let b = finish(bridge, LIMIT, "bridge");
+    let _ = finish(keep, LIMIT, "surviving controller");
+    assert_eq!(b.status.code(), Some(1), "bridge stderr: {}", b.stderr);
+    assert!(
+        b.stderr.contains("follower(s) 7, 8") && b.stderr.contains("disappeared"),
+        "the error must name the vehicles: {}",
+        b.stderr
+    );
+    let trace = Trace::from_csv(&o.join("trace.csv")).expect("a whole number of steps");
+    assert!(
+        trace.steps > 0 && trace.steps < 15_001,
+        "{} steps",
+        trace.steps
+    );
+    let step_in_msg = format!("the {} step(s) before it are in the trace", trace.steps);
+    assert!(
+        b.stderr.contains(&step_in_msg),
+        "{} vs {}",
+        b.stderr,
+        step_in_msg
+    );
+}
+
+#[test]
+fn no_controller_fails_within_the_startup_timeout_with_a_message() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "zt_nobody", 0.1);
+    let o = tmp.path().join("run");
+    let ep = endpoint();
+    let r = run(
+        &[
+            "sim",
+            s.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--no-plots",
+            "--quiet",
+            "--external-controllers",
+            "--listen",
+            &ep,
+            "--startup-timeout-s",
+            "1",
+        ],
+        Duration::from_secs(20),
+    );
+    assert_eq!(r.status.code(), Some(1), "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("no controller for follower(s) 1, 2, 3, 4, 5, 6, 7, 8"),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn unreachable_connect_endpoint_is_a_clear_error_in_bounded_time() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "zt_unreachable", 0.1);
+    let ep = endpoint(); // nobody listens there
+    let r = run(
+        &[
+            "control",
+            s.to_str().unwrap(),
+            "--connect",
+            &ep,
+            "--connect-timeout-s",
+            "1",
+        ],
+        Duration::from_secs(20),
+    );
+    assert_eq!(r.status.code(), Some(1), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("cannot open the Zenoh session") && r.stderr.contains(&ep),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn controller_without_a_bridge_gives_up_after_the_startup_timeout() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "zt_nobridge", 0.1);
+    let r = run(
+        &[
+            "control",
+            s.to_str().unwrap(),
+            "--listen",
+            &endpoint(),
+            "--startup-timeout-s",
+            "1",
+        ],
+        Duration::from_secs(20),
+    );
+    assert_eq!(r.status.code(), Some(1), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("no bridge for platoon 'zt_nobridge'"),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn control_rejects_a_vehicle_that_is_not_a_follower() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "zt_badvehicle", 0.1);
+    let r = run(
+        &["control", s.to_str().unwrap(), "--vehicles", "0,9"],
+        Duration::from_secs(20),
+    );
+    assert_eq!(r.status.code(), Some(2), "{}", r.stderr);
+    assert!(r.stderr.contains("--vehicles"), "{}", r.stderr);
+}

@@ -1,0 +1,107 @@
+//! Helpers shared by the Zenoh tests: short scenario variants, free ports, children with time limits.
+#![allow(dead_code)]
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Writes a copy of a paper_straight scenario with a unique name (the key prefix) and a shorter run.
+pub fn scenario(dir: &Path, base: &str, name: &str, duration_s: f64) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("sumo_scenarios/paper_straight").join(base))
+        .expect("read the base scenario");
+    let mut out = String::new();
+    for line in text.lines() {
+        let l = if line.starts_with("name = ") {
+            format!("name = \"{name}\"")
+        } else if line.starts_with("duration_s = ") {
+            format!("duration_s = {duration_s:?}")
+        } else if line.starts_with("settle_window_s = ") {
+            format!("settle_window_s = [0.0, {duration_s:?}]")
+        } else if line.starts_with("windows_s = ") {
+            "windows_s = []".to_string()
+        } else {
+            line.to_string()
+        };
+        out.push_str(&l);
+        out.push('\n');
+    }
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, out).expect("write the scenario");
+    path
+}
+
+/// A loopback TCP endpoint on a port that was free a moment ago.
+pub fn endpoint() -> String {
+    format!(
+        "tcp/127.0.0.1:{}",
+        platoon::transport::zenoh::free_loopback_port().unwrap()
+    )
+}
+
+/// The built binary with `args`, stdout and stderr piped.
+pub fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(args)
+        .current_dir(root())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn platoon")
+}
+
+/// What a finished child left.
+pub struct Finished {
+    pub status: ExitStatus,
+    pub stdout: String,
+    pub stderr: String,
+    pub took: Duration,
+}
+
+/// Waits for `child` at most `limit`, killing it (and failing the test) when it overruns.
+pub fn finish(mut child: Child, limit: Duration, what: &str) -> Finished {
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            let mut err = String::new();
+            let _ = child.stderr.take().unwrap().read_to_string(&mut err);
+            panic!("{what} still running after {limit:?}; stderr:\n{err}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let (mut stdout, mut stderr) = (String::new(), String::new());
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut stdout)
+        .unwrap();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    Finished {
+        status,
+        stdout,
+        stderr,
+        took: start.elapsed(),
+    }
+}
+
+/// Runs the binary to completion within `limit`.
+pub fn run(args: &[&str], limit: Duration) -> Finished {
+    finish(spawn(args), limit, &format!("platoon {}", args.join(" ")))
+}
