@@ -6,7 +6,7 @@ mod zenoh_support;
 use std::time::Duration;
 
 use platoon::record::Trace;
-use zenoh_support::{endpoint, finish, run, scenario, spawn};
+use zenoh_support::{endpoint, finish, root, run, scenario, spawn};
 
 const LIMIT: Duration = Duration::from_secs(60);
 
@@ -136,8 +136,13 @@ fn killed_controller_fails_the_run_naming_its_vehicles_and_keeps_the_trace() {
     ]);
     let keep = spawn(&["control", s, "--connect", &ep, "--vehicles", "1,2,3,4,5,6"]);
     let mut victim = spawn(&["control", s, "--connect", &ep, "--vehicles", "7,8"]);
-    // Let the run get going (it takes well over a second for 15 001 steps), then kill -9.
-    std::thread::sleep(Duration::from_millis(800));
+    // Kill -9 once the run is under way: the trace's first 1 MB buffer reached the disk
+    // (about a thousand steps of the 15 001, which take over a second in all).
+    let started = std::time::Instant::now();
+    while std::fs::metadata(o.join("trace.csv")).map_or(0, |m| m.len()) == 0 {
+        assert!(started.elapsed() < LIMIT, "the run never started");
+        std::thread::sleep(Duration::from_millis(5));
+    }
     victim.kill().expect("kill -9 the controller"); // SIGKILL on Unix
     let _ = victim.wait();
     let b = finish(bridge, LIMIT, "bridge");
@@ -251,4 +256,49 @@ fn control_rejects_a_vehicle_that_is_not_a_follower() {
     );
     assert_eq!(r.status.code(), Some(2), "{}", r.stderr);
     assert!(r.stderr.contains("--vehicles"), "{}", r.stderr);
+}
+
+#[test]
+fn sumo_bridge_and_a_controller_process_give_the_local_trace() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = root().join("sumo_scenarios/paper_straight/eps_0_1.toml");
+    let s = s.to_str().unwrap();
+    let out = |d: &str| tmp.path().join(d).to_str().unwrap().to_string();
+    let common = ["--no-plots", "--quiet", "--no-check"];
+    let local = run(
+        &[
+            &["run", s, "--out", &out("local"), "--transport", "local"][..],
+            &common,
+        ]
+        .concat(),
+        LIMIT,
+    );
+    assert_eq!(local.status.code(), Some(0), "{}", local.stderr);
+
+    let ep = endpoint();
+    let prefix = ["--platoon", "sumo_two_process"];
+    let bridge = spawn(
+        &[
+            &["bridge", s, "--out", &out("procs"), "--listen", &ep][..],
+            &prefix,
+            &["--startup-timeout-s", "20"],
+            &common,
+        ]
+        .concat(),
+    );
+    let control = spawn(
+        &[
+            &["control", s, "--connect", &ep, "--startup-timeout-s", "20"][..],
+            &prefix,
+        ]
+        .concat(),
+    );
+    let b = finish(bridge, LIMIT, "bridge");
+    let c = finish(control, LIMIT, "control");
+    assert_eq!(b.status.code(), Some(0), "bridge: {}", b.stderr);
+    assert!(c.status.success(), "control: {}", c.stderr);
+    assert!(
+        trace_bytes(&tmp.path().join("local")) == trace_bytes(&tmp.path().join("procs")),
+        "SUMO trace over Zenoh across processes differs from the local one"
+    );
 }

@@ -60,8 +60,10 @@ pub enum TransportKind {
 pub enum Command {
     /// Run a scenario in the pure-model backend (straight road in Rust, controllers in process)
     Sim(RunArgs),
-    /// Run a scenario in SUMO (libsumo embedded), headless
+    /// Run a scenario in SUMO (libsumo embedded), headless; controllers over Zenoh in this process
     Run(RunArgs),
+    /// Run SUMO and the plants only, and wait for `platoon control` processes over Zenoh
+    Bridge(RunArgs),
     /// Check a run directory against a spacing-error envelope (exit 0 held, 1 violated, 2 bad input)
     Check(check::CheckArgs),
     /// Spacing-error envelopes: record one from a run
@@ -86,6 +88,10 @@ pub fn main(cli: Cli) -> i32 {
         Command::Sim(args) => sim::sim(&args),
         Command::Control(args) => control::control(&args),
         Command::Run(args) => run::run(&args),
+        Command::Bridge(mut args) => {
+            args.external_controllers = true;
+            run::run(&args)
+        }
         Command::Check(args) => check::check(&args),
         Command::Envelope(cmd) => check::envelope(&cmd),
     };

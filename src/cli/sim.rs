@@ -29,7 +29,7 @@ pub fn options(args: &RunArgs, scenario: &Scenario) -> RunOptions {
     }
 }
 
-/// Runs the scenario and prints its envelope table; exit 1 when the run is not ok.
+/// Runs the scenario in the pure model, then checks its envelope; exit 1 when either fails.
 pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let scenario = Scenario::load(&args.scenario)?;
     let mut world = PureWorld::new(&scenario)
@@ -40,9 +40,7 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let joined = transport.join();
     let result = result?;
     joined?;
-    print!("{}", result.summary.table());
-    println!("wrote {}", opts.out_dir.display());
-    Ok(if result.summary.ok { 0 } else { 1 })
+    super::report::finish(args, &scenario, &opts, &result.summary)
 }
 
 /// The transport a run uses, with the in-process controller thread when there is one.

@@ -107,7 +107,7 @@ impl Trace {
             InputError::new(path, "(file)", "has no rows: the run recorded nothing")
         })? as usize;
         let vehicles = n as u64 + 1;
-        if rows.len() as u64 % vehicles != 0 {
+        if !(rows.len() as u64).is_multiple_of(vehicles) {
             return Err(InputError::new(
                 path,
                 "(file)",

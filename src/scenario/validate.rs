@@ -85,7 +85,7 @@ impl Check<'_> {
 pub(super) fn substeps(run: &RunSection) -> Option<u32> {
     let n = (run.control_period_s / run.plant_step_s).round();
     let whole = (n * run.plant_step_s - run.control_period_s).abs() <= 1e-9 * run.control_period_s;
-    (whole && n >= 1.0 && n < 1e6).then_some(n as u32)
+    (whole && (1.0..1e6).contains(&n)).then_some(n as u32)
 }
 
 /// Validates every key of the scenario file.
