@@ -12,8 +12,8 @@ run: venv build
 	$(BIN) run $(SCENARIO) --out $(OUT)
 
 test: venv build
-	cargo test --release --all-targets
-	cargo test --release --doc
+	PLATOON_REQUIRE_PYTHON=1 cargo test --release
+
 
 venv:
 	bash python_bridge/setup_venv.sh

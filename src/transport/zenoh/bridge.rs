@@ -302,6 +302,31 @@ impl ZenohBridge {
     }
 }
 
+/// How long the bridge polls for commands before it sleeps on the channel: waking a parked thread
+/// costs tens of microseconds on these VMs, more than a whole controller step.
+const SPIN: Duration = Duration::from_micros(300);
+
+impl ZenohBridge {
+    /// The next message before `until`, polling without sleeping until `spin_until`.
+    fn next_incoming(&self, until: Instant, spin_until: Instant) -> Option<Incoming> {
+        loop {
+            match self.rx.try_recv() {
+                Ok(msg) => return Some(msg),
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
+                Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            }
+            let now = Instant::now();
+            if now >= spin_until {
+                return self
+                    .rx
+                    .recv_timeout(until.saturating_duration_since(now))
+                    .ok();
+            }
+            std::hint::spin_loop();
+        }
+    }
+}
+
 impl Transport for ZenohBridge {
     fn exchange(&mut self, obs: &Observation, commands: &mut Vec<Command>) -> anyhow::Result<()> {
         let n = self.alive.len();
@@ -346,9 +371,9 @@ impl Transport for ZenohBridge {
         self.got.iter_mut().for_each(|g| *g = None);
         let mut pending = n;
         let until = Instant::now() + self.deadline;
+        let spin_until = Instant::now() + SPIN;
         while pending > 0 {
-            let left = until.saturating_duration_since(Instant::now());
-            let Ok(msg) = self.rx.recv_timeout(left) else {
+            let Some(msg) = self.next_incoming(until, spin_until) else {
                 break;
             };
             match msg {
