@@ -34,13 +34,23 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let scenario = Scenario::load(&args.scenario)?;
     let mut world = PureWorld::new(&scenario)
         .map_err(|e| crate::InputError::new(&args.scenario, "leader.kind", format!("{e:#}")))?;
-    let mut transport = select_transport(args, &scenario, TransportKind::Local)?;
-    let opts = options(args, &scenario);
-    let result = runner::run(&scenario, &mut world, transport.as_dyn(), &opts);
+    execute(args, &scenario, &mut world, TransportKind::Local)
+}
+
+/// Runs `scenario` in `world` behind the selected transport, then reports and checks the envelope.
+pub fn execute(
+    args: &RunArgs,
+    scenario: &Scenario,
+    world: &mut dyn crate::world::World,
+    default: TransportKind,
+) -> anyhow::Result<i32> {
+    let mut transport = select_transport(args, scenario, default)?;
+    let opts = options(args, scenario);
+    let result = runner::run(scenario, world, transport.as_dyn(), &opts);
     let joined = transport.join();
     let result = result?;
     joined?;
-    super::report::finish(args, &scenario, &opts, &result.summary)
+    super::report::finish(args, scenario, &opts, &result.summary)
 }
 
 /// The transport a run uses, with the in-process controller thread when there is one.

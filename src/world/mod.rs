@@ -65,6 +65,19 @@ pub struct Observation {
     pub finished: bool,
 }
 
+impl Observation {
+    /// Empties every list for a new sample at step k, time t, keeping the allocations.
+    pub fn reset(&mut self, step: u64, time_s: f64) {
+        self.step = step;
+        self.time_s = time_s;
+        self.vehicles.clear();
+        self.measurements.clear();
+        self.v2v.clear();
+        self.hidden.clear();
+        self.events.clear();
+    }
+}
+
 /// A simulated world stepped at the control period.
 pub trait World {
     /// The state at the current step.

@@ -45,13 +45,7 @@ impl World for PureWorld {
         let t = self.time();
         let leader = self.plants.leader.as_ref().expect("checked in new").state;
         let o = &mut self.obs;
-        o.step = self.step;
-        o.time_s = t;
-        o.vehicles.clear();
-        o.measurements.clear();
-        o.v2v.clear();
-        o.hidden.clear();
-        o.events.clear();
+        o.reset(self.step, t);
         let states = std::iter::once(leader).chain(self.plants.followers.iter().map(|f| f.state));
         o.vehicles.extend(states.map(|x| VehicleTruth {
             present: true,

@@ -188,13 +188,7 @@ impl SumoWorld {
     fn fill(&mut self, rows: &[Row], events: Events) -> anyhow::Result<()> {
         let t = self.time();
         let o = &mut self.obs;
-        o.step = self.step;
-        o.time_s = t;
-        o.vehicles.clear();
-        o.measurements.clear();
-        o.v2v.clear();
-        o.hidden.clear();
-        o.events.clear();
+        o.reset(self.step, t);
         anyhow::ensure!(
             rows.len() == self.ids.len(),
             "bridge returned {} rows",
