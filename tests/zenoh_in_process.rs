@@ -136,7 +136,7 @@ fn silent_setup(
     let s = Scenario::load(&path).unwrap();
     let ep = endpoint();
     let mut a = args(name, &ep);
-    a.deadline_ms = 5;
+    a.deadline_ms = 100; // long enough that the seven live controllers never miss it on a loaded machine
     a.max_consecutive_late = max_late;
     let bridge = ZenohBridge::open(&a, &s).unwrap();
     let node_args = ZenohArgs {

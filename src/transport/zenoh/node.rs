@@ -285,10 +285,11 @@ impl ControllerNode {
                 }
                 Ok(Event::Bridge(true)) => bridge_seen = true,
                 Ok(Event::Bridge(false)) => {
-                    anyhow::bail!(
-                        "the bridge of platoon '{}' disappeared before the run finished",
-                        self.keys.prefix().trim_start_matches("platoon/")
-                    )
+                    // The final status and the token's end travel separately, and a token can
+                    // flicker while peers re-route: give both a moment before calling it gone.
+                    if let Some(s) = self.after_bridge_loss()? {
+                        break s;
+                    }
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
@@ -307,6 +308,29 @@ impl ControllerNode {
             }
         };
         Ok(report)
+    }
+}
+
+/// How long a controller node waits, once the bridge's token has gone, for its final status or return.
+const BRIDGE_GRACE: Duration = Duration::from_secs(1);
+
+impl ControllerNode {
+    /// After the bridge's token went away: Some(status) if the run ended meanwhile, None if the
+    /// bridge came back; an error if neither happened within the grace period.
+    fn after_bridge_loss(&self) -> anyhow::Result<Option<String>> {
+        let until = Instant::now() + BRIDGE_GRACE;
+        loop {
+            let left = until.saturating_duration_since(Instant::now());
+            match self.events.recv_timeout(left) {
+                Ok(Event::Status(Ok(s))) if s == "finished" || s == "failed" => return Ok(Some(s)),
+                Ok(Event::Bridge(true)) => return Ok(None),
+                Ok(_) => {}
+                Err(_) => anyhow::bail!(
+                    "the bridge of platoon '{}' disappeared before the run finished",
+                    self.keys.prefix().trim_start_matches("platoon/")
+                ),
+            }
+        }
     }
 }
 
