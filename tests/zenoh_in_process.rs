@@ -198,7 +198,7 @@ fn a_controller_that_keeps_missing_the_deadline_fails_the_run_by_name() {
     let err = run_with(&s, &mut bridge, tmp.path()).unwrap_err();
     let msg = format!("{err:#}");
     assert!(
-        msg.contains("follower 8 missed the 5 ms deadline 3 steps in a row"),
+        msg.contains("follower 8 missed the 100 ms deadline 3 steps in a row"),
         "{msg}"
     );
     drop(bridge);
