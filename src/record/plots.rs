@@ -164,9 +164,10 @@ pub fn triggers(trace: &Trace, path: &Path) -> anyhow::Result<()> {
             .iter()
             .zip(&s.triggered)
             .filter(|(_, fired)| **fired)
-            .map(|(t, _)| (*t, (i + 1) as f64));
+            .map(|(t, _)| *t);
+        let y = (i + 1) as f64;
         chart
-            .draw_series(pts.map(|p| Circle::new(p, 2, color.filled())))
+            .draw_series(pts.map(|t| PathElement::new([(t, y - 0.3), (t, y + 0.3)], color)))
             .map_err(err)?;
     }
     root.present().map_err(err)
