@@ -220,3 +220,44 @@ fn ctrl_c_closes_sumo_and_keeps_a_complete_trace() {
     assert_eq!(trace.steps, r.steps_recorded);
     assert!(trace.steps > 100 && trace.steps < 100_001);
 }
+
+#[test]
+fn a_leader_that_arrives_ends_the_run_cleanly_with_a_complete_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    for entry in std::fs::read_dir(scenario("city_network")).unwrap() {
+        let p = entry.unwrap().path();
+        std::fs::copy(&p, dir.path().join(p.file_name().unwrap())).unwrap();
+    }
+    // The leader's route ends with the first edge: it arrives after about 25 s of a 100 s run.
+    let routes = dir.path().join("city_network.rou.xml");
+    let text = std::fs::read_to_string(&routes).unwrap();
+    let short = text.replace(
+        r#"<route id="platoon_route" edges="e0 e1 e2 e3 e4"/>"#,
+        r#"<route id="platoon_route" edges="e0"/>"#,
+    );
+    assert_ne!(text, short, "fixture route not found");
+    std::fs::write(&routes, short).unwrap();
+    let out_dir = dir.path().join("out");
+    let out = platoon(&[
+        "run",
+        dir.path().join("city_network.toml").to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--no-check",
+        "--transport",
+        "local",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", show(&out));
+    let r = summary(&out_dir);
+    assert!(!r.completed && !r.ok);
+    assert!(
+        r.other_events.iter().any(|e| e.contains("leader arrived")),
+        "{:?}",
+        r.other_events
+    );
+    let trace = platoon::record::Trace::from_csv(&out_dir.join("trace.csv")).unwrap();
+    assert_eq!(trace.steps, r.steps_recorded);
+    assert!(trace.steps > 10_000, "stopped after {} steps", trace.steps);
+}
