@@ -31,7 +31,10 @@ fn eso_laws_keep_delta_and_eps() {
         );
         assert!(s.delta_held && s.eps_held_on_settle_window, "{name}: {s:?}");
         let settle = s.overall.windows.iter().find(|w| w.from_s == 12.0).unwrap();
-        assert!(settle.max_abs_error_m <= s.eps_m, "{name}: {settle:?}");
+        assert!(
+            settle.max_abs_error_m.unwrap() <= s.eps_m,
+            "{name}: {settle:?}"
+        );
         assert!(s.collisions.is_empty());
     }
 }
@@ -47,6 +50,7 @@ fn linear_controller_is_clearly_worse() {
             .find(|w| w.from_s == 6.0)
             .unwrap()
             .max_abs_error_m
+            .unwrap()
     };
     assert!(
         manoeuvre(&lin) > 10.0 * manoeuvre(&eso),

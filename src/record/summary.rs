@@ -5,12 +5,12 @@ use serde::{Deserialize, Serialize};
 use super::trace::{FollowerSeries, Trace};
 use crate::scenario::file::ObjectivesSection;
 
-/// max|e| over a time window.
+/// max|e| over a time window; null when the run recorded no sample in it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WindowFigure {
     pub from_s: f64,
     pub to_s: f64,
-    pub max_abs_error_m: f64,
+    pub max_abs_error_m: Option<f64>,
 }
 
 /// One follower's figures (or the overall worst, with `vehicle` = 0).
@@ -56,13 +56,14 @@ pub struct Summary {
     pub ok: bool,
 }
 
-fn max_abs_in(s: &FollowerSeries, w: [f64; 2]) -> f64 {
+/// max|e| on the closed window, None when no sample falls in it.
+fn max_abs_in(s: &FollowerSeries, w: [f64; 2]) -> Option<f64> {
     s.time_s
         .iter()
         .zip(&s.spacing_error_m)
         .filter(|(t, _)| **t >= w[0] - 1e-9 && **t <= w[1] + 1e-9)
         .map(|(_, e)| e.abs())
-        .fold(0.0, f64::max)
+        .reduce(f64::max)
 }
 
 fn figures(vehicle: u32, s: &FollowerSeries, o: &ObjectivesSection) -> FollowerFigures {
@@ -107,7 +108,10 @@ fn worst(all: &[FollowerFigures]) -> FollowerFigures {
     for f in &all[1..] {
         w.max_abs_error_m = w.max_abs_error_m.max(f.max_abs_error_m);
         for (a, b) in w.windows.iter_mut().zip(&f.windows) {
-            a.max_abs_error_m = a.max_abs_error_m.max(b.max_abs_error_m);
+            a.max_abs_error_m = match (a.max_abs_error_m, b.max_abs_error_m) {
+                (Some(x), Some(y)) => Some(x.max(y)),
+                (x, y) => x.or(y),
+            };
         }
         w.min_gap_m = w.min_gap_m.min(f.min_gap_m);
         w.max_abs_force_n = w.max_abs_force_n.max(f.max_abs_force_n);
@@ -157,7 +161,7 @@ impl Summary {
         let eps_held_on_settle_window = trace
             .followers
             .iter()
-            .all(|s| max_abs_in(s, o.settle_window_s) <= o.eps_m);
+            .all(|s| max_abs_in(s, o.settle_window_s).is_some_and(|e| e <= o.eps_m));
         let completed = trace.steps == facts.steps_planned + 1;
         Self {
             scenario: facts.scenario.to_string(),
@@ -215,7 +219,10 @@ impl Summary {
                 f.max_abs_error_m,
                 f.windows
                     .iter()
-                    .map(|w| format!("{:>13.4}", w.max_abs_error_m))
+                    .map(|w| match w.max_abs_error_m {
+                        Some(e) => format!("{e:>13.4}"),
+                        None => format!("{:>13}", "-"),
+                    })
                     .collect::<String>(),
                 f.min_gap_m,
                 f.triggers.map_or("-".into(), |n| n.to_string()),
