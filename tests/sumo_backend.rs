@@ -67,14 +67,34 @@ fn network_scenario_runs_over_curves_and_junction_without_collision() {
     assert!(position > 1200.0, "leader only reached {position} m");
 }
 
-/// Copies a scenario folder to a temp dir, lets `edit` break it, runs it and expects exit 2.
-fn broken(folder: &str, file: &str, edit: impl Fn(&Path), expect: &[&str]) {
+/// A scenario folder copied whole into a temp dir, to be edited.
+fn copy_folder(folder: &str) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
-    let src = scenario(folder);
-    for entry in std::fs::read_dir(&src).unwrap() {
+    for entry in std::fs::read_dir(scenario(folder)).unwrap() {
         let p = entry.unwrap().path();
         std::fs::copy(&p, dir.path().join(p.file_name().unwrap())).unwrap();
     }
+    dir
+}
+
+/// `platoon run` in SUMO with the controllers in process, no figures and no envelope check.
+fn run_local(scenario: &Path, out: &Path) -> std::process::Output {
+    platoon(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--no-check",
+        "--transport",
+        "local",
+    ])
+}
+
+/// Copies a scenario folder to a temp dir, lets `edit` break it, runs it and expects exit 2.
+fn broken(folder: &str, file: &str, edit: impl Fn(&Path), expect: &[&str]) {
+    let dir = copy_folder(folder);
     edit(dir.path());
     let out_dir = dir.path().join("out");
     let out = platoon(&[
@@ -150,17 +170,7 @@ fn missing_venv_names_the_command_that_fixes_it() {
 #[test]
 fn collisions_in_sumo_are_recorded_and_fail_the_run() {
     let dir = tempfile::tempdir().unwrap();
-    let out = platoon(&[
-        "run",
-        scenario("paper_straight/linear.toml").to_str().unwrap(),
-        "--out",
-        dir.path().to_str().unwrap(),
-        "--no-plots",
-        "--quiet",
-        "--no-check",
-        "--transport",
-        "local",
-    ]);
+    let out = run_local(&scenario("paper_straight/linear.toml"), dir.path());
     assert_eq!(out.status.code(), Some(1), "{}", show(&out));
     let r = summary(dir.path());
     assert!(!r.ok && !r.completed);
@@ -223,11 +233,7 @@ fn ctrl_c_closes_sumo_and_keeps_a_complete_trace() {
 
 #[test]
 fn a_leader_that_arrives_ends_the_run_cleanly_with_a_complete_trace() {
-    let dir = tempfile::tempdir().unwrap();
-    for entry in std::fs::read_dir(scenario("city_network")).unwrap() {
-        let p = entry.unwrap().path();
-        std::fs::copy(&p, dir.path().join(p.file_name().unwrap())).unwrap();
-    }
+    let dir = copy_folder("city_network");
     // The leader's route ends with the first edge: it arrives after about 25 s of a 100 s run.
     let routes = dir.path().join("city_network.rou.xml");
     let text = std::fs::read_to_string(&routes).unwrap();
@@ -238,17 +244,7 @@ fn a_leader_that_arrives_ends_the_run_cleanly_with_a_complete_trace() {
     assert_ne!(text, short, "fixture route not found");
     std::fs::write(&routes, short).unwrap();
     let out_dir = dir.path().join("out");
-    let out = platoon(&[
-        "run",
-        dir.path().join("city_network.toml").to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--no-plots",
-        "--quiet",
-        "--no-check",
-        "--transport",
-        "local",
-    ]);
+    let out = run_local(&dir.path().join("city_network.toml"), &out_dir);
     assert_eq!(out.status.code(), Some(1), "{}", show(&out));
     let r = summary(&out_dir);
     assert!(!r.completed && !r.ok);

@@ -307,6 +307,23 @@ impl ZenohBridge {
 const SPIN: Duration = Duration::from_micros(300);
 
 impl ZenohBridge {
+    /// Anything but a current command: a lost controller fails the step, the rest is bookkeeping.
+    fn handle_non_command(&mut self, msg: Incoming, seq: u64) -> anyhow::Result<()> {
+        match msg {
+            Incoming::Controller {
+                vehicle,
+                alive: false,
+            } if (1..=self.alive.len()).contains(&vehicle) => {
+                self.alive[vehicle - 1] = false;
+                Err(self.disappeared(vehicle, seq))
+            }
+            other => {
+                self.handle_idle(other);
+                Ok(())
+            }
+        }
+    }
+
     /// The next message before `until`, polling without sleeping until `spin_until`.
     fn next_incoming(&self, until: Instant, spin_until: Instant) -> Option<Incoming> {
         loop {
@@ -344,16 +361,7 @@ impl Transport for ZenohBridge {
         }
         let seq = obs.step;
         while let Ok(msg) = self.rx.try_recv() {
-            match msg {
-                Incoming::Controller {
-                    vehicle,
-                    alive: false,
-                } if (1..=n).contains(&vehicle) => {
-                    self.alive[vehicle - 1] = false;
-                    return Err(self.disappeared(vehicle, seq));
-                }
-                other => self.handle_idle(other),
-            }
+            self.handle_non_command(msg, seq)?;
         }
         for (key, v2v) in self.v2v_keys.iter().zip(&obs.v2v) {
             wire::encode(v2v, &mut self.buf);
@@ -393,14 +401,7 @@ impl Transport for ZenohBridge {
                         pending -= 1;
                     }
                 }
-                Incoming::Controller {
-                    vehicle,
-                    alive: false,
-                } if (1..=n).contains(&vehicle) => {
-                    self.alive[vehicle - 1] = false;
-                    return Err(self.disappeared(vehicle, seq));
-                }
-                other => self.handle_idle(other),
+                other => self.handle_non_command(other, seq)?,
             }
         }
         commands.clear();
