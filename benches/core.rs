@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use platoon::core::{Controller, Measurement, V2v};
+use platoon::core::{Controller, Inbox, Measurement, V2v};
 use platoon::runner::{self, RunOptions};
 use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
@@ -25,7 +25,7 @@ fn paper(name: &str) -> Scenario {
 fn controller_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
     for name in ["eps_0_1.toml", "linear.toml"] {
-        let mut ctrl = paper(name).controllers()[0];
+        let mut ctrl = paper(name).controllers()[0].unwrap();
         let mut k = 0u64;
         g.bench_function(name.trim_end_matches(".toml"), |b| {
             b.iter(|| {
@@ -39,13 +39,18 @@ fn controller_step(c: &mut Criterion) {
                     preceding_speed_mps: 10.0 + 0.1 * x,
                     gap_m: 4.0 + 0.01 * x,
                 };
-                black_box(ctrl.step(
-                    black_box(&m),
-                    Some(&V2v {
-                        seq: k,
-                        accel_mps2: 0.0,
-                    }),
-                ))
+                let pre = V2v {
+                    vehicle: 0,
+                    seq: k - 1,
+                    speed_mps: 10.0,
+                    accel_mps2: 0.0,
+                    desired_accel_mps2: 0.0,
+                };
+                let inbox = Inbox {
+                    predecessor: Some(pre),
+                    leader: Some(pre),
+                };
+                black_box(ctrl.step(black_box(&m), black_box(&inbox)))
             })
         });
     }

@@ -15,7 +15,7 @@ use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::{spawn_in_process, ZenohArgs};
 use platoon::transport::{Transport, TransportStats};
 use platoon::world::sumo::SumoWorld;
-use platoon::world::Observation;
+use platoon::world::Sensed;
 
 /// Delegates to a transport and keeps every exchange's duration.
 struct Timed<'a> {
@@ -24,9 +24,9 @@ struct Timed<'a> {
 }
 
 impl Transport for Timed<'_> {
-    fn exchange(&mut self, obs: &Observation, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+    fn exchange(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
         let start = Instant::now();
-        let r = self.inner.exchange(obs, commands);
+        let r = self.inner.exchange(sensed, commands);
         self.steps.push(start.elapsed());
         r
     }
@@ -61,7 +61,7 @@ fn one(scenario: &Scenario, opts: &RunOptions, zenoh: bool) -> [f64; 6] {
     let inner: &mut dyn Transport = if zenoh {
         let (mut b, n) = spawn_in_process(scenario, &ZenohArgs::default()).unwrap();
         b.wait_for_controllers(Duration::from_secs(20)).unwrap();
-        node = Some(n);
+        node = n;
         bridge.insert(b)
     } else {
         local.insert(LocalTransport::new(scenario.controllers()))

@@ -61,20 +61,15 @@ fn args(name: &str) -> ZenohArgs {
 fn stepped(s: &Scenario, t: &mut dyn Transport) -> (Vec<Duration>, Duration) {
     let mut world = PureWorld::new(s).unwrap();
     let mut commands = Vec::new();
-    let mut forces = vec![0.0; s.follower_count()];
     let mut times = Vec::with_capacity(s.steps as usize + 1);
     let start = Instant::now();
-    for k in 0..=s.steps {
-        let obs = world.observe().unwrap();
+    for _ in 0..=s.steps {
+        world.observe().unwrap();
         let t0 = Instant::now();
-        t.exchange(obs, &mut commands).unwrap();
+        t.exchange(&world.observation().sensed, &mut commands)
+            .unwrap();
         times.push(t0.elapsed());
-        if k < s.steps {
-            for (f, c) in forces.iter_mut().zip(&commands) {
-                *f = c.force_n;
-            }
-            world.apply(&forces).unwrap();
-        }
+        world.apply(&mut commands).unwrap();
     }
     let wall = start.elapsed();
     t.finish("finished");
@@ -88,7 +83,7 @@ fn zenoh_steps(s: &Scenario, name: &str) -> (Vec<Duration>, Duration) {
         .unwrap();
     let r = stepped(s, &mut bridge);
     drop(bridge);
-    node.join().unwrap().unwrap();
+    node.expect("a node").join().unwrap().unwrap();
     r
 }
 
@@ -129,7 +124,7 @@ fn main() {
     let mut world = PureWorld::new(&paper).unwrap();
     runner::run(&paper, &mut world, &mut bridge, &opts).unwrap();
     drop(bridge);
-    node.join().unwrap().unwrap();
+    node.expect("a node").join().unwrap().unwrap();
     let zenoh_wall = t0.elapsed();
     let t0 = Instant::now();
     let mut world = PureWorld::new(&paper).unwrap();

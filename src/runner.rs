@@ -11,7 +11,7 @@ use crate::record::summary::RunFacts;
 use crate::record::{plots, Recorder, Summary, Trace};
 use crate::scenario::Scenario;
 use crate::transport::Transport;
-use crate::world::{World, WorldEvent};
+use crate::world::{EventRecord, World};
 
 /// How a run is carried out.
 #[derive(Clone, Debug)]
@@ -27,34 +27,6 @@ pub struct RunOptions {
 pub struct RunResult {
     pub summary: Summary,
     pub trace: Trace,
-}
-
-#[derive(Default)]
-struct Events {
-    collisions: Vec<String>,
-    teleports: Vec<String>,
-    other: Vec<String>,
-}
-
-impl Events {
-    fn note(&mut self, step: u64, t: f64, e: &WorldEvent) {
-        let at = format!("step {step} (t = {t:.3} s)");
-        match e {
-            WorldEvent::Collision { collider, victim } => self
-                .collisions
-                .push(format!("{at}: {collider} collided with {victim}")),
-            WorldEvent::Teleport { vehicle } => {
-                self.teleports.push(format!("{at}: {vehicle} teleported"))
-            }
-            WorldEvent::Arrived { vehicle } => self.other.push(format!("{at}: {vehicle} arrived")),
-            WorldEvent::Removed { vehicle } => self
-                .other
-                .push(format!("{at}: {vehicle} left the simulation")),
-            WorldEvent::Aborted { reason } => {
-                self.other.push(format!("{at}: run stopped: {reason}"))
-            }
-        }
-    }
 }
 
 fn progress_bar(steps: u64, on: bool) -> ProgressBar {
@@ -79,20 +51,10 @@ pub fn run(
 ) -> anyhow::Result<RunResult> {
     std::fs::create_dir_all(&opts.out_dir)
         .with_context(|| format!("creating {}", opts.out_dir.display()))?;
-    let mut recorder = Recorder::create(
-        &opts.out_dir.join("trace.csv"),
-        scenario.follower_count(),
-        scenario.b_hat(),
-    )?;
-    let desired_gaps: Vec<f64> = scenario
-        .followers
-        .iter()
-        .map(|f| f.spacing_m - scenario.vehicle_length_m)
-        .collect();
-    let mut events = Events::default();
+    let mut recorder = Recorder::create(&opts.out_dir.join("trace.csv"), scenario.recorded())?;
+    let mut events: Vec<EventRecord> = Vec::new();
     let bar = progress_bar(scenario.steps + 1, opts.progress);
     let mut commands = Vec::with_capacity(scenario.follower_count());
-    let mut forces = vec![0.0; scenario.follower_count()];
     let mut interrupted = false;
     let looped: anyhow::Result<()> = (|| {
         for k in 0..=scenario.steps {
@@ -100,21 +62,20 @@ pub fn run(
                 interrupted = true;
                 break;
             }
-            let obs = world.observe()?;
-            for e in &obs.events {
-                events.note(obs.step, obs.time_s, e);
-            }
+            world.observe()?;
+            let obs = world.observation();
+            events.extend(obs.events.iter().map(|e| EventRecord {
+                step: obs.step(),
+                time_s: obs.time_s(),
+                event: e.clone(),
+            }));
             if obs.finished {
                 break;
             }
-            transport.exchange(obs, &mut commands)?;
-            recorder.record(obs, &commands, &desired_gaps)?;
-            if k < scenario.steps {
-                for (f, c) in forces.iter_mut().zip(&commands) {
-                    *f = c.force_n;
-                }
-                world.apply(&forces)?;
-            }
+            transport.exchange(&obs.sensed, &mut commands)?;
+            // Applied before it is recorded: a law inside the world reports its command then.
+            world.apply(&mut commands)?;
+            recorder.record(world.observation(), &commands)?;
             if k % 256 == 0 {
                 bar.set_position(k);
             }
@@ -133,13 +94,12 @@ pub fn run(
         &scenario.file.objectives,
         RunFacts {
             scenario: &scenario.file.name,
+            law: scenario.law_name.as_deref(),
             backend: world.backend(),
             transport: transport.name(),
             steps_planned: scenario.steps,
             interrupted,
-            collisions: events.collisions,
-            teleports: events.teleports,
-            other_events: events.other,
+            events,
             late_commands: stats.late_commands,
             rejected_messages: stats.rejected_messages,
         },
@@ -150,7 +110,7 @@ pub fn run(
             &recorder.trace,
             &opts.out_dir,
             &format!("{}: spacing errors", scenario.file.name),
-            scenario.b_hat().is_some(),
+            scenario.recorded().iter().any(|f| f.b_hat.is_some()),
         )?;
     }
     Ok(RunResult {

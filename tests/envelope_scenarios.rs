@@ -1,5 +1,6 @@
-//! Every scenario under sumo_scenarios/ has an envelope, and every backend that supports a
-//! scenario runs it and holds that envelope. Adding a backend is one line in `BACKENDS`.
+//! Every scenario under sumo_scenarios/ (and every law of its `[comparison.laws]`) has an envelope,
+//! and every backend that supports it runs it and holds that envelope. Adding a backend is one line
+//! in `BACKENDS`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -10,25 +11,36 @@ use platoon::envelope::{self, Envelope};
 struct Backend {
     name: &'static str,
     verb: &'static str,
-    supports: fn(&toml::Table) -> bool,
+    supports: fn(&Variant) -> bool,
 }
 
-fn virtual_leader(s: &toml::Table) -> bool {
-    s.get("leader")
-        .and_then(|l| l.get("kind"))
-        .and_then(|k| k.as_str())
-        == Some("virtual")
+/// A scenario file, under one of its comparison laws or its own.
+struct Variant {
+    path: PathBuf,
+    law: Option<String>,
+    table: toml::Table,
+}
+
+impl Variant {
+    /// The kind of the law every follower runs by default.
+    fn kind(&self) -> Option<&str> {
+        let law = match &self.law {
+            Some(name) => self.table.get("comparison")?.get("laws")?.get(name)?,
+            None => self.table.get("controller")?,
+        };
+        law.get("kind")?.as_str()
+    }
+}
+
+fn virtual_leader(v: &Variant) -> bool {
+    let leader = v.table.get("leader").and_then(|l| l.get("kind"));
+    leader.and_then(|k| k.as_str()) == Some("virtual") && v.kind() != Some("sumo_cc")
 }
 
 /// SUMO takes every scenario with a [sumo] section except the linear baseline, whose follower 6
 /// collides at 2.6 s and would drive backwards at 3.2 s (tests/sumo_backend.rs checks that run).
-fn runs_in_sumo(s: &toml::Table) -> bool {
-    let linear = s
-        .get("controller")
-        .and_then(|c| c.get("kind"))
-        .and_then(|k| k.as_str())
-        == Some("linear");
-    s.contains_key("sumo") && !linear
+fn runs_in_sumo(v: &Variant) -> bool {
+    v.table.contains_key("sumo") && v.kind() != Some("linear")
 }
 
 const BACKENDS: &[Backend] = &[
@@ -73,16 +85,46 @@ fn table(p: &Path) -> toml::Table {
     toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
+/// Every scenario file under its own laws, and under each of its comparison laws.
+fn variants() -> Vec<Variant> {
+    let mut out = Vec::new();
+    for path in scenarios() {
+        let table = table(&path);
+        let laws: Vec<String> = table
+            .get("comparison")
+            .and_then(|c| c.get("laws"))
+            .and_then(|l| l.as_table())
+            .map(|l| l.keys().cloned().collect())
+            .unwrap_or_default();
+        for law in laws {
+            out.push(Variant {
+                path: path.clone(),
+                law: Some(law),
+                table: table.clone(),
+            });
+        }
+        out.push(Variant {
+            path,
+            law: None,
+            table,
+        });
+    }
+    out
+}
+
 #[test]
 fn every_scenario_has_a_valid_envelope() {
-    for s in scenarios() {
-        let path = envelope::find_envelope(&s, None).unwrap_or_else(|| {
-            panic!(
-                "{} has no envelope: record one with `platoon envelope record <run-dir> --out {}`",
-                s.display(),
-                envelope::envelope_path_for(&s).display()
-            )
-        });
+    for v in variants() {
+        let (s, law) = (&v.path, v.law.as_deref());
+        let path = envelope::find_envelope(s, law, None)
+            .or_else(|| envelope::find_envelope(s, law, Some("sumo")))
+            .unwrap_or_else(|| {
+                panic!(
+                    "{} (law {law:?}) has no envelope: record one with `platoon envelope record <run-dir> --out {}`",
+                    s.display(),
+                    envelope::envelope_path_for(s, law).display()
+                )
+            });
         let env = Envelope::load(&path).unwrap_or_else(|e| panic!("{e}"));
         let text = std::fs::read_to_string(&path).unwrap();
         for stated in ["# Made by:", "# Date:", "# Margin:", "# Backend:"] {
@@ -99,18 +141,22 @@ fn every_scenario_has_a_valid_envelope() {
 fn run_and_check(backend: &Backend) {
     let out = tempfile::tempdir().unwrap();
     let mut ran = 0;
-    for s in scenarios() {
-        if !(backend.supports)(&table(&s)) {
+    for v in variants() {
+        if !(backend.supports)(&v) {
             continue;
         }
-        let dir = out.path().join(s.file_stem().unwrap());
-        let run = Command::new(env!("CARGO_BIN_EXE_platoon"))
-            .args([backend.verb, s.to_str().unwrap(), "--out"])
+        let (s, law) = (&v.path, v.law.as_deref());
+        let stem = s.file_stem().unwrap().to_str().unwrap();
+        let dir = out.path().join(format!("{stem}.{}", law.unwrap_or("own")));
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_platoon"));
+        cmd.args([backend.verb, s.to_str().unwrap(), "--out"])
             .arg(&dir)
             .args(["--no-plots", "--quiet", "--no-check"])
-            .current_dir(root())
-            .output()
-            .unwrap();
+            .current_dir(root());
+        if let Some(law) = law {
+            cmd.args(["--law", law]);
+        }
+        let run = cmd.output().unwrap();
         // Exit 1 only says the scenario's own objectives failed (the linear baseline); the envelope decides.
         assert!(
             run.status.code() == Some(0) || run.status.code() == Some(1),
@@ -119,13 +165,13 @@ fn run_and_check(backend: &Backend) {
             s.display(),
             String::from_utf8_lossy(&run.stderr)
         );
-        let path = envelope::find_envelope(&s, Some(backend.name)).expect("checked above");
+        let path = envelope::find_envelope(s, law, Some(backend.name)).expect("checked above");
         let env = Envelope::load(&path).unwrap();
         let report = envelope::check_run(&env, &dir).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(report.backend, backend.name);
         assert!(
             report.passed(),
-            "{} on {} left {}:\n{}",
+            "{} (law {law:?}) on {} left {}:\n{}",
             s.display(),
             backend.name,
             path.display(),

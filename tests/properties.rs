@@ -1,14 +1,47 @@
 //! Property tests: bounded random and non-finite inputs never panic and never give a non-finite force.
 
-use platoon::core::{Controller, Measurement, V2v};
+use platoon::core::{AnyController, Controller, Inbox, Measurement, V2v};
 use platoon::scenario::Scenario;
 use proptest::prelude::*;
 
-fn controllers(name: &str) -> Vec<platoon::core::AnyController> {
+fn scenario(rel: &str) -> Scenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("sumo_scenarios/paper_straight")
-        .join(name);
-    Scenario::load(&path).unwrap().controllers()
+        .join("sumo_scenarios")
+        .join(rel);
+    Scenario::load(&path).unwrap()
+}
+
+/// Follower 2's controller under every law the comparison scenario names that runs in Rust, and
+/// the paper's gain sets.
+fn every_law() -> Vec<(String, AnyController)> {
+    let cmp = scenario("comparison/paper.toml");
+    let mut all: Vec<(String, AnyController)> = cmp
+        .file
+        .comparison
+        .as_ref()
+        .unwrap()
+        .laws
+        .iter()
+        .filter(|(_, law)| {
+            platoon::scenario::law_kind(law) != platoon::core::controller::LawKind::SumoCc
+        })
+        .map(|(name, law)| (name.clone(), cmp.with_law(*law).controllers()[1].unwrap()))
+        .collect();
+    for name in ["eps_0_01.toml", "linear.toml"] {
+        let c = scenario(&format!("paper_straight/{name}")).controllers()[1].unwrap();
+        all.push((name.into(), c));
+    }
+    all
+}
+
+fn broadcast(seq: u64, x: f64) -> V2v {
+    V2v {
+        vehicle: 1,
+        seq,
+        speed_mps: x,
+        accel_mps2: x,
+        desired_accel_mps2: x,
+    }
 }
 
 fn value() -> impl Strategy<Value = f64> {
@@ -36,16 +69,17 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
     #[test]
-    fn forces_stay_finite(inputs in prop::collection::vec((measurement(), value()), 1..60)) {
-        for name in ["eps_0_1.toml", "eps_0_01.toml", "linear.toml"] {
-            let mut c = controllers(name)[0];
-            for (k, (mut m, a_prev)) in inputs.iter().copied().enumerate() {
+    fn commands_stay_finite(inputs in prop::collection::vec((measurement(), value()), 1..60)) {
+        for (name, mut c) in every_law() {
+            for (k, (mut m, x)) in inputs.iter().copied().enumerate() {
                 m.seq = k as u64;
-                let cmd = c.step(&m, Some(&V2v { seq: m.seq, accel_mps2: a_prev }));
+                let held = k.checked_sub(1).map(|p| broadcast(p as u64, x));
+                let cmd = c.step(&m, &Inbox { predecessor: held, leader: held });
                 prop_assert!(cmd.force_n.is_finite(), "{name}: u = {} at {m:?}", cmd.force_n);
+                prop_assert!(cmd.desired_accel_mps2.is_finite(), "{name}: a_des at {m:?}");
                 prop_assert_eq!(cmd.seq, m.seq);
-                if !m.is_finite() {
-                    prop_assert_ne!(cmd.status, platoon::core::CommandStatus::Ok);
+                if !m.is_finite() || !x.is_finite() && c.v2v_use() != platoon::core::V2vUse::None {
+                    prop_assert_ne!(cmd.status, platoon::core::CommandStatus::Ok, "{}", name);
                 }
             }
         }

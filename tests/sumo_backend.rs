@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use common::{platoon, run_to, scenario, show, spacing_errors, summary};
+use platoon::world::{VehicleRef, WorldEvent};
 
 #[test]
 fn paper_straight_in_sumo_holds_the_paper_envelope_and_matches_the_pure_model() {
@@ -57,13 +58,14 @@ fn network_scenario_runs_over_curves_and_junction_without_collision() {
     assert!(r.teleports.is_empty(), "{:?}", r.teleports);
     assert!(r.overall.min_gap_m > 0.0);
     // The leader drives past the junction J2 (edge e2 ends about 1.14 km along the route).
-    let trace = std::fs::read_to_string(dir.path().join("trace.csv")).unwrap();
-    let last_leader = trace
-        .lines()
-        .rev()
-        .find(|l| l.split(',').nth(2) == Some("0"))
-        .unwrap();
-    let position: f64 = last_leader.split(',').nth(4).unwrap().parse().unwrap();
+    let mut rows = csv::Reader::from_path(dir.path().join("trace.csv")).unwrap();
+    let position = rows
+        .deserialize::<platoon::record::TraceRow>()
+        .map(|r| r.unwrap())
+        .filter(|r| r.vehicle == 0)
+        .last()
+        .unwrap()
+        .position_m;
     assert!(position > 1200.0, "leader only reached {position} m");
 }
 
@@ -175,14 +177,17 @@ fn collisions_in_sumo_are_recorded_and_fail_the_run() {
     let r = summary(dir.path());
     assert!(!r.ok && !r.completed);
     assert!(
-        r.collisions
-            .iter()
-            .any(|c| c.contains("f6 collided with f5")),
+        r.collisions.iter().any(|c| matches!(
+            (&c.event, c.event.follower()),
+            (WorldEvent::Collision { victim: VehicleRef::Platoon(v), .. }, Some(f)) if f == v + 1
+        )),
         "{:?}",
         r.collisions
     );
     assert!(
-        r.other_events.iter().any(|e| e.contains("backwards")),
+        r.other_events.iter().any(
+            |e| matches!(&e.event, WorldEvent::Aborted { reason } if reason.contains("backwards"))
+        ),
         "{:?}",
         r.other_events
     );
@@ -249,7 +254,10 @@ fn a_leader_that_arrives_ends_the_run_cleanly_with_a_complete_trace() {
     let r = summary(&out_dir);
     assert!(!r.completed && !r.ok);
     assert!(
-        r.other_events.iter().any(|e| e.contains("leader arrived")),
+        r.other_events.iter().any(|e| e.event
+            == WorldEvent::Arrived {
+                vehicle: VehicleRef::Platoon(0)
+            }),
         "{:?}",
         r.other_events
     );

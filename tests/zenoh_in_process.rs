@@ -112,7 +112,7 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
     run_with(&s, &mut bridge, &tmp.path().join("zenoh")).unwrap();
     let stats = bridge.stats();
     drop(bridge);
-    let report = node.join().unwrap().unwrap();
+    let report = node.expect("a node").join().unwrap().unwrap();
     assert_eq!(report.run_status, "finished");
     assert_eq!(stats.rejected_messages, 30, "{stats:?}");
     assert_eq!(stats.late_commands, 0);
@@ -238,14 +238,20 @@ proptest! {
         for (x, y) in [(back.time_s, t), (back.speed_mps, v), (back.accel_mps2, a), (back.preceding_speed_mps, vp), (back.gap_m, gap)] {
             prop_assert_eq!(x.to_bits(), y.to_bits());
         }
-        let c = Command { seq, force_n: u, unmodelled_estimate_mps3: q, triggered: trig, status: CommandStatus::Ok };
+        let c = Command { seq, force_n: u, desired_accel_mps2: a, spacing_error_m: gap, unmodelled_estimate_mps3: q, triggered: trig, status: CommandStatus::Ok };
         wire::encode(&c, &mut buf);
         let back = wire::decode_command(&buf).unwrap();
         prop_assert_eq!(back.force_n.to_bits(), u.to_bits());
+        prop_assert_eq!(back.desired_accel_mps2.to_bits(), a.to_bits());
+        prop_assert_eq!(back.spacing_error_m.to_bits(), gap.to_bits());
         prop_assert_eq!(back.unmodelled_estimate_mps3.map(f64::to_bits), q.map(f64::to_bits));
         prop_assert_eq!((back.seq, back.triggered, back.status), (seq, trig, CommandStatus::Ok));
-        let w = V2v { seq, accel_mps2: a };
+        let w = V2v { vehicle: 3, seq, speed_mps: v, accel_mps2: a, desired_accel_mps2: u };
         wire::encode(&w, &mut buf);
-        prop_assert_eq!(wire::decode_v2v(&buf).unwrap().accel_mps2.to_bits(), a.to_bits());
+        let back = wire::decode_v2v(&buf).unwrap();
+        prop_assert_eq!(back.vehicle, 3);
+        for (x, y) in [(back.speed_mps, v), (back.accel_mps2, a), (back.desired_accel_mps2, u)] {
+            prop_assert_eq!(x.to_bits(), y.to_bits());
+        }
     }
 }

@@ -43,22 +43,22 @@ API
     ``vehicle.setSpeed(ids[k], speeds_mps[k])`` for each k (the vehicles whose motion Rust integrates),
     ``ValueError`` on a length mismatch or a non-finite / negative speed (nothing is sent to SUMO then);
     ids of watched vehicles that already left the network are skipped (their row says present=False);
-    then ONE simulationStep and one getAllSubscriptionResults. Returns ``(time_s, rows, events)``:
+    then ONE simulationStep and one getAllSubscriptionResults. Returns a :class:`StepResult`
+    ``(time_s, rows, events)``; the Rust side reads every field by name:
 
-    * ``rows``: one tuple per watched vehicle, in the order added (add_platoon / add_sumo_leader)::
-
-        (present, speed_mps, accel_mps2, lane_pos_m, road_id, x_m, y_m, odometer_m,
-         leader_id, leader_gap_m)
-
+    * ``rows``: one :class:`VehicleRow` per watched vehicle, in the order added (add_platoon /
+      add_sumo_leader): ``present, speed_mps, accel_mps2, lane_pos_m, road_id, x_m, y_m,
+      odometer_m, leader_id, leader_gap_m``.
       ``leader_gap_m`` is bumper-to-bumper (getLeader's distance + the follower's minGap); without a
       leader within 200 m it is ``-1.0`` and ``leader_id`` is ``""``. A vehicle that is no longer in
-      the network gives ``(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)``. No NaN anywhere.
-    * ``events``: ``{"collisions": [(collider, victim, type), ...], "teleports": [ids that started a
-      teleport], "arrived": [ids that arrived], "removed": [watched ids that left the network in this
-      step (reported once)]}``. Arrivals and teleports cover every vehicle, background traffic too.
+      the network has ``present=False`` and zeros. No NaN anywhere.
+    * ``events``: a :class:`StepEvents` with ``collisions`` (:class:`Collision` ``collider, victim,
+      type``), ``teleports`` (ids that started a teleport), ``arrived`` (ids that arrived) and
+      ``removed`` (watched ids that left the network in this step, reported once). Arrivals and
+      teleports cover every vehicle, background traffic too.
 
-``observe() -> tuple``
-    The same ``(time_s, rows, events)`` as :meth:`step`, for the current state, without stepping.
+``observe() -> StepResult``
+    The same :class:`StepResult` as :meth:`step`, for the current state, without stepping.
 
 ``close() -> None``
     Closes libsumo; idempotent.
@@ -85,10 +85,56 @@ import math
 import time
 import os
 import xml.etree.ElementTree as ET
+from typing import NamedTuple
 
 import libsumo
 
-__all__ = ["Bridge"]
+from . import cc
+
+__all__ = ["Bridge", "VehicleRow", "Collision", "StepEvents", "StepResult"]
+
+
+class VehicleRow(NamedTuple):
+    """One watched vehicle after a step (read by the Rust side by attribute name)."""
+
+    present: bool
+    speed_mps: float
+    accel_mps2: float
+    lane_pos_m: float
+    road_id: str
+    x_m: float
+    y_m: float
+    odometer_m: float
+    leader_id: str
+    leader_gap_m: float
+
+
+class Collision(NamedTuple):
+    """A collision SUMO reported in the step."""
+
+    collider: str
+    victim: str
+    type: str
+
+
+class StepEvents(NamedTuple):
+    """Events since the previous step (arrivals and teleports cover background traffic too)."""
+
+    collisions: list
+    teleports: list
+    arrived: list
+    removed: list
+
+
+class StepResult(NamedTuple):
+    """What step() and observe() return."""
+
+    time_s: float
+    rows: list
+    events: StepEvents
+    #: The controller acceleration u (m/s^2) SUMO's CC model applied in the last step, per vehicle
+    #: configured with configure_cc (in that order); 0.0 for one that left the network.
+    cc_accel_mps2: list
 
 _C = libsumo.constants
 _VAR_SPEED = _C.VAR_SPEED
@@ -108,7 +154,7 @@ LEADER_LOOKAHEAD_M = 200.0
 # speedMode 32 = only bit 5 ("disregard right of way within intersections") set: every check off.
 SPEED_MODE_ALL_CHECKS_OFF = 32
 LANE_CHANGE_MODE_NONE = 0
-_ABSENT_ROW = (False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
+_ABSENT_ROW = VehicleRow(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
 _SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
 
 _clock = time.perf_counter
@@ -234,6 +280,7 @@ class Bridge:
         self._pending = {"collisions": [], "teleports": [], "arrived": []}
         self._has_pending = False
         self._vtype_cache: dict[str, tuple[float, float]] = {}
+        self._cc_ids: list[str] = []
         # Seconds spent inside libsumo calls during step() (for the benchmark's time split).
         self.libsumo_s = 0.0
         self._glue_s = 0.0
@@ -282,7 +329,8 @@ class Bridge:
 
     # ------------------------------------------------------------------ API
     def add_platoon(self, route_id: str, type_id: str,
-                    vehicles: list[tuple[str, float, float, int]]) -> None:
+                    vehicles: list[tuple[str, float, float, int]],
+                    cc_type_id: str | None = None, cc_ids: list[str] = ()) -> None:
         self._require_open()
         veh = libsumo.vehicle
         if route_id not in libsumo.route.getIDList():
@@ -292,6 +340,15 @@ class Bridge:
         if not vehicles:
             raise ValueError("add_platoon: no vehicles given")
         length, min_gap = self._vtype(type_id)
+        cc_ids = set(cc_ids)
+        if cc_ids:
+            if cc_type_id is None or cc_type_id not in libsumo.vehicletype.getIDList():
+                raise ValueError(f"add_platoon: unknown CC vehicle type {cc_type_id!r}")
+            if self._vtype(cc_type_id) != (length, min_gap):
+                raise ValueError(
+                    f"add_platoon: CC vehicle type {cc_type_id!r} has length and minGap "
+                    f"{self._vtype(cc_type_id)}, vehicle type {type_id!r} has {(length, min_gap)}: "
+                    f"they must agree")
         first_edge = libsumo.route.getEdges(route_id)[0]
         n_lanes = libsumo.edge.getLaneNumber(first_edge)
         existing = set(veh.getIDList()) | set(libsumo.simulation.getPendingVehicles())
@@ -342,7 +399,8 @@ class Bridge:
         added = []
         try:
             for vid, pos, speed, lane in parsed:
-                veh.add(vid, route_id, typeID=type_id, depart="now", departLane=str(lane),
+                veh.add(vid, route_id, typeID=cc_type_id if vid in cc_ids else type_id,
+                        depart="now", departLane=str(lane),
                         departPos=repr(pos), departSpeed=repr(speed))
                 added.append(vid)
                 # modes set before insertion are kept (checked: 32/0 after the insertion step)
@@ -375,8 +433,16 @@ class Bridge:
                 _try(veh.remove, vid)
             raise ValueError("add_platoon: vehicles could not be inserted: " + "; ".join(reasons))
         for vid, pos, speed, lane in parsed:
-            veh.setSpeed(vid, speed)  # hold depart speed until Rust sets one
+            if vid not in cc_ids:  # SUMO's CC model drives its own vehicles: never setSpeed them
+                veh.setSpeed(vid, speed)  # hold depart speed until Rust sets one
             self._subscribe(vid, min_gap)
+
+    def configure_cc(self, vehicle_id: str, law: str, params: dict,
+                     cruise_speed_mps: float) -> None:
+        """Selects SUMO's CC controller ``law`` for a CC vehicle added by add_platoon (cc.configure)."""
+        self._require_open()
+        cc.configure(vehicle_id, law, params, cruise_speed_mps)
+        self._cc_ids.append(vehicle_id)
 
     def add_sumo_leader(self, vehicle_id: str, max_wait_s: float = 60.0) -> None:
         self._require_open()
@@ -397,7 +463,8 @@ class Bridge:
             steps += 1
         self._subscribe(vid, veh.getMinGap(vid))
 
-    def step(self, speeds_mps: list[float], ids: list[str]) -> tuple:
+    def step(self, speeds_mps: list[float], ids: list[str],
+             cc_feeds: list[tuple] = ()) -> StepResult:
         if self._closed:
             raise RuntimeError("platoon_bridge.Bridge is closed")
         if len(speeds_mps) != len(ids):
@@ -420,17 +487,23 @@ class Bridge:
                     set_speed(vid, v)
         except _SUMO_ERRORS as exc:
             raise ValueError(f"step: setSpeed failed: {_sumo_reason(exc)}") from None
+        try:
+            for vid, pred, lead in cc_feeds:
+                if vid not in gone:
+                    cc.feed(vid, pred and cc.Broadcast(*pred), lead and cc.Broadcast(*lead))
+        except _SUMO_ERRORS as exc:
+            raise ValueError(f"step: feeding the CC model failed: {_sumo_reason(exc)}") from None
         libsumo.simulationStep()
         out = self._collect()
         self.libsumo_s += _clock() - t0 - self._glue_s
         return out
 
-    def observe(self) -> tuple:
+    def observe(self) -> StepResult:
         """The current ``(time_s, rows, events)`` without stepping (subscriptions answer at once)."""
         self._require_open()
         return self._collect()
 
-    def _collect(self) -> tuple:
+    def _collect(self) -> StepResult:
         results = libsumo.vehicle.getAllSubscriptionResults()
         sim = libsumo.simulation.getSubscriptionResults()
         t_glue = _clock()
@@ -452,8 +525,8 @@ class Bridge:
             # VAR_LEADER: (id, dist) with dist = bumper gap - follower minGap; ("", -1.0) if none.
             # Measured: followed correctly across edge ends, internal junction lanes and J2.
             lid, ldist = r[_VAR_LEADER]
-            append((True, r[_VAR_SPEED], r[_VAR_ACCEL], r[_VAR_LANEPOS], r[_VAR_ROAD],
-                    pos[0], pos[1], r[_VAR_DIST], lid, ldist + mg if lid else -1.0))
+            append(VehicleRow(True, r[_VAR_SPEED], r[_VAR_ACCEL], r[_VAR_LANEPOS], r[_VAR_ROAD],
+                                  pos[0], pos[1], r[_VAR_DIST], lid, ldist + mg if lid else -1.0))
 
         if self._has_pending:
             ev = self._pending
@@ -472,7 +545,10 @@ class Bridge:
             ev["arrived"].extend(sim[_SIM_ARRIVED])
         ev["removed"] = removed if removed is not None else []
         self._glue_s = _clock() - t_glue
-        return libsumo.simulation.getTime(), rows, ev
+        events = StepEvents([Collision(*c) for c in ev["collisions"]], ev["teleports"],
+                            ev["arrived"], ev["removed"])
+        cc_u = [0.0 if vid in self._gone else cc.controller_accel(vid) for vid in self._cc_ids]
+        return StepResult(libsumo.simulation.getTime(), rows, events, cc_u)
 
     @property
     def watch(self) -> list[str]:

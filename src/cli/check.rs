@@ -123,7 +123,10 @@ fn locate(run_dir: &Path) -> Result<PathBuf, InputError> {
     }
     let run = RunRecord::load(run_dir)?;
     scenario_by_name(&run.summary.scenario)
-        .and_then(|p| envelope::find_envelope(&p, Some(&run.summary.backend)))
+        .and_then(|p| {
+            let law = run.summary.law.as_deref();
+            envelope::find_envelope(&p, law, Some(&run.summary.backend))
+        })
         .ok_or_else(|| {
             InputError::new(
                 run_dir,

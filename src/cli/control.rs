@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use crate::scenario::Scenario;
 use crate::transport::zenoh::{ControllerNode, ZenohArgs};
 use crate::InputError;
 
@@ -11,6 +10,9 @@ use crate::InputError;
 pub struct ControlArgs {
     /// Scenario file (TOML): the same one the bridge runs
     pub scenario: PathBuf,
+    /// The `[comparison.laws]` entry the bridge runs under (`platoon bridge --law`)
+    #[arg(long, value_name = "NAME")]
+    pub law: Option<String>,
     /// Followers to control, e.g. 1,2,5 [default: every follower]
     #[arg(long, value_delimiter = ',', value_name = "LIST")]
     pub vehicles: Vec<usize>,
@@ -20,10 +22,11 @@ pub struct ControlArgs {
 
 /// Serves until the bridge's run status says finished (exit 0) or failed (exit 1).
 pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
-    let scenario = Scenario::load(&args.scenario)?;
+    let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
     let n = scenario.follower_count();
+    let hosted = scenario.controllers();
     let vehicles: Vec<usize> = if args.vehicles.is_empty() {
-        (1..=n).collect()
+        (1..=n).filter(|i| hosted[i - 1].is_some()).collect()
     } else {
         args.vehicles.clone()
     };
@@ -32,6 +35,16 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
             &args.scenario,
             "--vehicles",
             format!("{v} is not a follower: this scenario has followers 1..={n}"),
+        )
+        .into());
+    }
+    if let Some(v) = vehicles.iter().find(|&&v| hosted[v - 1].is_none()) {
+        return Err(InputError::new(
+            &args.scenario,
+            "--vehicles",
+            format!(
+                "follower {v}'s law is sumo_cc: SUMO drives it, there is no controller to host"
+            ),
         )
         .into());
     }

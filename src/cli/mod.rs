@@ -25,6 +25,9 @@ pub struct Cli {
 pub struct RunArgs {
     /// Scenario file (TOML), e.g. sumo_scenarios/paper_straight/eps_0_1.toml
     pub scenario: PathBuf,
+    /// Run every follower under this `[comparison.laws]` entry of the scenario instead of its own laws
+    #[arg(long, value_name = "NAME")]
+    pub law: Option<String>,
     /// Output directory for trace.csv, summary.json and the PNG figures [default: runs/<scenario name>]
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -45,6 +48,18 @@ pub struct RunArgs {
     pub external_controllers: bool,
     #[command(flatten)]
     pub zenoh: crate::transport::zenoh::ZenohArgs,
+}
+
+/// Loads a scenario file, under the comparison law `law` when one is named.
+pub fn load_scenario(
+    path: &std::path::Path,
+    law: Option<&str>,
+) -> anyhow::Result<crate::scenario::Scenario> {
+    let s = crate::scenario::Scenario::load(path)?;
+    Ok(match law {
+        Some(name) => s.with_comparison_law(name)?,
+        None => s,
+    })
 }
 
 /// The transports a run can use.

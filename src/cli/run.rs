@@ -1,12 +1,11 @@
 //! `platoon run`: the SUMO world, with the controllers behind Zenoh by default.
 
 use super::{RunArgs, TransportKind};
-use crate::scenario::Scenario;
 use crate::world::sumo::SumoWorld;
 
 /// Runs the scenario in SUMO, then checks its envelope; exit 1 when either fails.
 pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
-    let scenario = Scenario::load(&args.scenario)?;
+    let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
     let mut world = SumoWorld::new(&scenario)?;
     super::sim::execute(args, &scenario, &mut world, TransportKind::Zenoh)
 }

@@ -14,9 +14,13 @@ use crate::world::pure::PureWorld;
 
 /// Where a run writes: --out, or runs/<scenario name>.
 pub fn out_dir(args: &RunArgs, scenario: &Scenario) -> std::path::PathBuf {
-    args.out
-        .clone()
-        .unwrap_or_else(|| std::path::Path::new("runs").join(&scenario.file.name))
+    args.out.clone().unwrap_or_else(|| {
+        let name = match &scenario.law_name {
+            Some(law) => format!("{}_{law}", scenario.file.name),
+            None => scenario.file.name.clone(),
+        };
+        std::path::Path::new("runs").join(name)
+    })
 }
 
 /// Options shared by every runner command.
@@ -31,9 +35,8 @@ pub fn options(args: &RunArgs, scenario: &Scenario) -> RunOptions {
 
 /// Runs the scenario in the pure model, then checks its envelope; exit 1 when either fails.
 pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
-    let scenario = Scenario::load(&args.scenario)?;
-    let mut world = PureWorld::new(&scenario)
-        .map_err(|e| crate::InputError::new(&args.scenario, "leader.kind", format!("{e:#}")))?;
+    let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
+    let mut world = PureWorld::new(&scenario)?;
     execute(args, &scenario, &mut world, TransportKind::Local)
 }
 
@@ -127,8 +130,7 @@ pub fn select_transport(
         );
         (bridge, None)
     } else {
-        let (bridge, node) = zenoh::spawn_in_process(scenario, &args.zenoh)?;
-        (bridge, Some(node))
+        zenoh::spawn_in_process(scenario, &args.zenoh)?
     };
     bridge.wait_for_controllers(timeout)?;
     Ok(SelectedTransport::Zenoh {

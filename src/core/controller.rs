@@ -1,17 +1,46 @@
-//! One interface for every controller: a measurement in, a command out, stepped at period T.
+//! One interface for every controller: a measurement and the V2V data it holds in, a command out,
+//! stepped at period T.
 
 use super::et_eso_dsc::EtEsoDsc;
 use super::linear::Linear;
-use super::message::{Command, Measurement, V2v};
+use super::message::{Command, Inbox, Measurement, V2vUse};
+use super::upper_level::{AccelLaw, UpperLaw};
 
 /// A discrete-time follower controller; its command is held between steps.
 pub trait Controller {
-    /// One control period: the step-k measurement (and V2V data, if the law uses it) to the step-k command.
-    fn step(&mut self, measurement: &Measurement, v2v: Option<&V2v>) -> Command;
-    /// Whether the law needs communicated data (V2V) beside the on-board measurement.
-    fn needs_v2v(&self) -> bool;
+    /// One control period: the step-k measurement and the broadcasts held at step k to the step-k command.
+    fn step(&mut self, measurement: &Measurement, inbox: &Inbox) -> Command;
+    /// Which broadcasts the law reads beside the on-board measurement.
+    fn v2v_use(&self) -> V2vUse;
     /// Number of event-triggered observer updates so far (0 for laws without one).
     fn triggers(&self) -> u64;
+}
+
+/// The name of a law, as scenarios and traces write it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LawKind {
+    EtEsoDsc,
+    Linear,
+    Acc,
+    PathCacc,
+    Ploeg,
+    /// SUMO's own CC car-following model (Plexe's controllers), driving the vehicle inside SUMO.
+    SumoCc,
+}
+
+impl LawKind {
+    /// The name used in scenario files, traces and tables.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LawKind::EtEsoDsc => "et_eso_dsc",
+            LawKind::Linear => "linear",
+            LawKind::Acc => "acc",
+            LawKind::PathCacc => "path_cacc",
+            LawKind::Ploeg => "ploeg",
+            LawKind::SumoCc => "sumo_cc",
+        }
+    }
 }
 
 /// The controllers a scenario can name, dispatched without allocation.
@@ -19,24 +48,31 @@ pub trait Controller {
 pub enum AnyController {
     EtEsoDsc(EtEsoDsc),
     Linear(Linear),
+    /// A desired-acceleration law (ACC, PATH CACC, Ploeg) above the lower-level force step.
+    Accel(AccelLaw<UpperLaw>),
 }
 
 impl Controller for AnyController {
-    fn step(&mut self, measurement: &Measurement, v2v: Option<&V2v>) -> Command {
+    fn step(&mut self, measurement: &Measurement, inbox: &Inbox) -> Command {
         match self {
             AnyController::EtEsoDsc(c) => c.step(measurement),
-            AnyController::Linear(c) => c.step(measurement, v2v),
+            AnyController::Linear(c) => c.step(measurement, inbox),
+            AnyController::Accel(c) => c.step(measurement, inbox),
         }
     }
 
-    fn needs_v2v(&self) -> bool {
-        matches!(self, AnyController::Linear(_))
+    fn v2v_use(&self) -> V2vUse {
+        match self {
+            AnyController::EtEsoDsc(_) => V2vUse::None,
+            AnyController::Linear(_) => V2vUse::Predecessor,
+            AnyController::Accel(c) => c.law.v2v_use(),
+        }
     }
 
     fn triggers(&self) -> u64 {
         match self {
             AnyController::EtEsoDsc(c) => c.eso.triggers,
-            AnyController::Linear(_) => 0,
+            AnyController::Linear(_) | AnyController::Accel(_) => 0,
         }
     }
 }

@@ -3,6 +3,7 @@
 
 use super::dsc::{Dsc, DscGains};
 use super::eso::{EsoGains, EtEso};
+use super::lower_level::NominalVehicle;
 use super::message::{Command, CommandStatus, Measurement};
 
 /// Event-triggered ESO plus dynamic-surface control.
@@ -12,17 +13,20 @@ pub struct EtEsoDsc {
     pub dsc: Dsc,
     /// r_i minus the preceding vehicle's length: the bumper-to-bumper gap at e_i = 0, m.
     pub desired_gap_m: f64,
-    last_force_n: f64,
+    /// Expresses the force as a desired acceleration for the V2V broadcast.
+    pub vehicle: NominalVehicle,
+    last: Command,
 }
 
 impl EtEsoDsc {
     /// A controller at rest, with s(0) = 0 and filters initialised on the first sample.
-    pub fn new(eso: EsoGains, dsc: DscGains, desired_gap_m: f64) -> Self {
+    pub fn new(eso: EsoGains, dsc: DscGains, desired_gap_m: f64, vehicle: NominalVehicle) -> Self {
         Self {
             eso: EtEso::new(eso),
             dsc: Dsc::new(dsc),
             desired_gap_m,
-            last_force_n: 0.0,
+            vehicle,
+            last: Command::INITIAL,
         }
     }
 
@@ -37,27 +41,24 @@ impl EtEsoDsc {
             .control(e, m.speed_mps, a, m.preceding_speed_mps, q_hat);
         let triggered = next.eso.sample_input(u);
         next.eso.advance(a);
+        let a_des = self.vehicle.accel_equivalent_mps2(u, m.speed_mps);
         let finite = m.is_finite()
-            && [u, q_hat, next.eso.s, next.dsc.beta1, next.dsc.beta2]
+            && [u, a_des, q_hat, next.eso.s, next.dsc.beta1, next.dsc.beta2]
                 .iter()
                 .all(|x| x.is_finite());
         if !finite {
-            return Command {
-                seq: m.seq,
-                force_n: self.last_force_n,
-                unmodelled_estimate_mps3: None,
-                triggered: false,
-                status: CommandStatus::HeldBadInput,
-            };
+            return Command::held(&self.last, m.seq, e, CommandStatus::HeldBadInput);
         }
-        next.last_force_n = u;
-        *self = next;
-        Command {
+        next.last = Command {
             seq: m.seq,
             force_n: u,
+            desired_accel_mps2: a_des,
+            spacing_error_m: e,
             unmodelled_estimate_mps3: Some(q_hat),
             triggered,
             status: CommandStatus::Ok,
-        }
+        };
+        *self = next;
+        self.last
     }
 }

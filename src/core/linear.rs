@@ -1,7 +1,8 @@
 //! The paper's linear comparison law (eq. su_i): u = kp e + kv v_d + ka a_{i-1} + kd a_i.
 //! It needs a_{i-1}, which only V2V communication supplies.
 
-use super::message::{Command, CommandStatus, Measurement, V2v};
+use super::lower_level::NominalVehicle;
+use super::message::{Command, CommandStatus, Inbox, Measurement};
 
 /// Gains of eq. su_i.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,47 +19,52 @@ pub struct Linear {
     pub gains: LinearGains,
     /// r_i minus the preceding vehicle's length, m.
     pub desired_gap_m: f64,
-    last_force_n: f64,
+    /// Expresses the force as a desired acceleration for the V2V broadcast.
+    pub vehicle: NominalVehicle,
+    last: Command,
 }
 
 impl Linear {
     /// A controller holding zero force until its first valid input.
-    pub fn new(gains: LinearGains, desired_gap_m: f64) -> Self {
+    pub fn new(gains: LinearGains, desired_gap_m: f64, vehicle: NominalVehicle) -> Self {
         Self {
             gains,
             desired_gap_m,
-            last_force_n: 0.0,
+            vehicle,
+            last: Command::INITIAL,
         }
     }
 
-    /// eq. su_i. Without a finite V2V a_{i-1} of the same step, the last force is held.
-    pub fn step(&mut self, m: &Measurement, v2v: Option<&V2v>) -> Command {
+    /// eq. su_i with a_{i-1} from the predecessor's latest broadcast; without one the last force is held.
+    pub fn step(&mut self, m: &Measurement, inbox: &Inbox) -> Command {
         let LinearGains { kp, kv, ka, kd } = self.gains;
-        let u = v2v.filter(|c| c.seq == m.seq).map(|c| {
-            let e = m.gap_m - self.desired_gap_m;
-            let v_d = m.preceding_speed_mps - m.speed_mps;
-            kp * e + kv * v_d + ka * c.accel_mps2 + kd * m.accel_mps2
-        });
-        let (force_n, status) = match u {
-            Some(u) if u.is_finite() && m.is_finite() => {
-                self.last_force_n = u;
-                (u, CommandStatus::Ok)
-            }
-            _ => (self.last_force_n, CommandStatus::HeldBadInput),
+        let e = m.gap_m - self.desired_gap_m; // eq. be_i
+        let Some(pre) = inbox.predecessor else {
+            return Command::held(&self.last, m.seq, e, CommandStatus::HeldNoV2v);
         };
-        Command {
+        let v_d = m.preceding_speed_mps - m.speed_mps;
+        let u = kp * e + kv * v_d + ka * pre.accel_mps2 + kd * m.accel_mps2;
+        let a_des = self.vehicle.accel_equivalent_mps2(u, m.speed_mps);
+        if !(u.is_finite() && a_des.is_finite() && m.is_finite()) {
+            return Command::held(&self.last, m.seq, e, CommandStatus::HeldBadInput);
+        }
+        self.last = Command {
             seq: m.seq,
-            force_n,
+            force_n: u,
+            desired_accel_mps2: a_des,
+            spacing_error_m: e,
             unmodelled_estimate_mps3: None,
             triggered: false,
-            status,
-        }
+            status: CommandStatus::Ok,
+        };
+        self.last
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::message::V2v;
 
     #[test]
     fn law_by_hand_and_missing_v2v_holds() {
@@ -68,7 +74,12 @@ mod tests {
             ka: 2000.0,
             kd: 100.0,
         };
-        let mut c = Linear::new(gains, 4.0);
+        let vehicle = NominalVehicle {
+            mass_kg: 1000.0,
+            air_drag_kg_per_m: 0.0,
+            rolling_resistance: 0.0,
+        };
+        let mut c = Linear::new(gains, 4.0, vehicle);
         let m = Measurement {
             seq: 3,
             time_s: 0.003,
@@ -77,26 +88,25 @@ mod tests {
             preceding_speed_mps: 10.5,
             gap_m: 5.0,
         };
-        // 2000*1 + 4000*0.5 + 2000*(-1) + 100*0.5 = 2050
-        let cmd = c.step(
-            &m,
-            Some(&V2v {
-                seq: 3,
-                accel_mps2: -1.0,
-            }),
-        );
-        assert_eq!(cmd.force_n, 2050.0);
-        assert_eq!(cmd.status, CommandStatus::Ok);
-        let stale = c.step(
-            &m,
-            Some(&V2v {
-                seq: 2,
-                accel_mps2: 9.0,
-            }),
-        );
+        let pre = V2v {
+            vehicle: 0,
+            seq: 2,
+            speed_mps: 10.5,
+            accel_mps2: -1.0,
+            desired_accel_mps2: -1.0,
+        };
+        // 2000*1 + 4000*0.5 + 2000*(-1) + 100*0.5 = 2050 N, 2.05 m/s^2 on 1000 kg without resistance.
+        let inbox = Inbox {
+            predecessor: Some(pre),
+            leader: None,
+        };
+        let cmd = c.step(&m, &inbox);
+        assert_eq!((cmd.force_n, cmd.status), (2050.0, CommandStatus::Ok));
+        assert_eq!((cmd.spacing_error_m, cmd.desired_accel_mps2), (1.0, 2.05));
+        let held = c.step(&Measurement { seq: 4, ..m }, &Inbox::default());
         assert_eq!(
-            (stale.force_n, stale.status),
-            (2050.0, CommandStatus::HeldBadInput)
+            (held.seq, held.force_n, held.status),
+            (4, 2050.0, CommandStatus::HeldNoV2v)
         );
     }
 }

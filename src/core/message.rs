@@ -35,25 +35,86 @@ impl Measurement {
     }
 }
 
-/// Data the preceding vehicle communicates over V2V (not an on-board sensor).
+/// A vehicle's V2V broadcast: its own sensor values and its controller's latest command.
+///
+/// Sent at step `seq`; a receiver may use it from step `seq + 1` on (one control period of latency).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct V2v {
-    /// Control step index k of the sender's sample.
+    /// The sender: 0 is the leader, j is follower j.
+    pub vehicle: u32,
+    /// Control step index at which it was sent.
     pub seq: u64,
-    /// The preceding vehicle's acceleration, m/s^2.
+    /// The sender's measured speed, m/s.
+    pub speed_mps: f64,
+    /// The sender's measured acceleration, m/s^2.
     pub accel_mps2: f64,
+    /// The sender's command as a desired acceleration, m/s^2 (the leader sends its measured one).
+    pub desired_accel_mps2: f64,
 }
 
-/// What became of a command: computed, held after a rejected input, or a transport fallback.
+impl V2v {
+    /// True when every number is finite.
+    pub fn is_finite(&self) -> bool {
+        [self.speed_mps, self.accel_mps2, self.desired_accel_mps2]
+            .iter()
+            .all(|x| x.is_finite())
+    }
+
+    /// Follower `vehicle`'s broadcast after answering `m` with `c`.
+    pub fn of_follower(vehicle: u32, m: &Measurement, c: &Command) -> Self {
+        Self {
+            vehicle,
+            seq: m.seq,
+            speed_mps: m.speed_mps,
+            accel_mps2: m.accel_mps2,
+            desired_accel_mps2: c.desired_accel_mps2,
+        }
+    }
+}
+
+/// Which broadcasts a law reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum V2vUse {
+    /// On-board sensors only.
+    None,
+    /// The preceding vehicle's broadcast.
+    Predecessor,
+    /// The preceding vehicle's and the leader's broadcasts.
+    PredecessorAndLeader,
+}
+
+impl V2vUse {
+    /// Whether the predecessor's broadcast is read.
+    pub fn predecessor(self) -> bool {
+        self != V2vUse::None
+    }
+
+    /// Whether the leader's broadcast is read.
+    pub fn leader(self) -> bool {
+        self == V2vUse::PredecessorAndLeader
+    }
+}
+
+/// The broadcasts a follower holds at a step: the latest received from each sender it reads.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Inbox {
+    pub predecessor: Option<V2v>,
+    pub leader: Option<V2v>,
+}
+
+/// What became of a command: computed, held after a rejected or missing input, or a transport fallback.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CommandStatus {
     /// Computed from this step's measurement.
     Ok,
-    /// The input was non-finite or incomplete; the previous force is held.
+    /// The input was non-finite or incomplete; the previous command is held.
     HeldBadInput,
-    /// The command missed the transport deadline; the previous force is held.
+    /// The law needs V2V data it does not hold yet (or any more); the previous command is held.
+    HeldNoV2v,
+    /// The command missed the transport deadline; the previous command is held.
     HeldLate,
 }
 
@@ -63,6 +124,7 @@ impl CommandStatus {
         match self {
             CommandStatus::Ok => "ok",
             CommandStatus::HeldBadInput => "held_bad_input",
+            CommandStatus::HeldNoV2v => "held_no_v2v",
             CommandStatus::HeldLate => "held_late",
         }
     }
@@ -74,12 +136,50 @@ impl CommandStatus {
 pub struct Command {
     /// Step index of the measurement this answers.
     pub seq: u64,
-    /// Traction force command u, N.
+    /// Traction force applied to the plant, N.
     pub force_n: f64,
+    /// The command as a desired acceleration, m/s^2 (for force laws, through the nominal vehicle).
+    pub desired_accel_mps2: f64,
+    /// The spacing error the law acts on, under its own spacing policy, m (positive: too far).
+    pub spacing_error_m: f64,
     /// The observer's estimate of the unmodelled dynamics, m/s^3 (ESO controllers only).
     pub unmodelled_estimate_mps3: Option<f64>,
     /// Whether the event trigger fired at this step (ESO controllers only).
     pub triggered: bool,
     /// How the command came about.
     pub status: CommandStatus,
+}
+
+impl Command {
+    /// The command held from `previous` at step `seq`, with status `status`.
+    pub fn held(previous: &Command, seq: u64, spacing_error_m: f64, status: CommandStatus) -> Self {
+        Self {
+            seq,
+            spacing_error_m,
+            unmodelled_estimate_mps3: None,
+            triggered: false,
+            status,
+            ..*previous
+        }
+    }
+
+    /// The placeholder a transport returns for a follower whose law runs inside the world; the
+    /// world replaces it with the command its controller applied.
+    pub fn in_world(seq: u64) -> Self {
+        Self {
+            seq,
+            ..Self::INITIAL
+        }
+    }
+
+    /// The command before the first step: no force, no acceleration.
+    pub const INITIAL: Command = Command {
+        seq: 0,
+        force_n: 0.0,
+        desired_accel_mps2: 0.0,
+        spacing_error_m: 0.0,
+        unmodelled_estimate_mps3: None,
+        triggered: false,
+        status: CommandStatus::Ok,
+    };
 }

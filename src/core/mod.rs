@@ -1,16 +1,25 @@
-//! The pure core: vehicle models, the paper's control law and the linear baseline.
+//! The pure core: vehicle models, the paper's control law, the linear baseline and the comparison
+//! laws (ACC, PATH CACC, Ploeg) with their lower-level force step.
 //!
 //! Nothing here does I/O, reads a clock or allocates per step. Time enters as an
 //! argument. Paper symbols (z1, beta1, eta2, q_hat, ...) live only in this module.
 
+pub mod acc;
 pub mod controller;
 pub mod dsc;
 pub mod eso;
 pub mod et_eso_dsc;
 pub mod leader;
 pub mod linear;
+pub mod lower_level;
+pub mod mailbox;
 pub mod message;
+pub mod path_cacc;
 pub mod plant;
+pub mod ploeg;
+pub mod spacing;
+pub mod upper_level;
 
 pub use controller::{AnyController, Controller};
-pub use message::{Command, CommandStatus, Measurement, V2v};
+pub use message::{Command, CommandStatus, Inbox, Measurement, V2v, V2vUse};
+pub use spacing::SpacingPolicy;

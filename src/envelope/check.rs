@@ -7,6 +7,7 @@ use super::report::{Outcome, Report, Sense};
 use crate::error::InputError;
 use crate::record::trace::FollowerSeries;
 use crate::record::{Summary, Trace};
+use crate::world::EventRecord;
 
 /// Time tolerance at window edges, s (as the summary uses).
 const EDGE_S: f64 = 1e-9;
@@ -106,40 +107,15 @@ fn fits(
     }
 }
 
-/// Pulls the follower ("follower 6" in the pure model, "f6" in SUMO) and "t = X s" out of a
-/// world event line, when they are there.
-fn event_place(event: &str) -> (Option<u32>, Option<f64>) {
-    let message = event.split_once("): ").map_or(event, |(_, m)| m);
-    let words: Vec<&str> = message
-        .split(|c: char| c.is_whitespace() || c == '\'' || c == ',')
-        .collect();
-    let follower = words.iter().enumerate().find_map(|(k, w)| {
-        if *w == "follower" {
-            words.get(k + 1).and_then(|n| n.parse().ok())
-        } else {
-            w.strip_prefix('f')
-                .filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
-                .and_then(|d| d.parse().ok())
-        }
-    });
-    let time = event
-        .split("t = ")
-        .nth(1)
-        .and_then(|rest| rest.split(' ').next())
-        .and_then(|x| x.parse().ok());
-    (follower, time)
-}
-
-fn no_events(out: &mut Vec<Outcome>, rule: &str, what: &str, events: &[String]) {
+fn no_events(out: &mut Vec<Outcome>, rule: &str, what: &str, events: &[EventRecord]) {
     if events.is_empty() {
         out.push(Outcome::new(rule, what, None, None, Sense::AtMost, 0.0).with(Some(0.0), None));
     }
     for e in events {
-        let (follower, time) = event_place(e);
         out.push(
-            Outcome::new(rule, what, follower, None, Sense::AtMost, 0.0)
-                .with(Some(1.0), time)
-                .detail(e.clone()),
+            Outcome::new(rule, what, e.event.follower(), None, Sense::AtMost, 0.0)
+                .with(Some(1.0), Some(e.time_s))
+                .detail(e.event.to_string()),
         );
     }
 }
@@ -216,7 +192,11 @@ pub fn evaluate(
             .detail(if summary.interrupted {
                 "the run was interrupted".to_string()
             } else if !summary.completed {
-                summary.other_events.last().cloned().unwrap_or_default()
+                summary
+                    .other_events
+                    .last()
+                    .map(|e| e.to_string())
+                    .unwrap_or_default()
             } else {
                 String::new()
             }),
@@ -440,6 +420,7 @@ pub fn evaluate(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::world::{VehicleRef, WorldEvent};
 
     #[test]
     fn peaks_and_minima_respect_closed_windows() {
@@ -460,13 +441,18 @@ mod tests {
     }
 
     #[test]
-    fn event_lines_give_follower_and_time() {
-        let e = "step 2611 (t = 2.611 s): follower 6 collided with vehicle 5";
-        assert_eq!(event_place(e), (Some(6), Some(2.611)));
-        assert_eq!(event_place("something else"), (None, None));
-        let e = "step 2611 (t = 2.611 s): f6 collided with f5";
-        assert_eq!(event_place(e), (Some(6), Some(2.611)));
-        let e = "step 77 (t = 0.077 s): run stopped: f4's plant speed went negative";
-        assert_eq!(event_place(e), (Some(4), Some(0.077)));
+    fn a_collision_names_its_follower_and_time() {
+        let e = EventRecord {
+            step: 2611,
+            time_s: 2.611,
+            event: WorldEvent::Collision {
+                collider: VehicleRef::Platoon(6),
+                victim: VehicleRef::Platoon(5),
+            },
+        };
+        let mut out = Vec::new();
+        no_events(&mut out, "safety.no_collision", "collisions", &[e]);
+        assert_eq!((out[0].follower, out[0].at_time_s), (Some(6), Some(2.611)));
+        assert!(!out[0].held);
     }
 }

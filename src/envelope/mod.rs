@@ -94,8 +94,17 @@ pub fn check_run(envelope: &Envelope, run_dir: &Path) -> Result<Report, InputErr
 
 /// The envelope kept next to a scenario file: `<stem>.<backend>.envelope.toml` when it exists
 /// (for figures that only hold on one backend), else `<stem>.envelope.toml`; None when neither does.
-pub fn find_envelope(scenario_path: &Path, backend: Option<&str>) -> Option<PathBuf> {
+/// A run under a comparison law `law` uses `<stem>.<law>` for `<stem>`.
+pub fn find_envelope(
+    scenario_path: &Path,
+    law: Option<&str>,
+    backend: Option<&str>,
+) -> Option<PathBuf> {
     let stem = scenario_path.file_stem()?.to_str()?;
+    let stem = match law {
+        Some(l) => format!("{stem}.{l}"),
+        None => stem.to_string(),
+    };
     let dir = scenario_path.parent().unwrap_or(Path::new(""));
     backend
         .map(|b| dir.join(format!("{stem}.{b}.envelope.toml")))
@@ -108,7 +117,8 @@ pub fn find_envelope(scenario_path: &Path, backend: Option<&str>) -> Option<Path
 /// copy of that envelope (`envelope.toml`) and the report (`check.json`) in the run directory.
 pub fn check_after_run(scenario: &Scenario, run_dir: &Path) -> anyhow::Result<Option<Report>> {
     let run = RunRecord::load(run_dir)?;
-    let Some(path) = find_envelope(&scenario.path, Some(&run.summary.backend)) else {
+    let law = scenario.law_name.as_deref();
+    let Some(path) = find_envelope(&scenario.path, law, Some(&run.summary.backend)) else {
         return Ok(None);
     };
     let envelope = Envelope::load(&path)?;
@@ -134,8 +144,7 @@ pub fn check_after_run(scenario: &Scenario, run_dir: &Path) -> anyhow::Result<Op
 /// the envelope next to the scenario file; no envelope there is an input error.
 pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Result<Report> {
     let scenario = Scenario::load(scenario_path)?;
-    let mut world = PureWorld::new(&scenario)
-        .map_err(|e| InputError::new(scenario_path, "leader.kind", format!("{e:#}")))?;
+    let mut world = PureWorld::new(&scenario)?;
     let mut transport = LocalTransport::new(scenario.controllers());
     let opts = RunOptions {
         out_dir: out_dir.to_path_buf(),
@@ -150,17 +159,18 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
             "(file)",
             format!(
                 "has no envelope: expected {}",
-                envelope_path_for(scenario_path).display()
+                envelope_path_for(scenario_path, None).display()
             ),
         )
         .into()
     })
 }
 
-/// `<stem>.envelope.toml` next to the scenario file.
-pub fn envelope_path_for(scenario_path: &Path) -> PathBuf {
+/// `<stem>.envelope.toml` (or `<stem>.<law>.envelope.toml`) next to the scenario file.
+pub fn envelope_path_for(scenario_path: &Path, law: Option<&str>) -> PathBuf {
     let stem = scenario_path
         .file_stem()
         .map_or("scenario".into(), |s| s.to_string_lossy());
-    scenario_path.with_file_name(format!("{stem}.envelope.toml"))
+    let law = law.map(|l| format!(".{l}")).unwrap_or_default();
+    scenario_path.with_file_name(format!("{stem}{law}.envelope.toml"))
 }

@@ -3,7 +3,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::trace::{FollowerSeries, Trace};
+use crate::core::controller::LawKind;
 use crate::scenario::file::ObjectivesSection;
+use crate::world::{EventRecord, WorldEvent};
 
 /// max|e| over a time window; null when the run recorded no sample in it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -17,6 +19,9 @@ pub struct WindowFigure {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FollowerFigures {
     pub vehicle: u32,
+    /// The follower's law (null for the overall figures).
+    pub law: Option<LawKind>,
+    /// Over the law's own spacing error.
     pub max_abs_error_m: f64,
     pub windows: Vec<WindowFigure>,
     pub min_gap_m: f64,
@@ -34,6 +39,8 @@ pub struct FollowerFigures {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
+    /// The `[comparison.laws]` entry the run used (`--law`), if any.
+    pub law: Option<String>,
     pub backend: String,
     pub transport: String,
     pub steps_recorded: u64,
@@ -45,9 +52,9 @@ pub struct Summary {
     pub settle_window_s: [f64; 2],
     pub delta_held: bool,
     pub eps_held_on_settle_window: bool,
-    pub collisions: Vec<String>,
-    pub teleports: Vec<String>,
-    pub other_events: Vec<String>,
+    pub collisions: Vec<EventRecord>,
+    pub teleports: Vec<EventRecord>,
+    pub other_events: Vec<EventRecord>,
     pub late_commands: u64,
     pub rejected_messages: u64,
     pub followers: Vec<FollowerFigures>,
@@ -80,6 +87,7 @@ fn figures(vehicle: u32, s: &FollowerSeries, o: &ObjectivesSection) -> FollowerF
     let steps = s.triggered.len().max(1) as f64;
     FollowerFigures {
         vehicle,
+        law: s.law,
         max_abs_error_m: max(&s.spacing_error_m),
         windows: o
             .windows_s
@@ -105,6 +113,7 @@ fn figures(vehicle: u32, s: &FollowerSeries, o: &ObjectivesSection) -> FollowerF
 fn worst(all: &[FollowerFigures]) -> FollowerFigures {
     let mut w = all[0].clone();
     w.vehicle = 0;
+    w.law = None;
     for f in &all[1..] {
         w.max_abs_error_m = w.max_abs_error_m.max(f.max_abs_error_m);
         for (a, b) in w.windows.iter_mut().zip(&f.windows) {
@@ -136,13 +145,13 @@ fn worst(all: &[FollowerFigures]) -> FollowerFigures {
 /// Everything the summary needs beyond the trace.
 pub struct RunFacts<'a> {
     pub scenario: &'a str,
+    pub law: Option<&'a str>,
     pub backend: &'a str,
     pub transport: &'a str,
     pub steps_planned: u64,
     pub interrupted: bool,
-    pub collisions: Vec<String>,
-    pub teleports: Vec<String>,
-    pub other_events: Vec<String>,
+    /// Every world event, in the order seen.
+    pub events: Vec<EventRecord>,
     pub late_commands: u64,
     pub rejected_messages: u64,
 }
@@ -163,8 +172,18 @@ impl Summary {
             .iter()
             .all(|s| max_abs_in(s, o.settle_window_s).is_some_and(|e| e <= o.eps_m));
         let completed = trace.steps == facts.steps_planned + 1;
+        let (mut collisions, mut teleports, mut other_events) =
+            (Vec::new(), Vec::new(), Vec::new());
+        for e in facts.events {
+            match e.event {
+                WorldEvent::Collision { .. } => collisions.push(e),
+                WorldEvent::Teleport { .. } => teleports.push(e),
+                _ => other_events.push(e),
+            }
+        }
         Self {
             scenario: facts.scenario.to_string(),
+            law: facts.law.map(String::from),
             backend: facts.backend.to_string(),
             transport: facts.transport.to_string(),
             steps_recorded: trace.steps,
@@ -179,11 +198,11 @@ impl Summary {
             ok: completed
                 && delta_held
                 && eps_held_on_settle_window
-                && facts.collisions.is_empty()
-                && facts.teleports.is_empty(),
-            collisions: facts.collisions,
-            teleports: facts.teleports,
-            other_events: facts.other_events,
+                && collisions.is_empty()
+                && teleports.is_empty(),
+            collisions,
+            teleports,
+            other_events,
             late_commands: facts.late_commands,
             rejected_messages: facts.rejected_messages,
             followers,
@@ -194,8 +213,9 @@ impl Summary {
     /// A plain-text envelope table for the terminal.
     pub fn table(&self) -> String {
         let mut out = format!(
-            "{:<9} {:>10} {}{:>9} {:>9} {:>8} {:>12}\n",
+            "{:<9} {:<11}{:>10} {}{:>9} {:>9} {:>8} {:>12}\n",
             "follower",
+            "law",
             "max|e| m",
             self.overall
                 .windows
@@ -214,8 +234,9 @@ impl Summary {
                 f.vehicle.to_string()
             };
             out += &format!(
-                "{:<9} {:>10.4} {}{:>9.3} {:>9} {:>8} {:>12.4e}\n",
+                "{:<9} {:<11}{:>10.4} {}{:>9.3} {:>9} {:>8} {:>12.4e}\n",
                 name,
+                f.law.map_or("", LawKind::as_str),
                 f.max_abs_error_m,
                 f.windows
                     .iter()

@@ -7,6 +7,7 @@ use std::path::Path;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
+use crate::core::controller::LawKind;
 use crate::core::{Command, CommandStatus};
 use crate::error::InputError;
 use crate::world::Observation;
@@ -19,14 +20,20 @@ pub struct TraceRow {
     pub time_s: f64,
     /// 0 is the leader, i is follower i.
     pub vehicle: u32,
+    /// The follower's law.
+    pub law: Option<LawKind>,
     pub present: bool,
     pub position_m: f64,
     pub speed_mps: f64,
     pub accel_mps2: f64,
     pub preceding_speed_mps: Option<f64>,
     pub gap_m: Option<f64>,
+    /// The error the law acts on, under its own spacing policy (as its command reports it).
     pub spacing_error_m: Option<f64>,
+    /// gap minus (r_i minus the predecessor's length): the same figure for every law.
+    pub constant_spacing_error_m: Option<f64>,
     pub force_n: Option<f64>,
+    pub desired_accel_mps2: Option<f64>,
     /// True unmodelled dynamics q (eq. q_i), m/s^3.
     pub q_mps3: Option<f64>,
     /// The ESO's estimate q_hat, m/s^3.
@@ -38,10 +45,13 @@ pub struct TraceRow {
 /// One follower's time series, as summaries, plots and envelopes use them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FollowerSeries {
+    pub law: Option<LawKind>,
     pub time_s: Vec<f64>,
     pub spacing_error_m: Vec<f64>,
+    pub constant_spacing_error_m: Vec<f64>,
     pub gap_m: Vec<f64>,
     pub force_n: Vec<f64>,
+    pub desired_accel_mps2: Vec<f64>,
     pub q_mps3: Vec<Option<f64>>,
     pub q_hat_mps3: Vec<Option<f64>>,
     pub triggered: Vec<bool>,
@@ -68,14 +78,23 @@ impl Trace {
         if r.vehicle == 0 || !r.present {
             return;
         }
-        let (Some(e), Some(gap), Some(u)) = (r.spacing_error_m, r.gap_m, r.force_n) else {
+        let (Some(e), Some(e_c), Some(gap), Some(u), Some(a_des)) = (
+            r.spacing_error_m,
+            r.constant_spacing_error_m,
+            r.gap_m,
+            r.force_n,
+            r.desired_accel_mps2,
+        ) else {
             return;
         };
         let s = &mut self.followers[r.vehicle as usize - 1];
+        s.law = r.law;
         s.time_s.push(r.time_s);
         s.spacing_error_m.push(e);
+        s.constant_spacing_error_m.push(e_c);
         s.gap_m.push(gap);
         s.force_n.push(u);
+        s.desired_accel_mps2.push(a_des);
         s.q_mps3.push(r.q_mps3);
         s.q_hat_mps3.push(r.q_hat_mps3);
         s.triggered.push(r.triggered.unwrap_or(false));
@@ -137,26 +156,37 @@ impl Trace {
     }
 }
 
+/// What the recorder needs to know of each follower beyond its measurement and command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FollowerRecord {
+    pub law: LawKind,
+    /// The law's b_hat, when it has an ESO: the recorder then reports q = drift + (b - b_hat) u.
+    pub b_hat: Option<f64>,
+    /// r_i minus the predecessor's length, m: the reference of the constant-spacing error.
+    pub constant_gap_m: f64,
+}
+
 /// Writes trace.csv as the run goes and keeps the in-memory trace; a write error fails the run.
 pub struct Recorder {
     writer: csv::Writer<BufWriter<File>>,
-    b_hat: Option<f64>,
+    followers: Vec<FollowerRecord>,
     pub trace: Trace,
     row: TraceRow,
 }
 
 impl Recorder {
-    /// Creates `path`; `b_hat` lets the recorder report q = drift + (b - b_hat) u.
-    pub fn create(path: &Path, followers: usize, b_hat: Option<f64>) -> anyhow::Result<Self> {
+    /// Creates `path` for the given followers, in follower order.
+    pub fn create(path: &Path, followers: Vec<FollowerRecord>) -> anyhow::Result<Self> {
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
         Ok(Self {
             writer: csv::Writer::from_writer(BufWriter::with_capacity(1 << 20, file)),
-            b_hat,
-            trace: Trace::new(followers),
+            trace: Trace::new(followers.len()),
+            followers,
             row: TraceRow {
                 step: 0,
                 time_s: 0.0,
                 vehicle: 0,
+                law: None,
                 present: true,
                 position_m: 0.0,
                 speed_mps: 0.0,
@@ -164,7 +194,9 @@ impl Recorder {
                 preceding_speed_mps: None,
                 gap_m: None,
                 spacing_error_m: None,
+                constant_spacing_error_m: None,
                 force_n: None,
+                desired_accel_mps2: None,
                 q_mps3: None,
                 q_hat_mps3: None,
                 triggered: None,
@@ -174,44 +206,46 @@ impl Recorder {
     }
 
     /// Records step k: every vehicle's truth, every follower's measurement and applied command.
-    pub fn record(
-        &mut self,
-        obs: &Observation,
-        commands: &[Command],
-        desired_gaps_m: &[f64],
-    ) -> anyhow::Result<()> {
-        for (v, truth) in obs.vehicles.iter().enumerate() {
+    pub fn record(&mut self, obs: &Observation, commands: &[Command]) -> anyhow::Result<()> {
+        for (v, truth) in obs.truth.vehicles.iter().enumerate() {
             let r = &mut self.row;
-            r.step = obs.step;
-            r.time_s = obs.time_s;
+            r.step = obs.step();
+            r.time_s = obs.time_s();
             r.vehicle = v as u32;
             r.present = truth.present;
             r.position_m = truth.position_m;
             r.speed_mps = truth.speed_mps;
             r.accel_mps2 = truth.accel_mps2;
             if v > 0 {
-                let (m, c, h) = (
-                    &obs.measurements[v - 1],
+                let (m, c, h, f) = (
+                    &obs.sensed.measurements[v - 1],
                     &commands[v - 1],
-                    &obs.hidden[v - 1],
+                    &obs.truth.hidden[v - 1],
+                    &self.followers[v - 1],
                 );
+                r.law = Some(f.law);
                 r.speed_mps = m.speed_mps;
                 r.accel_mps2 = m.accel_mps2;
                 r.preceding_speed_mps = Some(m.preceding_speed_mps);
                 r.gap_m = Some(m.gap_m);
-                r.spacing_error_m = Some(m.gap_m - desired_gaps_m[v - 1]);
+                r.spacing_error_m = Some(c.spacing_error_m);
+                r.constant_spacing_error_m = Some(m.gap_m - f.constant_gap_m);
                 r.force_n = Some(c.force_n);
-                r.q_mps3 = self
+                r.desired_accel_mps2 = Some(c.desired_accel_mps2);
+                r.q_mps3 = f
                     .b_hat
                     .map(|b_hat| h.drift_mps3 + (h.input_gain - b_hat) * c.force_n);
                 r.q_hat_mps3 = c.unmodelled_estimate_mps3;
                 r.triggered = Some(c.triggered);
                 r.command_status = Some(c.status);
             } else {
+                r.law = None;
                 r.preceding_speed_mps = None;
                 r.gap_m = None;
                 r.spacing_error_m = None;
+                r.constant_spacing_error_m = None;
                 r.force_n = None;
+                r.desired_accel_mps2 = None;
                 r.q_mps3 = None;
                 r.q_hat_mps3 = None;
                 r.triggered = None;

@@ -16,7 +16,14 @@ pub struct ScenarioFile {
     pub platoon: PlatoonSection,
     pub vehicles: VehicleSection,
     pub leader: LeaderSection,
+    /// The default law of every follower.
     pub controller: ControllerSection,
+    /// Followers that run another law than the default.
+    #[serde(default)]
+    pub controller_override: Vec<ControllerOverride>,
+    /// Laws `platoon compare` may name, each replacing the default law of every follower.
+    #[serde(default)]
+    pub comparison: Option<ComparisonSection>,
     pub objectives: ObjectivesSection,
     pub sumo: Option<SumoSection>,
 }
@@ -55,6 +62,17 @@ pub struct VehicleSection {
     pub inertial_delay_s: Bounds,
     pub disturbance: DisturbanceBounds,
     pub given: Option<Vec<GivenVehicle>>,
+    /// What the lower-level controllers believe of every vehicle [default: the middle of the bounds].
+    pub nominal: Option<NominalSection>,
+}
+
+/// `[vehicles.nominal]`: the nominal vehicle of the lower-level force step.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NominalSection {
+    pub mass_kg: f64,
+    pub air_drag_kg_per_m: f64,
+    pub rolling_resistance: f64,
 }
 
 /// `[vehicles.disturbance]`: bounds of sigma(t) = A exp(-r t) + B sin(w t), in m/s^3.
@@ -90,9 +108,27 @@ pub enum LeaderSection {
         inertial_delay_s: f64,
         #[serde(default)]
         manoeuvres: Vec<Manoeuvre>,
+        /// Whether the leader has a radio and broadcasts its speed and acceleration.
+        #[serde(default)]
+        broadcasts: bool,
     },
     /// A vehicle of the SUMO route file, driven by SUMO's own car-following model.
-    Sumo { vehicle_id: String },
+    Sumo {
+        vehicle_id: String,
+        #[serde(default)]
+        broadcasts: bool,
+    },
+}
+
+impl LeaderSection {
+    /// Whether the leader broadcasts.
+    pub fn broadcasts(&self) -> bool {
+        match self {
+            LeaderSection::Virtual { broadcasts, .. } | LeaderSection::Sumo { broadcasts, .. } => {
+                *broadcasts
+            }
+        }
+    }
 }
 
 /// One `[[leader.manoeuvres]]`: a_des = peak sin^2(pi (t - start)/duration).
@@ -104,8 +140,8 @@ pub struct Manoeuvre {
     pub peak_accel_mps2: f64,
 }
 
-/// `[controller]`: the law and its gains, with the paper's symbols.
-#[derive(Debug, Clone, Deserialize)]
+/// `[controller]`: the law and its gains, with the paper's (or the law's source's) symbols.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum ControllerSection {
     /// The event-triggered ESO with dynamic-surface control (Section 3).
@@ -124,6 +160,66 @@ pub enum ControllerSection {
     },
     /// The linear comparison law, eq. su_i (needs V2V).
     Linear { kp: f64, kv: f64, ka: f64, kd: f64 },
+    /// Rajamani's ACC with a constant time gap, on-board sensors only.
+    Acc {
+        time_gap_s: f64,
+        lambda_per_s: f64,
+        #[serde(default = "default_standstill")]
+        standstill_gap_m: f64,
+    },
+    /// PATH CACC (Rajamani), constant spacing; predecessor's and leader's broadcasts.
+    PathCacc {
+        c1: f64,
+        xi: f64,
+        omega_n_rad_per_s: f64,
+    },
+    /// Ploeg et al. 2011 CACC with a time gap; the predecessor's broadcast desired acceleration.
+    Ploeg {
+        time_gap_s: f64,
+        kp: f64,
+        kd: f64,
+        #[serde(default = "default_standstill")]
+        standstill_gap_m: f64,
+    },
+    /// SUMO's own CC car-following model drives the vehicle (SUMO backend only).
+    SumoCc {
+        model: CcModel,
+        time_gap_s: Option<f64>,
+        lambda_per_s: Option<f64>,
+        c1: Option<f64>,
+        xi: Option<f64>,
+        omega_n_rad_per_s: Option<f64>,
+        kp: Option<f64>,
+        kd: Option<f64>,
+    },
+}
+
+/// Which of SUMO's CC controllers a `sumo_cc` law selects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CcModel {
+    Acc,
+    PathCacc,
+    Ploeg,
+}
+
+/// One `[[controller_override]]`: followers that run `law` instead of the default.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerOverride {
+    pub followers: Vec<usize>,
+    pub law: ControllerSection,
+}
+
+/// `[comparison]`: named laws for `platoon compare`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComparisonSection {
+    pub laws: std::collections::BTreeMap<String, ControllerSection>,
+}
+
+fn default_standstill() -> f64 {
+    2.0
 }
 
 fn default_trigger_threshold() -> f64 {
@@ -156,6 +252,8 @@ pub struct SumoSection {
     pub config: String,
     pub route: String,
     pub vehicle_type: String,
+    /// The vType (carFollowModel="CC") of followers whose law is sumo_cc.
+    pub cc_vehicle_type: Option<String>,
     #[serde(default)]
     pub lane: u32,
     /// Added to `initial_position_m` to give the depart position on the route's first edge, m.

@@ -8,15 +8,22 @@ use std::path::{Path, PathBuf};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::core::acc::{Acc, AccParams};
+use crate::core::controller::LawKind;
 use crate::core::dsc::DscGains;
 use crate::core::eso::EsoGains;
 use crate::core::et_eso_dsc::EtEsoDsc;
 use crate::core::leader::Sin2Pulse;
 use crate::core::linear::{Linear, LinearGains};
+use crate::core::lower_level::NominalVehicle;
+use crate::core::path_cacc::{PathCacc, PathCaccParams};
 use crate::core::plant::{Disturbance, FollowerParams, State};
-use crate::core::AnyController;
+use crate::core::ploeg::{Ploeg, PloegParams};
+use crate::core::upper_level::{AccelLaw, UpperLaw};
+use crate::core::{AnyController, V2vUse};
 use crate::error::InputError;
-pub use file::{ControllerSection, LeaderSection, ScenarioFile};
+use crate::record::trace::FollowerRecord;
+pub use file::{CcModel, ControllerSection, LeaderSection, ScenarioFile};
 
 /// One follower as the world sees it: hidden parameters and initial state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +32,8 @@ pub struct FollowerSpec {
     pub initial: State,
     /// r_i, front-to-front, m.
     pub spacing_m: f64,
+    /// The follower's law: the default or its override.
+    pub law: ControllerSection,
 }
 
 /// How the leader moves.
@@ -52,6 +61,12 @@ pub struct Scenario {
     pub leader_initial: State,
     pub followers: Vec<FollowerSpec>,
     pub vehicle_length_m: f64,
+    /// Whether the leader broadcasts over V2V.
+    pub leader_broadcasts: bool,
+    /// The vehicle the lower-level force step assumes.
+    pub nominal: NominalVehicle,
+    /// The `[comparison.laws]` entry every follower runs, when one was chosen (`--law`).
+    pub law_name: Option<String>,
 }
 
 impl Scenario {
@@ -86,12 +101,14 @@ impl Scenario {
                 params: params[i],
                 initial: state(i + 1),
                 spacing_m: spacing(p, i),
+                law: law_of(&file, i + 1),
             })
             .collect();
         let leader = match &file.leader {
             LeaderSection::Virtual {
                 inertial_delay_s,
                 manoeuvres,
+                ..
             } => LeaderSpec::Virtual {
                 inertial_delay_s: *inertial_delay_s,
                 pulses: manoeuvres
@@ -103,7 +120,7 @@ impl Scenario {
                     })
                     .collect(),
             },
-            LeaderSection::Sumo { vehicle_id } => LeaderSpec::Sumo {
+            LeaderSection::Sumo { vehicle_id, .. } => LeaderSpec::Sumo {
                 vehicle_id: vehicle_id.clone(),
             },
         };
@@ -116,6 +133,9 @@ impl Scenario {
             leader_initial: state(0),
             followers,
             vehicle_length_m: p.vehicle_length_m,
+            leader_broadcasts: file.leader.broadcasts(),
+            nominal: nominal_vehicle(&file),
+            law_name: None,
             file,
         }
     }
@@ -125,64 +145,240 @@ impl Scenario {
         self.path.parent().unwrap_or(Path::new("."))
     }
 
-    /// One fresh controller per follower.
-    pub fn controllers(&self) -> Vec<AnyController> {
-        let t = self.control_period_s;
+    /// One fresh controller per follower; None for a follower whose law runs inside the world (sumo_cc).
+    pub fn controllers(&self) -> Vec<Option<AnyController>> {
         self.followers
             .iter()
-            .map(|f| {
-                let desired_gap_m = f.spacing_m - self.vehicle_length_m;
-                match self.file.controller {
-                    ControllerSection::EtEsoDsc {
-                        k1,
-                        k2,
-                        k3,
-                        kappa1,
-                        kappa2,
-                        l,
-                        b_hat,
-                        h1,
-                        h2,
-                        trigger_threshold_n,
-                    } => AnyController::EtEsoDsc(EtEsoDsc::new(
-                        EsoGains {
-                            l,
-                            b_hat,
-                            m_threshold: trigger_threshold_n,
-                            t,
-                        },
-                        DscGains {
-                            k1,
-                            k2,
-                            k3,
-                            kappa1,
-                            kappa2,
-                            h1,
-                            h2,
-                            b_hat,
-                            t,
-                        },
-                        desired_gap_m,
-                    )),
-                    ControllerSection::Linear { kp, kv, ka, kd } => AnyController::Linear(
-                        Linear::new(LinearGains { kp, kv, ka, kd }, desired_gap_m),
-                    ),
-                }
-            })
+            .map(|f| self.controller(&f.law, f.spacing_m - self.vehicle_length_m))
             .collect()
     }
 
-    /// The ESO's b_hat, when the controller has one; the recorder uses it to report q.
-    pub fn b_hat(&self) -> Option<f64> {
-        match self.file.controller {
-            ControllerSection::EtEsoDsc { b_hat, .. } => Some(b_hat),
-            ControllerSection::Linear { .. } => None,
+    fn controller(&self, law: &ControllerSection, desired_gap_m: f64) -> Option<AnyController> {
+        let t = self.control_period_s;
+        let upper = |law| AnyController::Accel(AccelLaw::new(law, self.nominal, t));
+        Some(match *law {
+            ControllerSection::EtEsoDsc {
+                k1,
+                k2,
+                k3,
+                kappa1,
+                kappa2,
+                l,
+                b_hat,
+                h1,
+                h2,
+                trigger_threshold_n,
+            } => AnyController::EtEsoDsc(EtEsoDsc::new(
+                EsoGains {
+                    l,
+                    b_hat,
+                    m_threshold: trigger_threshold_n,
+                    t,
+                },
+                DscGains {
+                    k1,
+                    k2,
+                    k3,
+                    kappa1,
+                    kappa2,
+                    h1,
+                    h2,
+                    b_hat,
+                    t,
+                },
+                desired_gap_m,
+                self.nominal,
+            )),
+            ControllerSection::Linear { kp, kv, ka, kd } => AnyController::Linear(Linear::new(
+                LinearGains { kp, kv, ka, kd },
+                desired_gap_m,
+                self.nominal,
+            )),
+            ControllerSection::Acc {
+                time_gap_s,
+                lambda_per_s,
+                standstill_gap_m,
+            } => upper(UpperLaw::Acc(Acc::new(AccParams {
+                time_gap_s,
+                lambda_per_s,
+                standstill_gap_m,
+            }))),
+            ControllerSection::PathCacc {
+                c1,
+                xi,
+                omega_n_rad_per_s,
+            } => upper(UpperLaw::PathCacc(PathCacc::new(PathCaccParams {
+                c1,
+                xi,
+                omega_n_rad_per_s,
+                desired_gap_m,
+            }))),
+            ControllerSection::Ploeg {
+                time_gap_s,
+                kp,
+                kd,
+                standstill_gap_m,
+            } => upper(UpperLaw::Ploeg(Ploeg::new(PloegParams {
+                time_gap_s,
+                kp,
+                kd,
+                standstill_gap_m,
+            }))),
+            ControllerSection::SumoCc { .. } => return None,
+        })
+    }
+
+    /// The same scenario with `law` as every follower's law (no overrides).
+    pub fn with_law(&self, law: ControllerSection) -> Scenario {
+        let mut file = self.file.clone();
+        file.controller = law;
+        file.controller_override.clear();
+        Self::build(&self.path, file)
+    }
+
+    /// The same scenario with the `[comparison.laws]` entry `name` as every follower's law.
+    pub fn with_comparison_law(&self, name: &str) -> Result<Scenario, InputError> {
+        let mut s = self.with_law(self.comparison_law(name)?);
+        s.law_name = Some(name.to_string());
+        Ok(s)
+    }
+
+    /// The law named `name` in `[comparison.laws]`.
+    pub fn comparison_law(&self, name: &str) -> Result<ControllerSection, InputError> {
+        let laws = self.file.comparison.as_ref().map(|c| &c.laws);
+        laws.and_then(|l| l.get(name)).copied().ok_or_else(|| {
+            let known = laws.map_or_else(
+                || "the file has no [comparison.laws]".to_string(),
+                |l| {
+                    format!(
+                        "it names {}",
+                        l.keys().cloned().collect::<Vec<_>>().join(", ")
+                    )
+                },
+            );
+            InputError::new(
+                &self.path,
+                format!("comparison.laws.{name}"),
+                format!("no such law: {known}"),
+            )
+        })
+    }
+
+    /// The scenario table follower `i`'s law comes from, e.g. `controller_override[2].law`.
+    pub fn law_key(&self, i: usize) -> String {
+        if let Some(name) = &self.law_name {
+            return format!("comparison.laws.{name}");
         }
+        self.file
+            .controller_override
+            .iter()
+            .rposition(|o| o.followers.contains(&i))
+            .map_or("controller".into(), |k| {
+                format!("controller_override[{}].law", k + 1)
+            })
+    }
+
+    /// Whether any follower's law reads V2V: then every vehicle broadcasts.
+    pub fn radio_on(&self) -> bool {
+        self.followers
+            .iter()
+            .any(|f| v2v_use(&f.law) != V2vUse::None)
+    }
+
+    /// The scenario key of the first law that only SUMO can run (`sumo_cc`), if any.
+    pub fn sumo_only_law(&self) -> Option<String> {
+        let f = &self.file;
+        if matches!(f.controller, ControllerSection::SumoCc { .. }) {
+            return Some("controller.kind".into());
+        }
+        f.controller_override
+            .iter()
+            .position(|o| matches!(o.law, ControllerSection::SumoCc { .. }))
+            .map(|k| format!("controller_override[{}].law.kind", k + 1))
+    }
+
+    /// What the recorder needs of each follower.
+    pub fn recorded(&self) -> Vec<FollowerRecord> {
+        self.followers
+            .iter()
+            .map(|f| FollowerRecord {
+                law: law_kind(&f.law),
+                b_hat: match f.law {
+                    ControllerSection::EtEsoDsc { b_hat, .. } => Some(b_hat),
+                    _ => None,
+                },
+                constant_gap_m: f.spacing_m - self.vehicle_length_m,
+            })
+            .collect()
     }
 
     /// Number of followers.
     pub fn follower_count(&self) -> usize {
         self.followers.len()
+    }
+}
+
+/// The kind of a law section.
+pub fn law_kind(law: &ControllerSection) -> LawKind {
+    match law {
+        ControllerSection::EtEsoDsc { .. } => LawKind::EtEsoDsc,
+        ControllerSection::Linear { .. } => LawKind::Linear,
+        ControllerSection::Acc { .. } => LawKind::Acc,
+        ControllerSection::PathCacc { .. } => LawKind::PathCacc,
+        ControllerSection::Ploeg { .. } => LawKind::Ploeg,
+        ControllerSection::SumoCc { .. } => LawKind::SumoCc,
+    }
+}
+
+/// Which broadcasts a law section reads.
+pub fn v2v_use(law: &ControllerSection) -> V2vUse {
+    match law {
+        ControllerSection::EtEsoDsc { .. } | ControllerSection::Acc { .. } => V2vUse::None,
+        ControllerSection::Linear { .. } | ControllerSection::Ploeg { .. } => V2vUse::Predecessor,
+        ControllerSection::PathCacc { .. } => V2vUse::PredecessorAndLeader,
+        ControllerSection::SumoCc { model, .. } => match model {
+            CcModel::Acc => V2vUse::None,
+            CcModel::Ploeg => V2vUse::Predecessor,
+            CcModel::PathCacc => V2vUse::PredecessorAndLeader,
+        },
+    }
+}
+
+/// Follower i's law (1-based): its override, or the default.
+pub(crate) fn law_of(file: &ScenarioFile, i: usize) -> ControllerSection {
+    file.controller_override
+        .iter()
+        .rev()
+        .find(|o| o.followers.contains(&i))
+        .map_or(file.controller, |o| o.law)
+}
+
+/// `[vehicles.nominal]`, or the middle of the bounds (the mean of given vehicles).
+fn nominal_vehicle(file: &ScenarioFile) -> NominalVehicle {
+    let v = &file.vehicles;
+    if let Some(n) = v.nominal {
+        return NominalVehicle {
+            mass_kg: n.mass_kg,
+            air_drag_kg_per_m: n.air_drag_kg_per_m,
+            rolling_resistance: n.rolling_resistance,
+        };
+    }
+    let mid = |b: [f64; 2]| 0.5 * (b[0] + b[1]);
+    match &v.given {
+        Some(g) => {
+            let mean =
+                |f: fn(&file::GivenVehicle) -> f64| g.iter().map(f).sum::<f64>() / g.len() as f64;
+            NominalVehicle {
+                mass_kg: mean(|g| g.mass_kg),
+                air_drag_kg_per_m: mean(|g| g.air_drag_kg_per_m),
+                rolling_resistance: mean(|g| g.rolling_resistance),
+            }
+        }
+        None => NominalVehicle {
+            mass_kg: mid(v.mass_kg),
+            air_drag_kg_per_m: mid(v.air_drag_kg_per_m),
+            rolling_resistance: mid(v.rolling_resistance),
+        },
     }
 }
 

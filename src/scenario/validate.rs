@@ -2,10 +2,10 @@
 
 use std::path::Path;
 
-use super::file::{Bounds, ControllerSection, LeaderSection, RunSection, ScenarioFile};
+use super::file::{Bounds, CcModel, ControllerSection, LeaderSection, RunSection, ScenarioFile};
 use crate::error::InputError;
 
-struct Check<'a> {
+pub(super) struct Check<'a> {
     path: &'a Path,
 }
 
@@ -187,6 +187,7 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         LeaderSection::Virtual {
             inertial_delay_s,
             manoeuvres,
+            ..
         } => {
             c.positive("leader.inertial_delay_s", *inertial_delay_s)?;
             for m in manoeuvres {
@@ -195,7 +196,7 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
                 c.finite("leader.manoeuvres.peak_accel_mps2", m.peak_accel_mps2)?;
             }
         }
-        LeaderSection::Sumo { vehicle_id } => {
+        LeaderSection::Sumo { vehicle_id, .. } => {
             if vehicle_id.is_empty() {
                 c.fail("leader.vehicle_id", "must not be empty")?;
             }
@@ -205,7 +206,12 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         }
     }
 
-    check_controller(&c, f)?;
+    if let Some(n) = &f.vehicles.nominal {
+        c.positive("vehicles.nominal.mass_kg", n.mass_kg)?;
+        c.non_negative("vehicles.nominal.air_drag_kg_per_m", n.air_drag_kg_per_m)?;
+        c.non_negative("vehicles.nominal.rolling_resistance", n.rolling_resistance)?;
+    }
+    check_laws(&c, f)?;
 
     let o = &f.objectives;
     c.positive("objectives.delta_m", o.delta_m)?;
@@ -225,10 +231,98 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
     Ok(())
 }
 
-/// Gains must be positive, and the control period fine enough for forward Euler of the stiff loop.
-fn check_controller(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
+/// Every law in the file: the default, each override and each comparison law.
+fn check_laws(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
+    check_law(c, f, "controller", &f.controller)?;
+    let n = f.platoon.followers;
+    let mut claimed = vec![None; n + 1];
+    for (k, o) in f.controller_override.iter().enumerate() {
+        let key = format!("controller_override[{}]", k + 1);
+        if o.followers.is_empty() {
+            c.fail(
+                &format!("{key}.followers"),
+                "must list at least one follower",
+            )?;
+        }
+        for &i in &o.followers {
+            if !(1..=n).contains(&i) {
+                c.fail(
+                    &format!("{key}.followers"),
+                    format!("{i} is not a follower: the platoon has followers 1..={n}"),
+                )?;
+            }
+            if let Some(first) = claimed[i].replace(k + 1) {
+                c.fail(
+                    &format!("{key}.followers"),
+                    format!("follower {i} is already overridden by controller_override[{first}]"),
+                )?;
+            }
+        }
+        check_law(c, f, &format!("{key}.law"), &o.law)?;
+    }
+    if let Some(cmp) = &f.comparison {
+        if cmp.laws.is_empty() {
+            c.fail("comparison.laws", "names no law")?;
+        }
+        for (name, law) in &cmp.laws {
+            check_law(c, f, &format!("comparison.laws.{name}"), law)?;
+            check_broadcasts(c, f, 1, law)?;
+        }
+    }
+    for i in 1..=n {
+        check_broadcasts(c, f, i, &super::law_of(f, i))?;
+    }
+    let is_cc = |l: &ControllerSection| matches!(l, ControllerSection::SumoCc { .. });
+    let any_cc = is_cc(&f.controller)
+        || f.controller_override.iter().any(|o| is_cc(&o.law))
+        || f.comparison.iter().any(|cmp| cmp.laws.values().any(is_cc));
+    if let Some(sumo) = &f.sumo {
+        if any_cc && sumo.cc_vehicle_type.is_none() {
+            c.fail(
+                "sumo.cc_vehicle_type",
+                "missing: a sumo_cc law needs the vType (carFollowModel=\"CC\") its followers are inserted with",
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// A law that reads the leader's broadcast, or a predecessor's when the predecessor is the leader,
+/// needs a leader that broadcasts.
+pub(super) fn check_broadcasts(
+    c: &Check,
+    f: &ScenarioFile,
+    follower: usize,
+    law: &ControllerSection,
+) -> Result<(), InputError> {
+    let v2v = super::v2v_use(law);
+    let needs_leader = v2v.leader() || (follower == 1 && v2v.predecessor());
+    if needs_leader && !f.leader.broadcasts() {
+        c.fail(
+            "leader.broadcasts",
+            format!(
+                "follower {follower}'s law {} reads the leader's V2V broadcast, but the leader does not broadcast: set broadcasts = true in [leader]",
+                super::law_kind(law).as_str()
+            ),
+        )?;
+    }
+    Ok(())
+}
+
+/// Gains must be finite and in range, and the control period fine enough for forward Euler of the stiff loop.
+fn check_law(
+    c: &Check,
+    f: &ScenarioFile,
+    at: &str,
+    law: &ControllerSection,
+) -> Result<(), InputError> {
     let t = f.run.control_period_s;
-    match f.controller {
+    let key = |k: &str| format!("{at}.{k}");
+    let param = |r: Result<(), (&'static str, String)>| match r {
+        Ok(()) => Ok(()),
+        Err((k, reason)) => c.fail(&key(k), reason),
+    };
+    match *law {
         ControllerSection::EtEsoDsc {
             k1,
             k2,
@@ -241,51 +335,144 @@ fn check_controller(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
             h2,
             trigger_threshold_n,
         } => {
-            for (key, x) in [
-                ("controller.k1", k1),
-                ("controller.k2", k2),
-                ("controller.k3", k3),
-                ("controller.kappa1", kappa1),
-                ("controller.kappa2", kappa2),
-                ("controller.l", l),
-                ("controller.b_hat", b_hat),
-                ("controller.h1", h1),
-                ("controller.h2", h2),
+            for (k, x) in [
+                ("k1", k1),
+                ("k2", k2),
+                ("k3", k3),
+                ("kappa1", kappa1),
+                ("kappa2", kappa2),
+                ("l", l),
+                ("b_hat", b_hat),
+                ("h1", h1),
+                ("h2", h2),
             ] {
-                c.positive(key, x)?;
+                c.positive(&key(k), x)?;
             }
-            c.non_negative("controller.trigger_threshold_n", trigger_threshold_n)?;
+            c.non_negative(&key("trigger_threshold_n"), trigger_threshold_n)?;
             let b_max = max_input_gain(f);
             let margin = l * t * b_max / b_hat;
             if margin >= 2.0 {
                 c.fail(
                     "run.control_period_s",
                     format!(
-                        "too coarse for the ESO gains: l*T*b_max/b_hat = {margin:.3} must be < 2 \
+                        "too coarse for the ESO gains of {at}: l*T*b_max/b_hat = {margin:.3} must be < 2 \
                          (l = {l}, T = {t} s, b_max = {b_max:.3e}, b_hat = {b_hat}); use a smaller period"
                     ),
                 )?;
             }
-            for (key, kappa) in [("controller.kappa1", kappa1), ("controller.kappa2", kappa2)] {
+            for (k, kappa) in [("kappa1", kappa1), ("kappa2", kappa2)] {
                 if t / kappa >= 2.0 {
                     c.fail(
                         "run.control_period_s",
-                        format!("too coarse for {key} = {kappa} s: T/kappa must be < 2"),
+                        format!("too coarse for {} = {kappa} s: T/kappa must be < 2", key(k)),
                     )?;
                 }
             }
             if k3 * t >= 2.0 {
                 c.fail(
                     "run.control_period_s",
-                    format!("too coarse for controller.k3 = {k3}: k3*T must be < 2"),
+                    format!("too coarse for {} = {k3}: k3*T must be < 2", key("k3")),
                 )?;
             }
         }
         ControllerSection::Linear { kp, kv, ka, kd } => {
-            c.finite("controller.kp", kp)?;
-            c.finite("controller.kv", kv)?;
-            c.finite("controller.ka", ka)?;
-            c.finite("controller.kd", kd)?;
+            for (k, x) in [("kp", kp), ("kv", kv), ("ka", ka), ("kd", kd)] {
+                c.finite(&key(k), x)?;
+            }
+        }
+        ControllerSection::Acc {
+            time_gap_s,
+            lambda_per_s,
+            standstill_gap_m,
+        } => param(
+            crate::core::acc::AccParams {
+                time_gap_s,
+                lambda_per_s,
+                standstill_gap_m,
+            }
+            .validate(),
+        )?,
+        ControllerSection::PathCacc {
+            c1,
+            xi,
+            omega_n_rad_per_s,
+        } => param(
+            crate::core::path_cacc::PathCaccParams {
+                c1,
+                xi,
+                omega_n_rad_per_s,
+                desired_gap_m: f.platoon.spacing_m - f.platoon.vehicle_length_m,
+            }
+            .validate(),
+        )?,
+        ControllerSection::Ploeg {
+            time_gap_s,
+            kp,
+            kd,
+            standstill_gap_m,
+        } => param(
+            crate::core::ploeg::PloegParams {
+                time_gap_s,
+                kp,
+                kd,
+                standstill_gap_m,
+            }
+            .validate(),
+        )?,
+        ControllerSection::SumoCc { model, .. } => check_sumo_cc(c, at, model, law)?,
+    }
+    Ok(())
+}
+
+/// A `sumo_cc` law: exactly the keys its model takes, each valid.
+fn check_sumo_cc(
+    c: &Check,
+    at: &str,
+    model: CcModel,
+    law: &ControllerSection,
+) -> Result<(), InputError> {
+    let ControllerSection::SumoCc {
+        time_gap_s,
+        lambda_per_s,
+        c1,
+        xi,
+        omega_n_rad_per_s,
+        kp,
+        kd,
+        ..
+    } = *law
+    else {
+        return Ok(());
+    };
+    let all = [
+        ("time_gap_s", time_gap_s),
+        ("lambda_per_s", lambda_per_s),
+        ("c1", c1),
+        ("xi", xi),
+        ("omega_n_rad_per_s", omega_n_rad_per_s),
+        ("kp", kp),
+        ("kd", kd),
+    ];
+    let wanted: &[&str] = match model {
+        CcModel::Acc => &["time_gap_s", "lambda_per_s"],
+        CcModel::PathCacc => &["c1", "xi", "omega_n_rad_per_s"],
+        CcModel::Ploeg => &["time_gap_s", "kp", "kd"],
+    };
+    for (k, v) in all {
+        match (wanted.contains(&k), v) {
+            (true, None) => c.fail(
+                &format!("{at}.{k}"),
+                format!("missing: model {model:?} needs it"),
+            )?,
+            (false, Some(_)) => c.fail(
+                &format!("{at}.{k}"),
+                format!(
+                    "unknown for model {model:?}: it takes {}",
+                    wanted.join(", ")
+                ),
+            )?,
+            (true, Some(x)) => c.positive(&format!("{at}.{k}"), x)?,
+            (false, None) => {}
         }
     }
     Ok(())

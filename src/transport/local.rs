@@ -1,39 +1,60 @@
 //! The in-process transport: controllers called directly, the reference for every other transport.
 
 use super::{Transport, TransportStats};
-use crate::core::{AnyController, Command, Controller};
-use crate::world::Observation;
+use crate::core::mailbox::Mailbox;
+use crate::core::{AnyController, Command, Controller, V2v};
+use crate::world::Sensed;
 
 /// Controllers owned by the runner's process.
 pub struct LocalTransport {
-    controllers: Vec<AnyController>,
+    /// Follower i's controller at index i - 1; None when the follower's law runs inside the world.
+    controllers: Vec<Option<AnyController>>,
+    mailbox: Mailbox,
 }
 
 impl LocalTransport {
-    /// One controller per follower, in follower order.
-    pub fn new(controllers: Vec<AnyController>) -> Self {
-        Self { controllers }
+    /// One controller per follower, in follower order (None: the law runs inside the world).
+    pub fn new(controllers: Vec<Option<AnyController>>) -> Self {
+        Self {
+            mailbox: Mailbox::new(controllers.len()),
+            controllers,
+        }
     }
 }
 
-/// Steps each follower's controller on its measurement, with V2V only for laws that need it.
-pub fn step_all(controllers: &mut [AnyController], obs: &Observation, commands: &mut Vec<Command>) {
-    commands.clear();
-    commands.extend(controllers.iter_mut().enumerate().map(|(i, c)| {
-        let v2v = c.needs_v2v().then(|| &obs.v2v[i]);
-        c.step(&obs.measurements[i], v2v)
-    }));
-}
-
 impl Transport for LocalTransport {
-    fn exchange(&mut self, obs: &Observation, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+    fn exchange(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
         anyhow::ensure!(
-            obs.measurements.len() == self.controllers.len(),
+            sensed.measurements.len() == self.controllers.len(),
             "{} measurements for {} controllers",
-            obs.measurements.len(),
+            sensed.measurements.len(),
             self.controllers.len()
         );
-        step_all(&mut self.controllers, obs, commands);
+        // A broadcast sent at step s is held from step s + 1 on.
+        let k = sensed.step;
+        for b in sensed.broadcasts.iter().filter(|b| b.seq < k) {
+            self.mailbox.post(*b);
+        }
+        commands.clear();
+        for (i, (c, m)) in self
+            .controllers
+            .iter_mut()
+            .zip(&sensed.measurements)
+            .enumerate()
+        {
+            commands.push(match c {
+                Some(c) => c.step(m, &self.mailbox.inbox(i + 1, c.v2v_use())),
+                None => Command::in_world(m.seq),
+            });
+        }
+        for b in sensed.broadcasts.iter().filter(|b| b.seq >= k) {
+            self.mailbox.post(*b);
+        }
+        for (i, (m, c)) in sensed.measurements.iter().zip(commands.iter()).enumerate() {
+            if self.controllers[i].is_some() {
+                self.mailbox.post(V2v::of_follower(i as u32 + 1, m, c));
+            }
+        }
         Ok(())
     }
 

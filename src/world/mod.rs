@@ -1,11 +1,15 @@
 //! Worlds own the truth: every vehicle's plant and the road. A world measures and applies;
-//! nothing else writes vehicle state.
+//! nothing else writes vehicle state. What controllers may see (`Sensed`) is kept apart from the
+//! truth, which goes to the recorder alone.
 
+pub mod event;
+pub mod in_world;
 pub mod plants;
 pub mod pure;
 pub mod sumo;
 
 use crate::core::{Measurement, V2v};
+pub use event::{EventRecord, VehicleRef, WorldEvent};
 
 /// What is true of one vehicle at a sample (not what its controller sees).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -25,40 +29,33 @@ pub struct HiddenDynamics {
     pub input_gain: f64,
 }
 
-/// A safety event reported by the world.
-#[derive(Clone, Debug, PartialEq)]
-pub enum WorldEvent {
-    Collision {
-        collider: String,
-        victim: String,
-    },
-    Teleport {
-        vehicle: String,
-    },
-    Arrived {
-        vehicle: String,
-    },
-    Removed {
-        vehicle: String,
-    },
-    /// The world cannot continue (e.g. a plant would drive backwards on a road).
-    Aborted {
-        reason: String,
-    },
+/// What the vehicles' sensors and the world-side radios produce at one step: all a transport carries.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sensed {
+    pub step: u64,
+    pub time_s: f64,
+    /// Follower i's measurement at index i - 1.
+    pub measurements: Vec<Measurement>,
+    /// Broadcasts sent on behalf of vehicles without a controller of ours, when the radio is on:
+    /// the leader's of this step (its own sensor values) and those of followers whose law runs
+    /// inside the world (stamped with the step whose command they carry).
+    pub broadcasts: Vec<V2v>,
+}
+
+/// The truth at one step, for the recorder only.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Truth {
+    /// Index 0 is the leader, i is follower i.
+    pub vehicles: Vec<VehicleTruth>,
+    /// Follower i's hidden dynamics at index i - 1.
+    pub hidden: Vec<HiddenDynamics>,
 }
 
 /// Everything a world reports at one control instant.
 #[derive(Clone, Debug, Default)]
 pub struct Observation {
-    pub step: u64,
-    pub time_s: f64,
-    /// Index 0 is the leader, i is follower i.
-    pub vehicles: Vec<VehicleTruth>,
-    /// Follower i's measurement at index i - 1.
-    pub measurements: Vec<Measurement>,
-    /// What follower i's predecessor broadcasts, at index i - 1.
-    pub v2v: Vec<V2v>,
-    pub hidden: Vec<HiddenDynamics>,
+    pub sensed: Sensed,
+    pub truth: Truth,
     /// Events since the previous observation.
     pub events: Vec<WorldEvent>,
     /// True when the run cannot go on (e.g. the leader left the network).
@@ -68,22 +65,46 @@ pub struct Observation {
 impl Observation {
     /// Empties every list for a new sample at step k, time t, keeping the allocations.
     pub fn reset(&mut self, step: u64, time_s: f64) {
-        self.step = step;
-        self.time_s = time_s;
-        self.vehicles.clear();
-        self.measurements.clear();
-        self.v2v.clear();
-        self.hidden.clear();
+        self.sensed.step = step;
+        self.sensed.time_s = time_s;
+        self.sensed.measurements.clear();
+        self.sensed.broadcasts.clear();
+        self.truth.vehicles.clear();
+        self.truth.hidden.clear();
         self.events.clear();
+    }
+
+    /// Step index k.
+    pub fn step(&self) -> u64 {
+        self.sensed.step
+    }
+
+    /// Simulation time, s.
+    pub fn time_s(&self) -> f64 {
+        self.sensed.time_s
+    }
+}
+
+/// The leader's broadcast at a step: its on-board speed and acceleration, sent on its behalf.
+pub fn leader_broadcast(step: u64, speed_mps: f64, accel_mps2: f64) -> V2v {
+    V2v {
+        vehicle: 0,
+        seq: step,
+        speed_mps,
+        accel_mps2,
+        desired_accel_mps2: accel_mps2,
     }
 }
 
 /// A simulated world stepped at the control period.
 pub trait World {
-    /// The state at the current step.
-    fn observe(&mut self) -> anyhow::Result<&Observation>;
-    /// Holds each follower's force (N) for one control period and advances to the next step.
-    fn apply(&mut self, forces_n: &[f64]) -> anyhow::Result<()>;
+    /// Samples the current step.
+    fn observe(&mut self) -> anyhow::Result<()>;
+    /// The last sample, unchanged by `apply` until the next `observe`.
+    fn observation(&self) -> &Observation;
+    /// Applies each follower's command for one control period and advances to the next step; for
+    /// a follower whose law runs inside the world, writes the command that law applied.
+    fn apply(&mut self, commands: &mut [crate::core::Command]) -> anyhow::Result<()>;
     /// Short name for summaries ("pure", "sumo").
     fn backend(&self) -> &'static str;
     /// Releases external resources; called once, also after an error or Ctrl-C.

@@ -1,8 +1,9 @@
 //! The pure-model world: the road is a straight line in Rust.
 
 use super::plants::Plants;
-use super::{Observation, VehicleTruth, World, WorldEvent};
-use crate::core::{Measurement, V2v};
+use super::{leader_broadcast, Observation, VehicleRef, VehicleTruth, World, WorldEvent};
+use crate::core::{Command, Measurement};
+use crate::error::InputError;
 use crate::scenario::Scenario;
 
 /// Vehicles on a straight line, gaps from the plants' positions.
@@ -10,27 +11,40 @@ pub struct PureWorld {
     plants: Plants,
     vehicle_length_m: f64,
     control_period_s: f64,
+    leader_broadcasts: bool,
     step: u64,
     obs: Observation,
+    forces_n: Vec<f64>,
     /// Whether each follower overlapped its predecessor at the last sample (a collision is reported once).
     overlapping: Vec<bool>,
 }
 
 impl PureWorld {
     /// The scenario's initial state. A SUMO-driven leader has no pure-model counterpart.
-    pub fn new(s: &Scenario) -> anyhow::Result<Self> {
+    pub fn new(s: &Scenario) -> Result<Self, InputError> {
+        if let Some(key) = s.sumo_only_law() {
+            return Err(InputError::new(
+                &s.path,
+                key,
+                "sumo_cc is SUMO's own CC car-following model and runs only in SUMO: use `platoon run`, or another law for the pure model",
+            ));
+        }
         let plants = Plants::new(s);
-        anyhow::ensure!(
-            plants.leader.is_some(),
-            "{}: leader.kind: the pure-model backend needs a virtual leader; run this scenario with `platoon run`",
-            s.path.display()
-        );
+        if plants.leader.is_none() {
+            return Err(InputError::new(
+                &s.path,
+                "leader.kind",
+                "the pure-model backend needs a virtual leader; run this scenario with `platoon run`",
+            ));
+        }
         Ok(Self {
             plants,
             vehicle_length_m: s.vehicle_length_m,
             control_period_s: s.control_period_s,
+            leader_broadcasts: s.leader_broadcasts,
             step: 0,
             obs: Observation::default(),
+            forces_n: Vec::with_capacity(s.follower_count()),
             overlapping: vec![false; s.follower_count()],
         })
     }
@@ -41,47 +55,53 @@ impl PureWorld {
 }
 
 impl World for PureWorld {
-    fn observe(&mut self) -> anyhow::Result<&Observation> {
+    fn observe(&mut self) -> anyhow::Result<()> {
         let t = self.time();
         let leader = self.plants.leader.as_ref().expect("checked in new").state;
         let o = &mut self.obs;
         o.reset(self.step, t);
         let states = std::iter::once(leader).chain(self.plants.followers.iter().map(|f| f.state));
-        o.vehicles.extend(states.map(|x| VehicleTruth {
+        o.truth.vehicles.extend(states.map(|x| VehicleTruth {
             present: true,
             position_m: x[0],
             speed_mps: x[1],
             accel_mps2: x[2],
         }));
+        if self.leader_broadcasts {
+            let b = leader_broadcast(self.step, leader[1], leader[2]);
+            o.sensed.broadcasts.push(b);
+        }
         for (i, f) in self.plants.followers.iter().enumerate() {
-            let (pre, own) = (o.vehicles[i], o.vehicles[i + 1]);
-            o.measurements.push(Measurement {
+            let (pre, own) = (o.truth.vehicles[i], o.truth.vehicles[i + 1]);
+            let gap_m = pre.position_m - own.position_m - self.vehicle_length_m;
+            o.sensed.measurements.push(Measurement {
                 seq: self.step,
                 time_s: t,
                 speed_mps: own.speed_mps,
                 accel_mps2: own.accel_mps2,
                 preceding_speed_mps: pre.speed_mps,
-                gap_m: pre.position_m - own.position_m - self.vehicle_length_m,
+                gap_m,
             });
-            o.v2v.push(V2v {
-                seq: self.step,
-                accel_mps2: pre.accel_mps2,
-            });
-            o.hidden.push(f.hidden(t));
-            let gap = o.measurements[i].gap_m;
-            if gap < 0.0 && !self.overlapping[i] {
+            o.truth.hidden.push(f.hidden(t));
+            if gap_m < 0.0 && !self.overlapping[i] {
                 o.events.push(WorldEvent::Collision {
-                    collider: format!("follower {}", i + 1),
-                    victim: format!("vehicle {i}"),
+                    collider: VehicleRef::Platoon(i as u32 + 1),
+                    victim: VehicleRef::Platoon(i as u32),
                 });
             }
-            self.overlapping[i] = gap < 0.0;
+            self.overlapping[i] = gap_m < 0.0;
         }
-        Ok(&self.obs)
+        Ok(())
     }
 
-    fn apply(&mut self, forces_n: &[f64]) -> anyhow::Result<()> {
-        self.plants.advance(forces_n, self.time())?;
+    fn observation(&self) -> &Observation {
+        &self.obs
+    }
+
+    fn apply(&mut self, commands: &mut [Command]) -> anyhow::Result<()> {
+        self.forces_n.clear();
+        self.forces_n.extend(commands.iter().map(|c| c.force_n));
+        self.plants.advance(&self.forces_n, self.time())?;
         self.step += 1;
         Ok(())
     }

@@ -9,21 +9,57 @@ use anyhow::{anyhow, Context};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::in_world::{cc_followers, CcFollower};
 use super::plants::Plants;
-use super::{Observation, VehicleTruth, World, WorldEvent};
-use crate::core::{Measurement, V2v};
+use super::{leader_broadcast, Observation, VehicleRef, VehicleTruth, World, WorldEvent};
+use crate::core::lower_level::NominalVehicle;
+use crate::core::mailbox::Mailbox;
+use crate::core::{Command, Measurement, V2v};
 use crate::error::InputError;
 use crate::scenario::file::AccelSensor;
 use crate::scenario::{LeaderSpec, Scenario};
 
-/// One watched vehicle's row from `Bridge.step`/`Bridge.observe` (see the package docstring).
-type Row = (bool, f64, f64, f64, String, f64, f64, f64, String, f64);
-type Events = (
-    Vec<(String, String, String)>,
-    Vec<String>,
-    Vec<String>,
-    Vec<String>,
-);
+/// One watched vehicle after a step: platoon_bridge.VehicleRow, read by attribute name.
+#[derive(Clone, Debug, FromPyObject)]
+struct VehicleRow {
+    present: bool,
+    speed_mps: f64,
+    accel_mps2: f64,
+    odometer_m: f64,
+    leader_id: String,
+    leader_gap_m: f64,
+}
+
+/// A collision as platoon_bridge.Collision.
+#[derive(Clone, Debug, FromPyObject)]
+struct Collision {
+    collider: String,
+    victim: String,
+}
+
+/// platoon_bridge.StepEvents.
+#[derive(Clone, Debug, FromPyObject)]
+struct StepEvents {
+    collisions: Vec<Collision>,
+    teleports: Vec<String>,
+    arrived: Vec<String>,
+    removed: Vec<String>,
+}
+
+/// platoon_bridge.StepResult: what Bridge.step and Bridge.observe return.
+#[derive(Clone, Debug, FromPyObject)]
+struct StepResult {
+    rows: Vec<VehicleRow>,
+    events: StepEvents,
+    /// Per CC follower (in `SumoWorld::cc` order), the controller acceleration of the last step.
+    cc_accel_mps2: Vec<f64>,
+}
+
+/// A beacon for platoon_bridge.cc.Broadcast: speed, acceleration, desired acceleration, time.
+type Beacon = (f64, f64, f64, f64);
+
+/// Speed at which SUMO's CC cruise controller would take over: above any platoon speed, m/s.
+const CC_CRUISE_SPEED_MPS: f64 = 50.0;
 
 /// Where the Python side lives: PLATOON_HOME, or the source tree this binary was built from.
 pub fn project_root() -> PathBuf {
@@ -81,14 +117,31 @@ pub struct SumoWorld {
     plants: Plants,
     /// Watched ids: the leader, then followers f1..fN.
     ids: Vec<String>,
-    /// Ids whose speed Rust sets: a virtual leader and every follower.
+    /// Ids whose speed Rust sets: a virtual leader and every follower not driven by SUMO's CC model.
     driven: Vec<String>,
+    /// Their indices in `ids`.
+    driven_index: Vec<usize>,
     driven_speeds: Vec<f64>,
+    /// Followers driven by SUMO's CC model.
+    cc: Vec<CcFollower>,
+    /// Whether follower i (index i - 1) is driven by SUMO's CC model.
+    in_world: Vec<bool>,
+    /// V2V as the CC followers hold it, when the platoon's radio is on.
+    mailbox: Mailbox,
+    radio_on: bool,
+    nominal: NominalVehicle,
     initial_position_m: Vec<f64>,
     control_period_s: f64,
     accel_sensor: AccelSensor,
+    leader_broadcasts: bool,
     step: u64,
     obs: Observation,
+    /// What the last `apply` stepped to, for the next `observe`.
+    pending: Option<StepResult>,
+    /// Why the last `apply` could not step, for the next `observe`.
+    aborted: Option<String>,
+    /// Each CC follower's speed and acceleration at the previous sample (its next broadcast's).
+    cc_previous: Vec<(f64, f64)>,
     closed: bool,
     /// Wall time spent in calls into Python (PyO3 crossing, bridge code and libsumo), s.
     python_s: f64,
@@ -124,7 +177,16 @@ impl SumoWorld {
             .chain((1..=n).map(|i| format!("f{i}")))
             .collect();
         let virtual_leader = plants.leader.is_some();
-        let driven: Vec<String> = ids[usize::from(!virtual_leader)..].to_vec();
+        let cc = cc_followers(s);
+        let mut in_world = vec![false; n];
+        for c in &cc {
+            in_world[c.follower - 1] = true;
+        }
+        let driven_index: Vec<usize> = (usize::from(!virtual_leader)..=n)
+            .filter(|&i| i == 0 || !in_world[i - 1])
+            .collect();
+        let driven: Vec<String> = driven_index.iter().map(|&i| ids[i].clone()).collect();
+        let cc_ids: Vec<String> = cc.iter().map(|c| ids[c.follower].clone()).collect();
         let p = &s.file.platoon;
         let depart = |i: usize| {
             (
@@ -159,22 +221,50 @@ impl SumoWorld {
             bridge
                 .call_method1(
                     "add_platoon",
-                    (sumo.route.clone(), sumo.vehicle_type.clone(), platoon),
+                    (
+                        sumo.route.clone(),
+                        sumo.vehicle_type.clone(),
+                        platoon,
+                        sumo.cc_vehicle_type.clone(),
+                        cc_ids.clone(),
+                    ),
                 )
                 .map_err(|e| fail(e, "platoon.initial_position_m"))?;
+            for (c, id) in cc.iter().zip(&cc_ids) {
+                let params = PyDict::new(py);
+                for (k, v) in &c.params {
+                    params.set_item(k, v)?;
+                }
+                bridge
+                    .call_method1(
+                        "configure_cc",
+                        (id, c.law_name(), params, CC_CRUISE_SPEED_MPS),
+                    )
+                    .map_err(|e| fail(e, &c.key))?;
+            }
             Ok(bridge.unbind())
         })?;
         Ok(Self {
             bridge,
             driven_speeds: vec![0.0; driven.len()],
             driven,
+            driven_index,
+            cc_previous: vec![(0.0, 0.0); cc.len()],
+            cc,
+            in_world,
+            mailbox: Mailbox::new(n),
+            radio_on: s.radio_on(),
+            nominal: s.nominal,
             ids,
             plants,
             initial_position_m: p.initial_position_m.clone(),
             control_period_s: s.control_period_s,
             accel_sensor: sumo.accel_sensor,
+            leader_broadcasts: s.leader_broadcasts,
             step: 0,
             obs: Observation::default(),
+            pending: None,
+            aborted: None,
             closed: false,
             python_s: 0.0,
         })
@@ -184,89 +274,126 @@ impl SumoWorld {
         self.step as f64 * self.control_period_s
     }
 
+    /// The platoon vehicle a SUMO id names, or other traffic.
+    fn vehicle_ref(&self, id: String) -> VehicleRef {
+        match self.ids.iter().position(|x| *x == id) {
+            Some(i) => VehicleRef::Platoon(i as u32),
+            None => VehicleRef::Other(id),
+        }
+    }
+
     /// Turns the bridge's rows and events into the observation of the current step.
-    fn fill(&mut self, rows: &[Row], events: Events) -> anyhow::Result<()> {
+    fn fill(&mut self, out: StepResult) -> anyhow::Result<()> {
         let t = self.time();
-        let o = &mut self.obs;
-        o.reset(self.step, t);
+        let StepResult {
+            rows,
+            events,
+            cc_accel_mps2,
+        } = out;
         anyhow::ensure!(
             rows.len() == self.ids.len(),
             "bridge returned {} rows",
             rows.len()
         );
-        let (collisions, teleports, arrived, removed) = events;
-        o.events.extend(
-            collisions
-                .into_iter()
-                .map(|(collider, victim, _)| WorldEvent::Collision { collider, victim }),
-        );
-        o.events.extend(
-            teleports
-                .into_iter()
-                .map(|vehicle| WorldEvent::Teleport { vehicle }),
-        );
-        o.events.extend(
-            arrived
-                .into_iter()
-                .map(|vehicle| WorldEvent::Arrived { vehicle }),
-        );
-        o.events.extend(
-            removed
-                .into_iter()
-                .map(|vehicle| WorldEvent::Removed { vehicle }),
-        );
-        o.vehicles.extend(
-            rows.iter()
-                .zip(&self.initial_position_m)
-                .map(|(r, p0)| VehicleTruth {
-                    present: r.0,
-                    position_m: p0 + r.7,
-                    speed_mps: r.1,
-                    accel_mps2: r.2,
-                }),
-        );
-        o.finished = rows.iter().any(|r| !r.0);
+        let mut world_events = Vec::new();
+        for c in events.collisions {
+            world_events.push(WorldEvent::Collision {
+                collider: self.vehicle_ref(c.collider),
+                victim: self.vehicle_ref(c.victim),
+            });
+        }
+        for id in events.teleports {
+            let vehicle = self.vehicle_ref(id);
+            world_events.push(WorldEvent::Teleport { vehicle });
+        }
+        for id in events.arrived {
+            let vehicle = self.vehicle_ref(id);
+            world_events.push(WorldEvent::Arrived { vehicle });
+        }
+        for id in events.removed {
+            let vehicle = self.vehicle_ref(id);
+            world_events.push(WorldEvent::Removed { vehicle });
+        }
+        let o = &mut self.obs;
+        o.reset(self.step, t);
+        o.events = world_events;
+        o.truth
+            .vehicles
+            .extend(
+                rows.iter()
+                    .zip(&self.initial_position_m)
+                    .map(|(r, p0)| VehicleTruth {
+                        present: r.present,
+                        position_m: p0 + r.odometer_m,
+                        speed_mps: r.speed_mps,
+                        accel_mps2: r.accel_mps2,
+                    }),
+            );
+        o.finished = rows.iter().any(|r| !r.present);
         // An on-board accelerometer reads the plant; SUMO's value is the mean over the last step.
-        let plant_accel = std::iter::once(self.plants.leader.as_ref().map(|l| l.state[2]))
-            .chain(self.plants.followers.iter().map(|f| Some(f.state[2])));
+        // A follower that SUMO's CC model drives has no plant of ours: SUMO's value it is.
+        let plant_accel = std::iter::once(self.plants.leader.as_ref().map(|l| l.state[2])).chain(
+            self.plants
+                .followers
+                .iter()
+                .zip(&self.in_world)
+                .map(|(f, cc)| (!cc).then_some(f.state[2])),
+        );
         let accel: Vec<f64> = rows
             .iter()
             .zip(plant_accel)
             .map(|(r, plant)| match (self.accel_sensor, plant) {
                 (AccelSensor::Plant, Some(a)) => a,
-                _ => r.2,
+                _ => r.accel_mps2,
             })
             .collect();
+        if self.leader_broadcasts {
+            let b = leader_broadcast(self.step, rows[0].speed_mps, accel[0]);
+            o.sensed.broadcasts.push(b);
+        }
+        // A CC follower's controller acceleration of step k - 1 is known only now: its broadcast
+        // carries the step-(k - 1) data, stamped k - 1, so receivers hold it from step k on.
+        anyhow::ensure!(
+            cc_accel_mps2.len() == self.cc.len(),
+            "bridge returned {} CC accelerations for {} CC followers",
+            cc_accel_mps2.len(),
+            self.cc.len()
+        );
+        for ((c, prev), u) in self
+            .cc
+            .iter()
+            .zip(&mut self.cc_previous)
+            .zip(&cc_accel_mps2)
+        {
+            if self.radio_on && self.step > 0 {
+                o.sensed.broadcasts.push(V2v {
+                    vehicle: c.follower as u32,
+                    seq: self.step - 1,
+                    speed_mps: prev.0,
+                    accel_mps2: prev.1,
+                    desired_accel_mps2: *u,
+                });
+            }
+            *prev = (rows[c.follower].speed_mps, accel[c.follower]);
+        }
         for (i, f) in self.plants.followers.iter().enumerate() {
             let (pre, own) = (&rows[i], &rows[i + 1]);
-            if own.8 != self.ids[i] && own.0 && pre.0 {
-                let seen = if own.8.is_empty() {
-                    "nothing within 200 m"
-                } else {
-                    &own.8
-                };
-                o.events.push(WorldEvent::Removed {
-                    vehicle: format!(
-                        "{} lost its predecessor {} (radar sees {seen})",
-                        self.ids[i + 1],
-                        self.ids[i]
-                    ),
+            if own.leader_id != self.ids[i] && own.present && pre.present {
+                o.events.push(WorldEvent::LostPredecessor {
+                    follower: i as u32 + 1,
+                    seen: (!own.leader_id.is_empty()).then(|| own.leader_id.clone()),
                 });
                 o.finished = true;
             }
-            o.measurements.push(Measurement {
+            o.sensed.measurements.push(Measurement {
                 seq: self.step,
                 time_s: t,
-                speed_mps: own.1,
+                speed_mps: own.speed_mps,
                 accel_mps2: accel[i + 1],
-                preceding_speed_mps: pre.1,
-                gap_m: own.9,
+                preceding_speed_mps: pre.speed_mps,
+                gap_m: own.leader_gap_m,
             });
-            o.v2v.push(V2v {
-                seq: self.step,
-                accel_mps2: accel[i],
-            });
-            o.hidden.push(f.hidden(t));
+            o.truth.hidden.push(f.hidden(t));
         }
         Ok(())
     }
@@ -285,74 +412,119 @@ impl SumoWorld {
         &mut self,
         method: &str,
         args: A,
-    ) -> anyhow::Result<(Vec<Row>, Events)> {
+    ) -> anyhow::Result<StepResult> {
         let start = std::time::Instant::now();
-        let out = self.call_inner(method, args);
-        self.python_s += start.elapsed().as_secs_f64();
-        out
-    }
-
-    fn call_inner<A: for<'py> pyo3::call::PyCallArgs<'py>>(
-        &self,
-        method: &str,
-        args: A,
-    ) -> anyhow::Result<(Vec<Row>, Events)> {
-        Python::attach(|py| {
+        let out = Python::attach(|py| -> anyhow::Result<StepResult> {
             let out = self
                 .bridge
                 .bind(py)
                 .call_method1(method, args)
                 .with_context(|| format!("SUMO bridge {method}"))?;
-            let (_, rows, events): (f64, Vec<Row>, Bound<'_, PyDict>) = out.extract()?;
-            let get = |k: &str| -> anyhow::Result<Bound<'_, PyAny>> {
-                events
-                    .get_item(k)?
-                    .ok_or_else(|| anyhow!("bridge events lack {k}"))
-            };
-            let events: Events = (
-                get("collisions")?.extract()?,
-                get("teleports")?.extract()?,
-                get("arrived")?.extract()?,
-                get("removed")?.extract()?,
-            );
-            Ok((rows, events))
-        })
+            out.extract()
+                .map_err(|e| anyhow!("SUMO bridge {method} returned an unexpected shape: {e}"))
+        });
+        self.python_s += start.elapsed().as_secs_f64();
+        out
+    }
+}
+
+impl SumoWorld {
+    /// The beacons each CC follower is fed before the step: what it holds from the senders it reads.
+    fn cc_feeds(&mut self, commands: &[Command]) -> Vec<(String, Option<Beacon>, Option<Beacon>)> {
+        if !self.radio_on {
+            return Vec::new();
+        }
+        let k = self.step;
+        let sensed = &self.obs.sensed;
+        for b in sensed.broadcasts.iter().filter(|b| b.seq < k) {
+            self.mailbox.post(*b);
+        }
+        let t = self.control_period_s;
+        let beacon = |v: V2v| {
+            (
+                v.speed_mps,
+                v.accel_mps2,
+                v.desired_accel_mps2,
+                v.seq as f64 * t,
+            )
+        };
+        let feeds = self
+            .cc
+            .iter()
+            .map(|c| {
+                let inbox = self.mailbox.inbox(c.follower, c.v2v);
+                let id = self.ids[c.follower].clone();
+                (id, inbox.predecessor.map(beacon), inbox.leader.map(beacon))
+            })
+            .collect();
+        for b in sensed.broadcasts.iter().filter(|b| b.seq >= k) {
+            self.mailbox.post(*b);
+        }
+        for (i, (m, c)) in sensed.measurements.iter().zip(commands).enumerate() {
+            if !self.in_world[i] {
+                self.mailbox.post(V2v::of_follower(i as u32 + 1, m, c));
+            }
+        }
+        feeds
     }
 }
 
 impl World for SumoWorld {
-    fn observe(&mut self) -> anyhow::Result<&Observation> {
-        if self.step == 0 && self.obs.vehicles.is_empty() {
-            let (rows, events) = self.call("observe", ())?;
-            self.fill(&rows, events)?;
+    fn observe(&mut self) -> anyhow::Result<()> {
+        if let Some(reason) = self.aborted.take() {
+            let t = self.time();
+            self.obs.reset(self.step, t);
+            self.obs.events.push(WorldEvent::Aborted { reason });
+            self.obs.finished = true;
+            return Ok(());
         }
-        Ok(&self.obs)
+        let out = match self.pending.take() {
+            Some(out) => out,
+            None if self.step == 0 && self.obs.truth.vehicles.is_empty() => {
+                self.call("observe", ())?
+            }
+            None => return Ok(()),
+        };
+        self.fill(out)
     }
 
-    fn apply(&mut self, forces_n: &[f64]) -> anyhow::Result<()> {
-        self.plants.advance(forces_n, self.time())?;
-        let speeds = self
-            .plants
-            .leader
-            .iter()
-            .map(|l| l.state[1])
-            .chain(self.plants.followers.iter().map(|f| f.state[1]));
-        for (slot, (v, id)) in self.driven_speeds.iter_mut().zip(speeds.zip(&self.driven)) {
+    fn observation(&self) -> &Observation {
+        &self.obs
+    }
+
+    fn apply(&mut self, commands: &mut [Command]) -> anyhow::Result<()> {
+        let forces: Vec<f64> = commands.iter().map(|c| c.force_n).collect();
+        self.plants.advance(&forces, self.time())?;
+        let speeds: Vec<Option<f64>> =
+            std::iter::once(self.plants.leader.as_ref().map(|l| l.state[1]))
+                .chain(self.plants.followers.iter().map(|f| Some(f.state[1])))
+                .collect();
+        for (slot, (&i, id)) in self
+            .driven_speeds
+            .iter_mut()
+            .zip(self.driven_index.iter().zip(&self.driven))
+        {
+            let v = speeds[i].expect("driven vehicles have plants");
             if v < 0.0 {
-                self.obs.events = vec![WorldEvent::Aborted {
-                    reason: format!(
-                        "{id}'s plant speed went negative ({v:.4} m/s); SUMO cannot drive it backwards"
-                    ),
-                }];
-                self.obs.finished = true;
+                self.aborted = Some(format!(
+                    "{id}'s plant speed went negative ({v:.4} m/s); SUMO cannot drive it backwards"
+                ));
                 return Ok(());
             }
             *slot = v;
         }
-        let (rows, events) =
-            self.call("step", (self.driven_speeds.clone(), self.driven.clone()))?;
+        let feeds = self.cc_feeds(commands);
+        let out = self.call(
+            "step",
+            (self.driven_speeds.clone(), self.driven.clone(), feeds),
+        )?;
+        for (c, u) in self.cc.iter().zip(&out.cc_accel_mps2) {
+            let m = &self.obs.sensed.measurements[c.follower - 1];
+            commands[c.follower - 1] = c.command(m, *u, &self.nominal);
+        }
+        self.pending = Some(out);
         self.step += 1;
-        self.fill(&rows, events)
+        Ok(())
     }
 
     fn backend(&self) -> &'static str {

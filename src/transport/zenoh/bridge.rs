@@ -1,8 +1,10 @@
 //! The bridge: the world's side of the Zenoh transport, in lock-step.
 //!
-//! Each step it publishes every follower's V2V data (for laws that use it) and measurement, the last
-//! one express so that the whole step leaves in one batch, then waits once for all the commands.
-//! A command that misses the deadline is replaced by the previous command with status held_late.
+//! Each step it publishes the leader's broadcast on its behalf (when the platoon's radio is on) and
+//! every follower's measurement, the last one express so that the whole step leaves in one batch,
+//! then waits once for all the commands. The followers' own broadcasts travel between the
+//! controller nodes. A command that misses the deadline is replaced by the previous command with
+//! status held_late.
 
 use std::collections::BTreeSet;
 use std::sync::mpsc;
@@ -18,10 +20,10 @@ use zenoh::{Session, Wait};
 use super::keys::{Keys, Topic};
 use super::wire::{self, RunStatus};
 use super::{Role, ZenohArgs};
-use crate::core::{Command, CommandStatus, Controller};
+use crate::core::{Command, CommandStatus};
 use crate::scenario::Scenario;
 use crate::transport::{Transport, TransportStats};
-use crate::world::Observation;
+use crate::world::Sensed;
 
 /// What the bridge's subscribers hand to the stepping thread.
 enum Incoming {
@@ -39,8 +41,11 @@ pub struct ZenohBridge {
     session: Session,
     keys: Keys,
     measurement_keys: Vec<KeyExpr<'static>>,
-    /// Vehicle j's radio, j = 0..N-1 (follower j+1 listens), when the law uses V2V.
-    v2v_keys: Vec<KeyExpr<'static>>,
+    /// Vehicle j's radio (index j) for the vehicles without a controller of ours: the leader and
+    /// followers driven inside the world, published on their behalf when the platoon's radio is on.
+    broadcast_keys: Vec<Option<KeyExpr<'static>>>,
+    /// Whether follower i (index i - 1) has a controller of ours; the others are driven inside the world.
+    hosted: Vec<bool>,
     status_key: KeyExpr<'static>,
     rx: mpsc::Receiver<Incoming>,
     _subscribers: Vec<Subscriber<()>>,
@@ -79,10 +84,6 @@ impl ZenohBridge {
     pub fn open(args: &ZenohArgs, scenario: &Scenario) -> anyhow::Result<Self> {
         let keys = args.keys(scenario)?;
         let n = scenario.follower_count();
-        let needs_v2v = scenario
-            .controllers()
-            .first()
-            .is_some_and(|c| c.needs_v2v());
         let session = args.open(Role::Bridge)?;
         let declare = |k: String| {
             session
@@ -93,13 +94,16 @@ impl ZenohBridge {
         let measurement_keys = (1..=n)
             .map(|i| declare(keys.vehicle(i, Topic::Measurement)))
             .collect::<anyhow::Result<Vec<_>>>()?;
-        let v2v_keys = if needs_v2v {
-            (0..n)
-                .map(|j| declare(keys.vehicle(j, Topic::V2v)))
-                .collect::<anyhow::Result<Vec<_>>>()?
-        } else {
-            Vec::new()
-        };
+        let hosted: Vec<bool> = scenario.controllers().iter().map(Option::is_some).collect();
+        let mut broadcast_keys = Vec::with_capacity(n + 1);
+        for j in 0..=n {
+            let world_side = j == 0 || !hosted[j - 1];
+            broadcast_keys.push(if scenario.radio_on() && world_side {
+                Some(declare(keys.vehicle(j, Topic::V2v))?)
+            } else {
+                None
+            });
+        }
         let status_key = declare(keys.status())?;
         let (tx, rx) = mpsc::channel();
 
@@ -159,22 +163,20 @@ impl ZenohBridge {
             .wait()
             .map_err(zerr("declaring the bridge's liveliness"))?;
         let zero = Command {
-            seq: 0,
-            force_n: 0.0,
-            unmodelled_estimate_mps3: None,
-            triggered: false,
             status: CommandStatus::HeldLate,
+            ..Command::INITIAL
         };
         Ok(Self {
             session,
             keys,
             measurement_keys,
-            v2v_keys,
+            broadcast_keys,
             status_key,
             rx,
             _subscribers: subscribers,
             _token: token,
-            alive: vec![false; n],
+            alive: hosted.iter().map(|h| !h).collect(),
+            hosted,
             observers: BTreeSet::new(),
             wanted_observers: args.wait_for_observers,
             deadline: args.deadline(),
@@ -248,7 +250,7 @@ impl ZenohBridge {
             ),
             Incoming::Rejected { key, reason } => self.reject(&key, &reason),
             Incoming::Controller { vehicle, alive } => {
-                if (1..=self.alive.len()).contains(&vehicle) {
+                if (1..=self.alive.len()).contains(&vehicle) && self.hosted[vehicle - 1] {
                     self.alive[vehicle - 1] = alive;
                 }
             }
@@ -313,7 +315,7 @@ impl ZenohBridge {
             Incoming::Controller {
                 vehicle,
                 alive: false,
-            } if (1..=self.alive.len()).contains(&vehicle) => {
+            } if (1..=self.alive.len()).contains(&vehicle) && self.hosted[vehicle - 1] => {
                 self.alive[vehicle - 1] = false;
                 Err(self.disappeared(vehicle, seq))
             }
@@ -345,12 +347,12 @@ impl ZenohBridge {
 }
 
 impl Transport for ZenohBridge {
-    fn exchange(&mut self, obs: &Observation, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+    fn exchange(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
         let n = self.alive.len();
         anyhow::ensure!(
-            obs.measurements.len() == n,
+            sensed.measurements.len() == n,
             "{} measurements for {n} controllers",
-            obs.measurements.len()
+            sensed.measurements.len()
         );
         if !self.ready {
             self.wait_for_controllers(self.startup_timeout)?;
@@ -359,25 +361,29 @@ impl Transport for ZenohBridge {
             self.publish_status("running")?;
             self.started = true;
         }
-        let seq = obs.step;
+        let seq = sensed.step;
         while let Ok(msg) = self.rx.try_recv() {
             self.handle_non_command(msg, seq)?;
         }
-        for (key, v2v) in self.v2v_keys.iter().zip(&obs.v2v) {
-            wire::encode(v2v, &mut self.buf);
-            self.put(key, self.buf.clone(), false)?;
+        for b in &sensed.broadcasts {
+            if let Some(Some(key)) = self.broadcast_keys.get(b.vehicle as usize) {
+                wire::encode(b, &mut self.buf);
+                self.put(key, self.buf.clone(), false)?;
+            }
         }
+        let last_hosted = self.hosted.iter().rposition(|&h| h);
         for (i, (key, m)) in self
             .measurement_keys
             .iter()
-            .zip(&obs.measurements)
+            .zip(&sensed.measurements)
             .enumerate()
+            .filter(|(i, _)| self.hosted[*i])
         {
             wire::encode(m, &mut self.buf);
-            self.put(key, self.buf.clone(), i + 1 == n)?;
+            self.put(key, self.buf.clone(), Some(i) == last_hosted)?;
         }
         self.got.iter_mut().for_each(|g| *g = None);
-        let mut pending = n;
+        let mut pending = self.hosted.iter().filter(|&&h| h).count();
         let until = Instant::now() + self.deadline;
         let spin_until = Instant::now() + SPIN;
         while pending > 0 {
@@ -387,9 +393,12 @@ impl Transport for ZenohBridge {
             match msg {
                 Incoming::Command { vehicle, command } => {
                     let key = self.keys.vehicle(vehicle, Topic::Command);
-                    if !(1..=n).contains(&vehicle) {
-                        self.reject(&key, &format!("there is no follower {vehicle}"));
-                    } else if command.seq != obs.measurements[vehicle - 1].seq {
+                    if !(1..=n).contains(&vehicle) || !self.hosted[vehicle - 1] {
+                        self.reject(
+                            &key,
+                            &format!("follower {vehicle} has no controller of ours"),
+                        );
+                    } else if command.seq != sensed.measurements[vehicle - 1].seq {
                         self.reject(
                             &key,
                             &format!("command for step {} during step {seq}", command.seq),
@@ -406,6 +415,10 @@ impl Transport for ZenohBridge {
         }
         commands.clear();
         for i in 0..n {
+            if !self.hosted[i] {
+                commands.push(Command::in_world(seq));
+                continue;
+            }
             let c = match self.got[i] {
                 Some(c) => {
                     self.consecutive_late[i] = 0;
@@ -424,12 +437,8 @@ impl Transport for ZenohBridge {
                             self.consecutive_late[i]
                         );
                     }
-                    Command {
-                        seq: obs.measurements[i].seq,
-                        triggered: false,
-                        status: CommandStatus::HeldLate,
-                        ..self.last[i]
-                    }
+                    let last = self.last[i];
+                    Command::held(&last, seq, last.spacing_error_m, CommandStatus::HeldLate)
                 }
             };
             self.last[i] = c;

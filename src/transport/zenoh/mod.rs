@@ -208,13 +208,14 @@ pub fn free_loopback_port() -> anyhow::Result<u16> {
 /// The default single-command set-up: two sessions in one process, peer mode on loopback, multicast scouting off.
 ///
 /// The bridge listens on `args.listen` (default: a free loopback port), the controller node connects
-/// to it and serves every follower on its own thread until the run status says finished or failed.
+/// to it and serves every follower with a controller of ours on its own thread until the run status
+/// says finished or failed (no node when every follower is driven inside the world).
 pub fn spawn_in_process(
     scenario: &Scenario,
     args: &ZenohArgs,
 ) -> anyhow::Result<(
     ZenohBridge,
-    std::thread::JoinHandle<anyhow::Result<NodeReport>>,
+    Option<std::thread::JoinHandle<anyhow::Result<NodeReport>>>,
 )> {
     let mut bridge_args = args.clone();
     let mut node_args = args.clone();
@@ -234,13 +235,19 @@ pub fn spawn_in_process(
         node_args.mode = None;
     }
     let bridge = ZenohBridge::open(&bridge_args, scenario)?;
-    let vehicles: Vec<usize> = (1..=scenario.follower_count()).collect();
+    let hosted = scenario.controllers();
+    let vehicles: Vec<usize> = (1..=hosted.len())
+        .filter(|i| hosted[i - 1].is_some())
+        .collect();
+    if vehicles.is_empty() {
+        return Ok((bridge, None));
+    }
     let node = ControllerNode::open(&node_args, scenario, &vehicles)?;
     let handle = std::thread::Builder::new()
         .name("zenoh-controllers".into())
         .spawn(move || node.serve(Arc::new(AtomicBool::new(false))))
         .context("starting the controller thread")?;
-    Ok((bridge, handle))
+    Ok((bridge, Some(handle)))
 }
 
 /// Where a same-host client reaches a listening endpoint (0.0.0.0 and [::] become loopback).

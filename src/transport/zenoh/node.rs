@@ -1,8 +1,10 @@
 //! A controller node: hosts some followers' controllers and answers each measurement with a command.
 //!
 //! The controllers step inside the subscriber callbacks (no thread hop): a follower steps when its
-//! step-k measurement (and, for V2V laws, its predecessor's step-k V2V message) is in. The node's
-//! last command of a step is sent express, which flushes the step's commands in one batch.
+//! step-k measurement is in and, for V2V laws, the step-(k-1) broadcasts of the vehicles it reads
+//! (one control period of latency, as on every transport). Each follower then publishes its own
+//! broadcast on `platoon/<p>/<i>/v2v` and its command; the node's last command of a step is sent
+//! express, which flushes the step's messages in one batch.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -13,13 +15,13 @@ use zenoh::key_expr::KeyExpr;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Subscriber;
 use zenoh::qos::{CongestionControl, Priority};
-use zenoh::sample::SampleKind;
+use zenoh::sample::{Locality, SampleKind};
 use zenoh::{Session, Wait};
 
 use super::keys::{Keys, Topic};
 use super::wire;
 use super::{Role, ZenohArgs};
-use crate::core::{AnyController, Controller, Measurement, V2v};
+use crate::core::{AnyController, Controller, Inbox, Measurement, V2v, V2vUse};
 use crate::scenario::Scenario;
 
 /// What a node did over a run.
@@ -37,15 +39,49 @@ pub struct NodeReport {
     pub triggers: Vec<u64>,
 }
 
+/// The last two broadcasts of one sender, by step parity: step k needs k - 1 while k may already be in.
+#[derive(Clone, Copy, Default)]
+struct Heard([Option<V2v>; 2]);
+
+impl Heard {
+    fn put(&mut self, v: V2v) {
+        self.0[(v.seq % 2) as usize] = Some(v);
+    }
+
+    /// The broadcast sent at step `k - 1`: Ok(None) at step 0, Err(()) while it is not in yet.
+    fn for_step(&self, k: u64) -> Result<Option<V2v>, ()> {
+        let Some(prev) = k.checked_sub(1) else {
+            return Ok(None);
+        };
+        match self.0[(prev % 2) as usize] {
+            Some(v) if v.seq == prev => Ok(Some(v)),
+            _ => Err(()),
+        }
+    }
+}
+
 /// One hosted follower.
 struct Slot {
+    vehicle: u32,
     controller: AnyController,
-    needs_v2v: bool,
+    v2v: V2vUse,
     command_key: KeyExpr<'static>,
+    /// Where this follower's own broadcast goes, when the platoon's radio is on.
+    broadcast_key: Option<KeyExpr<'static>>,
     measurement: Option<Measurement>,
-    v2v: Option<V2v>,
+    predecessor: Heard,
+    leader: Heard,
     /// The last step answered: a measurement for it or an earlier one is out of order.
     answered: Option<u64>,
+}
+
+/// Which sender a V2V subscription listens to, for a slot.
+#[derive(Clone, Copy)]
+enum Sender {
+    Predecessor,
+    Leader,
+    /// Follower 1 reading both: the leader is its predecessor.
+    Both,
 }
 
 struct State {
@@ -57,6 +93,8 @@ struct State {
     commands_sent: u64,
     rejected: u64,
     buf: Vec<u8>,
+    /// Broadcasts between followers of this node, delivered directly: (sender, receiving slot, as what).
+    local_links: Vec<(u32, usize, Sender)>,
 }
 
 impl State {
@@ -79,29 +117,54 @@ impl State {
         self.try_step(j);
     }
 
-    fn on_v2v(&mut self, j: usize, key: &str, bytes: &[u8]) {
+    fn on_v2v(&mut self, j: usize, sender: Sender, from: u32, key: &str, bytes: &[u8]) {
         let v = match wire::decode_v2v(bytes) {
             Ok(v) => v,
             Err(e) => return self.reject(key, &e),
         };
-        if self.slots[j].answered.is_some_and(|a| v.seq <= a) {
-            return self.reject(key, &format!("step {} was already answered", v.seq));
+        if v.vehicle != from {
+            return self.reject(
+                key,
+                &format!("broadcast claims to be vehicle {}", v.vehicle),
+            );
         }
-        self.slots[j].v2v = Some(v);
+        self.hear(j, sender, key, v);
+    }
+
+    fn hear(&mut self, j: usize, sender: Sender, key: &str, v: V2v) {
+        let slot = &mut self.slots[j];
+        if slot.answered.is_some_and(|a| v.seq < a) {
+            return self.reject(key, &format!("broadcast of step {} is stale", v.seq));
+        }
+        match sender {
+            Sender::Predecessor => slot.predecessor.put(v),
+            Sender::Leader => slot.leader.put(v),
+            Sender::Both => {
+                slot.predecessor.put(v);
+                slot.leader.put(v);
+            }
+        }
         self.try_step(j);
     }
 
     fn try_step(&mut self, j: usize) {
         let s = &mut self.slots[j];
         let Some(m) = s.measurement else { return };
-        let v2v = match (s.needs_v2v, s.v2v) {
-            (false, _) => None,
-            (true, Some(v)) if v.seq == m.seq => Some(v),
-            _ => return,
+        let heard = |h: &Heard, wanted: bool| if wanted { h.for_step(m.seq) } else { Ok(None) };
+        let (Ok(predecessor), Ok(leader)) = (
+            heard(&s.predecessor, s.v2v.predecessor()),
+            heard(&s.leader, s.v2v.leader()),
+        ) else {
+            return;
         };
-        let command = s.controller.step(&m, v2v.as_ref());
+        let command = s.controller.step(
+            &m,
+            &Inbox {
+                predecessor,
+                leader,
+            },
+        );
         s.measurement = None;
-        s.v2v = None;
         s.answered = Some(m.seq);
         if m.seq != self.step || self.answered_in_step == 0 {
             self.step = m.seq;
@@ -109,18 +172,45 @@ impl State {
         }
         self.answered_in_step += 1;
         let express = self.answered_in_step == self.slots.len();
+        let slot = &self.slots[j];
+        if let Some(key) = &slot.broadcast_key {
+            let b = V2v::of_follower(slot.vehicle, &m, &command);
+            wire::encode(&b, &mut self.buf);
+            // Other processes through Zenoh; this node's own followers directly (a local put
+            // would call back into this locked state).
+            self.publish(key, false, Locality::Remote);
+            let links: Vec<(usize, Sender)> = self
+                .local_links
+                .iter()
+                .filter(|l| l.0 == b.vehicle)
+                .map(|l| (l.1, l.2))
+                .collect();
+            for (r, sender) in links {
+                self.hear(r, sender, "(this node)", b);
+            }
+        }
         wire::encode(&command, &mut self.buf);
-        let key = &self.slots[j].command_key;
+        if self.publish(&self.slots[j].command_key, express, Locality::Any) {
+            self.commands_sent += 1;
+        }
+    }
+
+    /// Puts the encoded buffer on `key`; false (and a message) when Zenoh refuses.
+    fn publish(&self, key: &KeyExpr<'static>, express: bool, to: Locality) -> bool {
         let sent = self
             .session
             .put(key, self.buf.clone())
             .congestion_control(CongestionControl::Block)
             .priority(Priority::RealTime)
             .express(express)
+            .allowed_destination(to)
             .wait();
         match sent {
-            Ok(()) => self.commands_sent += 1,
-            Err(e) => eprintln!("zenoh controllers: publishing on {key}: {e}"),
+            Ok(()) => true,
+            Err(e) => {
+                eprintln!("zenoh controllers: publishing on {key}: {e}");
+                false
+            }
         }
     }
 }
@@ -161,18 +251,35 @@ impl ControllerNode {
         let session = args.open(Role::Controllers)?;
         let zerr = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
         let all = scenario.controllers();
+        let radio_on = scenario.radio_on();
         let mut slots = Vec::with_capacity(vehicles.len());
         for &v in vehicles {
-            let controller = all[v - 1];
+            let Some(controller) = all[v - 1] else {
+                anyhow::bail!(
+                    "follower {v}'s law runs inside SUMO (sumo_cc): there is no controller to host"
+                );
+            };
             slots.push(Slot {
-                needs_v2v: controller.needs_v2v(),
+                vehicle: v as u32,
+                v2v: controller.v2v_use(),
                 controller,
                 command_key: session
                     .declare_keyexpr(keys.vehicle(v, Topic::Command))
                     .wait()
                     .map_err(zerr("declaring a command key"))?,
+                broadcast_key: if radio_on {
+                    Some(
+                        session
+                            .declare_keyexpr(keys.vehicle(v, Topic::V2v))
+                            .wait()
+                            .map_err(zerr("declaring a V2V key"))?,
+                    )
+                } else {
+                    None
+                },
                 measurement: None,
-                v2v: None,
+                predecessor: Heard::default(),
+                leader: Heard::default(),
                 answered: None,
             });
         }
@@ -184,10 +291,10 @@ impl ControllerNode {
             commands_sent: 0,
             rejected: 0,
             buf: Vec::with_capacity(256),
+            local_links: Vec::new(),
         }));
         let (tx, events) = mpsc::channel();
         let mut subscribers = Vec::new();
-        let needs_v2v = all.first().is_some_and(|c| c.needs_v2v());
         for (j, &v) in vehicles.iter().enumerate() {
             let st = state.clone();
             subscribers.push(
@@ -200,14 +307,28 @@ impl ControllerNode {
                     .wait()
                     .map_err(zerr("subscribing to measurements"))?,
             );
-            if needs_v2v {
+            let v2v = all[v - 1].map_or(V2vUse::None, |c| c.v2v_use());
+            let senders: Vec<(usize, Sender)> = match (v2v.predecessor(), v2v.leader()) {
+                (true, true) if v == 1 => vec![(0, Sender::Both)],
+                (true, true) => vec![(v - 1, Sender::Predecessor), (0, Sender::Leader)],
+                (true, false) => vec![(v - 1, Sender::Predecessor)],
+                (false, true) => vec![(0, Sender::Leader)],
+                (false, false) => vec![],
+            };
+            for (from, sender) in senders {
+                if vehicles.contains(&from) {
+                    let mut st = state.lock().unwrap_or_else(|p| p.into_inner());
+                    st.local_links.push((from as u32, j, sender));
+                    continue;
+                }
                 let st = state.clone();
                 subscribers.push(
                     session
-                        .declare_subscriber(keys.vehicle(v - 1, Topic::V2v))
+                        .declare_subscriber(keys.vehicle(from, Topic::V2v))
                         .callback(move |s| {
                             let mut st = st.lock().unwrap_or_else(|p| p.into_inner());
-                            st.on_v2v(j, s.key_expr().as_str(), &s.payload().to_bytes());
+                            let (key, bytes) = (s.key_expr().as_str(), s.payload().to_bytes());
+                            st.on_v2v(j, sender, from as u32, key, &bytes);
                         })
                         .wait()
                         .map_err(zerr("subscribing to V2V"))?,

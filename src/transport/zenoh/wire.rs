@@ -37,8 +37,24 @@ struct MeasurementWire {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct V2vWire {
+    vehicle: u32,
     seq: u64,
+    speed_mps: Option<f64>,
     accel_mps2: Option<f64>,
+    desired_accel_mps2: Option<f64>,
+}
+
+/// What the wire may carry for a Command: the spacing error may be null (a held command on bad input).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CommandWire {
+    seq: u64,
+    force_n: f64,
+    desired_accel_mps2: f64,
+    spacing_error_m: Option<f64>,
+    unmodelled_estimate_mps3: Option<f64>,
+    triggered: bool,
+    status: CommandStatus,
 }
 
 fn nan(x: Option<f64>) -> f64 {
@@ -64,20 +80,39 @@ pub fn decode_measurement(bytes: &[u8]) -> Result<Measurement, String> {
     })
 }
 
-/// Decodes a V2V message; a null acceleration becomes NaN.
+/// Decodes a V2V broadcast; null numbers become NaN.
 pub fn decode_v2v(bytes: &[u8]) -> Result<V2v, String> {
     let w: V2vWire = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
     Ok(V2v {
+        vehicle: w.vehicle,
         seq: w.seq,
+        speed_mps: nan(w.speed_mps),
         accel_mps2: nan(w.accel_mps2),
+        desired_accel_mps2: nan(w.desired_accel_mps2),
     })
 }
 
-/// Decodes a command and checks it can be applied: a finite force and a status a controller may claim.
+/// Decodes a command and checks it can be applied: a finite force and desired acceleration, and
+/// a status a controller may claim.
 pub fn decode_command(bytes: &[u8]) -> Result<Command, String> {
-    let c: Command = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    let w: CommandWire = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    let c = Command {
+        seq: w.seq,
+        force_n: w.force_n,
+        desired_accel_mps2: w.desired_accel_mps2,
+        spacing_error_m: nan(w.spacing_error_m),
+        unmodelled_estimate_mps3: w.unmodelled_estimate_mps3,
+        triggered: w.triggered,
+        status: w.status,
+    };
     if !c.force_n.is_finite() {
         return Err(format!("force_n {} is not finite", c.force_n));
+    }
+    if !c.desired_accel_mps2.is_finite() {
+        return Err(format!(
+            "desired_accel_mps2 {} is not finite",
+            c.desired_accel_mps2
+        ));
     }
     if c.status == CommandStatus::HeldLate {
         return Err("status held_late is the bridge's fallback, not a controller's".into());
@@ -114,11 +149,8 @@ mod tests {
     #[test]
     fn held_late_and_nan_commands_are_rejected() {
         let c = Command {
-            seq: 1,
-            force_n: 1.0,
-            unmodelled_estimate_mps3: None,
-            triggered: false,
             status: CommandStatus::HeldLate,
+            ..Command::INITIAL
         };
         let mut buf = Vec::new();
         encode(&c, &mut buf);

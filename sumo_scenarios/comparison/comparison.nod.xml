@@ -1,0 +1,6 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Straight single-lane road for the paper scenario: n0 -> n1, 5000 m. -->
+<nodes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/nodes_file.xsd">
+    <node id="n0" x="0.0" y="0.0" type="priority"/>
+    <node id="n1" x="5000.0" y="0.0" type="priority"/>
+</nodes>
