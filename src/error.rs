@@ -31,7 +31,7 @@ impl InputError {
                 let table = text[..line_end]
                     .lines()
                     .rev()
-                    .map(str::trim)
+                    .map(|l| l.split('#').next().unwrap_or("").trim())
                     .find(|l| l.starts_with('['))
                     .unwrap_or("(top level)")
                     .to_string();

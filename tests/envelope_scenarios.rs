@@ -32,9 +32,25 @@ impl Variant {
     }
 }
 
+/// Whether any follower's law is SUMO's own CC model, which only SUMO runs.
+fn uses_sumo_cc(v: &Variant) -> bool {
+    let overrides = v
+        .table
+        .get("controller_override")
+        .and_then(|o| o.as_array());
+    let overridden = overrides.into_iter().flatten().any(|o| {
+        v.law.is_none()
+            && o.get("law")
+                .and_then(|l| l.get("kind"))
+                .and_then(|k| k.as_str())
+                == Some("sumo_cc")
+    });
+    overridden || v.kind() == Some("sumo_cc")
+}
+
 fn virtual_leader(v: &Variant) -> bool {
     let leader = v.table.get("leader").and_then(|l| l.get("kind"));
-    leader.and_then(|k| k.as_str()) == Some("virtual") && v.kind() != Some("sumo_cc")
+    leader.and_then(|k| k.as_str()) == Some("virtual") && !uses_sumo_cc(v)
 }
 
 /// SUMO takes every scenario with a [sumo] section except the linear baseline, whose follower 6

@@ -6,18 +6,28 @@ use common::{platoon, scenario, show};
 
 /// Writes a variant of the eps = 0.1 scenario with `from` replaced by `to` and runs `platoon sim` on it.
 fn check_rejected(from: &str, to: &str, expect: &[&str]) {
+    check_rejected_in("paper_straight/eps_0_1.toml", from, to, &[], expect)
+}
+
+/// Writes a variant of `base` with `from` replaced by `to` and runs `platoon sim` on it with `extra` flags.
+fn check_rejected_in(base: &str, from: &str, to: &str, extra: &[&str], expect: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(scenario("paper_straight/eps_0_1.toml")).unwrap();
+    let text = std::fs::read_to_string(scenario(base)).unwrap();
     assert!(text.contains(from), "fixture lacks {from:?}");
     let file = dir.path().join("bad.toml");
     std::fs::write(&file, text.replacen(from, to, 1)).unwrap();
     let out_dir = dir.path().join("out");
-    let out = platoon(&[
-        "sim",
-        file.to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let args = [
+        &[
+            "sim",
+            file.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ][..],
+        extra,
+    ]
+    .concat();
+    let out = platoon(&args);
     assert_eq!(out.status.code(), Some(2), "{}", show(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -28,6 +38,91 @@ fn check_rejected(from: &str, to: &str, expect: &[&str]) {
         assert!(err.contains(e), "message lacks {e:?}: {err}");
     }
     assert!(!out_dir.exists(), "output written despite bad input");
+}
+
+#[test]
+fn unknown_law_names_the_file_table_and_key() {
+    check_rejected_in(
+        "comparison/paper.toml",
+        "kind = \"acc\"",
+        "kind = \"acx\"",
+        &[],
+        &[
+            "[comparison.laws.acc]",
+            "unknown variant `acx`",
+            "path_cacc",
+        ],
+    );
+}
+
+#[test]
+fn unknown_law_parameter_names_the_file_table_and_key() {
+    check_rejected_in(
+        "comparison/paper.toml",
+        "omega_n_rad_per_s = 0.2",
+        "omega_n_rad_per_s = 0.2\nomega_n = 0.2",
+        &[],
+        &["[comparison.laws.path_cacc]", "unknown field `omega_n`"],
+    );
+}
+
+#[test]
+fn out_of_range_law_parameter_names_its_key() {
+    check_rejected_in(
+        "comparison/paper.toml",
+        "xi = 1.0",
+        "xi = 0.5",
+        &[],
+        &["comparison.laws.path_cacc.xi"],
+    );
+}
+
+#[test]
+fn path_cacc_without_the_leader_broadcast_names_the_key() {
+    check_rejected_in(
+        "cc_crosscheck/cc_crosscheck.toml",
+        "broadcasts = true",
+        "broadcasts = false",
+        &["--law", "path_cacc"],
+        &[
+            "leader.broadcasts",
+            "path_cacc",
+            "reads the leader's V2V broadcast",
+        ],
+    );
+}
+
+#[test]
+fn sumo_cc_in_the_pure_model_says_it_runs_only_in_sumo() {
+    check_rejected_in(
+        "comparison/paper.toml",
+        "name = ",
+        "name = ",
+        &["--law", "sumo_cc"],
+        &["comparison.laws.sumo_cc.kind", "runs only in SUMO"],
+    );
+}
+
+#[test]
+fn an_unknown_comparison_law_is_named() {
+    check_rejected_in(
+        "comparison/paper.toml",
+        "name = ",
+        "name = ",
+        &["--law", "nope"],
+        &["comparison.laws.nope", "no such law", "path_cacc"],
+    );
+}
+
+#[test]
+fn an_override_of_a_missing_follower_is_named() {
+    check_rejected_in(
+        "comparison/mixed.toml",
+        "followers = [3]",
+        "followers = [9]",
+        &[],
+        &["controller_override[1].followers", "9 is not a follower"],
+    );
 }
 
 #[test]

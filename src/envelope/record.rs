@@ -181,8 +181,16 @@ pub fn record(
     let mut o = String::new();
     let _ = writeln!(
         o,
-        "# Spacing-error envelope for scenario {:?}, recorded from a {} run ({} transport, {} steps).",
-        summary.scenario, summary.backend, summary.transport, summary.steps_recorded
+        "# Spacing-error envelope for scenario {:?}{}, recorded from a {} run ({} transport, {} steps).",
+        summary.scenario,
+        summary
+            .law
+            .as_ref()
+            .map(|l| format!(" under its comparison law {l:?}"))
+            .unwrap_or_default(),
+        summary.backend,
+        summary.transport,
+        summary.steps_recorded
     );
     let _ = writeln!(o, "# Made by:  {}", from.command);
     let _ = writeln!(o, "# Run dir:  {}", from.run_dir);
@@ -192,9 +200,14 @@ pub fn record(
         } else {
             "run"
         };
+        let law = summary
+            .law
+            .as_ref()
+            .map(|l| format!(" --law {l}"))
+            .unwrap_or_default();
         let _ = writeln!(
             o,
-            "# Run by:   platoon {verb} {f} --out {} --no-plots   (the {} backend)",
+            "# Run by:   platoon {verb} {f}{law} --out {} --no-plots   (the {} backend)",
             from.run_dir, summary.backend
         );
     }

@@ -287,14 +287,11 @@ impl Scenario {
 
     /// The scenario key of the first law that only SUMO can run (`sumo_cc`), if any.
     pub fn sumo_only_law(&self) -> Option<String> {
-        let f = &self.file;
-        if matches!(f.controller, ControllerSection::SumoCc { .. }) {
-            return Some("controller.kind".into());
-        }
-        f.controller_override
+        let i = self
+            .followers
             .iter()
-            .position(|o| matches!(o.law, ControllerSection::SumoCc { .. }))
-            .map(|k| format!("controller_override[{}].law.kind", k + 1))
+            .position(|f| matches!(f.law, ControllerSection::SumoCc { .. }))?;
+        Some(format!("{}.kind", self.law_key(i + 1)))
     }
 
     /// What the recorder needs of each follower.
