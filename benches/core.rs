@@ -1,5 +1,5 @@
-//! Core speed: one controller step (ns per vehicle-step) and the whole eps = 0.1 paper run in the
-//! pure-model backend. `cargo bench --bench core`.
+//! Core speed: one controller step (ns per vehicle-step) of every law that runs in Rust, and the
+//! whole eps = 0.1 paper run in the pure-model backend. `cargo bench --bench core`.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -13,21 +13,26 @@ use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::world::pure::PureWorld;
 
-fn paper(name: &str) -> Scenario {
+fn scenario(rel: &str) -> Scenario {
     Scenario::load(
         &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("sumo_scenarios/paper_straight")
-            .join(name),
+            .join("sumo_scenarios")
+            .join(rel),
     )
     .unwrap()
 }
 
+fn paper(name: &str) -> Scenario {
+    scenario(&format!("paper_straight/{name}"))
+}
+
 fn controller_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
-    for name in ["eps_0_1.toml", "linear.toml"] {
-        let mut ctrl = paper(name).controllers()[0].unwrap();
+    let cmp = scenario("comparison/paper.toml");
+    for name in ["et_eso_dsc", "linear", "acc", "path_cacc", "ploeg"] {
+        let mut ctrl = cmp.with_comparison_law(name).unwrap().controllers()[1].unwrap();
         let mut k = 0u64;
-        g.bench_function(name.trim_end_matches(".toml"), |b| {
+        g.bench_function(name, |b| {
             b.iter(|| {
                 k += 1;
                 let x = (k % 1000) as f64 * 1e-3;

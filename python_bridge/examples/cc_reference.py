@@ -21,13 +21,17 @@ import os
 import shutil
 import sys
 import tempfile
+from pathlib import Path
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-REPO = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(REPO, "python_bridge"))
+import libsumo
 
-import libsumo  # noqa: E402
-from platoon_bridge import cc  # noqa: E402
+from platoon_bridge import cc
+
+REPO = str(Path(__file__).resolve().parents[2])
+#: One sample of one vehicle: (lane position m, speed m/s, acceleration m/s^2).
+State = tuple[float, float, float]
+#: A fed beacon as the reference keeps it: (speed, accel, u).
+Fed = tuple[float, float, float]
 
 TOL = 1e-9
 DT = 0.001
@@ -47,7 +51,7 @@ CC_VTYPE = f"""<additional>
 </additional>
 """
 
-LAWS = {
+LAWS: dict[str, tuple[dict[str, float], tuple[float, float]]] = {
     #  law: (params, initial bumper gaps L-F1, F1-F2)
     "acc": ({"time_gap_s": 1.2, "lambda_per_s": 0.1}, (16.0, 15.0)),
     "path_cacc": ({"c1": 0.5, "xi": 1.0, "omega_n_rad_per_s": 0.2, "desired_gap_m": 5.0},
@@ -79,8 +83,8 @@ def g6(x: float) -> float:
 class Reference:
     """Leader + CC followers, SUMO 1.28's update order (see CC_FINDINGS.md, 'per-step update')."""
 
-    def __init__(self, law: str, params: dict, xs: list[float], v0: float, ccca: int = 1,
-                 ballistic: bool = True):
+    def __init__(self, law: str, params: dict[str, float], xs: list[float], v0: float,
+                 ccca: int = 1, ballistic: bool = True) -> None:
         self.law = law
         self.ballistic = ballistic
         self.ccca = ccca
@@ -99,8 +103,8 @@ class Reference:
             self.a4 = -(xi + math.sqrt(xi * xi - 1)) * wn * c1
             self.a5 = -wn * wn
         # fed beacons (ccpsa / cclsa) per follower: (speed, accel, u)
-        self.front: dict[int, tuple] = {}
-        self.leader: dict[int, tuple] = {}
+        self.front: dict[int, Fed] = {}
+        self.leader: dict[int, Fed] = {}
 
     def feed(self) -> None:
         """What the harness feeds SUMO before the next step (leader u = its measured accel;
@@ -170,7 +174,9 @@ class Reference:
 
 
 # ----------------------------------------------------------------------------- SUMO run
-def run_sumo(law: str, params: dict, gaps: tuple, workdir: str, ccca: int, ballistic: bool):
+def run_sumo(law: str, params: dict[str, float], gaps: tuple[float, float], workdir: str,
+             ccca: int, ballistic: bool) -> tuple[list[float], list[list[State]]]:
+    """One libsumo run of leader + 2 CC followers; the initial positions and every step's states."""
     cfg = os.path.join(workdir, "paper_straight.sumocfg")
     add = os.path.join(workdir, "cc_types.add.xml")
     libsumo.start(["sumo", "-c", cfg, "--additional-files", add, "--step-length", repr(DT),
@@ -197,10 +203,10 @@ def run_sumo(law: str, params: dict, gaps: tuple, workdir: str, ccca: int, balli
         if not ccca:
             V.setParameter(vid, "carFollowModel.ccca", "0")
     V.setSpeed("L", V0)
-    log = []
+    log: list[list[State]] = []
     res = V.getAllSubscriptionResults()
 
-    def state(vid):
+    def state(vid: str) -> State:
         r = res[vid]
         return r[C.VAR_LANEPOSITION], r[C.VAR_SPEED], r[C.VAR_ACCELERATION]
 
@@ -226,8 +232,10 @@ def run_sumo(law: str, params: dict, gaps: tuple, workdir: str, ccca: int, balli
     return xs, log
 
 
-def compare(law: str, xs: list[float], log: list, verbose: bool, ccca: int,
+def compare(law: str, xs: list[float], log: list[list[State]], verbose: bool, ccca: int,
             ballistic: bool) -> float:
+    """Print the worst differences of SUMO's run from the reference; return the larger of the
+    speed and gap differences."""
     params = LAWS[law][0]
     ref = Reference(law, params, xs, V0, ccca, ballistic)
     worst = {"speed": 0.0, "gap": 0.0, "accel": 0.0}

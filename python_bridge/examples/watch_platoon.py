@@ -3,16 +3,22 @@
 
 Subscribes to platoon/<name>/** and prints, every --every steps, each follower's spacing error
 (gap minus desired gap, the desired gap read from the scenario TOML) or its gap when no scenario
-is given. Declares the liveliness token platoon/<name>/observer/<pid>, so that a bridge started
+is given. Counts per step the followers' measurements and commands and the V2V broadcasts: the
+followers' (v2v) and, with the radio on, the leader's (leader_v2v, vehicle 0); a step is complete
+when all of them arrived. Declares the liveliness token platoon/<name>/observer/<pid>, so that a bridge started
 with --wait-for-observers 1 does not begin before this watcher listens. Exits when the run status
 says finished or failed, after the last step's messages are in (or --grace-s passed), and prints:
 
-    watch_platoon: status=finished steps=1001 first=0 last=1000 complete=1001 incomplete=0 measurements=8008 commands=8008 v2v=0
+    watch_platoon: status=finished steps=1001 first=0 last=1000 complete=1001 incomplete=0 measurements=8008 commands=8008 v2v=0 leader_v2v=0 undecodable=0
+
+Exit 0 when the run finished, 1 when it failed or no final status came within --timeout-s.
 
 Usage:
     .venv/bin/python python_bridge/examples/watch_platoon.py --scenario sumo_scenarios/paper_straight/eps_0_1.toml \
         --connect tcp/127.0.0.1:7447
 """
+
+from __future__ import annotations
 
 import argparse
 import json
@@ -20,18 +26,15 @@ import os
 import sys
 import threading
 import time
+import tomllib
 from collections import defaultdict
+from typing import Any
 
 import zenoh
 
-try:
-    import tomllib
-except ImportError:  # Python < 3.11
-    tomllib = None
 
-
-def parse_args():
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def parse_args() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     p.add_argument("--scenario", help="scenario TOML: gives the platoon name and the desired gaps")
     p.add_argument("--platoon", help="platoon name (key prefix platoon/<name>) [default: the scenario name]")
     p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
@@ -42,12 +45,11 @@ def parse_args():
     return p.parse_args()
 
 
-def main():
+def main() -> None:
     a = parse_args()
-    desired, name = None, a.platoon
+    desired: list[float] | None = None
+    name: str | None = a.platoon
     if a.scenario:
-        if tomllib is None:
-            sys.exit("watch_platoon: --scenario needs Python >= 3.11 (tomllib); pass --platoon")
         with open(a.scenario, "rb") as f:
             sc = tomllib.load(f)
         pl = sc["platoon"]
@@ -69,14 +71,16 @@ def main():
     conf.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}')
 
     lock = threading.Lock()
-    counts = defaultdict(lambda: [0, 0, 0])  # step -> [measurements, commands, v2v]
-    gaps = {}  # (step, vehicle) -> gap, kept only for printed steps
-    status = {}
+    # step -> [measurements, commands, followers' v2v, leader's v2v]
+    counts: defaultdict[int, list[int]] = defaultdict(lambda: [0, 0, 0, 0])
+    gaps: dict[tuple[int, int], tuple[float | None, float]] = {}  # (step, vehicle) -> (gap, time),
+    # kept only for printed steps
+    status: dict[str, Any] = {}
     done = threading.Event()
     rejected = [0]
     kinds = {"measurement": 0, "command": 1, "v2v": 2}
 
-    def on_sample(sample):
+    def on_sample(sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         parts = key[len(prefix) + 1:].split("/")
         try:
@@ -94,7 +98,10 @@ def main():
             if len(parts) != 2 or parts[1] not in kinds:
                 return
             seq = msg.get("seq")
-            counts[seq][kinds[parts[1]]] += 1
+            kind = kinds[parts[1]]
+            if kind == 2 and parts[0] == "0":
+                kind = 3  # the leader's radio
+            counts[seq][kind] += 1
             if parts[1] == "measurement" and a.every and seq % a.every == 0:
                 gaps[(seq, int(parts[0]))] = (msg["gap_m"], msg["time_s"])
 
@@ -103,9 +110,9 @@ def main():
     token = session.liveliness().declare_token(f"{prefix}/observer/{os.getpid()}")
     print(f"watch_platoon: listening on {prefix}/** via {endpoints}", flush=True)
 
-    printed = set()
+    printed: set[int] = set()
 
-    def print_ready(final=False):
+    def print_ready(final: bool = False) -> None:
         with lock:
             n = status.get("followers")
             ready = sorted(s for s in {s for s, _ in gaps} if s not in printed)
@@ -137,7 +144,8 @@ def main():
             last = status.get("steps_run", 0) - 1
             n = status.get("followers", 0)
             c = counts.get(last)
-            if last < 0 or (c and c[0] >= n and c[1] >= n):
+            radio = any(k[2] or k[3] for k in counts.values())
+            if last < 0 or (c and c[0] >= n and c[1] >= n and (not radio or (c[2] >= n and c[3]))):
                 break
         time.sleep(0.02)
     print_ready(final=True)
@@ -147,19 +155,20 @@ def main():
 
     with lock:
         n = status.get("followers", 0)
-        v2v_expected = counts and any(c[2] for c in counts.values())
+        v2v_expected = any(c[2] or c[3] for c in counts.values())
         steps = sorted(k for k in counts if isinstance(k, int))
         first, last = (steps[0], steps[-1]) if steps else (-1, -1)
         complete = sum(
             1 for k in steps
-            if counts[k][0] == n and counts[k][1] == n and (not v2v_expected or counts[k][2] == n)
+            if counts[k][0] == n and counts[k][1] == n
+            and (not v2v_expected or (counts[k][2] == n and counts[k][3] == 1))
         )
-        tot = [sum(c[i] for c in counts.values()) for i in range(3)]
+        tot = [sum(c[i] for c in counts.values()) for i in range(4)]
         state = status.get("state", "unknown")
         print(
             f"watch_platoon: status={state} steps={len(steps)} first={first} last={last} "
             f"complete={complete} incomplete={len(steps) - complete} measurements={tot[0]} "
-            f"commands={tot[1]} v2v={tot[2]} undecodable={rejected[0]}",
+            f"commands={tot[1]} v2v={tot[2]} leader_v2v={tot[3]} undecodable={rejected[0]}",
             flush=True,
         )
     sys.exit(0 if state == "finished" else 1)

@@ -7,7 +7,7 @@ libsumo allows ONE simulation per process, so at most one :class:`Bridge` may be
 API
 ===
 
-``Bridge(sumocfg: str, step_length_s: float, extra_args: list[str])``
+``Bridge(sumocfg: str, step_length_s: float, extra_args: Sequence[str])``
     Starts libsumo with::
 
         ["sumo", "-c", sumocfg, "--step-length", str(step_length_s),
@@ -19,7 +19,8 @@ API
     FatalTraCIError is re-raised as ``ValueError("...: <reason>")``). After a failed start libsumo is
     closed again, so the process can exit cleanly or try again. ``RuntimeError`` if another Bridge is open.
 
-``add_platoon(route_id: str, type_id: str, vehicles: list[tuple[str, float, float, int]]) -> None``
+``add_platoon(route_id: str, type_id: str, vehicles: Sequence[tuple[str, float, float, int]],
+cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     ``vehicles`` = ``(vehicle_id, depart_pos_m, depart_speed_mps, lane_index)``; depart_pos_m is the
     FRONT bumper position on the route's first edge. Validates first (route/type exist, unique ids,
     finite numbers, speed >= 0, lane exists, ``length <= pos <= lane length``, and on each lane the gap
@@ -30,7 +31,13 @@ API
     depart speed with ``setSpeed`` (without it SUMO's car-following would accelerate it at ``accel``
     until the first :meth:`step` sets a speed). Each vehicle is then subscribed to speed, acceleration,
     lane position, road id, position, odometer and ``subscribeLeader(id, 200.0)``, and appended to the
-    watch list.
+    watch list. The vehicles named in ``cc_ids`` are inserted with the vType ``cc_type_id`` (SUMO's CC
+    car-following model; its length and minGap must equal those of ``type_id``) and are never given a
+    speed: SUMO drives them (see :mod:`platoon_bridge.cc`).
+
+``configure_cc(vehicle_id: str, law: str, params: Mapping[str, float], cruise_speed_mps: float) -> None``
+    Selects the CC law of a CC vehicle added by add_platoon (:func:`platoon_bridge.cc.configure`) and
+    appends it to the list whose controller accelerations every :class:`StepResult` reports.
 
 ``add_sumo_leader(vehicle_id: str, max_wait_s: float = 60.0) -> None``
     For a leader that is a real SUMO vehicle from the .rou.xml, driven by SUMO's own car-following
@@ -39,12 +46,15 @@ API
     arrival events of those extra steps are kept and returned by the next :meth:`step`. Its speed mode is
     left alone. It is subscribed like a platoon vehicle and appended to the watch list.
 
-``step(speeds_mps: list[float], ids: list[str]) -> tuple``
+``step(speeds_mps: Sequence[float], ids: Sequence[str], cc_feeds: Iterable[CcFeed] = ()) -> StepResult``
     ``vehicle.setSpeed(ids[k], speeds_mps[k])`` for each k (the vehicles whose motion Rust integrates),
     ``ValueError`` on a length mismatch or a non-finite / negative speed (nothing is sent to SUMO then);
     ids of watched vehicles that already left the network are skipped (their row says present=False);
-    then ONE simulationStep and one getAllSubscriptionResults. Returns a :class:`StepResult`
-    ``(time_s, rows, events)``; the Rust side reads every field by name:
+    each ``cc_feeds`` entry ``(vehicle_id, predecessor, leader)`` hands a CC vehicle its beacons, each a
+    ``(speed_mps, accel_mps2, desired_accel_mps2, time_s)`` tuple or ``None`` to keep the last one
+    (:func:`platoon_bridge.cc.feed`); then ONE simulationStep and one getAllSubscriptionResults.
+    Returns a :class:`StepResult` ``(time_s, rows, events, cc_accel_mps2)``; the Rust side reads every
+    field by name:
 
     * ``rows``: one :class:`VehicleRow` per watched vehicle, in the order added (add_platoon /
       add_sumo_leader): ``present, speed_mps, accel_mps2, lane_pos_m, road_id, x_m, y_m,
@@ -56,6 +66,8 @@ API
       type``), ``teleports`` (ids that started a teleport), ``arrived`` (ids that arrived) and
       ``removed`` (watched ids that left the network in this step, reported once). Arrivals and
       teleports cover every vehicle, background traffic too.
+    * ``cc_accel_mps2``: per vehicle given to :meth:`configure_cc` (in that order), the controller
+      acceleration u SUMO's CC model applied in this step (6 significant digits); 0.0 once it left.
 
 ``observe() -> StepResult``
     The same :class:`StepResult` as :meth:`step`, for the current state, without stepping.
@@ -85,13 +97,22 @@ import math
 import time
 import os
 import xml.etree.ElementTree as ET
-from typing import NamedTuple
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any, Literal, NamedTuple, NotRequired, TypedDict
 
 import libsumo
 
 from . import cc
 
-__all__ = ["Bridge", "VehicleRow", "Collision", "StepEvents", "StepResult"]
+__all__ = ["Bridge", "VehicleRow", "Collision", "StepEvents", "StepResult", "Beacon", "CcFeed",
+           "DepartSpec"]
+
+#: ``(vehicle_id, depart_pos_m, depart_speed_mps, lane_index)``: one vehicle for add_platoon.
+DepartSpec = tuple[str, float, float, int]
+#: ``(speed_mps, accel_mps2, desired_accel_mps2, time_s)``: a beacon, see :class:`cc.Broadcast`.
+Beacon = tuple[float, float, float, float]
+#: ``(vehicle_id, predecessor, leader)``: the beacons fed to one CC vehicle before a step.
+CcFeed = tuple[str, Beacon | None, Beacon | None]
 
 
 class VehicleRow(NamedTuple):
@@ -120,21 +141,31 @@ class Collision(NamedTuple):
 class StepEvents(NamedTuple):
     """Events since the previous step (arrivals and teleports cover background traffic too)."""
 
-    collisions: list
-    teleports: list
-    arrived: list
-    removed: list
+    collisions: list[Collision]
+    teleports: list[str]
+    arrived: list[str]
+    removed: list[str]
 
 
 class StepResult(NamedTuple):
     """What step() and observe() return."""
 
     time_s: float
-    rows: list
+    rows: list[VehicleRow]
     events: StepEvents
     #: The controller acceleration u (m/s^2) SUMO's CC model applied in the last step, per vehicle
     #: configured with configure_cc (in that order); 0.0 for one that left the network.
-    cc_accel_mps2: list
+    cc_accel_mps2: list[float]
+
+
+class _Events(TypedDict):
+    """Events gathered from SUMO before they become a :class:`StepEvents`."""
+
+    collisions: list[tuple[str, str, str]]
+    teleports: list[str]
+    arrived: list[str]
+    removed: NotRequired[list[str]]
+
 
 _C = libsumo.constants
 _VAR_SPEED = _C.VAR_SPEED
@@ -158,7 +189,7 @@ _ABSENT_ROW = VehicleRow(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
 _SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
 
 _clock = time.perf_counter
-_active = None  # the open Bridge, if any (libsumo: one simulation per process)
+_active: Bridge | None = None  # the open Bridge, if any (libsumo: one simulation per process)
 
 
 def _sumo_reason(exc: BaseException, stderr_text: str = "") -> str:
@@ -173,7 +204,7 @@ def _sumo_reason(exc: BaseException, stderr_text: str = "") -> str:
     return msg if msg else type(exc).__name__
 
 
-def _start_capturing_stderr(cmd: list) -> None:
+def _start_capturing_stderr(cmd: list[str]) -> None:
     """libsumo.start(cmd); on failure raise ValueError with SUMO's own error text (copied from fd 2)."""
     import tempfile
     try:
@@ -188,7 +219,7 @@ def _start_capturing_stderr(cmd: list) -> None:
             os.dup2(tmp.fileno(), 2)
             try:
                 libsumo.start(cmd)
-                exc = None
+                exc: Exception | None = None
             except Exception as e:  # noqa: BLE001 - TraCIException, FatalTraCIError, SWIG errors
                 exc = e
         finally:
@@ -206,7 +237,8 @@ def _start_capturing_stderr(cmd: list) -> None:
         raise ValueError(f"SUMO could not load {cmd[2]!r}: {_sumo_reason(exc, text)}") from None
 
 
-def _check_xml(path: str, what: str, sumocfg: str, root_tags: tuple) -> None:
+def _check_xml(path: str, what: str, sumocfg: str, root_tags: tuple[str, ...]) -> None:
+    """Raise ValueError unless ``path`` is well-formed XML with one of ``root_tags`` as its root."""
     # A malformed (not well-formed) net file makes libsumo.start crash with SIGSEGV (seen with
     # SUMO 1.28.0, e.g. a truncated .net.xml), so well-formedness is checked here first.
     try:
@@ -253,7 +285,9 @@ def _check_sumocfg(sumocfg: str) -> None:
 class Bridge:
     """One libsumo simulation plus the watched platoon vehicles. See the module docstring."""
 
-    def __init__(self, sumocfg: str, step_length_s: float, extra_args: list[str]):
+    _closed: bool
+
+    def __init__(self, sumocfg: str, step_length_s: float, extra_args: Sequence[str]) -> None:
         global _active
         if _active is not None and not _active._closed:
             raise RuntimeError("a platoon_bridge.Bridge is already open (libsumo: one per process)")
@@ -277,7 +311,7 @@ class Bridge:
         self._min_gap: list[float] = []
         self._watch_set: set[str] = set()
         self._gone: set[str] = set()
-        self._pending = {"collisions": [], "teleports": [], "arrived": []}
+        self._pending: _Events = {"collisions": [], "teleports": [], "arrived": []}
         self._has_pending = False
         self._vtype_cache: dict[str, tuple[float, float]] = {}
         self._cc_ids: list[str] = []
@@ -314,7 +348,7 @@ class Bridge:
         libsumo.simulationStep()
         self._collect_sim_events(self._pending)
 
-    def _collect_sim_events(self, ev: dict) -> None:
+    def _collect_sim_events(self, ev: _Events) -> None:
         res = libsumo.simulation.getSubscriptionResults()
         if res[_SIM_COLLISIONS]:
             ev["collisions"].extend(
@@ -328,9 +362,9 @@ class Bridge:
             self._has_pending = True
 
     # ------------------------------------------------------------------ API
-    def add_platoon(self, route_id: str, type_id: str,
-                    vehicles: list[tuple[str, float, float, int]],
-                    cc_type_id: str | None = None, cc_ids: list[str] = ()) -> None:
+    def add_platoon(self, route_id: str, type_id: str, vehicles: Sequence[DepartSpec],
+                    cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None:
+        """Inserts and watches the platoon's vehicles (see the module docstring)."""
         self._require_open()
         veh = libsumo.vehicle
         if route_id not in libsumo.route.getIDList():
@@ -340,8 +374,8 @@ class Bridge:
         if not vehicles:
             raise ValueError("add_platoon: no vehicles given")
         length, min_gap = self._vtype(type_id)
-        cc_ids = set(cc_ids)
-        if cc_ids:
+        cc_set = set(cc_ids)
+        if cc_set:
             if cc_type_id is None or cc_type_id not in libsumo.vehicletype.getIDList():
                 raise ValueError(f"add_platoon: unknown CC vehicle type {cc_type_id!r}")
             if self._vtype(cc_type_id) != (length, min_gap):
@@ -352,8 +386,8 @@ class Bridge:
         first_edge = libsumo.route.getEdges(route_id)[0]
         n_lanes = libsumo.edge.getLaneNumber(first_edge)
         existing = set(veh.getIDList()) | set(libsumo.simulation.getPendingVehicles())
-        parsed = []
-        seen = set()
+        parsed: list[DepartSpec] = []
+        seen: set[str] = set()
         for item in vehicles:
             try:
                 vid, pos, speed, lane = item
@@ -382,7 +416,7 @@ class Bridge:
                 raise ValueError(f"vehicle {vid} does not fit: depart position {pos:g} m minus length "
                                  f"{length:g} m is before the start of edge {first_edge}")
             parsed.append((vid, pos, speed, lane))
-        by_lane: dict[int, list] = {}
+        by_lane: dict[int, list[DepartSpec]] = {}
         for p in parsed:
             by_lane.setdefault(p[3], []).append(p)
         for lane, lst in by_lane.items():
@@ -396,10 +430,10 @@ class Bridge:
                     raise ValueError(f"vehicles {front[0]} and {rear[0]}: insufficient space on "
                                      f"{first_edge}_{lane}: bumper gap {gap:g} m < minGap {min_gap:g} m "
                                      f"of vType {type_id} (SUMO refuses the insertion)")
-        added = []
+        added: list[str] = []
         try:
             for vid, pos, speed, lane in parsed:
-                veh.add(vid, route_id, typeID=cc_type_id if vid in cc_ids else type_id,
+                veh.add(vid, route_id, typeID=cc_type_id if vid in cc_set else type_id,
                         depart="now", departLane=str(lane),
                         departPos=repr(pos), departSpeed=repr(speed))
                 added.append(vid)
@@ -433,11 +467,11 @@ class Bridge:
                 _try(veh.remove, vid)
             raise ValueError("add_platoon: vehicles could not be inserted: " + "; ".join(reasons))
         for vid, pos, speed, lane in parsed:
-            if vid not in cc_ids:  # SUMO's CC model drives its own vehicles: never setSpeed them
+            if vid not in cc_set:  # SUMO's CC model drives its own vehicles: never setSpeed them
                 veh.setSpeed(vid, speed)  # hold depart speed until Rust sets one
             self._subscribe(vid, min_gap)
 
-    def configure_cc(self, vehicle_id: str, law: str, params: dict,
+    def configure_cc(self, vehicle_id: str, law: str, params: Mapping[str, float],
                      cruise_speed_mps: float) -> None:
         """Selects SUMO's CC controller ``law`` for a CC vehicle added by add_platoon (cc.configure)."""
         self._require_open()
@@ -445,6 +479,7 @@ class Bridge:
         self._cc_ids.append(vehicle_id)
 
     def add_sumo_leader(self, vehicle_id: str, max_wait_s: float = 60.0) -> None:
+        """Watches a vehicle of the route file that SUMO drives, once it has departed."""
         self._require_open()
         vid = str(vehicle_id)
         if vid in self._watch_set:
@@ -463,8 +498,9 @@ class Bridge:
             steps += 1
         self._subscribe(vid, veh.getMinGap(vid))
 
-    def step(self, speeds_mps: list[float], ids: list[str],
-             cc_feeds: list[tuple] = ()) -> StepResult:
+    def step(self, speeds_mps: Sequence[float], ids: Sequence[str],
+             cc_feeds: Iterable[CcFeed] = ()) -> StepResult:
+        """Sets the speeds, feeds the CC vehicles, advances SUMO one step and reads the result."""
         if self._closed:
             raise RuntimeError("platoon_bridge.Bridge is closed")
         if len(speeds_mps) != len(ids):
@@ -508,9 +544,9 @@ class Bridge:
         sim = libsumo.simulation.getSubscriptionResults()
         t_glue = _clock()
 
-        rows = []
+        rows: list[VehicleRow] = []
         append = rows.append
-        removed = None
+        removed: list[str] | None = None
         for vid, mg in zip(self._watch, self._min_gap):
             r = results.get(vid)
             if r is None:
@@ -528,6 +564,7 @@ class Bridge:
             append(VehicleRow(True, r[_VAR_SPEED], r[_VAR_ACCEL], r[_VAR_LANEPOS], r[_VAR_ROAD],
                                   pos[0], pos[1], r[_VAR_DIST], lid, ldist + mg if lid else -1.0))
 
+        ev: _Events
         if self._has_pending:
             ev = self._pending
             self._pending = {"collisions": [], "teleports": [], "arrived": []}
@@ -556,6 +593,7 @@ class Bridge:
         return list(self._watch)
 
     def close(self) -> None:
+        """Closes libsumo; idempotent."""
         global _active
         if self._closed:
             return
@@ -564,21 +602,21 @@ class Bridge:
         if _active is self:
             _active = None
 
-    def __enter__(self):
+    def __enter__(self) -> Bridge:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         self.close()
         return False
 
-    def __del__(self):
+    def __del__(self) -> None:
         try:
             self.close()
         except Exception:  # noqa: BLE001
             pass
 
 
-def _try(fn, *args) -> None:
+def _try(fn: Callable[..., Any], *args: Any) -> None:
     try:
         fn(*args)
     except Exception:  # noqa: BLE001

@@ -38,13 +38,14 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
+from typing import TypedDict
 
 import libsumo
 
-__all__ = ["Broadcast", "configure", "controller_accel", "feed", "read", "vtype_cf_attribute", "LAWS",
-           "ACC_STANDSTILL_M", "PLOEG_STANDSTILL_M", "RADAR_RANGE_M"]
+__all__ = ["Broadcast", "CcState", "configure", "controller_accel", "feed", "read",
+           "vtype_cf_attribute", "LAWS", "ACC_STANDSTILL_M", "PLOEG_STANDSTILL_M", "RADAR_RANGE_M"]
 
 _P = "carFollowModel."
 #: ``ccac`` values (Plexe::ACTIVE_CONTROLLER in CC_Const.h)
@@ -65,8 +66,9 @@ _LAW_KEYS: dict[str, dict[str, tuple[str, bool]]] = {
                   "omega_n_rad_per_s": ("ccon", True), "desired_gap_m": ("ccsp", False)},
     "ploeg": {"time_gap_s": ("ccph", True), "kp": ("ccpkp", False), "kd": ("ccpkd", False)},
 }
-_OPTIONAL = {"engine_tau_s": ("cctau", True), "u_min_mps2": ("ccumin", False),
-             "u_max_mps2": ("ccumax", False)}
+_OPTIONAL: dict[str, tuple[str, bool]] = {
+    "engine_tau_s": ("cctau", True), "u_min_mps2": ("ccumin", False),
+    "u_max_mps2": ("ccumax", False)}
 
 
 @dataclass(frozen=True)
@@ -99,7 +101,7 @@ class Broadcast:
                 self.desired_accel_mps2, self.vx_mps, self.vy_mps, self.angle_rad)
         names = ("speed_mps", "accel_mps2", "x_m", "y_m", "time_s", "desired_accel_mps2",
                  "vx_mps", "vy_mps", "angle_rad")
-        out = []
+        out: list[str] = []
         for n, v in zip(names, vals):
             f = float(v)
             if not math.isfinite(f):
@@ -109,6 +111,7 @@ class Broadcast:
 
 
 def _num(key: str, value: float, positive: bool) -> str:
+    """``repr(float(value))``, or ValueError naming ``key`` if it is not a finite (positive) number."""
     try:
         f = float(value)
     except (TypeError, ValueError):
@@ -119,6 +122,7 @@ def _num(key: str, value: float, positive: bool) -> str:
 
 
 def _set(vehicle_id: str, key: str, value: str) -> None:
+    """Set the CC parameter ``key``; ValueError naming it if SUMO refuses the value."""
     try:
         libsumo.vehicle.setParameter(vehicle_id, _P + key, value)
     except libsumo.TraCIException as exc:
@@ -127,16 +131,18 @@ def _set(vehicle_id: str, key: str, value: str) -> None:
 
 
 def _get(vehicle_id: str, key: str) -> str:
-    return libsumo.vehicle.getParameter(vehicle_id, _P + key)
+    """The CC parameter ``key`` as SUMO formats it ("" for an unknown key or a non-CC vehicle)."""
+    value: str = libsumo.vehicle.getParameter(vehicle_id, _P + key)
+    return value
 
 
 def vtype_cf_attribute(vehicle_id: str, attribute: str) -> str | None:
     """The value of a car-following attribute (e.g. ``lambda``) of the vehicle's vType as written in
     the loaded route/additional files (libsumo cannot read CC attributes back). ``None`` if the vType
     or the attribute is not found (then SUMO uses its default)."""
-    type_id = libsumo.vehicle.getTypeID(vehicle_id).split("@")[0]  # singular copies: "t@veh"
-    cfg = libsumo.simulation.getOption("configuration-file")
-    bases = [os.path.dirname(os.path.abspath(cfg))] if cfg else []
+    type_id: str = libsumo.vehicle.getTypeID(vehicle_id).split("@")[0]  # singular copies: "t@veh"
+    cfg: str = libsumo.simulation.getOption("configuration-file")
+    bases: list[str] = [os.path.dirname(os.path.abspath(cfg))] if cfg else []
     bases.append(os.getcwd())
     for opt in ("route-files", "additional-files"):
         for name in (s.strip() for s in libsumo.simulation.getOption(opt).split(",")):
@@ -230,7 +236,21 @@ def controller_accel(vehicle_id: str) -> float:
     return float(_get(vehicle_id, "ccsa").split(":")[2])
 
 
-def read(vehicle_id: str) -> dict:
+class CcState(TypedDict):
+    """What :func:`read` returns: the CC model's view of one vehicle after the last step."""
+
+    speed_mps: float
+    accel_mps2: float
+    controller_accel_mps2: float
+    radar_gap_m: float
+    radar_rel_speed_mps: float
+    acc_accel_mps2: float
+    law: int
+    crashed: bool
+    time_s: float
+
+
+def read(vehicle_id: str) -> CcState:
     """The CC model's view of ``vehicle_id`` after the last step.
 
     Keys: ``speed_mps``, ``accel_mps2`` (full precision, from libsumo's getters),

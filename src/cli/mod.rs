@@ -1,6 +1,7 @@
 //! The command line: argument parsing and the exit-code contract (0 ok, 1 run failed, 2 bad input).
 
 pub mod check;
+pub mod compare;
 pub mod control;
 pub mod report;
 pub mod run;
@@ -86,6 +87,8 @@ pub enum Command {
     Envelope(check::EnvelopeCommand),
     /// Host followers' controllers and answer a bridge over Zenoh (`--vehicles 1,2,5`)
     Control(control::ControlArgs),
+    /// Run one scenario under several `[comparison.laws]` (one process each) and tabulate and plot them
+    Compare(compare::CompareArgs),
 }
 
 /// Installs the Ctrl-C handler once; the runner polls the flag every step.
@@ -108,6 +111,7 @@ pub fn main(cli: Cli) -> i32 {
             run::run(&args)
         }
         Command::Check(args) => check::check(&args),
+        Command::Compare(args) => compare::compare(&args),
         Command::Envelope(cmd) => check::envelope(&cmd),
     };
     match result {

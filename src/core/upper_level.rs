@@ -43,6 +43,20 @@ impl UpperLaw {
         }
     }
 
+    /// The law's internal state (Ploeg's integrated u_i), to restore after a rejected step.
+    fn state(&self) -> f64 {
+        match self {
+            UpperLaw::Ploeg(l) => l.desired_accel_mps2,
+            UpperLaw::Acc(_) | UpperLaw::PathCacc(_) => 0.0,
+        }
+    }
+
+    fn restore(&mut self, state: f64) {
+        if let UpperLaw::Ploeg(l) = self {
+            l.desired_accel_mps2 = state;
+        }
+    }
+
     /// The desired acceleration for this step, m/s^2, or the status to hold with when a broadcast is missing.
     fn desired_accel(
         &mut self,
@@ -116,16 +130,16 @@ impl AccelLaw<UpperLaw> {
         if !m.is_finite() || !readable {
             return hold(&self.last, CommandStatus::HeldBadInput);
         }
-        let mut law = self.law;
-        let a_des = match law.desired_accel(m, inbox, self.dt_s) {
+        let state = self.law.state();
+        let a_des = match self.law.desired_accel(m, inbox, self.dt_s) {
             Ok(a) => a,
             Err(status) => return hold(&self.last, status),
         };
         let force_n = self.vehicle.force_n(a_des, m.speed_mps);
         if !(a_des.is_finite() && force_n.is_finite()) {
+            self.law.restore(state);
             return hold(&self.last, CommandStatus::HeldBadInput);
         }
-        self.law = law;
         self.last = Command {
             seq: m.seq,
             force_n,

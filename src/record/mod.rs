@@ -1,5 +1,6 @@
 //! Records: the trace of every step of every vehicle, the summary and the figures.
 
+pub mod compare;
 pub mod plots;
 pub mod summary;
 pub mod trace;

@@ -183,3 +183,113 @@ pub fn write_all(trace: &Trace, dir: &Path, title: &str, has_eso: bool) -> anyho
     }
     Ok(())
 }
+
+/// One labelled curve of a chart drawn by `curves`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Curve {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// How `curves` draws its chart.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CurveChart<'a> {
+    pub title: &'a str,
+    pub x_desc: &'a str,
+    pub y_desc: &'a str,
+    /// Also mark every point (for curves over few points, such as follower indices).
+    pub markers: bool,
+    /// Integer tick labels on x (follower indices).
+    pub integer_x: bool,
+    /// Logarithmic y axis; points with y <= 0 are left out.
+    pub log_y: bool,
+    /// Fit the y range to the points with x >= this value and clip the others to it.
+    pub fit_y_from_x: Option<f64>,
+}
+
+/// Labelled curves on shared axes, one colour each, with a legend; non-finite points are not drawn.
+pub fn curves(path: &Path, chart: &CurveChart, curves: &[Curve]) -> anyhow::Result<()> {
+    let drawn: Vec<Vec<(f64, f64)>> = curves
+        .iter()
+        .map(|c| {
+            c.points
+                .iter()
+                .copied()
+                .filter(|(x, y)| x.is_finite() && y.is_finite() && (!chart.log_y || *y > 0.0))
+                .collect()
+        })
+        .collect();
+    let all = || drawn.iter().flatten();
+    let (x_lo, x_hi) = range(all().map(|p| p.0));
+    let fitted = all().filter(|p| chart.fit_y_from_x.is_none_or(|x0| p.0 >= x0));
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    if chart.log_y {
+        let (lo, hi) = fitted
+            .map(|p| p.1)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
+                (lo.min(y), hi.max(y))
+            });
+        let (lo, hi) = if lo.is_finite() {
+            (lo / 1.5, hi * 1.5)
+        } else {
+            (0.1, 10.0)
+        };
+        let y = (lo..hi).log_scale();
+        draw_curves(&root, chart, curves, &drawn, x_lo..x_hi, y, (lo, hi))
+    } else {
+        let (lo, hi) = range(fitted.map(|p| p.1));
+        draw_curves(&root, chart, curves, &drawn, x_lo..x_hi, lo..hi, (lo, hi))
+    }
+}
+
+fn draw_curves<Y>(
+    root: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    chart: &CurveChart,
+    curves: &[Curve],
+    drawn: &[Vec<(f64, f64)>],
+    x: std::ops::Range<f64>,
+    y: Y,
+    clip: (f64, f64),
+) -> anyhow::Result<()>
+where
+    Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
+    Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    let mut c = ChartBuilder::on(root)
+        .caption(chart.title, ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x, y)
+        .map_err(err)?;
+    let integer = |v: &f64| format!("{v:.0}");
+    let mut mesh = c.configure_mesh();
+    mesh.x_desc(chart.x_desc).y_desc(chart.y_desc);
+    if chart.integer_x {
+        mesh.x_labels(drawn.iter().map(Vec::len).max().unwrap_or(1))
+            .x_label_formatter(&integer);
+    }
+    mesh.draw().map_err(err)?;
+    for (i, (curve, pts)) in curves.iter().zip(drawn).enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        let clipped: Vec<(f64, f64)> = pts
+            .iter()
+            .map(|&(x, y)| (x, y.clamp(clip.0, clip.1)))
+            .collect();
+        c.draw_series(LineSeries::new(clipped.clone(), color.stroke_width(2)))
+            .map_err(err)?
+            .label(curve.label.as_str())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+        if chart.markers {
+            c.draw_series(clipped.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                .map_err(err)?;
+        }
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}

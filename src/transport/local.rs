@@ -2,7 +2,7 @@
 
 use super::{Transport, TransportStats};
 use crate::core::mailbox::Mailbox;
-use crate::core::{AnyController, Command, Controller, V2v};
+use crate::core::{AnyController, Command, Controller, V2v, V2vUse};
 use crate::world::Sensed;
 
 /// Controllers owned by the runner's process.
@@ -10,14 +10,21 @@ pub struct LocalTransport {
     /// Follower i's controller at index i - 1; None when the follower's law runs inside the world.
     controllers: Vec<Option<AnyController>>,
     mailbox: Mailbox,
+    /// Whether any law reads V2V: otherwise no broadcast is delivered.
+    radio_on: bool,
 }
 
 impl LocalTransport {
     /// One controller per follower, in follower order (None: the law runs inside the world).
     pub fn new(controllers: Vec<Option<AnyController>>) -> Self {
+        let radio_on = controllers
+            .iter()
+            .flatten()
+            .any(|c| c.v2v_use() != V2vUse::None);
         Self {
             mailbox: Mailbox::new(controllers.len()),
             controllers,
+            radio_on,
         }
     }
 }
@@ -46,6 +53,9 @@ impl Transport for LocalTransport {
                 Some(c) => c.step(m, &self.mailbox.inbox(i + 1, c.v2v_use())),
                 None => Command::in_world(m.seq),
             });
+        }
+        if !self.radio_on {
+            return Ok(());
         }
         for b in sensed.broadcasts.iter().filter(|b| b.seq >= k) {
             self.mailbox.post(*b);

@@ -3,7 +3,7 @@
 //! ```text
 //! platoon/<platoon>/<i>/measurement   bridge -> controller of follower i (i = 1..=N), JSON Measurement
 //! platoon/<platoon>/<i>/command       controller of follower i -> bridge, JSON Command
-//! platoon/<platoon>/<j>/v2v           vehicle j's radio (published by the bridge), j = 0..N-1, JSON V2v
+//! platoon/<platoon>/<j>/v2v           vehicle j's broadcast, j = 0..=N (the bridge publishes the leader's and sumo_cc followers'), JSON V2v
 //! platoon/<platoon>/<i>/controller    liveliness token of follower i's controller
 //! platoon/<platoon>/bridge            liveliness token of the bridge
 //! platoon/<platoon>/observer/<id>     liveliness token of an observer (e.g. watch_platoon.py)

@@ -1,0 +1,380 @@
+//! `platoon compare`: one scenario under several `[comparison.laws]`, each law run as its own
+//! child process of this binary (libsumo allows one simulation per process), then the comparison
+//! table and figures. Everything is validated before anything is written; the figures themselves
+//! are computed in record/compare.rs, never here.
+
+use std::io::IsTerminal;
+use std::num::NonZeroUsize;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Duration;
+
+use anyhow::{anyhow, Context};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::envelope::RunRecord;
+use crate::error::InputError;
+use crate::record::compare::{self, EnvelopeCheck, LawRun, NamedTrace, Table};
+use crate::scenario::{self, CcModel, ControllerSection, Scenario};
+use crate::world::pure::PureWorld;
+
+/// Flags of `platoon compare`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct CompareArgs {
+    /// Scenario file (TOML) with `[comparison.laws.<name>]` tables
+    pub scenario: PathBuf,
+    /// The `[comparison.laws]` entries to compare, comma-separated, e.g. et_eso_dsc,acc,ploeg
+    #[arg(long, value_delimiter = ',', required = true, num_args = 1..)]
+    pub laws: Vec<String>,
+    /// Where each law runs [default: sumo when the scenario has a [sumo] section, else pure]
+    #[arg(long, value_enum)]
+    pub backend: Option<Backend>,
+    /// Output directory: one run directory per law, table.csv, table.md and the figures
+    /// [default: runs/<scenario name>/compare]
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// How many laws run at once [default: the number of CPUs]
+    #[arg(long)]
+    pub jobs: Option<NonZeroUsize>,
+    /// Do not show a progress bar, even on a terminal
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Where the laws run.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// The pure model (`platoon sim`)
+    Pure,
+    /// SUMO (`platoon run`)
+    Sumo,
+}
+
+impl Backend {
+    /// The run command of this backend.
+    fn verb(self) -> &'static str {
+        match self {
+            Backend::Pure => "sim",
+            Backend::Sumo => "run",
+        }
+    }
+}
+
+/// A validated comparison, ready to run.
+struct Plan {
+    scenario: Scenario,
+    backend: Backend,
+    out: PathBuf,
+    laws: Vec<(String, ControllerSection)>,
+}
+
+impl Plan {
+    /// The run directory of law `name`.
+    fn law_dir(&self, name: &str) -> PathBuf {
+        self.out.join(name)
+    }
+}
+
+/// Validates the arguments against the scenario; nothing is written.
+fn plan(args: &CompareArgs) -> Result<Plan, InputError> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let mut laws: Vec<(String, ControllerSection)> = Vec::new();
+    for name in &args.laws {
+        let law = scenario.comparison_law(name)?;
+        if laws.iter().any(|(n, _)| n == name) {
+            return Err(InputError::new(
+                &args.scenario,
+                "--laws",
+                format!("names `{name}` twice"),
+            ));
+        }
+        if !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(InputError::new(
+                &args.scenario,
+                format!("comparison.laws.{name}"),
+                "cannot name a run directory: use letters, digits, '_' and '-'",
+            ));
+        }
+        laws.push((name.clone(), law));
+    }
+    let has_sumo = scenario.file.sumo.is_some();
+    let backend = args.backend.unwrap_or(if has_sumo {
+        Backend::Sumo
+    } else {
+        Backend::Pure
+    });
+    match backend {
+        Backend::Sumo if !has_sumo => {
+            return Err(InputError::new(
+                &args.scenario,
+                "sumo",
+                "--backend sumo needs a [sumo] section in the scenario",
+            ))
+        }
+        Backend::Pure => check_pure(&scenario, &laws)?,
+        Backend::Sumo => {}
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(&scenario.file.name).join("compare"));
+    Ok(Plan {
+        scenario,
+        backend,
+        out,
+        laws,
+    })
+}
+
+/// Every law can run in the pure model: no sumo_cc, and the world builds.
+fn check_pure(s: &Scenario, laws: &[(String, ControllerSection)]) -> Result<(), InputError> {
+    for (name, law) in laws {
+        if matches!(law, ControllerSection::SumoCc { .. }) {
+            return Err(InputError::new(
+                &s.path,
+                format!("comparison.laws.{name}.kind"),
+                "sumo_cc is SUMO's own CC car-following model and runs only in SUMO: use --backend sumo, or leave it out of --laws",
+            ));
+        }
+        PureWorld::new(&s.with_comparison_law(name)?)?;
+    }
+    Ok(())
+}
+
+/// The law's kind for the table, with SUMO's model for sumo_cc.
+fn kind_label(law: &ControllerSection) -> String {
+    let kind = scenario::law_kind(law).as_str();
+    match law {
+        ControllerSection::SumoCc { model, .. } => {
+            let model = match model {
+                CcModel::Acc => "acc",
+                CcModel::PathCacc => "path_cacc",
+                CcModel::Ploeg => "ploeg",
+            };
+            format!("{kind} ({model})")
+        }
+        _ => kind.to_string(),
+    }
+}
+
+/// Runs one law as a child process; Ok(exit code) when it ran to a summary (0 held, 1 failed).
+fn run_law(plan: &Plan, exe: &Path, name: &str) -> anyhow::Result<i32> {
+    let dir = plan.law_dir(name);
+    // A stale summary or check from an earlier compare must not pass for this run's.
+    for stale in ["summary.json", "check.json"] {
+        match std::fs::remove_file(dir.join(stale)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(e).with_context(|| format!("removing {}", dir.join(stale).display()))
+            }
+            _ => {}
+        }
+    }
+    let out = Command::new(exe)
+        .arg(plan.backend.verb())
+        .arg(&plan.scenario.path)
+        .args(["--law", name, "--out"])
+        .arg(&dir)
+        .args(["--no-plots", "--quiet"])
+        .stdin(Stdio::null())
+        .output()
+        .with_context(|| format!("law {name}: starting {}", exe.display()))?;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let cmd = format!("platoon {} --law {name}", plan.backend.verb());
+    match out.status.code() {
+        Some(code @ (0 | 1)) if dir.join("summary.json").is_file() => Ok(code),
+        Some(1) => Err(anyhow!(
+            "law {name}: `{cmd}` failed without a summary (exit 1):\n{stderr}"
+        )),
+        Some(2) => Err(anyhow!(
+            "law {name}: `{cmd}` refused its input (exit 2):\n{stderr}"
+        )),
+        _ => Err(anyhow!(
+            "law {name}: `{cmd}` crashed ({}):\n{stderr}",
+            out.status
+        )),
+    }
+}
+
+/// The progress bar over laws, hidden unless stderr is a terminal.
+fn progress(laws: usize, on: bool) -> ProgressBar {
+    if !on {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(laws as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} {elapsed_precise} [{bar:30}] {pos}/{len} laws {msg}",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    bar.enable_steady_tick(Duration::from_millis(200));
+    bar
+}
+
+/// Runs every law, up to `jobs` at once; each law's exit code or error, in plan order
+/// (None for a law not started after Ctrl-C or another law's error).
+fn run_all(plan: &Plan, jobs: usize, bar: &ProgressBar) -> Vec<Option<anyhow::Result<i32>>> {
+    let exe = std::env::current_exe();
+    let stop = super::stop_flag();
+    let next = AtomicUsize::new(0);
+    let errored = AtomicBool::new(false);
+    let results: Mutex<Vec<Option<anyhow::Result<i32>>>> =
+        Mutex::new(plan.laws.iter().map(|_| None).collect());
+    let running: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let set_running = |f: &dyn Fn(&mut Vec<String>)| {
+        let mut r = running.lock().expect("running list");
+        f(&mut r);
+        bar.set_message(format!("running {}", r.join(", ")));
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.min(plan.laws.len()) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= plan.laws.len()
+                    || stop.load(Ordering::Relaxed)
+                    || errored.load(Ordering::Relaxed)
+                {
+                    break;
+                }
+                let name = &plan.laws[i].0;
+                set_running(&|r| r.push(name.clone()));
+                let result = match &exe {
+                    Ok(exe) => run_law(plan, exe, name),
+                    Err(e) => Err(anyhow!("law {name}: cannot find this binary: {e}")),
+                };
+                errored.fetch_or(result.is_err(), Ordering::Relaxed);
+                set_running(&|r| r.retain(|n| n != name));
+                bar.inc(1);
+                results.lock().expect("results")[i] = Some(result);
+            });
+        }
+    });
+    bar.finish_and_clear();
+    results.into_inner().expect("results")
+}
+
+/// The envelope check the child left in its run directory (check.json), if any.
+fn envelope_check(dir: &Path) -> anyhow::Result<EnvelopeCheck> {
+    #[derive(serde::Deserialize)]
+    struct Check {
+        passed: bool,
+        violations: usize,
+    }
+    let path = dir.join("check.json");
+    if !path.is_file() {
+        return Ok(EnvelopeCheck::Absent);
+    }
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let c: Check =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    Ok(if c.passed {
+        EnvelopeCheck::Held
+    } else {
+        EnvelopeCheck::Violated(c.violations)
+    })
+}
+
+/// Reads every law's run back and builds the table and figures' inputs.
+fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<RunRecord>)> {
+    let mut records = Vec::new();
+    for (name, _) in &plan.laws {
+        let dir = plan.law_dir(name);
+        // Not the user's input: a run this command just made that cannot be read back.
+        records.push(RunRecord::load(&dir).map_err(|e| anyhow!("law {name}: {e}"))?);
+    }
+    let mut rows = Vec::new();
+    for (((name, law), rec), code) in plan.laws.iter().zip(&records).zip(codes) {
+        let run = LawRun {
+            name,
+            kind: kind_label(law),
+            v2v: scenario::v2v_use(law),
+            envelope: envelope_check(&rec.dir).map_err(|e| anyhow!("law {name}: {e:#}"))?,
+            exit_code: *code,
+            control_period_s: plan.scenario.control_period_s,
+            trace: &rec.trace,
+            summary: &rec.summary,
+        };
+        rows.push(compare::row(&run, &plan.scenario.file.objectives.windows_s));
+    }
+    let table = Table {
+        scenario: plan.scenario.file.name.clone(),
+        windows_s: plan.scenario.file.objectives.windows_s.clone(),
+        rows,
+    };
+    Ok((table, records))
+}
+
+/// Writes table.csv, table.md and the figures, and prints the Markdown table.
+fn write_outputs(plan: &Plan, table: &Table, records: &[RunRecord]) -> anyhow::Result<()> {
+    table.write_csv(&plan.out.join("table.csv"))?;
+    let md = table.markdown();
+    let md_path = plan.out.join("table.md");
+    std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;
+    let traces: Vec<NamedTrace> = plan
+        .laws
+        .iter()
+        .zip(records)
+        .map(|((law, _), r)| NamedTrace {
+            law,
+            trace: &r.trace,
+        })
+        .collect();
+    compare::write_figures(
+        &traces,
+        &plan.out,
+        plan.scenario.file.objectives.transient_s,
+    )?;
+    print!("{md}");
+    println!("wrote {}", plan.out.display());
+    Ok(())
+}
+
+/// Runs `platoon compare`: 0 when every law held, 1 when any failed (the table is still written).
+pub fn compare(args: &CompareArgs) -> anyhow::Result<i32> {
+    let plan = plan(args)?;
+    std::fs::create_dir_all(&plan.out)
+        .with_context(|| format!("creating {}", plan.out.display()))?;
+    let jobs = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, NonZeroUsize::get),
+        NonZeroUsize::get,
+    );
+    let bar = progress(
+        plan.laws.len(),
+        !args.quiet && std::io::stderr().is_terminal(),
+    );
+    let results = run_all(&plan, jobs, &bar);
+    let mut codes = Vec::new();
+    let mut errors = Vec::new();
+    let mut not_run = Vec::new();
+    for ((name, _), r) in plan.laws.iter().zip(results) {
+        match r {
+            Some(Ok(code)) => codes.push(code),
+            Some(Err(e)) => errors.push(format!("{e:#}")),
+            None => not_run.push(name.as_str()),
+        }
+    }
+    if !errors.is_empty() {
+        return Err(anyhow!("{}", errors.join("\n")));
+    }
+    if !not_run.is_empty() {
+        eprintln!(
+            "platoon compare: interrupted before {} ran; no table written",
+            not_run.join(", ")
+        );
+        return Ok(1);
+    }
+    let (table, records) = collect(&plan, &codes)?;
+    write_outputs(&plan, &table, &records)?;
+    Ok(if table.rows.iter().all(|r| r.failures.is_empty()) {
+        0
+    } else {
+        1
+    })
+}
