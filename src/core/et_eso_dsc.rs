@@ -50,13 +50,9 @@ impl EtEsoDsc {
             return Command::held(&self.last, m.seq, e, CommandStatus::HeldBadInput);
         }
         next.last = Command {
-            seq: m.seq,
-            force_n: u,
-            desired_accel_mps2: a_des,
-            spacing_error_m: e,
             unmodelled_estimate_mps3: Some(q_hat),
             triggered,
-            status: CommandStatus::Ok,
+            ..Command::computed(m.seq, u, a_des, e)
         };
         *self = next;
         self.last

@@ -48,15 +48,7 @@ impl Linear {
         if !(u.is_finite() && a_des.is_finite() && m.is_finite()) {
             return Command::held(&self.last, m.seq, e, CommandStatus::HeldBadInput);
         }
-        self.last = Command {
-            seq: m.seq,
-            force_n: u,
-            desired_accel_mps2: a_des,
-            spacing_error_m: e,
-            unmodelled_estimate_mps3: None,
-            triggered: false,
-            status: CommandStatus::Ok,
-        };
+        self.last = Command::computed(m.seq, u, a_des, e);
         self.last
     }
 }

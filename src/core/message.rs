@@ -163,6 +163,19 @@ impl Command {
         }
     }
 
+    /// A command computed at step `seq` by a law without an event-triggered observer.
+    pub fn computed(seq: u64, force_n: f64, desired_accel_mps2: f64, spacing_error_m: f64) -> Self {
+        Self {
+            seq,
+            force_n,
+            desired_accel_mps2,
+            spacing_error_m,
+            unmodelled_estimate_mps3: None,
+            triggered: false,
+            status: CommandStatus::Ok,
+        }
+    }
+
     /// The placeholder a transport returns for a follower whose law runs inside the world; the
     /// world replaces it with the command its controller applied.
     pub fn in_world(seq: u64) -> Self {

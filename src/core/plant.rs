@@ -49,17 +49,65 @@ impl FollowerParams {
     /// The input-free part of eq. Model's a-dot: -a/tau - c v^2/(m tau) - g mu/tau - 2 c v a/m + sigma(t).
     /// The unmodelled dynamics of eq. q_i are then drift + (b - b_hat) u.
     pub fn drift(&self, x: &State, t: f64) -> f64 {
-        let (v, a) = (x[1], x[2]);
-        -a / self.tau
-            - self.c * v * v / (self.m * self.tau)
-            - G * self.mu / self.tau
-            - 2.0 * self.c * v * a / self.m
-            + self.sigma.at(t)
+        Coefficients::of(self).drift(x, self.sigma.at(t))
     }
 
     /// Right-hand side of eq. Model under a held input u.
     pub fn derivative(&self, x: &State, u: f64, t: f64) -> State {
-        State::new(x[1], x[2], self.drift(x, t) + self.b() * u)
+        Coefficients::of(self).derivative(x, u, self.sigma.at(t))
+    }
+
+    /// eq. Model over [t0, t0 + n h] under a held u by classical RK4, with the coefficients
+    /// computed once and sigma once for the two mid-step stages, which share their time.
+    pub fn integrate(&self, x: &State, u: f64, t0: f64, h: f64, n: u32) -> State {
+        let k = Coefficients::of(self);
+        let mut x = *x;
+        for j in 0..n {
+            let t = t0 + j as f64 * h;
+            let mid = self.sigma.at(t + 0.5 * h);
+            let k1 = k.derivative(&x, u, self.sigma.at(t));
+            let k2 = k.derivative(&(x + 0.5 * h * k1), u, mid);
+            let k3 = k.derivative(&(x + 0.5 * h * k2), u, mid);
+            let k4 = k.derivative(&(x + h * k3), u, self.sigma.at(t + h));
+            x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        x
+    }
+}
+
+/// The constant coefficients of eq. Model's a-dot, divided out once.
+#[derive(Clone, Copy, Debug)]
+struct Coefficients {
+    /// 1/tau.
+    inv_tau: f64,
+    /// c/(m tau).
+    drag: f64,
+    /// g mu/tau.
+    rolling: f64,
+    /// 2 c/m.
+    coupling: f64,
+    /// b = 1/(m tau).
+    b: f64,
+}
+
+impl Coefficients {
+    fn of(p: &FollowerParams) -> Self {
+        Self {
+            inv_tau: 1.0 / p.tau,
+            drag: p.c / (p.m * p.tau),
+            rolling: G * p.mu / p.tau,
+            coupling: 2.0 * p.c / p.m,
+            b: p.b(),
+        }
+    }
+
+    fn drift(&self, x: &State, sigma: f64) -> f64 {
+        let (v, a) = (x[1], x[2]);
+        -a * self.inv_tau - self.drag * v * v - self.rolling - self.coupling * v * a + sigma
+    }
+
+    fn derivative(&self, x: &State, u: f64, sigma: f64) -> State {
+        State::new(x[1], x[2], self.drift(x, sigma) + self.b * u)
     }
 }
 
@@ -112,6 +160,14 @@ mod tests {
         let expected = -4.0 - 0.075 - 1.1772 - 0.00375 + 10.0;
         assert!((p.drift(&State::new(0.0, 10.0, 1.0), 0.0) - expected).abs() < 1e-12);
         assert!((p.b() - 1.0 / 400.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_follower_integrator_is_the_generic_rk4_bit_for_bit() {
+        let p = params();
+        let x0 = State::new(3.0, 10.0, 0.5);
+        let generic = integrate(|t, x| p.derivative(x, 2500.0, t), 0.3, &x0, 1e-4, 10);
+        assert_eq!(p.integrate(&x0, 2500.0, 0.3, 1e-4, 10), generic);
     }
 
     #[test]

@@ -140,15 +140,7 @@ impl AccelLaw<UpperLaw> {
             self.law.restore(state);
             return hold(&self.last, CommandStatus::HeldBadInput);
         }
-        self.last = Command {
-            seq: m.seq,
-            force_n,
-            desired_accel_mps2: a_des,
-            spacing_error_m: e,
-            unmodelled_estimate_mps3: None,
-            triggered: false,
-            status: CommandStatus::Ok,
-        };
+        self.last = Command::computed(m.seq, force_n, a_des, e);
         self.last
     }
 }

@@ -179,7 +179,10 @@ impl Recorder {
     pub fn create(path: &Path, followers: Vec<FollowerRecord>) -> anyhow::Result<Self> {
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
         Ok(Self {
-            writer: csv::Writer::from_writer(BufWriter::with_capacity(1 << 20, file)),
+            // Every field is a number, a bool or a snake_case name: nothing ever needs quoting.
+            writer: csv::WriterBuilder::new()
+                .quote_style(csv::QuoteStyle::Never)
+                .from_writer(BufWriter::with_capacity(1 << 20, file)),
             trace: Trace::new(followers.len()),
             followers,
             row: TraceRow {

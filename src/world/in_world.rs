@@ -2,7 +2,7 @@
 //! controllers). What they are configured with and the V2V they are fed; no I/O here.
 
 use crate::core::lower_level::NominalVehicle;
-use crate::core::{Command, CommandStatus, Measurement, SpacingPolicy, V2vUse};
+use crate::core::{Command, Measurement, SpacingPolicy, V2vUse};
 use crate::scenario::{CcModel, ControllerSection, Scenario};
 
 /// SUMO's hard-coded standstill gap of its ACC and Ploeg controllers, m.
@@ -35,15 +35,12 @@ impl CcFollower {
     /// The command the CC model applied at a step, given its controller acceleration `u`; the
     /// force is what the nominal vehicle would need for it.
     pub fn command(&self, m: &Measurement, u: f64, nominal: &NominalVehicle) -> Command {
-        Command {
-            seq: m.seq,
-            force_n: nominal.force_n(u, m.speed_mps),
-            desired_accel_mps2: u,
-            spacing_error_m: self.spacing.error_m(m.gap_m, m.speed_mps),
-            unmodelled_estimate_mps3: None,
-            triggered: false,
-            status: CommandStatus::Ok,
-        }
+        Command::computed(
+            m.seq,
+            nominal.force_n(u, m.speed_mps),
+            u,
+            self.spacing.error_m(m.gap_m, m.speed_mps),
+        )
     }
 }
 

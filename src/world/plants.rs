@@ -32,8 +32,7 @@ pub struct FollowerPlant {
 impl FollowerPlant {
     /// Advances over [t0, t0 + n h] with the force held.
     pub fn advance(&mut self, force_n: f64, t0: f64, h: f64, n: u32) {
-        let p = self.params;
-        self.state = integrate(|t, x| p.derivative(x, force_n, t), t0, &self.state, h, n);
+        self.state = self.params.integrate(&self.state, force_n, t0, h, n);
     }
 
     /// The hidden part of eq. q_i at time t.
