@@ -110,7 +110,7 @@ impl ZenohArgs {
 
     /// The Zenoh configuration for `role`: the file (if any), then mode, endpoints and time limits.
     ///
-    /// Without a file: peer mode, multicast scouting off, and the role's default endpoint.
+    /// Without a file: peer mode, multicast scouting off, a 16-batch real-time queue and the role's default endpoint.
     pub fn config(&self, role: Role) -> anyhow::Result<zenoh::Config> {
         let mut c = match &self.zenoh_config {
             Some(path) => zenoh::Config::from_file(path).map_err(|e| {
@@ -120,6 +120,10 @@ impl ZenohArgs {
                 let mut c = zenoh::Config::default();
                 set(&mut c, "mode", "\"peer\"")?;
                 set(&mut c, "scouting/multicast/enabled", "false")?;
+                // A step's messages all go at real-time priority. Zenoh's default queue (2 batches
+                // of 64 KB) fills at 512 followers; a blocked put on the single worker then stalls
+                // the link until Zenoh closes it. 16 batches is Zenoh's maximum, allocated lazily.
+                set(&mut c, "transport/link/tx/queue/size/real_time", "16")?;
                 c
             }
         };
