@@ -135,6 +135,57 @@ fn missing_network_is_a_clear_error() {
 }
 
 #[test]
+fn an_unknown_cc_vehicle_type_names_its_key() {
+    broken(
+        "comparison",
+        "mixed.toml",
+        |d| {
+            let f = d.join("mixed.toml");
+            let t = std::fs::read_to_string(&f).unwrap();
+            std::fs::write(
+                f,
+                t.replace(
+                    "cc_vehicle_type = \"cc_car\"",
+                    "cc_vehicle_type = \"cc_cat\"",
+                ),
+            )
+            .unwrap();
+        },
+        &[
+            "mixed.toml",
+            "sumo.cc_vehicle_type",
+            "no vType \"cc_cat\"",
+            "cc_car",
+        ],
+    );
+}
+
+#[test]
+fn a_cc_vtype_whose_lambda_differs_from_acc_lambda_is_refused() {
+    broken(
+        "comparison",
+        "mixed.toml",
+        |d| {
+            let f = d.join("comparison.rou.xml");
+            let t = std::fs::read_to_string(&f).unwrap();
+            std::fs::write(f, t.replace("lambda=\"0.1\"", "lambda=\"0.3\"")).unwrap();
+            let f = d.join("mixed.toml");
+            let t = std::fs::read_to_string(&f).unwrap();
+            let t = t.replace(
+                "model = \"ploeg\", time_gap_s = 0.5, kp = 0.2, kd = 0.7",
+                "model = \"acc\", time_gap_s = 1.2, lambda_per_s = 0.1",
+            );
+            std::fs::write(f, t).unwrap();
+        },
+        &[
+            "controller_override[3].law",
+            "lambda_per_s",
+            "vType 'cc_car'",
+        ],
+    );
+}
+
+#[test]
 fn vehicles_that_do_not_fit_on_the_road_are_a_clear_error() {
     broken(
         "paper_straight",

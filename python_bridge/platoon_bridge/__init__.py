@@ -472,6 +472,11 @@ class Bridge:
                 veh.setSpeed(vid, speed)  # hold depart speed until Rust sets one
             self._subscribe(vid, min_gap)
 
+    def vehicle_types(self) -> list[str]:
+        """The vType ids the loaded route and additional files define."""
+        self._require_open()
+        return list(libsumo.vehicletype.getIDList())
+
     def configure_cc(self, vehicle_id: str, law: str, params: Mapping[str, float],
                      cruise_speed_mps: float) -> None:
         """Selects SUMO's CC controller ``law`` for a CC vehicle added by add_platoon (cc.configure)."""

@@ -210,6 +210,29 @@ impl SumoWorld {
                 let _ = bridge.call_method0("close");
                 bridge_error(py, e, &s.path, key)
             };
+            let types: Vec<String> = bridge.call_method0("vehicle_types")?.extract()?;
+            let wanted = [
+                ("sumo.vehicle_type", Some(&sumo.vehicle_type)),
+                (
+                    "sumo.cc_vehicle_type",
+                    sumo.cc_vehicle_type.as_ref().filter(|_| !cc.is_empty()),
+                ),
+            ];
+            for (key, id) in wanted {
+                if let Some(id) = id.filter(|id| !types.contains(id)) {
+                    let _ = bridge.call_method0("close");
+                    return Err(InputError::new(
+                        &s.path,
+                        key,
+                        format!(
+                            "no vType {id:?} in the SUMO files of {} (it has {})",
+                            cfg.display(),
+                            types.join(", ")
+                        ),
+                    )
+                    .into());
+                }
+            }
             let platoon: Vec<_> = if virtual_leader {
                 (0..=n).map(depart).collect()
             } else {
