@@ -122,6 +122,7 @@ pub struct SumoWorld {
     /// Their indices in `ids`.
     driven_index: Vec<usize>,
     driven_speeds: Vec<f64>,
+    forces_n: Vec<f64>,
     /// Followers driven by SUMO's CC model.
     cc: Vec<CcFollower>,
     /// Whether follower i (index i - 1) is driven by SUMO's CC model.
@@ -270,6 +271,7 @@ impl SumoWorld {
         Ok(Self {
             bridge,
             driven_speeds: vec![0.0; driven.len()],
+            forces_n: Vec::with_capacity(n),
             driven,
             driven_index,
             cc_previous: vec![(0.0, 0.0); cc.len()],
@@ -516,18 +518,25 @@ impl World for SumoWorld {
     }
 
     fn apply(&mut self, commands: &mut [Command]) -> anyhow::Result<()> {
-        let forces: Vec<f64> = commands.iter().map(|c| c.force_n).collect();
-        self.plants.advance(&forces, self.time())?;
-        let speeds: Vec<Option<f64>> =
-            std::iter::once(self.plants.leader.as_ref().map(|l| l.state[1]))
-                .chain(self.plants.followers.iter().map(|f| Some(f.state[1])))
-                .collect();
+        self.forces_n.clear();
+        self.forces_n.extend(commands.iter().map(|c| c.force_n));
+        self.plants.advance(&self.forces_n, self.time())?;
         for (slot, (&i, id)) in self
             .driven_speeds
             .iter_mut()
             .zip(self.driven_index.iter().zip(&self.driven))
         {
-            let v = speeds[i].expect("driven vehicles have plants");
+            // Index 0 is the leader, which is driven only when it is virtual (it has a plant).
+            let v = match i {
+                0 => {
+                    self.plants
+                        .leader
+                        .as_ref()
+                        .expect("a driven leader is virtual")
+                        .state[1]
+                }
+                i => self.plants.followers[i - 1].state[1],
+            };
             if v < 0.0 {
                 self.aborted = Some(format!(
                     "{id}'s plant speed went negative ({v:.4} m/s); SUMO cannot drive it backwards"
