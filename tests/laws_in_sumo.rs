@@ -101,8 +101,9 @@ fn trace_bytes(dir: &Path) -> Vec<u8> {
     std::fs::read(dir.join("trace.csv")).expect("trace.csv")
 }
 
-/// A platoon of five laws (follower 5 driven by SUMO's CC model), run with the controllers in
-/// process, over in-process Zenoh, and in two controller processes: one trace, byte for byte.
+/// A platoon of five laws (follower 5 driven by SUMO's CC model, whose broadcast the bridge sends
+/// on its behalf to follower 6's process), run with the controllers in process, over in-process
+/// Zenoh, and in two controller processes: one trace, byte for byte.
 #[test]
 fn mixed_platoon_in_sumo_is_byte_identical_on_every_transport() {
     let tmp = tempfile::tempdir().unwrap();
@@ -142,21 +143,21 @@ fn mixed_platoon_in_sumo_is_byte_identical_on_every_transport() {
     );
     let c2 = spawn(
         &[
-            &["control", s, "--connect", &ep, "--vehicles", "4,6"][..],
+            &["control", s, "--connect", &ep, "--vehicles", "4,6,7"][..],
             &named,
         ]
         .concat(),
     );
     let b = finish(bridge, LIMIT, "bridge");
     let r1 = finish(c1, LIMIT, "control 1-3");
-    let r2 = finish(c2, LIMIT, "control 4,6");
+    let r2 = finish(c2, LIMIT, "control 4,6,7");
     assert_eq!(b.status.code(), Some(0), "bridge: {}", b.stderr);
     assert!(r1.status.success(), "control 1-3: {}", r1.stderr);
-    assert!(r2.status.success(), "control 4,6: {}", r2.stderr);
+    assert!(r2.status.success(), "control 4,6,7: {}", r2.stderr);
 
     let reference = trace_bytes(&tmp.path().join("local"));
     let rows = rows(&tmp.path().join("local"));
-    assert_eq!(rows.len(), 20_001 * 6);
+    assert_eq!(rows.len(), 20_001 * 7);
     let kinds: std::collections::HashSet<_> = rows.values().filter_map(|r| r.law).collect();
     assert_eq!(kinds.len(), 5, "{kinds:?}");
     assert!(
