@@ -1,7 +1,7 @@
 //! V2V delivery without a radio model: each receiver holds the latest broadcast of each sender,
 //! and a broadcast sent at step k is held from step k + 1 on. Pure: no I/O, no clock.
 
-use super::message::{Inbox, V2v, V2vUse};
+use super::message::{Command, Inbox, Measurement, V2v, V2vUse};
 
 /// The latest broadcast of each vehicle (index 0 the leader, j follower j), as its receivers hold it.
 #[derive(Clone, Debug, Default)]
@@ -22,6 +22,34 @@ impl Mailbox {
         Inbox {
             predecessor: self.latest[i - 1].filter(|_| v2v.predecessor()),
             leader: self.latest[0].filter(|_| v2v.leader()),
+        }
+    }
+
+    /// Before step `k`'s controllers run: delivers the broadcasts among `sent` that were sent
+    /// before step k (those of followers whose command is known only a step later).
+    pub fn receive_before_step(&mut self, k: u64, sent: &[V2v]) {
+        for b in sent.iter().filter(|b| b.seq < k) {
+            self.post(*b);
+        }
+    }
+
+    /// After step `k`'s controllers ran: delivers the rest of `sent` (the leader's step-k broadcast)
+    /// and the broadcast of every follower `hosted(i)` says answered with its own controller.
+    pub fn receive_after_step(
+        &mut self,
+        k: u64,
+        sent: &[V2v],
+        measurements: &[Measurement],
+        commands: &[Command],
+        hosted: impl Fn(usize) -> bool,
+    ) {
+        for b in sent.iter().filter(|b| b.seq >= k) {
+            self.post(*b);
+        }
+        for (i, (m, c)) in measurements.iter().zip(commands).enumerate() {
+            if hosted(i + 1) {
+                self.post(V2v::of_follower(i as u32 + 1, m, c));
+            }
         }
     }
 

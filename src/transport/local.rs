@@ -2,7 +2,7 @@
 
 use super::{Transport, TransportStats};
 use crate::core::mailbox::Mailbox;
-use crate::core::{AnyController, Command, Controller, V2v, V2vUse};
+use crate::core::{AnyController, Command, Controller, V2vUse};
 use crate::world::Sensed;
 
 /// Controllers owned by the runner's process.
@@ -39,9 +39,7 @@ impl Transport for LocalTransport {
         );
         // A broadcast sent at step s is held from step s + 1 on.
         let k = sensed.step;
-        for b in sensed.broadcasts.iter().filter(|b| b.seq < k) {
-            self.mailbox.post(*b);
-        }
+        self.mailbox.receive_before_step(k, &sensed.broadcasts);
         commands.clear();
         for (i, (c, m)) in self
             .controllers
@@ -57,14 +55,14 @@ impl Transport for LocalTransport {
         if !self.radio_on {
             return Ok(());
         }
-        for b in sensed.broadcasts.iter().filter(|b| b.seq >= k) {
-            self.mailbox.post(*b);
-        }
-        for (i, (m, c)) in sensed.measurements.iter().zip(commands.iter()).enumerate() {
-            if self.controllers[i].is_some() {
-                self.mailbox.post(V2v::of_follower(i as u32 + 1, m, c));
-            }
-        }
+        let controllers = &self.controllers;
+        self.mailbox.receive_after_step(
+            k,
+            &sensed.broadcasts,
+            &sensed.measurements,
+            commands,
+            |i| controllers[i - 1].is_some(),
+        );
         Ok(())
     }
 

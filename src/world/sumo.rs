@@ -461,9 +461,7 @@ impl SumoWorld {
         }
         let k = self.step;
         let sensed = &self.obs.sensed;
-        for b in sensed.broadcasts.iter().filter(|b| b.seq < k) {
-            self.mailbox.post(*b);
-        }
+        self.mailbox.receive_before_step(k, &sensed.broadcasts);
         let t = self.control_period_s;
         let beacon = |v: V2v| {
             (
@@ -482,14 +480,14 @@ impl SumoWorld {
                 (id, inbox.predecessor.map(beacon), inbox.leader.map(beacon))
             })
             .collect();
-        for b in sensed.broadcasts.iter().filter(|b| b.seq >= k) {
-            self.mailbox.post(*b);
-        }
-        for (i, (m, c)) in sensed.measurements.iter().zip(commands).enumerate() {
-            if !self.in_world[i] {
-                self.mailbox.post(V2v::of_follower(i as u32 + 1, m, c));
-            }
-        }
+        let in_world = &self.in_world;
+        self.mailbox.receive_after_step(
+            k,
+            &sensed.broadcasts,
+            &sensed.measurements,
+            commands,
+            |i| !in_world[i - 1],
+        );
         feeds
     }
 }
