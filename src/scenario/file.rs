@@ -1,12 +1,12 @@
 //! The scenario file's TOML shape, exactly as written by users. Validation is in `validate.rs`.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// A closed interval [lo, hi] for a randomly drawn parameter.
 pub type Bounds = [f64; 2];
 
 /// The whole scenario file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
     pub name: String,
@@ -29,7 +29,7 @@ pub struct ScenarioFile {
 }
 
 /// `[run]`: timing and seed.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunSection {
     pub duration_s: f64,
@@ -39,7 +39,7 @@ pub struct RunSection {
 }
 
 /// `[platoon]`: size, spacing and initial states (leader first).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlatoonSection {
     pub followers: usize,
@@ -53,7 +53,7 @@ pub struct PlatoonSection {
 }
 
 /// `[vehicles]`: bounds for seeded draws, or every follower's parameters given.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleSection {
     pub mass_kg: Bounds,
@@ -67,7 +67,7 @@ pub struct VehicleSection {
 }
 
 /// `[vehicles.nominal]`: the nominal vehicle of the lower-level force step.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct NominalSection {
     pub mass_kg: f64,
@@ -76,7 +76,7 @@ pub struct NominalSection {
 }
 
 /// `[vehicles.disturbance]`: bounds of sigma(t) = A exp(-r t) + B sin(w t), in m/s^3.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DisturbanceBounds {
     pub decay_amplitude_mps3: Bounds,
@@ -86,7 +86,7 @@ pub struct DisturbanceBounds {
 }
 
 /// One `[[vehicles.given]]` entry: a follower's parameters, not drawn.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GivenVehicle {
     pub mass_kg: f64,
@@ -100,7 +100,7 @@ pub struct GivenVehicle {
 }
 
 /// `[leader]`: a virtual leader model or a SUMO-driven vehicle.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum LeaderSection {
     /// The virtual leader of eq. Model0, driven by sin^2 manoeuvres.
@@ -132,7 +132,7 @@ impl LeaderSection {
 }
 
 /// One `[[leader.manoeuvres]]`: a_des = peak sin^2(pi (t - start)/duration).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manoeuvre {
     pub start_s: f64,
@@ -141,7 +141,7 @@ pub struct Manoeuvre {
 }
 
 /// `[controller]`: the law and its gains, with the paper's (or the law's source's) symbols.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum ControllerSection {
     /// The event-triggered ESO with dynamic-surface control (Section 3).
@@ -195,7 +195,7 @@ pub enum ControllerSection {
 }
 
 /// Which of SUMO's CC controllers a `sumo_cc` law selects.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CcModel {
     Acc,
@@ -204,7 +204,7 @@ pub enum CcModel {
 }
 
 /// One `[[controller_override]]`: followers that run `law` instead of the default.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerOverride {
     pub followers: Vec<usize>,
@@ -212,7 +212,7 @@ pub struct ControllerOverride {
 }
 
 /// `[comparison]`: named laws for `platoon compare`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ComparisonSection {
     pub laws: std::collections::BTreeMap<String, ControllerSection>,
@@ -227,7 +227,7 @@ fn default_trigger_threshold() -> f64 {
 }
 
 /// `[objectives]`: the paper's delta and eps and the summary windows.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectivesSection {
     pub delta_m: f64,
@@ -245,7 +245,7 @@ fn default_transient() -> f64 {
 }
 
 /// `[sumo]`: how the platoon enters the SUMO network.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SumoSection {
     /// The .sumocfg, relative to the scenario file.
@@ -267,7 +267,7 @@ pub struct SumoSection {
 }
 
 /// The source of a vehicle's own acceleration measurement in SUMO.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AccelSensor {
     /// The vehicle's own plant at the sample instant, as an on-board accelerometer reads it.

@@ -309,6 +309,25 @@ impl Scenario {
             .collect()
     }
 
+    /// A digest of everything that shapes the controllers and the plants: the scenario file as
+    /// parsed (without its description and objectives), the chosen comparison law and this
+    /// program's version. 16 hex digits of SHA-256; equal on every host that runs the same run.
+    pub fn fingerprint(&self) -> String {
+        use sha2::Digest;
+        let mut file = serde_json::to_value(&self.file).expect("a parsed scenario serialises");
+        if let Some(map) = file.as_object_mut() {
+            map.remove("description");
+            map.remove("objectives");
+        }
+        let shaping = serde_json::json!({
+            "program": env!("CARGO_PKG_VERSION"),
+            "law": self.law_name,
+            "scenario": file,
+        });
+        let digest = sha2::Sha256::digest(shaping.to_string().as_bytes());
+        hex::encode(&digest[..8])
+    }
+
     /// Number of followers.
     pub fn follower_count(&self) -> usize {
         self.followers.len()
