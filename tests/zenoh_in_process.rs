@@ -132,11 +132,13 @@ fn silent_setup(
     tempfile::TempDir,
 ) {
     let tmp = tempfile::tempdir().unwrap();
-    let path = scenario(tmp.path(), "eps_0_1.toml", name, 0.02);
+    // Five steps: each waits the whole deadline for the silent follower.
+    let path = scenario(tmp.path(), "eps_0_1.toml", name, 0.004);
     let s = Scenario::load(&path).unwrap();
     let ep = endpoint();
     let mut a = args(name, &ep);
-    a.deadline_ms = 100; // long enough that the seven live controllers never miss it on a loaded machine
+    // A second: the seven live controllers answer within it even on a loaded 2-core machine.
+    a.deadline_ms = 1000;
     a.max_consecutive_late = max_late;
     let bridge = ZenohBridge::open(&a, &s).unwrap();
     let node_args = ZenohArgs {
@@ -154,7 +156,10 @@ fn a_command_that_misses_the_deadline_holds_the_previous_force_and_is_recorded()
     let (s, mut bridge, node, silent, tmp) = silent_setup("zt_late", 0);
     let _token = silent
         .liveliness()
-        .declare_token("platoon/zt_late/8/controller")
+        .declare_token(format!(
+            "platoon/zt_late/8/controller/{}/silent",
+            s.fingerprint()
+        ))
         .wait()
         .unwrap();
     let serving = std::thread::spawn(move || node.serve(Arc::new(AtomicBool::new(false))));
@@ -165,7 +170,7 @@ fn a_command_that_misses_the_deadline_holds_the_previous_force_and_is_recorded()
     let stats = bridge.stats();
     drop(bridge);
     serving.join().unwrap().unwrap();
-    assert_eq!(stats.late_commands, 21, "{stats:?}");
+    assert_eq!(stats.late_commands, 5, "{stats:?}");
     let mut reader = csv::Reader::from_path(tmp.path().join("trace.csv")).unwrap();
     let rows: Vec<platoon::record::trace::TraceRow> =
         reader.deserialize().map(|r| r.unwrap()).collect();
@@ -188,7 +193,10 @@ fn a_controller_that_keeps_missing_the_deadline_fails_the_run_by_name() {
     let (s, mut bridge, node, silent, tmp) = silent_setup("zt_stuck", 3);
     let _token = silent
         .liveliness()
-        .declare_token("platoon/zt_stuck/8/controller")
+        .declare_token(format!(
+            "platoon/zt_stuck/8/controller/{}/silent",
+            s.fingerprint()
+        ))
         .wait()
         .unwrap();
     let serving = std::thread::spawn(move || node.serve(Arc::new(AtomicBool::new(false))));
@@ -198,7 +206,7 @@ fn a_controller_that_keeps_missing_the_deadline_fails_the_run_by_name() {
     let err = run_with(&s, &mut bridge, tmp.path()).unwrap_err();
     let msg = format!("{err:#}");
     assert!(
-        msg.contains("follower 8 missed the 100 ms deadline 3 steps in a row"),
+        msg.contains("follower 8 missed the 1000 ms deadline 3 steps in a row"),
         "{msg}"
     );
     drop(bridge);

@@ -6,7 +6,8 @@ mod zenoh_support;
 use std::time::Duration;
 
 use platoon::record::Trace;
-use zenoh_support::{endpoint, finish, root, run, scenario, spawn};
+use zenoh::Wait;
+use zenoh_support::{endpoint, finish, listening_on, root, run, scenario, spawn};
 
 const LIMIT: Duration = Duration::from_secs(60);
 
@@ -14,8 +15,17 @@ fn trace_bytes(dir: &std::path::Path) -> Vec<u8> {
     std::fs::read(dir.join("trace.csv")).expect("trace.csv")
 }
 
+/// How the three-process run is joined.
+#[derive(Clone, Copy, PartialEq)]
+enum Link {
+    /// A unix socket in a private directory.
+    Private,
+    /// Loopback TCP on a port the OS picked, with the bridge's per-run credentials.
+    AuthenticatedTcp,
+}
+
 /// Local, in-process Zenoh, and a bridge with controllers in two other processes: one trace.
-fn same_trace_everywhere(base: &str, name: &str) {
+fn same_trace_everywhere(base: &str, name: &str, link: Link) {
     let tmp = tempfile::tempdir().unwrap();
     let s = scenario(tmp.path(), base, name, 0.5);
     let s = s.to_str().unwrap();
@@ -42,9 +52,13 @@ fn same_trace_everywhere(base: &str, name: &str) {
         inproc.stderr
     );
 
-    let ep = endpoint();
     let o = out("procs");
-    let bridge = spawn(
+    let listen = match link {
+        Link::Private => endpoint(),
+        Link::AuthenticatedTcp => "tcp/127.0.0.1:0".to_string(),
+    };
+    let ep = &listen;
+    let mut bridge = spawn(
         &[
             &[
                 "sim",
@@ -53,13 +67,20 @@ fn same_trace_everywhere(base: &str, name: &str) {
                 &o,
                 "--external-controllers",
                 "--listen",
-                &ep,
+                ep,
             ][..],
             &["--startup-timeout-s", "20"],
             &common,
         ]
         .concat(),
     );
+    let (ep, bridge_stderr) = match link {
+        Link::Private => (listen.clone(), None),
+        Link::AuthenticatedTcp => {
+            let (ep, rest) = listening_on(&mut bridge, "tcp");
+            (ep, Some(rest))
+        }
+    };
     let c1 = spawn(&[
         "control",
         s,
@@ -80,7 +101,10 @@ fn same_trace_everywhere(base: &str, name: &str) {
         "--startup-timeout-s",
         "20",
     ]);
-    let b = finish(bridge, LIMIT, "bridge");
+    let mut b = finish(bridge, LIMIT, "bridge");
+    if let Some(rest) = bridge_stderr {
+        b.stderr = rest.join().unwrap();
+    }
     let r1 = finish(c1, LIMIT, "control 1-4");
     let r2 = finish(c2, LIMIT, "control 5-8");
     assert_eq!(local.status.code(), b.status.code(), "bridge: {}", b.stderr);
@@ -106,12 +130,12 @@ fn same_trace_everywhere(base: &str, name: &str) {
 
 #[test]
 fn eso_trace_is_byte_identical_local_in_process_and_across_processes() {
-    same_trace_everywhere("eps_0_1.toml", "zt_procs_eso");
+    same_trace_everywhere("eps_0_1.toml", "zt_procs_eso", Link::Private);
 }
 
 #[test]
 fn linear_v2v_trace_is_byte_identical_local_in_process_and_across_processes() {
-    same_trace_everywhere("linear.toml", "zt_procs_linear");
+    same_trace_everywhere("linear.toml", "zt_procs_linear", Link::AuthenticatedTcp);
 }
 
 #[test]
@@ -227,12 +251,21 @@ fn unreachable_connect_endpoint_is_a_clear_error_in_bounded_time() {
 fn controller_without_a_bridge_gives_up_after_the_startup_timeout() {
     let tmp = tempfile::tempdir().unwrap();
     let s = scenario(tmp.path(), "eps_0_1.toml", "zt_nobridge", 0.1);
+    // A router that is no bridge of this platoon.
+    let ep = endpoint();
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"router\"").unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    c.insert_json5("listen/endpoints", &format!("[\"{ep}\"]"))
+        .unwrap();
+    let _router = zenoh::open(c).wait().unwrap();
     let r = run(
         &[
             "control",
             s.to_str().unwrap(),
-            "--listen",
-            &endpoint(),
+            "--connect",
+            &ep,
             "--startup-timeout-s",
             "1",
         ],
@@ -244,6 +277,36 @@ fn controller_without_a_bridge_gives_up_after_the_startup_timeout() {
         "{}",
         r.stderr
     );
+}
+
+#[test]
+fn usage_errors_of_control_and_bridge_exit_2_naming_the_flag() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "zt_usage", 0.1);
+    let s = s.to_str().unwrap();
+    let cases: [(&[&str], &str); 4] = [
+        (&["control", s, "--vehicles", "1,1"], "--vehicles"),
+        (&["control", s, "--listen", "tcp/127.0.0.1:0"], "--listen"),
+        (
+            &["control", s, "--connect", "tcp/no-such-host.invalid:7447"],
+            "--connect",
+        ),
+        (
+            &[
+                "sim",
+                s,
+                "--external-controllers",
+                "--listen",
+                "tcp/no-such-host.invalid:7447",
+            ],
+            "--listen",
+        ),
+    ];
+    for (args, flag) in cases {
+        let r = run(args, Duration::from_secs(20));
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains(flag), "{args:?}: {}", r.stderr);
+    }
 }
 
 #[test]

@@ -13,6 +13,10 @@ says finished or failed, after the last step's messages are in (or --grace-s pas
 
 Exit 0 when the run finished, 1 when it failed or no final status came within --timeout-s.
 
+Without --connect it joins the bridge's default unix socket in the private runtime dir. On a TCP or
+TLS endpoint it logs in as the run's observer with the bridge's credential file (--credentials, by
+default the one the bridge wrote on this host): an observer may subscribe, never publish.
+
 Usage:
     .venv/bin/python python_bridge/examples/watch_platoon.py --scenario sumo_scenarios/paper_straight/eps_0_1.toml \
         --connect tcp/127.0.0.1:7447
@@ -39,10 +43,31 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--platoon", help="platoon name (key prefix platoon/<name>) [default: the scenario name]")
     p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
     p.add_argument("--mode", default="client", choices=["client", "peer"], help="Zenoh mode [client]")
+    p.add_argument("--credentials", help="the bridge's credential file [default: <runtime dir>/<platoon>.json]")
     p.add_argument("--every", type=int, default=1000, help="print spacing errors every N steps (0: never)")
     p.add_argument("--timeout-s", type=float, default=60.0, help="give up when the run has not finished by then")
     p.add_argument("--grace-s", type=float, default=2.0, help="after the final status, wait this long at most for stragglers")
     return p.parse_args()
+
+
+def runtime_dir() -> str:
+    """Where the bridge keeps its socket and credentials: $XDG_RUNTIME_DIR/platoon or /tmp/platoon-<uid>."""
+    base = os.environ.get("XDG_RUNTIME_DIR")
+    return os.path.join(base, "platoon") if base else f"/tmp/platoon-{os.getuid()}"
+
+
+def observer_login(path: str, timeout_s: float) -> tuple[str, str]:
+    """The observer's user and password from the bridge's credential file, waiting for the bridge to write it."""
+    until = time.monotonic() + timeout_s
+    while True:
+        try:
+            with open(path, encoding="utf-8") as f:
+                obs = json.load(f)["observer"]
+            return str(obs["user"]), str(obs["password"])
+        except (OSError, ValueError, KeyError) as e:
+            if time.monotonic() > until:
+                sys.exit(f"watch_platoon: no credentials in {path} ({e}): is the bridge running on this host?")
+            time.sleep(0.1)
 
 
 def main() -> None:
@@ -59,7 +84,7 @@ def main() -> None:
     if not name:
         sys.exit("watch_platoon: give --scenario or --platoon")
     prefix = f"platoon/{name}"
-    endpoints = a.connect or ["tcp/127.0.0.1:7447"]
+    endpoints = a.connect or [f"unixsock-stream/{runtime_dir()}/{name}.sock"]
 
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(a.mode))
@@ -69,6 +94,10 @@ def main() -> None:
     conf.insert_json5("connect/timeout_ms", str(int(a.timeout_s * 1000)))
     conf.insert_json5("connect/exit_on_failure", "true")
     conf.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}')
+    if not all(e.startswith("unixsock-stream/") for e in endpoints):
+        login = observer_login(a.credentials or os.path.join(runtime_dir(), f"{name}.json"), a.timeout_s)
+        conf.insert_json5("transport/auth/usrpwd/user", json.dumps(login[0]))
+        conf.insert_json5("transport/auth/usrpwd/password", json.dumps(login[1]))
 
     lock = threading.Lock()
     # step -> [measurements, commands, followers' v2v, leader's v2v]
@@ -92,7 +121,7 @@ def main() -> None:
         with lock:
             if parts == ["status"]:
                 status.update(msg)
-                if msg.get("state") in ("finished", "failed"):
+                if msg.get("state") in ("finished", "failed", "refused"):
                     done.set()
                 return
             if len(parts) != 2 or parts[1] not in kinds:

@@ -23,6 +23,14 @@ pub struct ControlArgs {
 /// Serves until the bridge's run status says finished (exit 0) or failed (exit 1).
 pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
     let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
+    if let Some(e) = args.zenoh.listen.first() {
+        return Err(InputError::new(
+            &args.scenario,
+            "--listen",
+            format!("{e}: a controller is a client of the bridge and never listens; use --connect"),
+        )
+        .into());
+    }
     let n = scenario.follower_count();
     let hosted = scenario.controllers();
     let vehicles: Vec<usize> = if args.vehicles.is_empty() {
@@ -38,6 +46,18 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
         )
         .into());
     }
+    if let Some(v) = vehicles
+        .iter()
+        .enumerate()
+        .find_map(|(k, v)| vehicles[..k].contains(v).then_some(v))
+    {
+        return Err(InputError::new(
+            &args.scenario,
+            "--vehicles",
+            format!("follower {v} is listed twice"),
+        )
+        .into());
+    }
     if let Some(v) = vehicles.iter().find(|&&v| hosted[v - 1].is_none()) {
         return Err(InputError::new(
             &args.scenario,
@@ -50,18 +70,26 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
     }
     let node = ControllerNode::open(&args.zenoh, &scenario, &vehicles)?;
     eprintln!(
-        "platoon control: serving follower(s) {} of platoon '{}'",
+        "platoon control: serving follower(s) {} of platoon '{}' as Zenoh session {}",
         vehicles
             .iter()
             .map(|v| v.to_string())
             .collect::<Vec<_>>()
             .join(","),
-        args.zenoh.platoon.as_deref().unwrap_or(&scenario.file.name)
+        args.zenoh.platoon.as_deref().unwrap_or(&scenario.file.name),
+        node.zid()
     );
     let report = node.serve(super::stop_flag())?;
     println!(
         "run {}: {} commands sent, {} messages rejected",
         report.run_status, report.commands_sent, report.rejected_messages
     );
-    Ok(if report.run_status == "failed" { 1 } else { 0 })
+    if let Some(reason) = &report.reason {
+        eprintln!("platoon control: the bridge says: {reason}");
+    }
+    Ok(match report.run_status.as_str() {
+        "refused" => 2,
+        "failed" => 1,
+        _ => 0,
+    })
 }

@@ -116,17 +116,14 @@ pub fn select_transport(
     let (mut bridge, node) = if args.external_controllers {
         let bridge = ZenohBridge::open(&args.zenoh, scenario)?;
         eprintln!(
-            "platoon: bridge for {} waiting up to {:.0} s for `platoon control` ({})",
+            "platoon: bridge for {} waiting up to {:.0} s for `platoon control`, listening on {}{}",
             bridge.key_prefix(),
             timeout.as_secs_f64(),
-            if args.zenoh.listen.is_empty() && args.zenoh.connect.is_empty() {
-                format!("listening on tcp/127.0.0.1:{}", zenoh::DEFAULT_PORT)
-            } else {
-                format!(
-                    "listen {:?}, connect {:?}",
-                    args.zenoh.listen, args.zenoh.connect
-                )
-            }
+            bridge.locators().join(", "),
+            bridge
+                .credential_file()
+                .map(|f| format!(" (controllers log in with {})", f.display()))
+                .unwrap_or_default()
         );
         (bridge, None)
     } else {

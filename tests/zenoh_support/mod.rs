@@ -36,14 +36,46 @@ pub fn scenario(dir: &Path, base: &str, name: &str, duration_s: f64) -> PathBuf 
     path
 }
 
-/// A loopback TCP endpoint on a port that was free a moment ago.
+/// A unix-socket endpoint of its own, in the temporary directory: no port to pick, no race.
 pub fn endpoint() -> String {
-    format!(
-        "tcp/127.0.0.1:{}",
-        platoon::transport::zenoh::free_loopback_port().unwrap()
-    )
+    static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = std::env::temp_dir().join(format!("platoon-test-{}-{n}.sock", std::process::id()));
+    format!("unixsock-stream/{}", path.display())
 }
 
+/// Reads a bridge's stderr until it reports the `proto` endpoint it listens on (port 0 resolved);
+/// the rest of its stderr comes back from the handle once it exits.
+pub fn listening_on(child: &mut Child, proto: &str) -> (String, std::thread::JoinHandle<String>) {
+    use std::io::BufRead;
+    let stderr = child.stderr.take().expect("piped stderr");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let proto = format!("{proto}/");
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if let Some(rest) = line.split("listening on ").nth(1) {
+                let found = rest
+                    .split([',', ' '])
+                    .find(|e| e.starts_with(&proto))
+                    .map(str::to_string);
+                if let Some(e) = found {
+                    let _ = tx.send(e);
+                }
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let ep = rx
+        .recv_timeout(Duration::from_secs(60))
+        .expect("the bridge reports where it listens");
+    (ep, reader)
+}
 /// The built binary with `args`, stdout and stderr piped.
 pub fn spawn(args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_platoon"))
@@ -75,7 +107,9 @@ pub fn finish(mut child: Child, limit: Duration, what: &str) -> Finished {
             let _ = child.kill();
             let _ = child.wait();
             let mut err = String::new();
-            let _ = child.stderr.take().unwrap().read_to_string(&mut err);
+            if let Some(mut e) = child.stderr.take() {
+                let _ = e.read_to_string(&mut err);
+            }
             panic!("{what} still running after {limit:?}; stderr:\n{err}");
         }
         std::thread::sleep(Duration::from_millis(10));
@@ -87,12 +121,9 @@ pub fn finish(mut child: Child, limit: Duration, what: &str) -> Finished {
         .unwrap()
         .read_to_string(&mut stdout)
         .unwrap();
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut stderr)
-        .unwrap();
+    if let Some(mut e) = child.stderr.take() {
+        e.read_to_string(&mut stderr).unwrap();
+    }
     Finished {
         status,
         stdout,

@@ -6,7 +6,8 @@
 //! controller nodes. A command that misses the deadline is replaced by the previous command with
 //! status held_late.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -27,10 +28,25 @@ use crate::world::Sensed;
 
 /// What the bridge's subscribers hand to the stepping thread.
 enum Incoming {
-    Command { vehicle: usize, command: Command },
-    Rejected { key: String, reason: String },
-    Controller { vehicle: usize, alive: bool },
-    Observer { key: String, alive: bool },
+    Command {
+        vehicle: usize,
+        command: Command,
+    },
+    Rejected {
+        key: String,
+        reason: String,
+    },
+    /// A liveliness claim on `key` (follower, and fingerprint and session when well formed).
+    Claim {
+        key: String,
+        vehicle: usize,
+        claim: Option<(String, String)>,
+        alive: bool,
+    },
+    Observer {
+        key: String,
+        alive: bool,
+    },
 }
 
 /// Rejections printed to stderr before the bridge falls silent about them (all are counted).
@@ -50,6 +66,15 @@ pub struct ZenohBridge {
     rx: mpsc::Receiver<Incoming>,
     _subscribers: Vec<Subscriber<()>>,
     _token: LivelinessToken,
+    _issued: Option<super::credentials::Issued>,
+    _private_dir: Option<tempfile::TempDir>,
+    /// The scenario's fingerprint: a claim under another is refused.
+    fingerprint: String,
+    scenario_path: std::path::PathBuf,
+    /// Per follower, the sessions that claim it and their fingerprints.
+    claimants: Vec<BTreeMap<String, String>>,
+    /// Why the run cannot start, once a claim was refused.
+    refusal: Option<String>,
     alive: Vec<bool>,
     observers: BTreeSet<String>,
     wanted_observers: usize,
@@ -84,7 +109,8 @@ impl ZenohBridge {
     pub fn open(args: &ZenohArgs, scenario: &Scenario) -> anyhow::Result<Self> {
         let keys = args.keys(scenario)?;
         let n = scenario.follower_count();
-        let session = args.open(Role::Bridge)?;
+        let opened = args.open(Role::Bridge, &keys)?;
+        let session = opened.session;
         let declare = |k: String| {
             session
                 .declare_keyexpr(k)
@@ -133,12 +159,18 @@ impl ZenohBridge {
         let (k, t) = (keys.clone(), tx.clone());
         let controllers = session
             .liveliness()
-            .declare_subscriber(keys.every(Topic::Controller))
+            .declare_subscriber(keys.every_claim())
             .history(true)
             .callback(move |s| {
-                if let Some(vehicle) = k.parse_vehicle(s.key_expr().as_str(), Topic::Controller) {
+                let key = s.key_expr().as_str().to_string();
+                if let Some((vehicle, claim)) = k.parse_claim(&key) {
                     let alive = s.kind() == SampleKind::Put;
-                    let _ = t.send(Incoming::Controller { vehicle, alive });
+                    let _ = t.send(Incoming::Claim {
+                        key,
+                        vehicle,
+                        claim,
+                        alive,
+                    });
                 }
             })
             .wait()
@@ -175,6 +207,12 @@ impl ZenohBridge {
             rx,
             _subscribers: subscribers,
             _token: token,
+            _issued: opened.issued,
+            _private_dir: None,
+            fingerprint: scenario.fingerprint(),
+            scenario_path: scenario.path.clone(),
+            claimants: vec![BTreeMap::new(); n],
+            refusal: None,
             alive: hosted.iter().map(|h| !h).collect(),
             hosted,
             observers: BTreeSet::new(),
@@ -194,6 +232,27 @@ impl ZenohBridge {
         })
     }
 
+    /// Keeps `dir` (the in-process socket's) for as long as the bridge lives.
+    pub fn keep(&mut self, dir: tempfile::TempDir) {
+        self._private_dir = Some(dir);
+    }
+
+    /// The credential file this bridge wrote for its clients, when it listens on a network endpoint.
+    pub fn credential_file(&self) -> Option<&Path> {
+        self._issued.as_ref().map(|i| i.file.as_path())
+    }
+
+    /// The endpoints the session listens on, as the OS bound them (port 0 resolved).
+    pub fn locators(&self) -> Vec<String> {
+        self.session
+            .info()
+            .locators()
+            .wait()
+            .iter()
+            .map(|l| l.to_string())
+            .collect()
+    }
+
     /// The platoon's key prefix, `platoon/<name>`.
     pub fn key_prefix(&self) -> &str {
         self.keys.prefix()
@@ -203,6 +262,11 @@ impl ZenohBridge {
     pub fn wait_for_controllers(&mut self, timeout: Duration) -> anyhow::Result<()> {
         let until = Instant::now() + timeout;
         loop {
+            // Every claim already in before deciding: a second one may be among them.
+            while let Ok(msg) = self.rx.try_recv() {
+                self.handle_idle(msg);
+            }
+            self.refused()?;
             let missing = self.missing_controllers();
             if missing.is_empty() && self.observers.len() >= self.wanted_observers {
                 self.ready = true;
@@ -249,11 +313,12 @@ impl ZenohBridge {
                 &format!("command for step {} outside any step", command.seq),
             ),
             Incoming::Rejected { key, reason } => self.reject(&key, &reason),
-            Incoming::Controller { vehicle, alive } => {
-                if (1..=self.alive.len()).contains(&vehicle) && self.hosted[vehicle - 1] {
-                    self.alive[vehicle - 1] = alive;
-                }
-            }
+            Incoming::Claim {
+                key,
+                vehicle,
+                claim,
+                alive,
+            } => self.on_claim(&key, vehicle, claim, alive),
             Incoming::Observer { key, alive } => {
                 if alive {
                     self.observers.insert(key);
@@ -262,6 +327,73 @@ impl ZenohBridge {
                 }
             }
         }
+    }
+
+    /// Books a claim on follower `vehicle`; one that cannot be honoured sets the refusal.
+    fn on_claim(
+        &mut self,
+        key: &str,
+        vehicle: usize,
+        claim: Option<(String, String)>,
+        alive: bool,
+    ) {
+        let n = self.alive.len();
+        let Some((fingerprint, zid)) = claim else {
+            return self.refuse(format!("a controller claims follower {vehicle} with the malformed token {key} (expected .../controller/<fingerprint>/<zenoh id>)"));
+        };
+        if !(1..=n).contains(&vehicle) || !self.hosted[vehicle - 1] {
+            if alive {
+                self.refuse(format!("controller {zid} claims follower {vehicle}, which has no controller of ours (followers 1..={n}; sumo_cc followers run inside SUMO)"));
+            }
+            return;
+        }
+        let held = &mut self.claimants[vehicle - 1];
+        if !alive {
+            held.remove(&zid);
+            self.alive[vehicle - 1] = !held.is_empty();
+            return;
+        }
+        if held.contains_key(&zid) {
+            return;
+        }
+        if fingerprint != self.fingerprint {
+            held.insert(zid.clone(), fingerprint.clone());
+            return self.refuse(format!(
+                "controller {zid} claims follower {vehicle} with scenario fingerprint {fingerprint}, but this bridge runs {} (another scenario file, --law or program version)",
+                self.fingerprint
+            ));
+        }
+        let others: Vec<String> = held.keys().cloned().collect();
+        held.insert(zid.clone(), fingerprint);
+        self.alive[vehicle - 1] = true;
+        if let Some(first) = others.first() {
+            let when = if self.started {
+                "during the run"
+            } else {
+                "before step 0"
+            };
+            self.refuse(format!(
+                "follower {vehicle} is claimed by two controllers {when}: {first} and {zid}"
+            ));
+        }
+    }
+
+    fn refuse(&mut self, reason: String) {
+        if self.refusal.is_none() {
+            self.refusal = Some(reason);
+        }
+    }
+
+    /// The refusal as an error: bad input before step 0, a run failure after.
+    fn refused(&mut self) -> anyhow::Result<()> {
+        let Some(reason) = self.refusal.clone() else {
+            return Ok(());
+        };
+        let _ = self.publish_status_because("refused", Some(reason.clone()));
+        if self.started {
+            anyhow::bail!("{reason}");
+        }
+        Err(crate::InputError::new(&self.scenario_path, "controllers", reason).into())
     }
 
     fn put(&self, key: &KeyExpr<'static>, payload: Vec<u8>, express: bool) -> anyhow::Result<()> {
@@ -275,11 +407,20 @@ impl ZenohBridge {
     }
 
     fn publish_status(&mut self, state: &str) -> anyhow::Result<()> {
+        self.publish_status_because(state, None)
+    }
+
+    fn publish_status_because(
+        &mut self,
+        state: &str,
+        reason: Option<String>,
+    ) -> anyhow::Result<()> {
         let status = RunStatus {
             state: state.to_string(),
             steps_run: self.steps_run,
             steps_planned: self.steps_planned,
             followers: self.alive.len(),
+            reason,
         };
         wire::encode(&status, &mut self.buf);
         self.put(&self.status_key, self.buf.clone(), true)
@@ -296,7 +437,7 @@ impl ZenohBridge {
             gone.insert(0, first);
         }
         anyhow::anyhow!(
-            "the controller of follower(s) {} disappeared (liveliness token {} dropped) during step {seq}; the {} step(s) before it are in the trace",
+            "the controller of follower(s) {} disappeared (its claim under {} dropped) during step {seq}; the {} step(s) before it are in the trace",
             list(&gone),
             self.keys.vehicle(first, Topic::Controller),
             self.steps_run
@@ -311,18 +452,21 @@ const SPIN: Duration = Duration::from_micros(300);
 impl ZenohBridge {
     /// Anything but a current command: a lost controller fails the step, the rest is bookkeeping.
     fn handle_non_command(&mut self, msg: Incoming, seq: u64) -> anyhow::Result<()> {
-        match msg {
-            Incoming::Controller {
+        let lost = match &msg {
+            Incoming::Claim {
                 vehicle,
                 alive: false,
-            } if (1..=self.alive.len()).contains(&vehicle) && self.hosted[vehicle - 1] => {
-                self.alive[vehicle - 1] = false;
-                Err(self.disappeared(vehicle, seq))
+                ..
+            } if (1..=self.alive.len()).contains(vehicle) && self.hosted[vehicle - 1] => {
+                Some(*vehicle)
             }
-            other => {
-                self.handle_idle(other);
-                Ok(())
-            }
+            _ => None,
+        };
+        self.handle_idle(msg);
+        self.refused()?;
+        match lost {
+            Some(v) if !self.alive[v - 1] => Err(self.disappeared(v, seq)),
+            _ => Ok(()),
         }
     }
 

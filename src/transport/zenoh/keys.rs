@@ -4,7 +4,8 @@
 //! platoon/<platoon>/<i>/measurement   bridge -> controller of follower i (i = 1..=N), JSON Measurement
 //! platoon/<platoon>/<i>/command       controller of follower i -> bridge, JSON Command
 //! platoon/<platoon>/<j>/v2v           vehicle j's broadcast, j = 0..=N (the bridge publishes the leader's and sumo_cc followers'), JSON V2v
-//! platoon/<platoon>/<i>/controller    liveliness token of follower i's controller
+//! platoon/<platoon>/<i>/controller/<fingerprint>/<zid>   liveliness token: session <zid> claims
+//!                                     follower i, running the scenario with that fingerprint
 //! platoon/<platoon>/bridge            liveliness token of the bridge
 //! platoon/<platoon>/observer/<id>     liveliness token of an observer (e.g. watch_platoon.py)
 //! platoon/<platoon>/status            run status, JSON RunStatus
@@ -63,6 +64,44 @@ impl Keys {
         format!("{}/*/{}", self.prefix, topic.as_str())
     }
 
+    /// The name after `platoon/`.
+    pub fn name(&self) -> &str {
+        self.prefix.trim_start_matches("platoon/")
+    }
+
+    /// The liveliness key by which session `zid` claims follower `vehicle` under scenario `fingerprint`.
+    pub fn claim(&self, vehicle: usize, fingerprint: &str, zid: &str) -> String {
+        format!(
+            "{}/{fingerprint}/{zid}",
+            self.vehicle(vehicle, Topic::Controller)
+        )
+    }
+
+    /// The wildcard over every follower's claims.
+    pub fn every_claim(&self) -> String {
+        format!("{}/**", self.every(Topic::Controller))
+    }
+
+    /// The follower, fingerprint and session of a claim key; the fingerprint and session are
+    /// `None` when the key under `<i>/controller` is not `<fingerprint>/<zid>`.
+    pub fn parse_claim(&self, key: &str) -> Option<(usize, Option<(String, String)>)> {
+        let rest = key.strip_prefix(&self.prefix)?.strip_prefix('/')?;
+        let (num, rest) = rest.split_once('/')?;
+        let claim = rest.strip_prefix(Topic::Controller.as_str())?;
+        if num.len() > 1 && num.starts_with('0') {
+            return None;
+        }
+        let vehicle = num.parse().ok()?;
+        let parts: Vec<&str> = claim.strip_prefix('/').unwrap_or("").split('/').collect();
+        Some((
+            vehicle,
+            match parts[..] {
+                [fp, zid] if !fp.is_empty() && !zid.is_empty() => Some((fp.into(), zid.into())),
+                _ => None,
+            },
+        ))
+    }
+
     /// The run-status key.
     pub fn status(&self) -> String {
         format!("{}/status", self.prefix)
@@ -113,6 +152,12 @@ mod tests {
             k.parse_vehicle("platoon/p2/3/command", Topic::Command),
             None
         );
+        assert_eq!(
+            k.parse_claim(&k.claim(3, "ab12", "z9")),
+            Some((3, Some(("ab12".into(), "z9".into()))))
+        );
+        assert_eq!(k.parse_claim("platoon/p1/3/controller"), Some((3, None)));
+        assert_eq!(k.parse_claim("platoon/p1/3/command"), None);
         assert!(Keys::new("a/b").is_err());
         assert!(Keys::new("").is_err());
     }

@@ -4,12 +4,14 @@
 //! `keys` is the key space, `wire` the JSON payloads, `bridge` the world's side (a `Transport`),
 //! `node` the controllers' side. Every wait here has a time limit.
 
+pub mod acl;
 pub mod bridge;
+pub mod credentials;
 pub mod keys;
 pub mod node;
 pub mod wire;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
@@ -17,33 +19,37 @@ use std::time::Duration;
 use anyhow::Context;
 use zenoh::Wait;
 
+use acl::{Grant, Identity};
 pub use bridge::ZenohBridge;
 pub use keys::Keys;
 pub use node::{ControllerNode, NodeReport};
 
 use crate::scenario::Scenario;
 
-/// The port the bridge listens on, and controllers connect to, when no endpoint is given.
-pub const DEFAULT_PORT: u16 = 7447;
-
-/// Zenoh connection and lock-step settings shared by `run`, `sim --transport zenoh`, `bridge` and `control`.
+/// Zenoh connection, security and lock-step settings shared by `run`, `sim --transport zenoh`, `bridge` and `control`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ZenohArgs {
-    /// Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable) [default for the bridge: tcp/127.0.0.1:7447]
+    /// Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable) [default for the bridge: a unix socket in the private runtime dir]
     #[arg(long = "listen", value_name = "ENDPOINT")]
     pub listen: Vec<String>,
-    /// Zenoh endpoint to connect to, e.g. tcp/192.168.1.5:7447 (repeatable) [default for controllers: tcp/127.0.0.1:7447]
+    /// Zenoh endpoint to connect to, e.g. tcp/192.168.1.5:7447 (repeatable) [default for controllers: the bridge's unix socket]
     #[arg(long = "connect", value_name = "ENDPOINT")]
     pub connect: Vec<String>,
-    /// Zenoh configuration file (JSON5); --listen/--connect/--mode still override it
+    /// Zenoh configuration file (JSON5) that sets up its own authentication (mTLS or user/password) and access control
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
-    /// Zenoh mode: peer, client (to a router) or router
+    /// Zenoh mode [default: router for the bridge, client for controllers]
     #[arg(long = "zenoh-mode", value_name = "MODE")]
     pub mode: Option<String>,
     /// Key prefix: keys are platoon/<PLATOON>/... [default: the scenario name]
     #[arg(long, value_name = "NAME")]
     pub platoon: Option<String>,
+    /// The per-run credential file on a network endpoint: the bridge writes it, `control` reads it [default: <runtime dir>/<platoon>.json]
+    #[arg(long, value_name = "FILE")]
+    pub credentials: Option<PathBuf>,
+    /// Listen or connect on a network endpoint without authentication: anyone who reaches it can command the platoon
+    #[arg(long)]
+    pub insecure: bool,
     /// Per-step command deadline; a command not in by then is replaced by the held previous force (held_late)
     #[arg(long, value_name = "MS", default_value_t = 1000)]
     pub deadline_ms: u64,
@@ -69,6 +75,8 @@ impl Default for ZenohArgs {
             zenoh_config: None,
             mode: None,
             platoon: None,
+            credentials: None,
+            insecure: false,
             deadline_ms: 1000,
             max_consecutive_late: 3,
             startup_timeout_s: 30.0,
@@ -78,18 +86,71 @@ impl Default for ZenohArgs {
     }
 }
 
-/// Which side of the link a session is, for its default endpoints.
+/// Which side of the link a session is, for its defaults.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
-    /// Listens on tcp/127.0.0.1:7447 unless told otherwise.
+    /// The platoon's router: listens, authenticates its clients and enforces the access control.
     Bridge,
-    /// Connects to tcp/127.0.0.1:7447 unless told otherwise.
+    /// A client of the bridge: connects, never listens.
     Controllers,
+}
+
+/// How a session keeps others out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Security {
+    /// Unix sockets only, in a directory only this user can enter.
+    Private,
+    /// A network endpoint: per-run user/password logins and the platoon's access control.
+    Credentials,
+    /// The user's --zenoh-config sets up authentication and access control.
+    UserConfig,
+    /// --insecure.
+    Insecure,
+}
+
+/// An open session and what it must keep alive.
+pub struct Opened {
+    pub session: zenoh::Session,
+    /// The bridge's credential files, removed when dropped.
+    pub issued: Option<credentials::Issued>,
 }
 
 fn secs(s: f64, what: &str) -> anyhow::Result<Duration> {
     Duration::try_from_secs_f64(s)
         .map_err(|_| anyhow::anyhow!("{what} must be a non-negative number of seconds, not {s}"))
+}
+
+fn usage(key: &str, reason: String) -> anyhow::Error {
+    crate::InputError::new(std::path::Path::new("(command line)"), key, reason).into()
+}
+
+/// Checks an endpoint this build can use, resolving a TCP/TLS host now: a typo is exit 2, not a timeout.
+fn check_endpoint(endpoint: &str, flag: &str) -> anyhow::Result<()> {
+    let (proto, address) = endpoint.split_once('/').unwrap_or(("", endpoint));
+    let address = address.split('#').next().unwrap_or(address);
+    match proto {
+        "tcp" | "tls" => {
+            use std::net::ToSocketAddrs;
+            let resolved = address
+                .to_socket_addrs()
+                .map_err(|e| usage(flag, format!("{endpoint}: cannot resolve {address}: {e}")))?;
+            if resolved.count() == 0 {
+                return Err(usage(flag, format!("{endpoint}: {address} resolves to nothing")));
+            }
+            Ok(())
+        }
+        "unixsock-stream" => {
+            let dir = std::path::Path::new(address).parent();
+            match dir {
+                Some(d) if d.as_os_str().is_empty() || d.is_dir() => Ok(()),
+                _ => Err(usage(flag, format!("{endpoint}: no directory {}", dir.map_or(String::new(), |d| d.display().to_string())))),
+            }
+        }
+        _ => Err(usage(
+            flag,
+            format!("{endpoint}: this build speaks tcp/HOST:PORT, tls/HOST:PORT and unixsock-stream/PATH"),
+        )),
+    }
 }
 
 impl ZenohArgs {
@@ -108,77 +169,193 @@ impl ZenohArgs {
         Duration::from_millis(self.deadline_ms)
     }
 
-    /// The Zenoh configuration for `role`: the file (if any), then mode, endpoints and time limits.
+    /// The endpoints for `role`: as given, or the platoon's unix socket in the private runtime dir.
+    fn endpoints(&self, role: Role, keys: &Keys) -> anyhow::Result<(Vec<String>, Vec<String>)> {
+        let (mut listen, mut connect) = (self.listen.clone(), self.connect.clone());
+        if self.zenoh_config.is_none() && listen.is_empty() && connect.is_empty() {
+            let socket = credentials::runtime_dir()?.join(format!("{}.sock", keys.name()));
+            let default = format!("unixsock-stream/{}", socket.display());
+            match role {
+                Role::Bridge => listen.push(default),
+                Role::Controllers => connect.push(default),
+            }
+        }
+        for e in &listen {
+            check_endpoint(e, "--listen")?;
+        }
+        for e in &connect {
+            check_endpoint(e, "--connect")?;
+        }
+        Ok((listen, connect))
+    }
+
+    fn security(&self, role: Role, listen: &[String], connect: &[String]) -> Security {
+        let local = |e: &String| e.starts_with("unixsock-stream/");
+        if self.insecure {
+            Security::Insecure
+        } else if self.zenoh_config.is_some() {
+            Security::UserConfig
+        } else if role == Role::Controllers && self.credentials.is_some() {
+            Security::Credentials
+        } else if listen.iter().chain(connect).all(local) {
+            Security::Private
+        } else {
+            Security::Credentials
+        }
+    }
+
+    /// Opens a session for `role` of platoon `keys`, secured as its endpoints require.
     ///
-    /// Without a file: peer mode, multicast scouting off, a 16-batch real-time queue and the role's default endpoint.
-    pub fn config(&self, role: Role) -> anyhow::Result<zenoh::Config> {
+    /// Without a file: multicast scouting off and a 16-batch real-time queue; the bridge is a
+    /// router, controllers are its clients.
+    pub fn open(&self, role: Role, keys: &Keys) -> anyhow::Result<Opened> {
         let mut c = match &self.zenoh_config {
             Some(path) => zenoh::Config::from_file(path).map_err(|e| {
                 crate::InputError::new(path, "(file)", format!("not a Zenoh configuration: {e}"))
             })?,
             None => {
                 let mut c = zenoh::Config::default();
-                set(&mut c, "mode", "\"peer\"")?;
                 set(&mut c, "scouting/multicast/enabled", "false")?;
                 // A step's messages all go at real-time priority. Zenoh's default queue (2 batches
                 // of 64 KB) fills at 512 followers; a blocked put on the single worker then stalls
                 // the link until Zenoh closes it. 16 batches is Zenoh's maximum, allocated lazily.
                 set(&mut c, "transport/link/tx/queue/size/real_time", "16")?;
+                set(&mut c, "listen/endpoints", "[]")?;
                 c
             }
         };
-        if let Some(mode) = &self.mode {
-            anyhow::ensure!(
-                ["peer", "client", "router"].contains(&mode.as_str()),
-                "--zenoh-mode must be peer, client or router, not {mode:?}"
-            );
+        let mode = match (&self.mode, role) {
+            (Some(m), _) => Some(m.as_str()),
+            (None, _) if self.zenoh_config.is_some() => None,
+            (None, Role::Bridge) => Some("router"),
+            (None, Role::Controllers) => Some("client"),
+        };
+        if let Some(mode) = mode {
+            if !["peer", "client", "router"].contains(&mode) {
+                return Err(usage(
+                    "--zenoh-mode",
+                    format!("must be peer, client or router, not {mode:?}"),
+                ));
+            }
             set(&mut c, "mode", &format!("\"{mode}\""))?;
         }
-        let (mut listen, mut connect) = (self.listen.clone(), self.connect.clone());
-        if self.zenoh_config.is_none() && listen.is_empty() && connect.is_empty() {
-            let default = format!("tcp/127.0.0.1:{DEFAULT_PORT}");
-            match role {
-                Role::Bridge => listen.push(default),
-                Role::Controllers => connect.push(default),
-            }
-        }
-        if !listen.is_empty() {
-            set(&mut c, "listen/endpoints", &serde_json::to_string(&listen)?)
-                .context("--listen")?;
-        } else if self.zenoh_config.is_none() {
-            // Other peers (an observer, say) may still connect to us: loopback, any port.
-            set(&mut c, "listen/endpoints", "[\"tcp/127.0.0.1:0\"]")?;
+        let (listen, connect) = self.endpoints(role, keys)?;
+        if role == Role::Controllers {
+            // A controller is only ever a client: nobody can reach it but through the bridge.
+            set(&mut c, "listen/endpoints", "[]")?;
+        } else if !listen.is_empty() {
+            set(&mut c, "listen/endpoints", &serde_json::to_string(&listen)?)?;
         }
         if !connect.is_empty() {
             set(
                 &mut c,
                 "connect/endpoints",
                 &serde_json::to_string(&connect)?,
-            )
-            .context("--connect")?;
+            )?;
             let ms = secs(self.connect_timeout_s, "--connect-timeout-s")?.as_millis();
             set(&mut c, "connect/timeout_ms", &ms.to_string())?;
             set(&mut c, "connect/exit_on_failure", "true")?;
         }
-        Ok(c)
-    }
-
-    /// Opens a session for `role`, with an error that names the endpoints when it fails.
-    pub fn open(&self, role: Role) -> anyhow::Result<zenoh::Session> {
-        let config = self.config(role)?;
+        let issued = self.secure(&mut c, role, keys, &listen, &connect)?;
         default_runtime();
-        zenoh::open(config).wait().map_err(|e| {
+        let session = zenoh::open(c).wait().map_err(|e| {
             anyhow::anyhow!(
-                "cannot open the Zenoh session (listen {:?}, connect {:?}{}): {e}",
-                self.listen,
-                self.connect,
+                "cannot open the Zenoh session (listen {listen:?}, connect {connect:?}{}): {e}",
                 self.zenoh_config
                     .as_ref()
                     .map(|p| format!(", config {}", p.display()))
                     .unwrap_or_default()
             )
-        })
+        })?;
+        Ok(Opened { session, issued })
     }
+
+    /// Adds authentication and access control to `c`; the bridge's credential files come back.
+    fn secure(
+        &self,
+        c: &mut zenoh::Config,
+        role: Role,
+        keys: &Keys,
+        listen: &[String],
+        connect: &[String],
+    ) -> anyhow::Result<Option<credentials::Issued>> {
+        match (self.security(role, listen, connect), role) {
+            (Security::Private | Security::Insecure, _)
+            | (Security::UserConfig, Role::Controllers) => Ok(None),
+            (Security::UserConfig, Role::Bridge) => {
+                check_user_config(
+                    c,
+                    self.zenoh_config
+                        .as_deref()
+                        .unwrap_or(std::path::Path::new("")),
+                )?;
+                Ok(None)
+            }
+            (Security::Credentials, Role::Bridge) => {
+                let issued = credentials::Issued::create(keys.name(), self.credentials.as_deref())?;
+                set(
+                    c,
+                    "transport/auth/usrpwd/dictionary_file",
+                    &serde_json::to_string(&issued.dictionary)?,
+                )?;
+                let acl = acl::access_control(
+                    keys,
+                    &[
+                        (
+                            Identity::User(credentials::CONTROLLER_USER.into()),
+                            Grant::Controller(None),
+                        ),
+                        (
+                            Identity::User(credentials::OBSERVER_USER.into()),
+                            Grant::Observer,
+                        ),
+                    ],
+                );
+                set(c, "access_control", &acl.to_string())?;
+                Ok(Some(issued))
+            }
+            (Security::Credentials, Role::Controllers) => {
+                let login = credentials::find(keys.name(), self.credentials.as_deref())?.controller;
+                set(
+                    c,
+                    "transport/auth/usrpwd/user",
+                    &serde_json::to_string(&login.user)?,
+                )?;
+                set(
+                    c,
+                    "transport/auth/usrpwd/password",
+                    &serde_json::to_string(&login.password)?,
+                )?;
+                Ok(None)
+            }
+        }
+    }
+}
+
+/// A bridge's own Zenoh configuration must authenticate its peers and control their access.
+fn check_user_config(c: &zenoh::Config, path: &std::path::Path) -> anyhow::Result<()> {
+    let get = |key: &str| c.get_json(key).unwrap_or_default();
+    let refuse = |key: &str, reason: &str| -> anyhow::Error {
+        crate::InputError::new(path, key, format!("{reason}; or pass --insecure")).into()
+    };
+    if get("access_control/enabled") != "true" {
+        return Err(refuse(
+            "access_control/enabled",
+            "the bridge's configuration must enable access control (see the README's secured deployment)",
+        ));
+    }
+    let mtls = get("transport/link/tls/enable_mtls") == "true";
+    let usrpwd = !matches!(
+        get("transport/auth/usrpwd/dictionary_file").as_str(),
+        "" | "null"
+    );
+    if !mtls && !usrpwd {
+        return Err(refuse(
+            "transport/link/tls/enable_mtls",
+            "the bridge's configuration must authenticate its peers: mTLS or a user/password dictionary",
+        ));
+    }
+    Ok(())
 }
 
 /// Zenoh's thread layout when the user has not chosen one with ZENOH_RUNTIME: every runtime handed
@@ -203,17 +380,12 @@ fn set(c: &mut zenoh::Config, key: &str, json5: &str) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("Zenoh configuration {key} = {json5}: {e}"))
 }
 
-/// A loopback TCP port that was free a moment ago (the OS's pick for port 0).
-pub fn free_loopback_port() -> anyhow::Result<u16> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").context("finding a free loopback port")?;
-    Ok(l.local_addr()?.port())
-}
-
-/// The default single-command set-up: two sessions in one process, peer mode on loopback, multicast scouting off.
+/// The default single-command set-up: the bridge and one controller node in this process.
 ///
-/// The bridge listens on `args.listen` (default: a free loopback port), the controller node connects
-/// to it and serves every follower with a controller of ours on its own thread until the run status
-/// says finished or failed (no node when every follower is driven inside the world).
+/// The node reaches the bridge through a unix socket in a private temporary directory; the bridge
+/// also listens on `args.listen` for observers. The node serves every follower with a controller of
+/// ours on its own thread until the run status says finished or failed (no node when every
+/// follower is driven inside the world).
 pub fn spawn_in_process(
     scenario: &Scenario,
     args: &ZenohArgs,
@@ -221,24 +393,26 @@ pub fn spawn_in_process(
     ZenohBridge,
     Option<std::thread::JoinHandle<anyhow::Result<NodeReport>>>,
 )> {
+    let private = tempfile::Builder::new()
+        .prefix("platoon-")
+        .tempdir()
+        .context("creating a private directory for the in-process socket")?;
+    let socket = format!(
+        "unixsock-stream/{}",
+        private.path().join("zenoh.sock").display()
+    );
     let mut bridge_args = args.clone();
-    let mut node_args = args.clone();
-    node_args.listen.clear();
-    node_args.connect.clear();
-    if args.zenoh_config.is_none() {
-        if bridge_args.listen.is_empty() {
-            bridge_args.listen = vec!["tcp/127.0.0.1:0".into()];
-        }
-        for e in &mut bridge_args.listen {
-            // The node must know the port it connects to: choose it now.
-            if let Some(host) = e.strip_prefix("tcp/").and_then(|r| r.strip_suffix(":0")) {
-                *e = format!("tcp/{host}:{}", free_loopback_port()?);
-            }
-        }
-        node_args.connect = bridge_args.listen.iter().map(|e| loopback_of(e)).collect();
-        node_args.mode = None;
-    }
-    let bridge = ZenohBridge::open(&bridge_args, scenario)?;
+    bridge_args.listen.push(socket.clone());
+    let mut bridge = ZenohBridge::open(&bridge_args, scenario)?;
+    // The node logs in as a controller whenever the bridge asks its clients to.
+    let node_args = ZenohArgs {
+        listen: Vec::new(),
+        connect: vec![socket],
+        mode: None,
+        credentials: bridge.credential_file().map(Path::to_path_buf),
+        ..args.clone()
+    };
+    bridge.keep(private);
     let hosted = scenario.controllers();
     let vehicles: Vec<usize> = (1..=hosted.len())
         .filter(|i| hosted[i - 1].is_some())
@@ -252,11 +426,4 @@ pub fn spawn_in_process(
         .spawn(move || node.serve(Arc::new(AtomicBool::new(false))))
         .context("starting the controller thread")?;
     Ok((bridge, Some(handle)))
-}
-
-/// Where a same-host client reaches a listening endpoint (0.0.0.0 and [::] become loopback).
-fn loopback_of(endpoint: &str) -> String {
-    endpoint
-        .replacen("/0.0.0.0:", "/127.0.0.1:", 1)
-        .replacen("/[::]:", "/[::1]:", 1)
 }

@@ -33,8 +33,12 @@ pub struct NodeReport {
     pub commands_sent: u64,
     /// Measurements or V2V messages that failed to decode or were out of order, never used.
     pub rejected_messages: u64,
-    /// The run status that ended the node: "finished", "failed" or "stopped" (by the stop flag).
+    /// The run status that ended the node: "finished", "failed", "refused" or "stopped" (by the stop flag).
     pub run_status: String,
+    /// The bridge's reason, when it gave one (a refused claim, say).
+    pub reason: Option<String>,
+    /// This node's Zenoh session id, as its claims name it.
+    pub zid: String,
     /// Event-triggered observer updates per served follower.
     pub triggers: Vec<u64>,
 }
@@ -110,8 +114,16 @@ impl State {
             Ok(m) => m,
             Err(e) => return self.reject(key, &e),
         };
-        if self.slots[j].answered.is_some_and(|a| m.seq <= a) {
-            return self.reject(key, &format!("step {} was already answered", m.seq));
+        // Only the next step's measurement: one for any other step is not this exchange's.
+        let expected = self.slots[j].answered.map_or(0, |a| a + 1);
+        if m.seq != expected {
+            return self.reject(
+                key,
+                &format!(
+                    "measurement for step {} while step {expected} is due",
+                    m.seq
+                ),
+            );
         }
         self.slots[j].measurement = Some(m);
         self.try_step(j);
@@ -217,7 +229,7 @@ impl State {
 
 /// Events the node's serving loop waits for.
 enum Event {
-    Status(Result<String, String>),
+    Status(Result<wire::RunStatus, String>),
     Bridge(bool),
 }
 
@@ -228,6 +240,7 @@ pub struct ControllerNode {
     state: Arc<Mutex<State>>,
     events: mpsc::Receiver<Event>,
     vehicles: Vec<usize>,
+    zid: String,
     startup_timeout: Duration,
     _subscribers: Vec<Subscriber<()>>,
     _tokens: Vec<LivelinessToken>,
@@ -248,7 +261,9 @@ impl ControllerNode {
             seen[v] = true;
         }
         let keys = args.keys(scenario)?;
-        let session = args.open(Role::Controllers)?;
+        let session = args.open(Role::Controllers, &keys)?.session;
+        let zid = session.zid().to_string();
+        let fingerprint = scenario.fingerprint();
         let zerr = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
         let all = scenario.controllers();
         let radio_on = scenario.radio_on();
@@ -340,7 +355,7 @@ impl ControllerNode {
             session
                 .declare_subscriber(keys.status())
                 .callback(move |s| {
-                    let status = wire::decode_status(&s.payload().to_bytes()).map(|r| r.state);
+                    let status = wire::decode_status(&s.payload().to_bytes());
                     let _ = t.send(Event::Status(status));
                 })
                 .wait()
@@ -363,7 +378,7 @@ impl ControllerNode {
             .map(|&v| {
                 session
                     .liveliness()
-                    .declare_token(keys.vehicle(v, Topic::Controller))
+                    .declare_token(keys.claim(v, &fingerprint, &zid))
                     .wait()
                     .map_err(zerr("declaring a controller's liveliness"))
             })
@@ -374,21 +389,27 @@ impl ControllerNode {
             state,
             events,
             vehicles: vehicles.to_vec(),
+            zid,
             startup_timeout: args.startup_timeout()?,
             _subscribers: subscribers,
             _tokens: tokens,
         })
     }
 
-    /// Serves until the run status says finished or failed, or `stop` is set.
+    /// This node's Zenoh session id, as its claims name it.
+    pub fn zid(&self) -> &str {
+        &self.zid
+    }
+
+    /// Serves until the run status says finished, failed or refused, or `stop` is set.
     ///
     /// Errors when no bridge appears within the start-up timeout or the bridge disappears mid-run.
     pub fn serve(self, stop: Arc<AtomicBool>) -> anyhow::Result<NodeReport> {
         let started = Instant::now();
         let mut bridge_seen = false;
-        let run_status = loop {
+        let final_status = loop {
             if stop.load(Ordering::Relaxed) {
-                break "stopped".to_string();
+                break ("stopped".to_string(), None);
             }
             if !bridge_seen && started.elapsed() > self.startup_timeout {
                 anyhow::bail!(
@@ -398,7 +419,7 @@ impl ControllerNode {
                 );
             }
             match self.events.recv_timeout(Duration::from_millis(100)) {
-                Ok(Event::Status(Ok(s))) if s == "finished" || s == "failed" => break s,
+                Ok(Event::Status(Ok(s))) if is_final(&s.state) => break (s.state, s.reason),
                 Ok(Event::Status(Ok(_))) => {}
                 Ok(Event::Status(Err(e))) => {
                     let mut st = self.state.lock().unwrap_or_else(|p| p.into_inner());
@@ -409,7 +430,7 @@ impl ControllerNode {
                     // The final status and the token's end travel separately, and a token can
                     // flicker while peers re-route: give both a moment before calling it gone.
                     if let Some(s) = self.after_bridge_loss()? {
-                        break s;
+                        break (s.state, s.reason);
                     }
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
@@ -418,6 +439,7 @@ impl ControllerNode {
                 }
             }
         };
+        let (run_status, reason) = final_status;
         let report = {
             let st = self.state.lock().unwrap_or_else(|p| p.into_inner());
             NodeReport {
@@ -425,11 +447,18 @@ impl ControllerNode {
                 commands_sent: st.commands_sent,
                 rejected_messages: st.rejected,
                 run_status,
+                reason,
+                zid: self.zid.clone(),
                 triggers: st.slots.iter().map(|s| s.controller.triggers()).collect(),
             }
         };
         Ok(report)
     }
+}
+
+/// Whether a run status ends the node's service.
+fn is_final(state: &str) -> bool {
+    matches!(state, "finished" | "failed" | "refused")
 }
 
 /// How long a controller node waits, once the bridge's token has gone, for its final status or return.
@@ -438,12 +467,12 @@ const BRIDGE_GRACE: Duration = Duration::from_secs(1);
 impl ControllerNode {
     /// After the bridge's token went away: Some(status) if the run ended meanwhile, None if the
     /// bridge came back; an error if neither happened within the grace period.
-    fn after_bridge_loss(&self) -> anyhow::Result<Option<String>> {
+    fn after_bridge_loss(&self) -> anyhow::Result<Option<wire::RunStatus>> {
         let until = Instant::now() + BRIDGE_GRACE;
         loop {
             let left = until.saturating_duration_since(Instant::now());
             match self.events.recv_timeout(left) {
-                Ok(Event::Status(Ok(s))) if s == "finished" || s == "failed" => return Ok(Some(s)),
+                Ok(Event::Status(Ok(s))) if is_final(&s.state) => return Ok(Some(s)),
                 Ok(Event::Bridge(true)) => return Ok(None),
                 Ok(_) => {}
                 Err(_) => anyhow::bail!(

@@ -12,7 +12,7 @@ use crate::core::{Command, CommandStatus, Measurement, V2v};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunStatus {
-    /// "running", "finished" or "failed".
+    /// "running", "finished", "failed" or "refused" (a controller's claim was refused before step 0).
     pub state: String,
     /// Steps recorded so far (the last one is `steps_run - 1`).
     pub steps_run: u64,
@@ -20,6 +20,9 @@ pub struct RunStatus {
     pub steps_planned: u64,
     /// Number of followers.
     pub followers: usize,
+    /// Why the run was refused or failed, when the bridge knows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 /// What the wire may carry for a Measurement: nulls stand for non-finite numbers.

@@ -1,0 +1,124 @@
+//! Zenoh access control for a platoon, enforced by the bridge (the platoon's router) on what its
+//! clients send: only the bridge publishes measurements and the run status, a controller publishes
+//! only its followers' commands, V2V and claims, and observers only subscribe. Everything the
+//! router forwards to its clients is allowed.
+
+use serde_json::{json, Value};
+
+use super::keys::{Keys, Topic};
+
+/// Who a subject is, by its Zenoh identity (a user name or a TLS certificate's common name).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Identity {
+    User(String),
+    CertCommonName(String),
+}
+
+/// What a subject may do.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Grant {
+    /// A controller node for these followers (None: any follower).
+    Controller(Option<Vec<usize>>),
+    Observer,
+}
+
+const READ: [&str; 3] = [
+    "declare_subscriber",
+    "declare_liveliness_subscriber",
+    "liveliness_query",
+];
+const EVERY_MESSAGE: [&str; 9] = [
+    "put",
+    "delete",
+    "declare_subscriber",
+    "query",
+    "declare_queryable",
+    "reply",
+    "liveliness_token",
+    "declare_liveliness_subscriber",
+    "liveliness_query",
+];
+
+fn rule(id: &str, keys: Vec<String>, messages: &[&str], flow: &str) -> Value {
+    json!({"id": id, "key_exprs": keys, "messages": messages, "flows": [flow], "permission": "allow"})
+}
+
+fn subject(id: &str, who: &Identity) -> Value {
+    match who {
+        Identity::User(u) => json!({"id": id, "usernames": [u]}),
+        Identity::CertCommonName(cn) => json!({"id": id, "cert_common_names": [cn]}),
+    }
+}
+
+/// The `access_control` section for `subjects` of platoon `keys`; default deny.
+pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
+    let prefix = keys.prefix();
+    let mut rules = vec![
+        rule("read", vec![format!("{prefix}/**")], &READ, "ingress"),
+        rule("forwarded", vec!["**".into()], &EVERY_MESSAGE, "egress"),
+        rule(
+            "observer-token",
+            vec![keys.observers()],
+            &["liveliness_token"],
+            "ingress",
+        ),
+    ];
+    let (mut subject_list, mut policies) = (Vec::new(), Vec::new());
+    for (n, (who, grant)) in subjects.iter().enumerate() {
+        let id = format!("subject-{n}");
+        subject_list.push(subject(&id, who));
+        let mut granted = vec!["read".to_string(), "forwarded".to_string()];
+        match grant {
+            Grant::Observer => granted.push("observer-token".into()),
+            Grant::Controller(followers) => {
+                let per = |topic: Topic| match followers {
+                    None => vec![keys.every(topic)],
+                    Some(f) => f.iter().map(|&i| keys.vehicle(i, topic)).collect(),
+                };
+                let (publish, claim) = (format!("{id}-publish"), format!("{id}-claim"));
+                let mut out = per(Topic::Command);
+                out.extend(per(Topic::V2v));
+                rules.push(rule(&publish, out, &["put"], "ingress"));
+                let claims = per(Topic::Controller)
+                    .into_iter()
+                    .map(|k| format!("{k}/**"))
+                    .collect();
+                rules.push(rule(&claim, claims, &["liveliness_token"], "ingress"));
+                granted.extend([publish, claim]);
+            }
+        }
+        policies.push(json!({"rules": granted, "subjects": [id]}));
+    }
+    json!({
+        "enabled": true,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subject_list,
+        "policies": policies,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_controller_is_granted_only_its_followers_keys() {
+        let keys = Keys::new("p").unwrap();
+        let acl = access_control(
+            &keys,
+            &[(
+                Identity::CertCommonName("node-a".into()),
+                Grant::Controller(Some(vec![2])),
+            )],
+        );
+        let text = acl.to_string();
+        assert!(text.contains("platoon/p/2/command"), "{text}");
+        assert!(text.contains("platoon/p/2/controller/**"), "{text}");
+        assert!(!text.contains("platoon/p/1/command"), "{text}");
+        assert!(!text.contains("measurement"), "{text}");
+        let mut c = zenoh::Config::default();
+        c.insert_json5("access_control", &text)
+            .expect("Zenoh accepts the section");
+    }
+}

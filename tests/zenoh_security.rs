@@ -1,0 +1,287 @@
+//! Only the platoon may command: a bridge on a network endpoint authenticates its clients and
+//! enforces the access control, and controllers prove which scenario and followers they hold.
+//! Real Zenoh sessions; the attackers are plain zenoh clients, as a third party would write them.
+
+mod zenoh_support;
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use platoon::runner::{self, RunOptions};
+use platoon::scenario::Scenario;
+use platoon::transport::local::LocalTransport;
+use platoon::transport::zenoh::{
+    self as zt, credentials, wire, ControllerNode, ZenohArgs, ZenohBridge,
+};
+use platoon::world::pure::PureWorld;
+use zenoh::Wait;
+use zenoh_support::{endpoint, scenario};
+
+fn options(dir: &std::path::Path) -> RunOptions {
+    RunOptions {
+        out_dir: dir.to_path_buf(),
+        stop: Arc::new(AtomicBool::new(false)),
+        progress: false,
+        plots: false,
+    }
+}
+
+fn run_with(s: &Scenario, t: &mut dyn platoon::transport::Transport, dir: &std::path::Path) {
+    let mut world = PureWorld::new(s).unwrap();
+    runner::run(s, &mut world, t, &options(dir)).unwrap();
+}
+
+fn trace(dir: &std::path::Path) -> Vec<u8> {
+    std::fs::read(dir.join("trace.csv")).unwrap()
+}
+
+/// A client session to `ep`, logged in as `login` when given; Err when Zenoh refuses it.
+fn client(ep: &str, login: Option<&credentials::Login>) -> zenoh::Result<zenoh::Session> {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"client\"").unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    c.insert_json5("connect/endpoints", &format!("[\"{ep}\"]"))
+        .unwrap();
+    c.insert_json5("connect/timeout_ms", "3000").unwrap();
+    c.insert_json5("connect/exit_on_failure", "true").unwrap();
+    if let Some(l) = login {
+        c.insert_json5("transport/auth/usrpwd/user", &format!("\"{}\"", l.user))
+            .unwrap();
+        c.insert_json5(
+            "transport/auth/usrpwd/password",
+            &format!("\"{}\"", l.password),
+        )
+        .unwrap();
+    }
+    zenoh::open(c).wait()
+}
+
+fn tcp_args(name: &str) -> ZenohArgs {
+    ZenohArgs {
+        listen: vec!["tcp/127.0.0.1:0".into()],
+        platoon: Some(name.into()),
+        startup_timeout_s: 20.0,
+        ..ZenohArgs::default()
+    }
+}
+
+fn tcp_locator(bridge: &ZenohBridge) -> String {
+    bridge
+        .locators()
+        .into_iter()
+        .find(|l| l.starts_with("tcp/"))
+        .expect("the bridge listens on TCP")
+}
+
+#[test]
+fn a_client_without_the_run_credentials_cannot_connect() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = Scenario::load(&scenario(tmp.path(), "eps_0_1.toml", "zs_noauth", 0.01)).unwrap();
+    let bridge = ZenohBridge::open(&tcp_args("zs_noauth"), &s).unwrap();
+    let ep = tcp_locator(&bridge);
+    let file = bridge
+        .credential_file()
+        .expect("a credential file")
+        .to_path_buf();
+    let mode =
+        std::os::unix::fs::PermissionsExt::mode(&std::fs::metadata(&file).unwrap().permissions());
+    assert_eq!(mode & 0o077, 0, "{} is readable by others", file.display());
+    assert!(
+        client(&ep, None).is_err(),
+        "a client without credentials connected"
+    );
+    let forged = credentials::Login {
+        user: credentials::CONTROLLER_USER.into(),
+        password: "guessed".into(),
+    };
+    assert!(
+        client(&ep, Some(&forged)).is_err(),
+        "a wrong password connected"
+    );
+    let real = credentials::read(&file).unwrap();
+    assert!(
+        client(&ep, Some(&real.observer)).is_ok(),
+        "the observer login must work"
+    );
+    drop(bridge);
+    assert!(
+        !file.exists(),
+        "the bridge removes its credentials when it closes"
+    );
+}
+
+/// What an attacker tried and what it saw.
+#[derive(Default)]
+struct Attempts {
+    measurements_seen: AtomicU64,
+    forged: AtomicU64,
+}
+
+#[test]
+fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let name = "zs_observer";
+    let s = Scenario::load(&scenario(tmp.path(), "linear.toml", name, 0.2)).unwrap();
+    let mut local = LocalTransport::new(s.controllers());
+    run_with(&s, &mut local, &tmp.path().join("local"));
+
+    let mut a = tcp_args(name);
+    a.wait_for_observers = 1; // the attacker, so that it is in from step 0
+    let (mut bridge, node) = zt::spawn_in_process(&s, &a).unwrap();
+    let ep = tcp_locator(&bridge);
+    let login = credentials::read(bridge.credential_file().unwrap())
+        .unwrap()
+        .observer;
+    let attacker = client(&ep, Some(&login)).unwrap();
+    let seen = Arc::new(Attempts::default());
+    let (session, tally) = (attacker.clone(), seen.clone());
+    let prefix = format!("platoon/{name}");
+    let _sub = attacker
+        .declare_subscriber(format!("{prefix}/3/measurement"))
+        .callback(move |sample| {
+            let m = wire::decode_measurement(&sample.payload().to_bytes()).unwrap();
+            tally.measurements_seen.fetch_add(1, Ordering::Relaxed);
+            let p = format!("platoon/{}", sample.key_expr().as_str().split('/').nth(1).unwrap());
+            // Answer the measurement with an absurd force, and forge this and the next step's gap.
+            let huge = format!(
+                "{{\"seq\":{},\"force_n\":1e12,\"desired_accel_mps2\":0.0,\"spacing_error_m\":0.0,\"unmodelled_estimate_mps3\":null,\"triggered\":false,\"status\":\"ok\"}}",
+                m.seq
+            );
+            let mut forged = Vec::new();
+            for seq in [m.seq, m.seq + 1] {
+                let off = platoon::core::Measurement {
+                    seq,
+                    gap_m: m.gap_m + 3.0,
+                    ..m
+                };
+                wire::encode(&off, &mut forged);
+                // Remote only: its own subscriber would hear it and forge again.
+                let _ = session
+                    .put(format!("{p}/3/measurement"), forged.clone())
+                    .allowed_destination(zenoh::sample::Locality::Remote)
+                    .wait();
+            }
+            let _ = session.put(format!("{p}/3/command"), huge).wait();
+            let v2v = format!(
+                "{{\"vehicle\":2,\"seq\":{},\"speed_mps\":90.0,\"accel_mps2\":5.0,\"desired_accel_mps2\":5.0}}",
+                m.seq
+            );
+            let _ = session.put(format!("{p}/2/v2v"), v2v).wait();
+            tally.forged.fetch_add(4, Ordering::Relaxed);
+        })
+        .wait()
+        .unwrap();
+    // A takeover attempt: a claim on follower 3 under the right fingerprint.
+    let _claim = attacker
+        .liveliness()
+        .declare_token(format!(
+            "{prefix}/3/controller/{}/attacker",
+            s.fingerprint()
+        ))
+        .wait();
+    let _token = attacker
+        .liveliness()
+        .declare_token(format!("{prefix}/observer/attacker"))
+        .wait()
+        .unwrap();
+    bridge
+        .wait_for_controllers(Duration::from_secs(20))
+        .unwrap();
+    run_with(&s, &mut bridge, &tmp.path().join("zenoh"));
+    drop(bridge);
+    let report = node.expect("a node").join().unwrap().unwrap();
+    assert_eq!(report.run_status, "finished");
+    assert!(
+        seen.measurements_seen.load(Ordering::Relaxed) >= 200,
+        "the observer watched"
+    );
+    assert!(
+        seen.forged.load(Ordering::Relaxed) >= 800,
+        "the observer attacked"
+    );
+    assert!(
+        trace(&tmp.path().join("zenoh")) == trace(&tmp.path().join("local")),
+        "an observer's message changed the run"
+    );
+}
+
+fn private_args(name: &str, ep: &str) -> ZenohArgs {
+    ZenohArgs {
+        listen: vec![ep.into()],
+        platoon: Some(name.into()),
+        startup_timeout_s: 10.0,
+        ..ZenohArgs::default()
+    }
+}
+
+fn node_args(a: &ZenohArgs) -> ZenohArgs {
+    ZenohArgs {
+        listen: vec![],
+        connect: a.listen.clone(),
+        ..a.clone()
+    }
+}
+
+#[test]
+fn a_second_claim_on_a_follower_is_refused_before_step_0_naming_both() {
+    let tmp = tempfile::tempdir().unwrap();
+    let name = "zs_twice";
+    let s = Scenario::load(&scenario(tmp.path(), "eps_0_1.toml", name, 0.01)).unwrap();
+    let a = private_args(name, &endpoint());
+    let mut bridge = ZenohBridge::open(&a, &s).unwrap();
+    let first = ControllerNode::open(&node_args(&a), &s, &[3]).unwrap();
+    let second = ControllerNode::open(&node_args(&a), &s, &[3]).unwrap();
+    // The rest of the platoon last: the bridge would start once every follower is claimed.
+    let _rest = ControllerNode::open(&node_args(&a), &s, &[1, 2, 4, 5, 6, 7, 8]).unwrap();
+    let err = bridge
+        .wait_for_controllers(Duration::from_secs(10))
+        .unwrap_err();
+    let msg = format!("{err:#}");
+    assert!(err.downcast_ref::<platoon::InputError>().is_some(), "{msg}");
+    assert!(
+        msg.contains("follower 3 is claimed by two controllers before step 0"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains(first.zid()) && msg.contains(second.zid()),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_controller_running_another_scenario_is_refused_naming_both_fingerprints() {
+    let tmp = tempfile::tempdir().unwrap();
+    let name = "zs_other";
+    let s = Scenario::load(&scenario(tmp.path(), "eps_0_1.toml", name, 0.01)).unwrap();
+    let other_dir = tmp.path().join("other");
+    std::fs::create_dir(&other_dir).unwrap();
+    // The same platoon with other controller gains.
+    let text = std::fs::read_to_string(&s.path)
+        .unwrap()
+        .replace("k1 = 0.8", "k1 = 0.81");
+    let other_path = other_dir.join("other.toml");
+    std::fs::write(&other_path, text).unwrap();
+    let other = Scenario::load(&other_path).unwrap();
+    assert_ne!(s.fingerprint(), other.fingerprint());
+    let a = private_args(name, &endpoint());
+    let mut bridge = ZenohBridge::open(&a, &s).unwrap();
+    let node = ControllerNode::open(&node_args(&a), &other, &[1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
+    let serving = std::thread::spawn(move || node.serve(Arc::new(AtomicBool::new(false))));
+    let err = bridge
+        .wait_for_controllers(Duration::from_secs(10))
+        .unwrap_err();
+    let msg = format!("{err:#}");
+    assert!(
+        msg.contains(&s.fingerprint()) && msg.contains(&other.fingerprint()),
+        "{msg}"
+    );
+    drop(bridge);
+    let report = serving.join().unwrap().unwrap();
+    assert_eq!(report.run_status, "refused", "the node hears why");
+    assert!(report
+        .reason
+        .unwrap_or_default()
+        .contains(&other.fingerprint()));
+}
