@@ -72,6 +72,19 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
 ``observe() -> StepResult``
     The same :class:`StepResult` as :meth:`step`, for the current state, without stepping.
 
+``facts() -> SumoFacts``
+    What the loaded files define, for checks before anything is inserted: the route ids and every
+    vType as :class:`VTypeFacts` ``(id, length_m, min_gap_m, file)`` (``file`` is the route or
+    additional file that defines it, ``""`` for SUMO's built-in types).
+
+``route_start(route_id: str) -> RouteStart``
+    The route's first edge and the lengths of its lanes (index order); ``ValueError`` for an unknown
+    route.
+
+``vehicle_type_of(vehicle_id: str) -> VTypeFacts``
+    The vType of a vehicle in the network (e.g. a SUMO leader after :meth:`add_sumo_leader`), with
+    the vehicle's own length and minGap.
+
 ``close() -> None``
     Closes libsumo; idempotent.
 
@@ -105,7 +118,7 @@ import libsumo
 from . import cc
 
 __all__ = ["Bridge", "VehicleRow", "Collision", "StepEvents", "StepResult", "Beacon", "CcFeed",
-           "DepartSpec"]
+           "DepartSpec", "VTypeFacts", "SumoFacts", "RouteStart"]
 
 #: ``(vehicle_id, depart_pos_m, depart_speed_mps, lane_index)``: one vehicle for add_platoon.
 DepartSpec = tuple[str, float, float, int]
@@ -156,6 +169,29 @@ class StepResult(NamedTuple):
     #: The controller acceleration u (m/s^2) SUMO's CC model applied in the last step, per vehicle
     #: configured with configure_cc (in that order); 0.0 for one that left the network.
     cc_accel_mps2: list[float]
+
+
+class VTypeFacts(NamedTuple):
+    """A vType as SUMO loaded it, and the file that defines it ("" if built in or not found)."""
+
+    id: str
+    length_m: float
+    min_gap_m: float
+    file: str
+
+
+class SumoFacts(NamedTuple):
+    """What the loaded files define: route ids and vTypes."""
+
+    routes: list[str]
+    vtypes: list[VTypeFacts]
+
+
+class RouteStart(NamedTuple):
+    """A route's first edge and the lengths of its lanes, in index order."""
+
+    edge: str
+    lane_lengths_m: list[float]
 
 
 class _Events(TypedDict):
@@ -472,10 +508,37 @@ class Bridge:
                 veh.setSpeed(vid, speed)  # hold depart speed until Rust sets one
             self._subscribe(vid, min_gap)
 
-    def vehicle_types(self) -> list[str]:
-        """The vType ids the loaded route and additional files define."""
+    def facts(self) -> SumoFacts:
+        """The routes and vTypes SUMO loaded (see the module docstring)."""
         self._require_open()
-        return list(libsumo.vehicletype.getIDList())
+        vt = libsumo.vehicletype
+        vtypes = []
+        for tid in vt.getIDList():
+            found = cc.vtype_element(tid)
+            vtypes.append(VTypeFacts(tid, vt.getLength(tid), vt.getMinGap(tid),
+                                     found[0] if found else ""))
+        return SumoFacts(list(libsumo.route.getIDList()), vtypes)
+
+    def route_start(self, route_id: str) -> RouteStart:
+        """The first edge of ``route_id`` and its lane lengths."""
+        self._require_open()
+        if route_id not in libsumo.route.getIDList():
+            raise ValueError(f"route_start: unknown route {route_id!r}")
+        edge = libsumo.route.getEdges(route_id)[0]
+        lanes = libsumo.edge.getLaneNumber(edge)
+        return RouteStart(edge, [libsumo.lane.getLength(f"{edge}_{i}") for i in range(lanes)])
+
+    def vehicle_type_of(self, vehicle_id: str) -> VTypeFacts:
+        """The vType of a vehicle in the network, with the vehicle's length and minGap."""
+        self._require_open()
+        veh = libsumo.vehicle
+        try:
+            tid = veh.getTypeID(vehicle_id).split("@")[0]  # singular copies: "t@veh"
+            length, min_gap = veh.getLength(vehicle_id), veh.getMinGap(vehicle_id)
+        except _SUMO_ERRORS as exc:
+            raise ValueError(f"vehicle_type_of: {vehicle_id!r}: {_sumo_reason(exc)}") from None
+        found = cc.vtype_element(tid)
+        return VTypeFacts(tid, length, min_gap, found[0] if found else "")
 
     def configure_cc(self, vehicle_id: str, law: str, params: Mapping[str, float],
                      cruise_speed_mps: float) -> None:

@@ -45,7 +45,7 @@ from typing import TypedDict
 import libsumo
 
 __all__ = ["Broadcast", "CcState", "configure", "controller_accel", "feed", "read",
-           "vtype_cf_attribute", "LAWS", "ACC_STANDSTILL_M", "PLOEG_STANDSTILL_M", "RADAR_RANGE_M"]
+           "vtype_cf_attribute", "vtype_element", "LAWS", "ACC_STANDSTILL_M", "PLOEG_STANDSTILL_M", "RADAR_RANGE_M"]
 
 _P = "carFollowModel."
 #: ``ccac`` values (Plexe::ACTIVE_CONTROLLER in CC_Const.h)
@@ -136,11 +136,9 @@ def _get(vehicle_id: str, key: str) -> str:
     return value
 
 
-def vtype_cf_attribute(vehicle_id: str, attribute: str) -> str | None:
-    """The value of a car-following attribute (e.g. ``lambda``) of the vehicle's vType as written in
-    the loaded route/additional files (libsumo cannot read CC attributes back). ``None`` if the vType
-    or the attribute is not found (then SUMO uses its default)."""
-    type_id: str = libsumo.vehicle.getTypeID(vehicle_id).split("@")[0]  # singular copies: "t@veh"
+def vtype_element(type_id: str) -> tuple[str, ET.Element] | None:
+    """The file and ``<vType>`` element that define ``type_id`` among the loaded route/additional
+    files, or ``None`` (e.g. SUMO's built-in DEFAULT_VEHTYPE)."""
     cfg: str = libsumo.simulation.getOption("configuration-file")
     bases: list[str] = [os.path.dirname(os.path.abspath(cfg))] if cfg else []
     bases.append(os.getcwd())
@@ -157,10 +155,19 @@ def vtype_cf_attribute(vehicle_id: str, attribute: str) -> str | None:
             try:
                 for elem in ET.parse(path).getroot().iter("vType"):
                     if elem.get("id") == type_id:
-                        return elem.get(attribute)
+                        return path, elem
             except (ET.ParseError, OSError):
                 continue
     return None
+
+
+def vtype_cf_attribute(vehicle_id: str, attribute: str) -> str | None:
+    """The value of a car-following attribute (e.g. ``lambda``) of the vehicle's vType as written in
+    the loaded route/additional files (libsumo cannot read CC attributes back). ``None`` if the vType
+    or the attribute is not found (then SUMO uses its default)."""
+    type_id: str = libsumo.vehicle.getTypeID(vehicle_id).split("@")[0]  # singular copies: "t@veh"
+    found = vtype_element(type_id)
+    return found[1].get(attribute) if found else None
 
 
 def configure(vehicle_id: str, law: str, params: Mapping[str, float],

@@ -104,7 +104,8 @@ pub struct Inbox {
     pub leader: Option<V2v>,
 }
 
-/// What became of a command: computed, held after a rejected or missing input, or a transport fallback.
+/// What became of a command: computed, held after a rejected or missing input, a transport
+/// fallback, or held by the world after refusing an implausible force.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CommandStatus {
@@ -116,6 +117,9 @@ pub enum CommandStatus {
     HeldNoV2v,
     /// The command missed the transport deadline; the previous command is held.
     HeldLate,
+    /// The world refused the command's force (not finite, or beyond its follower's physical
+    /// bound); the previous applied command is held.
+    RejectedImplausible,
 }
 
 impl CommandStatus {
@@ -126,6 +130,7 @@ impl CommandStatus {
             CommandStatus::HeldBadInput => "held_bad_input",
             CommandStatus::HeldNoV2v => "held_no_v2v",
             CommandStatus::HeldLate => "held_late",
+            CommandStatus::RejectedImplausible => "rejected_implausible",
         }
     }
 }

@@ -64,7 +64,15 @@ pub struct VehicleSection {
     pub given: Option<Vec<GivenVehicle>>,
     /// What the lower-level controllers believe of every vehicle [default: the middle of the bounds].
     pub nominal: Option<NominalSection>,
+    /// The plausibility bound on a command: |force_n| <= mass_kg * max_accel_mps2
+    /// [default: `DEFAULT_MAX_ACCEL_MPS2`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_accel_mps2: Option<f64>,
 }
+
+/// Above the largest |force_n|/mass any shipped scenario's law commands (5622 m/s^2: the paper's
+/// eps = 0.01 gains in their first milliseconds, which the engine lag filters), m/s^2.
+pub const DEFAULT_MAX_ACCEL_MPS2: f64 = 1e4;
 
 /// `[vehicles.nominal]`: the nominal vehicle of the lower-level force step.
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]

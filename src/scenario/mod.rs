@@ -65,6 +65,8 @@ pub struct Scenario {
     pub leader_broadcasts: bool,
     /// The vehicle the lower-level force step assumes.
     pub nominal: NominalVehicle,
+    /// A command's |force_n| / mass beyond which the world refuses it, m/s^2.
+    pub max_accel_mps2: f64,
     /// The `[comparison.laws]` entry every follower runs, when one was chosen (`--law`).
     pub law_name: Option<String>,
 }
@@ -135,6 +137,10 @@ impl Scenario {
             vehicle_length_m: p.vehicle_length_m,
             leader_broadcasts: file.leader.broadcasts(),
             nominal: nominal_vehicle(&file),
+            max_accel_mps2: file
+                .vehicles
+                .max_accel_mps2
+                .unwrap_or(file::DEFAULT_MAX_ACCEL_MPS2),
             law_name: None,
             file,
         }

@@ -206,6 +206,9 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         }
     }
 
+    if let Some(a) = v.max_accel_mps2 {
+        c.positive("vehicles.max_accel_mps2", a)?;
+    }
     if let Some(n) = &f.vehicles.nominal {
         c.positive("vehicles.nominal.mass_kg", n.mass_kg)?;
         c.non_negative("vehicles.nominal.air_drag_kg_per_m", n.air_drag_kg_per_m)?;

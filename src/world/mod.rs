@@ -3,10 +3,12 @@
 //! truth, which goes to the recorder alone.
 
 pub mod event;
+pub mod guard;
 pub mod in_world;
 pub mod plants;
 pub mod pure;
 pub mod sumo;
+pub mod sumo_check;
 
 use crate::core::{Measurement, V2v};
 pub use event::{EventRecord, VehicleRef, WorldEvent};
@@ -102,8 +104,9 @@ pub trait World {
     fn observe(&mut self) -> anyhow::Result<()>;
     /// The last sample, unchanged by `apply` until the next `observe`.
     fn observation(&self) -> &Observation;
-    /// Applies each follower's command for one control period and advances to the next step; for
-    /// a follower whose law runs inside the world, writes the command that law applied.
+    /// Applies each follower's command for one control period and advances to the next step; an
+    /// implausible command is replaced by the held one applied instead (`guard::CommandGuard`), and
+    /// for a follower whose law runs inside the world, the command that law applied is written.
     fn apply(&mut self, commands: &mut [crate::core::Command]) -> anyhow::Result<()>;
     /// Short name for summaries ("pure", "sumo").
     fn backend(&self) -> &'static str;

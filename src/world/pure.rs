@@ -1,5 +1,6 @@
 //! The pure-model world: the road is a straight line in Rust.
 
+use super::guard::CommandGuard;
 use super::plants::Plants;
 use super::{leader_broadcast, Observation, VehicleRef, VehicleTruth, World, WorldEvent};
 use crate::core::{Command, Measurement};
@@ -9,6 +10,7 @@ use crate::scenario::Scenario;
 /// Vehicles on a straight line, gaps from the plants' positions.
 pub struct PureWorld {
     plants: Plants,
+    guard: CommandGuard,
     vehicle_length_m: f64,
     control_period_s: f64,
     leader_broadcasts: bool,
@@ -39,6 +41,7 @@ impl PureWorld {
         }
         Ok(Self {
             plants,
+            guard: CommandGuard::new(s),
             vehicle_length_m: s.vehicle_length_m,
             control_period_s: s.control_period_s,
             leader_broadcasts: s.leader_broadcasts,
@@ -99,6 +102,7 @@ impl World for PureWorld {
     }
 
     fn apply(&mut self, commands: &mut [Command]) -> anyhow::Result<()> {
+        self.guard.screen(commands);
         self.forces_n.clear();
         self.forces_n.extend(commands.iter().map(|c| c.force_n));
         self.plants.advance(&self.forces_n, self.time())?;

@@ -9,8 +9,10 @@ use anyhow::{anyhow, Context};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::guard::CommandGuard;
 use super::in_world::{cc_followers, CcFollower};
 use super::plants::Plants;
+use super::sumo_check;
 use super::{leader_broadcast, Observation, VehicleRef, VehicleTruth, World, WorldEvent};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::mailbox::Mailbox;
@@ -111,10 +113,40 @@ fn bridge_error(py: Python<'_>, e: PyErr, file: &Path, key: &str) -> anyhow::Err
     }
 }
 
+/// platoon_bridge.VTypeFacts.
+fn vtype(t: &Bound<'_, PyAny>) -> anyhow::Result<sumo_check::VType> {
+    let (id, length_m, min_gap_m, file) = t.extract()?;
+    Ok(sumo_check::VType {
+        id,
+        length_m,
+        min_gap_m,
+        file,
+    })
+}
+
+/// platoon_bridge.SumoFacts.
+fn loaded(f: &Bound<'_, PyAny>) -> anyhow::Result<sumo_check::Loaded> {
+    let vtypes = f.getattr("vtypes")?.try_iter()?;
+    Ok(sumo_check::Loaded {
+        routes: f.getattr("routes")?.extract()?,
+        vtypes: vtypes.map(|t| vtype(&t?)).collect::<anyhow::Result<_>>()?,
+    })
+}
+
+/// platoon_bridge.RouteStart.
+fn route_start(r: &Bound<'_, PyAny>) -> anyhow::Result<sumo_check::RouteStart> {
+    let (edge, lane_lengths_m) = r.extract()?;
+    Ok(sumo_check::RouteStart {
+        edge,
+        lane_lengths_m,
+    })
+}
+
 /// The platoon in a SUMO network.
 pub struct SumoWorld {
     bridge: Py<PyAny>,
     plants: Plants,
+    guard: CommandGuard,
     /// Watched ids: the leader, then followers f1..fN.
     ids: Vec<String>,
     /// Ids whose speed Rust sets: a virtual leader and every follower not driven by SUMO's CC model.
@@ -207,64 +239,60 @@ impl SumoWorld {
                     sumo.extra_args.clone(),
                 ))
                 .map_err(|e| bridge_error(py, e, &cfg, "sumo.config"))?;
-            let fail = |e: PyErr, key: &str| {
-                let _ = bridge.call_method0("close");
-                bridge_error(py, e, &s.path, key)
+            let fail = |e: PyErr, key: &str| bridge_error(py, e, &s.path, key);
+            let check = sumo_check::Check {
+                scenario: s,
+                sumo,
+                config: &cfg,
+                uses_cc: !cc.is_empty(),
             };
-            let types: Vec<String> = bridge.call_method0("vehicle_types")?.extract()?;
-            let wanted = [
-                ("sumo.vehicle_type", Some(&sumo.vehicle_type)),
-                (
-                    "sumo.cc_vehicle_type",
-                    sumo.cc_vehicle_type.as_ref().filter(|_| !cc.is_empty()),
-                ),
-            ];
-            for (key, id) in wanted {
-                if let Some(id) = id.filter(|id| !types.contains(id)) {
-                    let _ = bridge.call_method0("close");
-                    return Err(InputError::new(
-                        &s.path,
-                        key,
-                        format!(
-                            "no vType {id:?} in the SUMO files of {} (it has {})",
-                            cfg.display(),
-                            types.join(", ")
-                        ),
-                    )
-                    .into());
-                }
-            }
-            let platoon: Vec<_> = if virtual_leader {
-                (0..=n).map(depart).collect()
-            } else {
-                bridge
-                    .call_method1("add_sumo_leader", (leader_id.clone(),))
-                    .map_err(|e| fail(e, "leader.vehicle_id"))?;
-                (1..=n).map(depart).collect()
-            };
-            bridge
-                .call_method1(
-                    "add_platoon",
-                    (
-                        sumo.route.clone(),
-                        sumo.vehicle_type.clone(),
-                        platoon,
-                        sumo.cc_vehicle_type.clone(),
-                        cc_ids.clone(),
-                    ),
-                )
-                .map_err(|e| fail(e, "platoon.initial_position_m"))?;
-            for (c, id) in cc.iter().zip(&cc_ids) {
-                let params = PyDict::new(py);
-                for (k, v) in &c.params {
-                    params.set_item(k, v)?;
-                }
+            // Everything SUMO knows is checked before a vehicle is inserted; on error SUMO is closed.
+            let set_up = || -> anyhow::Result<()> {
+                let loaded = loaded(&bridge.call_method0("facts")?)?;
+                let car = check.loaded(&loaded)?;
+                let start = bridge.call_method1("route_start", (&sumo.route,))?;
+                check.start(&route_start(&start)?, car)?;
+                let platoon: Vec<_> = if virtual_leader {
+                    (0..=n).map(depart).collect()
+                } else {
+                    bridge
+                        .call_method1("add_sumo_leader", (leader_id.clone(),))
+                        .map_err(|e| fail(e, "leader.vehicle_id"))?;
+                    let leader = bridge
+                        .call_method1("vehicle_type_of", (&leader_id,))
+                        .map_err(|e| fail(e, "leader.vehicle_id"))?;
+                    check.leader(&vtype(&leader)?)?;
+                    (1..=n).map(depart).collect()
+                };
                 bridge
                     .call_method1(
-                        "configure_cc",
-                        (id, c.law_name(), params, CC_CRUISE_SPEED_MPS),
+                        "add_platoon",
+                        (
+                            sumo.route.clone(),
+                            sumo.vehicle_type.clone(),
+                            platoon,
+                            sumo.cc_vehicle_type.clone(),
+                            cc_ids.clone(),
+                        ),
                     )
-                    .map_err(|e| fail(e, &c.key))?;
+                    .map_err(|e| fail(e, "platoon.initial_position_m"))?;
+                for (c, id) in cc.iter().zip(&cc_ids) {
+                    let params = PyDict::new(py);
+                    for (k, v) in &c.params {
+                        params.set_item(k, v)?;
+                    }
+                    bridge
+                        .call_method1(
+                            "configure_cc",
+                            (id, c.law_name(), params, CC_CRUISE_SPEED_MPS),
+                        )
+                        .map_err(|e| fail(e, &c.key))?;
+                }
+                Ok(())
+            };
+            if let Err(e) = set_up() {
+                let _ = bridge.call_method0("close");
+                return Err(e);
             }
             Ok(bridge.unbind())
         })?;
@@ -282,6 +310,7 @@ impl SumoWorld {
             nominal: s.nominal,
             ids,
             plants,
+            guard: CommandGuard::new(s),
             initial_position_m: p.initial_position_m.clone(),
             control_period_s: s.control_period_s,
             accel_sensor: sumo.accel_sensor,
@@ -516,6 +545,7 @@ impl World for SumoWorld {
     }
 
     fn apply(&mut self, commands: &mut [Command]) -> anyhow::Result<()> {
+        self.guard.screen(commands);
         self.forces_n.clear();
         self.forces_n.extend(commands.iter().map(|c| c.force_n));
         self.plants.advance(&self.forces_n, self.time())?;

@@ -1,0 +1,180 @@
+//! The scenario against what SUMO loaded, checked at start-up before anything is inserted or
+//! written: the route, the vTypes and their lengths, the lane and the depart positions. Each
+//! mismatch is an `InputError` naming the `[sumo]` (or `[platoon]`) key at fault. No I/O here.
+
+use std::path::Path;
+
+use crate::error::InputError;
+use crate::scenario::file::SumoSection;
+use crate::scenario::Scenario;
+
+/// How far a vType's length may differ from `platoon.vehicle_length_m`, m.
+pub const LENGTH_TOLERANCE_M: f64 = 1e-9;
+
+/// A vType as SUMO loaded it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VType {
+    pub id: String,
+    pub length_m: f64,
+    pub min_gap_m: f64,
+    /// The route or additional file that defines it; empty when built in or not found.
+    pub file: String,
+}
+
+impl VType {
+    /// `vType "car" (from cars.rou.xml)`.
+    fn name(&self) -> String {
+        if self.file.is_empty() {
+            format!("vType {:?}", self.id)
+        } else {
+            format!("vType {:?} (from {})", self.id, self.file)
+        }
+    }
+}
+
+/// What the loaded SUMO files define.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Loaded {
+    pub routes: Vec<String>,
+    pub vtypes: Vec<VType>,
+}
+
+/// A route's first edge and its lanes' lengths.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RouteStart {
+    pub edge: String,
+    pub lane_lengths_m: Vec<f64>,
+}
+
+/// The scenario's `[sumo]` section with the file names errors need.
+pub struct Check<'a> {
+    pub scenario: &'a Scenario,
+    pub sumo: &'a SumoSection,
+    /// The .sumocfg, for "in the SUMO files of ...".
+    pub config: &'a Path,
+    /// Whether any follower is driven by SUMO's CC model (then `cc_vehicle_type` is used).
+    pub uses_cc: bool,
+}
+
+impl Check<'_> {
+    fn fail(&self, key: &str, reason: String) -> InputError {
+        InputError::new(&self.scenario.path, key, reason)
+    }
+
+    /// The route exists, and every vType the platoon uses exists with the scenario's length (and,
+    /// for the CC vType, minGap 0). Returns the platoon vType.
+    pub fn loaded<'l>(&self, l: &'l Loaded) -> Result<&'l VType, InputError> {
+        let s = self.sumo;
+        if !l.routes.contains(&s.route) {
+            return Err(self.fail(
+                "sumo.route",
+                format!(
+                    "no route {:?} in the SUMO files of {} (it has {})",
+                    s.route,
+                    self.config.display(),
+                    list(&l.routes)
+                ),
+            ));
+        }
+        let car = self.vtype(l, "sumo.vehicle_type", &s.vehicle_type)?;
+        self.length(car, "the platoon's vehicles (sumo.vehicle_type)")?;
+        if let Some(id) = s.cc_vehicle_type.as_ref().filter(|_| self.uses_cc) {
+            let cc = self.vtype(l, "sumo.cc_vehicle_type", id)?;
+            self.length(cc, "the sumo_cc followers (sumo.cc_vehicle_type)")?;
+            // SUMO's CC model keeps (bumper gap - minGap) at its desired gap; our figures use the bumper gap.
+            if cc.min_gap_m.abs() > LENGTH_TOLERANCE_M {
+                return Err(self.fail(
+                    "sumo.cc_vehicle_type",
+                    format!(
+                        "{} has minGap {} m, but it must be 0: SUMO's CC model regulates the bumper gap minus minGap, so the sumo_cc followers would settle {} m farther than the scenario's spacing",
+                        cc.name(),
+                        cc.min_gap_m,
+                        cc.min_gap_m
+                    ),
+                ));
+            }
+        }
+        Ok(car)
+    }
+
+    /// A SUMO-driven leader's vType has the scenario's length.
+    pub fn leader(&self, leader: &VType) -> Result<(), InputError> {
+        self.length(leader, "the leader (leader.vehicle_id)")
+    }
+
+    /// The lane exists on the route's first edge, and every depart position (initial position plus
+    /// offset) lies on it with the whole vehicle.
+    pub fn start(&self, r: &RouteStart, car: &VType) -> Result<(), InputError> {
+        let s = self.sumo;
+        let Some(&lane_m) = r.lane_lengths_m.get(s.lane as usize) else {
+            return Err(self.fail(
+                "sumo.lane",
+                format!(
+                    "lane {} does not exist: edge {:?}, where route {:?} starts, has {} lane(s), indices 0..={}",
+                    s.lane,
+                    r.edge,
+                    s.route,
+                    r.lane_lengths_m.len(),
+                    r.lane_lengths_m.len().saturating_sub(1)
+                ),
+            ));
+        };
+        let p = &self.scenario.file.platoon;
+        for (i, x) in p.initial_position_m.iter().enumerate() {
+            let depart_m = x + s.position_offset_m;
+            let fits = depart_m <= lane_m && depart_m - car.length_m >= 0.0;
+            if !fits {
+                return Err(self.fail(
+                    "platoon.initial_position_m",
+                    format!(
+                        "vehicle {i} does not fit on lane {}_{}: its front at {x} m + sumo.position_offset_m = {} m is {depart_m} m, outside [{}, {lane_m}] m (vehicle length {} m, lane length {lane_m} m)",
+                        r.edge, s.lane, s.position_offset_m, car.length_m, car.length_m
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn vtype<'l>(&self, l: &'l Loaded, key: &str, id: &str) -> Result<&'l VType, InputError> {
+        l.vtypes.iter().find(|t| t.id == id).ok_or_else(|| {
+            let ids: Vec<String> = l.vtypes.iter().map(|t| t.id.clone()).collect();
+            self.fail(
+                key,
+                format!(
+                    "no vType {id:?} in the SUMO files of {} (it has {})",
+                    self.config.display(),
+                    list(&ids)
+                ),
+            )
+        })
+    }
+
+    /// `platoon.vehicle_length_m` equals the vType's length: gaps are SUMO's, desired gaps ours.
+    fn length(&self, t: &VType, used_by: &str) -> Result<(), InputError> {
+        let want = self.scenario.vehicle_length_m;
+        if (t.length_m - want).abs() <= LENGTH_TOLERANCE_M {
+            return Ok(());
+        }
+        Err(self.fail(
+            "platoon.vehicle_length_m",
+            format!(
+                "is {want} m, but {}, the vType of {used_by}, is {} m long: SUMO measures the gaps with its length, so the platoon would settle {} m off the intended spacing; make them equal",
+                t.name(),
+                t.length_m,
+                (t.length_m - want).abs()
+            ),
+        ))
+    }
+}
+
+fn list(ids: &[String]) -> String {
+    if ids.is_empty() {
+        "none".into()
+    } else {
+        ids.iter()
+            .map(|i| format!("{i:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
