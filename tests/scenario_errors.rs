@@ -195,3 +195,14 @@ fn missing_file() {
         "{err}"
     );
 }
+
+#[test]
+fn a_command_bound_that_is_not_a_positive_number_is_named() {
+    for bad in ["0.0", "-5.0", "nan", "inf"] {
+        check_rejected(
+            "mass_kg = [1500.0, 2000.0]",
+            &format!("mass_kg = [1500.0, 2000.0]\nmax_accel_mps2 = {bad}"),
+            &["vehicles.max_accel_mps2"],
+        );
+    }
+}

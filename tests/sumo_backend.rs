@@ -199,7 +199,147 @@ fn vehicles_that_do_not_fit_on_the_road_are_a_clear_error() {
             )
             .unwrap();
         },
-        &["eps_0_1.toml", "does not fit", "e0"],
+        &[
+            "eps_0_1.toml",
+            "platoon.initial_position_m",
+            "does not fit",
+            "sumo.position_offset_m = 4950",
+            "lane length 5000 m",
+        ],
+    );
+}
+
+/// Replaces `from` by `to` in the copied folder's `file`, which must contain it.
+fn edit(dir: &Path, file: &str, from: &str, to: &str) {
+    let f = dir.join(file);
+    let t = std::fs::read_to_string(&f).unwrap();
+    assert!(t.contains(from), "{file} lacks {from:?}");
+    std::fs::write(f, t.replacen(from, to, 1)).unwrap();
+}
+
+#[test]
+fn a_vehicle_length_that_differs_from_the_vtype_is_refused_before_the_run() {
+    broken(
+        "paper_straight",
+        "eps_0_1.toml",
+        |d| {
+            edit(
+                d,
+                "eps_0_1.toml",
+                "vehicle_length_m = 4.0",
+                "vehicle_length_m = 5.0",
+            )
+        },
+        &[
+            "eps_0_1.toml",
+            "platoon.vehicle_length_m: is 5 m",
+            "vType \"platoon_car\"",
+            "paper_straight.rou.xml",
+            "is 4 m long",
+        ],
+    );
+}
+
+#[test]
+fn a_sumo_leader_whose_vtype_length_differs_is_refused_before_the_run() {
+    broken(
+        "city_network",
+        "city_network.toml",
+        |d| {
+            edit(
+                d,
+                "city_network.rou.xml",
+                r#"<vType id="leader_car" vClass="passenger" length="4.0""#,
+                r#"<vType id="leader_car" vClass="passenger" length="4.5""#,
+            )
+        },
+        &[
+            "platoon.vehicle_length_m",
+            "vType \"leader_car\"",
+            "leader.vehicle_id",
+            "is 4.5 m long",
+        ],
+    );
+}
+
+#[test]
+fn a_cc_vtype_with_another_length_or_a_min_gap_is_refused_before_the_run() {
+    let cc = r#"<vType id="cc_car" vClass="passenger" length="4.0" minGap="0.0""#;
+    broken(
+        "comparison",
+        "mixed.toml",
+        |d| edit(d, "comparison.rou.xml", cc, &cc.replace("4.0", "4.2")),
+        &[
+            "platoon.vehicle_length_m",
+            "vType \"cc_car\"",
+            "sumo.cc_vehicle_type",
+            "is 4.2 m long",
+        ],
+    );
+    broken(
+        "comparison",
+        "mixed.toml",
+        |d| edit(d, "comparison.rou.xml", cc, &cc.replace("0.0", "1.0")),
+        &["sumo.cc_vehicle_type", "vType \"cc_car\"", "minGap 1 m"],
+    );
+}
+
+#[test]
+fn an_unknown_route_names_sumo_route_and_the_known_routes() {
+    broken(
+        "paper_straight",
+        "eps_0_1.toml",
+        |d| {
+            edit(
+                d,
+                "eps_0_1.toml",
+                "route = \"platoon_route\"",
+                "route = \"r9\"",
+            )
+        },
+        &[
+            "eps_0_1.toml",
+            "sumo.route",
+            "no route \"r9\"",
+            "\"platoon_route\"",
+        ],
+    );
+}
+
+#[test]
+fn an_unknown_vehicle_type_names_sumo_vehicle_type_and_the_known_types() {
+    broken(
+        "paper_straight",
+        "eps_0_1.toml",
+        |d| {
+            edit(
+                d,
+                "eps_0_1.toml",
+                "vehicle_type = \"platoon_car\"",
+                "vehicle_type = \"truck\"",
+            )
+        },
+        &[
+            "eps_0_1.toml",
+            "sumo.vehicle_type",
+            "no vType \"truck\"",
+            "\"platoon_car\"",
+        ],
+    );
+}
+
+#[test]
+fn a_missing_lane_names_sumo_lane_and_the_lanes_there_are() {
+    broken(
+        "paper_straight",
+        "eps_0_1.toml",
+        |d| edit(d, "eps_0_1.toml", "\nlane = 0", "\nlane = 2"),
+        &[
+            "eps_0_1.toml",
+            "sumo.lane",
+            "lane 2 does not exist",
+            "has 1 lane(s)",
+        ],
     );
 }
 

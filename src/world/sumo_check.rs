@@ -178,3 +178,104 @@ fn list(ids: &[String]) -> String {
             .join(", ")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario() -> Scenario {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        Scenario::load(&root.join("sumo_scenarios/paper_straight/eps_0_1.toml")).unwrap()
+    }
+
+    fn car(id: &str, length_m: f64, min_gap_m: f64) -> VType {
+        VType {
+            id: id.into(),
+            length_m,
+            min_gap_m,
+            file: "cars.rou.xml".into(),
+        }
+    }
+
+    fn loaded(types: Vec<VType>) -> Loaded {
+        Loaded {
+            routes: vec!["platoon_route".into()],
+            vtypes: types,
+        }
+    }
+
+    fn run<T>(sumo: SumoSection, uses_cc: bool, f: impl Fn(&Check) -> T) -> T {
+        let s = scenario();
+        let check = Check {
+            scenario: &s,
+            sumo: &sumo,
+            config: Path::new("x.sumocfg"),
+            uses_cc,
+        };
+        f(&check)
+    }
+
+    fn sumo_section() -> SumoSection {
+        scenario().file.sumo.unwrap()
+    }
+
+    #[test]
+    fn a_length_within_the_tolerance_passes_and_beyond_it_is_refused() {
+        let ok = loaded(vec![car("platoon_car", 4.0 + 5e-10, 0.0)]);
+        assert!(run(sumo_section(), false, |c| c.loaded(&ok).is_ok()));
+        let off = loaded(vec![car("platoon_car", 4.0 + 2e-9, 0.0)]);
+        let e = run(sumo_section(), false, |c| c.loaded(&off).unwrap_err());
+        assert_eq!(e.key, "platoon.vehicle_length_m");
+        assert!(e.reason.contains("cars.rou.xml"), "{e}");
+    }
+
+    #[test]
+    fn the_cc_vtype_is_checked_only_when_a_follower_uses_it() {
+        let mut sumo = sumo_section();
+        sumo.cc_vehicle_type = Some("cc_car".into());
+        let l = loaded(vec![car("platoon_car", 4.0, 2.5), car("cc_car", 4.0, 1.0)]);
+        assert!(run(sumo.clone(), false, |c| c.loaded(&l).is_ok()));
+        let e = run(sumo.clone(), true, |c| c.loaded(&l).unwrap_err());
+        assert_eq!(e.key, "sumo.cc_vehicle_type");
+        let l = loaded(vec![car("platoon_car", 4.0, 2.5)]);
+        let e = run(sumo, true, |c| c.loaded(&l).unwrap_err());
+        assert_eq!(e.key, "sumo.cc_vehicle_type");
+        assert!(e.reason.contains("\"platoon_car\""), "{e}");
+    }
+
+    #[test]
+    fn an_unknown_route_is_named_with_the_known_ones() {
+        let mut sumo = sumo_section();
+        sumo.route = "r2".into();
+        let l = loaded(vec![car("platoon_car", 4.0, 0.0)]);
+        let e = run(sumo, false, |c| c.loaded(&l).unwrap_err());
+        assert_eq!(e.key, "sumo.route");
+        assert!(e.reason.contains("\"platoon_route\""), "{e}");
+    }
+
+    #[test]
+    fn depart_positions_must_put_each_whole_vehicle_on_the_lane() {
+        // Positions run from 14.8 m (last follower) to 80 m (leader); the offset is 20 m.
+        let c4 = car("platoon_car", 4.0, 0.0);
+        let start = |lane_m: f64| RouteStart {
+            edge: "e0".into(),
+            lane_lengths_m: vec![lane_m],
+        };
+        assert!(run(sumo_section(), false, |c| c
+            .start(&start(100.0), &c4)
+            .is_ok()));
+        let e = run(sumo_section(), false, |c| {
+            c.start(&start(99.9), &c4).unwrap_err()
+        });
+        assert_eq!(e.key, "platoon.initial_position_m");
+        assert!(e.reason.contains("sumo.position_offset_m"), "{e}");
+        let mut sumo = sumo_section();
+        sumo.position_offset_m = -10.9;
+        let e = run(sumo, false, |c| c.start(&start(100.0), &c4).unwrap_err());
+        assert!(e.reason.contains("vehicle 8"), "{e}");
+        let mut sumo = sumo_section();
+        sumo.lane = 1;
+        let e = run(sumo, false, |c| c.start(&start(100.0), &c4).unwrap_err());
+        assert_eq!(e.key, "sumo.lane");
+    }
+}
