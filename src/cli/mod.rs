@@ -1,5 +1,6 @@
 //! The command line: argument parsing and the exit-code contract (0 ok, 1 run failed, 2 bad input).
 
+pub mod acl;
 pub mod check;
 pub mod compare;
 pub mod control;
@@ -89,6 +90,8 @@ pub enum Command {
     Control(control::ControlArgs),
     /// Run one scenario under several `[comparison.laws]` (one process each) and tabulate and plot them
     Compare(compare::CompareArgs),
+    /// Print the access-control section of a secured bridge's Zenoh configuration (mTLS by certificate name)
+    ZenohAcl(acl::AclArgs),
 }
 
 /// Installs the Ctrl-C handler once; the runner polls the flag every step.
@@ -112,6 +115,7 @@ pub fn main(cli: Cli) -> i32 {
         }
         Command::Check(args) => check::check(&args),
         Command::Compare(args) => compare::compare(&args),
+        Command::ZenohAcl(args) => acl::zenoh_acl(&args),
         Command::Envelope(cmd) => check::envelope(&cmd),
     };
     match result {

@@ -1,0 +1,81 @@
+//! `platoon zenoh-acl`: the access-control section of a secured multi-host bridge's Zenoh configuration.
+
+use std::path::PathBuf;
+
+use crate::transport::zenoh::acl::{self, Grant, Identity};
+use crate::transport::zenoh::Keys;
+use crate::InputError;
+
+/// Arguments of `platoon zenoh-acl`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct AclArgs {
+    /// Scenario file (TOML): gives the platoon name and its followers
+    pub scenario: PathBuf,
+    /// Key prefix: keys are platoon/<PLATOON>/... [default: the scenario name]
+    #[arg(long, value_name = "NAME")]
+    pub platoon: Option<String>,
+    /// A controller host's certificate common name and the followers it may command, e.g. node-a=1,2,3 (repeatable)
+    #[arg(long, value_name = "CN=LIST")]
+    pub controller: Vec<String>,
+    /// An observer's certificate common name: it may only subscribe (repeatable)
+    #[arg(long, value_name = "CN")]
+    pub observer: Vec<String>,
+}
+
+fn bad(args: &AclArgs, key: &str, reason: String) -> anyhow::Error {
+    InputError::new(&args.scenario, key, reason).into()
+}
+
+/// Prints `{"access_control": {...}}` for the bridge's configuration file.
+pub fn zenoh_acl(args: &AclArgs) -> anyhow::Result<i32> {
+    let scenario = crate::scenario::Scenario::load(&args.scenario)?;
+    let n = scenario.follower_count();
+    let keys = Keys::new(args.platoon.as_deref().unwrap_or(&scenario.file.name))?;
+    let mut subjects = Vec::new();
+    let mut held = vec![None::<String>; n + 1];
+    for c in &args.controller {
+        let Some((cn, list)) = c.split_once('=') else {
+            return Err(bad(args, "--controller", format!("{c:?} is not CN=LIST")));
+        };
+        let mut followers = Vec::new();
+        for f in list.split(',') {
+            let i: usize = f
+                .trim()
+                .parse()
+                .ok()
+                .filter(|i| (1..=n).contains(i))
+                .ok_or_else(|| {
+                    bad(
+                        args,
+                        "--controller",
+                        format!("{cn}: {f:?} is not a follower 1..={n}"),
+                    )
+                })?;
+            if let Some(other) = held[i].replace(cn.to_string()) {
+                return Err(bad(
+                    args,
+                    "--controller",
+                    format!("follower {i} is given to both {other} and {cn}"),
+                ));
+            }
+            followers.push(i);
+        }
+        subjects.push((
+            Identity::CertCommonName(cn.into()),
+            Grant::Controller(Some(followers)),
+        ));
+    }
+    for cn in &args.observer {
+        subjects.push((Identity::CertCommonName(cn.clone()), Grant::Observer));
+    }
+    if subjects.is_empty() {
+        return Err(bad(
+            args,
+            "--controller",
+            "name at least one controller or observer".into(),
+        ));
+    }
+    let section = serde_json::json!({ "access_control": acl::access_control(&keys, &subjects) });
+    println!("{}", serde_json::to_string_pretty(&section)?);
+    Ok(0)
+}
