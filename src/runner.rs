@@ -7,8 +7,10 @@ use std::sync::Arc;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::record::summary::RunFacts;
-use crate::record::{plots, Recorder, Summary, Trace};
+use crate::record::figures::Figures;
+use crate::record::series::PlotSeries;
+use crate::record::summary::{self, RunFacts};
+use crate::record::{plots, Recorder, Summary};
 use crate::scenario::Scenario;
 use crate::transport::Transport;
 use crate::world::{EventRecord, World};
@@ -21,12 +23,13 @@ pub struct RunOptions {
     pub stop: Arc<AtomicBool>,
     pub progress: bool,
     pub plots: bool,
+    /// trace.csv holds every `trace_every`-th step (and the last); the summary holds every step.
+    pub trace_every: u64,
 }
 
 /// What a finished (or interrupted) run left behind.
 pub struct RunResult {
     pub summary: Summary,
-    pub trace: Trace,
 }
 
 fn progress_bar(steps: u64, on: bool) -> ProgressBar {
@@ -43,6 +46,7 @@ fn progress_bar(steps: u64, on: bool) -> ProgressBar {
 }
 
 /// Runs the scenario in `world` with controllers behind `transport`, writing the run directory.
+/// A run that fails still writes summary.json, with `failure` set, from the steps that ran.
 pub fn run(
     scenario: &Scenario,
     world: &mut dyn World,
@@ -51,10 +55,18 @@ pub fn run(
 ) -> anyhow::Result<RunResult> {
     std::fs::create_dir_all(&opts.out_dir)
         .with_context(|| format!("creating {}", opts.out_dir.display()))?;
-    let mut recorder = Recorder::create(&opts.out_dir.join("trace.csv"), scenario.recorded())?;
+    let mut recorder = Recorder::create(
+        &opts.out_dir.join("trace.csv"),
+        scenario.recorded(),
+        opts.trace_every,
+    )?;
+    let n = scenario.follower_count();
+    let o = &scenario.file.objectives;
+    let mut figures = Figures::new(n, &summary::windows(o), o.transient_s);
+    let mut series = opts.plots.then(|| PlotSeries::new(n));
     let mut events: Vec<EventRecord> = Vec::new();
     let bar = progress_bar(scenario.steps + 1, opts.progress);
-    let mut commands = Vec::with_capacity(scenario.follower_count());
+    let mut commands = Vec::with_capacity(n);
     let mut interrupted = false;
     let looped: anyhow::Result<()> = (|| {
         for k in 0..=scenario.steps {
@@ -75,7 +87,12 @@ pub fn run(
             transport.exchange(&obs.sensed, &mut commands)?;
             // Applied before it is recorded: a law inside the world reports its command then.
             world.apply(&mut commands)?;
-            recorder.record(world.observation(), &commands)?;
+            for r in recorder.record(world.observation(), &commands)? {
+                figures.push(r);
+                if let Some(s) = &mut series {
+                    s.push(r);
+                }
+            }
             if k % 256 == 0 {
                 bar.set_position(k);
             }
@@ -85,13 +102,15 @@ pub fn run(
     bar.finish_and_clear();
     world.close();
     transport.finish(if looped.is_ok() { "finished" } else { "failed" });
-    let flushed = recorder.finish();
-    looped?;
-    flushed?;
+    let digest = recorder.finish();
+    let failure = match (&looped, &digest) {
+        (Err(e), _) | (Ok(()), Err(e)) => Some(format!("{e:#}")),
+        _ => None,
+    };
     let stats = transport.stats();
     let summary = Summary::compute(
-        &recorder.trace,
-        &scenario.file.objectives,
+        &figures,
+        o,
         RunFacts {
             scenario: &scenario.file.name,
             law: scenario.law_name.as_deref(),
@@ -102,21 +121,23 @@ pub fn run(
             events,
             late_commands: stats.late_commands,
             rejected_messages: stats.rejected_messages,
+            failure,
+            trace_sha256: digest.as_ref().ok().cloned(),
+            scenario_fingerprint: scenario.fingerprint(),
+            trace_every: opts.trace_every.max(1),
         },
     );
     write_summary(&summary, &opts.out_dir)?;
-    if opts.plots {
+    looped?;
+    digest?;
+    if let Some(s) = &series {
         plots::write_all(
-            &recorder.trace,
+            s,
             &opts.out_dir,
             &format!("{}: spacing errors", scenario.file.name),
-            scenario.recorded().iter().any(|f| f.b_hat.is_some()),
         )?;
     }
-    Ok(RunResult {
-        summary,
-        trace: recorder.trace,
-    })
+    Ok(RunResult { summary })
 }
 
 /// Writes summary.json.

@@ -35,6 +35,10 @@ pub struct CheckArgs {
     /// List every check in the table, not only the violations
     #[arg(long)]
     pub all: bool,
+    /// Scenario file the run was made from: the run is refused unless summary.json's
+    /// scenario_fingerprint matches it (under the run's comparison law)
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
 }
 
 /// `platoon envelope ...`.
@@ -144,12 +148,28 @@ fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
+/// With --scenario, checks that the run was made from it.
+fn made_from(args: &CheckArgs) -> Result<(), InputError> {
+    let Some(path) = &args.scenario else {
+        return Ok(());
+    };
+    let run = RunRecord::load(&args.run_dir)?;
+    let scenario = crate::scenario::Scenario::load(path)?;
+    let scenario = match &run.summary.law {
+        Some(law) => scenario.with_comparison_law(law)?,
+        None => scenario,
+    };
+    run.made_from(&scenario)
+}
+
 /// `platoon check`: exit 0 when the run holds its envelope, 1 when it violates it, 2 for bad input.
 pub fn check(args: &CheckArgs) -> anyhow::Result<i32> {
-    let result = args
-        .envelope
-        .clone()
-        .map_or_else(|| locate(&args.run_dir), Ok)
+    let result = made_from(args)
+        .and_then(|()| {
+            args.envelope
+                .clone()
+                .map_or_else(|| locate(&args.run_dir), Ok)
+        })
         .and_then(|path| Envelope::load(&path))
         .and_then(|env| envelope::check_run(&env, &args.run_dir));
     let report = match result {
@@ -256,8 +276,9 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
         })
         .collect::<Vec<_>>()
         .join(" ");
+    let (_, fig) = run.read(&windows.iter().map(|w| Some(*w)).collect::<Vec<_>>(), None)?;
     let text = envelope::record(
-        &run.trace,
+        &fig,
         &run.summary,
         &windows,
         &Margin {
@@ -282,7 +303,7 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
     let env = Envelope::parse(&origin, &text).map_err(|e| {
         anyhow::anyhow!("internal error: the recorded envelope does not parse: {e}")
     })?;
-    let report = envelope::evaluate(&env, &run.trace, &run.summary, &args.run_dir)?;
+    let report = envelope::check_run(&env, &args.run_dir)?;
     anyhow::ensure!(
         report.passed(),
         "internal error: the run does not hold its own recorded envelope:\n{}",

@@ -16,7 +16,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::envelope::RunRecord;
 use crate::error::InputError;
-use crate::record::compare::{self, EnvelopeCheck, LawRun, NamedTrace, Table};
+use crate::record::compare::{self, EnvelopeCheck, LawRun, NamedRun, Table};
+use crate::record::figures::{Figures, Window};
+use crate::record::series::PlotSeries;
 use crate::scenario::{self, CcModel, ControllerSection, Scenario};
 use crate::world::pure::PureWorld;
 
@@ -281,13 +283,37 @@ fn envelope_check(dir: &Path) -> anyhow::Result<EnvelopeCheck> {
     })
 }
 
-/// Reads every law's run back and builds the table and figures' inputs.
-fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<RunRecord>)> {
+/// A law's run read back: its summary, its figures on the scenario's windows and its plot series.
+struct LawRecord {
+    run: RunRecord,
+    figures: Figures,
+    series: PlotSeries,
+}
+
+/// Reads every law's run back (streaming its trace) and builds the table and figures' inputs.
+fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<LawRecord>)> {
+    let windows: Vec<Window> = plan
+        .scenario
+        .file
+        .objectives
+        .windows_s
+        .iter()
+        .map(|w| Some(*w))
+        .collect();
     let mut records = Vec::new();
     for (name, _) in &plan.laws {
         let dir = plan.law_dir(name);
         // Not the user's input: a run this command just made that cannot be read back.
-        records.push(RunRecord::load(&dir).map_err(|e| anyhow!("law {name}: {e}"))?);
+        let run = RunRecord::load(&dir).map_err(|e| anyhow!("law {name}: {e}"))?;
+        let mut series = PlotSeries::new(run.summary.followers.len());
+        let (_, figures) = run
+            .read(&windows, Some(&mut series))
+            .map_err(|e| anyhow!("law {name}: {e}"))?;
+        records.push(LawRecord {
+            run,
+            figures,
+            series,
+        });
     }
     let mut rows = Vec::new();
     for (((name, law), rec), code) in plan.laws.iter().zip(&records).zip(codes) {
@@ -295,11 +321,11 @@ fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<RunRecord>)
             name,
             kind: kind_label(law),
             v2v: scenario::v2v_use(law),
-            envelope: envelope_check(&rec.dir).map_err(|e| anyhow!("law {name}: {e:#}"))?,
+            envelope: envelope_check(&rec.run.dir).map_err(|e| anyhow!("law {name}: {e:#}"))?,
             exit_code: *code,
             control_period_s: plan.scenario.control_period_s,
-            trace: &rec.trace,
-            summary: &rec.summary,
+            figures: &rec.figures,
+            summary: &rec.run.summary,
         };
         rows.push(compare::row(&run, &plan.scenario.file.objectives.windows_s));
     }
@@ -312,25 +338,22 @@ fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<RunRecord>)
 }
 
 /// Writes table.csv, table.md and the figures, and prints the Markdown table.
-fn write_outputs(plan: &Plan, table: &Table, records: &[RunRecord]) -> anyhow::Result<()> {
+fn write_outputs(plan: &Plan, table: &Table, records: &[LawRecord]) -> anyhow::Result<()> {
     table.write_csv(&plan.out.join("table.csv"))?;
     let md = table.markdown();
     let md_path = plan.out.join("table.md");
     std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;
-    let traces: Vec<NamedTrace> = plan
+    let runs: Vec<NamedRun> = plan
         .laws
         .iter()
         .zip(records)
-        .map(|((law, _), r)| NamedTrace {
+        .map(|((law, _), r)| NamedRun {
             law,
-            trace: &r.trace,
+            figures: &r.figures,
+            series: &r.series,
         })
         .collect();
-    compare::write_figures(
-        &traces,
-        &plan.out,
-        plan.scenario.file.objectives.transient_s,
-    )?;
+    compare::write_figures(&runs, &plan.out, plan.scenario.file.objectives.transient_s)?;
     print!("{md}");
     println!("wrote {}", plan.out.display());
     Ok(())

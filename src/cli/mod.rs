@@ -3,6 +3,7 @@
 pub mod check;
 pub mod compare;
 pub mod control;
+pub mod preflight;
 pub mod report;
 pub mod run;
 pub mod sim;
@@ -47,6 +48,13 @@ pub struct RunArgs {
     /// Do not host the controllers: wait for `platoon control` processes (implies --transport zenoh)
     #[arg(long)]
     pub external_controllers: bool,
+    /// Write only every K-th step to trace.csv (step 0 and the last step always); the summary
+    /// is still computed from every step
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub trace_every: u64,
+    /// Refuse a run whose trace.csv could exceed this many GB (1 GB = 1e9 bytes)
+    #[arg(long, value_name = "GB", default_value_t = preflight::DEFAULT_MAX_TRACE_GB)]
+    pub max_trace_gb: f64,
     #[command(flatten)]
     pub zenoh: crate::transport::zenoh::ZenohArgs,
 }

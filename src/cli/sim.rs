@@ -30,12 +30,14 @@ pub fn options(args: &RunArgs, scenario: &Scenario) -> RunOptions {
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
         plots: !args.no_plots,
+        trace_every: args.trace_every,
     }
 }
 
 /// Runs the scenario in the pure model, then checks its envelope; exit 1 when either fails.
 pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
+    super::preflight::check(args, &scenario, "pure")?;
     let mut world = PureWorld::new(&scenario)?;
     execute(args, &scenario, &mut world, TransportKind::Local)
 }

@@ -5,59 +5,112 @@ use std::path::Path;
 use super::file::{Envelope, PerFollower};
 use super::report::{Outcome, Report, Sense};
 use crate::error::InputError;
-use crate::record::trace::FollowerSeries;
-use crate::record::{Summary, Trace};
+use crate::record::figures::{Figures, Window, EDGE_S};
+use crate::record::Summary;
 use crate::world::EventRecord;
 
-/// Time tolerance at window edges, s (as the summary uses).
-const EDGE_S: f64 = 1e-9;
-
-/// Whether `t` lies in the closed window (a missing window is the whole run).
-pub(crate) fn in_window(t: f64, w: Option<[f64; 2]>) -> bool {
-    w.is_none_or(|w| t >= w[0] - EDGE_S && t <= w[1] + EDGE_S)
+/// ESO triggers and samples of follower `i` on the window; None when its law has no event-triggered ESO.
+pub(crate) fn triggers_in(fig: &Figures, i: u32, w: Window) -> Option<(u64, u64)> {
+    let on = fig.on(i, w);
+    fig.followers[i as usize - 1]
+        .has_eso
+        .then_some((on.triggers, on.samples))
 }
 
-/// The largest |x| on the window and its time; None when the window holds no sample.
-pub(crate) fn peak_abs(time_s: &[f64], xs: &[f64], w: Option<[f64; 2]>) -> Option<(f64, f64)> {
-    let mut best: Option<(f64, f64)> = None;
-    for (&t, &x) in time_s.iter().zip(xs) {
-        if in_window(t, w) && best.is_none_or(|(b, _)| x.abs() > b || x.is_nan()) {
-            best = Some((x.abs(), t));
-            if x.is_nan() {
-                break;
-            }
-        }
-    }
-    best
+/// Every window the envelope's rules name, for `Figures::new`.
+pub fn windows(env: &Envelope) -> Vec<Window> {
+    let f = &env.file;
+    f.spacing_error
+        .iter()
+        .map(|r| r.window_s)
+        .chain(f.gap.iter().map(|r| r.window_s))
+        .chain(f.control_effort.iter().map(|r| r.window_s))
+        .chain(f.triggers.iter().map(|r| r.window_s))
+        .chain(f.string_stability.iter().map(|r| r.window_s))
+        .collect()
 }
 
-/// The smallest x on the window and its time; None when the window holds no sample.
-pub(crate) fn min_of(time_s: &[f64], xs: &[f64], w: Option<[f64; 2]>) -> Option<(f64, f64)> {
-    let mut best: Option<(f64, f64)> = None;
-    for (&t, &x) in time_s.iter().zip(xs) {
-        if in_window(t, w) && best.is_none_or(|(b, _)| x < b || x.is_nan()) {
-            best = Some((x, t));
-            if x.is_nan() {
-                break;
-            }
+/// Checks, before a run, that the envelope fits a run of `n` followers over [0, `duration_s`]:
+/// its platoon size, the followers its rules name, the lengths of per-follower arrays, and
+/// windows that overlap the run.
+pub fn fit(env: &Envelope, n: usize, duration_s: f64) -> Result<(), InputError> {
+    let f = &env.file;
+    if let Some(want) = f.envelope.followers.filter(|&w| w != n) {
+        return Err(InputError::new(
+            &env.path,
+            "envelope.followers",
+            format!("is {want}, but the run has {n} followers"),
+        ));
+    }
+    let mut rules: Vec<(String, &Option<Vec<u32>>, Window, Vec<(&str, &PerFollower)>)> = Vec::new();
+    for (k, r) in f.spacing_error.iter().enumerate() {
+        let bounds = vec![("max_abs_m", &r.max_abs_m)];
+        rules.push((
+            format!("spacing_error[{}]", k + 1),
+            &r.followers,
+            r.window_s,
+            bounds,
+        ));
+    }
+    for (k, r) in f.gap.iter().enumerate() {
+        let bounds = vec![("min_m", &r.min_m)];
+        rules.push((format!("gap[{}]", k + 1), &r.followers, r.window_s, bounds));
+    }
+    for (k, r) in f.control_effort.iter().enumerate() {
+        let bounds = vec![("max_abs_force_n", &r.max_abs_force_n)];
+        rules.push((
+            format!("control_effort[{}]", k + 1),
+            &r.followers,
+            r.window_s,
+            bounds,
+        ));
+    }
+    for (k, r) in f.triggers.iter().enumerate() {
+        let bounds = [
+            ("max_count", &r.max_count),
+            ("min_saved_share", &r.min_saved_share),
+        ]
+        .into_iter()
+        .filter_map(|(name, b)| b.as_ref().map(|b| (name, b)))
+        .collect();
+        rules.push((
+            format!("triggers[{}]", k + 1),
+            &r.followers,
+            r.window_s,
+            bounds,
+        ));
+    }
+    for (k, r) in f.string_stability.iter().enumerate() {
+        rules.push((
+            format!("string_stability[{}]", k + 1),
+            &r.followers,
+            r.window_s,
+            vec![],
+        ));
+    }
+    for (rule, followers, window, bounds) in rules {
+        let sel = selection(env, &rule, followers, n)?;
+        for (name, b) in bounds {
+            fits(
+                env,
+                &format!("{rule}.{name}"),
+                b,
+                sel.len(),
+                followers.is_some(),
+            )?;
+        }
+        if let Some(w) = window.filter(|w| w[0] > duration_s + EDGE_S || w[1] < -EDGE_S) {
+            return Err(InputError::new(
+                &env.path,
+                format!("{rule}.window_s"),
+                format!(
+                    "[{}, {}] s lies outside the run, which lasts {duration_s} s",
+                    w[0], w[1]
+                ),
+            ));
         }
     }
-    best
-}
-
-/// ESO triggers and samples on the window; None when the follower's law has no event-triggered ESO.
-pub(crate) fn triggers_in(s: &FollowerSeries, w: Option<[f64; 2]>) -> Option<(u64, u64)> {
-    if !s.q_hat_mps3.iter().any(Option::is_some) {
-        return None;
-    }
-    let (mut fired, mut samples) = (0, 0);
-    for (&t, &x) in s.time_s.iter().zip(&s.triggered) {
-        if in_window(t, w) {
-            samples += 1;
-            fired += u64::from(x);
-        }
-    }
-    Some((fired, samples))
+    Ok(())
 }
 
 /// Followers a rule applies to, checked against the run.
@@ -120,38 +173,18 @@ fn no_events(out: &mut Vec<Outcome>, rule: &str, what: &str, events: &[EventReco
     }
 }
 
-/// Checks a run (its trace and summary) against the envelope.
-///
-/// Bad input is an error: a summary that does not match the trace, or an envelope that does not
-/// fit the run (a follower it names does not exist, a per-follower array of the wrong length).
+/// Checks a run (its figures on `windows(env)`, read from its trace, and its summary) against the
+/// envelope, which must `fit` the run.
 pub fn evaluate(
     env: &Envelope,
-    trace: &Trace,
+    fig: &Figures,
     summary: &Summary,
     run_dir: &Path,
 ) -> Result<Report, InputError> {
-    let n = trace.followers.len();
-    let summary_path = run_dir.join("summary.json");
-    if summary.followers.len() != n || summary.steps_recorded != trace.steps {
-        return Err(InputError::new(
-            &summary_path,
-            "steps_recorded",
-            format!(
-                "does not match trace.csv: summary has {} followers and {} steps, the trace {n} and {}",
-                summary.followers.len(),
-                summary.steps_recorded,
-                trace.steps
-            ),
-        ));
-    }
+    let n = fig.followers.len();
+    // Windows are not checked against the run here: one the run did not reach is a violation.
+    fit(env, n, f64::INFINITY)?;
     let f = &env.file;
-    if let Some(want) = f.envelope.followers.filter(|&w| w != n) {
-        return Err(InputError::new(
-            &env.path,
-            "envelope.followers",
-            format!("is {want}, but the run has {n} followers"),
-        ));
-    }
     let mut notes = Vec::new();
     if let Some(s) = f
         .envelope
@@ -175,7 +208,21 @@ pub fn evaluate(
             summary.backend
         ));
     }
+    if summary.trace_every > 1 {
+        notes.push(format!(
+            "trace.csv holds every {}th step and the last (trace_every = {}): the trace figures checked here are over those steps only; summary.json's are over every step",
+            summary.trace_every, summary.trace_every
+        ));
+    }
     let mut out = Vec::new();
+    // A failed run fails its check whatever the envelope asks.
+    if let Some(why) = &summary.failure {
+        out.push(
+            Outcome::new("run.failure", "run failed", None, None, Sense::AtMost, 0.0)
+                .with(Some(1.0), None)
+                .detail(why.clone()),
+        );
+    }
 
     let s = &f.safety;
     if s.require_complete {
@@ -248,11 +295,8 @@ pub fn evaluate(
     for (k, r) in f.spacing_error.iter().enumerate() {
         let rule = format!("spacing_error[{}]", k + 1);
         let sel = selection(env, &rule, &r.followers, n)?;
-        let key = format!("{rule}.max_abs_m");
-        fits(env, &key, &r.max_abs_m, sel.len(), r.followers.is_some())?;
         for (j, &i) in sel.iter().enumerate() {
-            let series = &trace.followers[i as usize - 1];
-            let (worst, at) = peak_abs(&series.time_s, &series.spacing_error_m, r.window_s).unzip();
+            let (worst, at) = fig.on(i, r.window_s).peak_abs_error_m.unzip();
             out.push(
                 Outcome::new(
                     &rule,
@@ -269,16 +313,8 @@ pub fn evaluate(
     for (k, r) in f.gap.iter().enumerate() {
         let rule = format!("gap[{}]", k + 1);
         let sel = selection(env, &rule, &r.followers, n)?;
-        fits(
-            env,
-            &format!("{rule}.min_m"),
-            &r.min_m,
-            sel.len(),
-            r.followers.is_some(),
-        )?;
         for (j, &i) in sel.iter().enumerate() {
-            let series = &trace.followers[i as usize - 1];
-            let (worst, at) = min_of(&series.time_s, &series.gap_m, r.window_s).unzip();
+            let (worst, at) = fig.on(i, r.window_s).min_gap_m.unzip();
             out.push(
                 Outcome::new(
                     &rule,
@@ -295,16 +331,8 @@ pub fn evaluate(
     for (k, r) in f.control_effort.iter().enumerate() {
         let rule = format!("control_effort[{}]", k + 1);
         let sel = selection(env, &rule, &r.followers, n)?;
-        fits(
-            env,
-            &format!("{rule}.max_abs_force_n"),
-            &r.max_abs_force_n,
-            sel.len(),
-            r.followers.is_some(),
-        )?;
         for (j, &i) in sel.iter().enumerate() {
-            let series = &trace.followers[i as usize - 1];
-            let (worst, at) = peak_abs(&series.time_s, &series.force_n, r.window_s).unzip();
+            let (worst, at) = fig.on(i, r.window_s).peak_abs_force_n.unzip();
             out.push(
                 Outcome::new(
                     &rule,
@@ -321,22 +349,8 @@ pub fn evaluate(
     for (k, r) in f.triggers.iter().enumerate() {
         let rule = format!("triggers[{}]", k + 1);
         let sel = selection(env, &rule, &r.followers, n)?;
-        for (b, name) in [
-            (&r.max_count, "max_count"),
-            (&r.min_saved_share, "min_saved_share"),
-        ] {
-            if let Some(b) = b {
-                fits(
-                    env,
-                    &format!("{rule}.{name}"),
-                    b,
-                    sel.len(),
-                    r.followers.is_some(),
-                )?;
-            }
-        }
         for (j, &i) in sel.iter().enumerate() {
-            let measured = triggers_in(&trace.followers[i as usize - 1], r.window_s);
+            let measured = triggers_in(fig, i, r.window_s);
             let why = if measured.is_none() {
                 "this follower's law has no event-triggered ESO".to_string()
             } else {
@@ -378,10 +392,7 @@ pub fn evaluate(
         let sel = selection(env, &rule, &r.followers, n)?;
         let peaks: Vec<Option<(f64, f64)>> = sel
             .iter()
-            .map(|&i| {
-                let s = &trace.followers[i as usize - 1];
-                peak_abs(&s.time_s, &s.spacing_error_m, r.window_s)
-            })
+            .map(|&i| fig.on(i, r.window_s).peak_abs_error_m)
             .collect();
         for p in 1..sel.len() {
             let limit = peaks[p - 1].map_or(f64::NAN, |(x, _)| {
@@ -421,24 +432,6 @@ pub fn evaluate(
 mod tests {
     use super::*;
     use crate::world::{VehicleRef, WorldEvent};
-
-    #[test]
-    fn peaks_and_minima_respect_closed_windows() {
-        let t = [0.0, 1.0, 2.0, 3.0];
-        let x = [5.0, -2.0, 1.0, -4.0];
-        assert_eq!(peak_abs(&t, &x, None), Some((5.0, 0.0)));
-        assert_eq!(peak_abs(&t, &x, Some([1.0, 2.0])), Some((2.0, 1.0)));
-        assert_eq!(peak_abs(&t, &x, Some([1.5, 1.6])), None);
-        assert_eq!(min_of(&t, &x, Some([1.0, 3.0])), Some((-4.0, 3.0)));
-    }
-
-    #[test]
-    fn a_nan_sample_is_the_worst() {
-        let t = [0.0, 1.0, 2.0];
-        let x = [1.0, f64::NAN, 3.0];
-        assert!(peak_abs(&t, &x, None).unwrap().0.is_nan());
-        assert!(min_of(&t, &x, None).unwrap().0.is_nan());
-    }
 
     #[test]
     fn a_collision_names_its_follower_and_time() {

@@ -36,12 +36,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-pub use check::evaluate;
+pub use check::{evaluate, fit};
 pub use file::{Envelope, EnvelopeFile, PerFollower};
 pub use record::{record, Margin, Provenance};
 pub use report::{Outcome, Report, Sense};
 
 use crate::error::InputError;
+use crate::record::figures::{Figures, Window};
+use crate::record::series::PlotSeries;
 use crate::record::{Summary, Trace};
 use crate::runner::{self, RunOptions};
 use crate::scenario::Scenario;
@@ -51,16 +53,15 @@ use crate::world::pure::PureWorld;
 /// The copy of the checked envelope left in a run directory by `check_after_run`.
 pub const RUN_DIR_ENVELOPE: &str = "envelope.toml";
 
-/// A run directory read back: its trace and its summary.
+/// A run directory read back: its summary; its trace is streamed by `read`.
 #[derive(Clone, Debug)]
 pub struct RunRecord {
     pub dir: PathBuf,
-    pub trace: Trace,
     pub summary: Summary,
 }
 
 impl RunRecord {
-    /// Reads trace.csv and summary.json; a missing, malformed or truncated file is an input error.
+    /// Reads summary.json; a missing or malformed file is an input error.
     pub fn load(dir: &Path) -> Result<Self, InputError> {
         let summary_path = dir.join("summary.json");
         let text = std::fs::read_to_string(&summary_path).map_err(|e| {
@@ -77,19 +78,85 @@ impl RunRecord {
                 format!("malformed: {e}"),
             )
         })?;
-        let trace = Trace::from_csv(&dir.join("trace.csv"))?;
         Ok(Self {
             dir: dir.to_path_buf(),
-            trace,
             summary,
         })
+    }
+
+    /// Streams trace.csv into figures on `windows` (and into `series`), and checks that it is the
+    /// trace summary.json was written for: the same followers and steps, and its SHA-256.
+    pub fn read(
+        &self,
+        windows: &[Window],
+        mut series: Option<&mut PlotSeries>,
+    ) -> Result<(Trace, Figures), InputError> {
+        let s = &self.summary;
+        // The transient only shapes inter-event times, which come from summary.json.
+        let mut fig = Figures::new(s.followers.len(), windows, 0.0);
+        let trace = Trace::read(&self.dir.join("trace.csv"), s.trace_every, |r| {
+            fig.push(r);
+            if let Some(p) = series.as_deref_mut() {
+                p.push(r);
+            }
+        })?;
+        let summary_path = self.dir.join("summary.json");
+        let last = trace.last_step.map_or(0, |k| k + 1);
+        if (trace.steps > 0 && trace.followers != s.followers.len()) || last != s.steps_recorded {
+            return Err(InputError::new(
+                &summary_path,
+                "steps_recorded",
+                format!(
+                    "does not match trace.csv: summary has {} followers and {} steps, the trace {} and {last}",
+                    s.followers.len(),
+                    s.steps_recorded,
+                    trace.followers
+                ),
+            ));
+        }
+        match &s.trace_sha256 {
+            Some(d) if *d == trace.sha256 => Ok((trace, fig)),
+            Some(d) => Err(InputError::new(
+                &summary_path,
+                "trace_sha256",
+                format!(
+                    "is {d}, but trace.csv beside it has SHA-256 {}: this summary belongs to another trace",
+                    trace.sha256
+                ),
+            )),
+            None => Err(InputError::new(
+                &summary_path,
+                "trace_sha256",
+                format!(
+                    "is null: the run could not finish trace.csv ({})",
+                    s.failure.as_deref().unwrap_or("no failure recorded")
+                ),
+            )),
+        }
+    }
+
+    /// Checks that the run was made from `scenario` (its fingerprint, under its comparison law).
+    pub fn made_from(&self, scenario: &Scenario) -> Result<(), InputError> {
+        let (want, got) = (scenario.fingerprint(), &self.summary.scenario_fingerprint);
+        if want == *got {
+            return Ok(());
+        }
+        Err(InputError::new(
+            &self.dir.join("summary.json"),
+            "scenario_fingerprint",
+            format!(
+                "is {got}, but {} gives {want}: the run was not made from this scenario",
+                scenario.path.display()
+            ),
+        ))
     }
 }
 
 /// Checks the run in `run_dir` against `envelope`.
 pub fn check_run(envelope: &Envelope, run_dir: &Path) -> Result<Report, InputError> {
     let run = RunRecord::load(run_dir)?;
-    evaluate(envelope, &run.trace, &run.summary, run_dir)
+    let (_, fig) = run.read(&check::windows(envelope), None)?;
+    evaluate(envelope, &fig, &run.summary, run_dir)
 }
 
 /// The envelope kept next to a scenario file: `<stem>.<backend>.envelope.toml` when it exists
@@ -117,12 +184,13 @@ pub fn find_envelope(
 /// copy of that envelope (`envelope.toml`) and the report (`check.json`) in the run directory.
 pub fn check_after_run(scenario: &Scenario, run_dir: &Path) -> anyhow::Result<Option<Report>> {
     let run = RunRecord::load(run_dir)?;
+    run.made_from(scenario)?;
     let law = scenario.law_name.as_deref();
     let Some(path) = find_envelope(&scenario.path, law, Some(&run.summary.backend)) else {
         return Ok(None);
     };
     let envelope = Envelope::load(&path)?;
-    let report = evaluate(&envelope, &run.trace, &run.summary, run_dir)?;
+    let report = check_run(&envelope, run_dir)?;
     let text = std::fs::read_to_string(&path)?;
     let copy = run_dir.join(RUN_DIR_ENVELOPE);
     let origin = std::fs::canonicalize(&path).unwrap_or(path.clone());
@@ -151,6 +219,7 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
         stop: Default::default(),
         progress: false,
         plots: false,
+        trace_every: 1,
     };
     runner::run(&scenario, &mut world, &mut transport, &opts)?;
     check_after_run(&scenario, out_dir)?.ok_or_else(|| {

@@ -3,8 +3,9 @@
 
 use std::fmt::Write as _;
 
-use super::check::{min_of, peak_abs, triggers_in};
-use crate::record::{Summary, Trace};
+use super::check::triggers_in;
+use crate::record::figures::Figures;
+use crate::record::Summary;
 
 /// How much room a recorded bound leaves beyond the measured value.
 ///
@@ -151,31 +152,31 @@ fn lit(x: f64) -> String {
 /// The envelope file text for a run: the paper's bounds when they held, then every measured
 /// figure per follower on the whole run and on `windows` plus the margin.
 ///
-/// `windows` are the closed windows to bound (e.g. the scenario's); string stability is bounded on
+/// `fig` holds the run's figures on `windows`. `windows` are the closed windows to bound (e.g. the scenario's); string stability is bounded on
 /// those not starting at the run's first sample, where the errors are the scenario's initial ones.
 /// Fails when the run did not complete: an envelope is made from a whole run.
 pub fn record(
-    trace: &Trace,
+    fig: &Figures,
     summary: &Summary,
     windows: &[[f64; 2]],
     margin: &Margin,
     from: &Provenance,
 ) -> Result<String, String> {
-    if !summary.completed || trace.steps != summary.steps_planned + 1 {
+    if !summary.completed {
         return Err(format!(
             "the run recorded {} of {} steps: record an envelope from a complete run",
-            trace.steps,
+            summary.steps_recorded,
             summary.steps_planned + 1
         ));
     }
-    let n = trace.followers.len();
+    let n = fig.followers.len();
     if n == 0 {
         return Err("the run has no followers".to_string());
     }
-    let t0 = trace
+    let t0 = fig
         .followers
         .iter()
-        .filter_map(|s| s.time_s.first().copied())
+        .filter_map(|f| f.first_time_s)
         .fold(f64::INFINITY, f64::min);
     let (rel, m) = (margin.relative, margin);
     let mut o = String::new();
@@ -268,11 +269,7 @@ pub fn record(
     );
 
     // Windows: the whole run first (unless a requested window covers it), then the requested ones.
-    let t_end = trace
-        .followers
-        .iter()
-        .filter_map(|s| s.time_s.last().copied())
-        .fold(f64::NEG_INFINITY, f64::max);
+    let t_end = fig.end_time_s().unwrap_or(f64::NEG_INFINITY);
     let covered = windows.iter().any(|w| w[0] <= t0 && w[1] >= t_end);
     let mut ws: Vec<Option<[f64; 2]>> = if covered { vec![] } else { vec![None] };
     for w in windows {
@@ -313,10 +310,8 @@ pub fn record(
 
     o += "\n# Measured |e_i| per follower, plus the margin.\n";
     for &w in &ws {
-        let peaks: Vec<f64> = trace
-            .followers
-            .iter()
-            .map(|s| peak_abs(&s.time_s, &s.spacing_error_m, w).map_or(0.0, |p| p.0))
+        let peaks: Vec<f64> = (1..=n as u32)
+            .map(|i| fig.on(i, w).peak_abs_error_m.map_or(0.0, |p| p.0))
             .collect();
         let bounds: Vec<String> = peaks.iter().map(|&x| upper(x, rel, m.floor_m)).collect();
         let _ = writeln!(
@@ -329,10 +324,8 @@ pub fn record(
     }
 
     o += "# Measured least gap per follower, minus the margin.\n";
-    let gaps: Vec<f64> = trace
-        .followers
-        .iter()
-        .map(|s| min_of(&s.time_s, &s.gap_m, None).map_or(0.0, |p| p.0))
+    let gaps: Vec<f64> = (1..=n as u32)
+        .map(|i| fig.whole(i).min_gap_m.map_or(0.0, |p| p.0))
         .collect();
     let bounds: Vec<String> = gaps.iter().map(|&x| lower(x, rel, m.floor_m)).collect();
     let _ = writeln!(
@@ -344,10 +337,8 @@ pub fn record(
 
     o += "# Measured max |u| per follower, plus the margin.\n";
     for &w in &ws {
-        let peaks: Vec<f64> = trace
-            .followers
-            .iter()
-            .map(|s| peak_abs(&s.time_s, &s.force_n, w).map_or(0.0, |p| p.0))
+        let peaks: Vec<f64> = (1..=n as u32)
+            .map(|i| fig.on(i, w).peak_abs_force_n.map_or(0.0, |p| p.0))
             .collect();
         let bounds: Vec<String> = peaks
             .iter()
@@ -362,11 +353,8 @@ pub fn record(
         );
     }
 
-    let counted: Vec<(u32, u64, u64)> = trace
-        .followers
-        .iter()
-        .enumerate()
-        .filter_map(|(i, s)| triggers_in(s, None).map(|(c, n)| (i as u32 + 1, c, n)))
+    let counted: Vec<(u32, u64, u64)> = (1..=n as u32)
+        .filter_map(|i| triggers_in(fig, i, None).map(|(c, n)| (i, c, n)))
         .collect();
     if counted.is_empty() {
         o += "# No follower has an event-triggered ESO: no trigger bounds.\n\n";
@@ -421,10 +409,8 @@ pub fn record(
         o += "# String stability: peak|e_i| <= peak|e_(i-1)| + tolerance_m on each window after the\n";
         o += "# initial errors; the tolerance is the largest measured growth plus the margin.\n";
         for w in ws.iter().flatten().filter(|w| w[0] > t0 + 1e-9) {
-            let peaks: Vec<f64> = trace
-                .followers
-                .iter()
-                .map(|s| peak_abs(&s.time_s, &s.spacing_error_m, Some(*w)).map_or(0.0, |p| p.0))
+            let peaks: Vec<f64> = (1..=n as u32)
+                .map(|i| fig.on(i, Some(*w)).peak_abs_error_m.map_or(0.0, |p| p.0))
                 .collect();
             let growth = peaks
                 .windows(2)

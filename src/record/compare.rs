@@ -9,9 +9,10 @@ use std::path::Path;
 
 use anyhow::Context;
 
+use super::figures::Figures;
 use super::plots::{self, Curve, CurveChart};
+use super::series::{Decimated, PlotSeries};
 use super::summary::Summary;
-use super::trace::{FollowerSeries, Trace};
 use crate::core::V2vUse;
 
 /// Why a law's run did not hold.
@@ -89,7 +90,8 @@ pub struct LawRun<'a> {
     pub exit_code: i32,
     /// T, s: the sample period of the trace.
     pub control_period_s: f64,
-    pub trace: &'a Trace,
+    /// The run's figures on the scenario's windows, streamed from its trace.
+    pub figures: &'a Figures,
     pub summary: &'a Summary,
 }
 
@@ -144,25 +146,9 @@ fn min_nan(xs: impl IntoIterator<Item = f64>) -> Option<f64> {
     max_nan(xs.into_iter().map(|x| -x)).map(|x| -x)
 }
 
-/// max|e_i| of one follower over the law's own spacing error; None when it recorded nothing.
-pub fn peak_error_m(s: &FollowerSeries) -> Option<f64> {
-    max_nan(s.spacing_error_m.iter().map(|e| e.abs()))
-}
-
-/// max|e_i| on the closed window `w` (the summary's sample rule); None when no sample falls in it.
-fn window_peak_m(s: &FollowerSeries, w: [f64; 2]) -> Option<f64> {
-    max_nan(
-        s.time_s
-            .iter()
-            .zip(&s.spacing_error_m)
-            .filter(|(t, _)| **t >= w[0] - 1e-9 && **t <= w[1] + 1e-9)
-            .map(|(_, e)| e.abs()),
-    )
-}
-
-/// ||e_i||_2 = sqrt(sum e^2 T), m s^0.5.
-fn l2_norm(s: &FollowerSeries, period_s: f64) -> f64 {
-    (s.spacing_error_m.iter().map(|e| e * e).sum::<f64>() * period_s).sqrt()
+/// max|e_i| of follower `i` (from 1) over the law's own spacing error; None when it recorded nothing.
+pub fn peak_error_m(fig: &Figures, i: u32) -> Option<f64> {
+    fig.whole(i).peak_abs_error_m.map(|p| p.0)
 }
 
 /// max over consecutive followers of norm_i / norm_{i-1}; None below two followers.
@@ -202,13 +188,17 @@ fn failures(s: &Summary, envelope: EnvelopeCheck, exit_code: i32) -> Vec<Failure
 
 /// The table row of one law's run, over the scenario's windows `windows_s`.
 pub fn row(run: &LawRun, windows_s: &[[f64; 2]]) -> Row {
-    let fs = &run.trace.followers;
-    let worst = |per: &dyn Fn(&FollowerSeries) -> Option<f64>| max_nan(fs.iter().filter_map(per));
-    let l2: Vec<Option<f64>> = fs
-        .iter()
-        .map(|s| (!s.spacing_error_m.is_empty()).then(|| l2_norm(s, run.control_period_s)))
+    let fig = run.figures;
+    let t = run.control_period_s;
+    let all = 1..=fig.followers.len() as u32;
+    let l2: Vec<Option<f64>> = all
+        .clone()
+        .map(|i| {
+            let f = &fig.followers[i as usize - 1];
+            (fig.whole(i).samples > 0).then(|| (f.sum_sq_error_m2 * t).sqrt())
+        })
         .collect();
-    let linf: Vec<Option<f64>> = fs.iter().map(peak_error_m).collect();
+    let linf: Vec<Option<f64>> = all.clone().map(|i| peak_error_m(fig, i)).collect();
     Row {
         law: run.name.to_string(),
         kind: run.kind.clone(),
@@ -217,16 +207,23 @@ pub fn row(run: &LawRun, windows_s: &[[f64; 2]]) -> Row {
         envelope: run.envelope,
         window_max_abs_error_m: windows_s
             .iter()
-            .map(|w| worst(&|s| window_peak_m(s, *w)))
+            .map(|w| {
+                max_nan(
+                    all.clone()
+                        .filter_map(|i| fig.on(i, Some(*w)).peak_abs_error_m.map(|p| p.0)),
+                )
+            })
             .collect(),
-        max_abs_error_m: worst(&peak_error_m),
-        min_gap_m: min_nan(fs.iter().flat_map(|s| s.gap_m.iter().copied())),
-        max_abs_force_n: max_nan(fs.iter().flat_map(|s| s.force_n.iter().map(|u| u.abs()))),
-        control_energy_n2s: fs
-            .iter()
-            .flat_map(|s| &s.force_n)
-            .map(|u| u * u * run.control_period_s)
-            .sum(),
+        max_abs_error_m: max_nan(linf.iter().flatten().copied()),
+        min_gap_m: min_nan(
+            all.clone()
+                .filter_map(|i| fig.whole(i).min_gap_m.map(|p| p.0)),
+        ),
+        max_abs_force_n: max_nan(
+            all.clone()
+                .filter_map(|i| fig.whole(i).peak_abs_force_n.map(|p| p.0)),
+        ),
+        control_energy_n2s: fig.followers.iter().map(|f| f.sum_sq_force_n2 * t).sum(),
         string_gain_l2: string_gain(&l2),
         string_gain_linf: string_gain(&linf),
         v2v: run.v2v,
@@ -406,10 +403,11 @@ impl Table {
     }
 }
 
-/// A law's trace, named for the figures' legends.
-pub struct NamedTrace<'a> {
+/// A law's figures and plot series, named for the figures' legends.
+pub struct NamedRun<'a> {
     pub law: &'a str,
-    pub trace: &'a Trace,
+    pub figures: &'a Figures,
+    pub series: &'a PlotSeries,
 }
 
 /// A legend label, marked when the curve has values that cannot be drawn.
@@ -421,21 +419,11 @@ fn label(law: &str, points: &[(f64, f64)]) -> String {
     }
 }
 
-/// One follower's `pick`ed series against time, per law (None when the law has no such follower).
-fn over_time(
-    runs: &[NamedTrace],
-    follower: impl Fn(&Trace) -> Option<&FollowerSeries>,
-    pick: impl Fn(&FollowerSeries) -> &[f64],
-) -> Vec<Curve> {
+/// One follower's `pick`ed series against time, per law (empty when the law has no such follower).
+fn over_time(runs: &[NamedRun], pick: impl Fn(&PlotSeries) -> Option<&Decimated>) -> Vec<Curve> {
     runs.iter()
         .map(|r| {
-            let points: Vec<(f64, f64)> = follower(r.trace).map_or_else(Vec::new, |s| {
-                s.time_s
-                    .iter()
-                    .copied()
-                    .zip(pick(s).iter().copied())
-                    .collect()
-            });
+            let points = pick(r.series).map_or_else(Vec::new, Decimated::points);
             Curve {
                 label: label(r.law, &points),
                 points,
@@ -445,16 +433,12 @@ fn over_time(
 }
 
 /// peak_error_by_follower.png: max|e_i| against i, one line per law (log scale).
-pub fn peak_error_figure(runs: &[NamedTrace], path: &Path) -> anyhow::Result<()> {
+pub fn peak_error_figure(runs: &[NamedRun], path: &Path) -> anyhow::Result<()> {
     let curves: Vec<Curve> = runs
         .iter()
         .map(|r| {
-            let points: Vec<(f64, f64)> = r
-                .trace
-                .followers
-                .iter()
-                .enumerate()
-                .map(|(i, s)| ((i + 1) as f64, peak_error_m(s).unwrap_or(f64::NAN)))
+            let points: Vec<(f64, f64)> = (1..=r.figures.followers.len() as u32)
+                .map(|i| (i as f64, peak_error_m(r.figures, i).unwrap_or(f64::NAN)))
                 .collect();
             Curve {
                 label: label(r.law, &points),
@@ -475,11 +459,11 @@ pub fn peak_error_figure(runs: &[NamedTrace], path: &Path) -> anyhow::Result<()>
 }
 
 /// last_follower_error.png: e_N(t) of the last follower, one line per law.
-pub fn last_follower_figure(runs: &[NamedTrace], path: &Path) -> anyhow::Result<()> {
-    let curves = over_time(runs, |t| t.followers.last(), |s| &s.spacing_error_m);
+pub fn last_follower_figure(runs: &[NamedRun], path: &Path) -> anyhow::Result<()> {
+    let curves = over_time(runs, |s| s.spacing_error_m.last());
     let n = runs
         .iter()
-        .map(|r| r.trace.followers.len())
+        .map(|r| r.figures.followers.len())
         .max()
         .unwrap_or(0);
     let title = format!("spacing error of the last follower (e_{n}, each law's own error)");
@@ -494,12 +478,8 @@ pub fn last_follower_figure(runs: &[NamedTrace], path: &Path) -> anyhow::Result<
 
 /// control_input.png: the first follower's force u_1(t), one line per law; the y axis is fitted
 /// after `fit_from_s` so that a start-up peak does not flatten the rest (it is clipped).
-pub fn control_input_figure(
-    runs: &[NamedTrace],
-    path: &Path,
-    fit_from_s: f64,
-) -> anyhow::Result<()> {
-    let curves = over_time(runs, |t| t.followers.first(), |s| &s.force_n);
+pub fn control_input_figure(runs: &[NamedRun], path: &Path, fit_from_s: f64) -> anyhow::Result<()> {
+    let curves = over_time(runs, |s| s.force_n.first());
     let title = format!("control input of follower 1 (y axis fitted to t >= {fit_from_s} s)");
     let chart = CurveChart {
         title: &title,
@@ -512,7 +492,7 @@ pub fn control_input_figure(
 }
 
 /// The three comparison figures into `dir`.
-pub fn write_figures(runs: &[NamedTrace], dir: &Path, fit_from_s: f64) -> anyhow::Result<()> {
+pub fn write_figures(runs: &[NamedRun], dir: &Path, fit_from_s: f64) -> anyhow::Result<()> {
     peak_error_figure(runs, &dir.join("peak_error_by_follower.png"))?;
     last_follower_figure(runs, &dir.join("last_follower_error.png"))?;
     control_input_figure(runs, &dir.join("control_input.png"), fit_from_s)
@@ -522,26 +502,12 @@ pub fn write_figures(runs: &[NamedTrace], dir: &Path, fit_from_s: f64) -> anyhow
 mod tests {
     use super::*;
 
-    fn series(e: &[f64]) -> FollowerSeries {
-        FollowerSeries {
-            time_s: (0..e.len()).map(|k| k as f64 * 0.5).collect(),
-            spacing_error_m: e.to_vec(),
-            gap_m: vec![4.0; e.len()],
-            force_n: vec![2.0; e.len()],
-            ..FollowerSeries::default()
-        }
-    }
-
     #[test]
-    fn a_nan_in_a_series_is_kept_in_every_figure_over_it() {
-        let s = series(&[0.1, f64::NAN, 0.2]);
-        assert!(peak_error_m(&s).unwrap().is_nan());
-        assert!(window_peak_m(&s, [0.0, 1.0]).unwrap().is_nan());
-        assert_eq!(window_peak_m(&s, [0.9, 1.0]), Some(0.2));
-        assert_eq!(window_peak_m(&s, [5.0, 6.0]), None);
-        assert!(string_gain(&[Some(1.0), peak_error_m(&s)])
-            .unwrap()
-            .is_nan());
+    fn a_nan_is_kept_in_every_figure_over_it() {
+        assert!(max_nan([0.1, f64::NAN, 0.2]).unwrap().is_nan());
+        assert_eq!(max_nan([0.1, 0.2]), Some(0.2));
+        assert_eq!(max_nan([]), None);
+        assert!(string_gain(&[Some(1.0), Some(f64::NAN)]).unwrap().is_nan());
         assert!(min_nan([1.0, f64::NAN, 0.5]).unwrap().is_nan());
         assert_eq!(min_nan([1.0, 0.5]), Some(0.5));
     }
@@ -550,8 +516,6 @@ mod tests {
     fn string_gains_are_the_worst_ratio_of_consecutive_norms() {
         assert_eq!(string_gain(&[Some(2.0), Some(1.0), Some(1.5)]), Some(1.5));
         assert_eq!(string_gain(&[Some(2.0)]), None);
-        let s = series(&[3.0, 4.0]);
-        assert!((l2_norm(&s, 0.5) - (25.0f64 * 0.5).sqrt()).abs() < 1e-12);
     }
 
     #[test]

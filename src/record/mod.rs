@@ -1,7 +1,9 @@
 //! Records: the trace of every step of every vehicle, the summary and the figures.
 
 pub mod compare;
+pub mod figures;
 pub mod plots;
+pub mod series;
 pub mod summary;
 pub mod trace;
 

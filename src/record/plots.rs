@@ -5,7 +5,7 @@ use std::path::Path;
 use anyhow::anyhow;
 use plotters::prelude::*;
 
-use super::trace::Trace;
+use super::series::PlotSeries;
 
 const SIZE: (u32, u32) = (1000, 600);
 
@@ -25,30 +25,18 @@ fn range(xs: impl Iterator<Item = f64>) -> (f64, f64) {
     }
 }
 
-fn end_time(trace: &Trace) -> f64 {
-    trace
-        .followers
-        .iter()
-        .filter_map(|s| s.time_s.last().copied())
-        .fold(1e-3, f64::max)
-}
-
 /// Spacing errors e_i(t) of every follower (Figs. 2, 3 and 6).
-pub fn spacing_errors(trace: &Trace, path: &Path, title: &str) -> anyhow::Result<()> {
+pub fn spacing_errors(series: &PlotSeries, path: &Path, title: &str) -> anyhow::Result<()> {
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let (lo, hi) = range(
-        trace
-            .followers
-            .iter()
-            .flat_map(|s| s.spacing_error_m.iter().copied()),
-    );
+    let curves: Vec<Vec<(f64, f64)>> = series.spacing_error_m.iter().map(|d| d.points()).collect();
+    let (lo, hi) = range(curves.iter().flatten().map(|p| p.1));
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..end_time(trace), lo..hi)
+        .build_cartesian_2d(0.0..series.end_time_s.max(1e-3), lo..hi)
         .map_err(err)?;
     chart
         .configure_mesh()
@@ -56,16 +44,10 @@ pub fn spacing_errors(trace: &Trace, path: &Path, title: &str) -> anyhow::Result
         .y_desc("spacing error e_i (m)")
         .draw()
         .map_err(err)?;
-    for (i, s) in trace.followers.iter().enumerate() {
+    for (i, pts) in curves.into_iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         chart
-            .draw_series(LineSeries::new(
-                s.time_s
-                    .iter()
-                    .copied()
-                    .zip(s.spacing_error_m.iter().copied()),
-                color.stroke_width(2),
-            ))
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
             .map_err(err)?
             .label(format!("e_{}", i + 1))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
@@ -79,24 +61,22 @@ pub fn spacing_errors(trace: &Trace, path: &Path, title: &str) -> anyhow::Result
     root.present().map_err(err)
 }
 
-/// True and estimated unmodelled dynamics q, q_hat for two followers (Fig. 4).
-pub fn unmodelled(trace: &Trace, path: &Path, followers: [usize; 2]) -> anyhow::Result<()> {
+/// True and estimated unmodelled dynamics q, q_hat for the two featured followers (Fig. 4).
+pub fn unmodelled(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
     let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 * 3 / 2)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let t_end = end_time(trace);
-    for (area, &i) in root.split_evenly((2, 1)).iter().zip(&followers) {
-        let Some(s) = trace.followers.get(i - 1) else {
-            continue;
-        };
+    let t_end = series.end_time_s.max(1e-3);
+    for (k, area) in root.split_evenly((2, 1)).iter().enumerate() {
+        let i = series.featured[k];
         // The first 50 ms hold the start-up peak; the paper's scale shows the rest.
-        let after = |t: &f64| *t >= 0.05;
-        let vals = s
-            .time_s
-            .iter()
-            .zip(s.q_mps3.iter().zip(&s.q_hat_mps3))
-            .filter(|(t, _)| after(t))
-            .flat_map(|(_, (q, qh))| q.iter().chain(qh.iter()).copied());
-        let (lo, hi) = range(vals);
+        let after = |pts: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
+            pts.into_iter().filter(|p| p.0 >= 0.05).collect()
+        };
+        let (q, q_hat) = (
+            after(series.q_mps3[k].points()),
+            after(series.q_hat_mps3[k].points()),
+        );
+        let (lo, hi) = range(q.iter().chain(&q_hat).map(|p| p.1));
         let mut chart = ChartBuilder::on(area)
             .caption(format!("follower {i}: q and q_hat"), ("sans-serif", 22))
             .margin(12)
@@ -110,16 +90,8 @@ pub fn unmodelled(trace: &Trace, path: &Path, followers: [usize; 2]) -> anyhow::
             .y_desc("m/s^3")
             .draw()
             .map_err(err)?;
-        for (label, series, color) in [
-            ("q (true)", &s.q_mps3, BLUE),
-            ("q_hat (ESO)", &s.q_hat_mps3, RED),
-        ] {
-            let pts = s
-                .time_s
-                .iter()
-                .zip(series)
-                .filter(|(t, _)| after(t))
-                .filter_map(|(t, v)| v.map(|v| (*t, v.clamp(lo, hi))));
+        for (label, pts, color) in [("q (true)", q, BLUE), ("q_hat (ESO)", q_hat, RED)] {
+            let pts = pts.into_iter().map(|(t, v)| (t, v.clamp(lo, hi)));
             chart
                 .draw_series(LineSeries::new(pts, color.stroke_width(2)))
                 .map_err(err)?
@@ -138,17 +110,17 @@ pub fn unmodelled(trace: &Trace, path: &Path, followers: [usize; 2]) -> anyhow::
     root.present().map_err(err)
 }
 
-/// Triggering instants of each follower's ESO (Fig. 5).
-pub fn triggers(trace: &Trace, path: &Path) -> anyhow::Result<()> {
+/// Triggering instants of each follower's ESO (Fig. 5), one tick per bucket that triggered.
+pub fn triggers(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let n = trace.followers.len();
+    let n = series.triggered.len();
     let mut chart = ChartBuilder::on(&root)
         .caption("ESO triggering instants", ("sans-serif", 24))
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..end_time(trace), 0.5..n as f64 + 0.5)
+        .build_cartesian_2d(0.0..series.end_time_s.max(1e-3), 0.5..n as f64 + 0.5)
         .map_err(err)?;
     chart
         .configure_mesh()
@@ -157,29 +129,23 @@ pub fn triggers(trace: &Trace, path: &Path) -> anyhow::Result<()> {
         .y_labels(n.min(20))
         .draw()
         .map_err(err)?;
-    for (i, s) in trace.followers.iter().enumerate() {
+    for (i, d) in series.triggered.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
-        let pts = s
-            .time_s
-            .iter()
-            .zip(&s.triggered)
-            .filter(|(_, fired)| **fired)
-            .map(|(t, _)| *t);
         let y = (i + 1) as f64;
+        let ticks = d.points().into_iter().filter(|p| p.1 > 0.5).map(|p| p.0);
         chart
-            .draw_series(pts.map(|t| PathElement::new([(t, y - 0.3), (t, y + 0.3)], color)))
+            .draw_series(ticks.map(|t| PathElement::new([(t, y - 0.3), (t, y + 0.3)], color)))
             .map_err(err)?;
     }
     root.present().map_err(err)
 }
 
 /// All figures of a run into `dir`.
-pub fn write_all(trace: &Trace, dir: &Path, title: &str, has_eso: bool) -> anyhow::Result<()> {
-    spacing_errors(trace, &dir.join("spacing_errors.png"), title)?;
-    if has_eso {
-        let last = trace.followers.len().min(7);
-        unmodelled(trace, &dir.join("unmodelled_dynamics.png"), [1, last])?;
-        triggers(trace, &dir.join("triggers.png"))?;
+pub fn write_all(series: &PlotSeries, dir: &Path, title: &str) -> anyhow::Result<()> {
+    spacing_errors(series, &dir.join("spacing_errors.png"), title)?;
+    if series.has_eso {
+        unmodelled(series, &dir.join("unmodelled_dynamics.png"))?;
+        triggers(series, &dir.join("triggers.png"))?;
     }
     Ok(())
 }

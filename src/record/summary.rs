@@ -2,7 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::trace::{FollowerSeries, Trace};
+use std::collections::BTreeMap;
+
+use super::figures::{Figures, Window};
 use crate::core::controller::LawKind;
 use crate::scenario::file::ObjectivesSection;
 use crate::world::{EventRecord, WorldEvent};
@@ -33,6 +35,9 @@ pub struct FollowerFigures {
     /// Smallest time between triggers after the transient; null when fewer than two triggers.
     pub min_inter_event_s_after_transient: Option<f64>,
     pub held_commands: u64,
+    /// Commands by status (its name in trace.csv), e.g. {"ok": 15001}.
+    #[serde(default)]
+    pub commands_by_status: BTreeMap<String, u64>,
 }
 
 /// The run as a whole.
@@ -61,52 +66,50 @@ pub struct Summary {
     pub overall: FollowerFigures,
     /// No collision, no teleport, run completed, delta and eps held.
     pub ok: bool,
+    /// Why the run failed (its error); null when it ran to its end or was interrupted.
+    pub failure: Option<String>,
+    /// SHA-256 of trace.csv's bytes, hex; null when trace.csv could not be finished.
+    pub trace_sha256: Option<String>,
+    /// `Scenario::fingerprint` of the scenario (under its comparison law) that made the run.
+    pub scenario_fingerprint: String,
+    /// trace.csv holds every `trace_every`-th step and the last; the figures are over every step.
+    pub trace_every: u64,
 }
 
-/// max|e| on the closed window, None when no sample falls in it.
-fn max_abs_in(s: &FollowerSeries, w: [f64; 2]) -> Option<f64> {
-    s.time_s
+/// The windows the summary needs figures on: the objectives' windows and the settle window.
+pub fn windows(o: &ObjectivesSection) -> Vec<Window> {
+    o.windows_s
         .iter()
-        .zip(&s.spacing_error_m)
-        .filter(|(t, _)| **t >= w[0] - 1e-9 && **t <= w[1] + 1e-9)
-        .map(|(_, e)| e.abs())
-        .reduce(f64::max)
+        .chain(std::iter::once(&o.settle_window_s))
+        .map(|w| Some(*w))
+        .collect()
 }
 
-fn figures(vehicle: u32, s: &FollowerSeries, o: &ObjectivesSection) -> FollowerFigures {
-    let max = |xs: &[f64]| xs.iter().map(|x| x.abs()).fold(0.0, f64::max);
-    let instants: Vec<f64> = s
-        .time_s
-        .iter()
-        .zip(&s.triggered)
-        .filter(|(t, fired)| **fired && **t >= o.transient_s)
-        .map(|(t, _)| *t)
-        .collect();
-    let has_eso = s.q_hat_mps3.iter().any(Option::is_some);
-    let triggers = has_eso.then(|| s.triggered.iter().filter(|x| **x).count() as u64);
-    let steps = s.triggered.len().max(1) as f64;
+fn figures(vehicle: u32, fig: &Figures, o: &ObjectivesSection) -> FollowerFigures {
+    let f = &fig.followers[vehicle as usize - 1];
+    let whole = fig.whole(vehicle);
+    let triggers = f.has_eso.then_some(whole.triggers);
+    let steps = whole.samples.max(1) as f64;
     FollowerFigures {
         vehicle,
-        law: s.law,
-        max_abs_error_m: max(&s.spacing_error_m),
+        law: f.law,
+        max_abs_error_m: whole.peak_abs_error_m.map_or(0.0, |p| p.0),
         windows: o
             .windows_s
             .iter()
             .map(|w| WindowFigure {
                 from_s: w[0],
                 to_s: w[1],
-                max_abs_error_m: max_abs_in(s, *w),
+                max_abs_error_m: fig.on(vehicle, Some(*w)).peak_abs_error_m.map(|p| p.0),
             })
             .collect(),
-        min_gap_m: s.gap_m.iter().copied().fold(f64::INFINITY, f64::min),
-        max_abs_force_n: max(&s.force_n),
+        min_gap_m: whole.min_gap_m.map_or(f64::INFINITY, |p| p.0),
+        max_abs_force_n: whole.peak_abs_force_n.map_or(0.0, |p| p.0),
         triggers,
         updates_saved_share: triggers.map(|n| 1.0 - n as f64 / steps),
-        min_inter_event_s_after_transient: instants
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .reduce(f64::min),
-        held_commands: s.held_commands,
+        min_inter_event_s_after_transient: f.min_inter_event_s_after_transient,
+        held_commands: f.held_commands,
+        commands_by_status: f.commands_by_status.clone(),
     }
 }
 
@@ -126,6 +129,9 @@ fn worst(all: &[FollowerFigures]) -> FollowerFigures {
         w.max_abs_force_n = w.max_abs_force_n.max(f.max_abs_force_n);
         w.triggers = w.triggers.zip(f.triggers).map(|(a, b)| a + b);
         w.held_commands += f.held_commands;
+        for (k, n) in &f.commands_by_status {
+            *w.commands_by_status.entry(k.clone()).or_insert(0) += n;
+        }
         w.min_inter_event_s_after_transient = match (
             w.min_inter_event_s_after_transient,
             f.min_inter_event_s_after_transient,
@@ -154,24 +160,28 @@ pub struct RunFacts<'a> {
     pub events: Vec<EventRecord>,
     pub late_commands: u64,
     pub rejected_messages: u64,
+    /// Why the run failed (its error), None when it ran to its end or was interrupted.
+    pub failure: Option<String>,
+    /// SHA-256 of trace.csv, hex; None when trace.csv could not be finished.
+    pub trace_sha256: Option<String>,
+    pub scenario_fingerprint: String,
+    pub trace_every: u64,
 }
 
 impl Summary {
-    /// Figures of a trace against the scenario's objectives.
-    pub fn compute(trace: &Trace, o: &ObjectivesSection, facts: RunFacts) -> Self {
-        let followers: Vec<FollowerFigures> = trace
-            .followers
-            .iter()
-            .enumerate()
-            .map(|(i, s)| figures(i as u32 + 1, s, o))
+    /// The summary of a run's figures (on `windows(o)`) against the scenario's objectives.
+    pub fn compute(fig: &Figures, o: &ObjectivesSection, facts: RunFacts) -> Self {
+        let followers: Vec<FollowerFigures> = (1..=fig.followers.len() as u32)
+            .map(|i| figures(i, fig, o))
             .collect();
         let overall = worst(&followers);
         let delta_held = overall.max_abs_error_m <= o.delta_m;
-        let eps_held_on_settle_window = trace
-            .followers
-            .iter()
-            .all(|s| max_abs_in(s, o.settle_window_s).is_some_and(|e| e <= o.eps_m));
-        let completed = trace.steps == facts.steps_planned + 1;
+        let eps_held_on_settle_window = (1..=fig.followers.len() as u32).all(|i| {
+            fig.on(i, Some(o.settle_window_s))
+                .peak_abs_error_m
+                .is_some_and(|(e, _)| e <= o.eps_m)
+        });
+        let completed = facts.failure.is_none() && fig.steps == facts.steps_planned + 1;
         let (mut collisions, mut teleports, mut other_events) =
             (Vec::new(), Vec::new(), Vec::new());
         for e in facts.events {
@@ -186,7 +196,7 @@ impl Summary {
             law: facts.law.map(String::from),
             backend: facts.backend.to_string(),
             transport: facts.transport.to_string(),
-            steps_recorded: trace.steps,
+            steps_recorded: fig.steps,
             steps_planned: facts.steps_planned,
             completed,
             interrupted: facts.interrupted,
@@ -205,6 +215,10 @@ impl Summary {
             other_events,
             late_commands: facts.late_commands,
             rejected_messages: facts.rejected_messages,
+            failure: facts.failure,
+            trace_sha256: facts.trace_sha256,
+            scenario_fingerprint: facts.scenario_fingerprint,
+            trace_every: facts.trace_every,
             followers,
             overall,
         }

@@ -1,11 +1,12 @@
 //! trace.csv: one row per vehicle per step, with the measurement as sent and the command as applied.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Read, Write};
 use std::path::Path;
 
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
 use crate::core::controller::LawKind;
 use crate::core::{Command, CommandStatus};
@@ -42,117 +43,167 @@ pub struct TraceRow {
     pub command_status: Option<CommandStatus>,
 }
 
-/// One follower's time series, as summaries, plots and envelopes use them.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct FollowerSeries {
-    pub law: Option<LawKind>,
-    pub time_s: Vec<f64>,
-    pub spacing_error_m: Vec<f64>,
-    pub constant_spacing_error_m: Vec<f64>,
-    pub gap_m: Vec<f64>,
-    pub force_n: Vec<f64>,
-    pub desired_accel_mps2: Vec<f64>,
-    pub q_mps3: Vec<Option<f64>>,
-    pub q_hat_mps3: Vec<Option<f64>>,
-    pub triggered: Vec<bool>,
-    pub held_commands: u64,
-}
-
-/// A run's followers in memory, built while recording or read back from trace.csv.
+/// trace.csv as read back by streaming: its shape and digest, not its rows.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Trace {
-    pub followers: Vec<FollowerSeries>,
+    /// Followers per step (0 for a trace without rows).
+    pub followers: usize,
+    /// Steps in the file.
     pub steps: u64,
+    /// The last step's number.
+    pub last_step: Option<u64>,
+    /// SHA-256 of the file's bytes, hex.
+    pub sha256: String,
+}
+
+/// Passes every byte read through SHA-256.
+struct HashingReader<R> {
+    inner: R,
+    hasher: Sha256,
+}
+
+impl<R: Read> Read for HashingReader<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
+}
+
+/// Checks that rows come as whole steps of every vehicle, in order, on the step grid.
+struct Order {
+    every: u64,
+    vehicles: Option<u64>,
+    step: Option<u64>,
+    next_vehicle: u64,
+    steps: u64,
+    off_grid: bool,
+}
+
+impl Order {
+    fn next(&mut self, path: &Path, line: usize, r: &TraceRow) -> Result<(), InputError> {
+        let v = r.vehicle as u64;
+        let expected = |step: u64, vehicle: u64| {
+            InputError::new(
+                path,
+                format!("row {line}"),
+                format!(
+                    "expected step {step} vehicle {vehicle}, found step {} vehicle {}: rows missing or out of order",
+                    r.step, r.vehicle
+                ),
+            )
+        };
+        match self.step {
+            Some(step)
+                if v == self.next_vehicle
+                    && r.step == step
+                    && self.vehicles.is_none_or(|n| v < n) => {}
+            Some(step) if v == 0 && self.vehicles.is_none_or(|n| self.next_vehicle == n) => {
+                self.vehicles = Some(self.next_vehicle);
+                // Every `every`-th step, and the last step recorded wherever it falls.
+                let grid = step + self.every;
+                if self.off_grid || r.step <= step || r.step > grid {
+                    return Err(expected(grid, 0));
+                }
+                self.off_grid = r.step != grid;
+                self.step = Some(r.step);
+                self.steps += 1;
+            }
+            Some(step) => {
+                let full = self.vehicles.is_some_and(|n| self.next_vehicle == n);
+                return Err(if full {
+                    expected(step + self.every, 0)
+                } else {
+                    expected(step, self.next_vehicle)
+                });
+            }
+            None if r.step == 0 && v == 0 => {
+                self.step = Some(0);
+                self.steps = 1;
+            }
+            None => return Err(expected(0, 0)),
+        }
+        self.next_vehicle = v + 1;
+        Ok(())
+    }
 }
 
 impl Trace {
-    /// An empty trace for `n` followers.
-    pub fn new(n: usize) -> Self {
-        Self {
-            followers: vec![FollowerSeries::default(); n],
-            steps: 0,
-        }
-    }
-
-    fn push(&mut self, r: &TraceRow) {
-        if r.vehicle == 0 || !r.present {
-            return;
-        }
-        let (Some(e), Some(e_c), Some(gap), Some(u), Some(a_des)) = (
-            r.spacing_error_m,
-            r.constant_spacing_error_m,
-            r.gap_m,
-            r.force_n,
-            r.desired_accel_mps2,
-        ) else {
-            return;
-        };
-        let s = &mut self.followers[r.vehicle as usize - 1];
-        s.law = r.law;
-        s.time_s.push(r.time_s);
-        s.spacing_error_m.push(e);
-        s.constant_spacing_error_m.push(e_c);
-        s.gap_m.push(gap);
-        s.force_n.push(u);
-        s.desired_accel_mps2.push(a_des);
-        s.q_mps3.push(r.q_mps3);
-        s.q_hat_mps3.push(r.q_hat_mps3);
-        s.triggered.push(r.triggered.unwrap_or(false));
-        if r.command_status.is_some_and(|c| c != CommandStatus::Ok) {
-            s.held_commands += 1;
-        }
-    }
-
-    /// Reads trace.csv; a malformed or truncated file is an input error.
+    /// Reads trace.csv, checking its shape; a malformed or truncated file is an input error.
     pub fn from_csv(path: &Path) -> Result<Self, InputError> {
-        let mut reader = csv::Reader::from_path(path)
+        Self::read(path, 1, |_| {})
+    }
+
+    /// Streams trace.csv row by row into `on_row`, checking that it holds whole steps 0,
+    /// `every`, 2 `every`, ... (and the last step recorded); a malformed or truncated file is an
+    /// input error. An empty file is a trace of no steps.
+    pub fn read(
+        path: &Path,
+        every: u64,
+        mut on_row: impl FnMut(&TraceRow),
+    ) -> Result<Self, InputError> {
+        let file = File::open(path)
             .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?;
-        let mut rows = Vec::new();
-        for (i, row) in reader.deserialize::<TraceRow>().enumerate() {
-            let row = row.map_err(|e| {
-                InputError::new(path, format!("row {}", i + 2), format!("malformed: {e}"))
-            })?;
-            let numbers = [row.time_s, row.position_m, row.speed_mps, row.accel_mps2];
-            if numbers.iter().any(|x| !x.is_finite()) {
-                return Err(InputError::new(
-                    path,
-                    format!("row {}", i + 2),
-                    "non-finite value",
-                ));
+        let mut hashing = HashingReader {
+            inner: file,
+            hasher: Sha256::new(),
+        };
+        let mut order = Order {
+            every: every.max(1),
+            vehicles: None,
+            step: None,
+            next_vehicle: 0,
+            steps: 0,
+            off_grid: false,
+        };
+        {
+            let mut reader = csv::Reader::from_reader(&mut hashing);
+            let mut row = csv::StringRecord::new();
+            let headers = reader
+                .headers()
+                .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?
+                .clone();
+            let mut line = 1;
+            loop {
+                line += 1;
+                let more = reader.read_record(&mut row).map_err(|e| {
+                    InputError::new(path, format!("row {line}"), format!("malformed: {e}"))
+                })?;
+                if !more {
+                    break;
+                }
+                let r: TraceRow = row.deserialize(Some(&headers)).map_err(|e| {
+                    InputError::new(path, format!("row {line}"), format!("malformed: {e}"))
+                })?;
+                let numbers = [r.time_s, r.position_m, r.speed_mps, r.accel_mps2];
+                if numbers.iter().any(|x| !x.is_finite()) {
+                    return Err(InputError::new(
+                        path,
+                        format!("row {line}"),
+                        "non-finite value",
+                    ));
+                }
+                order.next(path, line, &r)?;
+                on_row(&r);
             }
-            rows.push(row);
         }
-        let n = rows.iter().map(|r| r.vehicle).max().ok_or_else(|| {
-            InputError::new(path, "(file)", "has no rows: the run recorded nothing")
-        })? as usize;
-        let vehicles = n as u64 + 1;
-        if !(rows.len() as u64).is_multiple_of(vehicles) {
+        let vehicles = order.vehicles.unwrap_or(order.next_vehicle);
+        if order.step.is_some() && order.next_vehicle != vehicles {
             return Err(InputError::new(
                 path,
                 "(file)",
                 format!(
-                    "truncated: {} rows is not a whole number of steps of {vehicles} vehicles",
-                    rows.len()
+                    "truncated: the last step has {} of its {vehicles} vehicles",
+                    order.next_vehicle
                 ),
             ));
         }
-        let mut trace = Trace::new(n);
-        for (i, r) in rows.iter().enumerate() {
-            let (step, vehicle) = (i as u64 / vehicles, i as u64 % vehicles);
-            if r.step != step || r.vehicle as u64 != vehicle {
-                return Err(InputError::new(
-                    path,
-                    format!("row {}", i + 2),
-                    format!(
-                        "expected step {step} vehicle {vehicle}, found step {} vehicle {}: rows missing or out of order",
-                        r.step, r.vehicle
-                    ),
-                ));
-            }
-            trace.push(r);
-        }
-        trace.steps = rows.len() as u64 / vehicles;
-        Ok(trace)
+        Ok(Self {
+            followers: vehicles.saturating_sub(1) as usize,
+            steps: order.steps,
+            last_step: order.step,
+            sha256: hex::encode(hashing.hasher.finalize()),
+        })
     }
 }
 
@@ -166,52 +217,88 @@ pub struct FollowerRecord {
     pub constant_gap_m: f64,
 }
 
-/// Writes trace.csv as the run goes and keeps the in-memory trace; a write error fails the run.
-pub struct Recorder {
-    writer: csv::Writer<BufWriter<File>>,
-    followers: Vec<FollowerRecord>,
-    pub trace: Trace,
-    row: TraceRow,
+/// Passes every byte written through SHA-256.
+struct HashingWriter<W> {
+    inner: W,
+    hasher: Sha256,
 }
 
+impl<W: Write> Write for HashingWriter<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// Writes trace.csv as the run goes, every `every`-th step and the last, hashing what it writes;
+/// it keeps only the current step's rows. A write error fails the run.
+pub struct Recorder {
+    writer: csv::Writer<HashingWriter<BufWriter<File>>>,
+    followers: Vec<FollowerRecord>,
+    every: u64,
+    /// The current step's rows, and whether they are in the file.
+    rows: Vec<TraceRow>,
+    written: bool,
+}
+
+/// An upper bound on the bytes of one trace.csv row: 12 floats of at most 24 characters (the
+/// shortest round-trip form), a u64 step, a u32 vehicle, the longest law and status names, two
+/// booleans and 17 commas and a newline.
+pub const MAX_ROW_BYTES: u64 = 12 * 24 + 20 + 10 + 24 + 32 + 2 * 5 + 18;
+
 impl Recorder {
-    /// Creates `path` for the given followers, in follower order.
-    pub fn create(path: &Path, followers: Vec<FollowerRecord>) -> anyhow::Result<Self> {
+    /// Creates `path` for the given followers, in follower order, recording every `every`-th step.
+    pub fn create(path: &Path, followers: Vec<FollowerRecord>, every: u64) -> anyhow::Result<Self> {
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let blank = TraceRow {
+            step: 0,
+            time_s: 0.0,
+            vehicle: 0,
+            law: None,
+            present: true,
+            position_m: 0.0,
+            speed_mps: 0.0,
+            accel_mps2: 0.0,
+            preceding_speed_mps: None,
+            gap_m: None,
+            spacing_error_m: None,
+            constant_spacing_error_m: None,
+            force_n: None,
+            desired_accel_mps2: None,
+            q_mps3: None,
+            q_hat_mps3: None,
+            triggered: None,
+            command_status: None,
+        };
         Ok(Self {
             // Every field is a number, a bool or a snake_case name: nothing ever needs quoting.
             writer: csv::WriterBuilder::new()
                 .quote_style(csv::QuoteStyle::Never)
-                .from_writer(BufWriter::with_capacity(1 << 20, file)),
-            trace: Trace::new(followers.len()),
+                .from_writer(HashingWriter {
+                    inner: BufWriter::with_capacity(1 << 20, file),
+                    hasher: Sha256::new(),
+                }),
+            rows: vec![blank; followers.len() + 1],
             followers,
-            row: TraceRow {
-                step: 0,
-                time_s: 0.0,
-                vehicle: 0,
-                law: None,
-                present: true,
-                position_m: 0.0,
-                speed_mps: 0.0,
-                accel_mps2: 0.0,
-                preceding_speed_mps: None,
-                gap_m: None,
-                spacing_error_m: None,
-                constant_spacing_error_m: None,
-                force_n: None,
-                desired_accel_mps2: None,
-                q_mps3: None,
-                q_hat_mps3: None,
-                triggered: None,
-                command_status: None,
-            },
+            every: every.max(1),
+            written: true,
         })
     }
 
     /// Records step k: every vehicle's truth, every follower's measurement and applied command.
-    pub fn record(&mut self, obs: &Observation, commands: &[Command]) -> anyhow::Result<()> {
+    /// Returns the step's rows, whether or not this step goes into the file.
+    pub fn record(
+        &mut self,
+        obs: &Observation,
+        commands: &[Command],
+    ) -> anyhow::Result<&[TraceRow]> {
         for (v, truth) in obs.truth.vehicles.iter().enumerate() {
-            let r = &mut self.row;
+            let r = &mut self.rows[v];
             r.step = obs.step();
             r.time_s = obs.time_s();
             r.vehicle = v as u32;
@@ -241,33 +328,78 @@ impl Recorder {
                 r.q_hat_mps3 = c.unmodelled_estimate_mps3;
                 r.triggered = Some(c.triggered);
                 r.command_status = Some(c.status);
-            } else {
-                r.law = None;
-                r.preceding_speed_mps = None;
-                r.gap_m = None;
-                r.spacing_error_m = None;
-                r.constant_spacing_error_m = None;
-                r.force_n = None;
-                r.desired_accel_mps2 = None;
-                r.q_mps3 = None;
-                r.q_hat_mps3 = None;
-                r.triggered = None;
-                r.command_status = None;
             }
-            self.writer.serialize(&*r).context("writing trace.csv")?;
-            self.trace.push(r);
         }
-        self.trace.steps += 1;
+        self.written = false;
+        if obs.step().is_multiple_of(self.every) {
+            self.write_step()?;
+        }
+        Ok(&self.rows)
+    }
+
+    fn write_step(&mut self) -> anyhow::Result<()> {
+        for r in &self.rows {
+            self.writer.serialize(r).context("writing trace.csv")?;
+        }
+        self.written = true;
         Ok(())
     }
 
-    /// Flushes trace.csv to disk.
-    pub fn finish(&mut self) -> anyhow::Result<()> {
+    /// Writes the last step if it is not in the file yet, flushes trace.csv to disk and returns
+    /// the SHA-256 of its bytes, hex.
+    pub fn finish(&mut self) -> anyhow::Result<String> {
+        if !self.written {
+            self.write_step()?;
+        }
         self.writer.flush().context("flushing trace.csv")?;
-        self.writer
-            .get_ref()
+        let inner = self.writer.get_ref();
+        inner
+            .inner
             .get_ref()
             .sync_all()
-            .context("syncing trace.csv")
+            .context("syncing trace.csv")?;
+        Ok(hex::encode(inner.hasher.clone().finalize()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_row_bound_holds_for_the_longest_values() {
+        let long = -2.2250738585072014e-308;
+        let r = TraceRow {
+            step: u64::MAX,
+            time_s: long,
+            vehicle: u32::MAX,
+            law: Some(LawKind::EtEsoDsc),
+            present: false,
+            position_m: long,
+            speed_mps: long,
+            accel_mps2: long,
+            preceding_speed_mps: Some(long),
+            gap_m: Some(long),
+            spacing_error_m: Some(long),
+            constant_spacing_error_m: Some(long),
+            force_n: Some(long),
+            desired_accel_mps2: Some(long),
+            q_mps3: Some(long),
+            q_hat_mps3: Some(long),
+            triggered: Some(false),
+            command_status: Some(CommandStatus::HeldBadInput),
+        };
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(vec![]);
+        w.serialize(&r).unwrap();
+        let bytes = w.into_inner().unwrap();
+        assert_eq!(bytes.iter().filter(|b| **b == b',').count(), 17);
+        assert!(bytes.len() as u64 <= MAX_ROW_BYTES, "{} bytes", bytes.len());
+        assert!(
+            bytes.len() as u64 > MAX_ROW_BYTES - 80,
+            "a loose bound: {} bytes",
+            bytes.len()
+        );
     }
 }

@@ -1,0 +1,111 @@
+//! Checks made before a run writes anything: that its trace fits (the size limit and the free
+//! space of the output filesystem), and that the scenario's envelope fits the run.
+
+use std::path::Path;
+
+use super::RunArgs;
+use crate::envelope::{self, Envelope};
+use crate::record::trace::MAX_ROW_BYTES;
+use crate::scenario::Scenario;
+use crate::InputError;
+
+/// The default of --max-trace-gb.
+pub const DEFAULT_MAX_TRACE_GB: f64 = 20.0;
+
+/// An upper bound on trace.csv's bytes: the header, and followers+1 rows of at most
+/// MAX_ROW_BYTES for step 0, every `every`-th step and the last.
+pub fn trace_bytes_bound(scenario: &Scenario, every: u64) -> u64 {
+    let steps = scenario.steps / every.max(1) + 2;
+    let rows = (scenario.follower_count() as u64 + 1).saturating_mul(steps);
+    rows.saturating_mul(MAX_ROW_BYTES).saturating_add(512)
+}
+
+/// Free bytes on the filesystem that will hold `dir` (its nearest existing ancestor).
+fn free_bytes(dir: &Path) -> Option<u64> {
+    let abs = std::path::absolute(dir).ok()?;
+    let existing = abs.ancestors().find(|p| p.exists())?;
+    fs4::available_space(existing).ok()
+}
+
+/// Refuses a run whose trace could exceed --max-trace-gb or the free space under `out_dir`.
+pub fn trace_fits(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<(), InputError> {
+    let every = args.trace_every;
+    if !(args.max_trace_gb.is_finite() && args.max_trace_gb > 0.0) {
+        return Err(InputError::new(
+            Path::new("(command line)"),
+            "--max-trace-gb",
+            format!("must be a positive number of GB, got {}", args.max_trace_gb),
+        ));
+    }
+    let bound = trace_bytes_bound(scenario, every);
+    let limit = (args.max_trace_gb * 1e9) as u64;
+    let free = free_bytes(out_dir);
+    let (cap, what) = match free {
+        Some(f) if f < limit => (
+            f,
+            format!("the {:.3} GB free under {}", gb(f), out_dir.display()),
+        ),
+        _ => (
+            limit,
+            format!("the limit of {} GB (--max-trace-gb)", args.max_trace_gb),
+        ),
+    };
+    if bound <= cap {
+        return Ok(());
+    }
+    let needed = least_every(scenario, cap);
+    let hint = match needed {
+        Some(k) => format!("record every K-th step with --trace-every {k} or more, "),
+        None => String::new(),
+    };
+    Err(InputError::new(
+        &scenario.path,
+        "run.duration_s",
+        format!(
+            "{} s of {} steps with {} rows a step{} would write up to {:.3} GB of trace.csv ({MAX_ROW_BYTES} bytes a row at most), more than {what}: {hint}shorten the run, or raise --max-trace-gb",
+            scenario.file.run.duration_s,
+            scenario.steps + 1,
+            scenario.follower_count() + 1,
+            if every > 1 { format!(", every {every}th step recorded") } else { String::new() },
+            gb(bound),
+        ),
+    ))
+}
+
+/// The least K for which `trace_bytes_bound(scenario, K)` fits in `cap`, if any does.
+fn least_every(scenario: &Scenario, cap: u64) -> Option<u64> {
+    let per_step = (scenario.follower_count() as u64 + 1) * MAX_ROW_BYTES;
+    let steps_cap = cap.saturating_sub(512) / per_step;
+    if steps_cap < 3 {
+        return None;
+    }
+    let k = scenario.steps.div_ceil(steps_cap - 2).max(1);
+    (k..k + 3).find(|&k| trace_bytes_bound(scenario, k) <= cap)
+}
+
+fn gb(bytes: u64) -> f64 {
+    bytes as f64 / 1e9
+}
+
+/// Refuses an envelope (found as the end-of-run check will find it) that cannot fit the run.
+pub fn envelope_fits(args: &RunArgs, scenario: &Scenario, backend: &str) -> Result<(), InputError> {
+    if args.no_check {
+        return Ok(());
+    }
+    let law = scenario.law_name.as_deref();
+    let Some(path) = envelope::find_envelope(&scenario.path, law, Some(backend)) else {
+        return Ok(());
+    };
+    let env = Envelope::load(&path)?;
+    envelope::fit(
+        &env,
+        scenario.follower_count(),
+        scenario.file.run.duration_s,
+    )
+}
+
+/// Both checks, before anything of the run is written.
+pub fn check(args: &RunArgs, scenario: &Scenario, backend: &str) -> Result<(), InputError> {
+    trace_fits(args, scenario, &super::sim::out_dir(args, scenario))?;
+    envelope_fits(args, scenario, backend)
+}

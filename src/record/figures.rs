@@ -1,0 +1,276 @@
+//! A run's figures, accumulated row by row in memory flat in the run's duration: the one place
+//! where spacing-error peaks, least gaps, force peaks, trigger counts and command statuses are
+//! computed. The summary, the envelope check, envelope recording and compare all read them. Pure.
+//!
+//! NaN is the worst value: once a peak or a minimum is NaN it stays NaN.
+
+use std::collections::BTreeMap;
+
+use super::trace::TraceRow;
+use crate::core::controller::LawKind;
+use crate::core::CommandStatus;
+
+/// Time tolerance at window edges, s.
+pub const EDGE_S: f64 = 1e-9;
+
+/// A closed time window, s; None is the whole run.
+pub type Window = Option<[f64; 2]>;
+
+/// Whether `t` lies in the closed window (a missing window is the whole run).
+pub fn in_window(t: f64, w: Window) -> bool {
+    w.is_none_or(|w| t >= w[0] - EDGE_S && t <= w[1] + EDGE_S)
+}
+
+/// A value and the time it was seen, s.
+pub type Extreme = (f64, f64);
+
+/// Keeps the larger of `best` and `x` (first seen on ties; NaN wins and sticks).
+fn keep_max(best: &mut Option<Extreme>, x: f64, t: f64) {
+    if best.is_none_or(|(b, _)| !b.is_nan() && (x > b || x.is_nan())) {
+        *best = Some((x, t));
+    }
+}
+
+/// Keeps the smaller of `best` and `x` (first seen on ties; NaN wins and sticks).
+fn keep_min(best: &mut Option<Extreme>, x: f64, t: f64) {
+    if best.is_none_or(|(b, _)| !b.is_nan() && (x < b || x.is_nan())) {
+        *best = Some((x, t));
+    }
+}
+
+/// One follower's figures on one window; None where the window holds no sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WindowFigures {
+    pub peak_abs_error_m: Option<Extreme>,
+    pub peak_abs_force_n: Option<Extreme>,
+    pub min_gap_m: Option<Extreme>,
+    /// ESO triggers on the window.
+    pub triggers: u64,
+    /// Samples on the window.
+    pub samples: u64,
+}
+
+/// One follower's figures over the run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FollowerTally {
+    pub law: Option<LawKind>,
+    /// True once a sample carried an ESO estimate (the law has an event-triggered observer).
+    pub has_eso: bool,
+    /// In the order of `Figures::windows`.
+    pub windows: Vec<WindowFigures>,
+    /// Sum of e^2 over every sample, m^2.
+    pub sum_sq_error_m2: f64,
+    /// Sum of u^2 over every sample, N^2.
+    pub sum_sq_force_n2: f64,
+    /// Smallest time between triggers at or after the transient, s.
+    pub min_inter_event_s_after_transient: Option<f64>,
+    last_trigger_s: Option<f64>,
+    /// Commands counted by status, keyed by the status's name in trace.csv.
+    pub commands_by_status: BTreeMap<String, u64>,
+    /// Commands whose status is not `ok`.
+    pub held_commands: u64,
+    pub first_time_s: Option<f64>,
+    pub last_time_s: Option<f64>,
+}
+
+/// Every follower's figures, on the whole run and on the windows asked for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figures {
+    pub windows: Vec<Window>,
+    pub transient_s: f64,
+    pub followers: Vec<FollowerTally>,
+    /// Steps seen (rows of the leader).
+    pub steps: u64,
+    /// Status names seen so far: serialised once, not per row.
+    names: Vec<(CommandStatus, String)>,
+}
+
+impl Figures {
+    /// Figures of `n` followers on the whole run and on `windows` (duplicates are kept once).
+    pub fn new(n: usize, windows: &[Window], transient_s: f64) -> Self {
+        let mut ws: Vec<Window> = vec![None];
+        for w in windows {
+            if !ws.contains(w) {
+                ws.push(*w);
+            }
+        }
+        let tally = FollowerTally {
+            windows: vec![WindowFigures::default(); ws.len()],
+            ..FollowerTally::default()
+        };
+        Self {
+            windows: ws,
+            transient_s,
+            followers: vec![tally; n],
+            steps: 0,
+            names: Vec::new(),
+        }
+    }
+
+    /// The figures of follower `i` (from 1) on window `w`, which must have been asked for.
+    pub fn on(&self, i: u32, w: Window) -> &WindowFigures {
+        let k = self
+            .windows
+            .iter()
+            .position(|x| *x == w)
+            .expect("a window asked for at construction");
+        &self.followers[i as usize - 1].windows[k]
+    }
+
+    /// Adds one trace row; the leader's row counts a step, a follower's row a sample.
+    pub fn push(&mut self, r: &TraceRow) {
+        if r.vehicle == 0 {
+            self.steps += 1;
+            return;
+        }
+        let (Some(e), Some(gap), Some(u)) = (r.spacing_error_m, r.gap_m, r.force_n) else {
+            return;
+        };
+        if !r.present
+            || r.constant_spacing_error_m.is_none()
+            || r.desired_accel_mps2.is_none()
+            || r.vehicle as usize > self.followers.len()
+        {
+            return;
+        }
+        let status = r.command_status.map(|c| self.name(c).to_string());
+        let (t, fired) = (r.time_s, r.triggered.unwrap_or(false));
+        let f = &mut self.followers[r.vehicle as usize - 1];
+        f.law = r.law;
+        f.has_eso |= r.q_hat_mps3.is_some();
+        for (w, fig) in self.windows.iter().zip(&mut f.windows) {
+            if in_window(t, *w) {
+                keep_max(&mut fig.peak_abs_error_m, e.abs(), t);
+                keep_max(&mut fig.peak_abs_force_n, u.abs(), t);
+                keep_min(&mut fig.min_gap_m, gap, t);
+                fig.triggers += u64::from(fired);
+                fig.samples += 1;
+            }
+        }
+        f.sum_sq_error_m2 += e * e;
+        f.sum_sq_force_n2 += u * u;
+        if fired && t >= self.transient_s {
+            if let Some(last) = f.last_trigger_s {
+                let dt = t - last;
+                f.min_inter_event_s_after_transient = Some(
+                    f.min_inter_event_s_after_transient
+                        .map_or(dt, |m| m.min(dt)),
+                );
+            }
+            f.last_trigger_s = Some(t);
+        }
+        if let Some(name) = status {
+            if r.command_status != Some(CommandStatus::Ok) {
+                f.held_commands += 1;
+            }
+            *f.commands_by_status.entry(name).or_insert(0) += 1;
+        }
+        f.first_time_s.get_or_insert(t);
+        f.last_time_s = Some(t);
+    }
+
+    /// The status's serde name, as trace.csv and summary.json spell it.
+    fn name(&mut self, c: CommandStatus) -> &str {
+        let k = match self.names.iter().position(|(s, _)| *s == c) {
+            Some(k) => k,
+            None => {
+                let v = serde_json::to_value(c).expect("a status serialises");
+                let name = v.as_str().map_or_else(|| v.to_string(), String::from);
+                self.names.push((c, name));
+                self.names.len() - 1
+            }
+        };
+        &self.names[k].1
+    }
+
+    /// The figures of follower `i` (from 1) on the whole run.
+    pub fn whole(&self, i: u32) -> &WindowFigures {
+        &self.followers[i as usize - 1].windows[0]
+    }
+
+    /// The last sample's time over every follower, s.
+    pub fn end_time_s(&self) -> Option<f64> {
+        self.followers
+            .iter()
+            .filter_map(|f| f.last_time_s)
+            .reduce(f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(step: u64, vehicle: u32, e: f64) -> TraceRow {
+        TraceRow {
+            step,
+            time_s: step as f64,
+            vehicle,
+            law: Some(LawKind::EtEsoDsc),
+            present: true,
+            position_m: 0.0,
+            speed_mps: 0.0,
+            accel_mps2: 0.0,
+            preceding_speed_mps: Some(0.0),
+            gap_m: Some(4.0 - step as f64),
+            spacing_error_m: Some(e),
+            constant_spacing_error_m: Some(e),
+            force_n: Some(2.0),
+            desired_accel_mps2: Some(0.0),
+            q_mps3: None,
+            q_hat_mps3: Some(0.0),
+            triggered: Some(step % 2 == 0),
+            command_status: Some(if step == 1 {
+                CommandStatus::HeldLate
+            } else {
+                CommandStatus::Ok
+            }),
+        }
+    }
+
+    fn figures(es: &[f64], w: Window) -> Figures {
+        let mut f = Figures::new(1, &[w], 1.0);
+        for (k, &e) in es.iter().enumerate() {
+            f.push(&TraceRow {
+                vehicle: 0,
+                ..row(k as u64, 0, 0.0)
+            });
+            f.push(&row(k as u64, 1, e));
+        }
+        f
+    }
+
+    #[test]
+    fn peaks_and_minima_respect_closed_windows() {
+        let f = figures(&[5.0, -2.0, 1.0, -4.0], Some([1.0, 2.0]));
+        assert_eq!(f.steps, 4);
+        assert_eq!(f.whole(1).peak_abs_error_m, Some((5.0, 0.0)));
+        assert_eq!(f.on(1, Some([1.0, 2.0])).peak_abs_error_m, Some((2.0, 1.0)));
+        assert_eq!(f.whole(1).min_gap_m, Some((1.0, 3.0)));
+        assert_eq!((f.whole(1).triggers, f.whole(1).samples), (2, 4));
+        let empty = figures(&[1.0], Some([1.5, 1.6]));
+        assert_eq!(empty.on(1, Some([1.5, 1.6])).peak_abs_error_m, None);
+    }
+
+    #[test]
+    fn a_nan_sample_is_the_worst_and_sticks() {
+        let f = figures(&[1.0, f64::NAN, 3.0], None);
+        assert!(f.whole(1).peak_abs_error_m.unwrap().0.is_nan());
+        assert_eq!(f.whole(1).peak_abs_error_m.unwrap().1, 1.0);
+    }
+
+    #[test]
+    fn commands_are_counted_by_status_name_and_triggers_spaced_after_the_transient() {
+        let f = figures(&[0.0; 5], None);
+        let t = &f.followers[0];
+        let by: Vec<(&str, u64)> = t
+            .commands_by_status
+            .iter()
+            .map(|(k, v)| (k.as_str(), *v))
+            .collect();
+        assert_eq!(by, [("held_late", 1), ("ok", 4)]);
+        assert_eq!(t.held_commands, 1);
+        // Triggers at 0, 2 and 4 s; the transient ends at 1 s, so only 2 and 4 count.
+        assert_eq!(t.min_inter_event_s_after_transient, Some(2.0));
+    }
+}
