@@ -23,8 +23,6 @@ pub struct RunOptions {
     pub stop: Arc<AtomicBool>,
     pub progress: bool,
     pub plots: bool,
-    /// trace.csv holds every `trace_every`-th step (and the last); the summary holds every step.
-    pub trace_every: u64,
 }
 
 /// What a finished (or interrupted) run left behind.
@@ -45,20 +43,33 @@ fn progress_bar(steps: u64, on: bool) -> ProgressBar {
     bar
 }
 
-/// Runs the scenario in `world` with controllers behind `transport`, writing the run directory.
-/// A run that fails still writes summary.json, with `failure` set, from the steps that ran.
+/// Runs the scenario in `world` with controllers behind `transport`, writing every step to the
+/// run directory's trace.
 pub fn run(
     scenario: &Scenario,
     world: &mut dyn World,
     transport: &mut dyn Transport,
     opts: &RunOptions,
 ) -> anyhow::Result<RunResult> {
+    run_tracing_every(scenario, world, transport, opts, 1)
+}
+
+/// Runs the scenario in `world` with controllers behind `transport`, writing the run directory;
+/// trace.csv holds every `trace_every`-th step and the last, the summary every step.
+/// A run that fails still writes summary.json, with `failure` set, from the steps that ran.
+pub fn run_tracing_every(
+    scenario: &Scenario,
+    world: &mut dyn World,
+    transport: &mut dyn Transport,
+    opts: &RunOptions,
+    trace_every: u64,
+) -> anyhow::Result<RunResult> {
     std::fs::create_dir_all(&opts.out_dir)
         .with_context(|| format!("creating {}", opts.out_dir.display()))?;
     let mut recorder = Recorder::create(
         &opts.out_dir.join("trace.csv"),
         scenario.recorded(),
-        opts.trace_every,
+        trace_every,
     )?;
     let n = scenario.follower_count();
     let o = &scenario.file.objectives;
@@ -124,7 +135,7 @@ pub fn run(
             failure,
             trace_sha256: digest.as_ref().ok().cloned(),
             scenario_fingerprint: scenario.fingerprint(),
-            trace_every: opts.trace_every.max(1),
+            trace_every: trace_every.max(1),
         },
     );
     write_summary(&summary, &opts.out_dir)?;

@@ -30,7 +30,6 @@ pub fn options(args: &RunArgs, scenario: &Scenario) -> RunOptions {
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
         plots: !args.no_plots,
-        trace_every: args.trace_every,
     }
 }
 
@@ -51,7 +50,8 @@ pub fn execute(
 ) -> anyhow::Result<i32> {
     let mut transport = select_transport(args, scenario, default)?;
     let opts = options(args, scenario);
-    let result = runner::run(scenario, world, transport.as_dyn(), &opts);
+    let result =
+        runner::run_tracing_every(scenario, world, transport.as_dyn(), &opts, args.trace_every);
     let joined = transport.join();
     let result = result?;
     joined?;

@@ -219,7 +219,6 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
         stop: Default::default(),
         progress: false,
         plots: false,
-        trace_every: 1,
     };
     runner::run(&scenario, &mut world, &mut transport, &opts)?;
     check_after_run(&scenario, out_dir)?.ok_or_else(|| {

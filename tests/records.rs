@@ -1,0 +1,478 @@
+//! Records that are never silently wrong: memory flat in the run's duration, runs refused when
+//! their trace would not fit, summaries bound to their trace, a summary for every failed run,
+//! envelopes checked before the run. Real runs of the release binary.
+
+mod common;
+mod zenoh_support;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use common::{platoon, root, show, summary};
+
+const PAPER: &str = "sumo_scenarios/paper_straight/eps_0_1.toml";
+const ENVELOPE: &str = "sumo_scenarios/paper_straight/eps_0_1.envelope.toml";
+
+/// A copy of the paper scenario in `dir` as `<stem>.toml`, with whole lines replaced.
+fn paper_copy(dir: &Path, stem: &str, replace: &[(&str, &str)]) -> PathBuf {
+    let mut text = std::fs::read_to_string(root().join(PAPER)).unwrap();
+    for (from, to) in replace {
+        assert!(text.contains(from), "fixture lacks {from:?}");
+        text = text.replacen(from, to, 1);
+    }
+    let path = dir.join(format!("{stem}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Runs `platoon sim` as a child and returns its exit code and its own peak RSS, kB.
+fn sim_peak_rss_kb(scenario: &Path, out: &Path) -> (i32, i64) {
+    let child = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args([
+            "sim",
+            s(scenario),
+            "--out",
+            s(out),
+            "--no-plots",
+            "--quiet",
+            "--no-check",
+        ])
+        .current_dir(root())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value; wait4 fills it for our own child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
+    assert!(libc::WIFEXITED(status), "the run did not exit: {status}");
+    (libc::WEXITSTATUS(status), usage.ru_maxrss)
+}
+
+#[test]
+fn a_1000_s_run_needs_no_more_memory_than_a_100_s_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut peaks = Vec::new();
+    for duration in ["100.0", "1000.0"] {
+        let line = format!("duration_s = {duration}");
+        let sc = paper_copy(
+            dir.path(),
+            &format!("long_{duration}"),
+            &[("duration_s = 15.0", &line)],
+        );
+        let out = dir.path().join(format!("out_{duration}"));
+        let (code, rss_kb) = sim_peak_rss_kb(&sc, &out);
+        assert_eq!(code, 0, "{duration} s run");
+        let r = summary(&out);
+        let steps = (duration.parse::<f64>().unwrap() * 1000.0) as u64 + 1;
+        assert!(r.completed && r.steps_recorded == steps, "{r:?}");
+        // The trace is streamed to disk, not held: it is ten times longer, memory is not.
+        std::fs::remove_file(out.join("trace.csv")).unwrap();
+        peaks.push(rss_kb);
+    }
+    assert!(
+        (peaks[1] as f64) < 1.5 * peaks[0] as f64,
+        "peak RSS {} kB at 1000 s vs {} kB at 100 s",
+        peaks[1],
+        peaks[0]
+    );
+}
+
+fn expect_bad_input(out: &std::process::Output, names: &[&str]) {
+    assert_eq!(out.status.code(), Some(2), "{}", show(out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    for n in names {
+        assert!(err.contains(n), "message lacks {n:?}: {err}");
+    }
+}
+
+#[test]
+fn a_run_whose_trace_would_not_fit_is_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    // The validator accepts 1e5 s; its trace (hundreds of GB) does not fit the default 20 GB.
+    let huge = paper_copy(
+        dir.path(),
+        "huge",
+        &[("duration_s = 15.0", "duration_s = 100000.0")],
+    );
+    let out = dir.path().join("huge_out");
+    let o = platoon(&["sim", s(&huge), "--out", s(&out), "--quiet"]);
+    expect_bad_input(
+        &o,
+        &["huge.toml", "run.duration_s", "20 GB", "--trace-every"],
+    );
+    assert!(!out.exists(), "nothing may be written");
+
+    let small = dir.path().join("small_out");
+    let o = platoon(&[
+        "sim",
+        PAPER,
+        "--out",
+        s(&small),
+        "--quiet",
+        "--max-trace-gb",
+        "0.001",
+    ]);
+    expect_bad_input(
+        &o,
+        &[
+            "eps_0_1.toml",
+            "run.duration_s",
+            "0.001 GB",
+            "--trace-every 55",
+        ],
+    );
+    assert!(!small.exists(), "nothing may be written");
+}
+
+#[test]
+fn a_decimated_trace_keeps_every_steps_figures_and_check_says_what_it_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let (full, every) = (dir.path().join("full"), dir.path().join("every"));
+    let o = platoon(&[
+        "sim",
+        PAPER,
+        "--out",
+        s(&full),
+        "--quiet",
+        "--no-plots",
+        "--no-check",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let o = platoon(&[
+        "sim",
+        PAPER,
+        "--out",
+        s(&every),
+        "--quiet",
+        "--no-plots",
+        "--no-check",
+        "--max-trace-gb",
+        "0.001",
+        "--trace-every",
+        "100",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let (a, b) = (summary(&full), summary(&every));
+    assert_eq!((a.trace_every, b.trace_every), (1, 100));
+    assert_eq!(a.followers, b.followers, "figures come from every step");
+    assert_eq!(a.steps_recorded, b.steps_recorded);
+
+    // Steps 0, 100, ..., 15000, each with the leader and 8 followers.
+    let text = std::fs::read_to_string(every.join("trace.csv")).unwrap();
+    assert_eq!(text.lines().count(), 1 + 151 * 9);
+    let full_text = std::fs::read_to_string(full.join("trace.csv")).unwrap();
+    let kept: Vec<&str> = full_text
+        .lines()
+        .enumerate()
+        .filter(|(i, _)| *i == 0 || ((i - 1) / 9) % 100 == 0)
+        .map(|(_, l)| l)
+        .collect();
+    assert_eq!(
+        text.lines().collect::<Vec<_>>(),
+        kept,
+        "the same rows, byte for byte"
+    );
+
+    let o = platoon(&["check", s(&every), "--envelope", ENVELOPE]);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", show(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("trace_every = 100"),
+        "{}",
+        show(&o)
+    );
+}
+
+#[test]
+fn a_summary_beside_another_runs_trace_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = paper_copy(
+        dir.path(),
+        "a",
+        &[("duration_s = 15.0", "duration_s = 2.0")],
+    );
+    let b = paper_copy(
+        dir.path(),
+        "b",
+        &[
+            ("duration_s = 15.0", "duration_s = 2.0"),
+            ("seed = 2024", "seed = 7"),
+        ],
+    );
+    let (ra, rb) = (dir.path().join("ra"), dir.path().join("rb"));
+    for (sc, out) in [(&a, &ra), (&b, &rb)] {
+        let o = platoon(&["sim", s(sc), "--out", s(out), "--quiet", "--no-plots"]);
+        assert!(o.status.code().is_some(), "{}", show(&o));
+    }
+    let (sa, sb) = (summary(&ra), summary(&rb));
+    assert_eq!(
+        (sa.followers.len(), sa.steps_recorded),
+        (sb.followers.len(), sb.steps_recorded),
+        "the same shape: only the digest tells them apart"
+    );
+    assert_ne!(sa.trace_sha256, sb.trace_sha256);
+    let ok = platoon(&["check", s(&ra), "--envelope", ENVELOPE]);
+    assert!(matches!(ok.status.code(), Some(0 | 1)), "{}", show(&ok));
+
+    std::fs::copy(rb.join("summary.json"), ra.join("summary.json")).unwrap();
+    let o = platoon(&["check", s(&ra), "--envelope", ENVELOPE]);
+    let (da, db) = (sa.trace_sha256.unwrap(), sb.trace_sha256.unwrap());
+    expect_bad_input(&o, &["summary.json", "trace_sha256", &da, &db]);
+
+    // With the scenario named, the fingerprint must match too.
+    let o = platoon(&["check", s(&rb), "--envelope", ENVELOPE, "--scenario", s(&a)]);
+    expect_bad_input(&o, &["summary.json", "scenario_fingerprint", "a.toml"]);
+    let o = platoon(&["check", s(&rb), "--envelope", ENVELOPE, "--scenario", s(&b)]);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", show(&o));
+}
+
+#[test]
+fn a_failed_run_leaves_a_summary_that_says_why_and_check_fails_it() {
+    use zenoh_support::{endpoint, finish, spawn};
+    let limit = Duration::from_secs(60);
+    let tmp = tempfile::tempdir().unwrap();
+    let sc = zenoh_support::scenario(tmp.path(), "eps_0_1.toml", "rec_kill", 15.0);
+    let o = tmp.path().join("run");
+    let ep = endpoint();
+    let bridge = spawn(&[
+        "sim",
+        s(&sc),
+        "--out",
+        s(&o),
+        "--no-plots",
+        "--quiet",
+        "--external-controllers",
+        "--listen",
+        &ep,
+        "--startup-timeout-s",
+        "20",
+    ]);
+    let keep = spawn(&[
+        "control",
+        s(&sc),
+        "--connect",
+        &ep,
+        "--vehicles",
+        "1,2,3,4,5,6",
+    ]);
+    let mut victim = spawn(&["control", s(&sc), "--connect", &ep, "--vehicles", "7,8"]);
+    let started = std::time::Instant::now();
+    while std::fs::metadata(o.join("trace.csv")).map_or(0, |m| m.len()) == 0 {
+        assert!(started.elapsed() < limit, "the run never started");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    victim.kill().expect("kill -9 the controller");
+    let _ = victim.wait();
+    let b = finish(bridge, limit, "bridge");
+    let _ = finish(keep, limit, "surviving controller");
+    assert_eq!(b.status.code(), Some(1), "bridge stderr: {}", b.stderr);
+
+    let r = summary(&o);
+    let why = r.failure.clone().expect("failure is set");
+    assert!(why.contains("disappeared"), "{why}");
+    assert!(!r.completed && !r.ok && r.steps_recorded > 0, "{r:?}");
+    let out = platoon(&["check", s(&o), "--envelope", ENVELOPE]);
+    assert_eq!(out.status.code(), Some(1), "{}", show(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("run.failure") && table.contains("disappeared"),
+        "{table}"
+    );
+}
+
+#[test]
+fn an_envelope_that_cannot_fit_the_run_is_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    // The envelope bounds [12, 15] s; this copy of its scenario lasts 10 s.
+    let sc = paper_copy(
+        dir.path(),
+        "short",
+        &[("duration_s = 15.0", "duration_s = 10.0")],
+    );
+    let env = dir.path().join("short.envelope.toml");
+    std::fs::copy(root().join(ENVELOPE), &env).unwrap();
+    let out = dir.path().join("out");
+    let o = platoon(&["sim", s(&sc), "--out", s(&out), "--quiet"]);
+    expect_bad_input(&o, &["short.envelope.toml", "window_s", "outside the run"]);
+    assert!(!out.exists(), "nothing may be written");
+
+    // A platoon size the envelope does not allow.
+    let text = std::fs::read_to_string(root().join(ENVELOPE)).unwrap();
+    let sized = dir.path().join("sized.envelope.toml");
+    let rules: String = text
+        .lines()
+        .take_while(|l| !l.starts_with("[[spacing_error]]"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&sized, rules.replace("followers = 8", "followers = 7")).unwrap();
+    let sc = paper_copy(dir.path(), "sized", &[]);
+    let o = platoon(&["sim", s(&sc), "--out", s(&out), "--quiet"]);
+    expect_bad_input(
+        &o,
+        &["sized.envelope.toml", "envelope.followers", "8 followers"],
+    );
+    assert!(!out.exists(), "nothing may be written");
+
+    // --no-check skips it.
+    let o = platoon(&[
+        "sim",
+        s(&sc),
+        "--out",
+        s(&out),
+        "--quiet",
+        "--no-plots",
+        "--no-check",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+}
+
+#[test]
+fn the_paper_figures_are_those_of_the_whole_trace_computation() {
+    // Recorded by the in-memory computation this replaced (commit 1fc62ba), for eps_0_1.toml.
+    let golden: [(f64, [f64; 4], f64, f64, u64); 8] = [
+        (
+            1.0,
+            [
+                1.0,
+                0.004192627536056648,
+                0.04244353543936086,
+                0.0003832053789949441,
+            ],
+            3.838778144855894,
+            713589.1417176242,
+            620,
+        ),
+        (
+            0.5785799931738467,
+            [
+                0.5785799931738467,
+                0.009081827540455834,
+                0.04467791874438376,
+                0.0007504943824017118,
+            ],
+            3.4214200068261533,
+            1167466.6666666667,
+            878,
+        ),
+        (
+            1.5,
+            [
+                1.5,
+                0.009278436136526125,
+                0.04693572317430039,
+                0.0012734431227841014,
+            ],
+            3.737799713274441,
+            1355231.1853764597,
+            1404,
+        ),
+        (
+            1.2461254051408162,
+            [
+                1.2461254051408162,
+                0.019728871391222924,
+                0.0496394512811662,
+                0.0019995213299068837,
+            ],
+            2.753874594859184,
+            833086.1347197257,
+            1808,
+        ),
+        (
+            0.8000003035245626,
+            [
+                0.8000003035245626,
+                0.013160294299524367,
+                0.052400810595386815,
+                0.0029561148833465722,
+            ],
+            3.845525918456616,
+            1419413.3333333356,
+            1126,
+        ),
+        (
+            0.20000000000000284,
+            [
+                0.20000000000000284,
+                0.016890169507320252,
+                0.055472106211709615,
+                0.004193226760747848,
+            ],
+            3.799999999999997,
+            449520.0000000014,
+            1324,
+        ),
+        (
+            0.5,
+            [
+                0.5,
+                0.031179278265213384,
+                0.05875743752949347,
+                0.005777111523002532,
+            ],
+            3.6838581956538974,
+            72685.70398042582,
+            1415,
+        ),
+        (
+            0.6999999999999993,
+            [
+                0.6999999999999993,
+                0.0339169137873796,
+                0.06252804802396383,
+                0.007782486482653894,
+            ],
+            3.3000000000000007,
+            308603.72373229155,
+            1300,
+        ),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let o = platoon(&[
+        "sim",
+        PAPER,
+        "--out",
+        s(dir.path()),
+        "--quiet",
+        "--no-plots",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let r = summary(dir.path());
+    for (f, (e, w, gap, u, triggers)) in r.followers.iter().zip(golden) {
+        assert_eq!(f.max_abs_error_m, e, "follower {}", f.vehicle);
+        let got: Vec<f64> = f
+            .windows
+            .iter()
+            .map(|w| w.max_abs_error_m.unwrap())
+            .collect();
+        assert_eq!(got, w, "follower {}", f.vehicle);
+        assert_eq!(
+            (f.min_gap_m, f.max_abs_force_n),
+            (gap, u),
+            "follower {}",
+            f.vehicle
+        );
+        assert_eq!(f.triggers, Some(triggers), "follower {}", f.vehicle);
+        assert_eq!(
+            f.min_inter_event_s_after_transient,
+            Some(0.0009999999999994458)
+        );
+        assert_eq!(f.commands_by_status.get("ok"), Some(&15_001));
+    }
+    assert_eq!(r.overall.updates_saved_share, Some(0.9177138190787282));
+    assert_eq!(
+        r.overall.commands_by_status.values().sum::<u64>(),
+        8 * 15_001
+    );
+    let digest = r.trace_sha256.expect("a digest");
+    let bytes = std::fs::read(dir.path().join("trace.csv")).unwrap();
+    use sha2::Digest;
+    assert_eq!(digest, hex::encode(sha2::Sha256::digest(&bytes)));
+    assert_eq!(r.failure, None);
+}
