@@ -30,14 +30,47 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// Runs `platoon sim` as a child and returns its exit code and its own peak RSS, kB.
+/// Set in a fresh copy of this test binary that measures one run (see `measure_one_run`).
+const MEASURE: &str = "PLATOON_RECORDS_MEASURE_RUN";
+
+/// Runs `platoon sim` on `scenario` and returns its exit code and its own peak RSS, kB.
+///
+/// A child's peak RSS counts the pages of the process it was spawned from, so the run is
+/// spawned from a fresh, small copy of this test binary rather than from this test process.
 fn sim_peak_rss_kb(scenario: &Path, out: &Path) -> (i32, i64) {
+    let o = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "measure_one_run",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
+        .env(MEASURE, format!("{}\n{}", s(scenario), s(out)))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    let line = text
+        .lines()
+        .find_map(|l| l.split_once("measured ").map(|(_, m)| m))
+        .unwrap_or_else(|| panic!("no measurement: {}", show(&o)));
+    let mut it = line.split(' ').map(|x| x.parse::<i64>().unwrap());
+    (it.next().unwrap() as i32, it.next().unwrap())
+}
+
+/// Not a test on its own: the measuring side of `sim_peak_rss_kb`, active only when spawned by it.
+#[test]
+fn measure_one_run() {
+    let Ok(job) = std::env::var(MEASURE) else {
+        return;
+    };
+    let (scenario, out) = job.split_once('\n').unwrap();
     let child = Command::new(env!("CARGO_BIN_EXE_platoon"))
         .args([
             "sim",
-            s(scenario),
+            scenario,
             "--out",
-            s(out),
+            out,
             "--no-plots",
             "--quiet",
             "--no-check",
@@ -52,7 +85,7 @@ fn sim_peak_rss_kb(scenario: &Path, out: &Path) -> (i32, i64) {
     let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
     assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
     assert!(libc::WIFEXITED(status), "the run did not exit: {status}");
-    (libc::WEXITSTATUS(status), usage.ru_maxrss)
+    println!("measured {} {}", libc::WEXITSTATUS(status), usage.ru_maxrss);
 }
 
 #[test]
@@ -69,9 +102,11 @@ fn a_1000_s_run_needs_no_more_memory_than_a_100_s_run() {
         let out = dir.path().join(format!("out_{duration}"));
         let (code, rss_kb) = sim_peak_rss_kb(&sc, &out);
         assert_eq!(code, 0, "{duration} s run");
-        let r = summary(&out);
+        let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        let r: serde_json::Value = serde_json::from_str(&text).unwrap();
         let steps = (duration.parse::<f64>().unwrap() * 1000.0) as u64 + 1;
-        assert!(r.completed && r.steps_recorded == steps, "{r:?}");
+        assert_eq!(r["completed"], true, "{text}");
+        assert_eq!(r["steps_recorded"], steps, "{text}");
         // The trace is streamed to disk, not held: it is ten times longer, memory is not.
         std::fs::remove_file(out.join("trace.csv")).unwrap();
         peaks.push(rss_kb);
