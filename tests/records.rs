@@ -60,6 +60,7 @@ fn sim_peak_rss_kb(scenario: &Path, out: &Path) -> (i32, i64) {
 
 /// Not a test on its own: the measuring side of `sim_peak_rss_kb`, active only when spawned by it.
 #[test]
+#[allow(clippy::zombie_processes)] // reaped by libc::wait4, which also reports its rusage
 fn measure_one_run() {
     let Ok(job) = std::env::var(MEASURE) else {
         return;

@@ -30,6 +30,14 @@ pub fn windows(env: &Envelope) -> Vec<Window> {
         .collect()
 }
 
+/// A rule as `fit` sees it: its name, followers, window and per-follower bounds by key.
+type RuleShape<'a> = (
+    String,
+    &'a Option<Vec<u32>>,
+    Window,
+    Vec<(&'static str, &'a PerFollower)>,
+);
+
 /// Checks, before a run, that the envelope fits a run of `n` followers over [0, `duration_s`]:
 /// its platoon size, the followers its rules name, the lengths of per-follower arrays, and
 /// windows that overlap the run.
@@ -42,7 +50,7 @@ pub fn fit(env: &Envelope, n: usize, duration_s: f64) -> Result<(), InputError> 
             format!("is {want}, but the run has {n} followers"),
         ));
     }
-    let mut rules: Vec<(String, &Option<Vec<u32>>, Window, Vec<(&str, &PerFollower)>)> = Vec::new();
+    let mut rules: Vec<RuleShape> = Vec::new();
     for (k, r) in f.spacing_error.iter().enumerate() {
         let bounds = vec![("max_abs_m", &r.max_abs_m)];
         rules.push((

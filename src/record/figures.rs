@@ -219,7 +219,7 @@ mod tests {
             desired_accel_mps2: Some(0.0),
             q_mps3: None,
             q_hat_mps3: Some(0.0),
-            triggered: Some(step % 2 == 0),
+            triggered: Some(step.is_multiple_of(2)),
             command_status: Some(if step == 1 {
                 CommandStatus::HeldLate
             } else {
