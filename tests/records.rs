@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use common::{platoon, root, show, summary};
+use common::{expect_bad_input, platoon, root, show, summary};
 
 const PAPER: &str = "sumo_scenarios/paper_straight/eps_0_1.toml";
 const ENVELOPE: &str = "sumo_scenarios/paper_straight/eps_0_1.envelope.toml";
@@ -118,14 +118,6 @@ fn a_1000_s_run_needs_no_more_memory_than_a_100_s_run() {
         peaks[1],
         peaks[0]
     );
-}
-
-fn expect_bad_input(out: &std::process::Output, names: &[&str]) {
-    assert_eq!(out.status.code(), Some(2), "{}", show(out));
-    let err = String::from_utf8_lossy(&out.stderr);
-    for n in names {
-        assert!(err.contains(n), "message lacks {n:?}: {err}");
-    }
 }
 
 #[test]

@@ -17,6 +17,11 @@ pub struct WindowFigure {
     pub max_abs_error_m: Option<f64>,
 }
 
+/// serde_json writes a non-finite figure as null: it reads back as NaN, which holds no bound.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// One follower's figures (or the overall worst, with `vehicle` = 0).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FollowerFigures {
@@ -24,9 +29,12 @@ pub struct FollowerFigures {
     /// The follower's law (null for the overall figures).
     pub law: Option<LawKind>,
     /// Over the law's own spacing error.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_error_m: f64,
     pub windows: Vec<WindowFigure>,
+    #[serde(deserialize_with = "nan_if_null")]
     pub min_gap_m: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_force_n: f64,
     /// ESO triggering instants; null for laws without an event-triggered observer.
     pub triggers: Option<u64>,
@@ -281,5 +289,31 @@ impl Summary {
             self.teleports.len()
         );
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_figure_reads_back_as_nan() {
+        let f = FollowerFigures {
+            vehicle: 1,
+            law: None,
+            max_abs_error_m: f64::NAN,
+            windows: vec![],
+            min_gap_m: 1.0,
+            max_abs_force_n: 2.0,
+            triggers: None,
+            updates_saved_share: None,
+            min_inter_event_s_after_transient: None,
+            held_commands: 0,
+            commands_by_status: BTreeMap::new(),
+        };
+        let text = serde_json::to_string(&f).unwrap();
+        assert!(text.contains("\"max_abs_error_m\":null"), "{text}");
+        let back: FollowerFigures = serde_json::from_str(&text).unwrap();
+        assert!(back.max_abs_error_m.is_nan() && back.min_gap_m == 1.0);
     }
 }

@@ -61,3 +61,12 @@ pub fn spacing_errors(dir: &Path) -> Vec<(u64, u32, f64)> {
         .filter_map(|row| row.spacing_error_m.map(|e| (row.step, row.vehicle, e)))
         .collect()
 }
+
+/// Asserts exit 2 and that stderr names every one of `names`.
+pub fn expect_bad_input(out: &Output, names: &[&str]) {
+    assert_eq!(out.status.code(), Some(2), "{}", show(out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    for n in names {
+        assert!(err.contains(n), "message lacks {n:?}: {err}");
+    }
+}
