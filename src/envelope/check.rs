@@ -1,4 +1,5 @@
-//! Evaluates an envelope against a run held in memory (trace and summary). Pure: no I/O, no clock.
+//! Evaluates an envelope against a run's figures (streamed from its trace) and summary, and checks
+//! before a run that an envelope fits it. Pure: no I/O, no clock.
 
 use std::path::Path;
 

@@ -1,8 +1,8 @@
 //! Spacing-error envelopes: bound files kept next to each scenario, checked against runs.
 //!
-//! `file` is the TOML shape and its validation, `check` evaluates an envelope against a run in
-//! memory and `record` writes a new envelope from a measured run; both are pure. `report` renders
-//! the outcome (table, JSON, JUnit). This module is the I/O edge: it reads run directories and
+//! `file` is the TOML shape and its validation, `check` evaluates an envelope against a run's
+//! figures and `record` writes a new envelope from a measured run; both are pure. `report` renders
+//! the outcome (table, JSON, JUnit). This module is the I/O edge: it reads run directories (streaming trace.csv) and
 //! envelope files, and runs a scenario for a test. It never changes a run's files except to leave
 //! `envelope.toml` and `check.json` in a run directory it checked after the run.
 //!

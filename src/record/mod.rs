@@ -1,4 +1,5 @@
-//! Records: the trace of every step of every vehicle, the summary and the figures.
+//! Records: the trace of every step of every vehicle, the figures accumulated from it, the summary
+//! and the PNGs.
 
 pub mod compare;
 pub mod figures;

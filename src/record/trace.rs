@@ -1,4 +1,5 @@
 //! trace.csv: one row per vehicle per step, with the measurement as sent and the command as applied.
+//! Written as the run goes (every K-th step and the last) and streamed back; never held whole.
 
 use std::fs::File;
 use std::io::{BufWriter, Read, Write};
