@@ -367,6 +367,55 @@ impl Recorder {
 mod tests {
     use super::*;
 
+    /// A trace.csv of a leader and one follower at `steps`, read back with `every`.
+    fn read_steps(steps: &[u64], every: u64) -> Result<Trace, InputError> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("trace.csv");
+        let mut w = csv::Writer::from_path(&path).unwrap();
+        for &k in steps {
+            for v in 0..2 {
+                w.serialize(TraceRow {
+                    step: k,
+                    time_s: k as f64,
+                    vehicle: v,
+                    law: None,
+                    present: true,
+                    position_m: 0.0,
+                    speed_mps: 0.0,
+                    accel_mps2: 0.0,
+                    preceding_speed_mps: None,
+                    gap_m: None,
+                    spacing_error_m: None,
+                    constant_spacing_error_m: None,
+                    force_n: None,
+                    desired_accel_mps2: None,
+                    q_mps3: None,
+                    q_hat_mps3: None,
+                    triggered: None,
+                    command_status: None,
+                })
+                .unwrap();
+            }
+        }
+        w.flush().unwrap();
+        Trace::read(&path, every, |_| {})
+    }
+
+    #[test]
+    fn a_decimated_trace_holds_every_kth_step_and_the_last() {
+        let t = read_steps(&[0, 2, 4, 5], 2).unwrap();
+        assert_eq!((t.steps, t.last_step, t.followers), (4, Some(5), 1));
+        // Off the grid before the end, a gap in the grid, or a step missing from the start.
+        for bad in [&[0, 2, 3, 4][..], &[0, 4], &[2, 4]] {
+            let e = read_steps(bad, 2).unwrap_err();
+            assert!(
+                e.reason.contains("rows missing or out of order"),
+                "{bad:?}: {e}"
+            );
+        }
+        assert!(read_steps(&[0, 1, 2], 1).is_ok() && read_steps(&[0, 2], 1).is_err());
+    }
+
     #[test]
     fn the_row_bound_holds_for_the_longest_values() {
         let long = -2.2250738585072014e-308;
