@@ -36,6 +36,7 @@ pub fn options(args: &RunArgs, scenario: &Scenario) -> RunOptions {
 /// Runs the scenario in the pure model, then checks its envelope; exit 1 when either fails.
 pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
+    super::preflight::check(args, &scenario, "pure")?;
     let mut world = PureWorld::new(&scenario)?;
     execute(args, &scenario, &mut world, TransportKind::Local)
 }
@@ -49,7 +50,8 @@ pub fn execute(
 ) -> anyhow::Result<i32> {
     let mut transport = select_transport(args, scenario, default)?;
     let opts = options(args, scenario);
-    let result = runner::run(scenario, world, transport.as_dyn(), &opts);
+    let result =
+        runner::run_tracing_every(scenario, world, transport.as_dyn(), &opts, args.trace_every);
     let joined = transport.join();
     let result = result?;
     joined?;
