@@ -91,6 +91,20 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
                 "{{\"seq\":{},\"force_n\":null,\"unmodelled_estimate_mps3\":null,\"triggered\":false,\"status\":\"ok\"}}",
                 m.seq
             );
+            // A measurement of a step that is not the next one never reaches the controller.
+            let future = platoon::core::Measurement {
+                seq: m.seq + 1000,
+                gap_m: m.gap_m + 3.0,
+                ..m
+            };
+            let mut forged = Vec::new();
+            wire::encode(&future, &mut forged);
+            pub_session
+                .put("platoon/zt_malformed/1/measurement", forged)
+                .allowed_destination(zenoh::sample::Locality::Remote)
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .wait()
+                .unwrap();
             for payload in [b"{not json".to_vec(), wrong_step.into_bytes(), nan_force.into_bytes()] {
                 pub_session
                     .put(key, payload)
@@ -114,6 +128,7 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
     drop(bridge);
     let report = node.expect("a node").join().unwrap().unwrap();
     assert_eq!(report.run_status, "finished");
+    assert_eq!(report.rejected_messages, 10, "{report:?}");
     assert_eq!(stats.rejected_messages, 30, "{stats:?}");
     assert_eq!(stats.late_commands, 0);
     let got = std::fs::read_to_string(tmp.path().join("zenoh/trace.csv")).unwrap();

@@ -1,6 +1,6 @@
 //! A multi-host deployment: mutual TLS links and Zenoh access control by certificate name, as the
-//! README sets it up. The controller of followers 1-4 holds a valid certificate, yet cannot
-//! command follower 5: the bridge (the router) drops what its certificate is not granted.
+//! README sets it up. The controller of followers 1-4 holds a valid certificate, yet can neither
+//! command nor claim follower 5: the bridge (the router) drops what its certificate is not granted.
 
 mod zenoh_support;
 
@@ -80,7 +80,7 @@ fn options(dir: &Path) -> RunOptions {
 }
 
 #[test]
-fn over_mtls_a_controller_cannot_command_a_follower_it_does_not_hold() {
+fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     let name = "zs_mtls";
@@ -175,6 +175,11 @@ fn over_mtls_a_controller_cannot_command_a_follower_it_does_not_hold() {
         })
         .wait()
         .unwrap();
+    // And a takeover: a claim on follower 5, under the right fingerprint.
+    let _claim = rogue
+        .liveliness()
+        .declare_token(keys.claim(5, &s.fingerprint(), "rogue"))
+        .wait();
     let _observer = rogue
         .liveliness()
         .declare_token(keys.observers().replace('*', "rogue"))

@@ -221,6 +221,23 @@ fn no_controller_fails_within_the_startup_timeout_with_a_message() {
         "{}",
         r.stderr
     );
+    // A run that never started is a failed run, with a summary that says why.
+    let summary = std::fs::read_to_string(o.join("summary.json")).expect("a summary");
+    assert!(
+        summary.contains("\"failure\": \"no controller for follower(s)"),
+        "{summary}"
+    );
+    let envelope = root().join("sumo_scenarios/paper_straight/eps_0_1.envelope.toml");
+    let c = run(
+        &[
+            "check",
+            o.to_str().unwrap(),
+            "--envelope",
+            envelope.to_str().unwrap(),
+        ],
+        Duration::from_secs(20),
+    );
+    assert_eq!(c.status.code(), Some(1), "{}", c.stderr);
 }
 
 #[test]

@@ -48,14 +48,51 @@ pub fn execute(
     world: &mut dyn crate::world::World,
     default: TransportKind,
 ) -> anyhow::Result<i32> {
-    let mut transport = select_transport(args, scenario, default)?;
     let opts = options(args, scenario);
+    let mut transport = match select_transport(args, scenario, default) {
+        Ok(t) => t,
+        Err(e) if e.downcast_ref::<crate::InputError>().is_some() => return Err(e),
+        // A transport that never started (no controller, no bridge) is a failed run: it leaves
+        // a summary that says why, from the runner as every failure does.
+        Err(e) => {
+            let mut unstarted = Unstarted(Some(e));
+            let ran =
+                runner::run_tracing_every(scenario, world, &mut unstarted, &opts, args.trace_every);
+            return Err(ran
+                .err()
+                .unwrap_or_else(|| anyhow::anyhow!("the transport did not start")));
+        }
+    };
     let result =
         runner::run_tracing_every(scenario, world, transport.as_dyn(), &opts, args.trace_every);
     let joined = transport.join();
     let result = result?;
     joined?;
     super::report::finish(args, scenario, &opts, &result.summary)
+}
+
+/// The Zenoh transport that failed to start: its first exchange returns why.
+struct Unstarted(Option<anyhow::Error>);
+
+impl Transport for Unstarted {
+    fn exchange(
+        &mut self,
+        _: &crate::world::Sensed,
+        _: &mut Vec<crate::core::Command>,
+    ) -> anyhow::Result<()> {
+        Err(self
+            .0
+            .take()
+            .unwrap_or_else(|| anyhow::anyhow!("the transport did not start")))
+    }
+
+    fn stats(&self) -> crate::transport::TransportStats {
+        crate::transport::TransportStats::default()
+    }
+
+    fn name(&self) -> &'static str {
+        "zenoh"
+    }
 }
 
 /// The transport a run uses, with the in-process controller thread when there is one.

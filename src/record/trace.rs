@@ -44,6 +44,30 @@ pub struct TraceRow {
     pub command_status: Option<CommandStatus>,
 }
 
+impl TraceRow {
+    /// The leader's row at step 0 with every follower-only column empty: a base to fill in.
+    pub const BLANK: TraceRow = TraceRow {
+        step: 0,
+        time_s: 0.0,
+        vehicle: 0,
+        law: None,
+        present: true,
+        position_m: 0.0,
+        speed_mps: 0.0,
+        accel_mps2: 0.0,
+        preceding_speed_mps: None,
+        gap_m: None,
+        spacing_error_m: None,
+        constant_spacing_error_m: None,
+        force_n: None,
+        desired_accel_mps2: None,
+        q_mps3: None,
+        q_hat_mps3: None,
+        triggered: None,
+        command_status: None,
+    };
+}
+
 /// trace.csv as read back by streaming: its shape and digest, not its rows.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Trace {
@@ -256,26 +280,7 @@ impl Recorder {
     /// Creates `path` for the given followers, in follower order, recording every `every`-th step.
     pub fn create(path: &Path, followers: Vec<FollowerRecord>, every: u64) -> anyhow::Result<Self> {
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let blank = TraceRow {
-            step: 0,
-            time_s: 0.0,
-            vehicle: 0,
-            law: None,
-            present: true,
-            position_m: 0.0,
-            speed_mps: 0.0,
-            accel_mps2: 0.0,
-            preceding_speed_mps: None,
-            gap_m: None,
-            spacing_error_m: None,
-            constant_spacing_error_m: None,
-            force_n: None,
-            desired_accel_mps2: None,
-            q_mps3: None,
-            q_hat_mps3: None,
-            triggered: None,
-            command_status: None,
-        };
+        let blank = TraceRow::BLANK;
         Ok(Self {
             // Every field is a number, a bool or a snake_case name: nothing ever needs quoting.
             writer: csv::WriterBuilder::new()
@@ -378,21 +383,7 @@ mod tests {
                     step: k,
                     time_s: k as f64,
                     vehicle: v,
-                    law: None,
-                    present: true,
-                    position_m: 0.0,
-                    speed_mps: 0.0,
-                    accel_mps2: 0.0,
-                    preceding_speed_mps: None,
-                    gap_m: None,
-                    spacing_error_m: None,
-                    constant_spacing_error_m: None,
-                    force_n: None,
-                    desired_accel_mps2: None,
-                    q_mps3: None,
-                    q_hat_mps3: None,
-                    triggered: None,
-                    command_status: None,
+                    ..TraceRow::BLANK
                 })
                 .unwrap();
             }
