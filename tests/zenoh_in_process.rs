@@ -39,10 +39,10 @@ fn local_trace(s: &Scenario, dir: &std::path::Path) -> String {
     std::fs::read_to_string(dir.join("trace.csv")).unwrap()
 }
 
-/// A raw session on `ep`, peer mode, no scouting: what a third party on the network could do.
+/// A raw client session on `ep`, no scouting: what a third party on the network could do.
 fn raw_session(ep: &str) -> zenoh::Session {
     let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
+    c.insert_json5("mode", "\"client\"").unwrap();
     c.insert_json5("scouting/multicast/enabled", "false")
         .unwrap();
     c.insert_json5("listen/endpoints", "[]").unwrap();

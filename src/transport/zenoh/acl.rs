@@ -1,7 +1,7 @@
-//! Zenoh access control for a platoon, enforced by the bridge (the platoon's router) on what its
+//! Zenoh access control for a platoon, enforced by the bridge (the hub its clients reach) on what its
 //! clients send: only the bridge publishes measurements and the run status, a controller publishes
 //! only its followers' commands, V2V and claims, and observers only subscribe. Everything the
-//! router forwards to its clients is allowed.
+//! bridge forwards to its clients is allowed.
 
 use serde_json::{json, Value};
 
