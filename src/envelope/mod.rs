@@ -212,6 +212,23 @@ pub fn check_after_run(scenario: &Scenario, run_dir: &Path) -> anyhow::Result<Op
 /// the envelope next to the scenario file; no envelope there is an input error.
 pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Result<Report> {
     let scenario = Scenario::load(scenario_path)?;
+    let no_envelope = || {
+        InputError::new(
+            scenario_path,
+            "(file)",
+            format!(
+                "has no envelope: expected {}",
+                envelope_path_for(scenario_path, None).display()
+            ),
+        )
+    };
+    // Before anything is written: the envelope exists and can fit this run.
+    let path = find_envelope(&scenario.path, None, Some("pure")).ok_or_else(no_envelope)?;
+    fit(
+        &Envelope::load(&path)?,
+        scenario.follower_count(),
+        scenario.file.run.duration_s,
+    )?;
     let mut world = PureWorld::new(&scenario)?;
     let mut transport = LocalTransport::new(scenario.controllers());
     let opts = RunOptions {
@@ -221,17 +238,7 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
         plots: false,
     };
     runner::run(&scenario, &mut world, &mut transport, &opts)?;
-    check_after_run(&scenario, out_dir)?.ok_or_else(|| {
-        InputError::new(
-            scenario_path,
-            "(file)",
-            format!(
-                "has no envelope: expected {}",
-                envelope_path_for(scenario_path, None).display()
-            ),
-        )
-        .into()
-    })
+    check_after_run(&scenario, out_dir)?.ok_or_else(|| no_envelope().into())
 }
 
 /// `<stem>.envelope.toml` (or `<stem>.<law>.envelope.toml`) next to the scenario file.

@@ -258,10 +258,16 @@ impl ZenohArgs {
             set(&mut c, "connect/exit_on_failure", "true")?;
         }
         let issued = self.secure(&mut c, role, keys, &listen, &connect)?;
+        // Zenoh reports a refused login as a connect timeout: say what else it may be.
+        let hint = match self.security(role, &listen, &connect) {
+            Security::Credentials if role == Role::Controllers => "; if the bridge is up, it refused the login: pass the credential file of its current run (--credentials)",
+            Security::Private | Security::Insecure if role == Role::Controllers => "; a bridge that asks for logins or TLS refuses this session",
+            _ => "",
+        };
         default_runtime();
         let session = zenoh::open(c).wait().map_err(|e| {
             anyhow::anyhow!(
-                "cannot open the Zenoh session (listen {listen:?}, connect {connect:?}{}): {e}",
+                "cannot open the Zenoh session (listen {listen:?}, connect {connect:?}{}): {e}{hint}",
                 self.zenoh_config
                     .as_ref()
                     .map(|p| format!(", config {}", p.display()))
