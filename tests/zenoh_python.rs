@@ -6,7 +6,7 @@ mod zenoh_support;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use zenoh_support::{endpoint, finish, root, run, scenario};
+use zenoh_support::{finish, listening_on, root, scenario, spawn};
 
 #[test]
 fn python_watcher_receives_every_step_of_a_live_run() {
@@ -26,8 +26,26 @@ fn python_watcher_receives_every_step_of_a_live_run() {
     let tmp = tempfile::tempdir().unwrap();
     let s = scenario(tmp.path(), "linear.toml", "zt_python", 0.3);
     let s = s.to_str().unwrap();
-    let ep = endpoint();
-    // The watcher first; the run waits for its liveliness token, so it cannot miss step 0.
+    // The run first, on an OS-picked TCP port, authenticated: it waits for the watcher, which
+    // logs in as the run's observer with the credentials the bridge wrote.
+    let o = tmp.path().join("run");
+    let mut run = spawn(&[
+        "sim",
+        s,
+        "--out",
+        o.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--transport",
+        "zenoh",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--wait-for-observers",
+        "1",
+        "--startup-timeout-s",
+        "30",
+    ]);
+    let (ep, run_stderr) = listening_on(&mut run, "tcp");
     let watcher = Command::new(&python)
         .arg(root().join("python_bridge/examples/watch_platoon.py"))
         .args([
@@ -44,26 +62,8 @@ fn python_watcher_receives_every_step_of_a_live_run() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("start watch_platoon.py");
-    let o = tmp.path().join("run");
-    let r = run(
-        &[
-            "sim",
-            s,
-            "--out",
-            o.to_str().unwrap(),
-            "--no-plots",
-            "--quiet",
-            "--transport",
-            "zenoh",
-            "--listen",
-            &ep,
-            "--wait-for-observers",
-            "1",
-            "--startup-timeout-s",
-            "30",
-        ],
-        Duration::from_secs(60),
-    );
+    let mut r = finish(run, Duration::from_secs(60), "platoon sim");
+    r.stderr = run_stderr.join().unwrap();
     let w = finish(watcher, Duration::from_secs(60), "watch_platoon.py");
     assert!(r.status.code().is_some_and(|c| c <= 1), "run: {}", r.stderr);
     assert!(w.status.success(), "watcher: {}\n{}", w.stdout, w.stderr);

@@ -166,7 +166,16 @@ pub fn select_transport(
         );
         (bridge, None)
     } else {
-        zenoh::spawn_in_process(scenario, &args.zenoh)?
+        let (bridge, node) = zenoh::spawn_in_process(scenario, &args.zenoh)?;
+        if !args.zenoh.listen.is_empty() {
+            // For observers: where to connect, port 0 resolved.
+            eprintln!(
+                "platoon: bridge for {} listening on {}",
+                bridge.key_prefix(),
+                bridge.locators().join(", ")
+            );
+        }
+        (bridge, node)
     };
     bridge.wait_for_controllers(timeout)?;
     Ok(SelectedTransport::Zenoh {
