@@ -9,33 +9,17 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use platoon::core::{Command, CommandStatus, Measurement, V2v};
-use platoon::runner::{self, RunOptions};
 use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::{self as zt, wire, ControllerNode, ZenohArgs, ZenohBridge};
 use platoon::transport::Transport;
-use platoon::world::pure::PureWorld;
 use proptest::prelude::*;
 use zenoh::Wait;
-use zenoh_support::{endpoint, scenario};
-
-fn options(dir: &std::path::Path) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        stop: Arc::new(AtomicBool::new(false)),
-        progress: false,
-        plots: false,
-    }
-}
-
-fn run_with(s: &Scenario, t: &mut dyn Transport, dir: &std::path::Path) -> anyhow::Result<()> {
-    let mut world = PureWorld::new(s)?;
-    runner::run(s, &mut world, t, &options(dir)).map(|_| ())
-}
+use zenoh_support::{endpoint, run_pure, scenario};
 
 fn local_trace(s: &Scenario, dir: &std::path::Path) -> String {
     let mut t = LocalTransport::new(s.controllers());
-    run_with(s, &mut t, dir).unwrap();
+    run_pure(s, &mut t, dir).unwrap();
     std::fs::read_to_string(dir.join("trace.csv")).unwrap()
 }
 
@@ -123,7 +107,7 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
     bridge
         .wait_for_controllers(Duration::from_secs(20))
         .unwrap();
-    run_with(&s, &mut bridge, &tmp.path().join("zenoh")).unwrap();
+    run_pure(&s, &mut bridge, &tmp.path().join("zenoh")).unwrap();
     let stats = bridge.stats();
     drop(bridge);
     let report = node.expect("a node").join().unwrap().unwrap();
@@ -181,7 +165,7 @@ fn a_command_that_misses_the_deadline_holds_the_previous_force_and_is_recorded()
     bridge
         .wait_for_controllers(Duration::from_secs(20))
         .unwrap();
-    run_with(&s, &mut bridge, tmp.path()).unwrap();
+    run_pure(&s, &mut bridge, tmp.path()).unwrap();
     let stats = bridge.stats();
     drop(bridge);
     serving.join().unwrap().unwrap();
@@ -218,7 +202,7 @@ fn a_controller_that_keeps_missing_the_deadline_fails_the_run_by_name() {
     bridge
         .wait_for_controllers(Duration::from_secs(20))
         .unwrap();
-    let err = run_with(&s, &mut bridge, tmp.path()).unwrap_err();
+    let err = run_pure(&s, &mut bridge, tmp.path()).unwrap_err();
     let msg = format!("{err:#}");
     assert!(
         msg.contains("follower 8 missed the 1000 ms deadline 3 steps in a row"),

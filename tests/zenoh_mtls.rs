@@ -9,19 +9,17 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use platoon::runner::{self, RunOptions};
 use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::acl::{self, Grant, Identity};
 use platoon::transport::zenoh::{wire, ControllerNode, Keys, ZenohArgs, ZenohBridge};
-use platoon::world::pure::PureWorld;
 use rcgen::{
     BasicConstraints, CertificateParams, DnType, ExtendedKeyUsagePurpose, IsCa, Issuer, KeyPair,
     KeyUsagePurpose,
 };
 use serde_json::json;
 use zenoh::Wait;
-use zenoh_support::scenario;
+use zenoh_support::{run_pure, scenario};
 
 /// A CA and certificates signed by it, written as PEM files into `dir`: `<cn>.pem`, `<cn>.key`.
 fn certificates(dir: &Path, names: &[&str]) {
@@ -70,15 +68,6 @@ fn write_config(path: &Path, config: serde_json::Value) -> std::path::PathBuf {
     path.to_path_buf()
 }
 
-fn options(dir: &Path) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        stop: Arc::new(AtomicBool::new(false)),
-        progress: false,
-        plots: false,
-    }
-}
-
 #[test]
 fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() {
     let tmp = tempfile::tempdir().unwrap();
@@ -86,8 +75,7 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
     let name = "zs_mtls";
     let s = Scenario::load(&scenario(dir, "eps_0_1.toml", name, 0.2)).unwrap();
     let mut local = LocalTransport::new(s.controllers());
-    let mut world = PureWorld::new(&s).unwrap();
-    runner::run(&s, &mut world, &mut local, &options(&dir.join("local"))).unwrap();
+    run_pure(&s, &mut local, &dir.join("local")).unwrap();
 
     certificates(dir, &["bridge", "node-a", "node-b"]);
     let keys = Keys::new(name).unwrap();
@@ -189,8 +177,7 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
     bridge
         .wait_for_controllers(Duration::from_secs(20))
         .unwrap();
-    let mut world = PureWorld::new(&s).unwrap();
-    runner::run(&s, &mut world, &mut bridge, &options(&dir.join("mtls"))).unwrap();
+    run_pure(&s, &mut bridge, &dir.join("mtls")).unwrap();
     // Granted, the rogue's commands would reach the bridge (and lose the race or be refused as
     // second commands); denied, none arrives.
     let stats = platoon::transport::Transport::stats(&bridge);

@@ -8,29 +8,13 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use platoon::runner::{self, RunOptions};
 use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::{
     self as zt, credentials, wire, ControllerNode, ZenohArgs, ZenohBridge,
 };
-use platoon::world::pure::PureWorld;
 use zenoh::Wait;
-use zenoh_support::{endpoint, scenario};
-
-fn options(dir: &std::path::Path) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        stop: Arc::new(AtomicBool::new(false)),
-        progress: false,
-        plots: false,
-    }
-}
-
-fn run_with(s: &Scenario, t: &mut dyn platoon::transport::Transport, dir: &std::path::Path) {
-    let mut world = PureWorld::new(s).unwrap();
-    runner::run(s, &mut world, t, &options(dir)).unwrap();
-}
+use zenoh_support::{endpoint, run_pure, scenario};
 
 fn trace(dir: &std::path::Path) -> Vec<u8> {
     std::fs::read(dir.join("trace.csv")).unwrap()
@@ -125,7 +109,7 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
     let name = "zs_observer";
     let s = Scenario::load(&scenario(tmp.path(), "linear.toml", name, 0.2)).unwrap();
     let mut local = LocalTransport::new(s.controllers());
-    run_with(&s, &mut local, &tmp.path().join("local"));
+    run_pure(&s, &mut local, &tmp.path().join("local")).unwrap();
 
     let mut a = tcp_args(name);
     a.wait_for_observers = 1; // the attacker, so that it is in from step 0
@@ -189,7 +173,7 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
     bridge
         .wait_for_controllers(Duration::from_secs(20))
         .unwrap();
-    run_with(&s, &mut bridge, &tmp.path().join("zenoh"));
+    run_pure(&s, &mut bridge, &tmp.path().join("zenoh")).unwrap();
     drop(bridge);
     let report = node.expect("a node").join().unwrap().unwrap();
     assert_eq!(report.run_status, "finished");

@@ -1,4 +1,4 @@
-//! Helpers shared by the Zenoh tests: short scenario variants, free ports, children with time limits.
+//! Helpers shared by the Zenoh tests: short scenario variants, private endpoints, children with time limits, pure runs.
 #![allow(dead_code)]
 
 use std::io::Read;
@@ -135,4 +135,20 @@ pub fn finish(mut child: Child, limit: Duration, what: &str) -> Finished {
 /// Runs the binary to completion within `limit`.
 pub fn run(args: &[&str], limit: Duration) -> Finished {
     finish(spawn(args), limit, &format!("platoon {}", args.join(" ")))
+}
+
+/// Runs `s` in the pure model behind `transport`, writing `dir` (no plots, no progress bar).
+pub fn run_pure(
+    s: &platoon::scenario::Scenario,
+    transport: &mut dyn platoon::transport::Transport,
+    dir: &Path,
+) -> anyhow::Result<()> {
+    let opts = platoon::runner::RunOptions {
+        out_dir: dir.to_path_buf(),
+        stop: Default::default(),
+        progress: false,
+        plots: false,
+    };
+    let mut world = platoon::world::pure::PureWorld::new(s)?;
+    platoon::runner::run(s, &mut world, transport, &opts).map(|_| ())
 }
