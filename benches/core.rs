@@ -3,8 +3,6 @@
 
 use std::hint::black_box;
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use platoon::core::{Controller, Inbox, Measurement, V2v};
@@ -66,12 +64,7 @@ fn controller_step(c: &mut Criterion) {
 fn whole_run(c: &mut Criterion) {
     let scenario = paper("eps_0_1.toml");
     let dir = tempfile::tempdir().unwrap();
-    let opts = RunOptions {
-        out_dir: dir.path().to_path_buf(),
-        stop: Arc::new(AtomicBool::new(false)),
-        progress: false,
-        plots: false,
-    };
+    let opts = RunOptions::into_dir(dir.path());
     let mut g = c.benchmark_group("paper_run_eps_0_1");
     g.sample_size(10);
     g.bench_function("pure_with_trace_and_summary", |b| {

@@ -4,8 +4,6 @@
 //! `cargo bench --bench sumo_run` (SUMO_BENCH_RUNS sets the number of runs per transport, default 5).
 
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use platoon::core::Command;
@@ -103,12 +101,7 @@ fn main() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("sumo_scenarios/paper_straight/eps_0_1.toml");
     let scenario = Scenario::load(&path).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let opts = RunOptions {
-        out_dir: dir.path().to_path_buf(),
-        stop: Arc::new(AtomicBool::new(false)),
-        progress: false,
-        plots: false,
-    };
+    let opts = RunOptions::into_dir(dir.path());
     println!(
         "paper_straight eps_0_1 in SUMO, {} steps x {} followers, medians of {runs} runs each:",
         scenario.steps,

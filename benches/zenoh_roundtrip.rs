@@ -4,8 +4,6 @@
 //! cargo bench --bench zenoh_roundtrip
 
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use platoon::runner::{self, RunOptions};
@@ -110,12 +108,7 @@ fn main() {
     let (path, _) = paper();
     let paper = Scenario::load(&path).unwrap();
     let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
-    let opts = RunOptions {
-        out_dir: tmp.clone(),
-        stop: Arc::new(AtomicBool::new(false)),
-        progress: false,
-        plots: false,
-    };
+    let opts = RunOptions::into_dir(&tmp);
     let t0 = Instant::now();
     let (mut bridge, node) = zt::spawn_in_process(&paper, &args("bench_paper")).unwrap();
     bridge

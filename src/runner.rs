@@ -19,16 +19,53 @@ use crate::world::{EventRecord, World};
 /// How a run is carried out.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
-    pub out_dir: PathBuf,
+    /// Where trace.csv, summary.json and the figures go; None keeps the run in memory.
+    pub out_dir: Option<PathBuf>,
+    /// trace.csv holds every `trace_every`-th step and the last; the summary is over every step.
+    pub trace_every: u64,
     /// Set by Ctrl-C: the loop stops after the current step and everything recorded is kept.
     pub stop: Arc<AtomicBool>,
     pub progress: bool,
     pub plots: bool,
 }
 
-/// What a finished (or interrupted) run left behind.
+impl RunOptions {
+    /// A run kept in memory: no files, no progress bar, no figures.
+    pub fn in_memory(stop: Arc<AtomicBool>) -> Self {
+        Self {
+            out_dir: None,
+            trace_every: 1,
+            stop,
+            progress: false,
+            plots: false,
+        }
+    }
+
+    /// A run writing every step into `dir`, without a progress bar or figures.
+    pub fn into_dir(dir: &Path) -> Self {
+        Self {
+            out_dir: Some(dir.to_path_buf()),
+            ..Self::in_memory(Arc::default())
+        }
+    }
+}
+
+/// What a run that started left behind, whether it finished, was interrupted or failed.
 pub struct RunResult {
     pub summary: Summary,
+    pub figures: Figures,
+    /// Why the run failed; its summary says so too.
+    pub error: Option<anyhow::Error>,
+}
+
+impl RunResult {
+    /// The result of a run that did not fail, else its error.
+    pub fn ok(mut self) -> anyhow::Result<Self> {
+        match self.error.take() {
+            Some(e) => Err(e),
+            None => Ok(self),
+        }
+    }
 }
 
 fn progress_bar(steps: u64, on: bool) -> ProgressBar {
@@ -44,39 +81,31 @@ fn progress_bar(steps: u64, on: bool) -> ProgressBar {
     bar
 }
 
-/// Runs the scenario in `world` with controllers behind `transport`, writing every step to the
-/// run directory's trace.
+/// Runs the scenario in `world` with controllers behind `transport`. With an output directory it
+/// writes trace.csv (every `trace_every`-th step and the last), summary.json and the figures;
+/// a run that fails still writes its summary, with `failure` set, from the steps that ran.
+/// Err only when the output could not be created or the summary written; a failed run is
+/// `RunResult::error`.
 pub fn run(
     scenario: &Scenario,
     world: &mut dyn World,
     transport: &mut dyn Transport,
     opts: &RunOptions,
 ) -> anyhow::Result<RunResult> {
-    run_tracing_every(scenario, world, transport, opts, 1)
-}
-
-/// Runs the scenario in `world` with controllers behind `transport`, writing the run directory;
-/// trace.csv holds every `trace_every`-th step and the last, the summary every step.
-/// A run that fails still writes summary.json, with `failure` set, from the steps that ran.
-pub fn run_tracing_every(
-    scenario: &Scenario,
-    world: &mut dyn World,
-    transport: &mut dyn Transport,
-    opts: &RunOptions,
-    trace_every: u64,
-) -> anyhow::Result<RunResult> {
-    std::fs::create_dir_all(&opts.out_dir)
-        .with_context(|| format!("creating {}", opts.out_dir.display()))?;
+    if let Some(dir) = &opts.out_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let trace_path = opts.out_dir.as_ref().map(|d| d.join("trace.csv"));
     let mut recorder = Recorder::create(
-        &opts.out_dir.join("trace.csv"),
+        trace_path.as_deref(),
         scenario.recorded(),
         scenario.control_period_s,
-        trace_every,
+        opts.trace_every,
     )?;
     let n = scenario.follower_count();
     let o = &scenario.file.objectives;
     let mut figures = Figures::new(n, &summary::windows(o), o.transient_s);
-    let mut series = opts.plots.then(|| PlotSeries::new(n));
+    let mut series = (opts.plots && opts.out_dir.is_some()).then(|| PlotSeries::new(n));
     let mut events: Vec<EventRecord> = Vec::new();
     let bar = progress_bar(scenario.steps + 1, opts.progress);
     let mut commands = Vec::with_capacity(n);
@@ -137,25 +166,26 @@ pub fn run_tracing_every(
             late_commands: stats.late_commands,
             rejected_messages: stats.rejected_messages,
             failure,
-            trace_sha256: digest.as_ref().ok().cloned(),
+            trace_sha256: digest.as_ref().ok().cloned().flatten(),
             scenario_fingerprint: scenario.fingerprint(),
-            trace_every: trace_every.max(1),
+            trace_every: opts.trace_every.max(1),
             realism_on: !scenario.realism.is_ideal(),
             control_period_s: scenario.control_period_s,
             v2v: radio.counts(),
         },
     );
-    write_summary(&summary, &opts.out_dir)?;
-    looped?;
-    digest?;
-    if let Some(s) = &series {
-        plots::write_all(
-            s,
-            &opts.out_dir,
-            &format!("{}: spacing errors", scenario.file.name),
-        )?;
+    let error = looped.err().or(digest.err());
+    if let Some(dir) = &opts.out_dir {
+        write_summary(&summary, dir)?;
+        if let (Some(s), None) = (&series, &error) {
+            plots::write_all(s, dir, &format!("{}: spacing errors", scenario.file.name))?;
+        }
     }
-    Ok(RunResult { summary })
+    Ok(RunResult {
+        summary,
+        figures,
+        error,
+    })
 }
 
 /// Writes summary.json.

@@ -26,7 +26,8 @@ pub fn out_dir(args: &RunArgs, scenario: &Scenario) -> std::path::PathBuf {
 /// Options shared by every runner command.
 pub fn options(args: &RunArgs, scenario: &Scenario) -> RunOptions {
     RunOptions {
-        out_dir: out_dir(args, scenario),
+        out_dir: Some(out_dir(args, scenario)),
+        trace_every: args.trace_every,
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
         plots: !args.no_plots,
@@ -56,19 +57,17 @@ pub fn execute(
         // a summary that says why, from the runner as every failure does.
         Err(e) => {
             let mut unstarted = Unstarted(Some(e));
-            let ran =
-                runner::run_tracing_every(scenario, world, &mut unstarted, &opts, args.trace_every);
+            let ran = runner::run(scenario, world, &mut unstarted, &opts).and_then(|r| r.ok());
             return Err(ran
                 .err()
                 .unwrap_or_else(|| anyhow::anyhow!("the transport did not start")));
         }
     };
-    let result =
-        runner::run_tracing_every(scenario, world, transport.as_dyn(), &opts, args.trace_every);
+    let result = runner::run(scenario, world, transport.as_dyn(), &opts);
     let joined = transport.join();
-    let result = result?;
+    let result = result?.ok()?;
     joined?;
-    super::report::finish(args, scenario, &opts, &result.summary)
+    super::report::finish(args, scenario, &out_dir(args, scenario), &result.summary)
 }
 
 /// The Zenoh transport that failed to start: its first exchange returns why.

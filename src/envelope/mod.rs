@@ -231,13 +231,13 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
     )?;
     let mut world = PureWorld::new(&scenario)?;
     let mut transport = LocalTransport::new(scenario.onboard());
-    let opts = RunOptions {
-        out_dir: out_dir.to_path_buf(),
-        stop: Default::default(),
-        progress: false,
-        plots: false,
-    };
-    runner::run(&scenario, &mut world, &mut transport, &opts)?;
+    runner::run(
+        &scenario,
+        &mut world,
+        &mut transport,
+        &RunOptions::into_dir(out_dir),
+    )?
+    .ok()?;
     check_after_run(&scenario, out_dir)?.ok_or_else(|| no_envelope().into())
 }
 

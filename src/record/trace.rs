@@ -284,9 +284,10 @@ impl<W: Write> Write for HashingWriter<W> {
 }
 
 /// Writes trace.csv as the run goes, every `every`-th step and the last, hashing what it writes;
-/// it keeps only the current step's rows. A write error fails the run.
+/// it keeps only the current step's rows. A write error fails the run. Without a file it only
+/// builds each step's rows.
 pub struct Recorder {
-    writer: csv::Writer<HashingWriter<BufWriter<File>>>,
+    writer: Option<csv::Writer<HashingWriter<BufWriter<File>>>>,
     followers: Vec<FollowerRecord>,
     control_period_s: f64,
     every: u64,
@@ -301,23 +302,33 @@ pub struct Recorder {
 pub const MAX_ROW_BYTES: u64 = 18 * 24 + 20 + 10 + 24 + 32 + 24 + 3 * 5 + 26;
 
 impl Recorder {
-    /// Creates `path` for the given followers, in follower order, recording every `every`-th step.
+    /// Creates `path` (when given) for the given followers, in follower order, recording every
+    /// `every`-th step.
     pub fn create(
-        path: &Path,
+        path: Option<&Path>,
         followers: Vec<FollowerRecord>,
         control_period_s: f64,
         every: u64,
     ) -> anyhow::Result<Self> {
-        let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let writer = match path {
+            Some(path) => {
+                let file =
+                    File::create(path).with_context(|| format!("creating {}", path.display()))?;
+                // Every field is a number, a bool or a snake_case name: nothing ever needs quoting.
+                Some(
+                    csv::WriterBuilder::new()
+                        .quote_style(csv::QuoteStyle::Never)
+                        .from_writer(HashingWriter {
+                            inner: BufWriter::with_capacity(1 << 20, file),
+                            hasher: Sha256::new(),
+                        }),
+                )
+            }
+            None => None,
+        };
         let blank = TraceRow::BLANK;
         Ok(Self {
-            // Every field is a number, a bool or a snake_case name: nothing ever needs quoting.
-            writer: csv::WriterBuilder::new()
-                .quote_style(csv::QuoteStyle::Never)
-                .from_writer(HashingWriter {
-                    inner: BufWriter::with_capacity(1 << 20, file),
-                    hasher: Sha256::new(),
-                }),
+            writer,
             rows: vec![blank; followers.len() + 1],
             followers,
             control_period_s,
@@ -390,27 +401,32 @@ impl Recorder {
     }
 
     fn write_step(&mut self) -> anyhow::Result<()> {
-        for r in &self.rows {
-            self.writer.serialize(r).context("writing trace.csv")?;
+        if let Some(w) = &mut self.writer {
+            for r in &self.rows {
+                w.serialize(r).context("writing trace.csv")?;
+            }
         }
         self.written = true;
         Ok(())
     }
 
     /// Writes the last step if it is not in the file yet, flushes trace.csv to disk and returns
-    /// the SHA-256 of its bytes, hex.
-    pub fn finish(&mut self) -> anyhow::Result<String> {
+    /// the SHA-256 of its bytes, hex; None without a file.
+    pub fn finish(&mut self) -> anyhow::Result<Option<String>> {
         if !self.written {
             self.write_step()?;
         }
-        self.writer.flush().context("flushing trace.csv")?;
-        let inner = self.writer.get_ref();
+        let Some(w) = &mut self.writer else {
+            return Ok(None);
+        };
+        w.flush().context("flushing trace.csv")?;
+        let inner = w.get_ref();
         inner
             .inner
             .get_ref()
             .sync_all()
             .context("syncing trace.csv")?;
-        Ok(hex::encode(inner.hasher.clone().finalize()))
+        Ok(Some(hex::encode(inner.hasher.clone().finalize())))
     }
 }
 

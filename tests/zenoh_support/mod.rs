@@ -156,12 +156,9 @@ pub fn run_pure(
     transport: &mut dyn platoon::transport::Transport,
     dir: &Path,
 ) -> anyhow::Result<()> {
-    let opts = platoon::runner::RunOptions {
-        out_dir: dir.to_path_buf(),
-        stop: Default::default(),
-        progress: false,
-        plots: false,
-    };
+    let opts = platoon::runner::RunOptions::into_dir(dir);
     let mut world = platoon::world::pure::PureWorld::new(s)?;
-    platoon::runner::run(s, &mut world, transport, &opts).map(|_| ())
+    platoon::runner::run(s, &mut world, transport, &opts)?
+        .ok()
+        .map(|_| ())
 }
