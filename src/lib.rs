@@ -13,6 +13,7 @@ pub mod onboard;
 pub mod record;
 pub mod runner;
 pub mod scenario;
+pub mod sweep;
 pub mod transport;
 pub mod world;
 

@@ -21,6 +21,11 @@ pub fn in_window(t: f64, w: Window) -> bool {
     w.is_none_or(|w| t >= w[0] - EDGE_S && t <= w[1] + EDGE_S)
 }
 
+/// Whether a figure holds `x <= bound`: a missing figure or NaN never does.
+pub fn at_most(x: Option<f64>, bound: f64) -> bool {
+    x.is_some_and(|x| x <= bound)
+}
+
 /// A value and the time it was seen, s.
 pub type Extreme = (f64, f64);
 

@@ -35,6 +35,20 @@ pub struct ScenarioFile {
     pub radio: Option<super::realism::RadioSection>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<super::realism::FaultSection>,
+    /// The grid `platoon sweep` runs by default; it does not shape a run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepSection>,
+}
+
+/// `[sweep]`: the default grid of `platoon sweep`, in its command-line syntax.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSection {
+    /// e.g. "1..1000" (inclusive) or "1,2,5".
+    pub seeds: Option<String>,
+    /// e.g. ["controller.k3=100,300,1000"].
+    #[serde(default)]
+    pub set: Vec<String>,
 }
 
 /// `[run]`: timing and seed.
@@ -59,6 +73,23 @@ pub struct PlatoonSection {
     pub initial_position_m: Vec<f64>,
     pub initial_speed_mps: Vec<f64>,
     pub initial_accel_mps2: Vec<f64>,
+    /// Seeded random initial errors added to the followers' initial states.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random_initial: Option<RandomInitial>,
+}
+
+/// `[platoon.random_initial]`: each follower's initial spacing error, speed and acceleration
+/// are shifted by uniform draws on [-max, max] with the seed (positions move so that the
+/// spacing error changes by exactly the draw).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomInitial {
+    #[serde(default)]
+    pub max_spacing_error_m: f64,
+    #[serde(default)]
+    pub max_speed_error_mps: f64,
+    #[serde(default)]
+    pub max_accel_mps2: f64,
 }
 
 /// `[vehicles]`: bounds for seeded draws, or every follower's parameters given.

@@ -99,13 +99,8 @@ impl Scenario {
     fn build(path: &Path, file: ScenarioFile, realism: Realism) -> Self {
         let p = &file.platoon;
         let run = &file.run;
-        let state = |i: usize| {
-            State::new(
-                p.initial_position_m[i],
-                p.initial_speed_mps[i],
-                p.initial_accel_mps2[i],
-            )
-        };
+        let initial = initial_states(&file);
+        let state = |i: usize| initial[i];
         let params = draw_params(&file);
         let followers = (0..p.followers)
             .map(|i| FollowerSpec {
@@ -375,6 +370,7 @@ impl Scenario {
         if let Some(map) = file.as_object_mut() {
             map.remove("description");
             map.remove("objectives");
+            map.remove("sweep");
         }
         let shaping = serde_json::json!({
             "program": env!("CARGO_PKG_VERSION"),
@@ -490,6 +486,44 @@ fn spacing(p: &file::PlatoonSection, i: usize) -> f64 {
 }
 
 /// Every follower's true parameters: given, or drawn uniformly in the bounds by the seeded RNG.
+/// Every vehicle's initial state, leader first, with the seeded random initial errors added.
+fn initial_states(file: &ScenarioFile) -> Vec<State> {
+    let p = &file.platoon;
+    let mut states: Vec<State> = (0..=p.followers)
+        .map(|i| {
+            State::new(
+                p.initial_position_m[i],
+                p.initial_speed_mps[i],
+                p.initial_accel_mps2[i],
+            )
+        })
+        .collect();
+    let Some(r) = &p.random_initial else {
+        return states;
+    };
+    let mut shift_m = 0.0;
+    for (i, s) in states.iter_mut().enumerate().skip(1) {
+        let mut rng = streams::stream(
+            file.run.seed,
+            streams::Stream::Initial { follower: i as u32 },
+        );
+        let mut draw = |max: f64| {
+            if max > 0.0 {
+                rng.random_range(-max..=max)
+            } else {
+                0.0
+            }
+        };
+        // e_i = p_(i-1) - p_i - r_i: moving p_i back by the draw (and everyone behind it) adds
+        // exactly the draw to e_i.
+        shift_m += draw(r.max_spacing_error_m);
+        s[0] -= shift_m;
+        s[1] += draw(r.max_speed_error_mps);
+        s[2] += draw(r.max_accel_mps2);
+    }
+    states
+}
+
 fn draw_params(file: &ScenarioFile) -> Vec<FollowerParams> {
     let v = &file.vehicles;
     if let Some(given) = &v.given {

@@ -11,6 +11,8 @@ pub enum Stream {
     Sensor { follower: u32, channel: u32 },
     /// The radio link from vehicle `sender` (0: the leader) to follower `receiver`.
     Radio { receiver: u32, sender: u32 },
+    /// The random initial errors of follower `follower`.
+    Initial { follower: u32 },
 }
 
 impl Stream {
@@ -18,6 +20,7 @@ impl Stream {
         let (kind, a, b) = match self {
             Stream::Sensor { follower, channel } => (1u64, follower, channel),
             Stream::Radio { receiver, sender } => (2, receiver, sender),
+            Stream::Initial { follower } => (3, follower, 0),
         };
         (kind << 56) | ((a as u64) << 24) | b as u64
     }

@@ -134,14 +134,29 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
     c.all_finite("platoon.initial_position_m", &p.initial_position_m)?;
     c.all_finite("platoon.initial_speed_mps", &p.initial_speed_mps)?;
     c.all_finite("platoon.initial_accel_mps2", &p.initial_accel_mps2)?;
+    let jitter_m = match &p.random_initial {
+        Some(r) => {
+            let key = "platoon.random_initial";
+            c.non_negative(&format!("{key}.max_spacing_error_m"), r.max_spacing_error_m)?;
+            c.non_negative(&format!("{key}.max_speed_error_mps"), r.max_speed_error_mps)?;
+            c.non_negative(&format!("{key}.max_accel_mps2"), r.max_accel_mps2)?;
+            r.max_spacing_error_m
+        }
+        None => 0.0,
+    };
     for (i, w) in p.initial_position_m.windows(2).enumerate() {
-        if w[0] - w[1] <= p.vehicle_length_m {
+        if w[0] - w[1] - jitter_m <= p.vehicle_length_m {
             c.fail(
                 "platoon.initial_position_m",
                 format!(
-                    "vehicles {i} and {} overlap: {} m apart with vehicle_length_m = {}",
+                    "vehicles {i} and {} overlap: {} m apart{} with vehicle_length_m = {}",
                     i + 1,
                     w[0] - w[1],
+                    if jitter_m > 0.0 {
+                        format!(", less platoon.random_initial.max_spacing_error_m = {jitter_m},")
+                    } else {
+                        String::new()
+                    },
                     p.vehicle_length_m
                 ),
             )?;

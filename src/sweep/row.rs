@@ -1,0 +1,329 @@
+//! One run of a sweep as sweep.csv holds it: one line per follower, with the run's settings,
+//! seed, figures, objectives and status. Pure.
+
+use crate::record::figures::{at_most, Figures};
+use crate::record::Summary;
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Ran to its end; every follower held delta and eps; no collision.
+    Held,
+    /// Ran to its end without a collision, but missed delta or eps.
+    Violated,
+    /// A collision or teleport.
+    Collided,
+    /// Stopped by an error (diverged plant, bad command, SUMO failure); `reason` says which.
+    Failed,
+}
+
+impl Status {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Held => "held",
+            Status::Violated => "violated",
+            Status::Collided => "collided",
+            Status::Failed => "failed",
+        }
+    }
+
+    fn parse(s: &str) -> Option<Self> {
+        [Self::Held, Self::Violated, Self::Collided, Self::Failed]
+            .into_iter()
+            .find(|x| x.as_str() == s)
+    }
+}
+
+/// One follower's figures in one run; None where the window held no sample.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FollowerRow {
+    pub follower: u32,
+    pub law: String,
+    pub max_abs_error_m: Option<f64>,
+    /// On each of the scenario's `objectives.windows_s`, in order.
+    pub window_max_abs_error_m: Vec<Option<f64>>,
+    pub settle_max_abs_error_m: Option<f64>,
+    pub min_gap_m: Option<f64>,
+    pub max_abs_force_n: Option<f64>,
+    /// ESO triggers; None for laws without an event-triggered observer.
+    pub triggers: Option<u64>,
+    pub delta_held: bool,
+    pub eps_held: bool,
+}
+
+/// One run of the grid.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunRow {
+    pub run: u64,
+    pub seed: u64,
+    pub settings: Vec<String>,
+    pub status: Status,
+    /// Why it failed or collided; empty otherwise.
+    pub reason: String,
+    pub followers: Vec<FollowerRow>,
+}
+
+impl RunRow {
+    /// The row of a run from its summary and figures.
+    pub fn new(
+        point: &super::Point,
+        summary: &Summary,
+        fig: &Figures,
+        objectives: &crate::scenario::file::ObjectivesSection,
+    ) -> Self {
+        let peak = |p: Option<(f64, f64)>| p.map(|(x, _)| x);
+        let followers = (1..=fig.followers.len() as u32)
+            .map(|i| {
+                let whole = fig.whole(i);
+                let settle = peak(fig.on(i, Some(objectives.settle_window_s)).peak_abs_error_m);
+                let max_e = peak(whole.peak_abs_error_m);
+                let f = &fig.followers[i as usize - 1];
+                FollowerRow {
+                    follower: i,
+                    law: f.law.map_or("", |l| l.as_str()).to_string(),
+                    max_abs_error_m: max_e,
+                    window_max_abs_error_m: objectives
+                        .windows_s
+                        .iter()
+                        .map(|w| peak(fig.on(i, Some(*w)).peak_abs_error_m))
+                        .collect(),
+                    settle_max_abs_error_m: settle,
+                    min_gap_m: peak(whole.min_gap_m),
+                    max_abs_force_n: peak(whole.peak_abs_force_n),
+                    triggers: f.has_eso.then_some(whole.triggers),
+                    delta_held: at_most(max_e, objectives.delta_m),
+                    eps_held: at_most(settle, objectives.eps_m),
+                }
+            })
+            .collect();
+        let collided = !summary.collisions.is_empty() || !summary.teleports.is_empty();
+        let (status, reason) = match (&summary.failure, collided) {
+            (Some(e), _) => (Status::Failed, e.clone()),
+            (None, true) => (
+                Status::Collided,
+                summary
+                    .collisions
+                    .iter()
+                    .chain(&summary.teleports)
+                    .map(|e| format!("{:?} at {} s", e.event, e.time_s))
+                    .next()
+                    .unwrap_or_default(),
+            ),
+            (None, false) if summary.ok => (Status::Held, String::new()),
+            (None, false) => (Status::Violated, String::new()),
+        };
+        Self {
+            run: point.run,
+            seed: point.seed,
+            settings: point.settings.clone(),
+            status,
+            reason,
+            followers,
+        }
+    }
+
+    /// The settle-window max|e| of the worst follower (NaN or a missing window is the worst).
+    pub fn worst_settle_error_m(&self) -> f64 {
+        worst(self.followers.iter().map(|f| f.settle_max_abs_error_m))
+    }
+
+    /// The whole-run max|e| of the worst follower.
+    pub fn worst_error_m(&self) -> f64 {
+        worst(self.followers.iter().map(|f| f.max_abs_error_m))
+    }
+
+    /// Every follower held delta (and the run ended without failing or colliding).
+    pub fn delta_held(&self) -> bool {
+        self.status != Status::Failed
+            && self.status != Status::Collided
+            && self.followers.iter().all(|f| f.delta_held)
+    }
+
+    /// Every follower held eps on the settle window (and the run ended cleanly).
+    pub fn eps_held(&self) -> bool {
+        self.status != Status::Failed
+            && self.status != Status::Collided
+            && self.followers.iter().all(|f| f.eps_held)
+    }
+}
+
+/// The largest value, NaN and None counting as infinitely bad.
+fn worst(xs: impl Iterator<Item = Option<f64>>) -> f64 {
+    xs.map(|x| match x {
+        Some(x) if !x.is_nan() => x,
+        _ => f64::INFINITY,
+    })
+    .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// sweep.csv's column names, for axes `keys` and objectives windows `windows`.
+pub fn header(keys: &[String], windows: &[[f64; 2]]) -> Vec<String> {
+    let mut h: Vec<String> = ["run", "seed"].map(String::from).to_vec();
+    h.extend(keys.iter().cloned());
+    h.extend(["follower", "law", "status", "max_abs_error_m"].map(String::from));
+    h.extend(
+        windows
+            .iter()
+            .map(|w| format!("max_abs_error_m_{}_{}s", w[0], w[1])),
+    );
+    h.extend(
+        [
+            "settle_max_abs_error_m",
+            "min_gap_m",
+            "max_abs_force_n",
+            "triggers",
+            "delta_held",
+            "eps_held",
+            "reason",
+        ]
+        .map(String::from),
+    );
+    h
+}
+
+fn number(x: Option<f64>) -> String {
+    x.map_or(String::new(), |x| x.to_string())
+}
+
+impl RunRow {
+    /// The run's lines of sweep.csv, one per follower (a run without followers' figures has none).
+    pub fn records(&self) -> Vec<Vec<String>> {
+        self.followers
+            .iter()
+            .map(|f| {
+                let mut r = vec![self.run.to_string(), self.seed.to_string()];
+                r.extend(self.settings.iter().cloned());
+                r.extend([
+                    f.follower.to_string(),
+                    f.law.clone(),
+                    self.status.as_str().to_string(),
+                    number(f.max_abs_error_m),
+                ]);
+                r.extend(f.window_max_abs_error_m.iter().map(|x| number(*x)));
+                r.extend([
+                    number(f.settle_max_abs_error_m),
+                    number(f.min_gap_m),
+                    number(f.max_abs_force_n),
+                    f.triggers.map_or(String::new(), |n| n.to_string()),
+                    f.delta_held.to_string(),
+                    f.eps_held.to_string(),
+                    self.reason.clone(),
+                ]);
+                r
+            })
+            .collect()
+    }
+
+    /// Reads one follower's line back (`keys` axes, `windows` objectives windows) as a run
+    /// holding that follower only.
+    pub fn parse(record: &csv::StringRecord, keys: usize, windows: usize) -> Result<Self, String> {
+        let want = 2 + keys + 4 + windows + 7;
+        if record.len() != want {
+            return Err(format!("has {} fields, expected {want}", record.len()));
+        }
+        let f = |k: usize| &record[k];
+        let int = |k: usize| {
+            f(k).parse::<u64>()
+                .map_err(|e| format!("field {} `{}`: {e}", k + 1, f(k)))
+        };
+        let opt = |k: usize| -> Result<Option<f64>, String> {
+            if f(k).is_empty() {
+                return Ok(None);
+            }
+            f(k).parse::<f64>()
+                .map(Some)
+                .map_err(|e| format!("field {} `{}`: {e}", k + 1, f(k)))
+        };
+        let boolean = |k: usize| {
+            f(k).parse::<bool>()
+                .map_err(|e| format!("field {} `{}`: {e}", k + 1, f(k)))
+        };
+        let s = 2 + keys;
+        let w = s + 4;
+        let after = w + windows;
+        let follower = FollowerRow {
+            follower: int(s)? as u32,
+            law: f(s + 1).to_string(),
+            max_abs_error_m: opt(s + 3)?,
+            window_max_abs_error_m: (w..after).map(opt).collect::<Result<_, _>>()?,
+            settle_max_abs_error_m: opt(after)?,
+            min_gap_m: opt(after + 1)?,
+            max_abs_force_n: opt(after + 2)?,
+            triggers: if f(after + 3).is_empty() {
+                None
+            } else {
+                Some(int(after + 3)?)
+            },
+            delta_held: boolean(after + 4)?,
+            eps_held: boolean(after + 5)?,
+        };
+        Ok(Self {
+            run: int(0)?,
+            seed: int(1)?,
+            settings: (2..s).map(|k| f(k).to_string()).collect(),
+            status: Status::parse(f(s + 2))
+                .ok_or_else(|| format!("field {} `{}` is not a status", s + 3, f(s + 2)))?,
+            reason: f(after + 6).to_string(),
+            followers: vec![follower],
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row() -> RunRow {
+        RunRow {
+            run: 3,
+            seed: 9,
+            settings: vec!["300".into()],
+            status: Status::Failed,
+            reason: "follower 2's plant diverged, \"badly\"".into(),
+            followers: vec![FollowerRow {
+                follower: 1,
+                law: "et_eso_dsc".into(),
+                max_abs_error_m: Some(1.25),
+                window_max_abs_error_m: vec![None, Some(0.1)],
+                settle_max_abs_error_m: Some(f64::NAN),
+                min_gap_m: Some(3.0),
+                max_abs_force_n: Some(1e6),
+                triggers: Some(12),
+                delta_held: true,
+                eps_held: false,
+            }],
+        }
+    }
+
+    #[test]
+    fn a_line_reads_back_as_written() {
+        let r = row();
+        let mut w = csv::Writer::from_writer(vec![]);
+        for rec in r.records() {
+            w.write_record(&rec).unwrap();
+        }
+        let bytes = w.into_inner().unwrap();
+        let mut rd = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(&bytes[..]);
+        let rec = rd.records().next().unwrap().unwrap();
+        let back = RunRow::parse(&rec, 1, 2).unwrap();
+        assert_eq!(back.reason, r.reason);
+        assert!(back.followers[0].settle_max_abs_error_m.unwrap().is_nan());
+        assert_eq!(back.followers[0].window_max_abs_error_m, [None, Some(0.1)]);
+        assert_eq!(
+            header(&["k".into()], &[[0.0, 1.0], [1.0, 2.5]]).len(),
+            rec.len()
+        );
+    }
+
+    #[test]
+    fn nan_and_missing_figures_are_the_worst() {
+        let mut r = row();
+        assert_eq!(r.worst_settle_error_m(), f64::INFINITY);
+        r.followers[0].settle_max_abs_error_m = None;
+        assert_eq!(r.worst_settle_error_m(), f64::INFINITY);
+        assert!(!r.delta_held(), "a failed run holds nothing");
+    }
+}
