@@ -8,6 +8,7 @@ pub mod preflight;
 pub mod report;
 pub mod run;
 pub mod sim;
+pub mod sweep;
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -98,6 +99,11 @@ pub enum Command {
     Control(control::ControlArgs),
     /// Run one or more scenarios under several `[comparison.laws]` (one process each) and tabulate and plot them
     Compare(compare::CompareArgs),
+    /// Run a scenario over a grid of seeds and keys (`--seeds 1..1000 --set controller.k3=100,300`), on every core; `sweep merge` joins shards
+    Sweep(sweep::SweepCommand),
+    /// One run of a SUMO sweep (started by `platoon sweep --backend sumo`)
+    #[command(hide = true)]
+    SweepWorker(sweep::WorkerArgs),
     /// Print the access-control section of a secured bridge's Zenoh configuration (mTLS by certificate name)
     ZenohAcl(acl::AclArgs),
 }
@@ -124,6 +130,8 @@ pub fn main(cli: Cli) -> i32 {
         Command::Check(args) => check::check(&args),
         Command::Compare(args) => compare::compare(&args),
         Command::ZenohAcl(args) => acl::zenoh_acl(&args),
+        Command::Sweep(cmd) => sweep::sweep(&cmd),
+        Command::SweepWorker(args) => sweep::worker(&args),
         Command::Envelope(cmd) => check::envelope(&cmd),
     };
     match result {

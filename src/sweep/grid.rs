@@ -139,7 +139,12 @@ impl Grid {
                 .chain(std::iter::once(format!("seed {}", point.seed)))
                 .collect::<Vec<_>>()
                 .join(", ");
-            InputError::new(path, e.key.clone(), format!("{} (with {at})", e.reason))
+            // The line numbers of a TOML error count in the varied text, not the file: drop them.
+            let reason = match e.reason.split_once(": ") {
+                Some((line, rest)) if line.starts_with("line ") => rest,
+                _ => e.reason.as_str(),
+            };
+            InputError::new(path, e.key.clone(), format!("{reason} (with {at})"))
         })
     }
 }

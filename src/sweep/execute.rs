@@ -1,0 +1,235 @@
+//! Running a sweep's points: the pure model in this process on a thread pool, SUMO in one worker
+//! process per run (libsumo allows one simulation per process). Both run `run_point`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use super::grid::{Grid, Point};
+use super::journal::Journal;
+use super::row::{FollowerRow, RunRow, Status};
+use crate::runner::{self, RunOptions};
+use crate::scenario::Scenario;
+use crate::transport::local::LocalTransport;
+
+/// Where a sweep's runs happen.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// The pure model, in this process
+    Pure,
+    /// SUMO, one worker process per run
+    Sumo,
+}
+
+impl Backend {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Backend::Pure => "pure",
+            Backend::Sumo => "sumo",
+        }
+    }
+}
+
+/// Everything one run of a sweep needs; what a SUMO worker reads on its standard input.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Job {
+    pub scenario_path: PathBuf,
+    /// The scenario file's text, as the sweep read it.
+    pub scenario_text: String,
+    pub law: Option<String>,
+    pub grid: Grid,
+    pub backend: Backend,
+    /// Write each run's trace.csv and summary.json under `<dir>/<run>/`.
+    pub traces: Option<PathBuf>,
+    pub trace_every: u64,
+}
+
+impl Job {
+    /// The scenario of `point`, under the sweep's law.
+    pub fn scenario(&self, point: &Point) -> Result<Scenario, crate::InputError> {
+        let s = self
+            .grid
+            .scenario(&self.scenario_path, &self.scenario_text, point)?;
+        match &self.law {
+            Some(law) => s.with_comparison_law(law),
+            None => Ok(s),
+        }
+    }
+}
+
+/// Runs `point` in this process; None when it was interrupted (it is then not recorded).
+pub fn run_point(job: &Job, point: &Point, stop: Arc<AtomicBool>) -> anyhow::Result<Option<RunRow>> {
+    let scenario = job.scenario(point)?;
+    let opts = RunOptions {
+        out_dir: job.traces.as_ref().map(|d| d.join(point.run.to_string())),
+        trace_every: job.trace_every,
+        ..RunOptions::in_memory(stop)
+    };
+    let mut transport = LocalTransport::new(scenario.onboard());
+    let result = match job.backend {
+        Backend::Pure => {
+            let mut world = crate::world::pure::PureWorld::new(&scenario)?;
+            runner::run(&scenario, &mut world, &mut transport, &opts)?
+        }
+        Backend::Sumo => match crate::world::sumo::SumoWorld::new(&scenario) {
+            Ok(mut world) => runner::run(&scenario, &mut world, &mut transport, &opts)?,
+            Err(e) => return Ok(Some(failed(point, &scenario, &format!("{e:#}")))),
+        },
+    };
+    if result.summary.interrupted {
+        return Ok(None);
+    }
+    Ok(Some(RunRow::new(
+        point,
+        &result.summary,
+        &result.figures,
+        &scenario.file.objectives,
+    )))
+}
+
+/// The row of a run that left no figures: every follower's figures missing, nothing held.
+fn failed(point: &Point, scenario: &Scenario, reason: &str) -> RunRow {
+    let windows = scenario.file.objectives.windows_s.len();
+    RunRow {
+        run: point.run,
+        seed: point.seed,
+        settings: point.settings.clone(),
+        status: Status::Failed,
+        reason: reason.to_string(),
+        followers: (1..=scenario.follower_count() as u32)
+            .zip(&scenario.followers)
+            .map(|(i, f)| FollowerRow {
+                follower: i,
+                law: crate::scenario::law_kind(&f.law).as_str().to_string(),
+                max_abs_error_m: None,
+                window_max_abs_error_m: vec![None; windows],
+                settle_max_abs_error_m: None,
+                min_gap_m: None,
+                max_abs_force_n: None,
+                triggers: None,
+                delta_held: false,
+                eps_held: false,
+            })
+            .collect(),
+    }
+}
+
+/// Runs `point` in a worker process (`platoon sweep-worker`): the job on its standard input,
+/// the row (or null when interrupted) on its standard output.
+fn run_in_worker(job: &Job, point: &Point) -> anyhow::Result<Option<RunRow>> {
+    let exe = std::env::current_exe().context("finding this program to start a worker")?;
+    let mut child = Command::new(exe)
+        .args(["sweep-worker", "--run", &point.run.to_string()])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .context("starting a sweep worker")?;
+    let input = serde_json::to_vec(job)?;
+    child
+        .stdin
+        .take()
+        .expect("piped")
+        .write_all(&input)
+        .context("sending a sweep worker its job")?;
+    let out = child.wait_with_output().context("waiting for a sweep worker")?;
+    let scenario = job.scenario(point)?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let reason = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+        return Ok(Some(failed(
+            point,
+            &scenario,
+            &format!("worker exited with {}: {reason}", out.status),
+        )));
+    }
+    serde_json::from_slice(&out.stdout).with_context(|| {
+        format!(
+            "reading run {}'s row from its worker: {}",
+            point.run,
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
+/// Runs every point of `todo` on `jobs` threads, appending each finished run to the journal.
+/// Ctrl-C (`stop`) starts no new run and drops the runs it interrupted. Returns how many ran.
+pub fn run_all(
+    job: &Job,
+    todo: &[Point],
+    journal: &Journal,
+    jobs: usize,
+    stop: Arc<AtomicBool>,
+    progress: bool,
+) -> anyhow::Result<u64> {
+    let bar = bar(todo.len() as u64, progress);
+    let failures = AtomicU64::new(0);
+    let done = AtomicU64::new(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .context("starting the sweep's threads")?;
+    pool.install(|| {
+        todo.par_iter().with_max_len(1).try_for_each(|point| {
+            if stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            let row = match job.backend {
+                Backend::Pure => run_point(job, point, stop.clone())?,
+                Backend::Sumo => run_in_worker(job, point)?,
+            };
+            let Some(row) = row else { return Ok(()) };
+            journal.append(&row)?;
+            done.fetch_add(1, Ordering::Relaxed);
+            if !matches!(row.status, Status::Held) {
+                failures.fetch_add(1, Ordering::Relaxed);
+            }
+            bar.set_message(format!("{} not held", failures.load(Ordering::Relaxed)));
+            bar.inc(1);
+            anyhow::Ok(())
+        })
+    })?;
+    bar.finish_and_clear();
+    Ok(done.load(Ordering::Relaxed))
+}
+
+fn bar(runs: u64, on: bool) -> ProgressBar {
+    if !on {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(runs);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {msg} ({eta} left)",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    bar.set_message("0 not held");
+    bar
+}
+
+/// The worker's side: reads a job on standard input, runs point `run` and prints its row.
+pub fn worker(run: u64, input: &mut dyn std::io::Read, stop: Arc<AtomicBool>) -> anyhow::Result<()> {
+    let mut text = String::new();
+    input.read_to_string(&mut text).context("reading the job")?;
+    let job: Job = serde_json::from_str(&text).context("parsing the job")?;
+    anyhow::ensure!(run < job.grid.len(), "run {run} is outside the grid");
+    let row = run_point(&job, &job.grid.point(run), stop)?;
+    let mut out = std::io::stdout().lock();
+    serde_json::to_writer(&mut out, &row)?;
+    out.flush()?;
+    Ok(())
+}
+
+/// Where traces of a sweep in `dir` go.
+pub fn traces_dir(dir: &Path) -> PathBuf {
+    dir.join("runs")
+}
