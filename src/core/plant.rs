@@ -58,18 +58,21 @@ impl FollowerParams {
     }
 
     /// eq. Model over [t0, t0 + n h] under a held u by classical RK4, with the coefficients
-    /// computed once and sigma once for the two mid-step stages, which share their time.
+    /// computed once, sigma once for the two mid-step stages, which share their time, and the
+    /// end of each step's sigma reused as the start of the next.
     pub fn integrate(&self, x: &State, u: f64, t0: f64, h: f64, n: u32) -> State {
         let k = Coefficients::of(self);
         let mut x = *x;
-        for j in 0..n {
-            let t = t0 + j as f64 * h;
-            let mid = self.sigma.at(t + 0.5 * h);
-            let k1 = k.derivative(&x, u, self.sigma.at(t));
+        let (mut t, mut start) = (t0, self.sigma.at(t0));
+        for j in 1..=n {
+            let end_t = t0 + j as f64 * h;
+            let (mid, end) = (self.sigma.at(t + 0.5 * h), self.sigma.at(end_t));
+            let k1 = k.derivative(&x, u, start);
             let k2 = k.derivative(&(x + 0.5 * h * k1), u, mid);
             let k3 = k.derivative(&(x + 0.5 * h * k2), u, mid);
-            let k4 = k.derivative(&(x + h * k3), u, self.sigma.at(t + h));
+            let k4 = k.derivative(&(x + h * k3), u, end);
             x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            (t, start) = (end_t, end);
         }
         x
     }
@@ -163,11 +166,13 @@ mod tests {
     }
 
     #[test]
-    fn the_follower_integrator_is_the_generic_rk4_bit_for_bit() {
+    fn the_follower_integrator_is_the_generic_rk4() {
+        // Equal up to rounding: a step's end time is t0 + j h here, (t0 + (j - 1) h) + h there.
         let p = params();
         let x0 = State::new(3.0, 10.0, 0.5);
         let generic = integrate(|t, x| p.derivative(x, 2500.0, t), 0.3, &x0, 1e-4, 10);
-        assert_eq!(p.integrate(&x0, 2500.0, 0.3, 1e-4, 10), generic);
+        let fast = p.integrate(&x0, 2500.0, 0.3, 1e-4, 10);
+        assert!((fast - generic).norm() <= 1e-12 * generic.norm(), "{fast} vs {generic}");
     }
 
     #[test]
