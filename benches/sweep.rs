@@ -43,7 +43,11 @@ fn main() {
     let outcome = sweep::run(&plan, jobs, Default::default(), false).unwrap();
     let wall = start.elapsed().as_secs_f64();
     assert_eq!(outcome.rows.len() as u64, runs, "every run done");
-    let held = outcome.rows.iter().filter(|r| r.status == sweep::Status::Held).count();
+    let held = outcome
+        .rows
+        .iter()
+        .filter(|r| r.status == sweep::Status::Held)
+        .count();
     println!(
         "monte_carlo_eps_0_1, pure, summaries only: {runs} runs on {jobs} threads in {wall:.1} s = {:.2} runs/s = {:.2} runs/s/core; peak RSS {:.1} MB (before the sweep {:.1} MB); {held} runs held",
         runs as f64 / wall,

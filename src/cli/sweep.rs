@@ -119,7 +119,12 @@ pub fn sweep(cmd: &SweepCommand) -> anyhow::Result<i32> {
         if shard == Shard::WHOLE {
             String::new()
         } else {
-            format!(" of {} in shard {}/{}", plan.manifest.grid.len(), shard.index, shard.count)
+            format!(
+                " of {} in shard {}/{}",
+                plan.manifest.grid.len(),
+                shard.index,
+                shard.count
+            )
         },
         a.backend.as_str(),
         plan.dir.display()
@@ -146,7 +151,12 @@ fn merge(m: &MergeArgs) -> anyhow::Result<i32> {
     let (manifest, rows) = sweep::merge::merge(&m.dirs)?;
     sweep::merge::write(&m.out, &manifest, &rows)?;
     sweep::report(&m.out, &manifest, &rows, !m.no_plots)?;
-    println!("merged {} shards, {} runs; wrote {}", m.dirs.len(), rows.len(), m.out.display());
+    println!(
+        "merged {} shards, {} runs; wrote {}",
+        m.dirs.len(),
+        rows.len(),
+        m.out.display()
+    );
     Ok(0)
 }
 

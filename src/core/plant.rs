@@ -172,7 +172,10 @@ mod tests {
         let x0 = State::new(3.0, 10.0, 0.5);
         let generic = integrate(|t, x| p.derivative(x, 2500.0, t), 0.3, &x0, 1e-4, 10);
         let fast = p.integrate(&x0, 2500.0, 0.3, 1e-4, 10);
-        assert!((fast - generic).norm() <= 1e-12 * generic.norm(), "{fast} vs {generic}");
+        assert!(
+            (fast - generic).norm() <= 1e-12 * generic.norm(),
+            "{fast} vs {generic}"
+        );
     }
 
     #[test]

@@ -19,7 +19,9 @@ use crate::scenario::Scenario;
 use crate::transport::local::LocalTransport;
 
 /// Where a sweep's runs happen.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
     /// The pure model, in this process
@@ -65,7 +67,11 @@ impl Job {
 }
 
 /// Runs `point` in this process; None when it was interrupted (it is then not recorded).
-pub fn run_point(job: &Job, point: &Point, stop: Arc<AtomicBool>) -> anyhow::Result<Option<RunRow>> {
+pub fn run_point(
+    job: &Job,
+    point: &Point,
+    stop: Arc<AtomicBool>,
+) -> anyhow::Result<Option<RunRow>> {
     let scenario = job.scenario(point)?;
     let opts = RunOptions {
         out_dir: job.traces.as_ref().map(|d| d.join(point.run.to_string())),
@@ -139,11 +145,17 @@ fn run_in_worker(job: &Job, point: &Point) -> anyhow::Result<Option<RunRow>> {
         .expect("piped")
         .write_all(&input)
         .context("sending a sweep worker its job")?;
-    let out = child.wait_with_output().context("waiting for a sweep worker")?;
+    let out = child
+        .wait_with_output()
+        .context("waiting for a sweep worker")?;
     let scenario = job.scenario(point)?;
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
-        let reason = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+        let reason = err
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("");
         return Ok(Some(failed(
             point,
             &scenario,
@@ -217,7 +229,11 @@ fn bar(runs: u64, on: bool) -> ProgressBar {
 }
 
 /// The worker's side: reads a job on standard input, runs point `run` and prints its row.
-pub fn worker(run: u64, input: &mut dyn std::io::Read, stop: Arc<AtomicBool>) -> anyhow::Result<()> {
+pub fn worker(
+    run: u64,
+    input: &mut dyn std::io::Read,
+    stop: Arc<AtomicBool>,
+) -> anyhow::Result<()> {
     let mut text = String::new();
     input.read_to_string(&mut text).context("reading the job")?;
     let job: Job = serde_json::from_str(&text).context("parsing the job")?;

@@ -108,7 +108,11 @@ impl Manifest {
             )
         })?;
         serde_json::from_str(&text).map_err(|e| {
-            InputError::new(&path, format!("line {}", e.line()), format!("malformed: {e}"))
+            InputError::new(
+                &path,
+                format!("line {}", e.line()),
+                format!("malformed: {e}"),
+            )
         })
     }
 
@@ -196,7 +200,10 @@ impl Journal {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let done = if dir.join(MANIFEST).is_file() {
             let old = Manifest::load(dir)?;
-            if let Some(field) = old.differs(&manifest).or((old.shard != manifest.shard).then_some("shard")) {
+            if let Some(field) = old
+                .differs(&manifest)
+                .or((old.shard != manifest.shard).then_some("shard"))
+            {
                 return Err(InputError::new(
                     &dir.join(MANIFEST),
                     field,
@@ -239,7 +246,10 @@ impl Journal {
             w.write_record(&r)?;
         }
         let bytes = w.into_inner().context("formatting a sweep row")?;
-        let mut file = self.file.lock().expect("no writer panicked holding the table");
+        let mut file = self
+            .file
+            .lock()
+            .expect("no writer panicked holding the table");
         file.write_all(&bytes)
             .and_then(|_| file.sync_data())
             .with_context(|| format!("writing {}", self.dir.join(TABLE).display()))
@@ -274,7 +284,9 @@ mod tests {
 
     #[test]
     fn shards_split_the_grid_exactly_once() {
-        let shards: Vec<Shard> = (1..=3).map(|i| Shard::parse(&format!("{i}/3")).unwrap()).collect();
+        let shards: Vec<Shard> = (1..=3)
+            .map(|i| Shard::parse(&format!("{i}/3")).unwrap())
+            .collect();
         for run in 0..20 {
             assert_eq!(shards.iter().filter(|s| s.holds(run)).count(), 1);
         }

@@ -10,9 +10,9 @@ use crate::error::InputError;
 
 /// Reads the shard directories `dirs` and returns the whole sweep's manifest and runs, in run order.
 pub fn merge(dirs: &[PathBuf]) -> Result<(Manifest, Vec<RunRow>), InputError> {
-    let first = dirs
-        .first()
-        .ok_or_else(|| InputError::new(Path::new("."), "(arguments)", "no shard directories given"))?;
+    let first = dirs.first().ok_or_else(|| {
+        InputError::new(Path::new("."), "(arguments)", "no shard directories given")
+    })?;
     let base = Manifest::load(first)?;
     let count = base.shard.count;
     let mut seen: Vec<Option<&Path>> = vec![None; count as usize];
@@ -24,14 +24,21 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Manifest, Vec<RunRow>), InputError> {
             return Err(InputError::new(
                 &manifest_path,
                 field,
-                format!("differs from {}'s: a shard of another sweep", first.display()),
+                format!(
+                    "differs from {}'s: a shard of another sweep",
+                    first.display()
+                ),
             ));
         }
         if m.shard.count != count {
             return Err(InputError::new(
                 &manifest_path,
                 "shard.count",
-                format!("is {}, but {} is one of {count} shards", m.shard.count, first.display()),
+                format!(
+                    "is {}, but {} is one of {count} shards",
+                    m.shard.count,
+                    first.display()
+                ),
             ));
         }
         let slot = &mut seen[m.shard.index as usize - 1];
@@ -39,7 +46,11 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Manifest, Vec<RunRow>), InputError> {
             return Err(InputError::new(
                 &manifest_path,
                 "shard.index",
-                format!("shard {}/{count} is also {}", m.shard.index, other.display()),
+                format!(
+                    "shard {}/{count} is also {}",
+                    m.shard.index,
+                    other.display()
+                ),
             ));
         }
         *slot = Some(dir);

@@ -96,7 +96,10 @@ impl Plan {
             grid,
             shard: req.shard,
         };
-        let dir = req.out.clone().unwrap_or_else(|| default_dir(&scenario, req));
+        let dir = req
+            .out
+            .clone()
+            .unwrap_or_else(|| default_dir(&scenario, req));
         let job = Job {
             traces: req.trace_every.map(|_| execute::traces_dir(&dir)),
             ..job
@@ -136,7 +139,9 @@ fn default_dir(s: &Scenario, req: &Request) -> PathBuf {
 fn grid_of(req: &Request, s: &Scenario) -> Result<Grid, InputError> {
     let file = s.file.sweep.clone().unwrap_or_default();
     let seeds = match (&req.seeds, &file.seeds) {
-        (Some(t), _) => grid::parse_seeds(t).map_err(|r| InputError::new(&req.scenario, "--seeds", r))?,
+        (Some(t), _) => {
+            grid::parse_seeds(t).map_err(|r| InputError::new(&req.scenario, "--seeds", r))?
+        }
         (None, Some(t)) => {
             grid::parse_seeds(t).map_err(|r| InputError::new(&req.scenario, "sweep.seeds", r))?
         }
@@ -165,11 +170,20 @@ pub struct Outcome {
 }
 
 /// Runs the plan's shard on `jobs` threads into its directory, skipping runs already there.
-pub fn run(plan: &Plan, jobs: usize, stop: Arc<AtomicBool>, progress: bool) -> anyhow::Result<Outcome> {
+pub fn run(
+    plan: &Plan,
+    jobs: usize,
+    stop: Arc<AtomicBool>,
+    progress: bool,
+) -> anyhow::Result<Outcome> {
     let (journal, done) = journal::Journal::open(&plan.dir, plan.manifest.clone())?;
     let done: std::collections::BTreeSet<u64> = done.iter().map(|r| r.run).collect();
     let points = plan.points();
-    let todo: Vec<Point> = points.iter().filter(|p| !done.contains(&p.run)).cloned().collect();
+    let todo: Vec<Point> = points
+        .iter()
+        .filter(|p| !done.contains(&p.run))
+        .cloned()
+        .collect();
     let ran = execute::run_all(&plan.job, &todo, &journal, jobs, stop, progress);
     // The table is put in run order even when a run errored or Ctrl-C stopped the sweep.
     let rows = journal.finish()?;
