@@ -93,8 +93,8 @@ fn three_shards_in_separate_processes_merge_into_the_unsharded_sweep() {
         .collect();
     assert_eq!(
         lines(Path::new(&dirs[2])).len(),
-        8,
-        "shard 3/3 holds run 2 and 5 only"
+        2 * 8,
+        "shard 3/3 holds runs 2 and 5"
     );
     let merged = tmp.path().join("merged");
     let mut args = vec!["sweep", "merge"];
