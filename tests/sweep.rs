@@ -256,7 +256,7 @@ fn a_failing_run_is_a_row_with_its_reason_and_the_sweep_goes_on() {
     ));
     let rows = lines(&dir);
     assert_eq!(rows.len(), 4 * 8);
-    let status = |run: usize| (&rows[run * 8][5], &rows[run * 8][17]);
+    let status = |run: usize| (&rows[run * 8][5], &rows[run * 8][24]);
     for run in [0, 1] {
         let (s, reason) = status(run);
         assert_eq!(s, "failed");

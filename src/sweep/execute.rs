@@ -94,9 +94,9 @@ pub fn run_point(
     }
     Ok(Some(RunRow::new(
         point,
+        &scenario,
         &result.summary,
         &result.figures,
-        &scenario.file.objectives,
     )))
 }
 
@@ -122,6 +122,7 @@ fn failed(point: &Point, scenario: &Scenario, reason: &str) -> RunRow {
                 triggers: None,
                 delta_held: false,
                 eps_held: false,
+                drawn: super::row::Drawn::of(scenario, i as usize),
             })
             .collect(),
     }

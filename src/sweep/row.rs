@@ -50,6 +50,76 @@ pub struct FollowerRow {
     pub triggers: Option<u64>,
     pub delta_held: bool,
     pub eps_held: bool,
+    /// What the seed drew for this follower.
+    pub drawn: Drawn,
+}
+
+/// A follower's drawn parameters and initial errors, from the run's scenario.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Drawn {
+    pub mass_kg: f64,
+    pub air_drag_kg_per_m: f64,
+    pub rolling_resistance: f64,
+    pub inertial_delay_s: f64,
+    /// e_i(0) under constant spacing: predecessor's position - own - spacing.
+    pub initial_spacing_error_m: f64,
+    pub initial_speed_mps: f64,
+    pub initial_accel_mps2: f64,
+}
+
+impl Drawn {
+    /// Follower `i`'s (from 1) draws in `s`.
+    pub fn of(s: &crate::scenario::Scenario, i: usize) -> Self {
+        let f = &s.followers[i - 1];
+        let ahead = if i == 1 {
+            s.leader_initial
+        } else {
+            s.followers[i - 2].initial
+        };
+        Self {
+            mass_kg: f.params.m,
+            air_drag_kg_per_m: f.params.c,
+            rolling_resistance: f.params.mu,
+            inertial_delay_s: f.params.tau,
+            initial_spacing_error_m: ahead[0] - f.initial[0] - f.spacing_m,
+            initial_speed_mps: f.initial[1],
+            initial_accel_mps2: f.initial[2],
+        }
+    }
+
+    const COLUMNS: [&'static str; 7] = [
+        "mass_kg",
+        "air_drag_kg_per_m",
+        "rolling_resistance",
+        "inertial_delay_s",
+        "initial_spacing_error_m",
+        "initial_speed_mps",
+        "initial_accel_mps2",
+    ];
+
+    fn values(&self) -> [f64; 7] {
+        [
+            self.mass_kg,
+            self.air_drag_kg_per_m,
+            self.rolling_resistance,
+            self.inertial_delay_s,
+            self.initial_spacing_error_m,
+            self.initial_speed_mps,
+            self.initial_accel_mps2,
+        ]
+    }
+
+    fn from_values(v: [f64; 7]) -> Self {
+        Self {
+            mass_kg: v[0],
+            air_drag_kg_per_m: v[1],
+            rolling_resistance: v[2],
+            inertial_delay_s: v[3],
+            initial_spacing_error_m: v[4],
+            initial_speed_mps: v[5],
+            initial_accel_mps2: v[6],
+        }
+    }
 }
 
 /// One run of the grid.
@@ -65,13 +135,14 @@ pub struct RunRow {
 }
 
 impl RunRow {
-    /// The row of a run from its summary and figures.
+    /// The row of a run of `scenario` from its summary and figures.
     pub fn new(
         point: &super::Point,
+        scenario: &crate::scenario::Scenario,
         summary: &Summary,
         fig: &Figures,
-        objectives: &crate::scenario::file::ObjectivesSection,
     ) -> Self {
+        let objectives = &scenario.file.objectives;
         let peak = |p: Option<(f64, f64)>| p.map(|(x, _)| x);
         let followers = (1..=fig.followers.len() as u32)
             .map(|i| {
@@ -94,6 +165,7 @@ impl RunRow {
                     triggers: f.has_eso.then_some(whole.triggers),
                     delta_held: at_most(max_e, objectives.delta_m),
                     eps_held: at_most(settle, objectives.eps_m),
+                    drawn: Drawn::of(scenario, i as usize),
                 }
             })
             .collect();
@@ -175,10 +247,11 @@ pub fn header(keys: &[String], windows: &[[f64; 2]]) -> Vec<String> {
             "triggers",
             "delta_held",
             "eps_held",
-            "reason",
         ]
         .map(String::from),
     );
+    h.extend(Drawn::COLUMNS.map(String::from));
+    h.push("reason".into());
     h
 }
 
@@ -208,8 +281,9 @@ impl RunRow {
                     f.triggers.map_or(String::new(), |n| n.to_string()),
                     f.delta_held.to_string(),
                     f.eps_held.to_string(),
-                    self.reason.clone(),
                 ]);
+                r.extend(f.drawn.values().map(|x| x.to_string()));
+                r.push(self.reason.clone());
                 r
             })
             .collect()
@@ -218,7 +292,7 @@ impl RunRow {
     /// Reads one follower's line back (`keys` axes, `windows` objectives windows) as a run
     /// holding that follower only.
     pub fn parse(record: &csv::StringRecord, keys: usize, windows: usize) -> Result<Self, String> {
-        let want = 2 + keys + 4 + windows + 7;
+        let want = 2 + keys + 4 + windows + 6 + Drawn::COLUMNS.len() + 1;
         if record.len() != want {
             return Err(format!("has {} fields, expected {want}", record.len()));
         }
@@ -257,6 +331,14 @@ impl RunRow {
             },
             delta_held: boolean(after + 4)?,
             eps_held: boolean(after + 5)?,
+            drawn: {
+                let mut v = [0.0; 7];
+                for (k, x) in v.iter_mut().enumerate() {
+                    *x = opt(after + 6 + k)?
+                        .ok_or_else(|| format!("field {} is empty", after + 7 + k))?;
+                }
+                Drawn::from_values(v)
+            },
         };
         Ok(Self {
             run: int(0)?,
@@ -264,7 +346,7 @@ impl RunRow {
             settings: (2..s).map(|k| f(k).to_string()).collect(),
             status: Status::parse(f(s + 2))
                 .ok_or_else(|| format!("field {} `{}` is not a status", s + 3, f(s + 2)))?,
-            reason: f(after + 6).to_string(),
+            reason: f(after + 6 + Drawn::COLUMNS.len()).to_string(),
             followers: vec![follower],
         })
     }
@@ -292,6 +374,7 @@ mod tests {
                 triggers: Some(12),
                 delta_held: true,
                 eps_held: false,
+                drawn: Drawn::default(),
             }],
         }
     }
