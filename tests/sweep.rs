@@ -217,7 +217,7 @@ fn ctrl_c_leaves_a_consistent_table_that_resumes_to_the_full_sweep() {
     let said = String::from_utf8_lossy(&out.stdout);
     let rows = lines(&dir);
     assert!(
-        rows.len() % 8 == 0,
+        rows.len().is_multiple_of(8),
         "whole runs only, got {} lines",
         rows.len()
     );
