@@ -25,6 +25,19 @@ fn sweep(scenario_rel: &str, out: &Path, extra: &[&str]) -> std::process::Output
     platoon(&args)
 }
 
+/// Starts `platoon sweep` on the paper scenario into `out` without waiting for it.
+fn spawn_sweep(out: &Path, jobs: &str, extra: &[&str]) -> std::process::Child {
+    let s = scenario(PAPER);
+    Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(["sweep", s.to_str().unwrap(), "--quiet", "--no-plots"])
+        .args(["--jobs", jobs, "--out", out.to_str().unwrap()])
+        .args(extra)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 fn ok(o: &std::process::Output) {
     assert!(
         o.status.success(),
@@ -61,26 +74,12 @@ fn three_shards_in_separate_processes_merge_into_the_unsharded_sweep() {
     // Seeds innermost: run 4 is k3 = 300 with seed 2.
     assert_eq!((&rows[4 * 8][1], &rows[4 * 8][2]), ("2", "300"));
 
-    let s = scenario(PAPER);
     // All three at once, as three machines would run them.
     let shards: Vec<_> = (1..=3)
         .map(|i| {
             let dir = tmp.path().join(format!("shard{i}"));
-            let child = Command::new(env!("CARGO_BIN_EXE_platoon"))
-                .args([
-                    "sweep",
-                    s.to_str().unwrap(),
-                    "--quiet",
-                    "--no-plots",
-                    "--jobs",
-                    "1",
-                ])
-                .args(GRID)
-                .args(["--shard", &format!("{i}/3"), "--out", dir.to_str().unwrap()])
-                .stdout(std::process::Stdio::piped())
-                .stderr(std::process::Stdio::piped())
-                .spawn()
-                .unwrap();
+            let shard = format!("{i}/3");
+            let child = spawn_sweep(&dir, "1", &[&GRID[..], &["--shard", &shard]].concat());
             (dir, child)
         })
         .collect();
@@ -189,20 +188,7 @@ fn a_sweep_resumes_after_a_torn_write_and_skips_what_is_done() {
 fn ctrl_c_leaves_a_consistent_table_that_resumes_to_the_full_sweep() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("s");
-    let s = scenario(PAPER);
-    let child = Command::new(env!("CARGO_BIN_EXE_platoon"))
-        .args([
-            "sweep",
-            s.to_str().unwrap(),
-            "--quiet",
-            "--no-plots",
-            "--jobs",
-            "2",
-        ])
-        .args(["--seeds", "1..40", "--out", dir.to_str().unwrap()])
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_sweep(&dir, "2", &["--seeds", "1..40"]);
     // Wait for some runs to land, then interrupt.
     let deadline = std::time::Instant::now() + Duration::from_secs(60);
     while std::time::Instant::now() < deadline
