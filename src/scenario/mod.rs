@@ -381,6 +381,14 @@ impl Scenario {
         hex::encode(&digest[..8])
     }
 
+    /// Vehicle `v`'s initial state (0: the leader), with any random initial errors drawn.
+    pub fn initial(&self, v: usize) -> State {
+        match v {
+            0 => self.leader_initial,
+            i => self.followers[i - 1].initial,
+        }
+    }
+
     /// Number of followers.
     pub fn follower_count(&self) -> usize {
         self.followers.len()

@@ -221,12 +221,12 @@ impl SumoWorld {
             .collect();
         let driven: Vec<String> = driven_index.iter().map(|&i| ids[i].clone()).collect();
         let cc_ids: Vec<String> = cc.iter().map(|c| ids[c.follower].clone()).collect();
-        let p = &s.file.platoon;
         let depart = |i: usize| {
+            let x = s.initial(i);
             (
                 ids[i].clone(),
-                p.initial_position_m[i] + sumo.position_offset_m,
-                p.initial_speed_mps[i],
+                x[0] + sumo.position_offset_m,
+                x[1],
                 sumo.lane,
             )
         };
@@ -312,7 +312,7 @@ impl SumoWorld {
             plants,
             commands: CommandPath::new(s),
             sensors: Sensors::new(&s.realism.sensors, s.follower_count(), s.file.run.seed),
-            initial_position_m: p.initial_position_m.clone(),
+            initial_position_m: (0..=n).map(|i| s.initial(i)[0]).collect(),
             control_period_s: s.control_period_s,
             accel_sensor: sumo.accel_sensor,
             leader_broadcasts: s.leader_broadcasts,

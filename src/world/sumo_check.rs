@@ -119,8 +119,8 @@ impl Check<'_> {
                 ),
             ));
         };
-        let p = &self.scenario.file.platoon;
-        for (i, x) in p.initial_position_m.iter().enumerate() {
+        for i in 0..=self.scenario.follower_count() {
+            let x = self.scenario.initial(i)[0];
             let depart_m = x + s.position_offset_m;
             let fits = depart_m <= lane_m && depart_m - car.length_m >= 0.0;
             if !fits {
