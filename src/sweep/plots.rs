@@ -250,7 +250,7 @@ impl BoxFigure<'_> {
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(SeriesLabelPosition::UpperLeft)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .draw()
@@ -336,9 +336,9 @@ fn settle_error_heatmap(
         .flat_map(|g| &g.runs)
         .filter(|r| !aggregate::settle_error_m(r).is_finite())
         .count();
-    let mut caption = "median over seeds of the worst follower's settle max|e|".to_string();
+    let mut caption = "median worst-follower settle max|e| over seeds".to_string();
     if not_drawn > 0 {
-        caption += &format!("; {not_drawn} failed/NaN runs count as inf");
+        caption += &format!("; {not_drawn} failed/NaN as inf");
     }
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -450,6 +450,7 @@ fn colour_bar(area: &Area, (lo, hi): (f64, f64)) -> anyhow::Result<()> {
         .configure_mesh()
         .disable_mesh()
         .x_labels(0)
+        .label_style(("sans-serif", 14))
         .draw()
         .map_err(err)?;
     let steps = 64;
