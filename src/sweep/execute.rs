@@ -183,7 +183,7 @@ pub fn run_all(
     progress: bool,
 ) -> anyhow::Result<u64> {
     let bar = bar(todo.len() as u64, progress);
-    let failures = AtomicU64::new(0);
+    let (failed, violated) = (AtomicU64::new(0), AtomicU64::new(0));
     let done = AtomicU64::new(0);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -201,10 +201,16 @@ pub fn run_all(
             let Some(row) = row else { return Ok(()) };
             journal.append(&row)?;
             done.fetch_add(1, Ordering::Relaxed);
-            if !matches!(row.status, Status::Held) {
-                failures.fetch_add(1, Ordering::Relaxed);
+            match row.status {
+                Status::Held => {}
+                Status::Violated => _ = violated.fetch_add(1, Ordering::Relaxed),
+                Status::Collided | Status::Failed => _ = failed.fetch_add(1, Ordering::Relaxed),
             }
-            bar.set_message(format!("{} not held", failures.load(Ordering::Relaxed)));
+            bar.set_message(format!(
+                "{} failed or collided, {} violated",
+                failed.load(Ordering::Relaxed),
+                violated.load(Ordering::Relaxed)
+            ));
             bar.inc(1);
             anyhow::Ok(())
         })
@@ -225,7 +231,7 @@ fn bar(runs: u64, on: bool) -> ProgressBar {
         .expect("static template")
         .progress_chars("=> "),
     );
-    bar.set_message("0 not held");
+    bar.set_message("0 failed or collided, 0 violated");
     bar
 }
 

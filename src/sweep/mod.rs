@@ -3,12 +3,15 @@
 //!
 //! `grid` is the grid and the scenario of each point, `row` a run's lines in sweep.csv,
 //! `journal` the sweep directory (resumable), `execute` the runs (threads, or SUMO worker
-//! processes), `merge` joins shards run anywhere.
+//! processes), `merge` joins shards run anywhere, `aggregate` the figures per setting
+//! (aggregates.csv) and `plots` the sweep's PNGs.
 
+pub mod aggregate;
 pub mod execute;
 pub mod grid;
 pub mod journal;
 pub mod merge;
+pub mod plots;
 pub mod row;
 
 use std::path::{Path, PathBuf};
@@ -194,8 +197,17 @@ pub fn run(
     })
 }
 
-/// Writes what a sweep's runs add up to into `dir`, and prints the table.
+/// Writes what a sweep's runs add up to into `dir` (aggregates.csv and, with `plots`, the
+/// figures), and prints the aggregates table.
 pub fn report(dir: &Path, manifest: &Manifest, rows: &[RunRow], plots: bool) -> anyhow::Result<()> {
-    let _ = (dir, manifest, rows, plots);
+    let keys: Vec<String> = manifest.grid.axes.iter().map(|a| a.key.clone()).collect();
+    let aggs = aggregate::aggregate(&manifest.grid, rows);
+    aggregate::write_csv(&dir.join("aggregates.csv"), &keys, &aggs)?;
+    print!("{}", aggregate::table(&keys, &aggs));
+    if plots {
+        let o = &manifest.objectives;
+        let bound = |k: &str| o[k].as_f64().unwrap_or(f64::NAN);
+        plots::write_all(dir, &manifest.grid, rows, bound("eps_m"), bound("delta_m"))?;
+    }
     Ok(())
 }

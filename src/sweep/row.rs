@@ -207,26 +207,30 @@ impl RunRow {
 
     /// Every follower held delta (and the run ended without failing or colliding).
     pub fn delta_held(&self) -> bool {
-        self.status != Status::Failed
-            && self.status != Status::Collided
-            && self.followers.iter().all(|f| f.delta_held)
+        self.ended_cleanly() && self.followers.iter().all(|f| f.delta_held)
     }
 
     /// Every follower held eps on the settle window (and the run ended cleanly).
     pub fn eps_held(&self) -> bool {
-        self.status != Status::Failed
-            && self.status != Status::Collided
-            && self.followers.iter().all(|f| f.eps_held)
+        self.ended_cleanly() && self.followers.iter().all(|f| f.eps_held)
     }
 }
 
-/// The largest value, NaN and None counting as infinitely bad.
+impl RunRow {
+    /// Ran to its end without failing or colliding, with every follower's figures.
+    fn ended_cleanly(&self) -> bool {
+        !matches!(self.status, Status::Failed | Status::Collided) && !self.followers.is_empty()
+    }
+}
+
+/// The largest value, NaN and None counting as infinitely bad, and so does no value at all.
 fn worst(xs: impl Iterator<Item = Option<f64>>) -> f64 {
     xs.map(|x| match x {
         Some(x) if !x.is_nan() => x,
         _ => f64::INFINITY,
     })
-    .fold(f64::NEG_INFINITY, f64::max)
+    .reduce(f64::max)
+    .unwrap_or(f64::INFINITY)
 }
 
 /// sweep.csv's column names, for axes `keys` and objectives windows `windows`.
