@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod core;
+pub mod design;
 pub mod envelope;
 pub mod error;
 pub mod onboard;

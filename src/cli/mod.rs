@@ -4,6 +4,7 @@ pub mod acl;
 pub mod check;
 pub mod compare;
 pub mod control;
+pub mod design;
 pub mod preflight;
 pub mod report;
 pub mod run;
@@ -98,6 +99,8 @@ pub enum Command {
     Control(control::ControlArgs),
     /// Run one or more scenarios under several `[comparison.laws]` (one process each) and tabulate and plot them
     Compare(compare::CompareArgs),
+    /// Check the paper's stability conditions (Lemma 1, Theorem 1 C1–C3) and the discrete loop for a scenario's gains
+    Design(design::DesignArgs),
     /// Print the access-control section of a secured bridge's Zenoh configuration (mTLS by certificate name)
     ZenohAcl(acl::AclArgs),
 }
@@ -125,6 +128,7 @@ pub fn main(cli: Cli) -> i32 {
         Command::Compare(args) => compare::compare(&args),
         Command::ZenohAcl(args) => acl::zenoh_acl(&args),
         Command::Envelope(cmd) => check::envelope(&cmd),
+        Command::Design(args) => design::design(&args),
     };
     match result {
         Ok(code) => code,
