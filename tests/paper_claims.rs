@@ -79,15 +79,36 @@ fn eso_triggers_on_far_fewer_steps_than_time_triggered() {
                 f.vehicle,
                 s.steps_recorded
             );
-            let gap = f
-                .min_inter_event_s_after_transient
-                .expect("more than one trigger");
-            assert!(
-                gap >= 0.999e-3,
-                "follower {}: inter-event time {gap} s",
-                f.vehicle
-            );
         }
+    }
+}
+
+/// The proof of Theorem 1 bounds every inter-event time below by M/(l M + B) once Lemma 1 holds.
+/// lemma_1.toml's gains meet the lemma (the paper's do not) and put that bound above two control
+/// periods, so a trigger firing on consecutive samples would fail this.
+#[test]
+fn inter_event_times_respect_the_bound_of_lemma_1() {
+    let (s, _dir) = run("lemma_1");
+    let path = scenario("paper_straight/lemma_1.toml");
+    let loaded = platoon::scenario::Scenario::load(&path).unwrap();
+    let input = platoon::design::DesignInput::from_scenario(&loaded).unwrap();
+    let bounds = platoon::design::bounds::per_follower(&input);
+    for ((case, b), f) in input.followers.iter().zip(&bounds).zip(&s.followers) {
+        let bound = platoon::design::lemma::min_inter_event_s(case, b)
+            .unwrap_or_else(|| panic!("follower {}: Lemma 1 does not hold", case.index));
+        assert!(
+            bound > 2.0 * loaded.control_period_s,
+            "follower {}: bound {bound} s is not above 2 T",
+            case.index
+        );
+        let gap = f
+            .min_inter_event_s_after_transient
+            .expect("more than one trigger after the transient");
+        assert!(
+            gap >= bound,
+            "follower {}: inter-event time {gap} s below Lemma 1's bound {bound} s",
+            f.vehicle
+        );
     }
 }
 

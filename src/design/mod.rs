@@ -266,7 +266,7 @@ pub const READINGS: &[&str] = &[
     "a0bar = max{|a_0(0)|, u0bar}: the paper prints a_i(0); a_0' = (u_0 - a_0)/tau_0 bounds the leader's a_0 by this.",
     "alpha_4: the paper prints alpha_3/kappa_1 inside the bracket multiplied by delta; eq. dalpha_2i bounds alpha_1'/kappa_1 by alpha_3/kappa_1, without delta. Used: without delta.",
     "c_1 and B: eq. u_i2 multiplies every term of its bracket by h_2; the paper's c_1 keeps h_2 only on the first two. Used: h_2 on every term, so that c_1's cb-part is cb (b_hat B - (l + k3) e1bar), with B as printed except alpha_4/kappa_2 taken out of the delta bracket (as in eq. u_i2).",
-    "xi is free in C2-C3 (one xi_i per follower): the theorem holds for follower i if one xi_i > 0 meets all five inequalities; each inequality is an interval of xi, reported with the values at the xi shown.",
+    "xi is free in C2-C3 (one xi_i per follower): the theorem holds for follower i if one xi_i > 0 meets all five inequalities; each inequality is an interval of xi; each line shows its bound at its own most favourable xi, and 'C2-C3: one xi' whether the five intervals meet.",
     "C1 as printed leaves out e_i(0); the proof needs V_i(0) = (e_i(0)^2 + z_1i(0)^2 + z_2i(0)^2)/2 <= delta^2/2, checked as 'C1 with e_i(0)'.",
     "The filter terms use beta' = -eta/kappa and beta_2(0) = alpha_2(0) (NOTES.md), as src/core does.",
 ];

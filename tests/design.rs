@@ -1,0 +1,113 @@
+//! `platoon design`: the paper's conditions printed with a verdict each, the exit-code contract
+//! and the JSON form, on the real binary.
+
+mod common;
+
+use common::{expect_bad_input, platoon, scenario, show};
+
+/// Every condition `platoon design` evaluates, by name.
+const CONDITIONS: &[&str] = &[
+    "Lemma 1: b_hat range",
+    "Lemma 1: l bound",
+    "Lemma 1: M bound",
+    "Lemma 1: inter-event time",
+    "Theorem 1: delta, eps",
+    "C1",
+    "C1 with e_i(0)",
+    "C2: k1",
+    "C2: k2",
+    "C2: k3",
+    "C3: kappa1",
+    "C3: kappa2",
+    "C2-C3: one xi",
+    "Discrete loop: worst corner",
+];
+
+/// The verdict printed in front of condition `name`, if its line is there.
+fn verdict<'a>(stdout: &'a str, name: &str) -> Option<&'a str> {
+    stdout.lines().find_map(|l| {
+        let (verdict, rest) = l.trim_start().split_once(' ')?;
+        let named = rest.trim_start().strip_prefix(name)?;
+        (named.starts_with("  ") && ["holds", "FAILS"].contains(&verdict)).then_some(verdict)
+    })
+}
+
+#[test]
+fn paper_gains_fail_lemma_1_and_c2_c3_but_the_discrete_loop_is_stable_at_1_ms() {
+    let path = scenario("paper_straight/eps_0_1.toml");
+    let out = platoon(&["design", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", show(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for name in CONDITIONS {
+        assert!(
+            verdict(&text, name).is_some(),
+            "no verdict for {name}:\n{text}"
+        );
+    }
+    for fails in [
+        "Lemma 1: M bound",
+        "Lemma 1: l bound",
+        "C2: k3",
+        "C2-C3: one xi",
+    ] {
+        assert_eq!(verdict(&text, fails), Some("FAILS"), "{fails}:\n{text}");
+    }
+    for holds in ["Lemma 1: b_hat range", "C1", "Discrete loop: worst corner"] {
+        assert_eq!(verdict(&text, holds), Some("holds"), "{holds}:\n{text}");
+    }
+    let corners = text
+        .lines()
+        .filter(|l| l.contains("Discrete loop: m = "))
+        .count();
+    assert_eq!(corners, 16, "one line per corner of the box:\n{text}");
+    assert!(text.contains("verdict: "), "{text}");
+}
+
+#[test]
+fn json_has_one_object_per_condition_with_the_text_verdicts() {
+    let path = scenario("paper_straight/eps_0_01.toml");
+    let text = platoon(&["design", path.to_str().unwrap()]);
+    let json = platoon(&["design", path.to_str().unwrap(), "--json"]);
+    assert_eq!(json.status.code(), Some(1), "{}", show(&json));
+    let report: serde_json::Value = serde_json::from_slice(&json.stdout).expect("JSON on stdout");
+    let conditions = report["conditions"].as_array().expect("conditions");
+    let stdout = String::from_utf8_lossy(&text.stdout);
+    for name in CONDITIONS {
+        let c = conditions
+            .iter()
+            .find(|c| c["name"] == *name)
+            .unwrap_or_else(|| panic!("no {name} in the JSON"));
+        let holds = c["holds"].as_bool().expect("holds is a bool");
+        let printed = verdict(&stdout, name).expect("printed");
+        assert_eq!(printed == "holds", holds, "{name}");
+    }
+    assert_eq!(report["bounds"].as_array().map(Vec::len), Some(8));
+}
+
+#[test]
+fn the_lemma_1_study_meets_the_lemma() {
+    let path = scenario("paper_straight/lemma_1.toml");
+    let out = platoon(&["design", path.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    for holds in [
+        "Lemma 1: l bound",
+        "Lemma 1: M bound",
+        "Lemma 1: inter-event time",
+    ] {
+        assert_eq!(verdict(&text, holds), Some("holds"), "{holds}:\n{text}");
+    }
+}
+
+#[test]
+fn a_missing_file_is_bad_input_naming_it() {
+    let out = platoon(&["design", "sumo_scenarios/no_such_scenario.toml"]);
+    expect_bad_input(&out, &["no_such_scenario.toml"]);
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn a_law_other_than_et_eso_dsc_is_bad_input_naming_the_key() {
+    let path = scenario("paper_straight/linear.toml");
+    let out = platoon(&["design", path.to_str().unwrap()]);
+    expect_bad_input(&out, &["linear.toml", "controller.kind", "et_eso_dsc"]);
+}
