@@ -3,7 +3,8 @@
 //! Layout: `core` is the pure control and vehicle-model core (no I/O); `world` holds the
 //! simulation backends with their sensors and actuators; `onboard` is what runs around each
 //! follower's controller (radio receiver, sample hold, faults); `transport` carries measurements and commands; `record` writes traces,
-//! summaries and figures; `runner` is the one loop joining them; `scenario` reads the input files.
+//! summaries and figures; `runner` is the one loop joining them; `scenario` reads the input files;
+//! `design` evaluates the paper's stability conditions for a scenario's gains (pure, paper symbols).
 
 pub mod cli;
 pub mod core;

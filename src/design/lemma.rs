@@ -125,3 +125,78 @@ fn inter_event(f: &FollowerCase, b: &Bounds, t: f64) -> (Condition, f64) {
     };
     (c, bound.unwrap_or(-1.0))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::dsc::DscGains;
+    use crate::core::eso::EsoGains;
+    use crate::core::plant::State;
+
+    fn case(m_threshold: f64) -> FollowerCase {
+        let t = 1e-3;
+        FollowerCase {
+            index: 1,
+            eso: EsoGains {
+                l: 200.0,
+                b_hat: 0.002,
+                m_threshold,
+                t,
+            },
+            dsc: DscGains {
+                k1: 1.0,
+                k2: 1.0,
+                k3: 10.0,
+                kappa1: 0.1,
+                kappa2: 0.1,
+                h1: 1.0,
+                h2: 1.0,
+                b_hat: 0.002,
+                t,
+            },
+            initial: State::zeros(),
+            preceding_initial: State::zeros(),
+            e0: 0.0,
+            u0: 0.0,
+            q_hat0: 0.0,
+        }
+    }
+
+    fn bounds() -> Bounds {
+        Bounds {
+            follower: 1,
+            b_lo: 0.001,
+            b_hi: 0.003,
+            cb_bar: 0.5,
+            sigma1: 0.0,
+            sigma2: 0.0,
+            e1_bar: 100.0,
+            v_bar: 0.0,
+            a_bar: 0.0,
+            a_prev_bar: 0.0,
+            alpha3: 0.0,
+            alpha4: 0.0,
+            c1: 1000.0,
+            c2: 10.0,
+            big_b: 1e6,
+        }
+    }
+
+    #[test]
+    fn lemma_1_figures_by_hand() {
+        // l_min = (1000 + 10*100)/(0.5*100) = 40;
+        // M_max = [100 (200 - 10 - 0.5*200) - 1000]/(200*0.002*1.5) = 8000/0.6;
+        // M = 1000: t_min = 1000/(200*1000 + 1e6) = 1/1200 s.
+        let (f, b) = (case(1000.0), bounds());
+        assert!((l_min(&b) - 40.0).abs() < 1e-12);
+        assert!((m_max(&f, &b) - 8000.0 / 0.6).abs() < 1e-9);
+        let t = min_inter_event_s(&f, &b).expect("M <= M_max");
+        assert!((t - 1.0 / 1200.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn no_inter_event_bound_above_m_max_or_at_m_zero() {
+        assert_eq!(min_inter_event_s(&case(14_000.0), &bounds()), None);
+        assert_eq!(min_inter_event_s(&case(0.0), &bounds()), None);
+    }
+}
