@@ -171,7 +171,9 @@ pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
         s,
         "  The discrete loop: one follower linearised at e = 0, v = v* = {} m/s (the leader's v_0(0)),\n  \
          the predecessor at v*, sigma = 0, plant RK4 at {} s over T under the held force, ESO and\n  \
-         filters as src/core steps them, trigger time-triggered (every sample); stable iff radius < 1.",
+         filters as src/core steps them, trigger time-triggered (every sample); stable iff radius < 1.\n  \
+         The slow spacing modes sit near 1 - k T, so the radius is always close to 1 at small T;\n  \
+         the largest stable T is the figure to read.",
         input.cruise_speed_mps, input.plant_step_s
     );
     let _ = writeln!(s, "\nReadings of the paper (typos and open choices):");
@@ -212,7 +214,7 @@ fn shown(x: f64) -> String {
 fn condition(c: &Condition, last: Option<&Condition>, n: usize) -> String {
     let mut s = String::new();
     let who = match c.follower {
-        Some(i) if !c.per_follower.is_empty() => format!("  (worst: follower {i} of {n})"),
+        Some(i) if !c.per_follower_margin.is_empty() => format!("  (worst: follower {i} of {n})"),
         Some(i) if n > 1 => format!("  (follower {i})"),
         _ => String::new(),
     };

@@ -279,7 +279,7 @@ impl DiscreteReport {
             margin: 1.0 - c.spectral_radius,
             holds: c.spectral_radius < 1.0,
             follower: Some(c.follower),
-            per_follower: vec![],
+            per_follower_margin: vec![],
             note: "one-step Jacobian at the equilibrium, time-triggered ESO".into(),
         };
         let mut out: Vec<Condition> = self.corners.iter().map(corner).collect();

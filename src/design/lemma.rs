@@ -57,7 +57,7 @@ fn b_hat_range(f: &FollowerCase, b: &Bounds) -> (Condition, f64) {
         margin,
         holds,
         follower: Some(f.index),
-        per_follower: vec![],
+        per_follower_margin: vec![],
         note: format!(
             "b = 1/(m tau) over [vehicles] mass_kg x inertial_delay_s; gives cb = {:.4}",
             b.cb_bar
@@ -78,7 +78,7 @@ fn observer_gain(f: &FollowerCase, b: &Bounds) -> (Condition, f64) {
         margin: l - need,
         holds: l > need,
         follower: Some(f.index),
-        per_follower: vec![],
+        per_follower_margin: vec![],
         note: "c1, c2 from the |q'| bound in the proof of Theorem 1, on Omega".into(),
     };
     (c, (l - need) / need)
@@ -94,15 +94,11 @@ fn threshold(f: &FollowerCase, b: &Bounds) -> (Condition, f64) {
         margin,
         holds: threshold_holds(f, b),
         follower: Some(f.index),
-        per_follower: vec![],
+        per_follower_margin: vec![],
         note: "M_max = [e1bar (l - c2 - cb l) - c1]/(l b_hat (1 + cb)), N".into(),
     };
-    let score = if m <= 0.0 {
-        -1.0
-    } else {
-        margin / m.max(top.abs())
-    };
-    (c, score)
+    // Margins in N compare across followers; M = 0 (time-triggered) fails outright.
+    (c, if m <= 0.0 { f64::NEG_INFINITY } else { margin })
 }
 
 fn inter_event(f: &FollowerCase, b: &Bounds, t: f64) -> (Condition, f64) {
@@ -120,7 +116,7 @@ fn inter_event(f: &FollowerCase, b: &Bounds, t: f64) -> (Condition, f64) {
         margin: bound.unwrap_or(f64::NAN),
         holds: bound.is_some(),
         follower: Some(f.index),
-        per_follower: vec![],
+        per_follower_margin: vec![],
         note: "t_{k+1} - t_k > M/(l M + B), eq. absdu_i and the proof's last paragraph, s".into(),
     };
     (c, bound.unwrap_or(-1.0))

@@ -37,25 +37,25 @@ pub struct Condition {
     pub holds: bool,
     /// The follower shown (1-based): the worst one when the condition is per follower.
     pub follower: Option<usize>,
-    /// The value per follower, in follower order, when the condition is per follower.
+    /// The margin per follower, in follower order, when the condition is per follower.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub per_follower: Vec<f64>,
+    pub per_follower_margin: Vec<f64>,
     /// Where the numbers come from, and any reading of the paper it depends on.
     pub note: String,
 }
 
 impl Condition {
     /// The per-follower condition of the follower with the smallest `score` (a normalised margin:
-    /// negative fails), carrying every follower's value.
+    /// negative fails), carrying every follower's margin.
     fn worst_of(per: Vec<(Condition, f64)>) -> Condition {
-        let values: Vec<f64> = per.iter().map(|(c, _)| c.value).collect();
+        let margins: Vec<f64> = per.iter().map(|(c, _)| c.margin).collect();
         let worst = per
             .into_iter()
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(c, _)| c)
             .expect("at least one follower");
         Condition {
-            per_follower: if values.len() > 1 { values } else { vec![] },
+            per_follower_margin: if margins.len() > 1 { margins } else { vec![] },
             ..worst
         }
     }

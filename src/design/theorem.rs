@@ -165,7 +165,7 @@ fn objectives(input: &DesignInput) -> Condition {
         margin,
         holds: eps > 0.0 && eps <= delta && delta < r,
         follower: None,
-        per_follower: vec![],
+        per_follower_margin: vec![],
         note: "objectives.delta_m, objectives.eps_m, platoon.spacing_m".into(),
     }
 }
@@ -187,7 +187,7 @@ fn c1(input: &DesignInput, f: &FollowerCase) -> (Condition, f64) {
         margin: d2 - value,
         holds: value <= d2,
         follower: Some(f.index),
-        per_follower: vec![],
+        per_follower_margin: vec![],
         note: format!(
             "v_d(0) = {vd} m/s, a(0) = {a} m/s^2 from platoon.initial_speed_mps/initial_accel_mps2"
         ),
@@ -210,7 +210,7 @@ fn c1_with_e0(input: &DesignInput, f: &FollowerCase) -> (Condition, f64) {
         margin: d2 - value,
         holds: value <= d2,
         follower: Some(f.index),
-        per_follower: vec![],
+        per_follower_margin: vec![],
         note: format!("e(0) = {e:.3} m from platoon.initial_position_m and spacing_m"),
     };
     (c, (d2 - value) / d2)
@@ -239,13 +239,14 @@ fn gain_conditions(input: &DesignInput, f: &FollowerCase, b: &Bounds) -> Vec<(Co
                 name: q.name.into(),
                 value: q.gain,
                 requires: format!(
-                    "{op} {bound:.4e}, its bound at its best xi = {xi:.3e}; {}",
+                    "{op} {bound:.4e} = {} at xi = {xi:.3e}; {}",
+                    best_bound_formula(q.name),
                     interval_text(q.xi)
                 ),
                 margin,
                 holds: q.xi.is_some(),
                 follower: Some(f.index),
-                per_follower: vec![],
+                per_follower_margin: vec![],
                 note: format!(
                     "e1bar = {:.4e}, alpha3 = {:.4e}, alpha4 = {:.4e}",
                     b.e1_bar, b.alpha3, b.alpha4
@@ -256,6 +257,20 @@ fn gain_conditions(input: &DesignInput, f: &FollowerCase, b: &Bounds) -> Vec<(Co
         .collect();
     out.push(common_xi(f, &all));
     out
+}
+
+/// The bound of an inequality at its most favourable xi, as a formula.
+fn best_bound_formula(name: &str) -> &'static str {
+    match name {
+        "C2: k3" => {
+            "min over xi of (3 xi^2 h2^2 + e1bar^2 eps^2)/(2 h2^2 eps^2 xi) = sqrt(3) e1bar/(h2 eps)"
+        }
+        "C3: kappa1" => "max over xi of 2 xi eps^2/(3 xi^2 + xi eps^2 h1^2 + eps^2 alpha3^2)",
+        "C3: kappa2" => {
+            "max over xi of 2 xi eps^2 h1^2/(3 xi^2 h1^2 + xi eps^2 h2^2 + h1^2 eps^2 alpha4^2)"
+        }
+        _ => "inf over xi > 0 of (3 xi + eps^2)/(2 eps^2)",
+    }
 }
 
 /// Whether the five xi intervals share a point: value sqrt(max lo * min hi), margin log10(min hi / max lo).
@@ -291,7 +306,7 @@ fn common_xi(f: &FollowerCase, all: &[Inequality; 5]) -> (Condition, f64) {
         margin,
         holds,
         follower: Some(f.index),
-        per_follower: vec![],
+        per_follower_margin: vec![],
         note: "xi_i is the proof's free constant (Theorem 1, C2); one xi_i per follower".into(),
     };
     (c, if holds { margin } else { -1.0 })
