@@ -4,6 +4,7 @@ pub mod acl;
 pub mod check;
 pub mod compare;
 pub mod control;
+pub mod design;
 pub mod preflight;
 pub mod report;
 pub mod run;
@@ -104,6 +105,8 @@ pub enum Command {
     /// One run of a SUMO sweep (started by `platoon sweep --backend sumo`)
     #[command(hide = true)]
     SweepWorker(sweep::WorkerArgs),
+    /// Check the paper's stability conditions (Lemma 1, Theorem 1 C1–C3) and the discrete loop for a scenario's gains
+    Design(design::DesignArgs),
     /// Print the access-control section of a secured bridge's Zenoh configuration (mTLS by certificate name)
     ZenohAcl(acl::AclArgs),
 }
@@ -133,6 +136,7 @@ pub fn main(cli: Cli) -> i32 {
         Command::Sweep(cmd) => sweep::sweep(&cmd),
         Command::SweepWorker(args) => sweep::worker(&args),
         Command::Envelope(cmd) => check::envelope(&cmd),
+        Command::Design(args) => design::design(&args),
     };
     match result {
         Ok(code) => code,
