@@ -111,3 +111,58 @@ fn a_law_other_than_et_eso_dsc_is_bad_input_naming_the_key() {
     let out = platoon(&["design", path.to_str().unwrap()]);
     expect_bad_input(&out, &["linear.toml", "controller.kind", "et_eso_dsc"]);
 }
+
+/// The paper scenario with every follower at the parameter box's corner m = 1500 kg, tau = 0.2 s
+/// (the worst for the sampled loop), at control period `period_s` and a 20 us plant step.
+fn corner_scenario(dir: &std::path::Path, period_s: &str) -> std::path::PathBuf {
+    let paper = scenario("paper_straight/eps_0_1.toml");
+    let text = std::fs::read_to_string(&paper).unwrap();
+    let mut doc: toml::Table = text.parse().unwrap();
+    doc["run"]["control_period_s"] = period_s.parse::<f64>().unwrap().into();
+    doc["run"]["plant_step_s"] = 2e-5.into();
+    doc["vehicles"]["mass_kg"] = toml::Value::Array(vec![1500.0.into(), 1500.0.into()]);
+    doc["vehicles"]["inertial_delay_s"] = toml::Value::Array(vec![0.2.into(), 0.2.into()]);
+    doc.remove("sumo");
+    let path = dir.join(format!("corner_{period_s}.toml"));
+    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn the_largest_stable_period_separates_runs_that_hold_from_runs_that_diverge() {
+    // `platoon design` puts the edge at 1.45 ms for the paper's gains (README); the pure model
+    // at the worst corner must hold just below it and diverge just above it.
+    let tmp = tempfile::tempdir().unwrap();
+    for (period, stable) in [("0.00144", true), ("0.00148", false)] {
+        let path = corner_scenario(tmp.path(), period);
+        let design = platoon(&["design", path.to_str().unwrap()]);
+        let text = String::from_utf8_lossy(&design.stdout);
+        let want = if stable { "holds" } else { "FAILS" };
+        assert_eq!(
+            verdict(&text, "Discrete loop: worst corner"),
+            Some(want),
+            "{period} s: {text}"
+        );
+        let out = tempfile::tempdir().unwrap();
+        let run = platoon(&[
+            "sim",
+            path.to_str().unwrap(),
+            "--out",
+            out.path().to_str().unwrap(),
+            "--no-plots",
+            "--no-check",
+            "--quiet",
+        ]);
+        let summary = common::summary(out.path());
+        if stable {
+            assert!(
+                summary.completed && summary.ok,
+                "{period} s: {}",
+                show(&run)
+            );
+        } else {
+            let failure = summary.failure.unwrap_or_default();
+            assert!(failure.contains("diverged"), "{period} s: {failure}");
+        }
+    }
+}
