@@ -31,7 +31,7 @@ pub struct SweepArgs {
     /// Seeds: `1..1000` (inclusive) or `1,2,5` [default: the scenario's [sweep].seeds, else its seed]
     #[arg(long, value_name = "SEEDS")]
     pub seeds: Option<String>,
-    /// Vary a scenario key over values, e.g. `controller.k3=100,300,1000`; repeat for a grid
+    /// Vary a scenario key over values, e.g. `controller.k3=100,300,1000` (scalars: a value cannot hold a comma); repeat for a grid
     #[arg(long = "set", value_name = "KEY=V1,V2,...")]
     pub set: Vec<String>,
     /// Run every follower under this `[comparison.laws]` entry
