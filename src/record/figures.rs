@@ -24,6 +24,24 @@ pub fn in_window(t: f64, w: Window) -> bool {
 /// A value and the time it was seen, s.
 pub type Extreme = (f64, f64);
 
+/// The larger of `a` and `b`; NaN when either is (`f64::max` would drop it).
+pub fn max_nan(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// The smaller of `a` and `b`; NaN when either is (`f64::min` would drop it).
+pub fn min_nan(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.min(b)
+    }
+}
+
 /// Keeps the larger of `best` and `x` (first seen on ties; NaN wins and sticks).
 fn keep_max(best: &mut Option<Extreme>, x: f64, t: f64) {
     if best.is_none_or(|(b, _)| !b.is_nan() && (x > b || x.is_nan())) {
@@ -201,7 +219,7 @@ impl Figures {
                 let dt = t - last;
                 f.min_inter_event_s_after_transient = Some(
                     f.min_inter_event_s_after_transient
-                        .map_or(dt, |m| m.min(dt)),
+                        .map_or(dt, |m| min_nan(m, dt)),
                 );
             }
             f.last_trigger_s = Some(t);
@@ -231,6 +249,20 @@ impl Figures {
         &self.names[k].1
     }
 
+    /// ESO triggers of follower `i` on window `w`; None when its law has no event-triggered ESO.
+    pub fn triggers(&self, i: u32, w: Window) -> Option<u64> {
+        let f = &self.followers[i as usize - 1];
+        f.has_eso.then(|| self.on(i, w).triggers)
+    }
+
+    /// The share of time-triggered ESO updates saved on `w`, 1 - triggers / samples; None
+    /// without an event-triggered ESO.
+    pub fn saved_share(&self, i: u32, w: Window) -> Option<f64> {
+        let samples = self.on(i, w).samples;
+        let n = self.triggers(i, w)?;
+        (samples > 0).then(|| 1.0 - n as f64 / samples as f64)
+    }
+
     /// The figures of follower `i` (from 1) on the whole run.
     pub fn whole(&self, i: u32) -> &WindowFigures {
         &self.followers[i as usize - 1].windows[0]
@@ -241,7 +273,7 @@ impl Figures {
         self.followers
             .iter()
             .filter_map(|f| f.last_time_s)
-            .reduce(f64::max)
+            .reduce(max_nan)
     }
 }
 
@@ -309,6 +341,13 @@ mod tests {
     }
 
     #[test]
+    fn nan_sticky_max_and_min_keep_a_nan_either_side() {
+        assert!(max_nan(f64::NAN, 1.0).is_nan() && max_nan(1.0, f64::NAN).is_nan());
+        assert!(min_nan(f64::NAN, 1.0).is_nan() && min_nan(1.0, f64::NAN).is_nan());
+        assert_eq!((max_nan(1.0, 2.0), min_nan(1.0, 2.0)), (2.0, 1.0));
+    }
+
+    #[test]
     fn commands_are_counted_by_status_name_and_triggers_spaced_after_the_transient() {
         let f = figures(&[0.0; 5], None);
         let t = &f.followers[0];
@@ -321,5 +360,9 @@ mod tests {
         assert_eq!(t.held_commands, 1);
         // Triggers at 0, 2 and 4 s; the transient ends at 1 s, so only 2 and 4 count.
         assert_eq!(t.min_inter_event_s_after_transient, Some(2.0));
+        assert_eq!(
+            (f.triggers(1, None), f.saved_share(1, None)),
+            (Some(3), Some(0.4))
+        );
     }
 }

@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use std::collections::BTreeMap;
 
-use super::figures::{Figures, RealismTally, Window};
+use super::figures::{max_nan, min_nan, Figures, RealismTally, Window};
 use crate::core::controller::LawKind;
 use crate::onboard::radio::LinkCounts;
 use crate::scenario::file::ObjectivesSection;
@@ -121,8 +121,6 @@ pub fn windows(o: &ObjectivesSection) -> Vec<Window> {
 fn figures(vehicle: u32, fig: &Figures, o: &ObjectivesSection) -> FollowerFigures {
     let f = &fig.followers[vehicle as usize - 1];
     let whole = fig.whole(vehicle);
-    let triggers = f.has_eso.then_some(whole.triggers);
-    let steps = whole.samples.max(1) as f64;
     FollowerFigures {
         vehicle,
         law: f.law,
@@ -138,8 +136,8 @@ fn figures(vehicle: u32, fig: &Figures, o: &ObjectivesSection) -> FollowerFigure
             .collect(),
         min_gap_m: whole.min_gap_m.map_or(f64::INFINITY, |p| p.0),
         max_abs_force_n: whole.peak_abs_force_n.map_or(0.0, |p| p.0),
-        triggers,
-        updates_saved_share: triggers.map(|n| 1.0 - n as f64 / steps),
+        triggers: fig.triggers(vehicle, None),
+        updates_saved_share: fig.saved_share(vehicle, None),
         min_inter_event_s_after_transient: f.min_inter_event_s_after_transient,
         held_commands: f.held_commands,
         commands_by_status: f.commands_by_status.clone(),
@@ -148,20 +146,26 @@ fn figures(vehicle: u32, fig: &Figures, o: &ObjectivesSection) -> FollowerFigure
     }
 }
 
+/// `x` and `y` combined by `f`, or whichever is present.
+fn either(x: Option<f64>, y: Option<f64>, f: fn(f64, f64) -> f64) -> Option<f64> {
+    match (x, y) {
+        (Some(a), Some(b)) => Some(f(a, b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// The worst of every follower's figures; a NaN follower makes the overall figure NaN.
 fn worst(all: &[FollowerFigures]) -> FollowerFigures {
     let mut w = all[0].clone();
     w.vehicle = 0;
     w.law = None;
     for f in &all[1..] {
-        w.max_abs_error_m = w.max_abs_error_m.max(f.max_abs_error_m);
+        w.max_abs_error_m = max_nan(w.max_abs_error_m, f.max_abs_error_m);
         for (a, b) in w.windows.iter_mut().zip(&f.windows) {
-            a.max_abs_error_m = match (a.max_abs_error_m, b.max_abs_error_m) {
-                (Some(x), Some(y)) => Some(x.max(y)),
-                (x, y) => x.or(y),
-            };
+            a.max_abs_error_m = either(a.max_abs_error_m, b.max_abs_error_m, max_nan);
         }
-        w.min_gap_m = w.min_gap_m.min(f.min_gap_m);
-        w.max_abs_force_n = w.max_abs_force_n.max(f.max_abs_force_n);
+        w.min_gap_m = min_nan(w.min_gap_m, f.min_gap_m);
+        w.max_abs_force_n = max_nan(w.max_abs_force_n, f.max_abs_force_n);
         w.triggers = w.triggers.zip(f.triggers).map(|(a, b)| a + b);
         w.held_commands += f.held_commands;
         for (k, n) in &f.commands_by_status {
@@ -169,13 +173,11 @@ fn worst(all: &[FollowerFigures]) -> FollowerFigures {
         }
         w.realism.add(&f.realism);
         w.v2v.add(&f.v2v);
-        w.min_inter_event_s_after_transient = match (
+        w.min_inter_event_s_after_transient = either(
             w.min_inter_event_s_after_transient,
             f.min_inter_event_s_after_transient,
-        ) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
+            min_nan,
+        );
     }
     w.updates_saved_share = all
         .iter()
@@ -236,6 +238,7 @@ impl Summary {
                 v2v_delivered: v.delivered,
             }
         });
+        // NaN compares false: a NaN figure holds no bound.
         let delta_held = overall.max_abs_error_m <= o.delta_m;
         let eps_held_on_settle_window = (1..=fig.followers.len() as u32).all(|i| {
             fig.on(i, Some(o.settle_window_s))
@@ -349,6 +352,72 @@ impl Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::record::trace::TraceRow;
+
+    /// Two followers over 0..=2 s: follower 1 has |e| = 0.05 m, follower 2 `e2` at t = 1 s.
+    fn two_followers(e2: f64) -> (Figures, ObjectivesSection) {
+        let o = ObjectivesSection {
+            delta_m: 1.0,
+            eps_m: 0.1,
+            settle_window_s: [1.0, 2.0],
+            windows_s: vec![[0.0, 2.0]],
+            transient_s: 0.0,
+        };
+        let mut fig = Figures::new(2, &windows(&o), o.transient_s);
+        for step in 0..=2u64 {
+            let at = |vehicle, e: f64| TraceRow {
+                step,
+                time_s: step as f64,
+                vehicle,
+                present: true,
+                gap_m: Some(5.0 - e),
+                spacing_error_m: Some(e),
+                constant_spacing_error_m: Some(e),
+                force_n: Some(1.0),
+                desired_accel_mps2: Some(0.0),
+                ..TraceRow::BLANK
+            };
+            fig.push(&at(0, 0.0));
+            fig.push(&at(1, 0.05));
+            fig.push(&at(2, if step == 1 { e2 } else { 0.05 }));
+        }
+        (fig, o)
+    }
+
+    fn summary(e2: f64) -> Summary {
+        let (fig, o) = two_followers(e2);
+        let facts = RunFacts {
+            scenario: "s",
+            law: None,
+            backend: "pure",
+            transport: "local",
+            steps_planned: 2,
+            interrupted: false,
+            events: vec![],
+            late_commands: 0,
+            rejected_messages: 0,
+            failure: None,
+            trace_sha256: None,
+            scenario_fingerprint: String::new(),
+            trace_every: 1,
+            realism_on: false,
+            control_period_s: 1.0,
+            v2v: vec![],
+        };
+        Summary::compute(&fig, &o, facts)
+    }
+
+    #[test]
+    fn a_nan_follower_makes_the_overall_figures_nan_and_fails_delta_and_eps() {
+        let ok = summary(0.05);
+        assert!(ok.ok && ok.delta_held && ok.eps_held_on_settle_window);
+        let s = summary(f64::NAN);
+        assert!(s.followers[1].max_abs_error_m.is_nan());
+        assert!(s.overall.max_abs_error_m.is_nan(), "{:?}", s.overall);
+        assert!(s.overall.min_gap_m.is_nan());
+        assert!(s.overall.windows[0].max_abs_error_m.unwrap().is_nan());
+        assert!(!s.delta_held && !s.eps_held_on_settle_window && !s.ok);
+    }
 
     #[test]
     fn a_nan_figure_reads_back_as_nan() {
