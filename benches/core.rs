@@ -71,6 +71,7 @@ fn whole_run(c: &mut Criterion) {
         stop: Arc::new(AtomicBool::new(false)),
         progress: false,
         plots: false,
+        windows: Vec::new(),
     };
     let mut g = c.benchmark_group("paper_run_eps_0_1");
     g.sample_size(10);

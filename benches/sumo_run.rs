@@ -108,6 +108,7 @@ fn main() {
         stop: Arc::new(AtomicBool::new(false)),
         progress: false,
         plots: false,
+        windows: Vec::new(),
     };
     println!(
         "paper_straight eps_0_1 in SUMO, {} steps x {} followers, medians of {runs} runs each:",

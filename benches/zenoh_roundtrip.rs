@@ -115,6 +115,7 @@ fn main() {
         stop: Arc::new(AtomicBool::new(false)),
         progress: false,
         plots: false,
+        windows: Vec::new(),
     };
     let t0 = Instant::now();
     let (mut bridge, node) = zt::spawn_in_process(&paper, &args("bench_paper")).unwrap();

@@ -8,7 +8,7 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::onboard::radio::RadioMonitor;
-use crate::record::figures::Figures;
+use crate::record::figures::{Figures, Window};
 use crate::record::series::PlotSeries;
 use crate::record::summary::{self, RunFacts};
 use crate::record::{plots, Recorder, Summary};
@@ -24,11 +24,15 @@ pub struct RunOptions {
     pub stop: Arc<AtomicBool>,
     pub progress: bool,
     pub plots: bool,
+    /// Windows to keep figures on beyond the scenario's (e.g. the envelope's).
+    pub windows: Vec<Window>,
 }
 
 /// What a finished (or interrupted) run left behind.
 pub struct RunResult {
     pub summary: Summary,
+    /// The figures the summary was made from, on the scenario's windows and `RunOptions::windows`.
+    pub figures: Figures,
 }
 
 fn progress_bar(steps: u64, on: bool) -> ProgressBar {
@@ -75,7 +79,8 @@ pub fn run_tracing_every(
     )?;
     let n = scenario.follower_count();
     let o = &scenario.file.objectives;
-    let mut figures = Figures::new(n, &summary::windows(o), o.transient_s);
+    let windows = [summary::windows(o), opts.windows.clone()].concat();
+    let mut figures = Figures::new(n, &windows, o.transient_s);
     let mut series = opts.plots.then(|| PlotSeries::new(n));
     let mut events: Vec<EventRecord> = Vec::new();
     let bar = progress_bar(scenario.steps + 1, opts.progress);
@@ -155,7 +160,7 @@ pub fn run_tracing_every(
             &format!("{}: spacing errors", scenario.file.name),
         )?;
     }
-    Ok(RunResult { summary })
+    Ok(RunResult { summary, figures })
 }
 
 /// Writes summary.json.

@@ -87,25 +87,32 @@ fn gb(bytes: u64) -> f64 {
     bytes as f64 / 1e9
 }
 
-/// Refuses an envelope (found as the end-of-run check will find it) that cannot fit the run.
-pub fn envelope_fits(args: &RunArgs, scenario: &Scenario, backend: &str) -> Result<(), InputError> {
+/// The envelope the end-of-run check will use (None with --no-check or without one), refused
+/// when it cannot fit the run.
+pub fn envelope_fits(
+    args: &RunArgs,
+    scenario: &Scenario,
+    backend: &str,
+) -> Result<Option<Envelope>, InputError> {
     if args.no_check {
-        return Ok(());
+        return Ok(None);
     }
     let law = scenario.law_name.as_deref();
     let Some(path) = envelope::find_envelope(&scenario.path, law, Some(backend)) else {
-        return Ok(());
+        return Ok(None);
     };
     let env = Envelope::load(&path)?;
-    envelope::fit(
-        &env,
-        scenario.follower_count(),
-        scenario.file.run.duration_s,
-    )
+    let (n, duration_s) = (scenario.follower_count(), scenario.file.run.duration_s);
+    envelope::fit(&env, n, duration_s)?;
+    Ok(Some(env))
 }
 
-/// Both checks, before anything of the run is written.
-pub fn check(args: &RunArgs, scenario: &Scenario, backend: &str) -> Result<(), InputError> {
+/// Both checks, before anything of the run is written; returns the envelope to check against.
+pub fn check(
+    args: &RunArgs,
+    scenario: &Scenario,
+    backend: &str,
+) -> Result<Option<Envelope>, InputError> {
     trace_fits(args, scenario, &super::sim::out_dir(args, scenario))?;
     envelope_fits(args, scenario, backend)
 }

@@ -1,22 +1,27 @@
 //! The end of every run command: the envelope table, the end-of-run envelope check and the exit code.
 
 use super::RunArgs;
-use crate::record::Summary;
-use crate::runner::RunOptions;
+use crate::envelope::{self, Envelope};
+use crate::runner::{RunOptions, RunResult};
 use crate::scenario::Scenario;
 
-/// Prints the run's table and, unless `--no-check`, its envelope report; 0 when both held, else 1.
+/// Prints the run's table and, unless `--no-check`, its report against `envelope` (found and
+/// fitted before the run); 0 when both held, else 1.
 pub fn finish(
     args: &RunArgs,
     scenario: &Scenario,
+    envelope: Option<&Envelope>,
     opts: &RunOptions,
-    summary: &Summary,
+    result: &RunResult,
 ) -> anyhow::Result<i32> {
+    let summary = &result.summary;
     print!("{}", summary.table());
     let mut code = if summary.ok { 0 } else { 1 };
     if !args.no_check {
-        match crate::envelope::check_after_run(scenario, &opts.out_dir)? {
-            Some(report) => {
+        match envelope {
+            Some(env) => {
+                let report =
+                    envelope::check_after_run(env, summary, &result.figures, &opts.out_dir)?;
                 print!("{}", report.table());
                 if !report.passed() {
                     code = 1;

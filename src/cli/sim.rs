@@ -5,6 +5,7 @@ use std::io::IsTerminal;
 use std::thread::JoinHandle;
 
 use super::{RunArgs, TransportKind};
+use crate::envelope::Envelope;
 use crate::runner::{self, RunOptions};
 use crate::scenario::Scenario;
 use crate::transport::local::LocalTransport;
@@ -23,32 +24,35 @@ pub fn out_dir(args: &RunArgs, scenario: &Scenario) -> std::path::PathBuf {
     })
 }
 
-/// Options shared by every runner command.
-pub fn options(args: &RunArgs, scenario: &Scenario) -> RunOptions {
+/// Options shared by every runner command; figures are kept on the envelope's windows too.
+pub fn options(args: &RunArgs, scenario: &Scenario, envelope: Option<&Envelope>) -> RunOptions {
     RunOptions {
         out_dir: out_dir(args, scenario),
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
         plots: !args.no_plots,
+        windows: envelope.map(crate::envelope::windows).unwrap_or_default(),
     }
 }
 
 /// Runs the scenario in the pure model, then checks its envelope; exit 1 when either fails.
 pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
-    super::preflight::check(args, &scenario, "pure")?;
+    let envelope = super::preflight::check(args, &scenario, "pure")?;
     let mut world = PureWorld::new(&scenario)?;
-    execute(args, &scenario, &mut world, TransportKind::Local)
+    let default = TransportKind::Local;
+    execute(args, &scenario, envelope.as_ref(), &mut world, default)
 }
 
-/// Runs `scenario` in `world` behind the selected transport, then reports and checks the envelope.
+/// Runs `scenario` in `world` behind the selected transport, then reports and checks `envelope`.
 pub fn execute(
     args: &RunArgs,
     scenario: &Scenario,
+    envelope: Option<&Envelope>,
     world: &mut dyn crate::world::World,
     default: TransportKind,
 ) -> anyhow::Result<i32> {
-    let opts = options(args, scenario);
+    let opts = options(args, scenario, envelope);
     let mut transport = match select_transport(args, scenario, default) {
         Ok(t) => t,
         Err(e) if e.downcast_ref::<crate::InputError>().is_some() => return Err(e),
@@ -68,7 +72,7 @@ pub fn execute(
     let joined = transport.join();
     let result = result?;
     joined?;
-    super::report::finish(args, scenario, &opts, &result.summary)
+    super::report::finish(args, scenario, envelope, &opts, &result)
 }
 
 /// The Zenoh transport that failed to start: its first exchange returns why.

@@ -186,6 +186,8 @@ pub struct EnvelopeFile {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Envelope {
     pub path: PathBuf,
+    /// The file's text, as read (copied into a run directory it is checked against).
+    pub text: String,
     pub file: EnvelopeFile,
 }
 
@@ -204,6 +206,7 @@ impl Envelope {
         validate(path, &file)?;
         Ok(Self {
             path: path.to_path_buf(),
+            text: text.to_string(),
             file,
         })
     }

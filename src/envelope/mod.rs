@@ -36,7 +36,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-pub use check::{evaluate, fit};
+pub use check::{evaluate, fit, windows};
 pub use file::{Envelope, EnvelopeFile, PerFollower};
 pub use record::{record, Margin, Provenance};
 pub use report::{Outcome, Report, Sense};
@@ -155,7 +155,7 @@ impl RunRecord {
 /// Checks the run in `run_dir` against `envelope`.
 pub fn check_run(envelope: &Envelope, run_dir: &Path) -> Result<Report, InputError> {
     let run = RunRecord::load(run_dir)?;
-    let (_, fig) = run.read(&check::windows(envelope), None)?;
+    let (_, fig) = run.read(&windows(envelope), None)?;
     evaluate(envelope, &fig, &run.summary, run_dir)
 }
 
@@ -180,32 +180,31 @@ pub fn find_envelope(
         .find(|p| p.is_file())
 }
 
-/// After a run: checks `run_dir` against the scenario's envelope, when it has one, and leaves a
-/// copy of that envelope (`envelope.toml`) and the report (`check.json`) in the run directory.
-pub fn check_after_run(scenario: &Scenario, run_dir: &Path) -> anyhow::Result<Option<Report>> {
-    let run = RunRecord::load(run_dir)?;
-    run.made_from(scenario)?;
-    let law = scenario.law_name.as_deref();
-    let Some(path) = find_envelope(&scenario.path, law, Some(&run.summary.backend)) else {
-        return Ok(None);
-    };
-    let envelope = Envelope::load(&path)?;
-    let report = check_run(&envelope, run_dir)?;
-    let text = std::fs::read_to_string(&path)?;
+/// After a run: checks its summary and in-memory figures (kept on `windows(envelope)`) against
+/// `envelope`, and leaves a copy of the envelope (`envelope.toml`) and the report (`check.json`)
+/// in the run directory.
+pub fn check_after_run(
+    envelope: &Envelope,
+    summary: &Summary,
+    figures: &Figures,
+    run_dir: &Path,
+) -> anyhow::Result<Report> {
+    let report = evaluate(envelope, figures, summary, run_dir)?;
     let copy = run_dir.join(RUN_DIR_ENVELOPE);
-    let origin = std::fs::canonicalize(&path).unwrap_or(path.clone());
+    let origin = std::fs::canonicalize(&envelope.path).unwrap_or(envelope.path.clone());
     std::fs::write(
         &copy,
         format!(
-            "# Copied from {} by the end-of-run check.\n{text}",
-            origin.display()
+            "# Copied from {} by the end-of-run check.\n{}",
+            origin.display(),
+            envelope.text
         ),
     )
     .with_context(|| format!("writing {}", copy.display()))?;
     let json = run_dir.join("check.json");
     std::fs::write(&json, report.json() + "\n")
         .with_context(|| format!("writing {}", json.display()))?;
-    Ok(Some(report))
+    Ok(report)
 }
 
 /// Runs a scenario in the pure-model backend into `out_dir` (no figures) and checks it against
@@ -224,11 +223,9 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
     };
     // Before anything is written: the envelope exists and can fit this run.
     let path = find_envelope(&scenario.path, None, Some("pure")).ok_or_else(no_envelope)?;
-    fit(
-        &Envelope::load(&path)?,
-        scenario.follower_count(),
-        scenario.file.run.duration_s,
-    )?;
+    let envelope = Envelope::load(&path)?;
+    let (n, duration_s) = (scenario.follower_count(), scenario.file.run.duration_s);
+    fit(&envelope, n, duration_s)?;
     let mut world = PureWorld::new(&scenario)?;
     let mut transport = LocalTransport::new(scenario.onboard());
     let opts = RunOptions {
@@ -236,9 +233,10 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
         stop: Default::default(),
         progress: false,
         plots: false,
+        windows: windows(&envelope),
     };
-    runner::run(&scenario, &mut world, &mut transport, &opts)?;
-    check_after_run(&scenario, out_dir)?.ok_or_else(|| no_envelope().into())
+    let run = runner::run(&scenario, &mut world, &mut transport, &opts)?;
+    check_after_run(&envelope, &run.summary, &run.figures, out_dir)
 }
 
 /// `<stem>.envelope.toml` (or `<stem>.<law>.envelope.toml`) next to the scenario file.

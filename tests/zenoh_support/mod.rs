@@ -161,6 +161,7 @@ pub fn run_pure(
         stop: Default::default(),
         progress: false,
         plots: false,
+        windows: Vec::new(),
     };
     let mut world = platoon::world::pure::PureWorld::new(s)?;
     platoon::runner::run(s, &mut world, transport, &opts).map(|_| ())
