@@ -123,7 +123,7 @@ fn the_linear_run_violates_the_eso_envelope_and_the_table_says_where() {
 
     let xml = std::fs::read_to_string(&junit_file).unwrap();
     assert!(xml.starts_with("<?xml"));
-    assert!(xml.contains("<failure type=\"envelope violation\""));
+    assert!(xml.contains("<failure ") && xml.contains("type=\"envelope violation\""));
     assert_eq!(
         xml.matches("<testcase ").count(),
         xml.matches("classname=").count()
@@ -273,7 +273,8 @@ fn bad_input_still_writes_junit_and_json() {
         .unwrap()
         .ends_with("summary.json"));
     let xml = std::fs::read_to_string(&junit).unwrap();
-    assert!(xml.contains("errors=\"1\"") && xml.contains("<error type=\"bad input\""));
+    assert!(xml.contains("errors=\"1\"") && xml.contains("<error "));
+    assert!(xml.contains("type=\"bad input\""), "{xml}");
 }
 
 #[test]

@@ -1,67 +1,13 @@
-//! The envelope file's TOML shape and its validation. Parsing only: no trace, no run, no I/O.
+//! The envelope file's TOML shape, read into generic rules and validated. Parsing only: no
+//! trace, no run, no I/O beyond reading the file.
 
-use std::fmt;
 use std::path::{Path, PathBuf};
 
-use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
 
+use super::rule::{self, Limit, PerFollower, Quantity, Rule};
 use crate::error::InputError;
-
-/// A bound given once for every selected follower, or once per selected follower in order.
-#[derive(Clone, Debug, PartialEq)]
-pub enum PerFollower {
-    /// The same bound for every selected follower.
-    All(f64),
-    /// One bound per selected follower, in the order of `followers` (or 1..=n).
-    Each(Vec<f64>),
-}
-
-impl PerFollower {
-    /// The bound for the `k`-th selected follower (0-based), when the lengths agree.
-    pub fn get(&self, k: usize) -> f64 {
-        match self {
-            PerFollower::All(x) => *x,
-            PerFollower::Each(xs) => xs[k],
-        }
-    }
-
-    fn values(&self) -> &[f64] {
-        match self {
-            PerFollower::All(x) => std::slice::from_ref(x),
-            PerFollower::Each(xs) => xs,
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for PerFollower {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = PerFollower;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a number, or an array with one number per follower")
-            }
-            fn visit_f64<E: de::Error>(self, x: f64) -> Result<PerFollower, E> {
-                Ok(PerFollower::All(x))
-            }
-            fn visit_i64<E: de::Error>(self, x: i64) -> Result<PerFollower, E> {
-                Ok(PerFollower::All(x as f64))
-            }
-            fn visit_u64<E: de::Error>(self, x: u64) -> Result<PerFollower, E> {
-                Ok(PerFollower::All(x as f64))
-            }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerFollower, A::Error> {
-                let mut xs = Vec::new();
-                while let Some(x) = seq.next_element::<f64>()? {
-                    xs.push(x);
-                }
-                Ok(PerFollower::Each(xs))
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
+use crate::record::figures::Window;
 
 /// `[envelope]`: what the envelope was made for. Scenario and backend are informational.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
@@ -112,83 +58,147 @@ impl Default for Safety {
     }
 }
 
-/// `[[spacing_error]]`: |e_i| <= max_abs_m on the window.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+/// `[[spacing_error]]`, `[[gap]]` and `[[control_effort]]`: one bound under the quantity's key.
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SpacingErrorRule {
-    pub window_s: Option<[f64; 2]>,
-    pub followers: Option<Vec<u32>>,
-    pub max_abs_m: PerFollower,
+struct SpacingErrorTable {
+    window_s: Window,
+    followers: Option<Vec<u32>>,
+    max_abs_m: PerFollower,
 }
 
-/// `[[gap]]`: bumper-to-bumper gap >= min_m on the window.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct GapRule {
-    pub window_s: Option<[f64; 2]>,
-    pub followers: Option<Vec<u32>>,
-    pub min_m: PerFollower,
+struct GapTable {
+    window_s: Window,
+    followers: Option<Vec<u32>>,
+    min_m: PerFollower,
 }
 
-/// `[[control_effort]]`: |u_i| <= max_abs_force_n on the window.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ControlEffortRule {
-    pub window_s: Option<[f64; 2]>,
-    pub followers: Option<Vec<u32>>,
-    pub max_abs_force_n: PerFollower,
+struct ControlEffortTable {
+    window_s: Window,
+    followers: Option<Vec<u32>>,
+    max_abs_force_n: PerFollower,
 }
 
-/// `[[triggers]]`: ESO trigger count and share of time-triggered updates saved on the window.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+/// `[[triggers]]`: a trigger count, a saved share, or both.
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TriggerRule {
-    pub window_s: Option<[f64; 2]>,
-    pub followers: Option<Vec<u32>>,
-    pub max_count: Option<PerFollower>,
-    pub min_saved_share: Option<PerFollower>,
+struct TriggersTable {
+    window_s: Window,
+    followers: Option<Vec<u32>>,
+    max_count: Option<PerFollower>,
+    min_saved_share: Option<PerFollower>,
 }
 
-/// `[[string_stability]]`: peak|e_i| <= (1 + tolerance_ratio) peak|e_{i-1}| + tolerance_m on the window.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+/// `[[string_stability]]`: each listed follower against the one listed before it.
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct StringStabilityRule {
-    pub window_s: Option<[f64; 2]>,
-    /// The string, in order (default 1..=n); each is compared with the one listed before it.
-    pub followers: Option<Vec<u32>>,
+struct StringStabilityTable {
+    window_s: Window,
+    followers: Option<Vec<u32>>,
     #[serde(default)]
-    pub tolerance_m: f64,
+    tolerance_m: f64,
     #[serde(default)]
-    pub tolerance_ratio: f64,
+    tolerance_ratio: f64,
 }
 
 /// The whole envelope file, exactly as written.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct EnvelopeFile {
+struct EnvelopeFile {
     #[serde(default)]
-    pub envelope: Header,
+    envelope: Header,
     #[serde(default)]
-    pub safety: Safety,
+    safety: Safety,
     #[serde(default)]
-    pub spacing_error: Vec<SpacingErrorRule>,
+    spacing_error: Vec<SpacingErrorTable>,
     #[serde(default)]
-    pub gap: Vec<GapRule>,
+    gap: Vec<GapTable>,
     #[serde(default)]
-    pub control_effort: Vec<ControlEffortRule>,
+    control_effort: Vec<ControlEffortTable>,
     #[serde(default)]
-    pub triggers: Vec<TriggerRule>,
+    triggers: Vec<TriggersTable>,
     #[serde(default)]
-    pub string_stability: Vec<StringStabilityRule>,
+    string_stability: Vec<StringStabilityTable>,
+}
+
+fn fixed(
+    q: &'static Quantity,
+    k: usize,
+    window_s: Window,
+    followers: &Option<Vec<u32>>,
+    bound: &PerFollower,
+) -> Rule {
+    Rule {
+        name: format!("{}[{}]", q.table, k + 1),
+        quantity: q,
+        window_s,
+        followers: followers.clone(),
+        limit: Limit::Fixed(bound.clone()),
+    }
+}
+
+impl EnvelopeFile {
+    /// Every bound as a generic rule, table by table in file order.
+    fn rules(&self, path: &Path) -> Result<Vec<Rule>, InputError> {
+        let mut out = Vec::new();
+        for (k, t) in self.spacing_error.iter().enumerate() {
+            let q = &rule::SPACING_ERROR;
+            out.push(fixed(q, k, t.window_s, &t.followers, &t.max_abs_m));
+        }
+        for (k, t) in self.gap.iter().enumerate() {
+            out.push(fixed(&rule::GAP, k, t.window_s, &t.followers, &t.min_m));
+        }
+        for (k, t) in self.control_effort.iter().enumerate() {
+            let q = &rule::CONTROL_EFFORT;
+            out.push(fixed(q, k, t.window_s, &t.followers, &t.max_abs_force_n));
+        }
+        for (k, t) in self.triggers.iter().enumerate() {
+            if t.max_count.is_none() && t.min_saved_share.is_none() {
+                return Err(InputError::new(
+                    path,
+                    format!("triggers[{}]", k + 1),
+                    "states neither max_count nor min_saved_share",
+                ));
+            }
+            for (q, b) in [
+                (&rule::TRIGGERS, &t.max_count),
+                (&rule::SAVED_SHARE, &t.min_saved_share),
+            ] {
+                if let Some(b) = b {
+                    out.push(fixed(q, k, t.window_s, &t.followers, b));
+                }
+            }
+        }
+        for (k, t) in self.string_stability.iter().enumerate() {
+            out.push(Rule {
+                name: format!("string_stability[{}]", k + 1),
+                quantity: &rule::STRING_STABILITY,
+                window_s: t.window_s,
+                followers: t.followers.clone(),
+                limit: Limit::Preceding {
+                    tolerance_m: t.tolerance_m,
+                    tolerance_ratio: t.tolerance_ratio,
+                },
+            });
+        }
+        Ok(out)
+    }
 }
 
 /// A validated envelope and the file it came from.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Envelope {
     pub path: PathBuf,
     /// The file's text, as read (copied into a run directory it is checked against).
     pub text: String,
-    pub file: EnvelopeFile,
+    pub header: Header,
+    pub safety: Safety,
+    /// Every bound of the `[[...]]` tables, in file order.
+    pub rules: Vec<Rule>,
 }
 
 impl Envelope {
@@ -203,38 +213,59 @@ impl Envelope {
     pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
         let file: EnvelopeFile =
             toml::from_str(text).map_err(|e| InputError::from_toml(path, text, &e))?;
-        validate(path, &file)?;
-        Ok(Self {
+        let env = Self {
             path: path.to_path_buf(),
             text: text.to_string(),
-            file,
-        })
+            rules: file.rules(path)?,
+            header: file.envelope,
+            safety: file.safety,
+        };
+        env.validate()?;
+        Ok(env)
     }
 
-    /// Number of bound tables (`[[...]]` entries), not counting `[safety]`.
+    /// Number of bounds of the `[[...]]` tables, not counting `[safety]`.
     pub fn rule_count(&self) -> usize {
-        let f = &self.file;
-        f.spacing_error.len()
-            + f.gap.len()
-            + f.control_effort.len()
-            + f.triggers.len()
-            + f.string_stability.len()
+        self.rules.len()
     }
-}
 
-struct V<'a> {
-    path: &'a Path,
-    followers: Option<usize>,
-}
-
-impl V<'_> {
     fn fail<T>(&self, key: &str, reason: impl Into<String>) -> Result<T, InputError> {
-        Err(InputError::new(self.path, key, reason))
+        Err(InputError::new(&self.path, key, reason))
     }
 
-    fn window(&self, key: &str, w: Option<[f64; 2]>) -> Result<(), InputError> {
-        let Some(w) = w else { return Ok(()) };
-        let key = format!("{key}.window_s");
+    /// Checks every key; the first problem is reported with its key.
+    fn validate(&self) -> Result<(), InputError> {
+        if self.header.followers == Some(0) {
+            return self.fail("envelope.followers", "must be at least 1");
+        }
+        let s = &self.safety;
+        let any_safety = s.no_collision
+            || s.no_teleport
+            || s.max_late_commands.is_some()
+            || s.max_rejected_messages.is_some();
+        if self.rules.is_empty() && !any_safety {
+            return self.fail(
+                "(document)",
+                "states no bound: add [[spacing_error]], [[gap]], [[control_effort]], [[triggers]], [[string_stability]] or [safety] keys",
+            );
+        }
+        for r in &self.rules {
+            self.window(r)?;
+            self.followers(r)?;
+            match &r.limit {
+                Limit::Fixed(b) => self.bound(r, b)?,
+                Limit::Preceding {
+                    tolerance_m,
+                    tolerance_ratio,
+                } => self.tolerances(r, *tolerance_m, *tolerance_ratio)?,
+            }
+        }
+        Ok(())
+    }
+
+    fn window(&self, r: &Rule) -> Result<(), InputError> {
+        let Some(w) = r.window_s else { return Ok(()) };
+        let key = format!("{}.window_s", r.name);
         if w.iter().any(|x| !x.is_finite()) {
             return self.fail(&key, format!("must be two finite numbers, got {w:?}"));
         }
@@ -247,9 +278,9 @@ impl V<'_> {
         Ok(())
     }
 
-    fn followers(&self, key: &str, f: &Option<Vec<u32>>) -> Result<(), InputError> {
-        let Some(f) = f else { return Ok(()) };
-        let key = format!("{key}.followers");
+    fn followers(&self, r: &Rule) -> Result<(), InputError> {
+        let Some(f) = &r.followers else { return Ok(()) };
+        let key = format!("{}.followers", r.name);
         if f.is_empty() {
             return self.fail(&key, "is empty: omit it to mean every follower");
         }
@@ -257,7 +288,7 @@ impl V<'_> {
             if i == 0 {
                 return self.fail(&key, "followers are numbered from 1 (0 is the leader)");
             }
-            if let Some(n) = self.followers.filter(|&n| i as usize > n) {
+            if let Some(n) = self.header.followers.filter(|&n| i as usize > n) {
                 return self.fail(
                     &key,
                     format!("follower {i} does not exist: envelope.followers = {n}"),
@@ -267,28 +298,26 @@ impl V<'_> {
                 return self.fail(&key, format!("follower {i} is listed twice"));
             }
         }
+        if matches!(r.limit, Limit::Preceding { .. }) && f.len() < 2 {
+            return self.fail(&key, "needs at least two followers to compare");
+        }
         Ok(())
     }
 
-    fn bound(
-        &self,
-        key: &str,
-        followers: &Option<Vec<u32>>,
-        b: &PerFollower,
-        non_negative: bool,
-    ) -> Result<(), InputError> {
+    fn bound(&self, r: &Rule, b: &PerFollower) -> Result<(), InputError> {
+        let key = r.key();
         if let PerFollower::Each(xs) = b {
-            let want = followers.as_ref().map(Vec::len).or(self.followers);
+            let want = r.followers.as_ref().map(Vec::len).or(self.header.followers);
             if xs.is_empty() {
-                return self.fail(key, "is an empty array");
+                return self.fail(&key, "is an empty array");
             }
             if let Some(want) = want.filter(|&w| w != xs.len()) {
                 return self.fail(
-                    key,
+                    &key,
                     format!(
                         "has {} entries, expected {want} (one per follower{})",
                         xs.len(),
-                        if followers.is_some() {
+                        if r.followers.is_some() {
                             " listed in `followers`"
                         } else {
                             " of envelope.followers"
@@ -297,110 +326,32 @@ impl V<'_> {
                 );
             }
         }
+        let [lo, hi] = r.quantity.range;
         for &x in b.values() {
             if !x.is_finite() {
-                return self.fail(key, format!("must be finite, got {x}"));
+                return self.fail(&key, format!("must be finite, got {x}"));
             }
-            if non_negative && x < 0.0 {
-                return self.fail(key, format!("must not be negative, got {x}"));
+            if x < lo || x > hi {
+                let range = if hi.is_finite() {
+                    format!("in [{lo}, {hi}]")
+                } else {
+                    format!("at least {lo}")
+                };
+                return self.fail(&key, format!("must be {range}, got {x}"));
             }
         }
         Ok(())
     }
-}
 
-/// Checks every key; the first problem is reported with its key (rules numbered from 1).
-fn validate(path: &Path, f: &EnvelopeFile) -> Result<(), InputError> {
-    let v = V {
-        path,
-        followers: f.envelope.followers,
-    };
-    if f.envelope.followers == Some(0) {
-        return v.fail("envelope.followers", "must be at least 1");
-    }
-    let s = &f.safety;
-    let any_safety = s.no_collision
-        || s.no_teleport
-        || s.max_late_commands.is_some()
-        || s.max_rejected_messages.is_some();
-    let rules = f.spacing_error.len()
-        + f.gap.len()
-        + f.control_effort.len()
-        + f.triggers.len()
-        + f.string_stability.len();
-    if rules == 0 && !any_safety {
-        return v.fail(
-            "(document)",
-            "states no bound: add [[spacing_error]], [[gap]], [[control_effort]], [[triggers]], [[string_stability]] or [safety] keys",
-        );
-    }
-    for (k, r) in f.spacing_error.iter().enumerate() {
-        let key = format!("spacing_error[{}]", k + 1);
-        v.window(&key, r.window_s)?;
-        v.followers(&key, &r.followers)?;
-        v.bound(
-            &format!("{key}.max_abs_m"),
-            &r.followers,
-            &r.max_abs_m,
-            true,
-        )?;
-    }
-    for (k, r) in f.gap.iter().enumerate() {
-        let key = format!("gap[{}]", k + 1);
-        v.window(&key, r.window_s)?;
-        v.followers(&key, &r.followers)?;
-        v.bound(&format!("{key}.min_m"), &r.followers, &r.min_m, false)?;
-    }
-    for (k, r) in f.control_effort.iter().enumerate() {
-        let key = format!("control_effort[{}]", k + 1);
-        v.window(&key, r.window_s)?;
-        v.followers(&key, &r.followers)?;
-        v.bound(
-            &format!("{key}.max_abs_force_n"),
-            &r.followers,
-            &r.max_abs_force_n,
-            true,
-        )?;
-    }
-    for (k, r) in f.triggers.iter().enumerate() {
-        let key = format!("triggers[{}]", k + 1);
-        v.window(&key, r.window_s)?;
-        v.followers(&key, &r.followers)?;
-        if r.max_count.is_none() && r.min_saved_share.is_none() {
-            return v.fail(&key, "states neither max_count nor min_saved_share");
-        }
-        if let Some(b) = &r.max_count {
-            v.bound(&format!("{key}.max_count"), &r.followers, b, true)?;
-        }
-        if let Some(b) = &r.min_saved_share {
-            let key = format!("{key}.min_saved_share");
-            v.bound(&key, &r.followers, b, true)?;
-            if let Some(x) = b.values().iter().find(|x| **x > 1.0) {
-                return v.fail(&key, format!("is a share in [0, 1], got {x}"));
-            }
-        }
-    }
-    for (k, r) in f.string_stability.iter().enumerate() {
-        let key = format!("string_stability[{}]", k + 1);
-        v.window(&key, r.window_s)?;
-        v.followers(&key, &r.followers)?;
-        if r.followers.as_ref().is_some_and(|f| f.len() < 2) {
-            return v.fail(
-                &format!("{key}.followers"),
-                "needs at least two followers to compare",
-            );
-        }
-        for (name, x) in [
-            ("tolerance_m", r.tolerance_m),
-            ("tolerance_ratio", r.tolerance_ratio),
-        ] {
+    fn tolerances(&self, r: &Rule, m: f64, ratio: f64) -> Result<(), InputError> {
+        for (name, x) in [("tolerance_m", m), ("tolerance_ratio", ratio)] {
             if !x.is_finite() || x < 0.0 {
-                return v.fail(
-                    &format!("{key}.{name}"),
+                return self.fail(
+                    &format!("{}.{name}", r.name),
                     format!("must be a finite non-negative number, got {x}"),
                 );
             }
         }
+        Ok(())
     }
-    Ok(())
 }

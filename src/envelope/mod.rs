@@ -1,9 +1,11 @@
 //! Spacing-error envelopes: bound files kept next to each scenario, checked against runs.
 //!
-//! `file` is the TOML shape and its validation, `check` evaluates an envelope against a run's
-//! figures and `record` writes a new envelope from a measured run; both are pure. `report` renders
-//! the outcome (table, JSON, JUnit). This module is the I/O edge: it reads run directories (streaming trace.csv) and
-//! envelope files, and runs a scenario for a test. It never changes a run's files except to leave
+//! `rule` is the one kind of bound (a quantity of the run's figures, on a window, per follower,
+//! from above or below) and its table of quantities; `file` reads the TOML file into rules and
+//! validates it; `check` evaluates rules against a run's figures and `record` writes new rules
+//! from a measured run; all are pure. `report` renders the outcome (table, JSON, JUnit). This
+//! module is the I/O edge: it reads run directories (streaming trace.csv) and envelope files, and
+//! runs a scenario for a test. It never changes a run's files except to leave
 //! `envelope.toml` and `check.json` in a run directory it checked after the run.
 //!
 //! A user's own test runs a scenario in the pure-model backend and asserts its envelope:
@@ -31,15 +33,17 @@ pub mod check;
 pub mod file;
 pub mod record;
 pub mod report;
+pub mod rule;
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
 pub use check::{evaluate, fit, windows};
-pub use file::{Envelope, EnvelopeFile, PerFollower};
+pub use file::Envelope;
 pub use record::{record, Margin, Provenance};
 pub use report::{Outcome, Report, Sense};
+pub use rule::{Limit, PerFollower, Quantity, Rule};
 
 use crate::error::InputError;
 use crate::record::figures::{Figures, Window};

@@ -1,10 +1,12 @@
-//! Writes a new envelope from a measured run: every measured figure plus a stated margin.
-//! Pure: the caller reads the run and passes the date and command line in.
+//! Writes a new envelope from a measured run: each measured figure plus a stated margin, as
+//! generic rules written with their "# measured ..." comments through toml_edit. Pure: the
+//! caller reads the run and passes the date and command line in.
 
-use std::fmt::Write as _;
+use toml_edit::{Array, ArrayOfTables, DocumentMut, Item, Table, Value};
 
-use super::check::triggers_in;
-use crate::record::figures::Figures;
+use super::report::Sense;
+use super::rule::{self, Limit, PerFollower, Quantity, Rule, Unit};
+use crate::record::figures::{max_nan, Figures, Window, EDGE_S};
 use crate::record::Summary;
 
 /// How much room a recorded bound leaves beyond the measured value.
@@ -47,80 +49,78 @@ pub struct Provenance {
     pub scenario_file: Option<String>,
 }
 
-/// `m * 10^k` as a TOML float literal.
-fn decimal(m: i64, k: i32) -> String {
-    if m == 0 {
-        return "0.0".to_string();
+impl Margin {
+    /// The least slack on a quantity counted in `unit`.
+    fn floor(&self, unit: Unit) -> f64 {
+        match unit {
+            Unit::Metre => self.floor_m,
+            Unit::Newton => self.floor_force_n,
+            Unit::Count | Unit::Share => self.floor_count,
+        }
     }
-    let digits = m.unsigned_abs().to_string();
-    if k >= 0 {
-        // m * 10^k with k >= 0: scientific, "1.42e6".
-        let (head, tail) = digits.split_at(1);
-        let tail = tail.trim_end_matches('0');
-        let exp = k as usize + digits.len() - 1;
-        let sign = if m < 0 { "-" } else { "" };
-        return if exp < 3 {
-            format!("{sign}{}.0", m.unsigned_abs() * 10u64.pow(k as u32))
-        } else {
-            format!(
-                "{sign}{head}.{}e{exp}",
-                if tail.is_empty() { "0" } else { tail }
-            )
-        };
+
+    /// `x` moved by the margin to the side `sense` leaves room on: rounded outward to three
+    /// significant digits, or up to a whole count.
+    fn bound(&self, x: f64, unit: Unit, sense: Sense) -> f64 {
+        let slack = (self.relative * x.abs()).max(self.floor(unit));
+        match (unit, sense) {
+            (Unit::Count, _) => (x + slack).ceil(),
+            (_, Sense::AtMost) => round3(x + slack, true),
+            (_, Sense::AtLeast) => round3(x - slack, false),
+        }
     }
-    let k = (-k) as usize;
-    let sign = if m < 0 { "-" } else { "" };
-    let s = if digits.len() > k {
-        format!(
-            "{}.{}",
-            &digits[..digits.len() - k],
-            &digits[digits.len() - k..]
-        )
-    } else {
-        format!("0.{}{digits}", "0".repeat(k - digits.len()))
-    };
-    let s = s.trim_end_matches('0');
-    format!("{sign}{s}{}", if s.ends_with('.') { "0" } else { "" })
 }
 
-/// `x` rounded to three significant digits, upwards (`up`) or downwards, as a TOML literal whose
-/// value lies on the stated side of `x`.
-fn round3(x: f64, up: bool) -> String {
+/// `x` rounded to three significant digits, upwards (`up`) or downwards, to the nearest double
+/// of a short decimal that lies on the stated side of `x`.
+fn round3(x: f64, up: bool) -> f64 {
     if x == 0.0 || !x.is_finite() {
-        return "0.0".to_string();
+        return 0.0;
     }
     let k = x.abs().log10().floor() as i32 - 2;
-    let scale = 10f64.powi(k);
-    let mut m = if up {
-        (x / scale).ceil()
-    } else {
-        (x / scale).floor()
-    } as i64;
+    let scaled = x / 10f64.powi(k);
+    let mut m = if up { scaled.ceil() } else { scaled.floor() } as i64;
     loop {
-        let s = decimal(m, k);
-        let v: f64 = s.parse().expect("a decimal literal");
+        let v: f64 = format!("{m}e{k}").parse().expect("a decimal literal");
         if (up && v >= x) || (!up && v <= x) {
-            return s;
+            return v;
         }
         m += if up { 1 } else { -1 };
     }
 }
 
-fn upper(x: f64, rel: f64, floor: f64) -> String {
-    round3(x + (rel * x.abs()).max(floor), true)
+/// A float as a TOML literal (always with a point or an exponent).
+fn float(x: f64) -> String {
+    let s = format!("{x}");
+    if s.contains(['.', 'e', 'n']) {
+        s
+    } else {
+        format!("{s}.0")
+    }
 }
 
-fn lower(x: f64, rel: f64, floor: f64) -> String {
-    round3(x - (rel * x.abs()).max(floor), false)
-}
-
-fn list(xs: &[String]) -> String {
-    format!("[{}]", xs.join(", "))
+/// A bound as a TOML value: a whole count as an integer, 1e3 and above as "2.73e3".
+fn literal(x: f64, unit: Unit) -> Value {
+    let text = match unit {
+        Unit::Count => format!("{}", x as i64),
+        _ if x.abs() >= 1e3 => {
+            let s = format!("{x:e}");
+            if s.contains('.') {
+                s
+            } else {
+                s.replacen('e', ".0e", 1)
+            }
+        }
+        _ => float(x),
+    };
+    text.parse().expect("a TOML number")
 }
 
 /// A measured value for a comment: four decimals in [0.001, 1000), else four significant digits.
-fn shown(x: f64) -> String {
-    if x == 0.0 {
+fn shown(x: f64, unit: Unit) -> String {
+    if unit == Unit::Count {
+        format!("{x}")
+    } else if x == 0.0 {
         "0".to_string()
     } else if (1e-3..1e3).contains(&x.abs()) {
         format!("{x:.4}")
@@ -129,32 +129,207 @@ fn shown(x: f64) -> String {
     }
 }
 
-fn measured(xs: &[f64]) -> String {
-    xs.iter().map(|&x| shown(x)).collect::<Vec<_>>().join(", ")
+/// The envelope document as it is written; notes wait for the table they precede.
+struct Writer {
+    doc: DocumentMut,
+    notes: String,
 }
 
-fn window_key(w: Option<[f64; 2]>) -> String {
-    w.map_or(String::new(), |w| {
-        format!("window_s = [{}, {}]\n", lit(w[0]), lit(w[1]))
-    })
-}
-
-/// A float as a TOML literal (always with a point or an exponent).
-fn lit(x: f64) -> String {
-    let s = format!("{x}");
-    if s.contains(['.', 'e', 'E']) || !x.is_finite() {
-        s
-    } else {
-        format!("{s}.0")
+impl Writer {
+    fn note(&mut self, line: &str) {
+        self.notes += &format!("# {line}\n");
     }
+
+    /// The pending notes, after a blank line unless they open the document.
+    fn prefix(&mut self) -> String {
+        let blank = if self.doc.is_empty() { "" } else { "\n" };
+        format!("{blank}{}", std::mem::take(&mut self.notes))
+    }
+
+    /// A `[name]` table after the pending notes.
+    fn table(&mut self, name: &str, mut t: Table) {
+        t.decor_mut().set_prefix(self.prefix());
+        self.doc.insert(name, Item::Table(t));
+    }
+
+    /// One `[[...]]` table holding `rules` (which share their table, window and followers),
+    /// with `comment` on its header line.
+    fn rules(&mut self, rules: &[Rule], comment: &str) {
+        let r = &rules[0];
+        let mut t = Table::new();
+        if let Some(w) = r.window_s {
+            let w: Array = w
+                .iter()
+                .map(|&x| float(x).parse::<Value>().expect("a float"))
+                .collect();
+            t.insert("window_s", Item::Value(Value::Array(w)));
+        }
+        if let Some(f) = &r.followers {
+            let f: Array = f.iter().map(|&i| i64::from(i)).collect();
+            t.insert("followers", Item::Value(Value::Array(f)));
+        }
+        for r in rules {
+            let unit = r.quantity.unit;
+            let value = match &r.limit {
+                Limit::Fixed(PerFollower::All(x)) => literal(*x, unit),
+                Limit::Fixed(PerFollower::Each(xs)) => {
+                    Value::Array(xs.iter().map(|&x| literal(x, unit)).collect())
+                }
+                Limit::Preceding { tolerance_m, .. } => literal(*tolerance_m, unit),
+            };
+            t.insert(r.quantity.key, Item::Value(value));
+        }
+        let table = r.quantity.table;
+        let pad = 33usize.saturating_sub(table.len() + 4);
+        t.decor_mut().set_prefix(self.prefix());
+        t.decor_mut().set_suffix(format!("{:pad$}# {comment}", ""));
+        let item = self
+            .doc
+            .entry(table)
+            .or_insert(Item::ArrayOfTables(ArrayOfTables::new()));
+        item.as_array_of_tables_mut()
+            .expect("rule tables are arrays of tables")
+            .push(t);
+    }
+
+    fn finish(mut self) -> String {
+        let trailing = std::mem::take(&mut self.notes);
+        self.doc.set_trailing(trailing);
+        self.doc.to_string().trim_end().to_string() + "\n"
+    }
+}
+
+/// A rule over every follower on one window.
+fn rule(q: &'static Quantity, window_s: Window, limit: Limit) -> Rule {
+    Rule {
+        name: q.table.to_string(),
+        quantity: q,
+        window_s,
+        followers: None,
+        limit,
+    }
+}
+
+/// Each selected follower's measured `q` on `w` (0 without samples) and the rule bounding it by
+/// the margin; a NaN refuses the recording.
+fn measured(
+    q: &'static Quantity,
+    fig: &Figures,
+    followers: Option<Vec<u32>>,
+    w: Window,
+    margin: &Margin,
+) -> Result<(Rule, String), String> {
+    let mut r = rule(q, w, Limit::Fixed(PerFollower::All(0.0)));
+    r.followers = followers;
+    let mut xs = Vec::new();
+    for i in r.selection(fig.followers.len()) {
+        let x = (q.read)(fig, i, w).map_or(0.0, |v| v.0);
+        if x.is_nan() {
+            let on = w.map_or("the whole run".to_string(), |w| {
+                format!("[{}, {}] s", w[0], w[1])
+            });
+            return Err(format!(
+                "follower {i}'s {} is NaN on {on}: record an envelope from a run with finite figures",
+                q.label
+            ));
+        }
+        xs.push(x);
+    }
+    let bounds = xs
+        .iter()
+        .map(|&x| margin.bound(x, q.unit, q.sense))
+        .collect();
+    r.limit = Limit::Fixed(PerFollower::Each(bounds));
+    let shown: Vec<String> = xs.iter().map(|&x| shown(x, q.unit)).collect();
+    Ok((r, format!("measured {}", shown.join(", "))))
+}
+
+/// The header comment: what the envelope is for, how it was made and how to check it.
+fn header(summary: &Summary, margin: &Margin, from: &Provenance) -> String {
+    let law = summary.law.as_ref();
+    let mut lines = vec![
+        format!(
+            "Spacing-error envelope for scenario {:?}{}, recorded from a {} run ({} transport, {} steps).",
+            summary.scenario,
+            law.map(|l| format!(" under its comparison law {l:?}")).unwrap_or_default(),
+            summary.backend,
+            summary.transport,
+            summary.steps_recorded
+        ),
+        format!("Made by:  {}", from.command),
+        format!("Run dir:  {}", from.run_dir),
+    ];
+    if let Some(f) = &from.scenario_file {
+        let verb = if summary.backend == "pure" {
+            "sim"
+        } else {
+            "run"
+        };
+        let law = law.map(|l| format!(" --law {l}")).unwrap_or_default();
+        lines.push(format!(
+            "Run by:   platoon {verb} {f}{law} --out {} --no-plots   (the {} backend)",
+            from.run_dir, summary.backend
+        ));
+    }
+    lines.extend([
+        format!("Date:     {}", from.date),
+        format!("Backend:  {}", summary.backend),
+        format!(
+            "Margin:   bound = measured + max({} * |measured|, floor), rounded outward to 3 digits;",
+            margin.relative
+        ),
+        format!(
+            "          floors {} m, {} N, {} triggers. Check with: platoon check <run-dir> --envelope <this file>",
+            margin.floor_m, margin.floor_force_n, margin.floor_count
+        ),
+        "Rules are numbered from 1 in file order in check reports (spacing_error[1], ...).".to_string(),
+    ]);
+    lines.iter().map(|l| format!("# {l}\n")).collect()
+}
+
+/// `[safety]`: complete, no collision or teleport when the run had none, late and rejected
+/// messages bounded by the margin.
+fn safety(summary: &Summary, margin: &Margin) -> Table {
+    let mut t = Table::new();
+    t.insert("require_complete", toml_edit::value(true));
+    let mut omitted = String::new();
+    for (key, what, events) in [
+        ("no_collision", "collisions", &summary.collisions),
+        ("no_teleport", "teleports", &summary.teleports),
+    ] {
+        if events.is_empty() {
+            t.insert(key, toml_edit::value(true));
+        } else {
+            omitted += &format!("# {key} omitted: the run had {} {what}\n", events.len());
+        }
+    }
+    for (key, pad, x) in [
+        ("max_late_commands", 7, summary.late_commands),
+        ("max_rejected_messages", 3, summary.rejected_messages),
+    ] {
+        let bound = if x == 0 {
+            0.0
+        } else {
+            margin.bound(x as f64, Unit::Count, Sense::AtMost)
+        };
+        let mut v = literal(bound, Unit::Count);
+        v.decor_mut()
+            .set_suffix(format!("{:pad$}# measured {x}", ""));
+        t.insert(key, Item::Value(v));
+    }
+    if let Some(mut k) = t.key_mut("max_late_commands") {
+        k.leaf_decor_mut().set_prefix(omitted);
+    }
+    t
 }
 
 /// The envelope file text for a run: the paper's bounds when they held, then every measured
 /// figure per follower on the whole run and on `windows` plus the margin.
 ///
-/// `fig` holds the run's figures on `windows`. `windows` are the closed windows to bound (e.g. the scenario's); string stability is bounded on
-/// those not starting at the run's first sample, where the errors are the scenario's initial ones.
-/// Fails when the run did not complete: an envelope is made from a whole run.
+/// `fig` holds the run's figures on `windows`, the closed windows to bound (e.g. the scenario's).
+/// String stability is bounded on those not starting at the run's first sample, where the errors
+/// are the scenario's initial ones. Fails when the run did not complete (an envelope is made from
+/// a whole run) or a figure is NaN.
 pub fn record(
     fig: &Figures,
     summary: &Summary,
@@ -178,255 +353,134 @@ pub fn record(
         .iter()
         .filter_map(|f| f.first_time_s)
         .fold(f64::INFINITY, f64::min);
-    let (rel, m) = (margin.relative, margin);
-    let mut o = String::new();
-    let _ = writeln!(
-        o,
-        "# Spacing-error envelope for scenario {:?}{}, recorded from a {} run ({} transport, {} steps).",
-        summary.scenario,
-        summary
-            .law
-            .as_ref()
-            .map(|l| format!(" under its comparison law {l:?}"))
-            .unwrap_or_default(),
-        summary.backend,
-        summary.transport,
-        summary.steps_recorded
-    );
-    let _ = writeln!(o, "# Made by:  {}", from.command);
-    let _ = writeln!(o, "# Run dir:  {}", from.run_dir);
-    if let Some(f) = &from.scenario_file {
-        let verb = if summary.backend == "pure" {
-            "sim"
-        } else {
-            "run"
-        };
-        let law = summary
-            .law
-            .as_ref()
-            .map(|l| format!(" --law {l}"))
-            .unwrap_or_default();
-        let _ = writeln!(
-            o,
-            "# Run by:   platoon {verb} {f}{law} --out {} --no-plots   (the {} backend)",
-            from.run_dir, summary.backend
-        );
-    }
-    let _ = writeln!(o, "# Date:     {}", from.date);
-    let _ = writeln!(o, "# Backend:  {}", summary.backend);
-    let _ = writeln!(
-        o,
-        "# Margin:   bound = measured + max({rel} * |measured|, floor), rounded outward to 3 digits;"
-    );
-    let _ = writeln!(
-        o,
-        "#           floors {} m, {} N, {} triggers. Check with: platoon check <run-dir> --envelope <this file>",
-        m.floor_m, m.floor_force_n, m.floor_count
-    );
-    let _ = writeln!(
-        o,
-        "# Rules are numbered from 1 in file order in check reports (spacing_error[1], ...)."
-    );
-    let _ = writeln!(
-        o,
-        "\n[envelope]\nscenario = {:?}\nbackend = {:?}\nfollowers = {n}",
-        summary.scenario, summary.backend
-    );
-
-    o += "\n[safety]\nrequire_complete = true\n";
-    let count = |x: u64| {
-        if x == 0 {
-            0
-        } else {
-            (x as f64 + (rel * x as f64).max(m.floor_count)).ceil() as u64
-        }
+    let mut w = Writer {
+        doc: DocumentMut::new(),
+        notes: String::new(),
     };
-    if summary.collisions.is_empty() {
-        o += "no_collision = true\n";
-    } else {
-        let _ = writeln!(
-            o,
-            "# no_collision omitted: the run had {} collisions",
-            summary.collisions.len()
-        );
-    }
-    if summary.teleports.is_empty() {
-        o += "no_teleport = true\n";
-    } else {
-        let _ = writeln!(
-            o,
-            "# no_teleport omitted: the run had {} teleports",
-            summary.teleports.len()
-        );
-    }
-    let _ = writeln!(
-        o,
-        "max_late_commands = {}       # measured {}\nmax_rejected_messages = {}   # measured {}",
-        count(summary.late_commands),
-        summary.late_commands,
-        count(summary.rejected_messages),
-        summary.rejected_messages
-    );
+    let mut head = Table::new();
+    head.insert("scenario", toml_edit::value(summary.scenario.as_str()));
+    head.insert("backend", toml_edit::value(summary.backend.as_str()));
+    head.insert("followers", toml_edit::value(n as i64));
+    w.notes = header(summary, margin, from) + "\n";
+    w.table("envelope", head);
+    w.table("safety", safety(summary, margin));
 
     // Windows: the whole run first (unless a requested window covers it), then the requested ones.
     let t_end = fig.end_time_s().unwrap_or(f64::NEG_INFINITY);
     let covered = windows.iter().any(|w| w[0] <= t0 && w[1] >= t_end);
-    let mut ws: Vec<Option<[f64; 2]>> = if covered { vec![] } else { vec![None] };
-    for w in windows {
-        if !ws.contains(&Some(*w)) {
-            ws.push(Some(*w));
+    let mut ws: Vec<Window> = if covered { vec![] } else { vec![None] };
+    for x in windows {
+        if !ws.contains(&Some(*x)) {
+            ws.push(Some(*x));
         }
     }
 
-    o += "\n# The paper's objectives from the scenario (summary.json), when the run held them.\n";
-    if summary.delta_held {
-        let _ = writeln!(
-            o,
-            "[[spacing_error]]                # |e_i| <= delta throughout\nmax_abs_m = {}",
-            lit(summary.delta_m)
-        );
-    } else {
-        let _ = writeln!(
-            o,
-            "# |e_i| <= delta = {} m throughout: not held by this run, omitted",
-            summary.delta_m
-        );
-    }
+    w.note("The paper's objectives from the scenario (summary.json), when the run held them.");
     let settle = summary.settle_window_s;
-    if summary.eps_held_on_settle_window {
-        let _ = writeln!(
-            o,
-            "\n[[spacing_error]]                # |e_i| <= eps on the settle window\n{}max_abs_m = {}",
-            window_key(Some(settle)),
-            lit(summary.eps_m)
-        );
-    } else {
-        let _ = writeln!(
-            o,
-            "# |e_i| <= eps = {} m on [{}, {}] s: not held by this run, omitted",
-            summary.eps_m, settle[0], settle[1]
-        );
-    }
-
-    o += "\n# Measured |e_i| per follower, plus the margin.\n";
-    for &w in &ws {
-        let peaks: Vec<f64> = (1..=n as u32)
-            .map(|i| fig.on(i, w).peak_abs_error_m.map_or(0.0, |p| p.0))
-            .collect();
-        let bounds: Vec<String> = peaks.iter().map(|&x| upper(x, rel, m.floor_m)).collect();
-        let _ = writeln!(
-            o,
-            "[[spacing_error]]                # measured {}\n{}max_abs_m = {}\n",
-            measured(&peaks),
-            window_key(w),
-            list(&bounds)
-        );
-    }
-
-    o += "# Measured least gap per follower, minus the margin.\n";
-    let gaps: Vec<f64> = (1..=n as u32)
-        .map(|i| fig.whole(i).min_gap_m.map_or(0.0, |p| p.0))
-        .collect();
-    let bounds: Vec<String> = gaps.iter().map(|&x| lower(x, rel, m.floor_m)).collect();
-    let _ = writeln!(
-        o,
-        "[[gap]]                          # measured {}\nmin_m = {}\n",
-        measured(&gaps),
-        list(&bounds)
-    );
-
-    o += "# Measured max |u| per follower, plus the margin.\n";
-    for &w in &ws {
-        let peaks: Vec<f64> = (1..=n as u32)
-            .map(|i| fig.on(i, w).peak_abs_force_n.map_or(0.0, |p| p.0))
-            .collect();
-        let bounds: Vec<String> = peaks
-            .iter()
-            .map(|&x| upper(x, rel, m.floor_force_n))
-            .collect();
-        let _ = writeln!(
-            o,
-            "[[control_effort]]               # measured {}\n{}max_abs_force_n = {}\n",
-            measured(&peaks),
-            window_key(w),
-            list(&bounds)
-        );
-    }
-
-    let counted: Vec<(u32, u64, u64)> = (1..=n as u32)
-        .filter_map(|i| triggers_in(fig, i, None).map(|(c, n)| (i, c, n)))
-        .collect();
-    if counted.is_empty() {
-        o += "# No follower has an event-triggered ESO: no trigger bounds.\n\n";
-    } else {
-        let bounds: Vec<u64> = counted
-            .iter()
-            .map(|&(_, c, _)| (c as f64 + (rel * c as f64).max(m.floor_count)).ceil() as u64)
-            .collect();
-        let shares: Vec<String> = counted
-            .iter()
-            .zip(&bounds)
-            .map(|(&(_, _, n), &b)| {
-                let share = (1.0 - b as f64 / n.max(1) as f64).max(0.0);
-                decimal((share * 1e4).floor() as i64, -4)
-            })
-            .collect();
-        o += "# ESO triggers per follower over the whole run, plus the margin; the share of\n";
-        o += "# time-triggered updates saved follows from the count bound (1 - max_count / samples).\n";
-        let _ = writeln!(
-            o,
-            "[[triggers]]                     # measured {}",
-            counted
-                .iter()
-                .map(|c| c.1.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        if counted.len() != n {
-            let _ = writeln!(
-                o,
-                "followers = [{}]",
-                counted
-                    .iter()
-                    .map(|c| c.0.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
+    for (held, win, bound, what) in [
+        (
+            summary.delta_held,
+            None,
+            summary.delta_m,
+            "|e_i| <= delta throughout".to_string(),
+        ),
+        (
+            summary.eps_held_on_settle_window,
+            Some(settle),
+            summary.eps_m,
+            "|e_i| <= eps on the settle window".to_string(),
+        ),
+    ] {
+        let limit = Limit::Fixed(PerFollower::All(bound));
+        if held {
+            w.rules(&[rule(&rule::SPACING_ERROR, win, limit)], &what);
+        } else {
+            let on = win.map_or("throughout".to_string(), |s| {
+                format!("on [{}, {}] s", s[0], s[1])
+            });
+            let name = if win.is_none() { "delta" } else { "eps" };
+            w.note(&format!(
+                "|e_i| <= {name} = {bound} m {on}: not held by this run, omitted"
+            ));
         }
-        let _ = writeln!(
-            o,
-            "max_count = [{}]\nmin_saved_share = {}\n",
-            bounds
-                .iter()
-                .map(u64::to_string)
-                .collect::<Vec<_>>()
-                .join(", "),
-            list(&shares)
-        );
     }
 
+    w.note("Measured |e_i| per follower, plus the margin.");
+    for &win in &ws {
+        let (r, comment) = measured(&rule::SPACING_ERROR, fig, None, win, margin)?;
+        w.rules(&[r], &comment);
+    }
+    w.note("Measured least gap per follower, minus the margin.");
+    let (r, comment) = measured(&rule::GAP, fig, None, None, margin)?;
+    w.rules(&[r], &comment);
+    w.note("Measured max |u| per follower, plus the margin.");
+    for &win in &ws {
+        let (r, comment) = measured(&rule::CONTROL_EFFORT, fig, None, win, margin)?;
+        w.rules(&[r], &comment);
+    }
+    triggers(&mut w, fig, margin)?;
     if n >= 2 {
-        o += "# String stability: peak|e_i| <= peak|e_(i-1)| + tolerance_m on each window after the\n";
-        o += "# initial errors; the tolerance is the largest measured growth plus the margin.\n";
-        for w in ws.iter().flatten().filter(|w| w[0] > t0 + 1e-9) {
+        w.note(
+            "String stability: peak|e_i| <= peak|e_(i-1)| + tolerance_m on each window after the",
+        );
+        w.note("initial errors; the tolerance is the largest measured growth plus the margin.");
+        for win in ws.iter().flatten().filter(|x| x[0] > t0 + EDGE_S) {
             let peaks: Vec<f64> = (1..=n as u32)
-                .map(|i| fig.on(i, Some(*w)).peak_abs_error_m.map_or(0.0, |p| p.0))
+                .map(|i| (rule::STRING_STABILITY.read)(fig, i, Some(*win)).map_or(0.0, |v| v.0))
                 .collect();
             let growth = peaks
                 .windows(2)
                 .map(|p| p[1] - p[0])
-                .fold(f64::NEG_INFINITY, f64::max);
-            let g = growth.max(0.0);
-            let _ = writeln!(
-                o,
-                "[[string_stability]]             # largest measured growth {} m\n{}tolerance_m = {}\n",
-                shown(growth),
-                window_key(Some(*w)),
-                upper(g, rel, m.floor_m)
+                .fold(f64::NEG_INFINITY, max_nan);
+            let limit = Limit::Preceding {
+                tolerance_m: margin.bound(growth.max(0.0), Unit::Metre, Sense::AtMost),
+                tolerance_ratio: 0.0,
+            };
+            let comment = format!("largest measured growth {} m", shown(growth, Unit::Metre));
+            w.rules(
+                &[rule(&rule::STRING_STABILITY, Some(*win), limit)],
+                &comment,
             );
         }
     }
-    Ok(o.trim_end().to_string() + "\n")
+    Ok(w.finish())
+}
+
+/// `[[triggers]]` over the whole run for the followers with an event-triggered ESO: the count
+/// plus the margin, and the saved share that count bound leaves (1 - max_count / samples).
+fn triggers(w: &mut Writer, fig: &Figures, margin: &Margin) -> Result<(), String> {
+    let n = fig.followers.len();
+    let counted: Vec<u32> = (1..=n as u32)
+        .filter(|&i| fig.triggers(i, None).is_some())
+        .collect();
+    if counted.is_empty() {
+        w.note("No follower has an event-triggered ESO: no trigger bounds.");
+        return Ok(());
+    }
+    let listed = (counted.len() != n).then(|| counted.clone());
+    let (count, comment) = measured(&rule::TRIGGERS, fig, listed, None, margin)?;
+    let Limit::Fixed(PerFollower::Each(bounds)) = &count.limit else {
+        unreachable!("measured bounds are per follower")
+    };
+    let shares = counted
+        .iter()
+        .zip(bounds)
+        .map(|(&i, &b)| {
+            let share = (1.0 - b / fig.whole(i).samples.max(1) as f64).max(0.0);
+            let floored = format!("{}e-4", (share * 1e4).floor());
+            floored.parse().expect("a decimal literal")
+        })
+        .collect();
+    let mut share = rule(
+        &rule::SAVED_SHARE,
+        None,
+        Limit::Fixed(PerFollower::Each(shares)),
+    );
+    share.followers = count.followers.clone();
+    w.note("ESO triggers per follower over the whole run, plus the margin; the share of");
+    w.note("time-triggered updates saved follows from the count bound (1 - max_count / samples).");
+    w.rules(&[count, share], &comment);
+    Ok(())
 }
 
 #[cfg(test)]
@@ -434,15 +488,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn decimals_are_toml_floats() {
-        assert_eq!(decimal(751, -4), "0.0751");
-        assert_eq!(decimal(150, -2), "1.5");
-        assert_eq!(decimal(-123, -1), "-12.3");
-        assert_eq!(decimal(142, 4), "1.42e6");
-        assert_eq!(decimal(100, 4), "1.0e6");
-        assert_eq!(decimal(978, 0), "978.0");
-        assert_eq!(decimal(874, 2), "8.74e4");
-        assert_eq!(decimal(0, -3), "0.0");
+    fn bounds_are_short_toml_literals() {
+        let lit = |x, unit| literal(x, unit).to_string();
+        assert_eq!(lit(0.0751, Unit::Metre), "0.0751");
+        assert_eq!(lit(1.5, Unit::Metre), "1.5");
+        assert_eq!(lit(-12.3, Unit::Metre), "-12.3");
+        assert_eq!(lit(1.42e6, Unit::Newton), "1.42e6");
+        assert_eq!(lit(1.0e6, Unit::Newton), "1.0e6");
+        assert_eq!(lit(978.0, Unit::Newton), "978.0");
+        assert_eq!(lit(744.0, Unit::Count), "744");
+        assert_eq!(lit(0.0, Unit::Metre), "0.0");
     }
 
     #[test]
@@ -456,13 +511,14 @@ mod tests {
             1.4194e6,
             -0.851,
         ] {
-            let up: f64 = round3(x, true).parse().unwrap();
-            let down: f64 = round3(x, false).parse().unwrap();
+            let (up, down) = (round3(x, true), round3(x, false));
             assert!(up >= x && down <= x, "{x}: {up} {down}");
             assert!((up - x).abs() <= 0.011 * x.abs() && (x - down).abs() <= 0.011 * x.abs());
         }
-        assert_eq!(upper(0.0, 0.2, 0.001), "0.001");
-        assert_eq!(upper(0.0625, 0.2, 0.001), "0.075");
-        assert_eq!(lower(2.754, 0.2, 0.001), "2.2");
+        let m = Margin::default();
+        assert_eq!(m.bound(0.0, Unit::Metre, Sense::AtMost), 0.001);
+        assert_eq!(m.bound(0.0625, Unit::Metre, Sense::AtMost), 0.075);
+        assert_eq!(m.bound(2.754, Unit::Metre, Sense::AtLeast), 2.2);
+        assert_eq!(m.bound(1405.0, Unit::Count, Sense::AtMost), 1686.0);
     }
 }

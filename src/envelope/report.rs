@@ -3,6 +3,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use quick_junit::{NonSuccessKind, Property, TestCase, TestCaseStatus, TestSuite};
 use serde::Serialize;
 
 /// Which side of the limit holds.
@@ -250,10 +251,14 @@ impl Report {
         .expect("a report serializes")
     }
 
-    /// The report as JUnit XML: one test suite, one test case per outcome.
+    /// The report as JUnit XML: one test suite, one test case per outcome, a failure per violation.
     pub fn junit(&self) -> String {
-        let suite = format!("envelope {}", self.scenario);
-        let mut cases = String::new();
+        let mut suite = TestSuite::new(format!("envelope {}", self.scenario));
+        suite.add_properties([
+            Property::new("envelope", self.envelope.display().to_string()),
+            Property::new("run_dir", self.run_dir.display().to_string()),
+            Property::new("backend", self.backend.as_str()),
+        ]);
         let mut names = std::collections::HashSet::new();
         for o in &self.outcomes {
             let mut name = format!("{} {} {}", o.rule, o.follower_label(), o.window_label());
@@ -267,71 +272,46 @@ impl Report {
                 }
                 name = format!("{base} #{k}");
             }
-            let _ = write!(
-                cases,
-                "    <testcase classname=\"{}\" name=\"{}\" time=\"0\"",
-                xml(&format!("platoon.envelope.{}", self.scenario)),
-                xml(&name)
-            );
-            if o.held {
-                cases += "/>\n";
+            let status = if o.held {
+                TestCaseStatus::success()
             } else {
-                let _ = write!(
-                    cases,
-                    ">\n      <failure type=\"envelope violation\" message=\"{}\">{}</failure>\n    </testcase>\n",
-                    xml(&o.sentence()),
-                    xml(&o.sentence())
-                );
-            }
+                let mut s = TestCaseStatus::non_success(NonSuccessKind::Failure);
+                s.set_type("envelope violation")
+                    .set_message(o.sentence())
+                    .set_description(o.sentence());
+                s
+            };
+            let mut case = TestCase::new(name, status);
+            case.set_classname(format!("platoon.envelope.{}", self.scenario));
+            suite.add_test_case(case);
         }
-        let notes: String = self
-            .notes
-            .iter()
-            .map(|n| format!("note: {n}\n"))
-            .collect::<String>();
-        let system_out = if notes.is_empty() {
-            String::new()
-        } else {
-            format!("    <system-out>{}</system-out>\n", xml(&notes))
-        };
-        let (n, bad) = (self.outcomes.len(), self.violations().count());
-        format!(
-            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites name=\"platoon check\" tests=\"{n}\" failures=\"{bad}\" errors=\"0\">\n  <testsuite name=\"{}\" tests=\"{n}\" failures=\"{bad}\" errors=\"0\" skipped=\"0\" time=\"0\">\n    <properties>\n      <property name=\"envelope\" value=\"{}\"/>\n      <property name=\"run_dir\" value=\"{}\"/>\n      <property name=\"backend\" value=\"{}\"/>\n    </properties>\n{cases}{system_out}  </testsuite>\n</testsuites>\n",
-            xml(&suite),
-            xml(&self.envelope.display().to_string()),
-            xml(&self.run_dir.display().to_string()),
-            xml(&self.backend),
-        )
+        if !self.notes.is_empty() {
+            let notes: String = self.notes.iter().map(|n| format!("note: {n}\n")).collect();
+            suite.set_system_out(notes);
+        }
+        junit(suite)
     }
+}
+
+/// A JUnit document named "platoon check" holding one suite.
+fn junit(suite: TestSuite) -> String {
+    let mut report = quick_junit::Report::new("platoon check");
+    report.add_test_suite(suite);
+    report.to_string().expect("a JUnit report serialises")
 }
 
 /// JUnit XML for a check that could not run (bad input): one test case in error.
 pub fn junit_error(name: &str, message: &str) -> String {
-    format!(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites name=\"platoon check\" tests=\"1\" failures=\"0\" errors=\"1\">\n  <testsuite name=\"{0}\" tests=\"1\" failures=\"0\" errors=\"1\" skipped=\"0\" time=\"0\">\n    <testcase classname=\"platoon.envelope\" name=\"{0}\" time=\"0\">\n      <error type=\"bad input\" message=\"{1}\">{1}</error>\n    </testcase>\n  </testsuite>\n</testsuites>\n",
-        xml(name),
-        xml(message)
-    )
-}
-
-/// Escapes text for XML attributes and content; drops characters XML 1.0 cannot carry.
-pub fn xml(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out += "&amp;",
-            '<' => out += "&lt;",
-            '>' => out += "&gt;",
-            '"' => out += "&quot;",
-            '\'' => out += "&apos;",
-            '\n' => out += "&#10;",
-            '\t' => out += "&#9;",
-            '\r' => out += "&#13;",
-            c if (c as u32) < 0x20 || c == '\u{FFFE}' || c == '\u{FFFF}' => {}
-            c => out.push(c),
-        }
-    }
-    out
+    let mut status = TestCaseStatus::non_success(NonSuccessKind::Error);
+    status
+        .set_type("bad input")
+        .set_message(message)
+        .set_description(message);
+    let mut case = TestCase::new(name, status);
+    case.set_classname("platoon.envelope");
+    let mut suite = TestSuite::new(name);
+    suite.add_test_case(case);
+    junit(suite)
 }
 
 #[cfg(test)]
@@ -339,10 +319,37 @@ mod tests {
     use super::*;
 
     #[test]
-    fn xml_escapes_markup_and_drops_control_characters() {
-        assert_eq!(
-            xml("a<b & \"c\" 'd'>\u{1}\n"),
-            "a&lt;b &amp; &quot;c&quot; &apos;d&apos;&gt;&#10;"
+    fn junit_has_one_case_per_outcome_and_a_failure_per_violation() {
+        let o = Outcome::new(
+            "spacing_error[1]",
+            "|e| m",
+            Some(1),
+            None,
+            Sense::AtMost,
+            1.0,
+        );
+        let report = Report {
+            envelope: PathBuf::from("e.toml"),
+            run_dir: PathBuf::from("run"),
+            scenario: "s<1>".to_string(),
+            backend: "pure".to_string(),
+            notes: vec!["a & b".to_string()],
+            outcomes: vec![
+                o.clone().with(Some(0.5), None),
+                o.with(Some(2.0), Some(3.0)),
+            ],
+        };
+        let xml = report.junit();
+        assert!(
+            xml.contains("tests=\"2\"") && xml.contains("failures=\"1\""),
+            "{xml}"
+        );
+        assert_eq!(xml.matches("<testcase ").count(), 2);
+        assert!(xml.contains("name=\"spacing_error[1] follower 1 whole run #2\""));
+        assert!(xml.contains("type=\"envelope violation\"") && xml.contains("at t = 3.000 s"));
+        assert!(
+            xml.contains("s&lt;1&gt;") && xml.contains("a &amp; b"),
+            "{xml}"
         );
     }
 

@@ -1,0 +1,201 @@
+//! The one envelope rule: a quantity read from a run's figures, on a window, for some followers,
+//! with a bound per follower from above or below. The table of quantities says where each lives
+//! in the envelope file and how the figures give it. Pure.
+
+use super::report::Sense;
+use crate::record::figures::{Figures, Window};
+
+/// What a quantity is counted in: it picks the recording floor and how a bound is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unit {
+    Metre,
+    Newton,
+    Count,
+    Share,
+}
+
+/// A value and, when known, the time it was seen, s.
+pub type Reading = Option<(f64, Option<f64>)>;
+
+/// A bounded quantity: its file table and key, its report label, and how to read it.
+#[derive(Debug)]
+pub struct Quantity {
+    /// The `[[table]]` that holds its rules.
+    pub table: &'static str,
+    /// The key of its bound in that table.
+    pub key: &'static str,
+    /// How reports name it, with its unit: "|e| m".
+    pub label: &'static str,
+    pub unit: Unit,
+    pub sense: Sense,
+    /// The least and greatest bound a file may state.
+    pub range: [f64; 2],
+    /// Only a follower whose law has an event-triggered ESO has it.
+    pub needs_eso: bool,
+    /// Its worst value for follower `i` on a window; None when there is nothing to measure.
+    pub read: fn(&Figures, u32, Window) -> Reading,
+}
+
+fn abs_error(f: &Figures, i: u32, w: Window) -> Reading {
+    f.on(i, w).peak_abs_error_m.map(|(x, t)| (x, Some(t)))
+}
+
+fn gap(f: &Figures, i: u32, w: Window) -> Reading {
+    f.on(i, w).min_gap_m.map(|(x, t)| (x, Some(t)))
+}
+
+fn abs_force(f: &Figures, i: u32, w: Window) -> Reading {
+    f.on(i, w).peak_abs_force_n.map(|(x, t)| (x, Some(t)))
+}
+
+fn triggers(f: &Figures, i: u32, w: Window) -> Reading {
+    f.triggers(i, w).map(|n| (n as f64, None))
+}
+
+fn saved_share(f: &Figures, i: u32, w: Window) -> Reading {
+    f.saved_share(i, w).map(|x| (x, None))
+}
+
+const POSITIVE: [f64; 2] = [0.0, f64::INFINITY];
+
+/// |e_i| <= max_abs_m.
+pub static SPACING_ERROR: Quantity = Quantity {
+    table: "spacing_error",
+    key: "max_abs_m",
+    label: "|e| m",
+    unit: Unit::Metre,
+    sense: Sense::AtMost,
+    range: POSITIVE,
+    needs_eso: false,
+    read: abs_error,
+};
+
+/// Bumper-to-bumper gap >= min_m.
+pub static GAP: Quantity = Quantity {
+    table: "gap",
+    key: "min_m",
+    label: "gap m",
+    unit: Unit::Metre,
+    sense: Sense::AtLeast,
+    range: [f64::NEG_INFINITY, f64::INFINITY],
+    needs_eso: false,
+    read: gap,
+};
+
+/// |u_i| <= max_abs_force_n.
+pub static CONTROL_EFFORT: Quantity = Quantity {
+    table: "control_effort",
+    key: "max_abs_force_n",
+    label: "|u| N",
+    unit: Unit::Newton,
+    sense: Sense::AtMost,
+    range: POSITIVE,
+    needs_eso: false,
+    read: abs_force,
+};
+
+/// ESO triggering instants <= max_count.
+pub static TRIGGERS: Quantity = Quantity {
+    table: "triggers",
+    key: "max_count",
+    label: "triggers",
+    unit: Unit::Count,
+    sense: Sense::AtMost,
+    range: POSITIVE,
+    needs_eso: true,
+    read: triggers,
+};
+
+/// 1 - triggers / samples >= min_saved_share.
+pub static SAVED_SHARE: Quantity = Quantity {
+    table: "triggers",
+    key: "min_saved_share",
+    label: "saved share",
+    unit: Unit::Share,
+    sense: Sense::AtLeast,
+    range: [0.0, 1.0],
+    needs_eso: true,
+    read: saved_share,
+};
+
+/// peak|e_i| <= (1 + tolerance_ratio) peak|e_(i-1)| + tolerance_m.
+pub static STRING_STABILITY: Quantity = Quantity {
+    table: "string_stability",
+    key: "tolerance_m",
+    label: "peak |e| m",
+    unit: Unit::Metre,
+    sense: Sense::AtMost,
+    range: POSITIVE,
+    needs_eso: false,
+    read: abs_error,
+};
+
+/// A bound given once for every selected follower, or once per selected follower in order.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a number, or an array with one number per follower"
+)]
+pub enum PerFollower {
+    /// The same bound for every selected follower.
+    All(f64),
+    /// One bound per selected follower, in the order of `followers` (or 1..=n).
+    Each(Vec<f64>),
+}
+
+impl PerFollower {
+    /// The bound for the `k`-th selected follower (0-based), when the lengths agree.
+    pub fn get(&self, k: usize) -> f64 {
+        match self {
+            PerFollower::All(x) => *x,
+            PerFollower::Each(xs) => xs[k],
+        }
+    }
+
+    /// Every value stated.
+    pub fn values(&self) -> &[f64] {
+        match self {
+            PerFollower::All(x) => std::slice::from_ref(x),
+            PerFollower::Each(xs) => xs,
+        }
+    }
+}
+
+/// How a rule's bound for one follower is set.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Limit {
+    /// Stated per follower.
+    Fixed(PerFollower),
+    /// (1 + tolerance_ratio) times the preceding listed follower's value, plus tolerance_m.
+    Preceding {
+        tolerance_m: f64,
+        tolerance_ratio: f64,
+    },
+}
+
+/// One bound: `quantity` of each of `followers` on `window_s`, against `limit`.
+#[derive(Clone, Debug)]
+pub struct Rule {
+    /// Its table numbered from 1 in file order, as reports name it: "spacing_error[2]".
+    pub name: String,
+    pub quantity: &'static Quantity,
+    /// The closed time window, s; None is the whole run.
+    pub window_s: Window,
+    /// The followers it applies to, in order; None is every follower of the run.
+    pub followers: Option<Vec<u32>>,
+    pub limit: Limit,
+}
+
+impl Rule {
+    /// The followers of a run of `n` it applies to.
+    pub fn selection(&self, n: usize) -> Vec<u32> {
+        self.followers
+            .clone()
+            .unwrap_or_else(|| (1..=n as u32).collect())
+    }
+
+    /// The key its bound is stated under: "spacing_error[2].max_abs_m".
+    pub fn key(&self) -> String {
+        format!("{}.{}", self.name, self.quantity.key)
+    }
+}
