@@ -5,7 +5,7 @@ use std::path::Path;
 
 use super::file::Envelope;
 use super::report::{Outcome, Report, Sense};
-use super::rule::{Limit, PerFollower, Rule};
+use super::rule::{Limit, Rule};
 use crate::error::InputError;
 use crate::record::figures::{Figures, Window, EDGE_S};
 use crate::record::Summary;
@@ -27,27 +27,8 @@ pub fn fit(env: &Envelope, n: usize, duration_s: f64) -> Result<(), InputError> 
             format!("is {want}, but the run has {n} followers"),
         ));
     }
+    env.sized(Some(n), "the run")?;
     for r in &env.rules {
-        let fail = |key: String, reason: String| Err(InputError::new(&env.path, key, reason));
-        if let Some(i) = r.selection(n).iter().find(|&&i| i as usize > n) {
-            let reason = format!("follower {i} does not exist: the run has {n} followers");
-            return fail(format!("{}.followers", r.name), reason);
-        }
-        let selected = r.selection(n).len();
-        if let Limit::Fixed(PerFollower::Each(xs)) = &r.limit {
-            if xs.len() != selected {
-                let covered = if r.followers.is_some() {
-                    "those listed in `followers`"
-                } else {
-                    "every follower of the run"
-                };
-                let reason = format!(
-                    "has {} entries but the rule covers {selected} followers ({covered})",
-                    xs.len()
-                );
-                return fail(r.key(), reason);
-            }
-        }
         if let Some(w) = r
             .window_s
             .filter(|w| w[0] > duration_s + EDGE_S || w[1] < -EDGE_S)
@@ -56,7 +37,11 @@ pub fn fit(env: &Envelope, n: usize, duration_s: f64) -> Result<(), InputError> 
                 "[{}, {}] s lies outside the run, which lasts {duration_s} s",
                 w[0], w[1]
             );
-            return fail(format!("{}.window_s", r.name), reason);
+            return Err(InputError::new(
+                &env.path,
+                format!("{}.window_s", r.name),
+                reason,
+            ));
         }
     }
     Ok(())

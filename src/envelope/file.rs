@@ -249,6 +249,7 @@ impl Envelope {
                 "states no bound: add [[spacing_error]], [[gap]], [[control_effort]], [[triggers]], [[string_stability]] or [safety] keys",
             );
         }
+        self.sized(self.header.followers, "envelope.followers")?;
         for r in &self.rules {
             self.window(r)?;
             self.followers(r)?;
@@ -258,6 +259,38 @@ impl Envelope {
                     tolerance_m,
                     tolerance_ratio,
                 } => self.tolerances(r, *tolerance_m, *tolerance_ratio)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the rules against a platoon of `n` followers (when known; `source` says where `n`
+    /// comes from): the followers they list exist, and a per-follower array has one entry per
+    /// follower it covers.
+    pub fn sized(&self, n: Option<usize>, source: &str) -> Result<(), InputError> {
+        for r in &self.rules {
+            let listed = r.followers.as_deref();
+            if let (Some(n), Some(f)) = (n, listed) {
+                if let Some(i) = f.iter().find(|&&i| i as usize > n) {
+                    let reason = format!(
+                        "follower {i} does not exist: the platoon has {n} followers ({source})"
+                    );
+                    return self.fail(&format!("{}.followers", r.name), reason);
+                }
+            }
+            let want = listed.map(<[u32]>::len).or(n);
+            if let (Limit::Fixed(PerFollower::Each(xs)), Some(want)) = (&r.limit, want) {
+                if xs.len() != want {
+                    let covered = match listed {
+                        Some(_) => "listed in `followers`".to_string(),
+                        None => format!("of the platoon ({source})"),
+                    };
+                    let reason = format!(
+                        "has {} entries, expected {want}, one per follower {covered}",
+                        xs.len()
+                    );
+                    return self.fail(&r.key(), reason);
+                }
             }
         }
         Ok(())
@@ -288,12 +321,6 @@ impl Envelope {
             if i == 0 {
                 return self.fail(&key, "followers are numbered from 1 (0 is the leader)");
             }
-            if let Some(n) = self.header.followers.filter(|&n| i as usize > n) {
-                return self.fail(
-                    &key,
-                    format!("follower {i} does not exist: envelope.followers = {n}"),
-                );
-            }
             if f[..k].contains(&i) {
                 return self.fail(&key, format!("follower {i} is listed twice"));
             }
@@ -306,25 +333,8 @@ impl Envelope {
 
     fn bound(&self, r: &Rule, b: &PerFollower) -> Result<(), InputError> {
         let key = r.key();
-        if let PerFollower::Each(xs) = b {
-            let want = r.followers.as_ref().map(Vec::len).or(self.header.followers);
-            if xs.is_empty() {
-                return self.fail(&key, "is an empty array");
-            }
-            if let Some(want) = want.filter(|&w| w != xs.len()) {
-                return self.fail(
-                    &key,
-                    format!(
-                        "has {} entries, expected {want} (one per follower{})",
-                        xs.len(),
-                        if r.followers.is_some() {
-                            " listed in `followers`"
-                        } else {
-                            " of envelope.followers"
-                        }
-                    ),
-                );
-            }
+        if b.values().is_empty() {
+            return self.fail(&key, "is an empty array");
         }
         let [lo, hi] = r.quantity.range;
         for &x in b.values() {
