@@ -8,7 +8,7 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::onboard::radio::RadioMonitor;
-use crate::record::figures::Figures;
+use crate::record::figures::{Figures, Window};
 use crate::record::series::PlotSeries;
 use crate::record::summary::{self, RunFacts};
 use crate::record::{plots, Recorder, Summary};
@@ -27,6 +27,8 @@ pub struct RunOptions {
     pub stop: Arc<AtomicBool>,
     pub progress: bool,
     pub plots: bool,
+    /// Windows to keep figures on beyond the scenario's (e.g. the envelope's).
+    pub windows: Vec<Window>,
 }
 
 impl RunOptions {
@@ -38,6 +40,7 @@ impl RunOptions {
             stop,
             progress: false,
             plots: false,
+            windows: Vec::new(),
         }
     }
 
@@ -104,7 +107,8 @@ pub fn run(
     )?;
     let n = scenario.follower_count();
     let o = &scenario.file.objectives;
-    let mut figures = Figures::new(n, &summary::windows(o), o.transient_s);
+    let windows = [summary::windows(o), opts.windows.clone()].concat();
+    let mut figures = Figures::new(n, &windows, o.transient_s);
     let mut series = (opts.plots && opts.out_dir.is_some()).then(|| PlotSeries::new(n));
     let mut events: Vec<EventRecord> = Vec::new();
     let bar = progress_bar(scenario.steps + 1, opts.progress);
