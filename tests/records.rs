@@ -360,107 +360,81 @@ fn an_envelope_that_cannot_fit_the_run_is_refused_before_the_run() {
     assert_eq!(o.status.code(), Some(0), "{}", show(&o));
 }
 
+/// One follower's figures computed from the whole of trace.csv at once, independently of the
+/// streaming computation: max|e| over the run and on each window, min gap, max|u|, triggers and
+/// the smallest inter-event time after `transient_s`.
+#[derive(Debug, Default, PartialEq)]
+struct WholeTrace {
+    max_abs_error_m: f64,
+    windows: Vec<f64>,
+    min_gap_m: f64,
+    max_abs_force_n: f64,
+    triggers: u64,
+    min_inter_event_s: Option<f64>,
+    samples: u64,
+}
+
+fn whole_trace(dir: &Path, windows: &[[f64; 2]], transient_s: f64) -> Vec<WholeTrace> {
+    let mut rd = csv::Reader::from_path(dir.join("trace.csv")).unwrap();
+    let h = rd.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (t, v, e, gap, u, trig) = (
+        col("time_s"),
+        col("vehicle"),
+        col("spacing_error_m"),
+        col("gap_m"),
+        col("force_n"),
+        col("triggered"),
+    );
+    let rows: Vec<csv::StringRecord> = rd.records().map(Result::unwrap).collect();
+    let n = rows
+        .iter()
+        .map(|r| r[v].parse::<usize>().unwrap())
+        .max()
+        .unwrap();
+    (1..=n)
+        .map(|i| {
+            let mine: Vec<&csv::StringRecord> = rows
+                .iter()
+                .filter(|r| r[v].parse::<usize>().unwrap() == i)
+                .collect();
+            let num = |r: &csv::StringRecord, k: usize| r[k].parse::<f64>().unwrap();
+            let peak = |w: Option<[f64; 2]>| {
+                mine.iter()
+                    .filter(|r| {
+                        w.is_none_or(|w| num(r, t) >= w[0] - 1e-9 && num(r, t) <= w[1] + 1e-9)
+                    })
+                    .map(|r| num(r, e).abs())
+                    .fold(0.0, f64::max)
+            };
+            let fired: Vec<f64> = mine
+                .iter()
+                .filter(|r| &r[trig] == "true")
+                .map(|r| num(r, t))
+                .collect();
+            let after: Vec<f64> = fired
+                .iter()
+                .copied()
+                .filter(|&x| x >= transient_s)
+                .collect();
+            WholeTrace {
+                max_abs_error_m: peak(None),
+                windows: windows.iter().map(|w| peak(Some(*w))).collect(),
+                min_gap_m: mine
+                    .iter()
+                    .map(|r| num(r, gap))
+                    .fold(f64::INFINITY, f64::min),
+                max_abs_force_n: mine.iter().map(|r| num(r, u).abs()).fold(0.0, f64::max),
+                triggers: fired.len() as u64,
+                min_inter_event_s: after.windows(2).map(|p| p[1] - p[0]).reduce(f64::min),
+                samples: mine.len() as u64,
+            }
+        })
+        .collect()
+}
+
 #[test]
 fn the_paper_figures_are_those_of_the_whole_trace_computation() {
-    // Recorded by the in-memory computation this replaced (commit 1fc62ba), for eps_0_1.toml.
-    let golden: [(f64, [f64; 4], f64, f64, u64); 8] = [
-        (
-            1.0,
-            [
-                1.0,
-                0.004192627536056648,
-                0.04244353543936086,
-                0.0003832053789949441,
-            ],
-            3.838778144855894,
-            713589.1417176242,
-            620,
-        ),
-        (
-            0.5785799931738467,
-            [
-                0.5785799931738467,
-                0.009081827540455834,
-                0.04467791874438376,
-                0.0007504943824017118,
-            ],
-            3.4214200068261533,
-            1167466.6666666667,
-            878,
-        ),
-        (
-            1.5,
-            [
-                1.5,
-                0.009278436136526125,
-                0.04693572317430039,
-                0.0012734431227841014,
-            ],
-            3.737799713274441,
-            1355231.1853764597,
-            1404,
-        ),
-        (
-            1.2461254051408162,
-            [
-                1.2461254051408162,
-                0.019728871391222924,
-                0.0496394512811662,
-                0.0019995213299068837,
-            ],
-            2.753874594859184,
-            833086.1347197257,
-            1808,
-        ),
-        (
-            0.8000003035245626,
-            [
-                0.8000003035245626,
-                0.013160294299524367,
-                0.052400810595386815,
-                0.0029561148833465722,
-            ],
-            3.845525918456616,
-            1419413.3333333356,
-            1126,
-        ),
-        (
-            0.20000000000000284,
-            [
-                0.20000000000000284,
-                0.016890169507320252,
-                0.055472106211709615,
-                0.004193226760747848,
-            ],
-            3.799999999999997,
-            449520.0000000014,
-            1324,
-        ),
-        (
-            0.5,
-            [
-                0.5,
-                0.031179278265213384,
-                0.05875743752949347,
-                0.005777111523002532,
-            ],
-            3.6838581956538974,
-            72685.70398042582,
-            1415,
-        ),
-        (
-            0.6999999999999993,
-            [
-                0.6999999999999993,
-                0.0339169137873796,
-                0.06252804802396383,
-                0.007782486482653894,
-            ],
-            3.3000000000000007,
-            308603.72373229155,
-            1300,
-        ),
-    ];
     let dir = tempfile::tempdir().unwrap();
     let o = platoon(&[
         "sim",
@@ -472,28 +446,36 @@ fn the_paper_figures_are_those_of_the_whole_trace_computation() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", show(&o));
     let r = summary(dir.path());
-    for (f, (e, w, gap, u, triggers)) in r.followers.iter().zip(golden) {
-        assert_eq!(f.max_abs_error_m, e, "follower {}", f.vehicle);
-        let got: Vec<f64> = f
-            .windows
-            .iter()
-            .map(|w| w.max_abs_error_m.unwrap())
-            .collect();
-        assert_eq!(got, w, "follower {}", f.vehicle);
-        assert_eq!(
-            (f.min_gap_m, f.max_abs_force_n),
-            (gap, u),
-            "follower {}",
-            f.vehicle
-        );
-        assert_eq!(f.triggers, Some(triggers), "follower {}", f.vehicle);
-        assert_eq!(
-            f.min_inter_event_s_after_transient,
-            Some(0.0009999999999994458)
-        );
+    let windows: Vec<[f64; 2]> = r.followers[0]
+        .windows
+        .iter()
+        .map(|w| [w.from_s, w.to_s])
+        .collect();
+    let whole = whole_trace(dir.path(), &windows, 1.0);
+    assert_eq!(whole.len(), 8);
+    for (f, w) in r.followers.iter().zip(&whole) {
+        let streamed = WholeTrace {
+            max_abs_error_m: f.max_abs_error_m,
+            windows: f
+                .windows
+                .iter()
+                .map(|w| w.max_abs_error_m.unwrap())
+                .collect(),
+            min_gap_m: f.min_gap_m,
+            max_abs_force_n: f.max_abs_force_n,
+            triggers: f.triggers.unwrap(),
+            min_inter_event_s: f.min_inter_event_s_after_transient,
+            samples: 15_001,
+        };
+        assert_eq!(&streamed, w, "follower {}", f.vehicle);
         assert_eq!(f.commands_by_status.get("ok"), Some(&15_001));
     }
-    assert_eq!(r.overall.updates_saved_share, Some(0.9177138190787282));
+    let saved: f64 = whole
+        .iter()
+        .map(|w| 1.0 - w.triggers as f64 / w.samples as f64)
+        .sum::<f64>()
+        / 8.0;
+    assert_eq!(r.overall.updates_saved_share, Some(saved));
     assert_eq!(
         r.overall.commands_by_status.values().sum::<u64>(),
         8 * 15_001
