@@ -159,6 +159,22 @@ fn three_shards_in_separate_processes_merge_into_the_unsharded_sweep() {
         err.contains("grid") && err.contains("another sweep"),
         "{err}"
     );
+    // A shard made by another build of the program is refused too.
+    let manifest = Path::new(&dirs[1]).join("sweep.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let version = format!("\"program_version\": \"{}", env!("CARGO_PKG_VERSION"));
+    assert!(text.contains(&version), "{text}");
+    std::fs::write(
+        &manifest,
+        text.replace(&version, "\"program_version\": \"0.0.0-other"),
+    )
+    .unwrap();
+    let mut args = vec!["sweep", "merge"];
+    args.extend(dirs.iter().map(String::as_str));
+    args.extend(["--out", "/nonexistent/x"]);
+    let built = platoon(&args);
+    assert_eq!(built.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&built.stderr).contains("program_version"));
 }
 
 #[test]

@@ -119,12 +119,7 @@ mod tests {
             c: n.air_drag_kg_per_m,
             mu: n.rolling_resistance,
             tau,
-            sigma: Disturbance {
-                l1: 0.0,
-                l2: 0.0,
-                l3: 0.0,
-                l4: 0.0,
-            },
+            sigma: Disturbance::NONE,
         }
     }
 

@@ -2,7 +2,8 @@
 //! laws (ACC, PATH CACC, Ploeg, degraded CACC) with their lower-level force step.
 //!
 //! Nothing here does I/O, reads a clock or allocates per step. Time enters as an
-//! argument. Paper symbols (z1, beta1, eta2, q_hat, ...) live only in this module.
+//! argument. Paper symbols (z1, beta1, eta2, q_hat, ...) live only in this module and in
+//! `design`, which checks the paper's conditions on them.
 
 pub mod acc;
 pub mod controller;

@@ -19,6 +19,14 @@ pub struct Disturbance {
 }
 
 impl Disturbance {
+    /// sigma = 0.
+    pub const NONE: Disturbance = Disturbance {
+        l1: 0.0,
+        l2: 0.0,
+        l3: 0.0,
+        l4: 0.0,
+    };
+
     /// sigma(t).
     pub fn at(&self, t: f64) -> f64 {
         self.l1 * (-self.l2 * t).exp() + self.l3 * (self.l4 * t).sin()

@@ -149,19 +149,13 @@ pub fn spectral_radius<const N: usize>(m: &SMatrix<f64, N, N>) -> Option<f64> {
 
 /// The 2^4 corners of (m, c, mu, tau) in the box, without disturbance.
 pub fn corners(p: &ParameterBox) -> Vec<FollowerParams> {
-    let zero = Disturbance {
-        l1: 0.0,
-        l2: 0.0,
-        l3: 0.0,
-        l4: 0.0,
-    };
     (0..16)
         .map(|k: usize| FollowerParams {
             m: p.mass_kg[k & 1],
             c: p.air_drag_kg_per_m[(k >> 1) & 1],
             mu: p.rolling_resistance[(k >> 2) & 1],
             tau: p.inertial_delay_s[(k >> 3) & 1],
-            sigma: zero,
+            sigma: Disturbance::NONE,
         })
         .collect()
 }
@@ -337,12 +331,7 @@ mod tests {
             c: 0.2,
             mu: 0.02,
             tau: 0.2,
-            sigma: Disturbance {
-                l1: 0.0,
-                l2: 0.0,
-                l3: 0.0,
-                l4: 0.0,
-            },
+            sigma: Disturbance::NONE,
         }
     }
 

@@ -51,6 +51,7 @@ impl Shard {
 /// What makes two sweep directories the same sweep (apart from the shard).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Manifest {
+    /// The package version and the git commit it was built from.
     pub program_version: String,
     pub scenario: String,
     /// `Scenario::fingerprint` of the scenario file as given (under its law).

@@ -88,7 +88,7 @@ impl Plan {
             job.scenario(&point)?;
         }
         let manifest = Manifest {
-            program_version: env!("CARGO_PKG_VERSION").to_string(),
+            program_version: format!("{} ({})", env!("CARGO_PKG_VERSION"), env!("PLATOON_COMMIT")),
             scenario: scenario.file.name.clone(),
             scenario_fingerprint: scenario.fingerprint(),
             objectives: serde_json::to_value(&scenario.file.objectives)
