@@ -198,6 +198,12 @@ fn a_sweep_resumes_after_a_torn_write_and_skips_what_is_done() {
     let other = sweep(PAPER, &dir, &["--seeds", "1..5"]);
     assert_eq!(other.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&other.stderr).contains("sweep.json: grid"));
+    // A table whose sweep.json is gone is kept, not overwritten.
+    std::fs::remove_file(dir.join("sweep.json")).unwrap();
+    let orphan = sweep(PAPER, &dir, &grid);
+    assert_eq!(orphan.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&orphan.stderr).contains("exists without sweep.json"));
+    assert_eq!(table(&dir), complete);
 }
 
 #[test]

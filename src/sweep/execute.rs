@@ -149,8 +149,8 @@ fn run_in_worker(job: &Job, point: &Point) -> anyhow::Result<Option<RunRow>> {
     let out = child
         .wait_with_output()
         .context("waiting for a sweep worker")?;
-    let scenario = job.scenario(point)?;
     if !out.status.success() {
+        let scenario = job.scenario(point)?;
         let err = String::from_utf8_lossy(&out.stderr);
         let reason = err
             .lines()

@@ -220,6 +220,17 @@ impl Journal {
             } else {
                 Vec::new()
             }
+        } else if dir.join(TABLE).is_file() {
+            // A table without its manifest cannot be told apart from another sweep's: keep it.
+            return Err(InputError::new(
+                &dir.join(TABLE),
+                "(file)",
+                format!(
+                    "exists without {MANIFEST}: {} may hold another sweep (choose another --out, or delete it)",
+                    dir.display()
+                ),
+            )
+            .into());
         } else {
             Vec::new()
         };
