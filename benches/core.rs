@@ -69,7 +69,7 @@ fn whole_run(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("pure_with_trace_and_summary", |b| {
         b.iter(|| {
-            let mut world = PureWorld::new(&scenario).unwrap();
+            let mut world = PureWorld::new(std::slice::from_ref(&scenario)).unwrap();
             let mut transport = LocalTransport::new(scenario.onboard());
             black_box(
                 runner::run(&scenario, &mut world, &mut transport, &opts)

@@ -19,13 +19,19 @@ use platoon::world::Sensed;
 struct Timed<'a> {
     inner: &'a mut dyn Transport,
     steps: Vec<Duration>,
+    started: Option<Instant>,
 }
 
 impl Transport for Timed<'_> {
-    fn exchange(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
-        let start = Instant::now();
-        let r = self.inner.exchange(sensed, commands);
-        self.steps.push(start.elapsed());
+    fn send(&mut self, sensed: &Sensed) -> anyhow::Result<()> {
+        self.started = Some(Instant::now());
+        self.inner.send(sensed)
+    }
+    fn receive(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+        let r = self.inner.receive(sensed, commands);
+        if let Some(start) = self.started.take() {
+            self.steps.push(start.elapsed());
+        }
         r
     }
     fn stats(&self) -> TransportStats {
@@ -52,7 +58,7 @@ fn quantile_us(xs: &mut [Duration], q: f64) -> f64 {
 /// One run; returns (wall, libsumo, pyo3 + glue, exchange, exchange p50 us, exchange p99 us).
 fn one(scenario: &Scenario, opts: &RunOptions, zenoh: bool) -> [f64; 6] {
     let start = Instant::now();
-    let mut world = SumoWorld::new(scenario).unwrap();
+    let mut world = SumoWorld::new(std::slice::from_ref(scenario)).unwrap();
     let mut local = None;
     let mut bridge = None;
     let mut node = None;
@@ -67,6 +73,7 @@ fn one(scenario: &Scenario, opts: &RunOptions, zenoh: bool) -> [f64; 6] {
     let mut timed = Timed {
         inner,
         steps: Vec::with_capacity(scenario.steps as usize + 1),
+        started: None,
     };
     let result = runner::run(scenario, &mut world, &mut timed, opts).unwrap();
     let wall = start.elapsed().as_secs_f64();

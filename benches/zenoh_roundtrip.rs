@@ -57,14 +57,14 @@ fn args(name: &str) -> ZenohArgs {
 
 /// Steps the world with `t`, timing each exchange; returns (exchange times, wall time of the loop).
 fn stepped(s: &Scenario, t: &mut dyn Transport) -> (Vec<Duration>, Duration) {
-    let mut world = PureWorld::new(s).unwrap();
-    let mut commands = Vec::new();
+    let mut world = PureWorld::new(std::slice::from_ref(s)).unwrap();
+    let mut commands = vec![Vec::new()];
     let mut times = Vec::with_capacity(s.steps as usize + 1);
     let start = Instant::now();
     for _ in 0..=s.steps {
         world.observe().unwrap();
         let t0 = Instant::now();
-        t.exchange(&world.observation().sensed, &mut commands)
+        t.exchange(&world.observations()[0].sensed, &mut commands[0])
             .unwrap();
         times.push(t0.elapsed());
         world.apply(&mut commands).unwrap();
@@ -114,13 +114,13 @@ fn main() {
     bridge
         .wait_for_controllers(Duration::from_secs(30))
         .unwrap();
-    let mut world = PureWorld::new(&paper).unwrap();
+    let mut world = PureWorld::new(std::slice::from_ref(&paper)).unwrap();
     runner::run(&paper, &mut world, &mut bridge, &opts).unwrap();
     drop(bridge);
     node.expect("a node").join().unwrap().unwrap();
     let zenoh_wall = t0.elapsed();
     let t0 = Instant::now();
-    let mut world = PureWorld::new(&paper).unwrap();
+    let mut world = PureWorld::new(std::slice::from_ref(&paper)).unwrap();
     let mut local = LocalTransport::new(paper.onboard());
     runner::run(&paper, &mut world, &mut local, &opts).unwrap();
     let local_wall = t0.elapsed();

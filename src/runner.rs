@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -10,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::onboard::radio::RadioMonitor;
 use crate::record::figures::{Figures, Window};
 use crate::record::series::PlotSeries;
-use crate::record::summary::{self, RunFacts};
+use crate::record::summary::{self, RealTime, RunFacts};
 use crate::record::{plots, Recorder, Summary};
 use crate::scenario::Scenario;
 use crate::transport::Transport;
@@ -29,6 +30,8 @@ pub struct RunOptions {
     pub plots: bool,
     /// Windows to keep figures on beyond the scenario's (e.g. the envelope's).
     pub windows: Vec<Window>,
+    /// Pace the steps at wall-clock speed and count the overruns.
+    pub real_time: bool,
 }
 
 impl RunOptions {
@@ -41,6 +44,7 @@ impl RunOptions {
             progress: false,
             plots: false,
             windows: Vec::new(),
+            real_time: false,
         }
     }
 
@@ -84,62 +88,173 @@ fn progress_bar(steps: u64, on: bool) -> ProgressBar {
     bar
 }
 
-/// Runs the scenario in `world` with controllers behind `transport`. With an output directory it
-/// writes trace.csv (every `trace_every`-th step and the last), summary.json and the figures;
-/// a run that fails still writes its summary, with `failure` set, from the steps that ran.
-/// Err only when the output could not be created or the summary written; a failed run is
-/// `RunResult::error`.
+/// Runs the scenario in `world` with controllers behind `transport`: a fleet of one platoon
+/// (`run_fleet`), writing into the output directory itself.
 pub fn run(
     scenario: &Scenario,
     world: &mut dyn World,
     transport: &mut dyn Transport,
     opts: &RunOptions,
 ) -> anyhow::Result<RunResult> {
-    if let Some(dir) = &opts.out_dir {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    let trace_path = opts.out_dir.as_ref().map(|d| d.join("trace.csv"));
-    let mut recorder = Recorder::create(
-        trace_path.as_deref(),
-        scenario.recorded(),
-        scenario.control_period_s,
-        opts.trace_every,
+    let mut results = run_fleet(
+        std::slice::from_ref(scenario),
+        world,
+        &mut [transport],
+        opts,
     )?;
-    let n = scenario.follower_count();
-    let o = &scenario.file.objectives;
-    let windows = [summary::windows(o), opts.windows.clone()].concat();
-    let mut figures = Figures::new(n, &windows, o.transient_s);
-    let mut series = (opts.plots && opts.out_dir.is_some()).then(|| PlotSeries::new(n));
-    let mut events: Vec<EventRecord> = Vec::new();
-    let bar = progress_bar(scenario.steps + 1, opts.progress);
-    let mut commands = Vec::with_capacity(n);
-    let mut radio = RadioMonitor::new(scenario);
+    Ok(results.remove(0))
+}
+
+/// Where platoon `s`'s files go: the output directory, or its folder there in a fleet.
+pub fn platoon_dir(out_dir: &Path, s: &Scenario) -> PathBuf {
+    match &s.platoon {
+        Some(p) => out_dir.join(p),
+        None => out_dir.to_path_buf(),
+    }
+}
+
+/// One platoon's side of the loop: what it records and counts.
+struct Member<'a> {
+    scenario: &'a Scenario,
+    dir: Option<PathBuf>,
+    recorder: Recorder,
+    figures: Figures,
+    series: Option<PlotSeries>,
+    events: Vec<EventRecord>,
+    commands: Vec<crate::core::Command>,
+    radio: RadioMonitor,
+}
+
+/// Wall-clock pacing for `--real-time`: each step starts at its instant, and late steps are counted.
+struct Pacer {
+    start: Instant,
+    period: Duration,
+    stats: RealTime,
+}
+
+impl Pacer {
+    fn new(period_s: f64) -> Self {
+        Self {
+            start: Instant::now(),
+            period: Duration::from_secs_f64(period_s),
+            stats: RealTime {
+                control_period_s: period_s,
+                ..RealTime::default()
+            },
+        }
+    }
+
+    /// Waits for step k's instant; returns when step k's work starts.
+    fn start_step(&mut self, k: u64) -> Instant {
+        let due = self.start + self.period * k as u32;
+        let now = Instant::now();
+        if now < due {
+            // Sleep to within 0.2 ms of the instant, then spin: a sleep overshoots by ~0.1 ms.
+            let slack = Duration::from_micros(200);
+            if due - now > slack {
+                std::thread::sleep(due - now - slack);
+            }
+            while Instant::now() < due {
+                std::hint::spin_loop();
+            }
+        } else {
+            let lag_ms = (now - due).as_secs_f64() * 1e3;
+            self.stats.worst_lag_ms = self.stats.worst_lag_ms.max(lag_ms);
+        }
+        Instant::now()
+    }
+
+    fn end_step(&mut self, started: Instant) {
+        let took = started.elapsed();
+        if took > self.period {
+            self.stats.overruns += 1;
+        }
+        let ms = took.as_secs_f64() * 1e3;
+        self.stats.worst_step_ms = self.stats.worst_step_ms.max(ms);
+    }
+}
+
+/// Runs every platoon in `world` (which holds them, in this order), platoon p's controllers
+/// behind `transports[p]`, in lock-step: each step measures every platoon, sends every
+/// platoon's data, collects every platoon's commands, applies them and records.
+///
+/// With an output directory each platoon writes trace.csv (every `trace_every`-th step and the
+/// last), summary.json and the figures into `platoon_dir`; a run that fails still writes its
+/// summaries, with `failure` set, from the steps that ran. Err only when an output could not be
+/// created or a summary written; a failed run is each `RunResult::error`.
+pub fn run_fleet(
+    platoons: &[Scenario],
+    world: &mut dyn World,
+    transports: &mut [&mut dyn Transport],
+    opts: &RunOptions,
+) -> anyhow::Result<Vec<RunResult>> {
+    anyhow::ensure!(
+        platoons.len() == transports.len() && !platoons.is_empty(),
+        "{} platoons for {} transports",
+        platoons.len(),
+        transports.len()
+    );
+    let mut members = platoons
+        .iter()
+        .map(|s| Member::new(s, opts))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let first = &platoons[0];
+    let bar = progress_bar(first.steps + 1, opts.progress);
+    let mut pacer = opts.real_time.then(|| Pacer::new(first.control_period_s));
     let mut interrupted = false;
+    let named = |m: &Member, e: anyhow::Error| match &m.scenario.platoon {
+        Some(p) => e.context(format!("platoon {p}")),
+        None => e,
+    };
     let looped: anyhow::Result<()> = (|| {
-        for k in 0..=scenario.steps {
+        for k in 0..=first.steps {
             if opts.stop.load(Ordering::Relaxed) {
                 interrupted = true;
                 break;
             }
+            let started = pacer.as_mut().map(|p| p.start_step(k));
             world.observe()?;
-            let obs = world.observation();
-            events.extend(obs.events.iter().map(|e| EventRecord {
-                step: obs.step(),
-                time_s: obs.time_s(),
-                event: e.clone(),
-            }));
-            if obs.finished {
+            let observations = world.observations();
+            let mut finished = false;
+            for (m, obs) in members.iter_mut().zip(observations) {
+                m.events.extend(obs.events.iter().map(|e| EventRecord {
+                    step: obs.step(),
+                    time_s: obs.time_s(),
+                    event: e.clone(),
+                }));
+                finished |= obs.finished;
+            }
+            // One platoon that cannot go on ends the run of all: they share the world's clock.
+            if finished {
                 break;
             }
-            transport.exchange(&obs.sensed, &mut commands)?;
-            radio.step(obs.step(), &commands)?;
+            for ((m, t), obs) in members.iter().zip(transports.iter_mut()).zip(observations) {
+                t.send(&obs.sensed).map_err(|e| named(m, e))?;
+            }
+            for ((m, t), obs) in members
+                .iter_mut()
+                .zip(transports.iter_mut())
+                .zip(observations)
+            {
+                t.receive(&obs.sensed, &mut m.commands)
+                    .map_err(|e| named(m, e))?;
+                m.radio.step(obs.step(), &m.commands)?;
+            }
+            let mut commands: Vec<_> = members
+                .iter_mut()
+                .map(|m| std::mem::take(&mut m.commands))
+                .collect();
             // Applied before it is recorded: a law inside the world reports its command then.
-            world.apply(&mut commands)?;
-            for r in recorder.record(world.observation(), &commands)? {
-                figures.push(r);
-                if let Some(s) = &mut series {
-                    s.push(r);
-                }
+            let applied = world.apply(&mut commands);
+            for (m, c) in members.iter_mut().zip(commands) {
+                m.commands = c;
+            }
+            applied?;
+            for (m, obs) in members.iter_mut().zip(world.observations()) {
+                m.record(obs).map_err(|e| named(m, e))?;
+            }
+            if let (Some(p), Some(s)) = (pacer.as_mut(), started) {
+                p.end_step(s);
             }
             if k % 256 == 0 {
                 bar.set_position(k);
@@ -149,47 +264,116 @@ pub fn run(
     })();
     bar.finish_and_clear();
     world.close();
-    transport.finish(if looped.is_ok() { "finished" } else { "failed" });
-    let digest = recorder.finish();
-    let failure = match (&looped, &digest) {
-        (Err(e), _) | (Ok(()), Err(e)) => Some(format!("{e:#}")),
-        _ => None,
-    };
-    let stats = transport.stats();
-    let summary = Summary::compute(
-        &figures,
-        o,
-        RunFacts {
-            scenario: &scenario.file.name,
-            law: scenario.law_name.as_deref(),
-            backend: world.backend(),
-            transport: transport.name(),
-            steps_planned: scenario.steps,
-            interrupted,
-            events,
-            late_commands: stats.late_commands,
-            rejected_messages: stats.rejected_messages,
-            failure,
-            trace_sha256: digest.as_ref().ok().cloned().flatten(),
-            scenario_fingerprint: scenario.fingerprint(),
-            trace_every: opts.trace_every.max(1),
-            realism_on: !scenario.realism.is_ideal(),
-            control_period_s: scenario.control_period_s,
-            v2v: radio.counts(),
-        },
-    );
-    let error = looped.err().or(digest.err());
-    if let Some(dir) = &opts.out_dir {
-        write_summary(&summary, dir)?;
-        if let (Some(s), None) = (&series, &error) {
-            plots::write_all(s, dir, &format!("{}: spacing errors", scenario.file.name))?;
-        }
+    let status = if looped.is_ok() { "finished" } else { "failed" };
+    for t in transports.iter_mut() {
+        t.finish(status);
     }
-    Ok(RunResult {
-        summary,
-        figures,
-        error,
-    })
+    let looped = looped.map_err(|e| format!("{e:#}"));
+    let real_time = pacer.map(|p| p.stats);
+    members
+        .into_iter()
+        .zip(transports.iter())
+        .map(|(m, t)| m.finish(&looped, interrupted, world.backend(), &**t, opts, real_time))
+        .collect()
+}
+
+impl<'a> Member<'a> {
+    fn new(scenario: &'a Scenario, opts: &RunOptions) -> anyhow::Result<Self> {
+        let dir = opts.out_dir.as_ref().map(|d| platoon_dir(d, scenario));
+        if let Some(dir) = &dir {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        let trace_path = dir.as_ref().map(|d| d.join("trace.csv"));
+        let recorder = Recorder::create(
+            trace_path.as_deref(),
+            scenario.recorded(),
+            scenario.control_period_s,
+            opts.trace_every,
+        )?;
+        let n = scenario.follower_count();
+        let o = &scenario.file.objectives;
+        let windows = [summary::windows(o), opts.windows.clone()].concat();
+        Ok(Self {
+            scenario,
+            figures: Figures::new(n, &windows, o.transient_s),
+            series: (opts.plots && dir.is_some()).then(|| PlotSeries::new(n)),
+            dir,
+            recorder,
+            events: Vec::new(),
+            commands: Vec::with_capacity(n),
+            radio: RadioMonitor::new(scenario),
+        })
+    }
+
+    fn record(&mut self, obs: &crate::world::Observation) -> anyhow::Result<()> {
+        for r in self.recorder.record(obs, &self.commands)? {
+            self.figures.push(r);
+            if let Some(s) = &mut self.series {
+                s.push(r);
+            }
+        }
+        Ok(())
+    }
+
+    /// The platoon's summary (written with its figures when it has a folder).
+    fn finish(
+        mut self,
+        looped: &Result<(), String>,
+        interrupted: bool,
+        backend: &str,
+        transport: &dyn Transport,
+        opts: &RunOptions,
+        real_time: Option<RealTime>,
+    ) -> anyhow::Result<RunResult> {
+        let scenario = self.scenario;
+        let digest = self.recorder.finish();
+        let failure = match (looped, &digest) {
+            (Err(e), _) => Some(e.clone()),
+            (Ok(()), Err(e)) => Some(format!("{e:#}")),
+            _ => None,
+        };
+        let stats = transport.stats();
+        let o = &scenario.file.objectives;
+        let summary = Summary::compute(
+            &self.figures,
+            o,
+            RunFacts {
+                scenario: &scenario.file.name,
+                law: scenario.law_name.as_deref(),
+                backend,
+                transport: transport.name(),
+                steps_planned: scenario.steps,
+                interrupted,
+                events: self.events,
+                late_commands: stats.late_commands,
+                rejected_messages: stats.rejected_messages,
+                failure,
+                trace_sha256: digest.as_ref().ok().cloned().flatten(),
+                scenario_fingerprint: scenario.fingerprint(),
+                trace_every: opts.trace_every.max(1),
+                realism_on: !scenario.realism.is_ideal(),
+                control_period_s: scenario.control_period_s,
+                v2v: self.radio.counts(),
+                real_time,
+            },
+        );
+        let error = match (looped, digest) {
+            (Err(e), _) => Some(anyhow::anyhow!("{e}")),
+            (Ok(()), Err(e)) => Some(e),
+            _ => None,
+        };
+        if let Some(dir) = &self.dir {
+            write_summary(&summary, dir)?;
+            if let (Some(s), None) = (&self.series, &error) {
+                plots::write_all(s, dir, &format!("{}: spacing errors", scenario.file.name))?;
+            }
+        }
+        Ok(RunResult {
+            summary,
+            figures: self.figures,
+            error,
+        })
+    }
 }
 
 /// Writes summary.json.

@@ -23,7 +23,7 @@ const FORGED: std::ops::Range<u64> = 500..700;
 /// previous applied one. Returns the largest true speed of any follower.
 fn run_forged(world: &mut dyn World, s: &Scenario) -> f64 {
     let mut transport = LocalTransport::new(s.onboard());
-    let mut commands = Vec::new();
+    let mut commands = vec![Vec::new()];
     let bound_n: Vec<f64> = s
         .followers
         .iter()
@@ -33,20 +33,20 @@ fn run_forged(world: &mut dyn World, s: &Scenario) -> f64 {
     let (mut forged_rejected, mut top_mps) = (0, 0.0f64);
     for k in 0..=2000u64 {
         world.observe().unwrap();
-        let obs = world.observation();
+        let obs = &world.observations()[0];
         assert!(!obs.finished, "stopped at step {k}: {:?}", obs.events);
         let followers = &obs.truth.vehicles[1..];
         top_mps = followers
             .iter()
             .map(|v| v.speed_mps)
             .fold(top_mps, f64::max);
-        transport.exchange(&obs.sensed, &mut commands).unwrap();
+        transport.exchange(&obs.sensed, &mut commands[0]).unwrap();
         if FORGED.contains(&k) {
-            commands[2].force_n = 1e12;
+            commands[0][2].force_n = 1e12;
         }
-        let sent = commands.clone();
+        let sent = commands[0].clone();
         world.apply(&mut commands).unwrap();
-        for (i, (c, was)) in commands.iter().zip(&sent).enumerate() {
+        for (i, (c, was)) in commands[0].iter().zip(&sent).enumerate() {
             if was.force_n.abs() <= bound_n[i] {
                 assert_eq!(c, was, "step {k}: follower {}'s command was changed", i + 1);
             } else {
@@ -67,7 +67,7 @@ fn run_forged(world: &mut dyn World, s: &Scenario) -> f64 {
 #[test]
 fn a_forged_force_is_never_applied_in_the_pure_world() {
     let s = Scenario::load(&scenario("paper_straight/eps_0_1.toml")).unwrap();
-    let mut world = PureWorld::new(&s).unwrap();
+    let mut world = PureWorld::new(std::slice::from_ref(&s)).unwrap();
     let top = run_forged(&mut world, &s);
     // The leader cruises at 10 m/s for the first 6 s; 1e12 N for 0.2 s would have meant km/s.
     assert!(top < 15.0, "a follower reached {top} m/s");
@@ -76,7 +76,7 @@ fn a_forged_force_is_never_applied_in_the_pure_world() {
 #[test]
 fn a_forged_force_is_never_applied_in_sumo() {
     let s = Scenario::load(&scenario("paper_straight/eps_0_1.toml")).unwrap();
-    let mut world = SumoWorld::new(&s).unwrap();
+    let mut world = SumoWorld::new(std::slice::from_ref(&s)).unwrap();
     let top = run_forged(&mut world, &s);
     world.close();
     assert!(top < 15.0, "a follower reached {top} m/s");

@@ -242,7 +242,7 @@ fn check_pure(s: &Scenario, laws: &[(String, ControllerSection)]) -> Result<(), 
                 "sumo_cc is SUMO's own CC car-following model and runs only in SUMO: use --backend sumo, or leave it out of --laws",
             ));
         }
-        PureWorld::new(&s.with_comparison_law(name)?)?;
+        PureWorld::new(std::slice::from_ref(&s.with_comparison_law(name)?))?;
     }
     Ok(())
 }

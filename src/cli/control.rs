@@ -22,7 +22,16 @@ pub struct ControlArgs {
 
 /// Serves until the bridge's run status says finished (exit 0) or failed (exit 1).
 pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
-    let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
+    let fleet = super::load_fleet(&args.scenario, args.law.as_deref())?;
+    if fleet.is_named() {
+        return Err(InputError::new(
+            &args.scenario,
+            "platoons",
+            "a fleet's controllers run inside `platoon run`; `platoon control` serves a lone platoon's bridge",
+        )
+        .into());
+    }
+    let scenario = fleet.first();
     if let Some(e) = args.zenoh.listen.first() {
         return Err(InputError::new(
             &args.scenario,
@@ -68,7 +77,7 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
         )
         .into());
     }
-    let node = ControllerNode::open(&args.zenoh, &scenario, &vehicles)?;
+    let node = ControllerNode::open(&args.zenoh, scenario, &vehicles)?;
     eprintln!(
         "platoon control: serving follower(s) {} of platoon '{}' as Zenoh session {}",
         vehicles

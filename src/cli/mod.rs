@@ -58,19 +58,23 @@ pub struct RunArgs {
     /// Refuse a run whose trace.csv could exceed this many GB (1 GB = 1e9 bytes)
     #[arg(long, value_name = "GB", default_value_t = preflight::DEFAULT_MAX_TRACE_GB)]
     pub max_trace_gb: f64,
+    /// Pace the run at wall-clock speed (for controllers on real hardware) and report the
+    /// overruns: steps that took longer than the control period
+    #[arg(long)]
+    pub real_time: bool,
     #[command(flatten)]
     pub zenoh: crate::transport::zenoh::ZenohArgs,
 }
 
-/// Loads a scenario file, under the comparison law `law` when one is named.
-pub fn load_scenario(
+/// Loads a scenario or fleet file, under the comparison law `law` when one is named.
+pub fn load_fleet(
     path: &std::path::Path,
     law: Option<&str>,
-) -> anyhow::Result<crate::scenario::Scenario> {
-    let s = crate::scenario::Scenario::load(path)?;
+) -> anyhow::Result<crate::scenario::Fleet> {
+    let f = crate::scenario::Fleet::load(path)?;
     Ok(match law {
-        Some(name) => s.with_comparison_law(name)?,
-        None => s,
+        Some(name) => f.with_comparison_law(name)?,
+        None => f,
     })
 }
 

@@ -6,7 +6,7 @@ use std::path::Path;
 use super::RunArgs;
 use crate::envelope::{self, Envelope};
 use crate::record::trace::MAX_ROW_BYTES;
-use crate::scenario::Scenario;
+use crate::scenario::{Fleet, Scenario};
 use crate::InputError;
 
 /// The default of --max-trace-gb.
@@ -27,8 +27,27 @@ fn free_bytes(dir: &Path) -> Option<u64> {
     fs4::available_space(existing).ok()
 }
 
-/// Refuses a run whose trace could exceed --max-trace-gb or the free space under `out_dir`.
-pub fn trace_fits(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<(), InputError> {
+/// Refuses a run whose traces could exceed --max-trace-gb or the free space under `out_dir`
+/// (a fleet's platoons share them: each is checked against its share).
+pub fn trace_fits(args: &RunArgs, fleet: &Fleet, out_dir: &Path) -> Result<(), InputError> {
+    let platoons = fleet.platoons.len() as f64;
+    let share = RunArgs {
+        max_trace_gb: args.max_trace_gb / platoons,
+        ..args.clone()
+    };
+    let free = free_bytes(out_dir).map(|f| f / fleet.platoons.len() as u64);
+    fleet
+        .platoons
+        .iter()
+        .try_for_each(|s| platoon_trace_fits(&share, s, out_dir, free))
+}
+
+fn platoon_trace_fits(
+    args: &RunArgs,
+    scenario: &Scenario,
+    out_dir: &Path,
+    free: Option<u64>,
+) -> Result<(), InputError> {
     let every = args.trace_every;
     if !(args.max_trace_gb.is_finite() && args.max_trace_gb > 0.0) {
         return Err(InputError::new(
@@ -39,7 +58,6 @@ pub fn trace_fits(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result
     }
     let bound = trace_bytes_bound(scenario, every);
     let limit = (args.max_trace_gb * 1e9) as u64;
-    let free = free_bytes(out_dir);
     let (cap, what) = match free {
         Some(f) if f < limit => (
             f,
@@ -89,30 +107,29 @@ fn gb(bytes: u64) -> f64 {
 
 /// The envelope the end-of-run check will use (None with --no-check or without one), refused
 /// when it cannot fit the run.
+/// A fleet's envelope sits next to the fleet file and bounds every platoon.
 pub fn envelope_fits(
     args: &RunArgs,
-    scenario: &Scenario,
+    fleet: &Fleet,
     backend: &str,
 ) -> Result<Option<Envelope>, InputError> {
     if args.no_check {
         return Ok(None);
     }
-    let law = scenario.law_name.as_deref();
-    let Some(path) = envelope::find_envelope(&scenario.path, law, Some(backend)) else {
+    let law = fleet.first().law_name.as_deref();
+    let Some(path) = envelope::find_envelope(&fleet.path, law, Some(backend)) else {
         return Ok(None);
     };
     let env = Envelope::load(&path)?;
-    let (n, duration_s) = (scenario.follower_count(), scenario.file.run.duration_s);
-    envelope::fit(&env, n, duration_s)?;
+    for s in &fleet.platoons {
+        let (n, duration_s) = (s.follower_count(), s.file.run.duration_s);
+        envelope::fit(&env, n, duration_s)?;
+    }
     Ok(Some(env))
 }
 
 /// Both checks, before anything of the run is written; returns the envelope to check against.
-pub fn check(
-    args: &RunArgs,
-    scenario: &Scenario,
-    backend: &str,
-) -> Result<Option<Envelope>, InputError> {
-    trace_fits(args, scenario, &super::sim::out_dir(args, scenario))?;
-    envelope_fits(args, scenario, backend)
+pub fn check(args: &RunArgs, fleet: &Fleet, backend: &str) -> Result<Option<Envelope>, InputError> {
+    trace_fits(args, fleet, &super::sim::out_dir(args, fleet))?;
+    envelope_fits(args, fleet, backend)
 }

@@ -7,86 +7,135 @@ use std::thread::JoinHandle;
 use super::{RunArgs, TransportKind};
 use crate::envelope::Envelope;
 use crate::runner::{self, RunOptions};
-use crate::scenario::Scenario;
+use crate::scenario::{Fleet, Scenario};
 use crate::transport::local::LocalTransport;
 use crate::transport::zenoh::{self, NodeReport, ZenohBridge};
 use crate::transport::Transport;
 use crate::world::pure::PureWorld;
 
-/// Where a run writes: --out, or runs/<scenario name>.
-pub fn out_dir(args: &RunArgs, scenario: &Scenario) -> std::path::PathBuf {
+/// Where a run writes: --out, or runs/<scenario or fleet name>[_<law>].
+pub fn out_dir(args: &RunArgs, fleet: &Fleet) -> std::path::PathBuf {
     args.out.clone().unwrap_or_else(|| {
-        let name = match &scenario.law_name {
-            Some(law) => format!("{}_{law}", scenario.file.name),
-            None => scenario.file.name.clone(),
+        let name = match &fleet.first().law_name {
+            Some(law) => format!("{}_{law}", fleet.name),
+            None => fleet.name.clone(),
         };
         std::path::Path::new("runs").join(name)
     })
 }
 
 /// Options shared by every runner command; figures are kept on the envelope's windows too.
-pub fn options(args: &RunArgs, scenario: &Scenario, envelope: Option<&Envelope>) -> RunOptions {
+pub fn options(args: &RunArgs, fleet: &Fleet, envelope: Option<&Envelope>) -> RunOptions {
     RunOptions {
-        out_dir: Some(out_dir(args, scenario)),
+        out_dir: Some(out_dir(args, fleet)),
         trace_every: args.trace_every,
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
         plots: !args.no_plots,
         windows: envelope.map(crate::envelope::windows).unwrap_or_default(),
+        real_time: args.real_time,
     }
 }
 
-/// Runs the scenario in the pure model, then checks its envelope; exit 1 when either fails.
+/// Runs the scenario or fleet in the pure model, then checks its envelope; exit 1 when either fails.
 pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
-    let scenario = super::load_scenario(&args.scenario, args.law.as_deref())?;
-    let envelope = super::preflight::check(args, &scenario, "pure")?;
-    let mut world = PureWorld::new(&scenario)?;
+    let fleet = super::load_fleet(&args.scenario, args.law.as_deref())?;
+    let envelope = super::preflight::check(args, &fleet, "pure")?;
+    let mut world = PureWorld::new(&fleet.platoons)?;
     let default = TransportKind::Local;
-    execute(args, &scenario, envelope.as_ref(), &mut world, default)
+    execute(args, &fleet, envelope.as_ref(), &mut world, default)
 }
 
-/// Runs `scenario` in `world` behind the selected transport, then reports and checks `envelope`.
+/// What a fleet of several platoons cannot do yet: every platoon's Zenoh bridge listens on its own socket.
+fn fleet_flags(args: &RunArgs, fleet: &Fleet) -> Result<(), crate::InputError> {
+    let refuse = |flag: &str, why: &str| {
+        Err(crate::InputError::new(
+            &args.scenario,
+            flag,
+            format!(
+                "{why} (this file is a fleet of {} platoons)",
+                fleet.platoons.len()
+            ),
+        ))
+    };
+    if !fleet.is_named() {
+        return Ok(());
+    }
+    if args.external_controllers {
+        return refuse(
+            "--external-controllers",
+            "a fleet's controllers run in this process",
+        );
+    }
+    if !args.zenoh.listen.is_empty() {
+        return refuse(
+            "--listen",
+            "a fleet's bridges listen on private sockets only",
+        );
+    }
+    if args.zenoh.platoon.is_some() {
+        return refuse(
+            "--platoon",
+            "each platoon of a fleet is keyed by its own name",
+        );
+    }
+    Ok(())
+}
+
+/// Runs every platoon of `fleet` in `world`, each behind the selected transport, then reports
+/// and checks `envelope` for each.
 pub fn execute(
     args: &RunArgs,
-    scenario: &Scenario,
+    fleet: &Fleet,
     envelope: Option<&Envelope>,
     world: &mut dyn crate::world::World,
     default: TransportKind,
 ) -> anyhow::Result<i32> {
-    let opts = options(args, scenario, envelope);
-    let mut transport = match select_transport(args, scenario, default) {
-        Ok(t) => t,
-        Err(e) if e.downcast_ref::<crate::InputError>().is_some() => return Err(e),
-        // A transport that never started (no controller, no bridge) is a failed run: it leaves
-        // a summary that says why, from the runner as every failure does.
-        Err(e) => {
-            let mut unstarted = Unstarted(Some(e));
-            let ran = runner::run(scenario, world, &mut unstarted, &opts).and_then(|r| r.ok());
-            return Err(ran
-                .err()
-                .unwrap_or_else(|| anyhow::anyhow!("the transport did not start")));
-        }
-    };
-    let result = runner::run(scenario, world, transport.as_dyn(), &opts);
-    let joined = transport.join();
-    let result = result?.ok()?;
+    fleet_flags(args, fleet)?;
+    let opts = options(args, fleet, envelope);
+    let mut selected = Vec::with_capacity(fleet.platoons.len());
+    for s in &fleet.platoons {
+        selected.push(match select_transport(args, s, default) {
+            Ok(t) => t,
+            Err(e) if e.downcast_ref::<crate::InputError>().is_some() => return Err(e),
+            // A transport that never started (no controller, no bridge) is a failed run: it leaves
+            // a summary that says why, from the runner as every failure does.
+            Err(e) => SelectedTransport::Unstarted(Unstarted(Some(e))),
+        });
+    }
+    let mut transports: Vec<&mut dyn Transport> =
+        selected.iter_mut().map(SelectedTransport::as_dyn).collect();
+    let results = runner::run_fleet(&fleet.platoons, world, &mut transports, &opts);
+    drop(transports);
+    let joined: anyhow::Result<Vec<()>> =
+        selected.into_iter().map(SelectedTransport::join).collect();
+    let mut results = results?;
+    let dir = out_dir(args, fleet);
+    if fleet.is_named() {
+        return super::report::finish_fleet(args, fleet, envelope, &dir, results, joined);
+    }
+    let result = results.remove(0).ok()?;
     joined?;
-    super::report::finish(args, scenario, envelope, &out_dir(args, scenario), &result)
+    super::report::finish(args, fleet.first(), envelope, &dir, &result)
 }
 
 /// The Zenoh transport that failed to start: its first exchange returns why.
-struct Unstarted(Option<anyhow::Error>);
+pub struct Unstarted(Option<anyhow::Error>);
 
 impl Transport for Unstarted {
-    fn exchange(
-        &mut self,
-        _: &crate::world::Sensed,
-        _: &mut Vec<crate::core::Command>,
-    ) -> anyhow::Result<()> {
+    fn send(&mut self, _: &crate::world::Sensed) -> anyhow::Result<()> {
         Err(self
             .0
             .take()
             .unwrap_or_else(|| anyhow::anyhow!("the transport did not start")))
+    }
+
+    fn receive(
+        &mut self,
+        _: &crate::world::Sensed,
+        _: &mut Vec<crate::core::Command>,
+    ) -> anyhow::Result<()> {
+        Err(anyhow::anyhow!("the transport did not start"))
     }
 
     fn stats(&self) -> crate::transport::TransportStats {
@@ -101,6 +150,8 @@ impl Transport for Unstarted {
 /// The transport a run uses, with the in-process controller thread when there is one.
 pub enum SelectedTransport {
     Local(LocalTransport),
+    /// A Zenoh transport that failed to start: the run fails at its first step, saying why.
+    Unstarted(Unstarted),
     Zenoh {
         bridge: Box<ZenohBridge>,
         node: Option<JoinHandle<anyhow::Result<NodeReport>>>,
@@ -112,6 +163,7 @@ impl SelectedTransport {
     pub fn as_dyn(&mut self) -> &mut dyn Transport {
         match self {
             SelectedTransport::Local(t) => t,
+            SelectedTransport::Unstarted(t) => t,
             SelectedTransport::Zenoh { bridge, .. } => bridge.as_mut(),
         }
     }

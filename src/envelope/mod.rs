@@ -230,7 +230,7 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
     let envelope = Envelope::load(&path)?;
     let (n, duration_s) = (scenario.follower_count(), scenario.file.run.duration_s);
     fit(&envelope, n, duration_s)?;
-    let mut world = PureWorld::new(&scenario)?;
+    let mut world = PureWorld::new(std::slice::from_ref(&scenario))?;
     let mut transport = LocalTransport::new(scenario.onboard());
     let opts = RunOptions {
         windows: windows(&envelope),

@@ -4,6 +4,7 @@
 pub mod across;
 pub mod compare;
 pub mod figures;
+pub mod fleet;
 pub mod plots;
 pub mod series;
 pub mod summary;

@@ -107,6 +107,21 @@ pub struct Summary {
     /// Null when the scenario keeps the paper's assumptions (no realism table).
     #[serde(default)]
     pub realism: Option<RealismSummary>,
+    /// How a `--real-time` run kept to the wall clock; absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub real_time: Option<RealTime>,
+}
+
+/// Pacing of a run at wall-clock speed (`--real-time`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RealTime {
+    pub control_period_s: f64,
+    /// Steps whose work (measure, exchange, apply, record) took longer than the control period.
+    pub overruns: u64,
+    /// The longest step's work, ms.
+    pub worst_step_ms: f64,
+    /// The furthest a step started behind its wall-clock instant, ms.
+    pub worst_lag_ms: f64,
 }
 
 /// The windows the summary needs figures on: the objectives' windows and the settle window.
@@ -210,6 +225,7 @@ pub struct RunFacts<'a> {
     pub control_period_s: f64,
     /// Follower i's V2V receptions at index i - 1.
     pub v2v: Vec<LinkCounts>,
+    pub real_time: Option<RealTime>,
 }
 
 impl Summary {
@@ -284,6 +300,7 @@ impl Summary {
             scenario_fingerprint: facts.scenario_fingerprint,
             trace_every: facts.trace_every,
             realism,
+            real_time: facts.real_time,
             followers,
             overall,
         }
@@ -403,6 +420,7 @@ mod tests {
             realism_on: false,
             control_period_s: 1.0,
             v2v: vec![],
+            real_time: None,
         };
         Summary::compute(&fig, &o, facts)
     }

@@ -1,6 +1,7 @@
 //! Scenarios: the TOML file, validated once at the edge into a ready-to-run description.
 
 pub mod file;
+pub mod fleet;
 pub mod realism;
 pub mod streams;
 mod validate;
@@ -29,6 +30,7 @@ use crate::onboard::radio::Reception;
 use crate::onboard::Onboard;
 use crate::record::trace::FollowerRecord;
 pub use file::{CcModel, ControllerSection, LeaderSection, ScenarioFile};
+pub use fleet::Fleet;
 pub use realism::Realism;
 
 /// One follower as the world sees it: hidden parameters and initial state.
@@ -77,6 +79,8 @@ pub struct Scenario {
     pub law_name: Option<String>,
     /// Actuators, sensors, radio and controller faults.
     pub realism: Realism,
+    /// Its name in a fleet file; None for a lone platoon.
+    pub platoon: Option<String>,
 }
 
 impl Scenario {
@@ -84,6 +88,16 @@ impl Scenario {
     pub fn load(path: &Path) -> Result<Self, InputError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?;
+        if text
+            .parse::<toml::Table>()
+            .is_ok_and(|t| t.contains_key("platoons"))
+        {
+            return Err(InputError::new(
+                path,
+                "platoons",
+                "this is a fleet file; this command takes one platoon's scenario (`platoon sim` and `platoon run` take fleets)",
+            ));
+        }
         Self::parse(path, &text)
     }
 
@@ -147,6 +161,7 @@ impl Scenario {
                 .unwrap_or(file::DEFAULT_MAX_ACCEL_MPS2),
             law_name: None,
             realism,
+            platoon: None,
             file,
         }
     }
@@ -386,6 +401,19 @@ impl Scenario {
         match v {
             0 => self.leader_initial,
             i => self.followers[i - 1].initial,
+        }
+    }
+
+    /// Vehicle `v`'s SUMO id (0: a virtual leader's): `leader`, `f1`, ..., prefixed `<platoon>.` in a fleet.
+    pub fn vehicle_id(&self, v: usize) -> String {
+        let prefix = self
+            .platoon
+            .as_ref()
+            .map(|p| format!("{p}."))
+            .unwrap_or_default();
+        match v {
+            0 => format!("{prefix}leader"),
+            i => format!("{prefix}f{i}"),
         }
     }
 

@@ -81,13 +81,15 @@ pub fn run_point(
     let mut transport = LocalTransport::new(scenario.onboard());
     let result = match job.backend {
         Backend::Pure => {
-            let mut world = crate::world::pure::PureWorld::new(&scenario)?;
+            let mut world = crate::world::pure::PureWorld::new(std::slice::from_ref(&scenario))?;
             runner::run(&scenario, &mut world, &mut transport, &opts)?
         }
-        Backend::Sumo => match crate::world::sumo::SumoWorld::new(&scenario) {
-            Ok(mut world) => runner::run(&scenario, &mut world, &mut transport, &opts)?,
-            Err(e) => return Ok(Some(failed(point, &scenario, &format!("{e:#}")))),
-        },
+        Backend::Sumo => {
+            match crate::world::sumo::SumoWorld::new(std::slice::from_ref(&scenario)) {
+                Ok(mut world) => runner::run(&scenario, &mut world, &mut transport, &opts)?,
+                Err(e) => return Ok(Some(failed(point, &scenario, &format!("{e:#}")))),
+            }
+        }
     };
     if result.summary.interrupted {
         return Ok(None);

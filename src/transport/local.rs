@@ -31,7 +31,12 @@ impl LocalTransport {
 }
 
 impl Transport for LocalTransport {
-    fn exchange(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+    /// The controllers are called in `receive`.
+    fn send(&mut self, _: &Sensed) -> anyhow::Result<()> {
+        Ok(())
+    }
+
+    fn receive(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
         anyhow::ensure!(
             sensed.measurements.len() == self.controllers.len(),
             "{} measurements for {} controllers",

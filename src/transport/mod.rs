@@ -21,9 +21,19 @@ pub struct TransportStats {
 ///
 /// V2V timing is the same on every transport: a broadcast sent at step k (the leader's with the
 /// step-k data, a follower's with its step-k command) reaches its receivers for step k + 1.
+///
+/// A step is `send` then `receive`; a run with several platoons sends every platoon's data
+/// before it waits for any platoon's commands.
 pub trait Transport {
-    /// Fills `commands` with one command per follower, in follower order.
-    fn exchange(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()>;
+    /// Sends step k's sensed data towards the controllers.
+    fn send(&mut self, sensed: &Sensed) -> anyhow::Result<()>;
+    /// Fills `commands` with step k's command per follower, in follower order, after `send`.
+    fn receive(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()>;
+    /// One step of one platoon: `send`, then `receive`.
+    fn exchange(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+        self.send(sensed)?;
+        self.receive(sensed, commands)
+    }
     /// Counters so far.
     fn stats(&self) -> TransportStats;
     /// Short name for summaries.

@@ -106,17 +106,18 @@ pub fn leader_broadcast(step: u64, speed_mps: f64, accel_mps2: f64) -> V2v {
     }
 }
 
-/// A simulated world stepped at the control period.
+/// A simulated world holding one or more platoons, stepped together at the control period.
 pub trait World {
-    /// Samples the current step.
+    /// Samples the current step of every platoon.
     fn observe(&mut self) -> anyhow::Result<()>;
-    /// The last sample; `apply` adds only what the actuators applied.
-    fn observation(&self) -> &Observation;
-    /// Applies each follower's command for one control period and advances to the next step; an
-    /// implausible command is replaced by the held one applied instead (`guard::CommandGuard`),
-    /// the actuators act on the rest (`actuator::Actuators`), and for a follower whose law runs
-    /// inside the world, the command that law applied is written.
-    fn apply(&mut self, commands: &mut [crate::core::Command]) -> anyhow::Result<()>;
+    /// Each platoon's last sample, in fleet order; `apply` adds only what the actuators applied.
+    fn observations(&self) -> &[Observation];
+    /// Applies each platoon's commands (`commands[p]`, one per follower) for one control period
+    /// and advances every platoon to the next step; an implausible command is replaced by the
+    /// held one applied instead (`guard::CommandGuard`), the actuators act on the rest
+    /// (`actuator::Actuators`), and for a follower whose law runs inside the world, the command
+    /// that law applied is written.
+    fn apply(&mut self, commands: &mut [Vec<crate::core::Command>]) -> anyhow::Result<()>;
     /// Short name for summaries ("pure", "sumo").
     fn backend(&self) -> &'static str;
     /// Releases external resources; called once, also after an error or Ctrl-C.

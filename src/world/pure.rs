@@ -8,8 +8,15 @@ use crate::core::{Command, Measurement, Missing};
 use crate::error::InputError;
 use crate::scenario::Scenario;
 
-/// Vehicles on a straight line, gaps from the plants' positions.
+/// Platoons on straight lines of their own, gaps from the plants' positions.
 pub struct PureWorld {
+    platoons: Vec<PurePlatoon>,
+    /// Platoon p's last sample at index p.
+    obs: Vec<Observation>,
+}
+
+/// One platoon on its line.
+struct PurePlatoon {
     plants: Plants,
     commands: CommandPath,
     sensors: Sensors,
@@ -17,14 +24,25 @@ pub struct PureWorld {
     control_period_s: f64,
     leader_broadcasts: bool,
     step: u64,
-    obs: Observation,
     /// Whether each follower overlapped its predecessor at the last sample (a collision is reported once).
     overlapping: Vec<bool>,
 }
 
 impl PureWorld {
-    /// The scenario's initial state. A SUMO-driven leader has no pure-model counterpart.
-    pub fn new(s: &Scenario) -> Result<Self, InputError> {
+    /// Each platoon's initial state. A SUMO-driven leader has no pure-model counterpart.
+    pub fn new(platoons: &[Scenario]) -> Result<Self, InputError> {
+        Ok(Self {
+            platoons: platoons
+                .iter()
+                .map(PurePlatoon::new)
+                .collect::<Result<_, _>>()?,
+            obs: vec![Observation::default(); platoons.len()],
+        })
+    }
+}
+
+impl PurePlatoon {
+    fn new(s: &Scenario) -> Result<Self, InputError> {
         if let Some(key) = s.sumo_only_law() {
             return Err(InputError::new(
                 &s.path,
@@ -48,7 +66,6 @@ impl PureWorld {
             control_period_s: s.control_period_s,
             leader_broadcasts: s.leader_broadcasts,
             step: 0,
-            obs: Observation::default(),
             overlapping: vec![false; s.follower_count()],
         })
     }
@@ -56,13 +73,10 @@ impl PureWorld {
     fn time(&self) -> f64 {
         self.step as f64 * self.control_period_s
     }
-}
 
-impl World for PureWorld {
-    fn observe(&mut self) -> anyhow::Result<()> {
+    fn observe(&mut self, o: &mut Observation) {
         let t = self.time();
         let leader = self.plants.leader.as_ref().expect("checked in new").state;
-        let o = &mut self.obs;
         o.reset(self.step, t);
         let states = std::iter::once(leader).chain(self.plants.followers.iter().map(|f| f.state));
         o.truth.vehicles.extend(states.map(|x| VehicleTruth {
@@ -98,18 +112,33 @@ impl World for PureWorld {
         }
         self.sensors
             .read(&o.truth.measurements, &mut o.sensed.measurements);
+    }
+
+    fn apply(&mut self, commands: &mut [Command], o: &mut Observation) -> anyhow::Result<()> {
+        let t = self.time();
+        let forces = self.commands.forces(commands, &mut o.applied);
+        self.plants.advance(forces, t)?;
+        self.step += 1;
+        Ok(())
+    }
+}
+
+impl World for PureWorld {
+    fn observe(&mut self) -> anyhow::Result<()> {
+        for (p, o) in self.platoons.iter_mut().zip(&mut self.obs) {
+            p.observe(o);
+        }
         Ok(())
     }
 
-    fn observation(&self) -> &Observation {
+    fn observations(&self) -> &[Observation] {
         &self.obs
     }
 
-    fn apply(&mut self, commands: &mut [Command]) -> anyhow::Result<()> {
-        let t = self.time();
-        let forces = self.commands.forces(commands, &mut self.obs.applied);
-        self.plants.advance(forces, t)?;
-        self.step += 1;
+    fn apply(&mut self, commands: &mut [Vec<Command>]) -> anyhow::Result<()> {
+        for ((p, o), c) in self.platoons.iter_mut().zip(&mut self.obs).zip(commands) {
+            p.apply(c, o)?;
+        }
         Ok(())
     }
 

@@ -3,6 +3,7 @@
 //! the Rust plants, integrated under each command and pushed with setSpeed.
 //! The only module that imports pyo3.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context};
@@ -143,19 +144,38 @@ fn route_start(r: &Bound<'_, PyAny>) -> anyhow::Result<sumo_check::RouteStart> {
     })
 }
 
-/// The platoon in a SUMO network.
+/// The platoons in one SUMO network.
 pub struct SumoWorld {
     bridge: Py<PyAny>,
+    platoons: Vec<SumoPlatoon>,
+    /// Platoon p's last sample at index p.
+    obs: Vec<Observation>,
+    /// Every platoon's ids whose speed Rust sets, platoon by platoon.
+    driven: Vec<String>,
+    driven_speeds: Vec<f64>,
+    /// Which platoon, and which of its vehicles, a SUMO id is.
+    owner: HashMap<String, (usize, u32)>,
+    control_period_s: f64,
+    step: u64,
+    /// What the last `apply` stepped to, for the next `observe`.
+    pending: Option<StepResult>,
+    /// Why the last `apply` could not step, for the next `observe`.
+    aborted: Option<String>,
+    closed: bool,
+    /// Wall time spent in calls into Python (PyO3 crossing, bridge code and libsumo), s.
+    python_s: f64,
+}
+
+/// One platoon of the network: its plants and on-board devices, and where its rows are.
+struct SumoPlatoon {
     plants: Plants,
     commands: CommandPath,
     sensors: Sensors,
     /// Watched ids: the leader, then followers f1..fN.
     ids: Vec<String>,
-    /// Ids whose speed Rust sets: a virtual leader and every follower not driven by SUMO's CC model.
-    driven: Vec<String>,
-    /// Their indices in `ids`.
+    /// Indices in `ids` of the vehicles whose speed Rust sets: a virtual leader and every
+    /// follower not driven by SUMO's CC model.
     driven_index: Vec<usize>,
-    driven_speeds: Vec<f64>,
     /// Followers driven by SUMO's CC model.
     cc: Vec<CcFollower>,
     /// Whether follower i (index i - 1) is driven by SUMO's CC model.
@@ -165,20 +185,13 @@ pub struct SumoWorld {
     radio_on: bool,
     nominal: NominalVehicle,
     initial_position_m: Vec<f64>,
-    control_period_s: f64,
     accel_sensor: AccelSensor,
     leader_broadcasts: bool,
-    step: u64,
-    obs: Observation,
-    /// What the last `apply` stepped to, for the next `observe`.
-    pending: Option<StepResult>,
-    /// Why the last `apply` could not step, for the next `observe`.
-    aborted: Option<String>,
     /// Each CC follower's speed and acceleration at the previous sample (its next broadcast's).
     cc_previous: Vec<(f64, f64)>,
-    closed: bool,
-    /// Wall time spent in calls into Python (PyO3 crossing, bridge code and libsumo), s.
-    python_s: f64,
+    /// Its first row in the bridge's rows, and its first CC follower in the bridge's CC list.
+    first_row: usize,
+    first_cc: usize,
 }
 
 /// Where a SUMO run's time went, for the benchmark.
@@ -190,118 +203,31 @@ pub struct TimeSplit {
     pub pyo3_and_glue_s: f64,
 }
 
-impl SumoWorld {
-    /// Starts SUMO on the scenario's .sumocfg and inserts the platoon.
-    pub fn new(s: &Scenario) -> anyhow::Result<Self> {
-        let sumo = s.file.sumo.as_ref().ok_or_else(|| {
-            InputError::new(
-                &s.path,
-                "sumo",
-                "missing: `platoon run` needs a [sumo] section",
-            )
-        })?;
-        let cfg = s.dir().join(&sumo.config);
+impl SumoPlatoon {
+    fn new(s: &Scenario, first_row: usize, first_cc: usize) -> Self {
         let n = s.follower_count();
         let plants = Plants::new(s);
-        let leader_id = match &s.leader {
-            LeaderSpec::Virtual { .. } => "leader".to_string(),
+        let ids: Vec<String> = std::iter::once(match &s.leader {
+            LeaderSpec::Virtual { .. } => s.vehicle_id(0),
             LeaderSpec::Sumo { vehicle_id } => vehicle_id.clone(),
-        };
-        let ids: Vec<String> = std::iter::once(leader_id.clone())
-            .chain((1..=n).map(|i| format!("f{i}")))
-            .collect();
-        let virtual_leader = plants.leader.is_some();
+        })
+        .chain((1..=n).map(|i| s.vehicle_id(i)))
+        .collect();
         let cc = cc_followers(s);
         let mut in_world = vec![false; n];
         for c in &cc {
             in_world[c.follower - 1] = true;
         }
-        let driven_index: Vec<usize> = (usize::from(!virtual_leader)..=n)
+        let virtual_leader = plants.leader.is_some();
+        let driven_index = (usize::from(!virtual_leader)..=n)
             .filter(|&i| i == 0 || !in_world[i - 1])
             .collect();
-        let driven: Vec<String> = driven_index.iter().map(|&i| ids[i].clone()).collect();
-        let cc_ids: Vec<String> = cc.iter().map(|c| ids[c.follower].clone()).collect();
-        let depart = |i: usize| {
-            let x = s.initial(i);
-            (
-                ids[i].clone(),
-                x[0] + sumo.position_offset_m,
-                x[1],
-                sumo.lane,
-            )
-        };
-        let bridge = Python::attach(|py| -> anyhow::Result<Py<PyAny>> {
-            let module = import_bridge(py)?;
-            let bridge = module
-                .getattr("Bridge")?
-                .call1((
-                    cfg.display().to_string(),
-                    s.control_period_s,
-                    sumo.extra_args.clone(),
-                ))
-                .map_err(|e| bridge_error(py, e, &cfg, "sumo.config"))?;
-            let fail = |e: PyErr, key: &str| bridge_error(py, e, &s.path, key);
-            let check = sumo_check::Check {
-                scenario: s,
-                sumo,
-                config: &cfg,
-                uses_cc: !cc.is_empty(),
-            };
-            // Everything SUMO knows is checked before a vehicle is inserted; on error SUMO is closed.
-            let set_up = || -> anyhow::Result<()> {
-                let loaded = loaded(&bridge.call_method0("facts")?)?;
-                let car = check.loaded(&loaded)?;
-                let start = bridge.call_method1("route_start", (&sumo.route,))?;
-                check.start(&route_start(&start)?, car)?;
-                let platoon: Vec<_> = if virtual_leader {
-                    (0..=n).map(depart).collect()
-                } else {
-                    bridge
-                        .call_method1("add_sumo_leader", (leader_id.clone(),))
-                        .map_err(|e| fail(e, "leader.vehicle_id"))?;
-                    let leader = bridge
-                        .call_method1("vehicle_type_of", (&leader_id,))
-                        .map_err(|e| fail(e, "leader.vehicle_id"))?;
-                    check.leader(&vtype(&leader)?)?;
-                    (1..=n).map(depart).collect()
-                };
-                bridge
-                    .call_method1(
-                        "add_platoon",
-                        (
-                            sumo.route.clone(),
-                            sumo.vehicle_type.clone(),
-                            platoon,
-                            sumo.cc_vehicle_type.clone(),
-                            cc_ids.clone(),
-                        ),
-                    )
-                    .map_err(|e| fail(e, "platoon.initial_position_m"))?;
-                for (c, id) in cc.iter().zip(&cc_ids) {
-                    let params = PyDict::new(py);
-                    for (k, v) in &c.params {
-                        params.set_item(k, v)?;
-                    }
-                    bridge
-                        .call_method1(
-                            "configure_cc",
-                            (id, c.law_name(), params, CC_CRUISE_SPEED_MPS),
-                        )
-                        .map_err(|e| fail(e, &c.key))?;
-                }
-                Ok(())
-            };
-            if let Err(e) = set_up() {
-                let _ = bridge.call_method0("close");
-                return Err(e);
-            }
-            Ok(bridge.unbind())
-        })?;
-        Ok(Self {
-            bridge,
-            driven_speeds: vec![0.0; driven.len()],
-            driven,
-            driven_index,
+        let accel_sensor = s
+            .file
+            .sumo
+            .as_ref()
+            .map_or(AccelSensor::Plant, |x| x.accel_sensor);
+        Self {
             cc_previous: vec![(0.0, 0.0); cc.len()],
             cc,
             in_world,
@@ -309,15 +235,166 @@ impl SumoWorld {
             radio_on: s.radio_on(),
             nominal: s.nominal,
             ids,
+            driven_index,
             plants,
             commands: CommandPath::new(s),
-            sensors: Sensors::new(&s.realism.sensors, s.follower_count(), s.file.run.seed),
+            sensors: Sensors::new(&s.realism.sensors, n, s.file.run.seed),
             initial_position_m: (0..=n).map(|i| s.initial(i)[0]).collect(),
-            control_period_s: s.control_period_s,
-            accel_sensor: sumo.accel_sensor,
+            accel_sensor,
             leader_broadcasts: s.leader_broadcasts,
+            first_row,
+            first_cc,
+        }
+    }
+
+    /// Inserts the platoon: its SUMO leader watched, its vehicles added, its CC followers configured.
+    fn insert(
+        &self,
+        py: Python<'_>,
+        bridge: &Bound<'_, PyAny>,
+        s: &Scenario,
+        cfg: &Path,
+    ) -> anyhow::Result<()> {
+        let sumo = s.file.sumo.as_ref().expect("checked by SumoWorld::new");
+        let fail = |e: PyErr, key: &str| bridge_error(py, e, &s.path, key);
+        let check = sumo_check::Check {
+            scenario: s,
+            sumo,
+            config: cfg,
+            uses_cc: !self.cc.is_empty(),
+        };
+        let loaded = loaded(&bridge.call_method0("facts")?)?;
+        let car = check.loaded(&loaded)?;
+        let start = bridge.call_method1("route_start", (&sumo.route,))?;
+        check.start(&route_start(&start)?, car)?;
+        let depart = |i: usize| {
+            let x = s.initial(i);
+            (
+                self.ids[i].clone(),
+                x[0] + sumo.position_offset_m,
+                x[1],
+                sumo.lane,
+            )
+        };
+        let n = s.follower_count();
+        let vehicles: Vec<_> = if self.plants.leader.is_some() {
+            (0..=n).map(depart).collect()
+        } else {
+            let leader_id = &self.ids[0];
+            bridge
+                .call_method1("add_sumo_leader", (leader_id,))
+                .map_err(|e| fail(e, "leader.vehicle_id"))?;
+            let leader = bridge
+                .call_method1("vehicle_type_of", (leader_id,))
+                .map_err(|e| fail(e, "leader.vehicle_id"))?;
+            check.leader(&vtype(&leader)?)?;
+            (1..=n).map(depart).collect()
+        };
+        let cc_ids: Vec<String> = self
+            .cc
+            .iter()
+            .map(|c| self.ids[c.follower].clone())
+            .collect();
+        bridge
+            .call_method1(
+                "add_platoon",
+                (
+                    sumo.route.clone(),
+                    sumo.vehicle_type.clone(),
+                    vehicles,
+                    sumo.cc_vehicle_type.clone(),
+                    cc_ids.clone(),
+                ),
+            )
+            .map_err(|e| fail(e, "platoon.initial_position_m"))?;
+        for (c, id) in self.cc.iter().zip(&cc_ids) {
+            let params = PyDict::new(py);
+            for (k, v) in &c.params {
+                params.set_item(k, v)?;
+            }
+            bridge
+                .call_method1(
+                    "configure_cc",
+                    (id, c.law_name(), params, CC_CRUISE_SPEED_MPS),
+                )
+                .map_err(|e| fail(e, &c.key))?;
+        }
+        Ok(())
+    }
+}
+
+impl SumoWorld {
+    /// Starts SUMO on the platoons' .sumocfg (one for all, checked by `Fleet`) and inserts them in order.
+    pub fn new(platoons: &[Scenario]) -> anyhow::Result<Self> {
+        let first = platoons.first().context("a SUMO world needs a platoon")?;
+        for s in platoons {
+            if s.file.sumo.is_none() {
+                return Err(InputError::new(
+                    &s.path,
+                    "sumo",
+                    "missing: `platoon run` needs a [sumo] section",
+                )
+                .into());
+            }
+        }
+        let sumo = first.file.sumo.as_ref().expect("checked above");
+        let cfg = first.dir().join(&sumo.config);
+        let mut members = Vec::with_capacity(platoons.len());
+        let (mut rows, mut ccs) = (0, 0);
+        for s in platoons {
+            let m = SumoPlatoon::new(s, rows, ccs);
+            rows += m.ids.len();
+            ccs += m.cc.len();
+            members.push(m);
+        }
+        let mut owner = HashMap::new();
+        for (p, m) in members.iter().enumerate() {
+            for (i, id) in m.ids.iter().enumerate() {
+                if owner.insert(id.clone(), (p, i as u32)).is_some() {
+                    return Err(InputError::new(
+                        &platoons[p].path,
+                        "leader.vehicle_id",
+                        format!("SUMO vehicle {id:?} belongs to two platoons"),
+                    )
+                    .into());
+                }
+            }
+        }
+        let bridge = Python::attach(|py| -> anyhow::Result<Py<PyAny>> {
+            let module = import_bridge(py)?;
+            let bridge = module
+                .getattr("Bridge")?
+                .call1((
+                    cfg.display().to_string(),
+                    first.control_period_s,
+                    sumo.extra_args.clone(),
+                ))
+                .map_err(|e| bridge_error(py, e, &cfg, "sumo.config"))?;
+            // Everything SUMO knows is checked before a vehicle is inserted; on error SUMO is closed.
+            for (m, s) in members.iter().zip(platoons) {
+                if let Err(e) = m.insert(py, &bridge, s, &cfg) {
+                    let _ = bridge.call_method0("close");
+                    return Err(match &s.platoon {
+                        Some(p) => e.context(format!("inserting platoon {p}")),
+                        None => e,
+                    });
+                }
+            }
+            Ok(bridge.unbind())
+        })?;
+        let driven: Vec<String> = members
+            .iter()
+            .flat_map(|m| m.driven_index.iter().map(|&i| m.ids[i].clone()))
+            .collect();
+        Ok(Self {
+            bridge,
+            driven_speeds: vec![0.0; driven.len()],
+            driven,
+            owner,
+            obs: vec![Observation::default(); members.len()],
+            platoons: members,
+            control_period_s: first.control_period_s,
             step: 0,
-            obs: Observation::default(),
             pending: None,
             aborted: None,
             closed: false,
@@ -329,15 +406,24 @@ impl SumoWorld {
         self.step as f64 * self.control_period_s
     }
 
-    /// The platoon vehicle a SUMO id names, or other traffic.
-    fn vehicle_ref(&self, id: String) -> VehicleRef {
-        match self.ids.iter().position(|x| *x == id) {
-            Some(i) => VehicleRef::Platoon(i as u32),
-            None => VehicleRef::Other(id),
-        }
+    /// The platoon an event concerns (the first platoon when none of its vehicles is a platoon's,
+    /// e.g. a background vehicle's teleport), and the vehicles as that platoon names them.
+    fn attribute(&self, ids: &[String]) -> (usize, Vec<VehicleRef>) {
+        let p = ids
+            .iter()
+            .find_map(|id| self.owner.get(id).map(|o| o.0))
+            .unwrap_or(0);
+        let refs = ids
+            .iter()
+            .map(|id| match self.owner.get(id) {
+                Some(&(q, i)) if q == p => VehicleRef::Platoon(i),
+                _ => VehicleRef::Other(id.clone()),
+            })
+            .collect();
+        (p, refs)
     }
 
-    /// Turns the bridge's rows and events into the observation of the current step.
+    /// Turns the bridge's rows and events into each platoon's observation of the current step.
     fn fill(&mut self, out: StepResult) -> anyhow::Result<()> {
         let t = self.time();
         let StepResult {
@@ -345,114 +431,41 @@ impl SumoWorld {
             events,
             cc_accel_mps2,
         } = out;
+        let watched: usize = self.platoons.iter().map(|m| m.ids.len()).sum();
+        anyhow::ensure!(rows.len() == watched, "bridge returned {} rows", rows.len());
+        let ccs: usize = self.platoons.iter().map(|m| m.cc.len()).sum();
         anyhow::ensure!(
-            rows.len() == self.ids.len(),
-            "bridge returned {} rows",
-            rows.len()
-        );
-        let mut world_events = Vec::new();
-        for c in events.collisions {
-            world_events.push(WorldEvent::Collision {
-                collider: self.vehicle_ref(c.collider),
-                victim: self.vehicle_ref(c.victim),
-            });
-        }
-        for id in events.teleports {
-            let vehicle = self.vehicle_ref(id);
-            world_events.push(WorldEvent::Teleport { vehicle });
-        }
-        for id in events.arrived {
-            let vehicle = self.vehicle_ref(id);
-            world_events.push(WorldEvent::Arrived { vehicle });
-        }
-        for id in events.removed {
-            let vehicle = self.vehicle_ref(id);
-            world_events.push(WorldEvent::Removed { vehicle });
-        }
-        let o = &mut self.obs;
-        o.reset(self.step, t);
-        o.events = world_events;
-        o.truth
-            .vehicles
-            .extend(
-                rows.iter()
-                    .zip(&self.initial_position_m)
-                    .map(|(r, p0)| VehicleTruth {
-                        present: r.present,
-                        position_m: p0 + r.odometer_m,
-                        speed_mps: r.speed_mps,
-                        accel_mps2: r.accel_mps2,
-                    }),
-            );
-        o.finished = rows.iter().any(|r| !r.present);
-        // An on-board accelerometer reads the plant; SUMO's value is the mean over the last step.
-        // A follower that SUMO's CC model drives has no plant of ours: SUMO's value it is.
-        let plant_accel = std::iter::once(self.plants.leader.as_ref().map(|l| l.state[2])).chain(
-            self.plants
-                .followers
-                .iter()
-                .zip(&self.in_world)
-                .map(|(f, cc)| (!cc).then_some(f.state[2])),
-        );
-        let accel: Vec<f64> = rows
-            .iter()
-            .zip(plant_accel)
-            .map(|(r, plant)| match (self.accel_sensor, plant) {
-                (AccelSensor::Plant, Some(a)) => a,
-                _ => r.accel_mps2,
-            })
-            .collect();
-        if self.leader_broadcasts {
-            let b = leader_broadcast(self.step, rows[0].speed_mps, accel[0]);
-            o.sensed.broadcasts.push(b);
-        }
-        // A CC follower's controller acceleration of step k - 1 is known only now: its broadcast
-        // carries the step-(k - 1) data, stamped k - 1, so receivers hold it from step k on.
-        anyhow::ensure!(
-            cc_accel_mps2.len() == self.cc.len(),
-            "bridge returned {} CC accelerations for {} CC followers",
+            cc_accel_mps2.len() == ccs,
+            "bridge returned {} CC accelerations for {ccs} CC followers",
             cc_accel_mps2.len(),
-            self.cc.len()
         );
-        for ((c, prev), u) in self
-            .cc
-            .iter()
-            .zip(&mut self.cc_previous)
-            .zip(&cc_accel_mps2)
-        {
-            if self.radio_on && self.step > 0 {
-                o.sensed.broadcasts.push(V2v {
-                    vehicle: c.follower as u32,
-                    seq: self.step - 1,
-                    speed_mps: prev.0,
-                    accel_mps2: prev.1,
-                    desired_accel_mps2: *u,
-                });
-            }
-            *prev = (rows[c.follower].speed_mps, accel[c.follower]);
+        for o in &mut self.obs {
+            o.reset(self.step, t);
         }
-        for (i, f) in self.plants.followers.iter().enumerate() {
-            let (pre, own) = (&rows[i], &rows[i + 1]);
-            if own.leader_id != self.ids[i] && own.present && pre.present {
-                o.events.push(WorldEvent::LostPredecessor {
-                    follower: i as u32 + 1,
-                    seen: (!own.leader_id.is_empty()).then(|| own.leader_id.clone()),
-                });
-                o.finished = true;
-            }
-            o.truth.measurements.push(Measurement {
-                seq: self.step,
-                time_s: t,
-                speed_mps: own.speed_mps,
-                accel_mps2: accel[i + 1],
-                preceding_speed_mps: pre.speed_mps,
-                gap_m: own.leader_gap_m,
-                missing: Missing::NONE,
-            });
-            o.truth.hidden.push(f.hidden(t));
+        for c in events.collisions {
+            let (p, refs) = self.attribute(&[c.collider, c.victim]);
+            let [collider, victim]: [VehicleRef; 2] = refs.try_into().expect("two vehicles");
+            self.obs[p]
+                .events
+                .push(WorldEvent::Collision { collider, victim });
         }
-        self.sensors
-            .read(&o.truth.measurements, &mut o.sensed.measurements);
+        type Event = fn(VehicleRef) -> WorldEvent;
+        let singles: [(Vec<String>, Event); 3] = [
+            (events.teleports, |vehicle| WorldEvent::Teleport { vehicle }),
+            (events.arrived, |vehicle| WorldEvent::Arrived { vehicle }),
+            (events.removed, |vehicle| WorldEvent::Removed { vehicle }),
+        ];
+        for (ids, event) in singles {
+            for id in ids {
+                let (p, mut refs) = self.attribute(std::slice::from_ref(&id));
+                self.obs[p].events.push(event(refs.remove(0)));
+            }
+        }
+        for (m, o) in self.platoons.iter_mut().zip(&mut self.obs) {
+            let own_rows = &rows[m.first_row..m.first_row + m.ids.len()];
+            let own_cc = &cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
+            m.fill(self.step, t, own_rows, own_cc, o);
+        }
         Ok(())
     }
 
@@ -486,57 +499,142 @@ impl SumoWorld {
     }
 }
 
-impl SumoWorld {
-    /// The beacons each CC follower is fed before the step: what it holds from the senders it reads.
-    fn cc_feeds(&mut self, commands: &[Command]) -> Vec<(String, Option<Beacon>, Option<Beacon>)> {
-        if !self.radio_on {
-            return Vec::new();
+impl SumoPlatoon {
+    /// This platoon's observation from its rows and its CC followers' accelerations.
+    fn fill(
+        &mut self,
+        step: u64,
+        t: f64,
+        rows: &[VehicleRow],
+        cc_accel_mps2: &[f64],
+        o: &mut Observation,
+    ) {
+        o.truth
+            .vehicles
+            .extend(
+                rows.iter()
+                    .zip(&self.initial_position_m)
+                    .map(|(r, p0)| VehicleTruth {
+                        present: r.present,
+                        position_m: p0 + r.odometer_m,
+                        speed_mps: r.speed_mps,
+                        accel_mps2: r.accel_mps2,
+                    }),
+            );
+        o.finished = rows.iter().any(|r| !r.present);
+        // An on-board accelerometer reads the plant; SUMO's value is the mean over the last step.
+        // A follower that SUMO's CC model drives has no plant of ours: SUMO's value it is.
+        let plant_accel = std::iter::once(self.plants.leader.as_ref().map(|l| l.state[2])).chain(
+            self.plants
+                .followers
+                .iter()
+                .zip(&self.in_world)
+                .map(|(f, cc)| (!cc).then_some(f.state[2])),
+        );
+        let accel: Vec<f64> = rows
+            .iter()
+            .zip(plant_accel)
+            .map(|(r, plant)| match (self.accel_sensor, plant) {
+                (AccelSensor::Plant, Some(a)) => a,
+                _ => r.accel_mps2,
+            })
+            .collect();
+        if self.leader_broadcasts {
+            let b = leader_broadcast(step, rows[0].speed_mps, accel[0]);
+            o.sensed.broadcasts.push(b);
         }
-        let k = self.step;
-        let sensed = &self.obs.sensed;
-        self.mailbox.receive_before_step(k, &sensed.broadcasts);
-        let t = self.control_period_s;
+        // A CC follower's controller acceleration of step k - 1 is known only now: its broadcast
+        // carries the step-(k - 1) data, stamped k - 1, so receivers hold it from step k on.
+        for ((c, prev), u) in self.cc.iter().zip(&mut self.cc_previous).zip(cc_accel_mps2) {
+            if self.radio_on && step > 0 {
+                o.sensed.broadcasts.push(V2v {
+                    vehicle: c.follower as u32,
+                    seq: step - 1,
+                    speed_mps: prev.0,
+                    accel_mps2: prev.1,
+                    desired_accel_mps2: *u,
+                });
+            }
+            *prev = (rows[c.follower].speed_mps, accel[c.follower]);
+        }
+        for (i, f) in self.plants.followers.iter().enumerate() {
+            let (pre, own) = (&rows[i], &rows[i + 1]);
+            if own.leader_id != self.ids[i] && own.present && pre.present {
+                o.events.push(WorldEvent::LostPredecessor {
+                    follower: i as u32 + 1,
+                    seen: (!own.leader_id.is_empty()).then(|| own.leader_id.clone()),
+                });
+                o.finished = true;
+            }
+            o.truth.measurements.push(Measurement {
+                seq: step,
+                time_s: t,
+                speed_mps: own.speed_mps,
+                accel_mps2: accel[i + 1],
+                preceding_speed_mps: pre.speed_mps,
+                gap_m: own.leader_gap_m,
+                missing: Missing::NONE,
+            });
+            o.truth.hidden.push(f.hidden(t));
+        }
+        self.sensors
+            .read(&o.truth.measurements, &mut o.sensed.measurements);
+    }
+
+    /// The beacons each CC follower is fed before the step: what it holds from the senders it reads.
+    fn cc_feeds(
+        &mut self,
+        step: u64,
+        control_period_s: f64,
+        commands: &[Command],
+        sensed: &super::Sensed,
+        out: &mut Vec<CcFeed>,
+    ) {
+        if !self.radio_on {
+            return;
+        }
+        self.mailbox.receive_before_step(step, &sensed.broadcasts);
         let beacon = |v: V2v| {
             (
                 v.speed_mps,
                 v.accel_mps2,
                 v.desired_accel_mps2,
-                v.seq as f64 * t,
+                v.seq as f64 * control_period_s,
             )
         };
-        let feeds = self
-            .cc
-            .iter()
-            .map(|c| {
-                let inbox = self.mailbox.inbox(c.follower, c.v2v);
-                let id = self.ids[c.follower].clone();
-                (id, inbox.predecessor.map(beacon), inbox.leader.map(beacon))
-            })
-            .collect();
+        for c in &self.cc {
+            let inbox = self.mailbox.inbox(c.follower, c.v2v);
+            let id = self.ids[c.follower].clone();
+            out.push((id, inbox.predecessor.map(beacon), inbox.leader.map(beacon)));
+        }
         let in_world = &self.in_world;
         self.mailbox.receive_after_step(
-            k,
+            step,
             &sensed.broadcasts,
             &sensed.measurements,
             commands,
             |i| !in_world[i - 1],
         );
-        feeds
     }
 }
+
+/// A CC follower's feed for platoon_bridge: its id and the beacons it holds from its predecessor and leader.
+type CcFeed = (String, Option<Beacon>, Option<Beacon>);
 
 impl World for SumoWorld {
     fn observe(&mut self) -> anyhow::Result<()> {
         if let Some(reason) = self.aborted.take() {
             let t = self.time();
-            self.obs.reset(self.step, t);
-            self.obs.events.push(WorldEvent::Aborted { reason });
-            self.obs.finished = true;
+            for o in &mut self.obs {
+                o.reset(self.step, t);
+                o.finished = true;
+            }
+            self.obs[0].events.push(WorldEvent::Aborted { reason });
             return Ok(());
         }
         let out = match self.pending.take() {
             Some(out) => out,
-            None if self.step == 0 && self.obs.truth.vehicles.is_empty() => {
+            None if self.step == 0 && self.obs[0].truth.vehicles.is_empty() => {
                 self.call("observe", ())?
             }
             None => return Ok(()),
@@ -544,48 +642,55 @@ impl World for SumoWorld {
         self.fill(out)
     }
 
-    fn observation(&self) -> &Observation {
+    fn observations(&self) -> &[Observation] {
         &self.obs
     }
 
-    fn apply(&mut self, commands: &mut [Command]) -> anyhow::Result<()> {
+    fn apply(&mut self, commands: &mut [Vec<Command>]) -> anyhow::Result<()> {
         let t = self.time();
-        let forces = self.commands.forces(commands, &mut self.obs.applied);
-        self.plants.advance(forces, t)?;
-        for (slot, (&i, id)) in self
-            .driven_speeds
-            .iter_mut()
-            .zip(self.driven_index.iter().zip(&self.driven))
-        {
-            // Index 0 is the leader, which is driven only when it is virtual (it has a plant).
-            let v = match i {
-                0 => {
-                    self.plants
-                        .leader
-                        .as_ref()
-                        .expect("a driven leader is virtual")
-                        .state[1]
+        let step = self.step;
+        let mut slot = 0;
+        let mut feeds = Vec::new();
+        for (p, (m, o)) in self.platoons.iter_mut().zip(&mut self.obs).enumerate() {
+            let c = &mut commands[p];
+            let forces = m.commands.forces(c, &mut o.applied);
+            m.plants.advance(forces, t)?;
+            for &i in &m.driven_index {
+                // Index 0 is the leader, which is driven only when it is virtual (it has a plant).
+                let v = match i {
+                    0 => {
+                        m.plants
+                            .leader
+                            .as_ref()
+                            .expect("a driven leader is virtual")
+                            .state[1]
+                    }
+                    i => m.plants.followers[i - 1].state[1],
+                };
+                if v < 0.0 {
+                    self.aborted = Some(format!(
+                        "{}'s plant speed went negative ({v:.4} m/s); SUMO cannot drive it backwards",
+                        m.ids[i]
+                    ));
+                    return Ok(());
                 }
-                i => self.plants.followers[i - 1].state[1],
-            };
-            if v < 0.0 {
-                self.aborted = Some(format!(
-                    "{id}'s plant speed went negative ({v:.4} m/s); SUMO cannot drive it backwards"
-                ));
-                return Ok(());
+                self.driven_speeds[slot] = v;
+                slot += 1;
             }
-            *slot = v;
+            m.cc_feeds(step, self.control_period_s, c, &o.sensed, &mut feeds);
         }
-        let feeds = self.cc_feeds(commands);
         let out = self.call(
             "step",
             (self.driven_speeds.clone(), self.driven.clone(), feeds),
         )?;
-        for (c, u) in self.cc.iter().zip(&out.cc_accel_mps2) {
-            let m = &self.obs.truth.measurements[c.follower - 1];
-            let command = c.command(m, *u, &self.nominal);
-            self.obs.applied[c.follower - 1].force_n = command.force_n;
-            commands[c.follower - 1] = command;
+        for (p, (m, o)) in self.platoons.iter().zip(&mut self.obs).enumerate() {
+            let own_cc = &out.cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
+            for (c, u) in m.cc.iter().zip(own_cc) {
+                let meas = &o.truth.measurements[c.follower - 1];
+                let command = c.command(meas, *u, &m.nominal);
+                o.applied[c.follower - 1].force_n = command.force_n;
+                commands[p][c.follower - 1] = command;
+            }
         }
         self.pending = Some(out);
         self.step += 1;

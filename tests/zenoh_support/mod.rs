@@ -157,7 +157,7 @@ pub fn run_pure(
     dir: &Path,
 ) -> anyhow::Result<()> {
     let opts = platoon::runner::RunOptions::into_dir(dir);
-    let mut world = platoon::world::pure::PureWorld::new(s)?;
+    let mut world = platoon::world::pure::PureWorld::new(std::slice::from_ref(s))?;
     platoon::runner::run(s, &mut world, transport, &opts)?
         .ok()
         .map(|_| ())

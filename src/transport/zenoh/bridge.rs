@@ -491,7 +491,7 @@ impl ZenohBridge {
 }
 
 impl Transport for ZenohBridge {
-    fn exchange(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+    fn send(&mut self, sensed: &Sensed) -> anyhow::Result<()> {
         let n = self.alive.len();
         anyhow::ensure!(
             sensed.measurements.len() == n,
@@ -526,6 +526,12 @@ impl Transport for ZenohBridge {
             wire::encode(m, &mut self.buf);
             self.put(key, self.buf.clone(), Some(i) == last_hosted)?;
         }
+        Ok(())
+    }
+
+    fn receive(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
+        let n = self.alive.len();
+        let seq = sensed.step;
         self.got.iter_mut().for_each(|g| *g = None);
         let mut pending = self.hosted.iter().filter(|&&h| h).count();
         let until = Instant::now() + self.deadline;
