@@ -35,6 +35,10 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     car-following model; its length and minGap must equal those of ``type_id``) and are never given a
     speed: SUMO drives them (see :mod:`platoon_bridge.cc`).
 
+``add_platoons(platoons: Sequence[tuple[route_id, type_id, vehicles, cc_type_id, cc_ids]]) -> None``
+    add_platoon for several platoons in the same ONE simulationStep, so that no platoon moves before
+    the last is inserted; the overlap checks run across them, lane by lane.
+
 ``configure_cc(vehicle_id: str, law: str, params: Mapping[str, float], cruise_speed_mps: float) -> None``
     Selects the CC law of a CC vehicle added by add_platoon (:func:`platoon_bridge.cc.configure`) and
     appends it to the list whose controller accelerations every :class:`StepResult` reports.
@@ -122,10 +126,26 @@ __all__ = ["Bridge", "VehicleRow", "Collision", "StepEvents", "StepResult", "Bea
 
 #: ``(vehicle_id, depart_pos_m, depart_speed_mps, lane_index)``: one vehicle for add_platoon.
 DepartSpec = tuple[str, float, float, int]
+#: ``(route_id, type_id, vehicles, cc_type_id, cc_ids)``: one platoon for add_platoons.
+PlatoonSpec = tuple[str, str, Sequence[DepartSpec], "str | None", Iterable[str]]
 #: ``(speed_mps, accel_mps2, desired_accel_mps2, time_s)``: a beacon, see :class:`cc.Broadcast`.
 Beacon = tuple[float, float, float, float]
 #: ``(vehicle_id, predecessor, leader)``: the beacons fed to one CC vehicle before a step.
 CcFeed = tuple[str, Beacon | None, Beacon | None]
+
+
+class _Depart(NamedTuple):
+    """One vehicle of add_platoons, checked and about to be inserted."""
+    vid: str
+    pos: float
+    speed: float
+    lane: int
+    edge: str
+    route_id: str
+    type_id: str
+    length: float
+    min_gap: float
+    cc: bool
 
 
 class VehicleRow(NamedTuple):
@@ -402,7 +422,76 @@ class Bridge:
     def add_platoon(self, route_id: str, type_id: str, vehicles: Sequence[DepartSpec],
                     cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None:
         """Inserts and watches the platoon's vehicles (see the module docstring)."""
+        self.add_platoons([(route_id, type_id, vehicles, cc_type_id, cc_ids)])
+
+    def add_platoons(self, platoons: Sequence[PlatoonSpec]) -> None:
+        """add_platoon for several platoons at once, in ONE simulationStep: none moves before the
+        last is inserted. Vehicles are watched platoon by platoon, in the order given."""
         self._require_open()
+        parsed: list[_Depart] = []
+        for route_id, type_id, vehicles, cc_type_id, cc_ids in platoons:
+            parsed.extend(self._parse_platoon(route_id, type_id, vehicles, cc_type_id, cc_ids,
+                                              {p.vid for p in parsed}))
+        if not parsed:
+            raise ValueError("add_platoons: no platoons given")
+        by_lane: dict[tuple[str, int], list[_Depart]] = {}
+        for p in parsed:
+            by_lane.setdefault((p.edge, p.lane), []).append(p)
+        for (edge, lane), lst in by_lane.items():
+            lst.sort(key=lambda p: -p.pos)
+            for front, rear in zip(lst, lst[1:]):
+                gap = front.pos - front.length - rear.pos
+                if gap < 0.0:
+                    raise ValueError(f"vehicles {front.vid} and {rear.vid} overlap on {edge}_{lane}:"
+                                     f" bumper gap {gap:g} m")
+                if gap < rear.min_gap:
+                    raise ValueError(f"vehicles {front.vid} and {rear.vid}: insufficient space on "
+                                     f"{edge}_{lane}: bumper gap {gap:g} m < minGap {rear.min_gap:g} m "
+                                     f"of vType {rear.type_id} (SUMO refuses the insertion)")
+        veh = libsumo.vehicle
+        added: list[str] = []
+        try:
+            for p in parsed:
+                veh.add(p.vid, p.route_id, typeID=p.type_id, depart="now", departLane=str(p.lane),
+                        departPos=repr(p.pos), departSpeed=repr(p.speed))
+                added.append(p.vid)
+                # modes set before insertion are kept (checked: 32/0 after the insertion step)
+                veh.setSpeedMode(p.vid, SPEED_MODE_ALL_CHECKS_OFF)
+                veh.setLaneChangeMode(p.vid, LANE_CHANGE_MODE_NONE)
+        except _SUMO_ERRORS as exc:
+            for vid in added:
+                _try(veh.remove, vid)
+            raise ValueError(f"add_platoon: SUMO rejected vehicle {p.vid}: {_sumo_reason(exc)}") from None
+        self._sim_step_collect()
+        present = set(veh.getIDList())
+        missing = [p for p in parsed if p.vid not in present]
+        if missing:
+            pending = set(libsumo.simulation.getPendingVehicles())
+            reasons = []
+            for m in missing:
+                ahead = [p for p in parsed if (p.edge, p.lane) == (m.edge, m.lane) and p.pos > m.pos]
+                if ahead:
+                    f = min(ahead, key=lambda p: p.pos)
+                    decel = libsumo.vehicletype.getDecel(m.type_id)
+                    ctx = (f"bumper gap {f.pos - f.length - m.pos:g} m to {f.vid} ({f.speed:g} m/s) is "
+                           f"too small for its depart speed: SUMO's insertion check wants roughly "
+                           f"v^2 <= v_ahead^2 + 2*decel*gap (decel {decel:g} m/s^2 of vType "
+                           f"{m.type_id}), or the lane is occupied by another vehicle")
+                else:
+                    ctx = "insufficient space / unsafe depart speed (lane occupied by another vehicle?)"
+                why = (f"not inserted ({ctx})" if m.vid in pending else "not inserted (rejected by SUMO)")
+                reasons.append(f"{m.vid} at {m.pos:g} m on {m.edge}_{m.lane}, {m.speed:g} m/s: {why}")
+            for p in parsed:  # leave nothing half-inserted behind
+                _try(veh.remove, p.vid)
+            raise ValueError("add_platoon: vehicles could not be inserted: " + "; ".join(reasons))
+        for p in parsed:
+            if not p.cc:  # SUMO's CC model drives its own vehicles: never setSpeed them
+                veh.setSpeed(p.vid, p.speed)  # hold depart speed until Rust sets one
+            self._subscribe(p.vid, p.min_gap)
+
+    def _parse_platoon(self, route_id: str, type_id: str, vehicles: Sequence[DepartSpec],
+                       cc_type_id: str | None, cc_ids: Iterable[str], taken: set[str]) -> list[_Depart]:
+        """One platoon's vehicles, checked (see the module docstring) but not inserted."""
         veh = libsumo.vehicle
         if route_id not in libsumo.route.getIDList():
             raise ValueError(f"add_platoon: unknown route {route_id!r}")
@@ -423,7 +512,7 @@ class Bridge:
         first_edge = libsumo.route.getEdges(route_id)[0]
         n_lanes = libsumo.edge.getLaneNumber(first_edge)
         existing = set(veh.getIDList()) | set(libsumo.simulation.getPendingVehicles())
-        parsed: list[DepartSpec] = []
+        parsed: list[_Depart] = []
         seen: set[str] = set()
         for item in vehicles:
             try:
@@ -434,7 +523,7 @@ class Bridge:
                 lane = int(lane)
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"add_platoon: bad vehicle entry {item!r}: {exc}") from None
-            if vid in seen or vid in self._watch_set or vid in existing:
+            if vid in seen or vid in taken or vid in self._watch_set or vid in existing:
                 raise ValueError(f"add_platoon: duplicate vehicle id {vid!r}")
             seen.add(vid)
             if not math.isfinite(pos) or not math.isfinite(speed):
@@ -452,61 +541,11 @@ class Bridge:
             if pos - length < 0.0:
                 raise ValueError(f"vehicle {vid} does not fit: depart position {pos:g} m minus length "
                                  f"{length:g} m is before the start of edge {first_edge}")
-            parsed.append((vid, pos, speed, lane))
-        by_lane: dict[int, list[DepartSpec]] = {}
-        for p in parsed:
-            by_lane.setdefault(p[3], []).append(p)
-        for lane, lst in by_lane.items():
-            lst.sort(key=lambda p: -p[1])
-            for front, rear in zip(lst, lst[1:]):
-                gap = front[1] - length - rear[1]
-                if gap < 0.0:
-                    raise ValueError(f"vehicles {front[0]} and {rear[0]} overlap on {first_edge}_{lane}:"
-                                     f" bumper gap {gap:g} m")
-                if gap < min_gap:
-                    raise ValueError(f"vehicles {front[0]} and {rear[0]}: insufficient space on "
-                                     f"{first_edge}_{lane}: bumper gap {gap:g} m < minGap {min_gap:g} m "
-                                     f"of vType {type_id} (SUMO refuses the insertion)")
-        added: list[str] = []
-        try:
-            for vid, pos, speed, lane in parsed:
-                veh.add(vid, route_id, typeID=cc_type_id if vid in cc_set else type_id,
-                        depart="now", departLane=str(lane),
-                        departPos=repr(pos), departSpeed=repr(speed))
-                added.append(vid)
-                # modes set before insertion are kept (checked: 32/0 after the insertion step)
-                veh.setSpeedMode(vid, SPEED_MODE_ALL_CHECKS_OFF)
-                veh.setLaneChangeMode(vid, LANE_CHANGE_MODE_NONE)
-        except _SUMO_ERRORS as exc:
-            for vid in added:
-                _try(veh.remove, vid)
-            raise ValueError(f"add_platoon: SUMO rejected vehicle {vid}: {_sumo_reason(exc)}") from None
-        self._sim_step_collect()
-        present = set(veh.getIDList())
-        missing = [p for p in parsed if p[0] not in present]
-        if missing:
-            pending = set(libsumo.simulation.getPendingVehicles())
-            decel = libsumo.vehicletype.getDecel(type_id)
-            reasons = []
-            for vid, pos, speed, lane in missing:
-                ahead = [p for p in parsed if p[3] == lane and p[1] > pos]
-                if ahead:
-                    f = min(ahead, key=lambda p: p[1])
-                    ctx = (f"bumper gap {f[1] - length - pos:g} m to {f[0]} ({f[2]:g} m/s) is too "
-                           f"small for its depart speed: SUMO's insertion check wants roughly "
-                           f"v^2 <= v_ahead^2 + 2*decel*gap (decel {decel:g} m/s^2 of vType "
-                           f"{type_id}), or the lane is occupied by another vehicle")
-                else:
-                    ctx = "insufficient space / unsafe depart speed (lane occupied by another vehicle?)"
-                why = (f"not inserted ({ctx})" if vid in pending else "not inserted (rejected by SUMO)")
-                reasons.append(f"{vid} at {pos:g} m on {first_edge}_{lane}, {speed:g} m/s: {why}")
-            for vid, *_ in parsed:  # leave nothing half-inserted behind
-                _try(veh.remove, vid)
-            raise ValueError("add_platoon: vehicles could not be inserted: " + "; ".join(reasons))
-        for vid, pos, speed, lane in parsed:
-            if vid not in cc_set:  # SUMO's CC model drives its own vehicles: never setSpeed them
-                veh.setSpeed(vid, speed)  # hold depart speed until Rust sets one
-            self._subscribe(vid, min_gap)
+            cc_vehicle = vid in cc_set
+            parsed.append(_Depart(vid, pos, speed, lane, first_edge, route_id,
+                                  cc_type_id if cc_vehicle and cc_type_id else type_id,
+                                  length, min_gap, cc_vehicle))
+        return parsed
 
     def facts(self) -> SumoFacts:
         """The routes and vTypes SUMO loaded (see the module docstring)."""

@@ -189,8 +189,9 @@ struct SumoPlatoon {
     leader_broadcasts: bool,
     /// Each CC follower's speed and acceleration at the previous sample (its next broadcast's).
     cc_previous: Vec<(f64, f64)>,
-    /// Its first row in the bridge's rows, and its first CC follower in the bridge's CC list.
-    first_row: usize,
+    /// Each vehicle's row among the bridge's rows (SUMO leaders are watched first).
+    rows: Vec<usize>,
+    /// Its first CC follower in the bridge's CC list.
     first_cc: usize,
 }
 
@@ -204,7 +205,7 @@ pub struct TimeSplit {
 }
 
 impl SumoPlatoon {
-    fn new(s: &Scenario, first_row: usize, first_cc: usize) -> Self {
+    fn new(s: &Scenario, first_cc: usize) -> Self {
         let n = s.follower_count();
         let plants = Plants::new(s);
         let ids: Vec<String> = std::iter::once(match &s.leader {
@@ -242,27 +243,23 @@ impl SumoPlatoon {
             initial_position_m: (0..=n).map(|i| s.initial(i)[0]).collect(),
             accel_sensor,
             leader_broadcasts: s.leader_broadcasts,
-            first_row,
+            rows: Vec::new(),
             first_cc,
         }
     }
 
-    /// Inserts the platoon: its SUMO leader watched, its vehicles added, its CC followers configured.
-    fn insert(
+    /// Checks the platoon against what SUMO loaded and watches its SUMO leader; returns its
+    /// vehicles for `add_platoons`.
+    fn prepare<'py>(
         &self,
-        py: Python<'_>,
-        bridge: &Bound<'_, PyAny>,
+        py: Python<'py>,
+        bridge: &Bound<'py, PyAny>,
         s: &Scenario,
         cfg: &Path,
-    ) -> anyhow::Result<()> {
+    ) -> anyhow::Result<Bound<'py, PyAny>> {
         let sumo = s.file.sumo.as_ref().expect("checked by SumoWorld::new");
         let fail = |e: PyErr, key: &str| bridge_error(py, e, &s.path, key);
-        let check = sumo_check::Check {
-            scenario: s,
-            sumo,
-            config: cfg,
-            uses_cc: !self.cc.is_empty(),
-        };
+        let check = self.check(s, cfg);
         let loaded = loaded(&bridge.call_method0("facts")?)?;
         let car = check.loaded(&loaded)?;
         let start = bridge.call_method1("route_start", (&sumo.route,))?;
@@ -290,24 +287,29 @@ impl SumoPlatoon {
             check.leader(&vtype(&leader)?)?;
             (1..=n).map(depart).collect()
         };
-        let cc_ids: Vec<String> = self
-            .cc
-            .iter()
-            .map(|c| self.ids[c.follower].clone())
-            .collect();
-        bridge
-            .call_method1(
-                "add_platoon",
-                (
-                    sumo.route.clone(),
-                    sumo.vehicle_type.clone(),
-                    vehicles,
-                    sumo.cc_vehicle_type.clone(),
-                    cc_ids.clone(),
-                ),
-            )
-            .map_err(|e| fail(e, "platoon.initial_position_m"))?;
-        for (c, id) in self.cc.iter().zip(&cc_ids) {
+        let cc_ids: Vec<String> = self.cc.iter().map(|c| self.ids[c.follower].clone()).collect();
+        let spec = (
+            sumo.route.clone(),
+            sumo.vehicle_type.clone(),
+            vehicles,
+            sumo.cc_vehicle_type.clone(),
+            cc_ids,
+        );
+        Ok(spec.into_pyobject(py)?.into_any())
+    }
+
+    fn check<'a>(&self, s: &'a Scenario, cfg: &'a Path) -> sumo_check::Check<'a> {
+        sumo_check::Check {
+            scenario: s,
+            sumo: s.file.sumo.as_ref().expect("checked by SumoWorld::new"),
+            config: cfg,
+            uses_cc: !self.cc.is_empty(),
+        }
+    }
+
+    /// Selects SUMO's CC law for each CC follower, once inserted.
+    fn configure_cc(&self, py: Python<'_>, bridge: &Bound<'_, PyAny>, s: &Scenario) -> anyhow::Result<()> {
+        for c in &self.cc {
             let params = PyDict::new(py);
             for (k, v) in &c.params {
                 params.set_item(k, v)?;
@@ -315,9 +317,9 @@ impl SumoPlatoon {
             bridge
                 .call_method1(
                     "configure_cc",
-                    (id, c.law_name(), params, CC_CRUISE_SPEED_MPS),
+                    (&self.ids[c.follower], c.law_name(), params, CC_CRUISE_SPEED_MPS),
                 )
-                .map_err(|e| fail(e, &c.key))?;
+                .map_err(|e| bridge_error(py, e, &s.path, &c.key))?;
         }
         Ok(())
     }
@@ -340,10 +342,9 @@ impl SumoWorld {
         let sumo = first.file.sumo.as_ref().expect("checked above");
         let cfg = first.dir().join(&sumo.config);
         let mut members = Vec::with_capacity(platoons.len());
-        let (mut rows, mut ccs) = (0, 0);
+        let mut ccs = 0;
         for s in platoons {
-            let m = SumoPlatoon::new(s, rows, ccs);
-            rows += m.ids.len();
+            let m = SumoPlatoon::new(s, ccs);
             ccs += m.cc.len();
             members.push(m);
         }
@@ -360,7 +361,7 @@ impl SumoWorld {
                 }
             }
         }
-        let bridge = Python::attach(|py| -> anyhow::Result<Py<PyAny>> {
+        let (bridge, watched) = Python::attach(|py| -> anyhow::Result<(Py<PyAny>, Vec<String>)> {
             let module = import_bridge(py)?;
             let bridge = module
                 .getattr("Bridge")?
@@ -370,18 +371,41 @@ impl SumoWorld {
                     sumo.extra_args.clone(),
                 ))
                 .map_err(|e| bridge_error(py, e, &cfg, "sumo.config"))?;
-            // Everything SUMO knows is checked before a vehicle is inserted; on error SUMO is closed.
-            for (m, s) in members.iter().zip(platoons) {
-                if let Err(e) = m.insert(py, &bridge, s, &cfg) {
+            // Everything SUMO knows is checked before a vehicle is inserted, and every platoon is
+            // inserted in one step, so none moves before the last is in; on error SUMO is closed.
+            let named = |s: &Scenario, e: anyhow::Error| match &s.platoon {
+                Some(p) => e.context(format!("inserting platoon {p}")),
+                None => e,
+            };
+            let set_up = || -> anyhow::Result<Vec<String>> {
+                let mut specs = Vec::with_capacity(members.len());
+                for (m, s) in members.iter().zip(platoons) {
+                    specs.push(m.prepare(py, &bridge, s, &cfg).map_err(|e| named(s, e))?);
+                }
+                bridge
+                    .call_method1("add_platoons", (specs,))
+                    .map_err(|e| bridge_error(py, e, &first.path, "platoon.initial_position_m"))?;
+                for (m, s) in members.iter().zip(platoons) {
+                    m.configure_cc(py, &bridge, s).map_err(|e| named(s, e))?;
+                }
+                Ok(bridge.getattr("watch")?.extract()?)
+            };
+            match set_up() {
+                Ok(watched) => Ok((bridge.unbind(), watched)),
+                Err(e) => {
                     let _ = bridge.call_method0("close");
-                    return Err(match &s.platoon {
-                        Some(p) => e.context(format!("inserting platoon {p}")),
-                        None => e,
-                    });
+                    Err(e)
                 }
             }
-            Ok(bridge.unbind())
         })?;
+        for m in &mut members {
+            m.rows = m
+                .ids
+                .iter()
+                .map(|id| watched.iter().position(|w| w == id))
+                .collect::<Option<_>>()
+                .context("SUMO bridge: a platoon vehicle is not watched")?;
+        }
         let driven: Vec<String> = members
             .iter()
             .flat_map(|m| m.driven_index.iter().map(|&i| m.ids[i].clone()))
@@ -462,9 +486,9 @@ impl SumoWorld {
             }
         }
         for (m, o) in self.platoons.iter_mut().zip(&mut self.obs) {
-            let own_rows = &rows[m.first_row..m.first_row + m.ids.len()];
+            let own_rows: Vec<&VehicleRow> = m.rows.iter().map(|&r| &rows[r]).collect();
             let own_cc = &cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
-            m.fill(self.step, t, own_rows, own_cc, o);
+            m.fill(self.step, t, &own_rows, own_cc, o);
         }
         Ok(())
     }
@@ -505,7 +529,7 @@ impl SumoPlatoon {
         &mut self,
         step: u64,
         t: f64,
-        rows: &[VehicleRow],
+        rows: &[&VehicleRow],
         cc_accel_mps2: &[f64],
         o: &mut Observation,
     ) {
@@ -558,7 +582,7 @@ impl SumoPlatoon {
             *prev = (rows[c.follower].speed_mps, accel[c.follower]);
         }
         for (i, f) in self.plants.followers.iter().enumerate() {
-            let (pre, own) = (&rows[i], &rows[i + 1]);
+            let (pre, own) = (rows[i], rows[i + 1]);
             if own.leader_id != self.ids[i] && own.present && pre.present {
                 o.events.push(WorldEvent::LostPredecessor {
                     follower: i as u32 + 1,
