@@ -339,6 +339,7 @@ impl<'a> Member<'a> {
             o,
             RunFacts {
                 scenario: &scenario.file.name,
+                fleet: scenario.fleet.as_deref(),
                 law: scenario.law_name.as_deref(),
                 backend,
                 transport: transport.name(),

@@ -231,6 +231,55 @@ fn utc_now() -> String {
     )
 }
 
+/// The run in `dir`, or each platoon's run of the fleet run in `dir` (its summary.json lists them).
+fn fleet_runs(dir: &Path) -> Result<Vec<RunRecord>, InputError> {
+    let path = dir.join("summary.json");
+    let listed: Option<Vec<String>> = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| {
+            let lines = v.get("per_platoon")?.as_array()?.clone();
+            lines
+                .iter()
+                .map(|l| l.get("platoon")?.as_str().map(String::from))
+                .collect()
+        });
+    match listed {
+        Some(names) if names.is_empty() => {
+            Err(InputError::new(&path, "per_platoon", "lists no platoon"))
+        }
+        Some(names) => names
+            .iter()
+            .map(|p| RunRecord::load(&dir.join(p)))
+            .collect(),
+        None => Ok(vec![RunRecord::load(dir)?]),
+    }
+}
+
+/// The summary an envelope is recorded from: the run's, or for a fleet's platoons, the first's
+/// under the fleet's name, held only where every platoon held.
+fn worst_summary(runs: &[RunRecord]) -> crate::record::Summary {
+    let mut s = runs[0].summary.clone();
+    if runs.len() == 1 {
+        return s;
+    }
+    if let Some(fleet) = &s.fleet {
+        s.scenario = fleet.clone();
+    }
+    for r in &runs[1..] {
+        let o = &r.summary;
+        s.completed &= o.completed;
+        s.delta_held &= o.delta_held;
+        s.eps_held_on_settle_window &= o.eps_held_on_settle_window;
+        s.collisions.extend(o.collisions.iter().cloned());
+        s.teleports.extend(o.teleports.iter().cloned());
+        s.late_commands = s.late_commands.max(o.late_commands);
+        s.rejected_messages = s.rejected_messages.max(o.rejected_messages);
+        s.steps_recorded = s.steps_recorded.min(o.steps_recorded);
+    }
+    s
+}
+
 /// `platoon envelope record`: writes an envelope from a complete run.
 pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
     let EnvelopeCommand::Record(args) = cmd;
@@ -249,7 +298,8 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
             .into());
         }
     }
-    let run = RunRecord::load(&args.run_dir)?;
+    let runs = fleet_runs(&args.run_dir)?;
+    let run = &runs[0];
     let windows = if args.windows.is_empty() {
         let mut w: Vec<[f64; 2]> = run
             .summary
@@ -276,10 +326,17 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
         })
         .collect::<Vec<_>>()
         .join(" ");
-    let (_, fig) = run.read(&windows.iter().map(|w| Some(*w)).collect::<Vec<_>>(), None)?;
+    let asked: Vec<_> = windows.iter().map(|w| Some(*w)).collect();
+    let (_, mut fig) = run.read(&asked, None)?;
+    for other in &runs[1..] {
+        let (_, more) = other.read(&asked, None)?;
+        fig.worst_with(&more)
+            .map_err(|reason| InputError::new(&other.dir, "(run)", reason))?;
+    }
+    let summary = worst_summary(&runs);
     let text = envelope::record(
         &fig,
-        &run.summary,
+        &summary,
         &windows,
         &Margin {
             relative: args.margin,
@@ -291,7 +348,7 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
             command,
             date: utc_now(),
             run_dir: args.run_dir.display().to_string(),
-            scenario_file: scenario_by_name(&run.summary.scenario).map(|p| p.display().to_string()),
+            scenario_file: scenario_by_name(&summary.scenario).map(|p| p.display().to_string()),
         },
     )
     .map_err(|reason| InputError::new(&args.run_dir, "(run)", reason))?;
@@ -303,20 +360,29 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
     let env = Envelope::parse(&origin, &text).map_err(|e| {
         anyhow::anyhow!("internal error: the recorded envelope does not parse: {e}")
     })?;
-    let report = envelope::check_run(&env, &args.run_dir)?;
-    anyhow::ensure!(
-        report.passed(),
-        "internal error: the run does not hold its own recorded envelope:\n{}",
-        report.table()
-    );
+    let mut checks = 0;
+    for run in &runs {
+        let report = envelope::check_run(&env, &run.dir)?;
+        anyhow::ensure!(
+            report.passed(),
+            "internal error: {} does not hold its own recorded envelope:\n{}",
+            run.dir.display(),
+            report.table()
+        );
+        checks += report.outcomes.len();
+    }
     match &args.out {
         Some(path) => {
             write_file(path, &text)?;
             eprintln!(
-                "wrote {} ({} checks, all held by {})",
+                "wrote {} ({checks} checks, all held by {}{})",
                 path.display(),
-                report.outcomes.len(),
-                args.run_dir.display()
+                args.run_dir.display(),
+                if runs.len() > 1 {
+                    format!("'s {} platoons", runs.len())
+                } else {
+                    String::new()
+                }
             );
         }
         None => print!("{text}"),

@@ -128,8 +128,9 @@ pub fn envelope_fits(
     Ok(Some(env))
 }
 
-/// Both checks, before anything of the run is written; returns the envelope to check against.
+/// The flags a fleet refuses and both checks, before anything of the run is written; returns the envelope to check against.
 pub fn check(args: &RunArgs, fleet: &Fleet, backend: &str) -> Result<Option<Envelope>, InputError> {
+    super::sim::fleet_flags(args, fleet)?;
     trace_fits(args, fleet, &super::sim::out_dir(args, fleet))?;
     envelope_fits(args, fleet, backend)
 }

@@ -47,7 +47,7 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
 }
 
 /// What a fleet of several platoons cannot do yet: every platoon's Zenoh bridge listens on its own socket.
-fn fleet_flags(args: &RunArgs, fleet: &Fleet) -> Result<(), crate::InputError> {
+pub fn fleet_flags(args: &RunArgs, fleet: &Fleet) -> Result<(), crate::InputError> {
     let refuse = |flag: &str, why: &str| {
         Err(crate::InputError::new(
             &args.scenario,
@@ -91,7 +91,6 @@ pub fn execute(
     world: &mut dyn crate::world::World,
     default: TransportKind,
 ) -> anyhow::Result<i32> {
-    fleet_flags(args, fleet)?;
     let opts = options(args, fleet, envelope);
     let mut selected = Vec::with_capacity(fleet.platoons.len());
     for s in &fleet.platoons {

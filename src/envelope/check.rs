@@ -173,7 +173,12 @@ pub fn evaluate(
     fit(env, fig.followers.len(), f64::INFINITY)?;
     let h = &env.header;
     let mut notes = Vec::new();
-    if let Some(s) = h.scenario.as_ref().filter(|s| **s != summary.scenario) {
+    let fleet = summary.fleet.as_ref();
+    if let Some(s) = h
+        .scenario
+        .as_ref()
+        .filter(|s| **s != summary.scenario && Some(*s) != fleet)
+    {
         notes.push(format!(
             "the envelope was recorded for scenario {s:?}, the run is {:?}",
             summary.scenario

@@ -177,6 +177,52 @@ impl Figures {
         }
     }
 
+    /// Follower by follower and window by window, the worst of `self` and `other` (the same
+    /// followers and windows, e.g. two platoons of one fleet): the larger peaks and trigger
+    /// counts, the smaller gap and inter-event time; NaN sticks.
+    pub fn worst_with(&mut self, other: &Figures) -> Result<(), String> {
+        if self.windows != other.windows || self.followers.len() != other.followers.len() {
+            return Err(format!(
+                "runs of {} and {} followers on other windows cannot be bounded together",
+                self.followers.len(),
+                other.followers.len()
+            ));
+        }
+        for (a, b) in self.followers.iter_mut().zip(&other.followers) {
+            for (x, y) in a.windows.iter_mut().zip(&b.windows) {
+                for (best, other, larger) in [
+                    (&mut x.peak_abs_error_m, y.peak_abs_error_m, true),
+                    (&mut x.peak_abs_force_n, y.peak_abs_force_n, true),
+                    (&mut x.min_gap_m, y.min_gap_m, false),
+                ] {
+                    if let Some((v, t)) = other {
+                        if larger {
+                            keep_max(best, v, t);
+                        } else {
+                            keep_min(best, v, t);
+                        }
+                    }
+                }
+                x.triggers = x.triggers.max(y.triggers);
+                x.samples = x.samples.min(y.samples);
+            }
+            a.has_eso |= b.has_eso;
+            let either = |x: Option<f64>, y: Option<f64>, f: fn(f64, f64) -> f64| match (x, y) {
+                (Some(x), Some(y)) => Some(f(x, y)),
+                (x, y) => x.or(y),
+            };
+            a.first_time_s = either(a.first_time_s, b.first_time_s, min_nan);
+            a.last_time_s = either(a.last_time_s, b.last_time_s, max_nan);
+            a.min_inter_event_s_after_transient = either(
+                a.min_inter_event_s_after_transient,
+                b.min_inter_event_s_after_transient,
+                min_nan,
+            );
+        }
+        self.steps = self.steps.min(other.steps);
+        Ok(())
+    }
+
     /// The figures of follower `i` (from 1) on window `w`, which must have been asked for.
     pub fn on(&self, i: u32, w: Window) -> &WindowFigures {
         let k = self

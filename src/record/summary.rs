@@ -74,6 +74,9 @@ pub struct RealismSummary {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
+    /// The fleet the platoon ran in (its scenario is the platoon's name there); absent for a lone platoon.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<String>,
     /// The `[comparison.laws]` entry the run used (`--law`), if any.
     pub law: Option<String>,
     pub backend: String,
@@ -205,6 +208,7 @@ fn worst(all: &[FollowerFigures]) -> FollowerFigures {
 /// Everything the summary needs beyond the trace.
 pub struct RunFacts<'a> {
     pub scenario: &'a str,
+    pub fleet: Option<&'a str>,
     pub law: Option<&'a str>,
     pub backend: &'a str,
     pub transport: &'a str,
@@ -273,6 +277,7 @@ impl Summary {
         }
         Self {
             scenario: facts.scenario.to_string(),
+            fleet: facts.fleet.map(String::from),
             law: facts.law.map(String::from),
             backend: facts.backend.to_string(),
             transport: facts.transport.to_string(),
@@ -405,6 +410,7 @@ mod tests {
         let (fig, o) = two_followers(e2);
         let facts = RunFacts {
             scenario: "s",
+            fleet: None,
             law: None,
             backend: "pure",
             transport: "local",

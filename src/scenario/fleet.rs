@@ -68,6 +68,7 @@ impl Fleet {
             .map(|p| {
                 let mut s = p.with_comparison_law(name)?;
                 s.platoon = p.platoon.clone();
+                s.fleet = p.fleet.clone();
                 Ok(s)
             })
             .collect::<Result<_, InputError>>()?;
@@ -160,6 +161,7 @@ impl Fleet {
                 err(&format!("{at} ({p}): {}", e.key), reason)
             })?;
             s.platoon = Some(p);
+            s.fleet = Some(name.clone());
             platoons.push(s);
         }
         let fleet = Self {

@@ -81,6 +81,8 @@ pub struct Scenario {
     pub realism: Realism,
     /// Its name in a fleet file; None for a lone platoon.
     pub platoon: Option<String>,
+    /// The fleet file's name, for a platoon of one.
+    pub fleet: Option<String>,
 }
 
 impl Scenario {
@@ -103,8 +105,16 @@ impl Scenario {
 
     /// Validates scenario text as if read from `path`.
     pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
-        let file: ScenarioFile =
-            toml::from_str(text).map_err(|e| InputError::from_toml(path, text, &e))?;
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| {
+            if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("platoons")) {
+                return InputError::new(
+                    path,
+                    "platoons",
+                    "this is a fleet file; this command takes one platoon's scenario (`platoon sim` and `platoon run` take fleets)",
+                );
+            }
+            InputError::from_toml(path, text, &e)
+        })?;
         validate::check(path, &file)?;
         let realism = realism::check(&validate::Check::new(path), &file)?;
         Ok(Self::build(path, file, realism))
@@ -162,6 +172,7 @@ impl Scenario {
             law_name: None,
             realism,
             platoon: None,
+            fleet: None,
             file,
         }
     }

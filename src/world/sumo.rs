@@ -287,7 +287,11 @@ impl SumoPlatoon {
             check.leader(&vtype(&leader)?)?;
             (1..=n).map(depart).collect()
         };
-        let cc_ids: Vec<String> = self.cc.iter().map(|c| self.ids[c.follower].clone()).collect();
+        let cc_ids: Vec<String> = self
+            .cc
+            .iter()
+            .map(|c| self.ids[c.follower].clone())
+            .collect();
         let spec = (
             sumo.route.clone(),
             sumo.vehicle_type.clone(),
@@ -308,7 +312,12 @@ impl SumoPlatoon {
     }
 
     /// Selects SUMO's CC law for each CC follower, once inserted.
-    fn configure_cc(&self, py: Python<'_>, bridge: &Bound<'_, PyAny>, s: &Scenario) -> anyhow::Result<()> {
+    fn configure_cc(
+        &self,
+        py: Python<'_>,
+        bridge: &Bound<'_, PyAny>,
+        s: &Scenario,
+    ) -> anyhow::Result<()> {
         for c in &self.cc {
             let params = PyDict::new(py);
             for (k, v) in &c.params {
@@ -317,7 +326,12 @@ impl SumoPlatoon {
             bridge
                 .call_method1(
                     "configure_cc",
-                    (&self.ids[c.follower], c.law_name(), params, CC_CRUISE_SPEED_MPS),
+                    (
+                        &self.ids[c.follower],
+                        c.law_name(),
+                        params,
+                        CC_CRUISE_SPEED_MPS,
+                    ),
                 )
                 .map_err(|e| bridge_error(py, e, &s.path, &c.key))?;
         }

@@ -1,0 +1,257 @@
+//! Fleets: several platoons in one world (sumo_scenarios/freeway_many). Each platoon of a fleet
+//! runs as it would alone, on every transport; the shipped 64-platoon freeway holds its envelope
+//! in SUMO; bad fleet files are refused before anything is written.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{expect_bad_input, platoon, scenario, show};
+
+/// A copy of sumo_scenarios/freeway_many in `dir`, `duration_s` long (settle window: its last
+/// second, eps 2 m: the 1.5 m initial errors do not settle in a few seconds), with the fleet cut
+/// to its first `platoons` platoons in `fleet.toml`.
+fn freeway(dir: &Path, platoons: usize, duration_s: f64) -> PathBuf {
+    for e in std::fs::read_dir(scenario("freeway_many")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
+    }
+    let base = dir.join("platoon.toml");
+    let mut t: toml::Table = std::fs::read_to_string(&base).unwrap().parse().unwrap();
+    t["run"]["duration_s"] = duration_s.into();
+    let settle = toml::Value::Array(vec![(duration_s - 1.0).into(), duration_s.into()]);
+    t["objectives"]["settle_window_s"] = settle.clone();
+    t["objectives"]["windows_s"] = toml::Value::Array(vec![settle]);
+    t["objectives"]["eps_m"] = 2.0.into();
+    std::fs::write(&base, toml::to_string(&t).unwrap()).unwrap();
+    let mut f: toml::Table = std::fs::read_to_string(dir.join("freeway_many.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    f["platoons"].as_array_mut().unwrap().truncate(platoons);
+    let path = dir.join("fleet.toml");
+    std::fs::write(&path, toml::to_string(&f).unwrap()).unwrap();
+    path
+}
+
+/// Platoon `name` of the fleet file at `fleet` as a lone scenario file: the base with its entry merged by hand.
+fn lone(fleet: &Path, name: &str) -> PathBuf {
+    let dir = fleet.parent().unwrap();
+    let f: toml::Table = std::fs::read_to_string(fleet).unwrap().parse().unwrap();
+    let entry = f["platoons"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"].as_str() == Some(name))
+        .unwrap();
+    let mut t: toml::Table = std::fs::read_to_string(dir.join("platoon.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    t["run"]["seed"] = entry["run"]["seed"].clone();
+    t["sumo"]["lane"] = entry["sumo"]["lane"].clone();
+    t["sumo"]["position_offset_m"] = entry["sumo"]["position_offset_m"].clone();
+    t["name"] = name.into();
+    let path = dir.join(format!("lone_{name}.toml"));
+    std::fs::write(&path, toml::to_string(&t).unwrap()).unwrap();
+    path
+}
+
+fn run(verb: &str, file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        verb,
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--no-check",
+    ];
+    args.extend_from_slice(extra);
+    let o = platoon(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    o
+}
+
+fn trace(dir: &Path) -> Vec<u8> {
+    std::fs::read(dir.join("trace.csv")).unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+}
+
+fn fleet_summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Each platoon's trace in a 3-platoon fleet (two on one lane, one beside them, background
+/// traffic on the other lanes) equals its trace when it runs alone: no platoon sees another's
+/// data, and namespacing changes no figure.
+fn each_platoon_runs_as_it_would_alone(verb: &str, extra: &[&str]) {
+    let tmp = tempfile::tempdir().unwrap();
+    let fleet = freeway(tmp.path(), 3, 2.0);
+    let out = tmp.path().join("fleet");
+    run(verb, &fleet, &out, extra);
+    let s = fleet_summary(&out);
+    assert_eq!(s["platoons"], 3, "{s}");
+    assert_eq!(s["followers"], 24, "{s}");
+    assert_eq!(s["ok"], true, "{s}");
+    for name in ["p00", "p01", "p02"] {
+        let alone = tmp.path().join(format!("alone_{name}"));
+        run(verb, &lone(&fleet, name), &alone, extra);
+        assert!(
+            trace(&out.join(name)) == trace(&alone),
+            "{verb}: platoon {name}'s trace differs from its lone run"
+        );
+        let p: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(name).join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(p["scenario"], name);
+    }
+}
+
+#[test]
+fn each_platoon_of_a_fleet_runs_as_it_would_alone_in_the_pure_model() {
+    each_platoon_runs_as_it_would_alone("sim", &[]);
+}
+
+#[test]
+fn each_platoon_of_a_fleet_runs_as_it_would_alone_in_sumo() {
+    each_platoon_runs_as_it_would_alone("run", &["--transport", "local"]);
+}
+
+#[test]
+fn a_fleet_gives_the_same_traces_over_zenoh_as_in_process() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fleet = freeway(tmp.path(), 4, 1.0);
+    let (local, zenoh) = (tmp.path().join("local"), tmp.path().join("zenoh"));
+    run("run", &fleet, &local, &["--transport", "local"]);
+    run("run", &fleet, &zenoh, &[]);
+    assert_eq!(fleet_summary(&zenoh)["transport"], "zenoh");
+    for name in ["p00", "p01", "p02", "p03"] {
+        assert!(
+            trace(&local.join(name)) == trace(&zenoh.join(name)),
+            "platoon {name}: the Zenoh trace differs from the in-process one"
+        );
+    }
+}
+
+/// The shipped fleet, whole: 64 platoons of 8 followers among background traffic, checked
+/// against freeway_many.envelope.toml platoon by platoon.
+#[test]
+fn freeway_many_holds_its_envelope_in_sumo() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("freeway");
+    let o = platoon(&[
+        "run",
+        scenario("freeway_many/freeway_many.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--transport",
+        "local",
+        "--trace-every",
+        "1000",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let s = fleet_summary(&out);
+    assert_eq!(
+        (s["platoons"].as_u64(), s["followers"].as_u64()),
+        (Some(64), Some(512))
+    );
+    assert_eq!(s["steps_recorded"], 15001, "{s}");
+    let lines = s["per_platoon"].as_array().unwrap();
+    assert_eq!(lines.len(), 64);
+    for l in lines {
+        assert_eq!(l["envelope_held"], true, "{l}");
+        assert_eq!(l["collisions"], 0, "{l}");
+        let dir = out.join(l["platoon"].as_str().unwrap());
+        assert!(dir.join("check.json").is_file() && dir.join("trace.csv").is_file());
+    }
+}
+
+/// Writes a fleet file over the freeway copy's base and returns its path.
+fn fleet_file(dir: &Path, body: &str) -> PathBuf {
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, body).unwrap();
+    path
+}
+
+#[test]
+fn bad_fleet_files_are_refused_naming_the_platoon_and_key_before_anything_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    freeway(tmp.path(), 2, 2.0);
+    let two = |a: &str, b: &str| {
+        format!(
+            "name = \"f\"\nscenario = \"platoon.toml\"\n[[platoons]]\nname = \"a\"\n{a}\n[[platoons]]\nname = \"b\"\n{b}\n"
+        )
+    };
+    let cases: Vec<(String, Vec<&str>)> = vec![
+        (
+            two("", "").replace("name = \"b\"", "name = \"a\""),
+            vec!["platoons[2].name", "\"a\""],
+        ),
+        (
+            two("", "controller = { k3 = -5.0 }"),
+            vec!["platoons[2] (b): controller.k3", "positive"],
+        ),
+        (
+            two("", "run = { control_period_s = 0.0005 }"),
+            vec!["platoons[2] (b): run.control_period_s", "shares one world"],
+        ),
+        (
+            two("", "run = { duration_s = 1.0 }"),
+            vec!["platoons[2] (b): run.duration_s"],
+        ),
+        (
+            two("", "").replace("name = \"b\"", "name = \"b/c\""),
+            vec!["platoons[2].name", "letters"],
+        ),
+        (
+            two("", "").replace("scenario = \"platoon.toml\"", "scenario = \"missing.toml\""),
+            vec!["scenario", "missing.toml"],
+        ),
+        (
+            two("", "").replace("scenario =", "seed = 3\nscenario ="),
+            vec!["seed", "unknown key"],
+        ),
+        (
+            two("", "") + "seed = 3\n",
+            vec!["platoons[2] (b)", "unknown field `seed`"],
+        ),
+        (
+            "name = \"f\"\nscenario = \"platoon.toml\"\nplatoons = []\n".into(),
+            vec!["platoons", "non-empty"],
+        ),
+    ];
+    for (body, names) in cases {
+        let path = fleet_file(tmp.path(), &body);
+        let out = tmp.path().join("never");
+        let o = platoon(&[
+            "sim",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        expect_bad_input(&o, &names);
+        assert!(!out.exists(), "{body}: wrote {}", out.display());
+    }
+    // What a fleet cannot do yet is refused by name, too.
+    let path = fleet_file(tmp.path(), &two("", ""));
+    let out = tmp.path().join("never");
+    let o = platoon(&[
+        "run",
+        path.to_str().unwrap(),
+        "--external-controllers",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    expect_bad_input(&o, &["--external-controllers", "fleet of 2 platoons"]);
+    let o = platoon(&[
+        "sweep",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    expect_bad_input(&o, &["platoons", "fleet file"]);
+    assert!(!out.exists());
+}
