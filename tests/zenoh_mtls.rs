@@ -4,7 +4,6 @@
 
 mod zenoh_support;
 
-use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -13,60 +12,9 @@ use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::acl::{self, Grant, Identity};
 use platoon::transport::zenoh::{wire, ControllerNode, Keys, ZenohArgs, ZenohBridge};
-use rcgen::{
-    BasicConstraints, CertificateParams, DnType, ExtendedKeyUsagePurpose, IsCa, Issuer, KeyPair,
-    KeyUsagePurpose,
-};
 use serde_json::json;
 use zenoh::Wait;
-use zenoh_support::{run_pure, scenario};
-
-/// A CA and certificates signed by it, written as PEM files into `dir`: `<cn>.pem`, `<cn>.key`.
-fn certificates(dir: &Path, names: &[&str]) {
-    let ca_key = KeyPair::generate().unwrap();
-    let mut ca = CertificateParams::new(Vec::<String>::new()).unwrap();
-    ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
-    ca.distinguished_name
-        .push(DnType::CommonName, "platoon test CA");
-    ca.key_usages = vec![
-        KeyUsagePurpose::KeyCertSign,
-        KeyUsagePurpose::DigitalSignature,
-    ];
-    let ca_cert = ca.self_signed(&ca_key).unwrap();
-    std::fs::write(dir.join("ca.pem"), ca_cert.pem()).unwrap();
-    let issuer = Issuer::new(ca, ca_key);
-    for cn in names {
-        let key = KeyPair::generate().unwrap();
-        let mut p = CertificateParams::new(vec!["localhost".to_string()]).unwrap();
-        p.distinguished_name.push(DnType::CommonName, *cn);
-        p.extended_key_usages = vec![
-            ExtendedKeyUsagePurpose::ServerAuth,
-            ExtendedKeyUsagePurpose::ClientAuth,
-        ];
-        let cert = p.signed_by(&key, &issuer).unwrap();
-        std::fs::write(dir.join(format!("{cn}.pem")), cert.pem()).unwrap();
-        std::fs::write(dir.join(format!("{cn}.key")), key.serialize_pem()).unwrap();
-    }
-}
-
-/// The TLS section for certificate `cn`.
-fn tls(dir: &Path, cn: &str) -> serde_json::Value {
-    let f = |name: String| dir.join(name).display().to_string();
-    json!({
-        "root_ca_certificate": f("ca.pem".into()),
-        "listen_private_key": f(format!("{cn}.key")),
-        "listen_certificate": f(format!("{cn}.pem")),
-        "connect_private_key": f(format!("{cn}.key")),
-        "connect_certificate": f(format!("{cn}.pem")),
-        "enable_mtls": true,
-        "verify_name_on_connect": true,
-    })
-}
-
-fn write_config(path: &Path, config: serde_json::Value) -> std::path::PathBuf {
-    std::fs::write(path, serde_json::to_string_pretty(&config).unwrap()).unwrap();
-    path.to_path_buf()
-}
+use zenoh_support::{certificates, run_pure, scenario, tls, write_config};
 
 #[test]
 fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() {
@@ -77,7 +25,7 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
     let mut local = LocalTransport::new(s.onboard());
     run_pure(&s, &mut local, &dir.join("local")).unwrap();
 
-    certificates(dir, &["bridge", "node-a", "node-b"]);
+    certificates(dir, &["bridge", "node-a", "node-b"], &["localhost"]);
     let keys = Keys::new(name).unwrap();
     let access = acl::access_control(
         &keys,

@@ -15,7 +15,8 @@ Exit 0 when the run finished, 1 when it failed or no final status came within --
 
 Without --connect it joins the bridge's default unix socket in the private runtime dir. On a TCP or
 TLS endpoint it logs in as the run's observer with the bridge's credential file (--credentials, by
-default the one the bridge wrote on this host): an observer may subscribe, never publish.
+default the one the bridge wrote on this host): an observer may subscribe, never publish. Through
+a secured `platoon router`, pass --zenoh-config with this host's TLS certificate instead.
 
 Usage:
     .venv/bin/python python_bridge/examples/watch_platoon.py --scenario sumo_scenarios/paper_straight/eps_0_1.toml \
@@ -44,6 +45,7 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
     p.add_argument("--mode", default="client", choices=["client", "peer"], help="Zenoh mode [client]")
     p.add_argument("--credentials", help="the bridge's credential file [default: <runtime dir>/<platoon>.json]")
+    p.add_argument("--zenoh-config", help="Zenoh configuration (JSON5) that authenticates this watcher, e.g. by its TLS certificate; no credential file is read then")
     p.add_argument("--every", type=int, default=1000, help="print spacing errors every N steps (0: never)")
     p.add_argument("--timeout-s", type=float, default=60.0, help="give up when the run has not finished by then")
     p.add_argument("--grace-s", type=float, default=2.0, help="after the final status, wait this long at most for stragglers")
@@ -86,7 +88,7 @@ def main() -> None:
     prefix = f"platoon/{name}"
     endpoints = a.connect or [f"unixsock-stream/{runtime_dir()}/{name}.sock"]
 
-    conf = zenoh.Config()
+    conf = zenoh.Config.from_file(a.zenoh_config) if a.zenoh_config else zenoh.Config()
     conf.insert_json5("mode", json.dumps(a.mode))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("connect/endpoints", json.dumps(endpoints))
@@ -94,7 +96,7 @@ def main() -> None:
     conf.insert_json5("connect/timeout_ms", str(int(a.timeout_s * 1000)))
     conf.insert_json5("connect/exit_on_failure", "true")
     conf.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}')
-    if not all(e.startswith("unixsock-stream/") for e in endpoints):
+    if not a.zenoh_config and not all(e.startswith("unixsock-stream/") for e in endpoints):
         login = observer_login(a.credentials or os.path.join(runtime_dir(), f"{name}.json"), a.timeout_s)
         conf.insert_json5("transport/auth/usrpwd/user", json.dumps(login[0]))
         conf.insert_json5("transport/auth/usrpwd/password", json.dumps(login[1]))

@@ -1,4 +1,4 @@
-//! `platoon zenoh-acl`: the access-control section of a secured multi-host bridge's Zenoh configuration.
+//! `platoon zenoh-acl`: the access-control section of a secured multi-host bridge's or router's Zenoh configuration.
 
 use std::path::PathBuf;
 
@@ -20,13 +20,19 @@ pub struct AclArgs {
     /// An observer's certificate common name: it may only subscribe (repeatable)
     #[arg(long, value_name = "CN")]
     pub observer: Vec<String>,
+    /// For a router's configuration: the bridge's certificate common name; it may publish measurements, V2V and the run status
+    #[arg(long, value_name = "CN")]
+    pub bridge: Option<String>,
+    /// For the configuration of a bridge behind a router: the router's common name; it forwards every controller's and observer's messages
+    #[arg(long, value_name = "CN")]
+    pub router: Option<String>,
 }
 
 fn bad(args: &AclArgs, key: &str, reason: String) -> anyhow::Error {
     InputError::new(&args.scenario, key, reason).into()
 }
 
-/// Prints `{"access_control": {...}}` for the bridge's configuration file.
+/// Prints `{"access_control": {...}}` for the bridge's or the router's configuration file.
 pub fn zenoh_acl(args: &AclArgs) -> anyhow::Result<i32> {
     let scenario = crate::scenario::Scenario::load(&args.scenario)?;
     let n = scenario.follower_count();
@@ -68,11 +74,17 @@ pub fn zenoh_acl(args: &AclArgs) -> anyhow::Result<i32> {
     for cn in &args.observer {
         subjects.push((Identity::CertCommonName(cn.clone()), Grant::Observer));
     }
+    if let Some(cn) = &args.bridge {
+        subjects.push((Identity::CertCommonName(cn.clone()), Grant::Bridge));
+    }
+    if let Some(cn) = &args.router {
+        subjects.push((Identity::CertCommonName(cn.clone()), Grant::Router));
+    }
     if subjects.is_empty() {
         return Err(bad(
             args,
             "--controller",
-            "name at least one controller or observer".into(),
+            "name at least one controller, observer, bridge or router".into(),
         ));
     }
     let section = serde_json::json!({ "access_control": acl::access_control(&keys, &subjects) });

@@ -7,6 +7,7 @@ pub mod control;
 pub mod design;
 pub mod preflight;
 pub mod report;
+pub mod router;
 pub mod run;
 pub mod sim;
 pub mod sweep;
@@ -98,6 +99,8 @@ pub enum Command {
     Envelope(check::EnvelopeCommand),
     /// Host followers' controllers and answer a bridge over Zenoh (`--vehicles 1,2,5`)
     Control(control::ControlArgs),
+    /// A Zenoh router between hosts: the bridge and the controllers connect to it (runs until Ctrl-C or SIGTERM)
+    Router(router::RouterArgs),
     /// Run one or more scenarios under several `[comparison.laws]` (one process each) and tabulate and plot them
     Compare(compare::CompareArgs),
     /// Run a scenario over a grid of seeds and keys (`--seeds 1..1000 --set controller.k3=100,300`), on every core; `sweep merge` joins shards
@@ -107,7 +110,7 @@ pub enum Command {
     SweepWorker(sweep::WorkerArgs),
     /// Check the paper's stability conditions (Lemma 1, Theorem 1 C1–C3) and the discrete loop for a scenario's gains
     Design(design::DesignArgs),
-    /// Print the access-control section of a secured bridge's Zenoh configuration (mTLS by certificate name)
+    /// Print the access-control section of a secured bridge's or router's Zenoh configuration (mTLS by certificate name)
     ZenohAcl(acl::AclArgs),
 }
 
@@ -125,6 +128,7 @@ pub fn main(cli: Cli) -> i32 {
     let result = match cli.command {
         Command::Sim(args) => sim::sim(&args),
         Command::Control(args) => control::control(&args),
+        Command::Router(args) => router::router(&args),
         Command::Run(args) => run::run(&args),
         Command::Bridge(mut args) => {
             args.external_controllers = true;

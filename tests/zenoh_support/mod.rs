@@ -1,10 +1,17 @@
-//! Helpers shared by the Zenoh tests: short scenario variants, private endpoints, children with time limits, pure runs.
+//! Helpers shared by the Zenoh tests: short scenario variants, private endpoints, children with time
+//! limits, pure runs, and certificates and configurations for mTLS.
 #![allow(dead_code)]
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
+
+use rcgen::{
+    BasicConstraints, CertificateParams, DnType, ExtendedKeyUsagePurpose, IsCa, Issuer, KeyPair,
+    KeyUsagePurpose,
+};
+use serde_json::json;
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -161,4 +168,54 @@ pub fn run_pure(
     platoon::runner::run(s, &mut world, transport, &opts)?
         .ok()
         .map(|_| ())
+}
+
+/// A CA and certificates signed by it, written as PEM files into `dir`: `<cn>.pem`, `<cn>.key`;
+/// each certificate is valid for the names or IP addresses `sans`.
+pub fn certificates(dir: &Path, names: &[&str], sans: &[&str]) {
+    let ca_key = KeyPair::generate().unwrap();
+    let mut ca = CertificateParams::new(Vec::<String>::new()).unwrap();
+    ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    ca.distinguished_name
+        .push(DnType::CommonName, "platoon test CA");
+    ca.key_usages = vec![
+        KeyUsagePurpose::KeyCertSign,
+        KeyUsagePurpose::DigitalSignature,
+    ];
+    let ca_cert = ca.self_signed(&ca_key).unwrap();
+    std::fs::write(dir.join("ca.pem"), ca_cert.pem()).unwrap();
+    let issuer = Issuer::new(ca, ca_key);
+    for cn in names {
+        let key = KeyPair::generate().unwrap();
+        let mut p =
+            CertificateParams::new(sans.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        p.distinguished_name.push(DnType::CommonName, *cn);
+        p.extended_key_usages = vec![
+            ExtendedKeyUsagePurpose::ServerAuth,
+            ExtendedKeyUsagePurpose::ClientAuth,
+        ];
+        let cert = p.signed_by(&key, &issuer).unwrap();
+        std::fs::write(dir.join(format!("{cn}.pem")), cert.pem()).unwrap();
+        std::fs::write(dir.join(format!("{cn}.key")), key.serialize_pem()).unwrap();
+    }
+}
+
+/// The TLS section for certificate `cn`.
+pub fn tls(dir: &Path, cn: &str) -> serde_json::Value {
+    let f = |name: String| dir.join(name).display().to_string();
+    json!({
+        "root_ca_certificate": f("ca.pem".into()),
+        "listen_private_key": f(format!("{cn}.key")),
+        "listen_certificate": f(format!("{cn}.pem")),
+        "connect_private_key": f(format!("{cn}.key")),
+        "connect_certificate": f(format!("{cn}.pem")),
+        "enable_mtls": true,
+        "verify_name_on_connect": true,
+    })
+}
+
+/// Writes a Zenoh configuration (JSON) to `path`.
+pub fn write_config(path: &Path, config: serde_json::Value) -> PathBuf {
+    std::fs::write(path, serde_json::to_string_pretty(&config).unwrap()).unwrap();
+    path.to_path_buf()
 }

@@ -1,7 +1,7 @@
-//! Zenoh access control for a platoon, enforced by the bridge (the hub its clients reach) on what its
-//! clients send: only the bridge publishes measurements and the run status, a controller publishes
-//! only its followers' commands, V2V and claims, and observers only subscribe. Everything the
-//! bridge forwards to its clients is allowed.
+//! Zenoh access control for a platoon, enforced by the hub its clients reach (the bridge, or a
+//! `platoon router` between hosts) on what its clients send: only the bridge publishes measurements
+//! and the run status, a controller publishes only its followers' commands, V2V and claims, and
+//! observers only subscribe. Everything the hub forwards to its clients is allowed.
 
 use serde_json::{json, Value};
 
@@ -20,6 +20,10 @@ pub enum Grant {
     /// A controller node for these followers (None: any follower).
     Controller(Option<Vec<usize>>),
     Observer,
+    /// The bridge, as a client of a router: publishes measurements, V2V and the run status.
+    Bridge,
+    /// The router a bridge connects to: forwards what any controller or observer sends.
+    Router,
 }
 
 const READ: [&str; 3] = [
@@ -68,24 +72,45 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
         let id = format!("subject-{n}");
         subject_list.push(subject(&id, who));
         let mut granted = vec!["read".to_string(), "forwarded".to_string()];
-        match grant {
-            Grant::Observer => granted.push("observer-token".into()),
-            Grant::Controller(followers) => {
-                let per = |topic: Topic| match followers {
-                    None => vec![keys.every(topic)],
-                    Some(f) => f.iter().map(|&i| keys.vehicle(i, topic)).collect(),
-                };
-                let (publish, claim) = (format!("{id}-publish"), format!("{id}-claim"));
-                let mut out = per(Topic::Command);
-                out.extend(per(Topic::V2v));
-                rules.push(rule(&publish, out, &["put"], "ingress"));
-                let claims = per(Topic::Controller)
-                    .into_iter()
-                    .map(|k| format!("{k}/**"))
-                    .collect();
-                rules.push(rule(&claim, claims, &["liveliness_token"], "ingress"));
-                granted.extend([publish, claim]);
-            }
+        let controller = match grant {
+            Grant::Controller(followers) => Some(followers.as_ref()),
+            Grant::Router => Some(None),
+            Grant::Observer | Grant::Bridge => None,
+        };
+        if matches!(grant, Grant::Observer | Grant::Router) {
+            granted.push("observer-token".into());
+        }
+        if *grant == Grant::Bridge {
+            let (publish, token) = (format!("{id}-publish"), format!("{id}-token"));
+            let out = vec![
+                keys.every(Topic::Measurement),
+                keys.every(Topic::V2v),
+                keys.status(),
+            ];
+            rules.push(rule(&publish, out, &["put"], "ingress"));
+            rules.push(rule(
+                &token,
+                vec![keys.bridge()],
+                &["liveliness_token"],
+                "ingress",
+            ));
+            granted.extend([publish, token]);
+        }
+        if let Some(followers) = controller {
+            let per = |topic: Topic| match followers {
+                None => vec![keys.every(topic)],
+                Some(f) => f.iter().map(|&i| keys.vehicle(i, topic)).collect(),
+            };
+            let (publish, claim) = (format!("{id}-publish"), format!("{id}-claim"));
+            let mut out = per(Topic::Command);
+            out.extend(per(Topic::V2v));
+            rules.push(rule(&publish, out, &["put"], "ingress"));
+            let claims = per(Topic::Controller)
+                .into_iter()
+                .map(|k| format!("{k}/**"))
+                .collect();
+            rules.push(rule(&claim, claims, &["liveliness_token"], "ingress"));
+            granted.extend([publish, claim]);
         }
         policies.push(json!({"rules": granted, "subjects": [id]}));
     }
@@ -117,6 +142,36 @@ mod tests {
         assert!(text.contains("platoon/p/2/controller/**"), "{text}");
         assert!(!text.contains("platoon/p/1/command"), "{text}");
         assert!(!text.contains("measurement"), "{text}");
+        let mut c = zenoh::Config::default();
+        c.insert_json5("access_control", &text)
+            .expect("Zenoh accepts the section");
+    }
+
+    #[test]
+    fn a_bridge_behind_a_router_may_publish_measurements_and_a_router_forwards_controllers() {
+        let keys = Keys::new("p").unwrap();
+        let acl = access_control(
+            &keys,
+            &[
+                (Identity::CertCommonName("bridge".into()), Grant::Bridge),
+                (Identity::CertCommonName("router".into()), Grant::Router),
+            ],
+        );
+        let text = acl.to_string();
+        for key in [
+            "platoon/p/*/measurement",
+            "platoon/p/status",
+            "platoon/p/bridge",
+            "platoon/p/*/command",
+            "platoon/p/*/controller/**",
+        ] {
+            assert!(text.contains(&format!("\"{key}\"")), "{key}: {text}");
+        }
+        let policies = acl["policies"].as_array().unwrap();
+        let bridge = policies[0]["rules"].to_string();
+        assert!(bridge.contains("subject-0-publish") && !bridge.contains("observer-token"));
+        let router = policies[1]["rules"].to_string();
+        assert!(router.contains("subject-1-claim") && router.contains("observer-token"));
         let mut c = zenoh::Config::default();
         c.insert_json5("access_control", &text)
             .expect("Zenoh accepts the section");

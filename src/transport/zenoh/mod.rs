@@ -93,6 +93,9 @@ pub enum Role {
     Bridge,
     /// A client of the bridge: connects, never listens.
     Controllers,
+    /// A Zenoh router between hosts (`platoon router`): listens, routes, and is then the hub that
+    /// authenticates and controls access, so it needs --zenoh-config on a network endpoint.
+    Router,
 }
 
 /// How a session keeps others out.
@@ -169,15 +172,26 @@ impl ZenohArgs {
         Duration::from_millis(self.deadline_ms)
     }
 
-    /// The endpoints for `role`: as given, or the platoon's unix socket in the private runtime dir.
-    fn endpoints(&self, role: Role, keys: &Keys) -> anyhow::Result<(Vec<String>, Vec<String>)> {
+    /// The endpoints for `role`: as given, or the platoon's unix socket in the private runtime dir
+    /// (a router has no platoon, so no default).
+    fn endpoints(
+        &self,
+        role: Role,
+        keys: Option<&Keys>,
+    ) -> anyhow::Result<(Vec<String>, Vec<String>)> {
         let (mut listen, mut connect) = (self.listen.clone(), self.connect.clone());
-        if self.zenoh_config.is_none() && listen.is_empty() && connect.is_empty() {
+        if let (None, true, true, Some(keys)) = (
+            &self.zenoh_config,
+            listen.is_empty(),
+            connect.is_empty(),
+            keys,
+        ) {
             let socket = credentials::runtime_dir()?.join(format!("{}.sock", keys.name()));
             let default = format!("unixsock-stream/{}", socket.display());
             match role {
                 Role::Bridge => listen.push(default),
                 Role::Controllers => connect.push(default),
+                Role::Router => {}
             }
         }
         for e in &listen {
@@ -210,6 +224,16 @@ impl ZenohArgs {
     /// peer that routes for its clients, the controller processes. (A router costs about 40 % more
     /// per lock-step exchange here.)
     pub fn open(&self, role: Role, keys: &Keys) -> anyhow::Result<Opened> {
+        self.open_as(role, Some(keys))
+    }
+
+    /// Opens a router's session (`platoon router`): it serves any platoon, so it has no keys and
+    /// issues no credentials; on a network endpoint its --zenoh-config must secure it, as a bridge's.
+    pub fn open_router(&self) -> anyhow::Result<zenoh::Session> {
+        Ok(self.open_as(Role::Router, None)?.session)
+    }
+
+    fn open_as(&self, role: Role, keys: Option<&Keys>) -> anyhow::Result<Opened> {
         let mut c = match &self.zenoh_config {
             Some(path) => zenoh::Config::from_file(path).map_err(|e| {
                 crate::InputError::new(path, "(file)", format!("not a Zenoh configuration: {e}"))
@@ -217,15 +241,20 @@ impl ZenohArgs {
             None => {
                 let mut c = zenoh::Config::default();
                 set(&mut c, "scouting/multicast/enabled", "false")?;
-                // A step's messages all go at real-time priority. Zenoh's default queue (2 batches
-                // of 64 KB) fills at 512 followers; a blocked put on the single worker then stalls
-                // the link until Zenoh closes it. 16 batches is Zenoh's maximum, allocated lazily.
-                set(&mut c, "transport/link/tx/queue/size/real_time", "16")?;
                 set(&mut c, "listen/endpoints", "[]")?;
                 c
             }
         };
+        // A step's messages all go at real-time priority. Zenoh's default queue (2 batches of
+        // 64 KB) fills at 512 followers, or behind a slow observer (seen: watch_platoon.py through
+        // a router); a blocked put on the single worker then stalls every link past the deadline.
+        // 16 batches is Zenoh's maximum, allocated lazily; a file that sets its own size keeps it.
+        const QUEUE: &str = "transport/link/tx/queue/size/real_time";
+        if c.get_json(QUEUE).ok() == zenoh::Config::default().get_json(QUEUE).ok() {
+            set(&mut c, QUEUE, "16")?;
+        }
         let mode = match (&self.mode, role) {
+            (_, Role::Router) => Some("router"),
             (Some(m), _) => Some(m.as_str()),
             (None, _) if self.zenoh_config.is_some() => None,
             (None, Role::Bridge) => Some("peer"),
@@ -246,6 +275,11 @@ impl ZenohArgs {
             set(&mut c, "listen/endpoints", "[]")?;
         } else if !listen.is_empty() {
             set(&mut c, "listen/endpoints", &serde_json::to_string(&listen)?)?;
+        } else if role == Role::Router && self.zenoh_config.is_none() {
+            return Err(usage(
+                "--listen",
+                "a router needs an endpoint to listen on, e.g. tcp/0.0.0.0:7447".into(),
+            ));
         }
         if !connect.is_empty() {
             set(
@@ -282,23 +316,39 @@ impl ZenohArgs {
         &self,
         c: &mut zenoh::Config,
         role: Role,
-        keys: &Keys,
+        keys: Option<&Keys>,
         listen: &[String],
         connect: &[String],
     ) -> anyhow::Result<Option<credentials::Issued>> {
         match (self.security(role, listen, connect), role) {
             (Security::Private | Security::Insecure, _)
             | (Security::UserConfig, Role::Controllers) => Ok(None),
-            (Security::UserConfig, Role::Bridge) => {
+            (Security::UserConfig, Role::Bridge | Role::Router) => {
                 check_user_config(
                     c,
                     self.zenoh_config
                         .as_deref()
                         .unwrap_or(std::path::Path::new("")),
+                    role,
                 )?;
                 Ok(None)
             }
+            (Security::Credentials, Role::Router) => {
+                // The per-run logins belong to one platoon's bridge; a router serves any platoon.
+                let network = listen
+                    .iter()
+                    .chain(connect)
+                    .find(|e| !e.starts_with("unixsock-stream/"));
+                Err(usage(
+                    "--zenoh-config",
+                    format!(
+                        "a router on a network endpoint ({}) is secured by its configuration file: mTLS or a user/password dictionary, and access_control (see the README's deployment across hosts); or pass --insecure",
+                        network.map_or("", |e| e.as_str())
+                    ),
+                ))
+            }
             (Security::Credentials, Role::Bridge) => {
+                let keys = keys.context("a bridge has a platoon")?;
                 let issued = credentials::Issued::create(keys.name(), self.credentials.as_deref())?;
                 set(
                     c,
@@ -322,6 +372,7 @@ impl ZenohArgs {
                 Ok(Some(issued))
             }
             (Security::Credentials, Role::Controllers) => {
+                let keys = keys.context("a controller node has a platoon")?;
                 let login = credentials::find(keys.name(), self.credentials.as_deref())?.controller;
                 set(
                     c,
@@ -339,16 +390,21 @@ impl ZenohArgs {
     }
 }
 
-/// A bridge's own Zenoh configuration must authenticate its peers and control their access.
-fn check_user_config(c: &zenoh::Config, path: &std::path::Path) -> anyhow::Result<()> {
+/// A bridge's or router's own Zenoh configuration must authenticate its peers and control their access.
+fn check_user_config(c: &zenoh::Config, path: &std::path::Path, role: Role) -> anyhow::Result<()> {
     let get = |key: &str| c.get_json(key).unwrap_or_default();
+    let who = if role == Role::Router {
+        "router"
+    } else {
+        "bridge"
+    };
     let refuse = |key: &str, reason: &str| -> anyhow::Error {
         crate::InputError::new(path, key, format!("{reason}; or pass --insecure")).into()
     };
     if get("access_control/enabled") != "true" {
         return Err(refuse(
             "access_control/enabled",
-            "the bridge's configuration must enable access control (see the README's secured deployment)",
+            &format!("the {who}'s configuration must enable access control (see the README's secured deployment)"),
         ));
     }
     let mtls = get("transport/link/tls/enable_mtls") == "true";
@@ -359,7 +415,7 @@ fn check_user_config(c: &zenoh::Config, path: &std::path::Path) -> anyhow::Resul
     if !mtls && !usrpwd {
         return Err(refuse(
             "transport/link/tls/enable_mtls",
-            "the bridge's configuration must authenticate its peers: mTLS or a user/password dictionary",
+            &format!("the {who}'s configuration must authenticate its peers: mTLS or a user/password dictionary"),
         ));
     }
     Ok(())
