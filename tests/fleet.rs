@@ -255,3 +255,36 @@ fn bad_fleet_files_are_refused_naming_the_platoon_and_key_before_anything_is_wri
     expect_bad_input(&o, &["platoons", "fleet file"]);
     assert!(!out.exists());
 }
+
+#[test]
+fn a_platoon_entry_replaces_a_law_of_another_kind_and_merges_the_rest() {
+    let tmp = tempfile::tempdir().unwrap();
+    freeway(tmp.path(), 1, 1.0);
+    let path = fleet_file(
+        tmp.path(),
+        "name = \"f\"\nscenario = \"platoon.toml\"\n\
+         [[platoons]]\nname = \"eso\"\ncontroller = { k3 = 250.0 }\n\
+         [[platoons]]\nname = \"acc\"\nsumo = { lane = 3 }\n\
+         controller = { kind = \"acc\", time_gap_s = 0.5, lambda_per_s = 0.4, standstill_gap_m = 4.0 }\n",
+    );
+    let out = tmp.path().join("out");
+    let o = platoon(&[
+        "sim",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--no-check",
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", show(&o));
+    let law = |p: &str| {
+        let s: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(p).join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        s["followers"][0]["law"].as_str().unwrap().to_string()
+    };
+    assert_eq!(law("eso"), "et_eso_dsc");
+    assert_eq!(law("acc"), "acc");
+}

@@ -208,11 +208,16 @@ pub fn select_transport(
     let timeout = args.zenoh.startup_timeout()?;
     let (mut bridge, node) = if args.external_controllers {
         let bridge = ZenohBridge::open(&args.zenoh, scenario)?;
+        let locators = bridge.locators();
+        let reached = if locators.is_empty() {
+            format!("connected to {}", args.zenoh.connect.join(", "))
+        } else {
+            format!("listening on {}", locators.join(", "))
+        };
         eprintln!(
-            "platoon: bridge for {} waiting up to {:.0} s for `platoon control`, listening on {}{}",
+            "platoon: bridge for {} waiting up to {:.0} s for `platoon control`, {reached}{}",
             bridge.key_prefix(),
             timeout.as_secs_f64(),
-            bridge.locators().join(", "),
             bridge
                 .credential_file()
                 .map(|f| format!(" (controllers log in with {})", f.display()))

@@ -1,6 +1,7 @@
 //! A fleet: several platoons in one world. A fleet file names a base scenario and lists the
 //! platoons; each `[[platoons]]` entry is merged over the base (tables merge key by key, any
-//! other value replaces), and the result is validated as a scenario of its own.
+//! other value, and a table naming its `kind`, replaces), and the result is validated as a
+//! scenario of its own.
 //!
 //! ```toml
 //! name = "freeway_many"
@@ -236,11 +237,14 @@ fn valid_name(s: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
-/// Merges `over` into `base`: tables key by key, anything else replaced.
+/// Merges `over` into `base`: tables key by key, anything else replaced; a table that names its
+/// `kind` (a law, a leader) replaces the base's whole, since another kind has other keys.
 fn merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
         match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) if !o.contains_key("kind") => {
+                merge(b, o)
+            }
             (_, v) => {
                 base.insert(k, v);
             }
@@ -261,6 +265,13 @@ mod tests {
         assert_eq!(base["t"]["x"].as_integer(), Some(1));
         assert_eq!(base["t"]["y"].as_array().unwrap().len(), 1);
         assert_eq!(base["t"]["z"].as_integer(), Some(4));
+        let law: toml::Table = "[t]\nkind = \"acc\"\n".parse().unwrap();
+        merge(&mut base, law);
+        assert_eq!(
+            base["t"].as_table().unwrap().len(),
+            1,
+            "a kind replaces: {base}"
+        );
     }
 
     #[test]
