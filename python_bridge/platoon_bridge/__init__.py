@@ -221,7 +221,7 @@ LEADER_LOOKAHEAD_M = 200.0
 # speedMode 32 = only bit 5 ("disregard right of way within intersections") set: every check off.
 SPEED_MODE_ALL_CHECKS_OFF = 32
 LANE_CHANGE_MODE_NONE = 0
-_new_row = tuple.__new__
+_new_row = tuple.__new__  # a NamedTuple without its Python-level __new__
 _ABSENT_ROW = VehicleRow(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
 _SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
 
@@ -575,10 +575,12 @@ class Bridge:
         if len(speeds_mps) != len(ids):
             raise ValueError(f"step: {len(speeds_mps)} speeds for {len(ids)} ids")
         isfinite = math.isfinite
-        for vid, v in zip(ids, speeds_mps):
-            if not isfinite(v) or v < 0.0:
-                raise ValueError(f"step: invalid speed {v!r} m/s for vehicle {vid!r} (must be finite "
-                                 f"and >= 0; nothing was sent to SUMO)")
+        # One pass in C for the common case; the loop names the culprit.
+        if not all(map(isfinite, speeds_mps)) or (speeds_mps and min(speeds_mps) < 0.0):
+            for vid, v in zip(ids, speeds_mps):
+                if not isfinite(v) or v < 0.0:
+                    raise ValueError(f"step: invalid speed {v!r} m/s for vehicle {vid!r} (must be "
+                                     f"finite and >= 0; nothing was sent to SUMO)")
         set_speed = libsumo.vehicle.setSpeed
         gone = self._gone
         t0 = _clock()
@@ -592,12 +594,13 @@ class Bridge:
                     set_speed(vid, v)
         except _SUMO_ERRORS as exc:
             raise ValueError(f"step: setSpeed failed: {_sumo_reason(exc)}") from None
-        try:
-            for vid, pred, lead in cc_feeds:
-                if vid not in gone:
-                    cc.feed(vid, pred and cc.Broadcast(*pred), lead and cc.Broadcast(*lead))
-        except _SUMO_ERRORS as exc:
-            raise ValueError(f"step: feeding the CC model failed: {_sumo_reason(exc)}") from None
+        if cc_feeds:
+            try:
+                for vid, pred, lead in cc_feeds:
+                    if vid not in gone:
+                        cc.feed(vid, pred and cc.Broadcast(*pred), lead and cc.Broadcast(*lead))
+            except _SUMO_ERRORS as exc:
+                raise ValueError(f"step: feeding the CC model failed: {_sumo_reason(exc)}") from None
         libsumo.simulationStep()
         out = self._collect()
         self.libsumo_s += _clock() - t0 - self._glue_s
@@ -635,28 +638,33 @@ class Bridge:
                                          r[_VAR_ROAD], pos[0], pos[1], r[_VAR_DIST], lid,
                                          ldist + mg if lid else -1.0)))
 
-        ev: _Events
-        if self._has_pending:
-            ev = self._pending
-            self._pending = {"collisions": [], "teleports": [], "arrived": []}
-            self._has_pending = False
-        else:
-            ev = {"collisions": [], "teleports": [], "arrived": []}
-        # SUMO reports a collision when gap < minGap * collisionMinGapFactor - 0.001 m (measured:
-        # gap -0.0010 m not reported, -0.0011 m reported); the vTypes use factor 0.
-        if sim[_SIM_COLLISIONS]:
-            ev["collisions"].extend(
-                (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())
-        if sim[_SIM_TELEPORTS]:
-            ev["teleports"].extend(sim[_SIM_TELEPORTS])
-        if sim[_SIM_ARRIVED]:
-            ev["arrived"].extend(sim[_SIM_ARRIVED])
-        ev["removed"] = removed if removed is not None else []
+        if (self._has_pending or sim[_SIM_COLLISIONS] or sim[_SIM_TELEPORTS]
+                or sim[_SIM_ARRIVED]):
+            ev: _Events
+            if self._has_pending:
+                ev = self._pending
+                self._pending = {"collisions": [], "teleports": [], "arrived": []}
+                self._has_pending = False
+            else:
+                ev = {"collisions": [], "teleports": [], "arrived": []}
+            # SUMO reports a collision when gap < minGap * collisionMinGapFactor - 0.001 m
+            # (measured: gap -0.0010 m not reported, -0.0011 m reported); the vTypes use factor 0.
+            if sim[_SIM_COLLISIONS]:
+                ev["collisions"].extend(
+                    (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())
+            if sim[_SIM_TELEPORTS]:
+                ev["teleports"].extend(sim[_SIM_TELEPORTS])
+            if sim[_SIM_ARRIVED]:
+                ev["arrived"].extend(sim[_SIM_ARRIVED])
+            events = _new_row(StepEvents, ([Collision(*c) for c in ev["collisions"]],
+                                           ev["teleports"], ev["arrived"],
+                                           removed if removed is not None else []))
+        else:  # the usual step: nothing happened
+            events = _new_row(StepEvents, ([], [], [], removed if removed is not None else []))
         self._glue_s = _clock() - t_glue
-        events = StepEvents([Collision(*c) for c in ev["collisions"]], ev["teleports"],
-                            ev["arrived"], ev["removed"])
-        cc_u = [0.0 if vid in self._gone else cc.controller_accel(vid) for vid in self._cc_ids]
-        return StepResult(libsumo.simulation.getTime(), rows, events, cc_u)
+        cc_u = ([0.0 if vid in self._gone else cc.controller_accel(vid) for vid in self._cc_ids]
+                if self._cc_ids else [])
+        return _new_row(StepResult, (libsumo.simulation.getTime(), rows, events, cc_u))
 
     @property
     def watch(self) -> list[str]:

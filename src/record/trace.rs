@@ -2,10 +2,12 @@
 //! Written as the run goes (every K-th step and the last) and streamed back; never held whole.
 
 use std::fs::File;
-use std::io::{BufWriter, Read, Write};
+use std::io::{Read, Write};
 use std::path::Path;
+use std::sync::mpsc::{self, Receiver, SyncSender};
+use std::thread::JoinHandle;
 
-use anyhow::Context;
+use anyhow::{anyhow, Context};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -265,35 +267,225 @@ pub struct FollowerRecord {
     pub spacing: SpacingPolicy,
 }
 
-/// Passes every byte written through SHA-256.
-struct HashingWriter<W> {
-    inner: W,
-    hasher: Sha256,
+/// trace.csv's header line: TraceRow's fields in order (a test checks it against csv's).
+const HEADER: &str = "step,time_s,vehicle,law,present,position_m,speed_mps,accel_mps2,\
+preceding_speed_mps,gap_m,spacing_error_m,constant_spacing_error_m,force_n,desired_accel_mps2,\
+q_mps3,q_hat_mps3,triggered,command_status,received_gap_m,received_preceding_speed_mps,\
+received_speed_mps,received_accel_mps2,applied_force_n,saturated,v2v_age_s,mode\n";
+
+/// Appends `x` as csv's serde writer did (ryu's shortest round trip: "0.1", "1e-7", "1e16").
+/// zmij prints the same digits about twice as fast; its exponent form differs ("1e-07"), so it
+/// is used only where both print fixed notation, 1e-5 <= |x| < 1e16.
+fn push_f64(out: &mut Vec<u8>, x: f64) {
+    if (1e-5..1e16).contains(&x.abs()) {
+        out.extend_from_slice(zmij::Buffer::new().format_finite(x).as_bytes());
+    } else {
+        out.extend_from_slice(ryu::Buffer::new().format(x).as_bytes());
+    }
 }
 
-impl<W: Write> Write for HashingWriter<W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.inner.write(buf)?;
-        self.hasher.update(&buf[..n]);
-        Ok(n)
+fn push_opt_f64(out: &mut Vec<u8>, x: Option<f64>) {
+    if let Some(x) = x {
+        push_f64(out, x);
+    }
+}
+
+fn push_bool(out: &mut Vec<u8>, b: bool) {
+    out.extend_from_slice(if b { b"true" } else { b"false" });
+}
+
+fn push_str(out: &mut Vec<u8>, s: Option<&str>) {
+    if let Some(s) = s {
+        out.extend_from_slice(s.as_bytes());
+    }
+}
+
+/// Appends one CSV line, byte for byte what `csv` with `QuoteStyle::Never` writes for `r`.
+fn push_row(out: &mut Vec<u8>, r: &TraceRow) {
+    let mut int = itoa::Buffer::new();
+    out.extend_from_slice(int.format(r.step).as_bytes());
+    out.push(b',');
+    push_f64(out, r.time_s);
+    out.push(b',');
+    out.extend_from_slice(int.format(r.vehicle).as_bytes());
+    out.push(b',');
+    push_str(out, r.law.map(LawKind::as_str));
+    out.push(b',');
+    push_bool(out, r.present);
+    for x in [r.position_m, r.speed_mps, r.accel_mps2] {
+        out.push(b',');
+        push_f64(out, x);
+    }
+    for x in [
+        r.preceding_speed_mps,
+        r.gap_m,
+        r.spacing_error_m,
+        r.constant_spacing_error_m,
+        r.force_n,
+        r.desired_accel_mps2,
+        r.q_mps3,
+        r.q_hat_mps3,
+    ] {
+        out.push(b',');
+        push_opt_f64(out, x);
+    }
+    out.push(b',');
+    if let Some(b) = r.triggered {
+        push_bool(out, b);
+    }
+    out.push(b',');
+    push_str(out, r.command_status.map(CommandStatus::as_str));
+    for x in [
+        r.received_gap_m,
+        r.received_preceding_speed_mps,
+        r.received_speed_mps,
+        r.received_accel_mps2,
+        r.applied_force_n,
+    ] {
+        out.push(b',');
+        push_opt_f64(out, x);
+    }
+    out.push(b',');
+    if let Some(b) = r.saturated {
+        push_bool(out, b);
+    }
+    out.push(b',');
+    push_opt_f64(out, r.v2v_age_s);
+    out.push(b',');
+    push_str(out, r.mode.map(Mode::as_str));
+    out.push(b'\n');
+}
+
+/// Steps of rows handed to the writer thread at a time.
+const BATCH_STEPS: usize = 128;
+/// Bytes formatted before they are hashed and written.
+const CHUNK_BYTES: usize = 1 << 20;
+
+/// trace.csv's writer thread: it formats the rows it is sent, hashes and writes the bytes, and
+/// returns the digest once the sender hangs up (or the first I/O error).
+struct Sink {
+    tx: Option<SyncSender<Vec<TraceRow>>>,
+    /// Emptied batches coming back, for reuse.
+    back: Receiver<Vec<TraceRow>>,
+    thread: Option<JoinHandle<std::io::Result<String>>>,
+    batch: Vec<TraceRow>,
+    batch_rows: usize,
+}
+
+impl Sink {
+    fn spawn(mut file: File, batch_rows: usize) -> anyhow::Result<Self> {
+        let (tx, rx) = mpsc::sync_channel::<Vec<TraceRow>>(4);
+        let (back_tx, back) = mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("trace.csv".into())
+            .spawn(move || -> std::io::Result<String> {
+                let mut hasher = Sha256::new();
+                let mut buf = Vec::with_capacity(CHUNK_BYTES + 64 * 1024);
+                let mut write = |buf: &mut Vec<u8>| -> std::io::Result<()> {
+                    hasher.update(&buf[..]);
+                    file.write_all(buf)?;
+                    buf.clear();
+                    Ok(())
+                };
+                let mut header = true;
+                for mut batch in rx {
+                    if std::mem::take(&mut header) && !batch.is_empty() {
+                        buf.extend_from_slice(HEADER.as_bytes());
+                    }
+                    for r in &batch {
+                        push_row(&mut buf, r);
+                        if buf.len() >= CHUNK_BYTES {
+                            write(&mut buf)?;
+                        }
+                    }
+                    batch.clear();
+                    let _ = back_tx.send(batch);
+                }
+                write(&mut buf)?;
+                drop(write);
+                file.sync_all()?;
+                Ok(hex::encode(hasher.finalize()))
+            })
+            .context("starting the trace.csv writer")?;
+        Ok(Self {
+            tx: Some(tx),
+            back,
+            thread: Some(thread),
+            batch: Vec::with_capacity(batch_rows),
+            batch_rows,
+        })
     }
 
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush()
+    /// The thread's I/O error, once it has stopped early.
+    fn failed(&mut self) -> anyhow::Error {
+        self.tx = None;
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(Err(e))) => anyhow::Error::new(e).context("writing trace.csv"),
+            _ => anyhow!("writing trace.csv: the writer thread stopped"),
+        }
+    }
+
+    fn send(&mut self) -> anyhow::Result<()> {
+        let next = self
+            .back
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(self.batch_rows));
+        let batch = std::mem::replace(&mut self.batch, next);
+        match &self.tx {
+            Some(tx) if tx.send(batch).is_ok() => Ok(()),
+            _ => Err(self.failed()),
+        }
+    }
+
+    fn push(&mut self, rows: &[TraceRow]) -> anyhow::Result<()> {
+        self.batch.extend_from_slice(rows);
+        if self.batch.len() >= self.batch_rows {
+            self.send()?;
+        }
+        Ok(())
+    }
+
+    /// Sends what is left, waits for the thread and returns the digest.
+    fn finish(&mut self) -> anyhow::Result<String> {
+        if !self.batch.is_empty() {
+            self.send()?;
+        }
+        self.tx = None;
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(Ok(digest))) => Ok(digest),
+            Some(Ok(Err(e))) => Err(anyhow::Error::new(e).context("writing trace.csv")),
+            _ => Err(anyhow!("writing trace.csv: the writer thread stopped")),
+        }
+    }
+}
+
+impl Drop for Sink {
+    /// A recorder dropped without `finish` still leaves what it was sent in the file.
+    fn drop(&mut self) {
+        if !self.batch.is_empty() {
+            let _ = self.send();
+        }
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
     }
 }
 
 /// Writes trace.csv as the run goes, every `every`-th step and the last, hashing what it writes;
-/// it keeps only the current step's rows. A write error fails the run. Without a file it only
-/// builds each step's rows.
+/// it keeps only the current step's rows. Formatting, hashing and writing happen on a thread of
+/// their own; a write error fails the run (at a later step or at `finish`). Without a file it
+/// only builds each step's rows.
 pub struct Recorder {
-    writer: Option<csv::Writer<HashingWriter<BufWriter<File>>>>,
+    sink: Option<Sink>,
     followers: Vec<FollowerRecord>,
     control_period_s: f64,
     every: u64,
     /// The current step's rows, and whether they are in the file.
     rows: Vec<TraceRow>,
     written: bool,
+    /// The digest, once `finish` has run.
+    digest: Option<String>,
 }
 
 /// An upper bound on the bytes of one trace.csv row: 18 floats of at most 24 characters (the
@@ -310,30 +502,23 @@ impl Recorder {
         control_period_s: f64,
         every: u64,
     ) -> anyhow::Result<Self> {
-        let writer = match path {
+        let sink = match path {
             Some(path) => {
                 let file =
                     File::create(path).with_context(|| format!("creating {}", path.display()))?;
-                // Every field is a number, a bool or a snake_case name: nothing ever needs quoting.
-                Some(
-                    csv::WriterBuilder::new()
-                        .quote_style(csv::QuoteStyle::Never)
-                        .from_writer(HashingWriter {
-                            inner: BufWriter::with_capacity(1 << 20, file),
-                            hasher: Sha256::new(),
-                        }),
-                )
+                Some(Sink::spawn(file, BATCH_STEPS * (followers.len() + 1))?)
             }
             None => None,
         };
         let blank = TraceRow::BLANK;
         Ok(Self {
-            writer,
+            sink,
             rows: vec![blank; followers.len() + 1],
             followers,
             control_period_s,
             every: every.max(1),
             written: true,
+            digest: None,
         })
     }
 
@@ -401,10 +586,8 @@ impl Recorder {
     }
 
     fn write_step(&mut self) -> anyhow::Result<()> {
-        if let Some(w) = &mut self.writer {
-            for r in &self.rows {
-                w.serialize(r).context("writing trace.csv")?;
-            }
+        if let Some(sink) = &mut self.sink {
+            sink.push(&self.rows)?;
         }
         self.written = true;
         Ok(())
@@ -416,17 +599,12 @@ impl Recorder {
         if !self.written {
             self.write_step()?;
         }
-        let Some(w) = &mut self.writer else {
-            return Ok(None);
-        };
-        w.flush().context("flushing trace.csv")?;
-        let inner = w.get_ref();
-        inner
-            .inner
-            .get_ref()
-            .sync_all()
-            .context("syncing trace.csv")?;
-        Ok(Some(hex::encode(inner.hasher.clone().finalize())))
+        if self.digest.is_none() {
+            if let Some(sink) = &mut self.sink {
+                self.digest = Some(sink.finish()?);
+            }
+        }
+        Ok(self.digest.clone())
     }
 }
 
@@ -467,6 +645,158 @@ mod tests {
             );
         }
         assert!(read_steps(&[0, 1, 2], 1).is_ok() && read_steps(&[0, 2], 1).is_err());
+    }
+
+    /// What the csv crate's serde writer (the former trace writer) makes of `rows`.
+    fn csv_bytes(rows: &[TraceRow]) -> Vec<u8> {
+        let mut w = csv::WriterBuilder::new()
+            .quote_style(csv::QuoteStyle::Never)
+            .from_writer(vec![]);
+        for r in rows {
+            w.serialize(r).unwrap();
+        }
+        w.into_inner().unwrap()
+    }
+
+    #[test]
+    fn floats_print_as_csv_printed_them() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let edges = [
+            0.0,
+            -0.0,
+            1e-5,
+            -1e-5,
+            9.99999999999999e-6,
+            1e16,
+            9999999999999998.0,
+            1e15,
+            0.1,
+            1.0,
+            100.0,
+            524266.66666666674,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let random_bits = (0..200_000).map(|_| f64::from_bits(rng.random::<u64>()));
+        let random_scaled = (0..200_000).map(|_| {
+            let e: i32 = rng.random_range(-8..18);
+            rng.random_range(-1.0..1.0) * 10f64.powi(e)
+        });
+        let mut a = Vec::new();
+        for x in edges.into_iter().chain(random_bits).chain(random_scaled) {
+            a.clear();
+            push_f64(&mut a, x);
+            let mut b = ryu::Buffer::new();
+            assert_eq!(std::str::from_utf8(&a).unwrap(), b.format(x), "{x:e}");
+        }
+    }
+
+    #[test]
+    fn rows_are_the_bytes_csv_wrote() {
+        let full = TraceRow {
+            step: 12,
+            time_s: 0.012,
+            vehicle: 3,
+            law: Some(LawKind::PathCacc),
+            present: false,
+            position_m: 1e-7,
+            speed_mps: 1e17,
+            accel_mps2: -0.0,
+            preceding_speed_mps: Some(1.5),
+            gap_m: Some(4.0),
+            spacing_error_m: Some(-2.5e-9),
+            constant_spacing_error_m: Some(3.0),
+            force_n: Some(524266.66666666674),
+            desired_accel_mps2: Some(f64::NAN),
+            q_mps3: Some(f64::INFINITY),
+            q_hat_mps3: Some(0.0),
+            triggered: Some(true),
+            command_status: Some(CommandStatus::HeldNoV2v),
+            received_gap_m: None,
+            received_preceding_speed_mps: Some(1.0),
+            received_speed_mps: None,
+            received_accel_mps2: Some(2.0),
+            applied_force_n: Some(-1.0),
+            saturated: Some(false),
+            v2v_age_s: Some(0.001),
+            mode: Some(Mode::FallbackBrake),
+        };
+        let mut rows = vec![TraceRow::BLANK, full.clone()];
+        let laws = [
+            LawKind::EtEsoDsc,
+            LawKind::Linear,
+            LawKind::Acc,
+            LawKind::Ploeg,
+            LawKind::DegradedCacc,
+            LawKind::SumoCc,
+        ];
+        let statuses = [
+            CommandStatus::Ok,
+            CommandStatus::HeldBadInput,
+            CommandStatus::HeldLate,
+            CommandStatus::RejectedImplausible,
+            CommandStatus::HeldMissingSample,
+            CommandStatus::ControllerDown,
+        ];
+        let modes = [
+            Mode::Cacc,
+            Mode::Degraded,
+            Mode::FallbackHold,
+            Mode::FallbackCoast,
+        ];
+        for (i, law) in laws.into_iter().enumerate() {
+            rows.push(TraceRow {
+                law: Some(law),
+                command_status: Some(statuses[i]),
+                mode: modes.get(i).copied(),
+                triggered: Some(false),
+                saturated: Some(true),
+                ..full.clone()
+            });
+        }
+        let mut ours = HEADER.as_bytes().to_vec();
+        for r in &rows {
+            push_row(&mut ours, r);
+        }
+        assert_eq!(
+            String::from_utf8(ours).unwrap(),
+            String::from_utf8(csv_bytes(&rows)).unwrap()
+        );
+    }
+
+    #[test]
+    fn the_recorder_writes_what_csv_wrote_and_hashes_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("trace.csv");
+        let mut rec = Recorder::create(Some(&path), vec![], 0.001, 1).unwrap();
+        let mut rows = Vec::new();
+        for k in 0..1000u64 {
+            let r = TraceRow {
+                step: k,
+                time_s: k as f64 * 0.001,
+                position_m: 80.0 + k as f64 / 3.0,
+                ..TraceRow::BLANK
+            };
+            rec.rows[0] = r.clone();
+            rec.written = false;
+            rec.write_step().unwrap();
+            rows.push(r);
+        }
+        let digest = rec.finish().unwrap().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(bytes, csv_bytes(&rows));
+        assert_eq!(digest, hex::encode(Sha256::digest(&bytes)));
+        assert_eq!(rec.finish().unwrap(), Some(digest));
+        // No rows, no header: an empty file, as before.
+        let empty = dir.path().join("empty.csv");
+        let mut rec = Recorder::create(Some(&empty), vec![], 0.001, 1).unwrap();
+        rec.finish().unwrap();
+        assert!(std::fs::read(&empty).unwrap().is_empty());
     }
 
     #[test]
