@@ -54,7 +54,7 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     ``(speed_mps, accel_mps2, desired_accel_mps2, time_s)`` tuple or ``None`` to keep the last one
     (:func:`platoon_bridge.cc.feed`); then ONE simulationStep and one getAllSubscriptionResults.
     Returns a :class:`StepResult` ``(time_s, rows, events, cc_accel_mps2)``; the Rust side reads every
-    field by name:
+    field by name, except a row's, which it reads by position (keep VehicleRow's field order):
 
     * ``rows``: one :class:`VehicleRow` per watched vehicle, in the order added (add_platoon /
       add_sumo_leader): ``present, speed_mps, accel_mps2, lane_pos_m, road_id, x_m, y_m,
@@ -129,7 +129,7 @@ CcFeed = tuple[str, Beacon | None, Beacon | None]
 
 
 class VehicleRow(NamedTuple):
-    """One watched vehicle after a step (read by the Rust side by attribute name)."""
+    """One watched vehicle after a step (the Rust side reads it by position: keep the field order)."""
 
     present: bool
     speed_mps: float

@@ -402,7 +402,6 @@ impl Sink {
                     let _ = back_tx.send(batch);
                 }
                 write(&mut buf)?;
-                drop(write);
                 file.sync_all()?;
                 Ok(hex::encode(hasher.finalize()))
             })
@@ -682,13 +681,14 @@ mod tests {
             f64::INFINITY,
             f64::NEG_INFINITY,
         ];
-        let random_bits = (0..200_000).map(|_| f64::from_bits(rng.random::<u64>()));
-        let random_scaled = (0..200_000).map(|_| {
+        let mut xs = edges.to_vec();
+        xs.extend((0..200_000).map(|_| f64::from_bits(rng.random::<u64>())));
+        for _ in 0..200_000 {
             let e: i32 = rng.random_range(-8..18);
-            rng.random_range(-1.0..1.0) * 10f64.powi(e)
-        });
+            xs.push(rng.random_range(-1.0..1.0) * 10f64.powi(e));
+        }
         let mut a = Vec::new();
-        for x in edges.into_iter().chain(random_bits).chain(random_scaled) {
+        for x in xs {
             a.clear();
             push_f64(&mut a, x);
             let mut b = ryu::Buffer::new();

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 use super::actuator::CommandPath;
 use super::in_world::{cc_followers, CcFollower};
@@ -22,8 +22,8 @@ use crate::error::InputError;
 use crate::scenario::file::AccelSensor;
 use crate::scenario::{LeaderSpec, Scenario};
 
-/// One watched vehicle after a step: platoon_bridge.VehicleRow, read by attribute name.
-#[derive(Clone, Debug, FromPyObject)]
+/// One watched vehicle after a step: platoon_bridge.VehicleRow.
+#[derive(Clone, Debug)]
 struct VehicleRow {
     present: bool,
     speed_mps: f64,
@@ -31,6 +31,31 @@ struct VehicleRow {
     odometer_m: f64,
     leader_id: String,
     leader_gap_m: f64,
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for VehicleRow {
+    type Error = PyErr;
+
+    /// By position, as the NamedTuple orders its fields (present, speed_mps, accel_mps2,
+    /// lane_pos_m, road_id, x_m, y_m, odometer_m, leader_id, leader_gap_m): a tuple index is
+    /// several times cheaper than a look-up by name, nine times a step.
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let t = obj.cast::<PyTuple>()?;
+        if t.len() != 10 {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "VehicleRow has {} fields, expected 10",
+                t.len()
+            )));
+        }
+        Ok(Self {
+            present: t.get_borrowed_item(0)?.extract()?,
+            speed_mps: t.get_borrowed_item(1)?.extract()?,
+            accel_mps2: t.get_borrowed_item(2)?.extract()?,
+            odometer_m: t.get_borrowed_item(7)?.extract()?,
+            leader_id: t.get_borrowed_item(8)?.extract()?,
+            leader_gap_m: t.get_borrowed_item(9)?.extract()?,
+        })
+    }
 }
 
 /// A collision as platoon_bridge.Collision.

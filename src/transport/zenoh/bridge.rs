@@ -445,8 +445,9 @@ impl ZenohBridge {
     }
 }
 
-/// How long the bridge polls for commands before it sleeps on the channel: waking a parked thread
-/// costs tens of microseconds on these VMs, more than a whole controller step.
+/// How long the bridge polls for commands (yielding its CPU in between) before it sleeps on the
+/// channel: waking a parked thread costs tens of microseconds on these VMs, more than a whole
+/// controller step.
 const SPIN: Duration = Duration::from_micros(300);
 
 impl ZenohBridge {
@@ -485,7 +486,8 @@ impl ZenohBridge {
                     .recv_timeout(until.saturating_duration_since(now))
                     .ok();
             }
-            std::hint::spin_loop();
+            // Yield rather than spin: on two cores the threads that carry the answer need a CPU.
+            std::thread::yield_now();
         }
     }
 }
