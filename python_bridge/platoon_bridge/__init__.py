@@ -107,6 +107,7 @@ Semantics measured with SUMO 1.28.0 (details and numbers in python_bridge/FINDIN
 from __future__ import annotations
 
 import math
+import operator
 import time
 import os
 import xml.etree.ElementTree as ET
@@ -221,6 +222,9 @@ LEADER_LOOKAHEAD_M = 200.0
 # speedMode 32 = only bit 5 ("disregard right of way within intersections") set: every check off.
 SPEED_MODE_ALL_CHECKS_OFF = 32
 LANE_CHANGE_MODE_NONE = 0
+# One C call for a row's subscription values, in this order.
+_row_values = operator.itemgetter(_VAR_SPEED, _VAR_ACCEL, _VAR_LANEPOS, _VAR_ROAD, _VAR_POS,
+                                  _VAR_DIST, _VAR_LEADER)
 _new_row = tuple.__new__  # a NamedTuple without its Python-level __new__
 _ABSENT_ROW = VehicleRow(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
 _SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
@@ -629,13 +633,11 @@ class Bridge:
                         removed = []
                     removed.append(vid)
                 continue
-            pos = r[_VAR_POS]
             # VAR_LEADER: (id, dist) with dist = bumper gap - follower minGap; ("", -1.0) if none.
             # Measured: followed correctly across edge ends, internal junction lanes and J2.
-            lid, ldist = r[_VAR_LEADER]
+            speed, accel, lane_pos, road, (x, y), dist, (lid, ldist) = _row_values(r)
             # tuple.__new__ skips NamedTuple's Python-level __new__ (0.16 us instead of 0.32 us a row).
-            append(_new_row(VehicleRow, (True, r[_VAR_SPEED], r[_VAR_ACCEL], r[_VAR_LANEPOS],
-                                         r[_VAR_ROAD], pos[0], pos[1], r[_VAR_DIST], lid,
+            append(_new_row(VehicleRow, (True, speed, accel, lane_pos, road, x, y, dist, lid,
                                          ldist + mg if lid else -1.0)))
 
         if (self._has_pending or sim[_SIM_COLLISIONS] or sim[_SIM_TELEPORTS]
