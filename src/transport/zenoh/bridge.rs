@@ -445,9 +445,8 @@ impl ZenohBridge {
     }
 }
 
-/// How long the bridge polls for commands (yielding its CPU in between) before it sleeps on the
-/// channel: waking a parked thread costs tens of microseconds on these VMs, more than a whole
-/// controller step.
+/// How long the bridge polls for commands before it sleeps on the channel: waking a parked thread
+/// costs tens of microseconds on these VMs, more than a whole controller step.
 const SPIN: Duration = Duration::from_micros(300);
 
 impl ZenohBridge {
@@ -486,8 +485,7 @@ impl ZenohBridge {
                     .recv_timeout(until.saturating_duration_since(now))
                     .ok();
             }
-            // Yield rather than spin: on two cores the threads that carry the answer need a CPU.
-            std::thread::yield_now();
+            std::hint::spin_loop();
         }
     }
 }
