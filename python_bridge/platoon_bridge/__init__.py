@@ -58,7 +58,7 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     ``(speed_mps, accel_mps2, desired_accel_mps2, time_s)`` tuple or ``None`` to keep the last one
     (:func:`platoon_bridge.cc.feed`); then ONE simulationStep and one getAllSubscriptionResults.
     Returns a :class:`StepResult` ``(time_s, rows, events, cc_accel_mps2)``; the Rust side reads every
-    field by name:
+    field by name, except a row's, which it reads by position (keep VehicleRow's field order):
 
     * ``rows``: one :class:`VehicleRow` per watched vehicle, in the order added (add_platoon /
       add_sumo_leader): ``present, speed_mps, accel_mps2, lane_pos_m, road_id, x_m, y_m,
@@ -111,6 +111,7 @@ Semantics measured with SUMO 1.28.0 (details and numbers in python_bridge/FINDIN
 from __future__ import annotations
 
 import math
+import operator
 import time
 import os
 import xml.etree.ElementTree as ET
@@ -149,7 +150,7 @@ class _Depart(NamedTuple):
 
 
 class VehicleRow(NamedTuple):
-    """One watched vehicle after a step (read by the Rust side by attribute name)."""
+    """One watched vehicle after a step (the Rust side reads it by position: keep the field order)."""
 
     present: bool
     speed_mps: float
@@ -241,7 +242,10 @@ LEADER_LOOKAHEAD_M = 200.0
 # speedMode 32 = only bit 5 ("disregard right of way within intersections") set: every check off.
 SPEED_MODE_ALL_CHECKS_OFF = 32
 LANE_CHANGE_MODE_NONE = 0
-_new_row = tuple.__new__
+# One C call for a row's subscription values, in this order.
+_row_values = operator.itemgetter(_VAR_SPEED, _VAR_ACCEL, _VAR_LANEPOS, _VAR_ROAD, _VAR_POS,
+                                  _VAR_DIST, _VAR_LEADER)
+_new_row = tuple.__new__  # a NamedTuple without its Python-level __new__
 _ABSENT_ROW = VehicleRow(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
 _SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
 
@@ -614,10 +618,12 @@ class Bridge:
         if len(speeds_mps) != len(ids):
             raise ValueError(f"step: {len(speeds_mps)} speeds for {len(ids)} ids")
         isfinite = math.isfinite
-        for vid, v in zip(ids, speeds_mps):
-            if not isfinite(v) or v < 0.0:
-                raise ValueError(f"step: invalid speed {v!r} m/s for vehicle {vid!r} (must be finite "
-                                 f"and >= 0; nothing was sent to SUMO)")
+        # One pass in C for the common case; the loop names the culprit.
+        if not all(map(isfinite, speeds_mps)) or (speeds_mps and min(speeds_mps) < 0.0):
+            for vid, v in zip(ids, speeds_mps):
+                if not isfinite(v) or v < 0.0:
+                    raise ValueError(f"step: invalid speed {v!r} m/s for vehicle {vid!r} (must be "
+                                     f"finite and >= 0; nothing was sent to SUMO)")
         set_speed = libsumo.vehicle.setSpeed
         gone = self._gone
         t0 = _clock()
@@ -631,12 +637,13 @@ class Bridge:
                     set_speed(vid, v)
         except _SUMO_ERRORS as exc:
             raise ValueError(f"step: setSpeed failed: {_sumo_reason(exc)}") from None
-        try:
-            for vid, pred, lead in cc_feeds:
-                if vid not in gone:
-                    cc.feed(vid, pred and cc.Broadcast(*pred), lead and cc.Broadcast(*lead))
-        except _SUMO_ERRORS as exc:
-            raise ValueError(f"step: feeding the CC model failed: {_sumo_reason(exc)}") from None
+        if cc_feeds:
+            try:
+                for vid, pred, lead in cc_feeds:
+                    if vid not in gone:
+                        cc.feed(vid, pred and cc.Broadcast(*pred), lead and cc.Broadcast(*lead))
+            except _SUMO_ERRORS as exc:
+                raise ValueError(f"step: feeding the CC model failed: {_sumo_reason(exc)}") from None
         libsumo.simulationStep()
         out = self._collect()
         self.libsumo_s += _clock() - t0 - self._glue_s
@@ -665,37 +672,40 @@ class Bridge:
                         removed = []
                     removed.append(vid)
                 continue
-            pos = r[_VAR_POS]
             # VAR_LEADER: (id, dist) with dist = bumper gap - follower minGap; ("", -1.0) if none.
             # Measured: followed correctly across edge ends, internal junction lanes and J2.
-            lid, ldist = r[_VAR_LEADER]
+            speed, accel, lane_pos, road, (x, y), dist, (lid, ldist) = _row_values(r)
             # tuple.__new__ skips NamedTuple's Python-level __new__ (0.16 us instead of 0.32 us a row).
-            append(_new_row(VehicleRow, (True, r[_VAR_SPEED], r[_VAR_ACCEL], r[_VAR_LANEPOS],
-                                         r[_VAR_ROAD], pos[0], pos[1], r[_VAR_DIST], lid,
+            append(_new_row(VehicleRow, (True, speed, accel, lane_pos, road, x, y, dist, lid,
                                          ldist + mg if lid else -1.0)))
 
-        ev: _Events
-        if self._has_pending:
-            ev = self._pending
-            self._pending = {"collisions": [], "teleports": [], "arrived": []}
-            self._has_pending = False
-        else:
-            ev = {"collisions": [], "teleports": [], "arrived": []}
-        # SUMO reports a collision when gap < minGap * collisionMinGapFactor - 0.001 m (measured:
-        # gap -0.0010 m not reported, -0.0011 m reported); the vTypes use factor 0.
-        if sim[_SIM_COLLISIONS]:
-            ev["collisions"].extend(
-                (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())
-        if sim[_SIM_TELEPORTS]:
-            ev["teleports"].extend(sim[_SIM_TELEPORTS])
-        if sim[_SIM_ARRIVED]:
-            ev["arrived"].extend(sim[_SIM_ARRIVED])
-        ev["removed"] = removed if removed is not None else []
+        if (self._has_pending or sim[_SIM_COLLISIONS] or sim[_SIM_TELEPORTS]
+                or sim[_SIM_ARRIVED]):
+            ev: _Events
+            if self._has_pending:
+                ev = self._pending
+                self._pending = {"collisions": [], "teleports": [], "arrived": []}
+                self._has_pending = False
+            else:
+                ev = {"collisions": [], "teleports": [], "arrived": []}
+            # SUMO reports a collision when gap < minGap * collisionMinGapFactor - 0.001 m
+            # (measured: gap -0.0010 m not reported, -0.0011 m reported); the vTypes use factor 0.
+            if sim[_SIM_COLLISIONS]:
+                ev["collisions"].extend(
+                    (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())
+            if sim[_SIM_TELEPORTS]:
+                ev["teleports"].extend(sim[_SIM_TELEPORTS])
+            if sim[_SIM_ARRIVED]:
+                ev["arrived"].extend(sim[_SIM_ARRIVED])
+            events = _new_row(StepEvents, ([Collision(*c) for c in ev["collisions"]],
+                                           ev["teleports"], ev["arrived"],
+                                           removed if removed is not None else []))
+        else:  # the usual step: nothing happened
+            events = _new_row(StepEvents, ([], [], [], removed if removed is not None else []))
         self._glue_s = _clock() - t_glue
-        events = StepEvents([Collision(*c) for c in ev["collisions"]], ev["teleports"],
-                            ev["arrived"], ev["removed"])
-        cc_u = [0.0 if vid in self._gone else cc.controller_accel(vid) for vid in self._cc_ids]
-        return StepResult(libsumo.simulation.getTime(), rows, events, cc_u)
+        cc_u = ([0.0 if vid in self._gone else cc.controller_accel(vid) for vid in self._cc_ids]
+                if self._cc_ids else [])
+        return _new_row(StepResult, (libsumo.simulation.getTime(), rows, events, cc_u))
 
     @property
     def watch(self) -> list[str]:
