@@ -29,8 +29,9 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     laneChangeMode 0, ONE simulationStep, checks that every vehicle is in the network (else
     ``ValueError`` naming the missing vehicles and the reason) and fixes each vehicle's speed at its
     depart speed with ``setSpeed`` (without it SUMO's car-following would accelerate it at ``accel``
-    until the first :meth:`step` sets a speed). Each vehicle is then subscribed to speed, acceleration,
-    lane position, road id, position, odometer and ``subscribeLeader(id, 200.0)``, and appended to the
+    until the first :meth:`step` sets a speed). Each vehicle is then watched (read after every step
+    with getSpeed, getAcceleration, getDistance, getLeader(id, 200.0) and, unless
+    ``positions=False``, getLanePosition, getRoadID and getPosition), and appended to the
     watch list. The vehicles named in ``cc_ids`` are inserted with the vType ``cc_type_id`` (SUMO's CC
     car-following model; its length and minGap must equal those of ``type_id``) and are never given a
     speed: SUMO drives them (see :mod:`platoon_bridge.cc`).
@@ -48,7 +49,7 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     model. If it is not yet in the network, simulationStep is called (at most ``ceil(max_wait_s /
     step_length)`` times) until it has departed; ``ValueError`` if it never does. Collision/teleport/
     arrival events of those extra steps are kept and returned by the next :meth:`step`. Its speed mode is
-    left alone. It is subscribed like a platoon vehicle and appended to the watch list.
+    left alone. It is watched like a platoon vehicle and appended to the watch list.
 
 ``step(speeds_mps: Sequence[float], ids: Sequence[str], cc_feeds: Iterable[CcFeed] = ()) -> StepResult``
     ``vehicle.setSpeed(ids[k], speeds_mps[k])`` for each k (the vehicles whose motion Rust integrates),
@@ -56,7 +57,8 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     ids of watched vehicles that already left the network are skipped (their row says present=False);
     each ``cc_feeds`` entry ``(vehicle_id, predecessor, leader)`` hands a CC vehicle its beacons, each a
     ``(speed_mps, accel_mps2, desired_accel_mps2, time_s)`` tuple or ``None`` to keep the last one
-    (:func:`platoon_bridge.cc.feed`); then ONE simulationStep and one getAllSubscriptionResults.
+    (:func:`platoon_bridge.cc.feed`); then ONE simulationStep, and each watched vehicle read with
+    libsumo's getters (``Bridge(..., positions=False)`` leaves lane_pos_m, road_id, x_m and y_m 0 / "").
     Returns a :class:`StepResult` ``(time_s, rows, events, cc_accel_mps2)``; the Rust side reads every
     field by name, except a row's, which it reads by position (keep VehicleRow's field order):
 
@@ -111,7 +113,6 @@ Semantics measured with SUMO 1.28.0 (details and numbers in python_bridge/FINDIN
 from __future__ import annotations
 
 import math
-import operator
 import time
 import os
 import xml.etree.ElementTree as ET
@@ -225,14 +226,6 @@ class _Events(TypedDict):
 
 
 _C = libsumo.constants
-_VAR_SPEED = _C.VAR_SPEED
-_VAR_ACCEL = _C.VAR_ACCELERATION
-_VAR_LANEPOS = _C.VAR_LANEPOSITION
-_VAR_ROAD = _C.VAR_ROAD_ID
-_VAR_POS = _C.VAR_POSITION
-_VAR_DIST = _C.VAR_DISTANCE
-_VAR_LEADER = _C.VAR_LEADER
-_VEH_VARS = [_VAR_SPEED, _VAR_ACCEL, _VAR_LANEPOS, _VAR_ROAD, _VAR_POS, _VAR_DIST]
 _SIM_COLLISIONS = _C.VAR_COLLIDING_VEHICLES_NUMBER
 _SIM_TELEPORTS = _C.VAR_TELEPORT_STARTING_VEHICLES_IDS
 _SIM_ARRIVED = _C.VAR_ARRIVED_VEHICLES_IDS
@@ -242,10 +235,8 @@ LEADER_LOOKAHEAD_M = 200.0
 # speedMode 32 = only bit 5 ("disregard right of way within intersections") set: every check off.
 SPEED_MODE_ALL_CHECKS_OFF = 32
 LANE_CHANGE_MODE_NONE = 0
-# One C call for a row's subscription values, in this order.
-_row_values = operator.itemgetter(_VAR_SPEED, _VAR_ACCEL, _VAR_LANEPOS, _VAR_ROAD, _VAR_POS,
-                                  _VAR_DIST, _VAR_LEADER)
 _new_row = tuple.__new__  # a NamedTuple without its Python-level __new__
+_NO_LEADER = ("", -1.0)
 _ABSENT_ROW = VehicleRow(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
 _SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
 
@@ -348,7 +339,8 @@ class Bridge:
 
     _closed: bool
 
-    def __init__(self, sumocfg: str, step_length_s: float, extra_args: Sequence[str]) -> None:
+    def __init__(self, sumocfg: str, step_length_s: float, extra_args: Sequence[str],
+                 positions: bool = True) -> None:
         global _active
         if _active is not None and not _active._closed:
             raise RuntimeError("a platoon_bridge.Bridge is already open (libsumo: one per process)")
@@ -376,6 +368,8 @@ class Bridge:
         self._has_pending = False
         self._vtype_cache: dict[str, tuple[float, float]] = {}
         self._cc_ids: list[str] = []
+        # Whether rows carry lane position, road and x/y (three more libsumo calls per vehicle).
+        self._positions = bool(positions)
         # Seconds spent inside libsumo calls during step() (for the benchmark's time split).
         self.libsumo_s = 0.0
         self._glue_s = 0.0
@@ -398,8 +392,9 @@ class Bridge:
         return cached
 
     def _subscribe(self, vid: str, min_gap: float) -> None:
-        libsumo.vehicle.subscribe(vid, _VEH_VARS)
-        libsumo.vehicle.subscribeLeader(vid, LEADER_LOOKAHEAD_M)  # merged into the same subscription
+        """Watches ``vid``: its row is read with direct getters after every step (measured with
+        576 vehicles: 2.5 us a vehicle for speed, acceleration, odometer and leader, where
+        vehicle subscriptions cost 7 us)."""
         self._watch.append(vid)
         self._min_gap.append(float(min_gap))
         self._watch_set.add(vid)
@@ -650,34 +645,50 @@ class Bridge:
         return out
 
     def observe(self) -> StepResult:
-        """The current ``(time_s, rows, events)`` without stepping (subscriptions answer at once)."""
+        """The current ``(time_s, rows, events)`` without stepping."""
         self._require_open()
         return self._collect()
 
     def _collect(self) -> StepResult:
-        results = libsumo.vehicle.getAllSubscriptionResults()
         sim = libsumo.simulation.getSubscriptionResults()
-        t_glue = _clock()
-
+        veh = libsumo.vehicle
+        speed, accel, odometer, leader = (veh.getSpeed, veh.getAcceleration, veh.getDistance,
+                                          veh.getLeader)
+        lane_pos, road, xy = veh.getLanePosition, veh.getRoadID, veh.getPosition
+        gone = self._gone
+        if sim[_SIM_ARRIVED]:
+            arrived = self._watch_set.intersection(sim[_SIM_ARRIVED])
+        else:
+            arrived = set()
         rows: list[VehicleRow] = []
         append = rows.append
         removed: list[str] | None = None
+        positions = self._positions
         for vid, mg in zip(self._watch, self._min_gap):
-            r = results.get(vid)
-            if r is None:
+            row = None
+            if vid not in gone and vid not in arrived:
+                try:
+                    # getLeader: (id, dist) with dist = bumper gap - follower minGap; None (or
+                    # ("", -1.0)) if none. Followed correctly across edge ends, internal lanes, J2.
+                    lid, ldist = leader(vid, LEADER_LOOKAHEAD_M) or _NO_LEADER
+                    x, y = xy(vid) if positions else (0.0, 0.0)
+                    # tuple.__new__ skips NamedTuple's Python-level __new__.
+                    row = _new_row(VehicleRow, (
+                        True, speed(vid), accel(vid), lane_pos(vid) if positions else 0.0,
+                        road(vid) if positions else "", x, y, odometer(vid), lid,
+                        ldist + mg if lid else -1.0))
+                except libsumo.TraCIException:  # not in the network any more
+                    row = None
+            if row is None:
                 append(_ABSENT_ROW)
-                if vid not in self._gone:
-                    self._gone.add(vid)
+                if vid not in gone:
+                    gone.add(vid)
                     if removed is None:
                         removed = []
                     removed.append(vid)
                 continue
-            # VAR_LEADER: (id, dist) with dist = bumper gap - follower minGap; ("", -1.0) if none.
-            # Measured: followed correctly across edge ends, internal junction lanes and J2.
-            speed, accel, lane_pos, road, (x, y), dist, (lid, ldist) = _row_values(r)
-            # tuple.__new__ skips NamedTuple's Python-level __new__ (0.16 us instead of 0.32 us a row).
-            append(_new_row(VehicleRow, (True, speed, accel, lane_pos, road, x, y, dist, lid,
-                                         ldist + mg if lid else -1.0)))
+            append(row)
+        t_glue = _clock()  # the row loop above is libsumo's getters, a few Python ops apart
 
         if (self._has_pending or sim[_SIM_COLLISIONS] or sim[_SIM_TELEPORTS]
                 or sim[_SIM_ARRIVED]):

@@ -408,6 +408,7 @@ impl SumoWorld {
                     cfg.display().to_string(),
                     first.control_period_s,
                     sumo.extra_args.clone(),
+                    false, // rows without lane position, road and x/y: nothing here reads them
                 ))
                 .map_err(|e| bridge_error(py, e, &cfg, "sumo.config"))?;
             // Everything SUMO knows is checked before a vehicle is inserted, and every platoon is
