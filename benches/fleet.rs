@@ -1,6 +1,7 @@
 //! Cost per vehicle-step of a fleet in SUMO: sumo_scenarios/freeway_many cut to its first 8
 //! platoons (64 controlled vehicles) and to all 64 (512), among its background traffic, with the
-//! controllers in process and over Zenoh (two sessions per platoon, in this process). The loop
+//! controllers in process and over Zenoh (one bridge and one controller session for every
+//! platoon, in this process). The loop
 //! alone is timed (start-up, i.e. SUMO loading and inserting, is printed apart), runs kept in
 //! memory (no trace files); medians of the runs, interleaved.
 //! `cargo bench --bench fleet` (FLEET_BENCH_S: simulated seconds, default 2; FLEET_BENCH_RUNS: runs, default 3).
@@ -12,7 +13,7 @@ use std::time::{Duration, Instant};
 use platoon::runner::{self, RunOptions};
 use platoon::scenario::Fleet;
 use platoon::transport::local::LocalTransport;
-use platoon::transport::zenoh::{spawn_in_process, NodeReport, ZenohArgs, ZenohBridge};
+use platoon::transport::zenoh::{spawn_in_process, NodeThread, ZenohArgs, ZenohBridge};
 use platoon::transport::Transport;
 use platoon::world::sumo::SumoWorld;
 
@@ -49,17 +50,14 @@ fn fleet(dir: &Path, platoons: usize, duration_s: f64) -> Fleet {
     Fleet::load(&cut).unwrap()
 }
 
-type Node = Option<std::thread::JoinHandle<anyhow::Result<NodeReport>>>;
-
 /// One run: (start-up s, loop s, libsumo s, PyO3 + glue s).
 fn one(fleet: &Fleet, zenoh: bool) -> [f64; 4] {
     let start = Instant::now();
     let mut world = SumoWorld::new(&fleet.platoons).unwrap();
     let mut locals: Vec<LocalTransport> = Vec::new();
-    let mut bridges: Vec<(ZenohBridge, Node)> = Vec::new();
+    let mut bridges: Vec<(ZenohBridge, Option<NodeThread>)> = Vec::new();
     if zenoh {
-        for s in &fleet.platoons {
-            let (mut b, n) = spawn_in_process(s, &ZenohArgs::default()).unwrap();
+        for (mut b, n) in spawn_in_process(&fleet.platoons, &ZenohArgs::default()).unwrap() {
             b.wait_for_controllers(Duration::from_secs(60)).unwrap();
             bridges.push((b, n));
         }

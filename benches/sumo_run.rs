@@ -63,7 +63,9 @@ fn one(scenario: &Scenario, opts: &RunOptions, zenoh: bool) -> [f64; 6] {
     let mut bridge = None;
     let mut node = None;
     let inner: &mut dyn Transport = if zenoh {
-        let (mut b, n) = spawn_in_process(scenario, &ZenohArgs::default()).unwrap();
+        let (mut b, n) = spawn_in_process(std::slice::from_ref(scenario), &ZenohArgs::default())
+            .unwrap()
+            .remove(0);
         b.wait_for_controllers(Duration::from_secs(20)).unwrap();
         node = n;
         bridge.insert(b)

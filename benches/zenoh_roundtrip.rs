@@ -75,7 +75,9 @@ fn stepped(s: &Scenario, t: &mut dyn Transport) -> (Vec<Duration>, Duration) {
 }
 
 fn zenoh_steps(s: &Scenario, name: &str) -> (Vec<Duration>, Duration) {
-    let (mut bridge, node) = zt::spawn_in_process(s, &args(name)).unwrap();
+    let (mut bridge, node) = zt::spawn_in_process(std::slice::from_ref(s), &args(name))
+        .unwrap()
+        .remove(0);
     bridge
         .wait_for_controllers(Duration::from_secs(30))
         .unwrap();
@@ -110,7 +112,10 @@ fn main() {
     let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
     let opts = RunOptions::into_dir(&tmp);
     let t0 = Instant::now();
-    let (mut bridge, node) = zt::spawn_in_process(&paper, &args("bench_paper")).unwrap();
+    let (mut bridge, node) =
+        zt::spawn_in_process(std::slice::from_ref(&paper), &args("bench_paper"))
+            .unwrap()
+            .remove(0);
     bridge
         .wait_for_controllers(Duration::from_secs(30))
         .unwrap();

@@ -56,7 +56,9 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
     let ep = endpoint();
     let mut a = args("zt_malformed", &ep);
     a.wait_for_observers = 1; // the injector, so that it hears step 0
-    let (mut bridge, node) = zt::spawn_in_process(&s, &a).unwrap();
+    let (mut bridge, node) = zt::spawn_in_process(std::slice::from_ref(&s), &a)
+        .unwrap()
+        .remove(0);
     let inj = raw_session(&ep);
     let pub_session = inj.clone();
     let _sub = inj

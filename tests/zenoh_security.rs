@@ -113,7 +113,9 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
 
     let mut a = tcp_args(name);
     a.wait_for_observers = 1; // the attacker, so that it is in from step 0
-    let (mut bridge, node) = zt::spawn_in_process(&s, &a).unwrap();
+    let (mut bridge, node) = zt::spawn_in_process(std::slice::from_ref(&s), &a)
+        .unwrap()
+        .remove(0);
     let ep = tcp_locator(&bridge);
     let login = credentials::read(bridge.credential_file().unwrap())
         .unwrap()

@@ -84,13 +84,9 @@ pub fn finish_fleet(
         println!("no envelope file next to {}", fleet.path.display());
     }
     println!("wrote {}", out_dir.display());
-    if let Some((s, e)) = fleet
-        .platoons
-        .iter()
-        .zip(results)
-        .find_map(|(s, r)| r.error.map(|e| (s, e)))
-    {
-        return Err(e.context(format!("platoon {}", s.file.name)));
+    // The runner's error names the platoon it came from.
+    if let Some(e) = results.into_iter().find_map(|r| r.error) {
+        return Err(e);
     }
     joined?;
     Ok(if fleet_summary.ok { 0 } else { 1 })

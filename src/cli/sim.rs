@@ -92,16 +92,21 @@ pub fn execute(
     default: TransportKind,
 ) -> anyhow::Result<i32> {
     let opts = options(args, fleet, envelope);
-    let mut selected = Vec::with_capacity(fleet.platoons.len());
-    for s in &fleet.platoons {
-        selected.push(match select_transport(args, s, default) {
-            Ok(t) => t,
-            Err(e) if e.downcast_ref::<crate::InputError>().is_some() => return Err(e),
-            // A transport that never started (no controller, no bridge) is a failed run: it leaves
-            // a summary that says why, from the runner as every failure does.
-            Err(e) => SelectedTransport::Unstarted(Unstarted(Some(e))),
-        });
-    }
+    let mut selected = match select_transports(args, &fleet.platoons, default) {
+        Ok(t) => t,
+        Err(e) if e.downcast_ref::<crate::InputError>().is_some() => return Err(e),
+        // A transport that never started (no controller, no bridge) is a failed run: it leaves
+        // a summary that says why, from the runner as every failure does.
+        Err(e) => {
+            let why = format!("{e:#}");
+            let mut first = Some(e);
+            let unstarted = |_| {
+                let e = first.take().unwrap_or_else(|| anyhow::anyhow!("{why}"));
+                SelectedTransport::Unstarted(Unstarted(Some(e)))
+            };
+            fleet.platoons.iter().map(unstarted).collect()
+        }
+    };
     let mut transports: Vec<&mut dyn Transport> =
         selected.iter_mut().map(SelectedTransport::as_dyn).collect();
     let results = runner::run_fleet(&fleet.platoons, world, &mut transports, &opts);
@@ -180,13 +185,13 @@ impl SelectedTransport {
     }
 }
 
-/// Picks the transport from --transport/--external-controllers (`default` when neither is given)
-/// and, for Zenoh, waits until every controller is live.
-pub fn select_transport(
+/// Picks each platoon's transport from --transport/--external-controllers (`default` when
+/// neither is given) and, for Zenoh, waits until every controller is live.
+pub fn select_transports(
     args: &RunArgs,
-    scenario: &Scenario,
+    platoons: &[Scenario],
     default: TransportKind,
-) -> anyhow::Result<SelectedTransport> {
+) -> anyhow::Result<Vec<SelectedTransport>> {
     let kind = match (args.transport, args.external_controllers) {
         (Some(TransportKind::Local), true) => {
             return Err(crate::InputError::new(
@@ -201,44 +206,53 @@ pub fn select_transport(
         (None, false) => default,
     };
     if kind == TransportKind::Local {
-        return Ok(SelectedTransport::Local(LocalTransport::new(
-            scenario.onboard(),
-        )));
+        let local = |s: &Scenario| SelectedTransport::Local(LocalTransport::new(s.onboard()));
+        return Ok(platoons.iter().map(local).collect());
     }
     let timeout = args.zenoh.startup_timeout()?;
-    let (mut bridge, node) = if args.external_controllers {
-        let bridge = ZenohBridge::open(&args.zenoh, scenario)?;
-        let locators = bridge.locators();
-        let reached = if locators.is_empty() {
-            format!("connected to {}", args.zenoh.connect.join(", "))
-        } else {
-            format!("listening on {}", locators.join(", "))
-        };
-        eprintln!(
-            "platoon: bridge for {} waiting up to {:.0} s for `platoon control`, {reached}{}",
-            bridge.key_prefix(),
-            timeout.as_secs_f64(),
-            bridge
-                .credential_file()
-                .map(|f| format!(" (controllers log in with {})", f.display()))
-                .unwrap_or_default()
-        );
-        (bridge, None)
+    let spawned = if args.external_controllers {
+        platoons
+            .iter()
+            .map(|s| {
+                let bridge = ZenohBridge::open(&args.zenoh, s)?;
+                let locators = bridge.locators();
+                let reached = if locators.is_empty() {
+                    format!("connected to {}", args.zenoh.connect.join(", "))
+                } else {
+                    format!("listening on {}", locators.join(", "))
+                };
+                eprintln!(
+                    "platoon: bridge for {} waiting up to {:.0} s for `platoon control`, {reached}{}",
+                    bridge.key_prefix(),
+                    timeout.as_secs_f64(),
+                    bridge
+                        .credential_file()
+                        .map(|f| format!(" (controllers log in with {})", f.display()))
+                        .unwrap_or_default()
+                );
+                Ok((bridge, None))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?
     } else {
-        let (bridge, node) = zenoh::spawn_in_process(scenario, &args.zenoh)?;
+        let spawned = zenoh::spawn_in_process(platoons, &args.zenoh)?;
         if !args.zenoh.listen.is_empty() {
             // For observers: where to connect, port 0 resolved.
             eprintln!(
                 "platoon: bridge for {} listening on {}",
-                bridge.key_prefix(),
-                bridge.locators().join(", ")
+                spawned[0].0.key_prefix(),
+                spawned[0].0.locators().join(", ")
             );
         }
-        (bridge, node)
+        spawned
     };
-    bridge.wait_for_controllers(timeout)?;
-    Ok(SelectedTransport::Zenoh {
-        bridge: Box::new(bridge),
-        node,
-    })
+    spawned
+        .into_iter()
+        .map(|(mut bridge, node)| {
+            bridge.wait_for_controllers(timeout)?;
+            Ok(SelectedTransport::Zenoh {
+                bridge: Box::new(bridge),
+                node,
+            })
+        })
+        .collect()
 }

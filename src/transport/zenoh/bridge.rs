@@ -20,7 +20,7 @@ use zenoh::{Session, Wait};
 
 use super::keys::{Keys, Topic};
 use super::wire::{self, RunStatus};
-use super::{Role, ZenohArgs};
+use super::{Opened, Role, ZenohArgs};
 use crate::core::{Command, CommandStatus};
 use crate::scenario::Scenario;
 use crate::transport::{Transport, TransportStats};
@@ -107,9 +107,15 @@ fn list(v: &[usize]) -> String {
 impl ZenohBridge {
     /// Opens the session, declares the publishers' keys and the subscribers; does not wait.
     pub fn open(args: &ZenohArgs, scenario: &Scenario) -> anyhow::Result<Self> {
+        let opened = args.open(Role::Bridge, &args.keys(scenario)?)?;
+        Self::on(opened, args, scenario)
+    }
+
+    /// The bridge of `scenario`'s platoon on a session already open (several platoons' bridges
+    /// may share one): declares the publishers' keys and the subscribers; does not wait.
+    pub fn on(opened: Opened, args: &ZenohArgs, scenario: &Scenario) -> anyhow::Result<Self> {
         let keys = args.keys(scenario)?;
         let n = scenario.follower_count();
-        let opened = args.open(Role::Bridge, &keys)?;
         let session = opened.session;
         let declare = |k: String| {
             session

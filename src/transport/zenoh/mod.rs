@@ -443,19 +443,22 @@ fn set(c: &mut zenoh::Config, key: &str, json5: &str) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("Zenoh configuration {key} = {json5}: {e}"))
 }
 
-/// The default single-command set-up: the bridge and one controller node in this process.
+/// A controller node serving on its own thread.
+pub type NodeThread = std::thread::JoinHandle<anyhow::Result<NodeReport>>;
+
+/// The default single-command set-up: each platoon's bridge and controller node in this process.
 ///
-/// The node reaches the bridge through a unix socket in a private temporary directory; the bridge
-/// also listens on `args.listen` for observers. The node serves every follower with a controller of
-/// ours on its own thread until the run status says finished or failed (no node when every
-/// follower is driven inside the world).
+/// Every platoon's bridge is on one session, which listens on a unix socket in a private
+/// temporary directory (and on `args.listen`, for observers). Each platoon's controller node has a
+/// session of its own that connects to it (one shared node session lost liveliness tokens with 32
+/// platoons or more, seen with Zenoh 1.10), and serves every follower with a controller of ours on
+/// its own thread until its run status says finished or failed (no node when every follower is
+/// driven inside the world).
 pub fn spawn_in_process(
-    scenario: &Scenario,
+    platoons: &[Scenario],
     args: &ZenohArgs,
-) -> anyhow::Result<(
-    ZenohBridge,
-    Option<std::thread::JoinHandle<anyhow::Result<NodeReport>>>,
-)> {
+) -> anyhow::Result<Vec<(ZenohBridge, Option<NodeThread>)>> {
+    let first = platoons.first().context("no platoon to serve")?;
     let private = tempfile::Builder::new()
         .prefix("platoon-")
         .tempdir()
@@ -466,7 +469,16 @@ pub fn spawn_in_process(
     );
     let mut bridge_args = args.clone();
     bridge_args.listen.push(socket.clone());
-    let mut bridge = ZenohBridge::open(&bridge_args, scenario)?;
+    let opened = bridge_args.open(Role::Bridge, &bridge_args.keys(first)?)?;
+    let session = opened.session.clone();
+    let mut bridges = vec![ZenohBridge::on(opened, &bridge_args, first)?];
+    for s in &platoons[1..] {
+        let shared = Opened {
+            session: session.clone(),
+            issued: None,
+        };
+        bridges.push(ZenohBridge::on(shared, &bridge_args, s)?);
+    }
     // The node logs in as a controller whenever the bridge asks its clients to.
     // A peer, not a client: the only node, so nothing needs routing through the bridge, and a
     // peer-to-peer exchange is about 30 % faster than through a client.
@@ -474,21 +486,26 @@ pub fn spawn_in_process(
         listen: Vec::new(),
         connect: vec![socket],
         mode: Some("peer".into()),
-        credentials: bridge.credential_file().map(Path::to_path_buf),
+        credentials: bridges[0].credential_file().map(Path::to_path_buf),
         ..args.clone()
     };
-    bridge.keep(private);
-    let hosted = scenario.controllers();
-    let vehicles: Vec<usize> = (1..=hosted.len())
-        .filter(|i| hosted[i - 1].is_some())
-        .collect();
-    if vehicles.is_empty() {
-        return Ok((bridge, None));
+    bridges[0].keep(private);
+    let mut out = Vec::with_capacity(platoons.len());
+    for (bridge, s) in bridges.into_iter().zip(platoons) {
+        let hosted = s.controllers();
+        let vehicles: Vec<usize> = (1..=hosted.len())
+            .filter(|i| hosted[i - 1].is_some())
+            .collect();
+        if vehicles.is_empty() {
+            out.push((bridge, None));
+            continue;
+        }
+        let node = ControllerNode::open(&node_args, s, &vehicles)?;
+        let handle = std::thread::Builder::new()
+            .name("zenoh-controllers".into())
+            .spawn(move || node.serve(Arc::new(AtomicBool::new(false))))
+            .context("starting the controller thread")?;
+        out.push((bridge, Some(handle)));
     }
-    let node = ControllerNode::open(&node_args, scenario, &vehicles)?;
-    let handle = std::thread::Builder::new()
-        .name("zenoh-controllers".into())
-        .spawn(move || node.serve(Arc::new(AtomicBool::new(false))))
-        .context("starting the controller thread")?;
-    Ok((bridge, Some(handle)))
+    Ok(out)
 }
