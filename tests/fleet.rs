@@ -1,6 +1,6 @@
 //! Fleets: several platoons in one world (sumo_scenarios/freeway_many). Each platoon of a fleet
 //! runs as it would alone, on every transport; the shipped 64-platoon freeway holds its envelope
-//! in SUMO; bad fleet files are refused before anything is written.
+//! in SUMO; bad fleet files are refused before anything is written; --real-time paces a run.
 
 mod common;
 
@@ -287,4 +287,27 @@ fn a_platoon_entry_replaces_a_law_of_another_kind_and_merges_the_rest() {
     };
     assert_eq!(law("eso"), "et_eso_dsc");
     assert_eq!(law("acc"), "acc");
+}
+
+/// --real-time paces the run at wall-clock speed and reports how it kept up.
+#[test]
+fn real_time_paces_the_run_and_reports_overruns() {
+    let tmp = tempfile::tempdir().unwrap();
+    freeway(tmp.path(), 1, 1.0);
+    let base = tmp.path().join("platoon.toml");
+    let out = tmp.path().join("rt");
+    let started = std::time::Instant::now();
+    run("sim", &base, &out, &["--real-time"]);
+    let wall_s = started.elapsed().as_secs_f64();
+    // 1 s simulated cannot finish sooner than 1 s of wall clock when paced (the pure run alone
+    // takes about 0.02 s).
+    assert!(wall_s >= 1.0, "a paced 1 s run took {wall_s} s");
+    let s = common::summary(&out);
+    let rt = s.real_time.expect("summary.json has real_time");
+    assert_eq!(rt.control_period_s, 0.001);
+    assert!(rt.overruns <= 1001 && rt.worst_step_ms > 0.0, "{rt:?}");
+    let unpaced = tmp.path().join("unpaced");
+    run("sim", &base, &unpaced, &[]);
+    assert!(common::summary(&unpaced).real_time.is_none());
+    assert!(trace(&out) == trace(&unpaced), "pacing changed the trace");
 }

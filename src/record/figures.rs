@@ -330,6 +330,33 @@ impl Figures {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn worst_with_keeps_the_larger_peaks_and_the_smaller_gaps() {
+        let mut a = Figures::new(1, &[], 0.0);
+        let mut b = a.clone();
+        a.followers[0].windows[0] = WindowFigures {
+            peak_abs_error_m: Some((1.0, 2.0)),
+            peak_abs_force_n: Some((10.0, 1.0)),
+            min_gap_m: Some((3.0, 4.0)),
+            triggers: 5,
+            samples: 100,
+        };
+        b.followers[0].windows[0] = WindowFigures {
+            peak_abs_error_m: Some((0.5, 1.0)),
+            peak_abs_force_n: Some((f64::NAN, 3.0)),
+            min_gap_m: Some((2.0, 5.0)),
+            triggers: 7,
+            samples: 100,
+        };
+        a.worst_with(&b).unwrap();
+        let w = &a.followers[0].windows[0];
+        assert_eq!(w.peak_abs_error_m, Some((1.0, 2.0)));
+        assert!(w.peak_abs_force_n.unwrap().0.is_nan(), "NaN sticks");
+        assert_eq!(w.min_gap_m, Some((2.0, 5.0)));
+        assert_eq!(w.triggers, 7);
+        assert!(a.worst_with(&Figures::new(2, &[], 0.0)).is_err());
+    }
+
     use super::*;
 
     fn row(step: u64, vehicle: u32, e: f64) -> TraceRow {
