@@ -57,7 +57,8 @@ fn lone(fleet: &Path, name: &str) -> PathBuf {
     path
 }
 
-fn run(verb: &str, file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+/// `platoon <verb> <file> --out <out>` without figures, progress or check.
+fn launch(verb: &str, file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     let mut args = vec![
         verb,
         file.to_str().unwrap(),
@@ -68,7 +69,12 @@ fn run(verb: &str, file: &Path, out: &Path, extra: &[&str]) -> std::process::Out
         "--no-check",
     ];
     args.extend_from_slice(extra);
-    let o = platoon(&args);
+    platoon(&args)
+}
+
+/// `launch`, which must exit 0.
+fn run(verb: &str, file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let o = launch(verb, file, out, extra);
     assert_eq!(o.status.code(), Some(0), "{}", show(&o));
     o
 }
@@ -268,15 +274,7 @@ fn a_platoon_entry_replaces_a_law_of_another_kind_and_merges_the_rest() {
          controller = { kind = \"acc\", time_gap_s = 0.5, lambda_per_s = 0.4, standstill_gap_m = 4.0 }\n",
     );
     let out = tmp.path().join("out");
-    let o = platoon(&[
-        "sim",
-        path.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--no-plots",
-        "--quiet",
-        "--no-check",
-    ]);
+    let o = launch("sim", &path, &out, &[]);
     assert!(matches!(o.status.code(), Some(0 | 1)), "{}", show(&o));
     let law = |p: &str| {
         let s: serde_json::Value = serde_json::from_str(

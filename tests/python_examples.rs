@@ -27,6 +27,7 @@ const RUN_HERE: &[&str] = &[
     "city_check.py",
     "cc_reference.py",
     "cc_probe.py",
+    "getters_vs_subscriptions.py",
 ];
 /// A hung example fails instead of blocking the suite; no test asserts how fast one is.
 const LIMIT: Duration = Duration::from_secs(300);
@@ -115,6 +116,11 @@ fn example(name: &str) {
     let ran = run_python(&python, &[script.to_str().unwrap()], cwd.path(), name);
     assert!(ran.status.success(), "{}", ran.show(name));
     eprintln!("{name}: exit 0 in {:.1} s", ran.took.as_secs_f64());
+}
+
+#[test]
+fn getters_agree_with_vehicle_subscriptions() {
+    example("getters_vs_subscriptions.py");
 }
 
 #[test]

@@ -124,7 +124,7 @@ import libsumo
 from . import cc
 
 __all__ = ["Bridge", "VehicleRow", "Collision", "StepEvents", "StepResult", "Beacon", "CcFeed",
-           "DepartSpec", "VTypeFacts", "SumoFacts", "RouteStart"]
+           "DepartSpec", "PlatoonSpec", "VTypeFacts", "SumoFacts", "RouteStart"]
 
 #: ``(vehicle_id, depart_pos_m, depart_speed_mps, lane_index)``: one vehicle for add_platoon.
 DepartSpec = tuple[str, float, float, int]
