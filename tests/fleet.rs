@@ -309,3 +309,79 @@ fn real_time_paces_the_run_and_reports_overruns() {
     assert!(common::summary(&unpaced).real_time.is_none());
     assert!(trace(&out) == trace(&unpaced), "pacing changed the trace");
 }
+
+/// An observer on the fleet's socket sees every platoon under its own keys, platoon/<p>/...
+#[test]
+fn an_observer_sees_each_platoon_under_its_own_keys() {
+    use zenoh::Wait;
+    let tmp = tempfile::tempdir().unwrap();
+    let fleet = freeway(tmp.path(), 2, 0.2);
+    let socket = format!("unixsock-stream/{}", tmp.path().join("obs.sock").display());
+    let out = tmp.path().join("out");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args([
+            "run",
+            fleet.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--no-plots", "--quiet", "--no-check", "--listen", &socket])
+        .args(["--wait-for-observers", "1", "--startup-timeout-s", "30"])
+        .spawn()
+        .unwrap();
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"client\"").unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    c.insert_json5("connect/endpoints", &format!("[\"{socket}\"]"))
+        .unwrap();
+    c.insert_json5("connect/timeout_ms", "20000").unwrap();
+    c.insert_json5("connect/exit_on_failure", "true").unwrap();
+    let session = zenoh::open(c).wait().unwrap();
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(std::collections::BTreeSet::new()));
+    let s2 = seen.clone();
+    let _sub = session
+        .declare_subscriber("platoon/**")
+        .callback(move |s| {
+            s2.lock().unwrap().insert(s.key_expr().as_str().to_string());
+        })
+        .wait()
+        .unwrap();
+    let _tokens: Vec<_> = ["p00", "p01"]
+        .iter()
+        .map(|p| {
+            let key = format!("platoon/{p}/observer/test");
+            session.liveliness().declare_token(key).wait().unwrap()
+        })
+        .collect();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let seen = seen.lock().unwrap();
+    for p in ["p00", "p01"] {
+        for key in [
+            "1/measurement",
+            "8/measurement",
+            "1/command",
+            "8/command",
+            "status",
+        ] {
+            let k = format!("platoon/{p}/{key}");
+            assert!(seen.contains(&k), "never saw {k}: {seen:?}");
+        }
+    }
+    assert!(
+        seen.iter()
+            .all(|k| k.starts_with("platoon/p00/") || k.starts_with("platoon/p01/")),
+        "a key outside the platoons' namespaces: {seen:?}"
+    );
+    // Per-run credentials cover one platoon: a fleet on a network endpoint needs a config.
+    let o = platoon(&[
+        "run",
+        fleet.to_str().unwrap(),
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    expect_bad_input(&o, &["--listen", "--zenoh-config"]);
+}

@@ -46,7 +46,8 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     execute(args, &fleet, envelope.as_ref(), &mut world, default)
 }
 
-/// What a fleet of several platoons cannot do yet: every platoon's Zenoh bridge listens on its own socket.
+/// What a fleet of several platoons cannot do yet: controllers in other processes, per-run
+/// credentials (they cover one platoon's keys), and one key prefix for all.
 pub fn fleet_flags(args: &RunArgs, fleet: &Fleet) -> Result<(), crate::InputError> {
     let refuse = |flag: &str, why: &str| {
         Err(crate::InputError::new(
@@ -67,10 +68,12 @@ pub fn fleet_flags(args: &RunArgs, fleet: &Fleet) -> Result<(), crate::InputErro
             "a fleet's controllers run in this process",
         );
     }
-    if !args.zenoh.listen.is_empty() {
+    let z = &args.zenoh;
+    let private = |e: &String| e.starts_with("unixsock-stream/");
+    if !(z.insecure || z.zenoh_config.is_some() || z.listen.iter().all(private)) {
         return refuse(
             "--listen",
-            "a fleet's bridges listen on private sockets only",
+            "per-run credentials cover one platoon's keys: a fleet listens on a network endpoint with --zenoh-config (its access control covering every platoon) or --insecure",
         );
     }
     if args.zenoh.platoon.is_some() {
