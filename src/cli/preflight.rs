@@ -6,18 +6,26 @@ use std::path::Path;
 use super::RunArgs;
 use crate::envelope::{self, Envelope};
 use crate::record::trace::MAX_ROW_BYTES;
-use crate::scenario::{Fleet, Scenario};
+use crate::scenario::Fleet;
 use crate::InputError;
 
 /// The default of --max-trace-gb.
 pub const DEFAULT_MAX_TRACE_GB: f64 = 20.0;
 
-/// An upper bound on trace.csv's bytes: the header, and followers+1 rows of at most
-/// MAX_ROW_BYTES for step 0, every `every`-th step and the last.
-pub fn trace_bytes_bound(scenario: &Scenario, every: u64) -> u64 {
-    let steps = scenario.steps / every.max(1) + 2;
-    let rows = (scenario.follower_count() as u64 + 1).saturating_mul(steps);
-    rows.saturating_mul(MAX_ROW_BYTES).saturating_add(512)
+/// An upper bound on the trace.csv files' bytes: per platoon a header, and followers+1 rows of
+/// at most MAX_ROW_BYTES for step 0, every `every`-th step and the last (a fleet's platoons
+/// share their steps).
+pub fn trace_bytes_bound(fleet: &Fleet, every: u64) -> u64 {
+    let steps = fleet.first().steps / every.max(1) + 2;
+    rows_per_step(fleet)
+        .saturating_mul(steps)
+        .saturating_mul(MAX_ROW_BYTES)
+        .saturating_add(512 * fleet.platoons.len() as u64)
+}
+
+/// Trace rows a recorded step writes: each platoon's leader and followers.
+fn rows_per_step(fleet: &Fleet) -> u64 {
+    fleet.follower_count() as u64 + fleet.platoons.len() as u64
 }
 
 /// Free bytes on the filesystem that will hold `dir` (its nearest existing ancestor).
@@ -27,27 +35,8 @@ fn free_bytes(dir: &Path) -> Option<u64> {
     fs4::available_space(existing).ok()
 }
 
-/// Refuses a run whose traces could exceed --max-trace-gb or the free space under `out_dir`
-/// (a fleet's platoons share them: each is checked against its share).
+/// Refuses a run whose traces could exceed --max-trace-gb or the free space under `out_dir`.
 pub fn trace_fits(args: &RunArgs, fleet: &Fleet, out_dir: &Path) -> Result<(), InputError> {
-    let platoons = fleet.platoons.len() as f64;
-    let share = RunArgs {
-        max_trace_gb: args.max_trace_gb / platoons,
-        ..args.clone()
-    };
-    let free = free_bytes(out_dir).map(|f| f / fleet.platoons.len() as u64);
-    fleet
-        .platoons
-        .iter()
-        .try_for_each(|s| platoon_trace_fits(&share, s, out_dir, free))
-}
-
-fn platoon_trace_fits(
-    args: &RunArgs,
-    scenario: &Scenario,
-    out_dir: &Path,
-    free: Option<u64>,
-) -> Result<(), InputError> {
     let every = args.trace_every;
     if !(args.max_trace_gb.is_finite() && args.max_trace_gb > 0.0) {
         return Err(InputError::new(
@@ -56,8 +45,9 @@ fn platoon_trace_fits(
             format!("must be a positive number of GB, got {}", args.max_trace_gb),
         ));
     }
-    let bound = trace_bytes_bound(scenario, every);
+    let bound = trace_bytes_bound(fleet, every);
     let limit = (args.max_trace_gb * 1e9) as u64;
+    let free = free_bytes(out_dir);
     let (cap, what) = match free {
         Some(f) if f < limit => (
             f,
@@ -71,34 +61,39 @@ fn platoon_trace_fits(
     if bound <= cap {
         return Ok(());
     }
-    let needed = least_every(scenario, cap);
+    let needed = least_every(fleet, cap);
     let hint = match needed {
         Some(k) => format!("record every K-th step with --trace-every {k} or more, "),
         None => String::new(),
     };
+    let first = fleet.first();
+    let files = match fleet.platoons.len() {
+        1 => "trace.csv".to_string(),
+        n => format!("trace.csv over {n} platoons"),
+    };
     Err(InputError::new(
-        &scenario.path,
+        &fleet.path,
         "run.duration_s",
         format!(
-            "{} s of {} steps with {} rows a step{} would write up to {:.3} GB of trace.csv ({MAX_ROW_BYTES} bytes a row at most), more than {what}: {hint}shorten the run, or raise --max-trace-gb",
-            scenario.file.run.duration_s,
-            scenario.steps + 1,
-            scenario.follower_count() + 1,
+            "{} s of {} steps with {} rows a step{} would write up to {:.3} GB of {files} ({MAX_ROW_BYTES} bytes a row at most), more than {what}: {hint}shorten the run, or raise --max-trace-gb",
+            first.file.run.duration_s,
+            first.steps + 1,
+            rows_per_step(fleet),
             if every > 1 { format!(", every {every}th step recorded") } else { String::new() },
             gb(bound),
         ),
     ))
 }
 
-/// The least K for which `trace_bytes_bound(scenario, K)` fits in `cap`, if any does.
-fn least_every(scenario: &Scenario, cap: u64) -> Option<u64> {
-    let per_step = (scenario.follower_count() as u64 + 1) * MAX_ROW_BYTES;
-    let steps_cap = cap.saturating_sub(512) / per_step;
+/// The least K for which `trace_bytes_bound(fleet, K)` fits in `cap`, if any does.
+fn least_every(fleet: &Fleet, cap: u64) -> Option<u64> {
+    let per_step = rows_per_step(fleet) * MAX_ROW_BYTES;
+    let steps_cap = cap.saturating_sub(512 * fleet.platoons.len() as u64) / per_step;
     if steps_cap < 3 {
         return None;
     }
-    let k = scenario.steps.div_ceil(steps_cap - 2).max(1);
-    (k..k + 3).find(|&k| trace_bytes_bound(scenario, k) <= cap)
+    let k = fleet.first().steps.div_ceil(steps_cap - 2).max(1);
+    (k..k + 3).find(|&k| trace_bytes_bound(fleet, k) <= cap)
 }
 
 fn gb(bytes: u64) -> f64 {
