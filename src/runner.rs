@@ -121,8 +121,15 @@ struct Member<'a> {
     figures: Figures,
     series: Option<PlotSeries>,
     events: Vec<EventRecord>,
-    commands: Vec<crate::core::Command>,
     radio: RadioMonitor,
+}
+
+/// How the loop ended, the same for every platoon.
+struct Ended {
+    /// The loop's error, as text.
+    failure: Option<String>,
+    interrupted: bool,
+    real_time: Option<RealTime>,
 }
 
 /// Wall-clock pacing for `--real-time`: each step starts at its instant, and late steps are counted.
@@ -198,6 +205,11 @@ pub fn run_fleet(
         .iter()
         .map(|s| Member::new(s, opts))
         .collect::<anyhow::Result<Vec<_>>>()?;
+    // Platoon p's commands of the step at index p, kept across steps.
+    let mut commands: Vec<Vec<crate::core::Command>> = platoons
+        .iter()
+        .map(|s| Vec::with_capacity(s.follower_count()))
+        .collect();
     let first = &platoons[0];
     let bar = progress_bar(first.steps + 1, opts.progress);
     let mut pacer = opts.real_time.then(|| Pacer::new(first.control_period_s));
@@ -231,27 +243,19 @@ pub fn run_fleet(
             for ((m, t), obs) in members.iter().zip(transports.iter_mut()).zip(observations) {
                 t.send(&obs.sensed).map_err(|e| named(m, e))?;
             }
-            for ((m, t), obs) in members
+            for (((m, t), obs), c) in members
                 .iter_mut()
                 .zip(transports.iter_mut())
                 .zip(observations)
+                .zip(&mut commands)
             {
-                t.receive(&obs.sensed, &mut m.commands)
-                    .map_err(|e| named(m, e))?;
-                m.radio.step(obs.step(), &m.commands)?;
+                t.receive(&obs.sensed, c).map_err(|e| named(m, e))?;
+                m.radio.step(obs.step(), c)?;
             }
-            let mut commands: Vec<_> = members
-                .iter_mut()
-                .map(|m| std::mem::take(&mut m.commands))
-                .collect();
             // Applied before it is recorded: a law inside the world reports its command then.
-            let applied = world.apply(&mut commands);
-            for (m, c) in members.iter_mut().zip(commands) {
-                m.commands = c;
-            }
-            applied?;
-            for (m, obs) in members.iter_mut().zip(world.observations()) {
-                m.record(obs).map_err(|e| named(m, e))?;
+            world.apply(&mut commands)?;
+            for ((m, obs), c) in members.iter_mut().zip(world.observations()).zip(&commands) {
+                m.record(obs, c).map_err(|e| named(m, e))?;
             }
             if let (Some(p), Some(s)) = (pacer.as_mut(), started) {
                 p.end_step(s);
@@ -268,12 +272,25 @@ pub fn run_fleet(
     for t in transports.iter_mut() {
         t.finish(status);
     }
-    let looped = looped.map_err(|e| format!("{e:#}"));
+    // Every platoon's summary says why the loop failed; the first keeps the error itself.
+    let failure = looped.as_ref().err().map(|e| format!("{e:#}"));
+    let mut error = looped.err();
     let real_time = pacer.map(|p| p.stats);
+    let ended = Ended {
+        failure,
+        interrupted,
+        real_time,
+    };
     members
         .into_iter()
         .zip(transports.iter())
-        .map(|(m, t)| m.finish(&looped, interrupted, world.backend(), &**t, opts, real_time))
+        .map(|(m, t)| {
+            let error = ended
+                .failure
+                .as_ref()
+                .map(|f| error.take().unwrap_or_else(|| anyhow::anyhow!("{f}")));
+            m.finish(&ended, error, world.backend(), &**t, opts)
+        })
         .collect()
 }
 
@@ -300,13 +317,16 @@ impl<'a> Member<'a> {
             dir,
             recorder,
             events: Vec::new(),
-            commands: Vec::with_capacity(n),
             radio: RadioMonitor::new(scenario),
         })
     }
 
-    fn record(&mut self, obs: &crate::world::Observation) -> anyhow::Result<()> {
-        for r in self.recorder.record(obs, &self.commands)? {
+    fn record(
+        &mut self,
+        obs: &crate::world::Observation,
+        commands: &[crate::core::Command],
+    ) -> anyhow::Result<()> {
+        for r in self.recorder.record(obs, commands)? {
             self.figures.push(r);
             if let Some(s) = &mut self.series {
                 s.push(r);
@@ -315,21 +335,21 @@ impl<'a> Member<'a> {
         Ok(())
     }
 
-    /// The platoon's summary (written with its figures when it has a folder).
+    /// The platoon's summary (written with its figures when it has a folder); `looped` is the
+    /// loop's error when it failed.
     fn finish(
         mut self,
-        looped: &Result<(), String>,
-        interrupted: bool,
+        ended: &Ended,
+        looped: Option<anyhow::Error>,
         backend: &str,
         transport: &dyn Transport,
         opts: &RunOptions,
-        real_time: Option<RealTime>,
     ) -> anyhow::Result<RunResult> {
         let scenario = self.scenario;
         let digest = self.recorder.finish();
-        let failure = match (looped, &digest) {
-            (Err(e), _) => Some(e.clone()),
-            (Ok(()), Err(e)) => Some(format!("{e:#}")),
+        let failure = match (&ended.failure, &digest) {
+            (Some(f), _) => Some(f.clone()),
+            (None, Err(e)) => Some(format!("{e:#}")),
             _ => None,
         };
         let stats = transport.stats();
@@ -344,7 +364,7 @@ impl<'a> Member<'a> {
                 backend,
                 transport: transport.name(),
                 steps_planned: scenario.steps,
-                interrupted,
+                interrupted: ended.interrupted,
                 events: self.events,
                 late_commands: stats.late_commands,
                 rejected_messages: stats.rejected_messages,
@@ -355,14 +375,10 @@ impl<'a> Member<'a> {
                 realism_on: !scenario.realism.is_ideal(),
                 control_period_s: scenario.control_period_s,
                 v2v: self.radio.counts(),
-                real_time,
+                real_time: ended.real_time,
             },
         );
-        let error = match (looped, digest) {
-            (Err(e), _) => Some(anyhow::anyhow!("{e}")),
-            (Ok(()), Err(e)) => Some(e),
-            _ => None,
-        };
+        let error = looped.or(digest.err());
         if let Some(dir) = &self.dir {
             write_summary(&summary, dir)?;
             if let (Some(s), None) = (&self.series, &error) {

@@ -526,9 +526,8 @@ impl SumoWorld {
             }
         }
         for (m, o) in self.platoons.iter_mut().zip(&mut self.obs) {
-            let own_rows: Vec<&VehicleRow> = m.rows.iter().map(|&r| &rows[r]).collect();
             let own_cc = &cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
-            m.fill(self.step, t, &own_rows, own_cc, o);
+            m.fill(self.step, t, &rows, own_cc, o);
         }
         Ok(())
     }
@@ -564,28 +563,30 @@ impl SumoWorld {
 }
 
 impl SumoPlatoon {
-    /// This platoon's observation from its rows and its CC followers' accelerations.
+    /// This platoon's observation from its rows among `all` (the bridge's) and its CC followers'
+    /// accelerations.
     fn fill(
         &mut self,
         step: u64,
         t: f64,
-        rows: &[&VehicleRow],
+        all: &[VehicleRow],
         cc_accel_mps2: &[f64],
         o: &mut Observation,
     ) {
-        o.truth
-            .vehicles
-            .extend(
-                rows.iter()
-                    .zip(&self.initial_position_m)
-                    .map(|(r, p0)| VehicleTruth {
-                        present: r.present,
-                        position_m: p0 + r.odometer_m,
-                        speed_mps: r.speed_mps,
-                        accel_mps2: r.accel_mps2,
-                    }),
-            );
-        o.finished = rows.iter().any(|r| !r.present);
+        let own = &self.rows;
+        let row = |i: usize| &all[own[i]];
+        let rows = || own.iter().map(|&r| &all[r]);
+        o.truth.vehicles.extend(
+            rows()
+                .zip(&self.initial_position_m)
+                .map(|(r, p0)| VehicleTruth {
+                    present: r.present,
+                    position_m: p0 + r.odometer_m,
+                    speed_mps: r.speed_mps,
+                    accel_mps2: r.accel_mps2,
+                }),
+        );
+        o.finished = rows().any(|r| !r.present);
         // An on-board accelerometer reads the plant; SUMO's value is the mean over the last step.
         // A follower that SUMO's CC model drives has no plant of ours: SUMO's value it is.
         let plant_accel = std::iter::once(self.plants.leader.as_ref().map(|l| l.state[2])).chain(
@@ -595,8 +596,7 @@ impl SumoPlatoon {
                 .zip(&self.in_world)
                 .map(|(f, cc)| (!cc).then_some(f.state[2])),
         );
-        let accel: Vec<f64> = rows
-            .iter()
+        let accel: Vec<f64> = rows()
             .zip(plant_accel)
             .map(|(r, plant)| match (self.accel_sensor, plant) {
                 (AccelSensor::Plant, Some(a)) => a,
@@ -604,7 +604,7 @@ impl SumoPlatoon {
             })
             .collect();
         if self.leader_broadcasts {
-            let b = leader_broadcast(step, rows[0].speed_mps, accel[0]);
+            let b = leader_broadcast(step, row(0).speed_mps, accel[0]);
             o.sensed.broadcasts.push(b);
         }
         // A CC follower's controller acceleration of step k - 1 is known only now: its broadcast
@@ -619,10 +619,10 @@ impl SumoPlatoon {
                     desired_accel_mps2: *u,
                 });
             }
-            *prev = (rows[c.follower].speed_mps, accel[c.follower]);
+            *prev = (row(c.follower).speed_mps, accel[c.follower]);
         }
         for (i, f) in self.plants.followers.iter().enumerate() {
-            let (pre, own) = (rows[i], rows[i + 1]);
+            let (pre, own) = (row(i), row(i + 1));
             if own.leader_id != self.ids[i] && own.present && pre.present {
                 o.events.push(WorldEvent::LostPredecessor {
                     follower: i as u32 + 1,
