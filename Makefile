@@ -6,17 +6,29 @@ BIN := target/release/platoon
 SCENARIO := sumo_scenarios/paper_straight/eps_0_1.toml
 OUT := runs/paper_straight_eps_0_1
 
-.PHONY: run test venv build bench lint
+.PHONY: run test venv system build bench lint
+# Debian packages the display and browser tests need: Xvfb (sumo-gui) and Chromium (the dashboard).
+SYSTEM_PACKAGES := xvfb chromium fonts-dejavu-core
 
 run: venv build
 	$(BIN) run $(SCENARIO) --out $(OUT)
 
-test: venv build
+test: system venv build
 	PLATOON_REQUIRE_PYTHON=1 cargo test --release
 
 
 venv:
 	bash python_bridge/setup_venv.sh
+
+system:
+	@if command -v Xvfb >/dev/null && command -v chromium >/dev/null; then \
+		echo "system: Xvfb and chromium are installed"; \
+	else \
+		sudo=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+		$$sudo apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+		$$sudo apt-get install -y -qq --no-install-recommends $(SYSTEM_PACKAGES) \
+		|| { echo "system: could not install $(SYSTEM_PACKAGES) with apt-get" >&2; exit 1; }; \
+	fi
 
 build:
 	cargo build --release
