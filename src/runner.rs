@@ -10,9 +10,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::onboard::radio::RadioMonitor;
 use crate::record::figures::{Figures, Window};
+use crate::record::live::LiveFeed;
 use crate::record::series::PlotSeries;
 use crate::record::summary::{self, RealTime, RunFacts};
 use crate::record::{plots, Recorder, Summary};
+use crate::scenario::tuning::{GainBook, GainEditRecord};
 use crate::scenario::Scenario;
 use crate::transport::Transport;
 use crate::world::{EventRecord, World};
@@ -122,6 +124,10 @@ struct Member<'a> {
     series: Option<PlotSeries>,
     events: Vec<EventRecord>,
     radio: RadioMonitor,
+    gains: GainBook,
+    gain_edits: Vec<GainEditRecord>,
+    /// Frames for watchers, when the transport carries them.
+    live: Option<LiveFeed>,
 }
 
 /// How the loop ended, the same for every platoon.
@@ -203,7 +209,8 @@ pub fn run_fleet(
     );
     let mut members = platoons
         .iter()
-        .map(|s| Member::new(s, opts))
+        .zip(transports.iter())
+        .map(|(s, t)| Member::new(s, opts, t.carries_live()))
         .collect::<anyhow::Result<Vec<_>>>()?;
     // Platoon p's commands of the step at index p, kept across steps.
     let mut commands: Vec<Vec<crate::core::Command>> = platoons
@@ -254,8 +261,13 @@ pub fn run_fleet(
             }
             // Applied before it is recorded: a law inside the world reports its command then.
             world.apply(&mut commands)?;
-            for ((m, obs), c) in members.iter_mut().zip(world.observations()).zip(&commands) {
-                m.record(obs, c).map_err(|e| named(m, e))?;
+            for (((m, obs), c), t) in members
+                .iter_mut()
+                .zip(world.observations())
+                .zip(&commands)
+                .zip(transports.iter_mut())
+            {
+                m.record(obs, c, &mut **t).map_err(|e| named(m, e))?;
             }
             if let (Some(p), Some(s)) = (pacer.as_mut(), started) {
                 p.end_step(s);
@@ -295,7 +307,7 @@ pub fn run_fleet(
 }
 
 impl<'a> Member<'a> {
-    fn new(scenario: &'a Scenario, opts: &RunOptions) -> anyhow::Result<Self> {
+    fn new(scenario: &'a Scenario, opts: &RunOptions, live: bool) -> anyhow::Result<Self> {
         let dir = opts.out_dir.as_ref().map(|d| platoon_dir(d, scenario));
         if let Some(dir) = &dir {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -318,6 +330,9 @@ impl<'a> Member<'a> {
             recorder,
             events: Vec::new(),
             radio: RadioMonitor::new(scenario),
+            gains: GainBook::new(scenario),
+            gain_edits: Vec::new(),
+            live: live.then(|| LiveFeed::new(scenario.control_period_s, scenario.steps, n)),
         })
     }
 
@@ -325,11 +340,23 @@ impl<'a> Member<'a> {
         &mut self,
         obs: &crate::world::Observation,
         commands: &[crate::core::Command],
+        transport: &mut dyn Transport,
     ) -> anyhow::Result<()> {
-        for r in self.recorder.record(obs, commands)? {
+        let rows = self.recorder.record(obs, commands)?;
+        for r in rows {
             self.figures.push(r);
             if let Some(s) = &mut self.series {
                 s.push(r);
+            }
+        }
+        if commands.iter().any(|c| c.gain_edit.is_some()) {
+            let edits = self.gains.take(obs.step(), obs.time_s(), commands);
+            self.gain_edits.extend(edits);
+        }
+        if let Some(feed) = &mut self.live {
+            if let Some(frame) = feed.push(rows, &self.gains) {
+                transport.publish_live(frame)?;
+                feed.sent();
             }
         }
         Ok(())
@@ -376,6 +403,7 @@ impl<'a> Member<'a> {
                 control_period_s: scenario.control_period_s,
                 v2v: self.radio.counts(),
                 real_time: ended.real_time,
+                gain_edits: self.gain_edits,
             },
         );
         let error = looped.or(digest.err());

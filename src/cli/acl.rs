@@ -20,6 +20,9 @@ pub struct AclArgs {
     /// An observer's certificate common name: it may only subscribe (repeatable)
     #[arg(long, value_name = "CN")]
     pub observer: Vec<String>,
+    /// An operator's certificate common name: it may subscribe and request gain changes (repeatable)
+    #[arg(long, value_name = "CN")]
+    pub operator: Vec<String>,
     /// For a router's configuration: the bridge's certificate common name; it may publish measurements, V2V and the run status
     #[arg(long, value_name = "CN")]
     pub bridge: Option<String>,
@@ -73,6 +76,9 @@ pub fn zenoh_acl(args: &AclArgs) -> anyhow::Result<i32> {
     }
     for cn in &args.observer {
         subjects.push((Identity::CertCommonName(cn.clone()), Grant::Observer));
+    }
+    for cn in &args.operator {
+        subjects.push((Identity::CertCommonName(cn.clone()), Grant::Operator));
     }
     if let Some(cn) = &args.bridge {
         subjects.push((Identity::CertCommonName(cn.clone()), Grant::Bridge));

@@ -13,6 +13,9 @@ pub struct ControlArgs {
     /// The `[comparison.laws]` entry the bridge runs under (`platoon bridge --law`)
     #[arg(long, value_name = "NAME")]
     pub law: Option<String>,
+    /// The recorded gain edits the bridge replays (`platoon run --gain-edits`)
+    #[arg(long, value_name = "RUN")]
+    pub gain_edits: Option<PathBuf>,
     /// Followers to control, e.g. 1,2,5 [default: every follower]
     #[arg(long, value_delimiter = ',', value_name = "LIST")]
     pub vehicles: Vec<usize>,
@@ -22,7 +25,11 @@ pub struct ControlArgs {
 
 /// Serves until the bridge's run status says finished (exit 0) or failed (exit 1).
 pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
-    let fleet = super::load_fleet(&args.scenario, args.law.as_deref())?;
+    let fleet = super::load_fleet(
+        &args.scenario,
+        args.law.as_deref(),
+        args.gain_edits.as_deref(),
+    )?;
     if fleet.is_named() {
         return Err(InputError::new(
             &args.scenario,

@@ -34,6 +34,9 @@ pub struct RunArgs {
     /// Run every follower under this `[comparison.laws]` entry of the scenario instead of its own laws
     #[arg(long, value_name = "NAME")]
     pub law: Option<String>,
+    /// Replay the gain edits a run's controllers took (its directory or summary.json), each at its step
+    #[arg(long, value_name = "RUN")]
+    pub gain_edits: Option<PathBuf>,
     /// Output directory for trace.csv, summary.json and the PNG figures [default: runs/<scenario name>]
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -67,16 +70,31 @@ pub struct RunArgs {
     pub zenoh: crate::transport::zenoh::ZenohArgs,
 }
 
-/// Loads a scenario or fleet file, under the comparison law `law` when one is named.
+/// Loads a scenario or fleet file, under the comparison law `law` when one is named, with the
+/// gain edits a run recorded (`gain_edits`: its directory or summary.json) replayed.
 pub fn load_fleet(
     path: &std::path::Path,
     law: Option<&str>,
+    gain_edits: Option<&std::path::Path>,
 ) -> anyhow::Result<crate::scenario::Fleet> {
-    let f = crate::scenario::Fleet::load(path)?;
-    Ok(match law {
-        Some(name) => f.with_comparison_law(name)?,
-        None => f,
-    })
+    let mut f = crate::scenario::Fleet::load(path)?;
+    if let Some(name) = law {
+        f = f.with_comparison_law(name)?;
+    }
+    if let Some(source) = gain_edits {
+        if f.is_named() {
+            return Err(crate::InputError::new(
+                path,
+                "--gain-edits",
+                "replays one platoon's edits: a fleet's platoons each have their own run folder",
+            )
+            .into());
+        }
+        let s = f.first();
+        let edits = crate::scenario::tuning::recorded_edits(source, &s.file.name)?;
+        f.platoons[0] = s.with_gain_edits(&edits, source)?;
+    }
+    Ok(f)
 }
 
 /// The transports a run can use.

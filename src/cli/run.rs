@@ -5,7 +5,11 @@ use crate::world::sumo::SumoWorld;
 
 /// Runs the scenario or fleet in SUMO, then checks its envelope; exit 1 when either fails.
 pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
-    let fleet = super::load_fleet(&args.scenario, args.law.as_deref())?;
+    let fleet = super::load_fleet(
+        &args.scenario,
+        args.law.as_deref(),
+        args.gain_edits.as_deref(),
+    )?;
     let envelope = super::preflight::check(args, &fleet, "sumo")?;
     let mut world = SumoWorld::new(&fleet.platoons)?;
     let default = TransportKind::Zenoh;

@@ -194,6 +194,9 @@ pub struct Command {
     /// The send step of the predecessor's broadcast held at this step (laws that read it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub predecessor_v2v_seq: Option<u64>,
+    /// A gain change the controller handled at this step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain_edit: Option<super::tuning::GainEdit>,
 }
 
 /// A law's operating mode, or the fallback a vehicle applies while its controller is down.
@@ -235,6 +238,7 @@ impl Command {
             triggered: false,
             status,
             mode: None,
+            gain_edit: None,
             ..*previous
         }
     }
@@ -251,6 +255,7 @@ impl Command {
             status: CommandStatus::Ok,
             mode: None,
             predecessor_v2v_seq: None,
+            gain_edit: None,
         }
     }
 
@@ -274,5 +279,6 @@ impl Command {
         status: CommandStatus::Ok,
         mode: None,
         predecessor_v2v_seq: None,
+        gain_edit: None,
     };
 }

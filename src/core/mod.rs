@@ -21,8 +21,10 @@ pub mod plant;
 pub mod ploeg;
 pub mod sample_hold;
 pub mod spacing;
+pub mod tuning;
 pub mod upper_level;
 
 pub use controller::{AnyController, Controller};
 pub use message::{Command, CommandStatus, Inbox, Measurement, Missing, Mode, V2v, V2vUse};
 pub use spacing::SpacingPolicy;
+pub use tuning::{Gain, GainEdit};

@@ -1,5 +1,5 @@
 //! What runs on board a follower around its controller: the radio receiver, the sample hold for
-//! missing sensor samples and the controller's scheduled faults. Every transport hosts followers
+//! missing sensor samples, the controller's scheduled faults and its gain edits. Every transport hosts followers
 //! through `Onboard`, so all of them see the same inputs at the same steps. No I/O here.
 
 pub mod fault;
@@ -7,7 +7,12 @@ pub mod radio;
 
 use crate::core::lower_level::NominalVehicle;
 use crate::core::sample_hold::SampleHold;
-use crate::core::{AnyController, Command, CommandStatus, Controller, Measurement, V2v, V2vUse};
+use std::collections::VecDeque;
+
+use crate::core::{
+    AnyController, Command, CommandStatus, Controller, Gain, GainEdit, Measurement, V2v, V2vUse,
+};
+use crate::scenario::tuning::Tuner;
 use fault::FaultWindow;
 use radio::{LinkCounts, Reception};
 
@@ -25,7 +30,18 @@ pub struct Onboard {
     down: bool,
     /// Observer updates of controllers run before the last restart.
     earlier_triggers: u64,
+    /// Checks and builds gain edits; None: the law takes none.
+    tuner: Option<Tuner>,
+    /// Edits due at a step (the scenario's `[[gain_edits]]`), in step order.
+    scheduled: VecDeque<(u64, Gain, f64)>,
+    /// Live requests, one taken per step when none is scheduled.
+    requests: VecDeque<(Gain, f64)>,
+    /// The edit handled at the last step, with the reason of a refusal.
+    answer: Option<(GainEdit, Option<String>)>,
 }
+
+/// The most live gain requests a follower holds before refusing more (one is taken per step).
+pub const MAX_PENDING_REQUESTS: usize = 64;
 
 impl Onboard {
     /// A follower hosting `law`, receiving through `reception`, down over `faults`.
@@ -45,7 +61,63 @@ impl Onboard {
             last: Command::INITIAL,
             down: false,
             earlier_triggers: 0,
+            tuner: None,
+            scheduled: VecDeque::new(),
+            requests: VecDeque::new(),
+            answer: None,
         }
+    }
+
+    /// The same follower taking gain edits through `tuner`, with `scheduled` = (step, gain, value).
+    pub fn with_tuning(mut self, tuner: Tuner, mut scheduled: Vec<(u64, Gain, f64)>) -> Self {
+        scheduled.sort_by_key(|e| e.0);
+        self.tuner = Some(tuner);
+        self.scheduled = scheduled.into();
+        self
+    }
+
+    /// Queues a live request for the next step boundary; false when the queue is full.
+    pub fn request(&mut self, gain: Gain, value: f64) -> bool {
+        if self.requests.len() >= MAX_PENDING_REQUESTS {
+            return false;
+        }
+        self.requests.push_back((gain, value));
+        true
+    }
+
+    /// The edit handled at the last step and why it was refused, once.
+    pub fn take_answer(&mut self) -> Option<(GainEdit, Option<String>)> {
+        self.answer.take()
+    }
+
+    /// At the boundary before step `seq`: the edit due (scheduled first, else the oldest live
+    /// request), checked and, if it passes, taken by the law and by its restart copy.
+    fn edit_at(&mut self, seq: u64) -> Option<GainEdit> {
+        let (gain, value) = match self.scheduled.front() {
+            Some(&(step, g, v)) if step == seq => {
+                self.scheduled.pop_front();
+                (g, v)
+            }
+            _ => self.requests.pop_front()?,
+        };
+        let tuner = self.tuner.as_mut()?;
+        let (accepted, reason) = match tuner.retune(gain, value) {
+            Ok(built) => {
+                let taken = self.law.retune(&built) && self.fresh.retune(&built);
+                (
+                    taken,
+                    (!taken).then(|| "the law cannot be retuned live".to_string()),
+                )
+            }
+            Err(reason) => (false, Some(reason)),
+        };
+        let edit = GainEdit {
+            gain,
+            value,
+            accepted,
+        };
+        self.answer = Some((edit, reason));
+        Some(edit)
     }
 
     /// Which broadcasts the law reads.
@@ -71,6 +143,7 @@ impl Onboard {
         predecessor: Option<V2v>,
         leader: Option<V2v>,
     ) -> Command {
+        let gain_edit = self.edit_at(m.seq);
         // The radio runs whether or not the controller is up.
         let inbox = self.reception.inbox(m.seq, predecessor, leader);
         let held_seq = inbox.predecessor.map(|p| p.seq);
@@ -95,6 +168,7 @@ impl Onboard {
         };
         self.last = Command {
             predecessor_v2v_seq: held_seq,
+            gain_edit,
             ..command
         };
         self.last

@@ -5,6 +5,7 @@ pub mod across;
 pub mod compare;
 pub mod figures;
 pub mod fleet;
+pub mod live;
 pub mod plots;
 pub mod series;
 pub mod summary;

@@ -8,6 +8,7 @@ use super::figures::{max_nan, min_nan, Figures, RealismTally, Window};
 use crate::core::controller::LawKind;
 use crate::onboard::radio::LinkCounts;
 use crate::scenario::file::ObjectivesSection;
+use crate::scenario::tuning::GainEditRecord;
 use crate::world::{EventRecord, WorldEvent};
 
 /// max|e| over a time window; null when the run recorded no sample in it.
@@ -113,6 +114,9 @@ pub struct Summary {
     /// How a `--real-time` run kept to the wall clock; absent otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub real_time: Option<RealTime>,
+    /// Every gain edit a controller handled, taken or refused, with its step.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gain_edits: Vec<GainEditRecord>,
 }
 
 /// Pacing of a run at wall-clock speed (`--real-time`).
@@ -230,6 +234,7 @@ pub struct RunFacts<'a> {
     /// Follower i's V2V receptions at index i - 1.
     pub v2v: Vec<LinkCounts>,
     pub real_time: Option<RealTime>,
+    pub gain_edits: Vec<GainEditRecord>,
 }
 
 impl Summary {
@@ -306,6 +311,7 @@ impl Summary {
             trace_every: facts.trace_every,
             realism,
             real_time: facts.real_time,
+            gain_edits: facts.gain_edits,
             followers,
             overall,
         }
@@ -427,6 +433,7 @@ mod tests {
             control_period_s: 1.0,
             v2v: vec![],
             real_time: None,
+            gain_edits: Vec::new(),
         };
         Summary::compute(&fig, &o, facts)
     }

@@ -35,6 +35,9 @@ pub struct ScenarioFile {
     pub radio: Option<super::realism::RadioSection>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<super::realism::FaultSection>,
+    /// Gains that change during the run, at given steps (a live run's edits, replayed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gain_edits: Vec<super::tuning::GainEditSpec>,
     /// The grid `platoon sweep` runs by default; it does not shape a run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<SweepSection>,

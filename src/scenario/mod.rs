@@ -4,6 +4,7 @@ pub mod file;
 pub mod fleet;
 pub mod realism;
 pub mod streams;
+pub mod tuning;
 mod validate;
 
 use std::path::{Path, PathBuf};
@@ -193,6 +194,7 @@ impl Scenario {
     /// Every follower as its transport hosts it: the controller with its radio receiver and
     /// fault schedule; None for a follower whose law runs inside the world (sumo_cc).
     pub fn onboard(&self) -> Vec<Option<Onboard>> {
+        let shared = std::sync::Arc::new(self.clone());
         self.controllers()
             .into_iter()
             .enumerate()
@@ -200,8 +202,22 @@ impl Scenario {
                 c.map(|c| {
                     let reception = self.reception(i + 1, c.v2v_use());
                     Onboard::new(c, reception, self.realism.faults[i].clone(), self.nominal)
+                        .with_tuning(
+                            tuning::Tuner::new(shared.clone(), i + 1),
+                            self.scheduled_edits(i + 1),
+                        )
                 })
             })
+            .collect()
+    }
+
+    /// Follower `i`'s `[[gain_edits]]` as (step, gain, value).
+    pub fn scheduled_edits(&self, i: usize) -> Vec<(u64, crate::core::Gain, f64)> {
+        self.file
+            .gain_edits
+            .iter()
+            .filter(|e| e.follower == i)
+            .map(|e| (e.step, e.gain, e.value))
             .collect()
     }
 
@@ -215,7 +231,11 @@ impl Scenario {
         )
     }
 
-    fn controller(&self, law: &ControllerSection, desired_gap_m: f64) -> Option<AnyController> {
+    pub(crate) fn controller(
+        &self,
+        law: &ControllerSection,
+        desired_gap_m: f64,
+    ) -> Option<AnyController> {
         let t = self.control_period_s;
         let upper = |law| AnyController::Accel(AccelLaw::new(law, self.nominal, t));
         Some(match *law {
@@ -301,6 +321,26 @@ impl Scenario {
         validate::check(&self.path, &file)?;
         let realism = realism::check(&validate::Check::new(&self.path), &file)?;
         Ok(Self::build(&self.path, file, realism))
+    }
+
+    /// The same scenario with `edits` (recorded in `source`) added to its `[[gain_edits]]`, validated again.
+    pub fn with_gain_edits(
+        &self,
+        edits: &[tuning::GainEditSpec],
+        source: &Path,
+    ) -> Result<Scenario, InputError> {
+        let mut file = self.file.clone();
+        file.gain_edits.extend_from_slice(edits);
+        validate::check(&self.path, &file).map_err(|e| {
+            InputError::new(
+                source,
+                "gain_edits",
+                format!("the scenario does not take these edits: {e}"),
+            )
+        })?;
+        let mut s = Self::build(&self.path, file, self.realism.clone());
+        s.law_name = self.law_name.clone();
+        Ok(s)
     }
 
     /// The same scenario with the `[comparison.laws]` entry `name` as every follower's law.

@@ -238,6 +238,7 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         c.non_negative("vehicles.nominal.rolling_resistance", n.rolling_resistance)?;
     }
     check_laws(&c, f)?;
+    check_gain_edits(&c, f)?;
 
     let o = &f.objectives;
     c.positive("objectives.delta_m", o.delta_m)?;
@@ -253,6 +254,62 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         if s.config.is_empty() {
             c.fail("sumo.config", "must name a .sumocfg")?;
         }
+    }
+    Ok(())
+}
+
+/// `[[gain_edits]]`: each names a follower, a step of the run and a live gain of its law, and
+/// leaves the law valid, applied in step order over the edits before it.
+fn check_gain_edits(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
+    let steps = (f.run.duration_s / f.run.control_period_s).round() as u64;
+    let n = f.platoon.followers;
+    let mut order: Vec<usize> = (0..f.gain_edits.len()).collect();
+    order.sort_by_key(|&k| (f.gain_edits[k].follower, f.gain_edits[k].step));
+    let mut laws: Vec<ControllerSection> = (0..=n).map(|i| super::law_of(f, i.max(1))).collect();
+    let mut last: Option<(usize, u64, usize)> = None;
+    for k in order {
+        let e = &f.gain_edits[k];
+        let key = format!("gain_edits[{}]", k + 1);
+        if !(1..=n).contains(&e.follower) {
+            c.fail(
+                &format!("{key}.follower"),
+                format!(
+                    "{} is not a follower: the platoon has followers 1..={n}",
+                    e.follower
+                ),
+            )?;
+        }
+        if e.step > steps {
+            c.fail(
+                &format!("{key}.step"),
+                format!("{} is after the run's last step {steps}", e.step),
+            )?;
+        }
+        if let Some((i, step, first)) = last {
+            if i == e.follower && step == e.step {
+                c.fail(
+                    &format!("{key}.step"),
+                    format!(
+                        "follower {i} already has gain_edits[{first}] at step {step}: one edit per follower and step"
+                    ),
+                )?;
+            }
+        }
+        last = Some((e.follower, e.step, k + 1));
+        let law = &mut laws[e.follower];
+        let Some(edited) = law.with_gain(e.gain, e.value) else {
+            return c.fail(
+                &format!("{key}.gain"),
+                format!(
+                    "follower {}'s law {} has no live gain {}",
+                    e.follower,
+                    super::law_kind(law).as_str(),
+                    e.gain
+                ),
+            );
+        };
+        check_law(c, f, &key, &edited)?;
+        *law = edited;
     }
     Ok(())
 }
@@ -336,7 +393,7 @@ pub(super) fn check_broadcasts(
 }
 
 /// Gains must be finite and in range, and the control period fine enough for forward Euler of the stiff loop.
-fn check_law(
+pub(super) fn check_law(
     c: &Check,
     f: &ScenarioFile,
     at: &str,

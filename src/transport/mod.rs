@@ -40,4 +40,12 @@ pub trait Transport {
     fn name(&self) -> &'static str;
     /// Tells the far side the run is over.
     fn finish(&mut self, _status: &str) {}
+    /// Whether watchers get live frames through this transport.
+    fn carries_live(&self) -> bool {
+        false
+    }
+    /// Hands watchers a live frame (never waits for them).
+    fn publish_live(&mut self, _frame: &crate::record::live::LiveFrame) -> anyhow::Result<()> {
+        Ok(())
+    }
 }

@@ -1,7 +1,7 @@
 //! Zenoh access control for a platoon, enforced by the hub its clients reach (the bridge, or a
 //! `platoon router` between hosts) on what its clients send: only the bridge publishes measurements
-//! and the run status, a controller publishes only its followers' commands, V2V and claims, and
-//! observers only subscribe. Everything the hub forwards to its clients is allowed.
+//! and the run status, a controller publishes only its followers' commands, V2V, claims and gain
+//! replies, an operator only gain requests, and observers only subscribe. Everything the hub forwards to its clients is allowed.
 
 use serde_json::{json, Value};
 
@@ -20,6 +20,8 @@ pub enum Grant {
     /// A controller node for these followers (None: any follower).
     Controller(Option<Vec<usize>>),
     Observer,
+    /// An observer that may also change gains (`platoon dashboard`'s gain panel).
+    Operator,
     /// The bridge, as a client of a router: publishes measurements, V2V and the run status.
     Bridge,
     /// The router a bridge connects to: forwards what any controller or observer sends.
@@ -75,10 +77,15 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
         let controller = match grant {
             Grant::Controller(followers) => Some(followers.as_ref()),
             Grant::Router => Some(None),
-            Grant::Observer | Grant::Bridge => None,
+            Grant::Observer | Grant::Operator | Grant::Bridge => None,
         };
-        if matches!(grant, Grant::Observer | Grant::Router) {
+        if matches!(grant, Grant::Observer | Grant::Operator | Grant::Router) {
             granted.push("observer-token".into());
+        }
+        if matches!(grant, Grant::Operator | Grant::Router) {
+            let edit = format!("{id}-edit");
+            rules.push(rule(&edit, vec![keys.every_gain()], &["put"], "ingress"));
+            granted.push(edit);
         }
         if *grant == Grant::Bridge {
             let (publish, token) = (format!("{id}-publish"), format!("{id}-token"));
@@ -86,6 +93,7 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
                 keys.every(Topic::Measurement),
                 keys.every(Topic::V2v),
                 keys.status(),
+                keys.live(),
             ];
             rules.push(rule(&publish, out, &["put"], "ingress"));
             rules.push(rule(
@@ -104,6 +112,10 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
             let (publish, claim) = (format!("{id}-publish"), format!("{id}-claim"));
             let mut out = per(Topic::Command);
             out.extend(per(Topic::V2v));
+            out.extend(match followers {
+                None => vec![keys.every_gain_reply()],
+                Some(f) => f.iter().map(|&i| keys.gain_reply(i)).collect(),
+            });
             rules.push(rule(&publish, out, &["put"], "ingress"));
             let claims = per(Topic::Controller)
                 .into_iter()

@@ -63,6 +63,7 @@ pub struct ZenohBridge {
     /// Whether follower i (index i - 1) has a controller of ours; the others are driven inside the world.
     hosted: Vec<bool>,
     status_key: KeyExpr<'static>,
+    live_key: KeyExpr<'static>,
     rx: mpsc::Receiver<Incoming>,
     _subscribers: Vec<Subscriber<()>>,
     _token: LivelinessToken,
@@ -137,6 +138,7 @@ impl ZenohBridge {
             });
         }
         let status_key = declare(keys.status())?;
+        let live_key = declare(keys.live())?;
         let (tx, rx) = mpsc::channel();
 
         // One subscriber per follower rather than one wildcard: a sample on a key the receiver has
@@ -210,6 +212,7 @@ impl ZenohBridge {
             measurement_keys,
             broadcast_keys,
             status_key,
+            live_key,
             rx,
             _subscribers: subscribers,
             _token: token,
@@ -610,6 +613,21 @@ impl Transport for ZenohBridge {
 
     fn name(&self) -> &'static str {
         "zenoh"
+    }
+
+    fn carries_live(&self) -> bool {
+        true
+    }
+
+    /// At low priority, dropped rather than queued when a watcher's link is full: the loop never waits.
+    fn publish_live(&mut self, frame: &crate::record::live::LiveFrame) -> anyhow::Result<()> {
+        wire::encode(frame, &mut self.buf);
+        self.session
+            .put(&self.live_key, self.buf.clone())
+            .congestion_control(CongestionControl::Drop)
+            .priority(Priority::DataLow)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("publishing on {}: {e}", self.live_key))
     }
 
     /// Publishes the final run status, then waits (at most 2 s) for the nodes and observers to leave,

@@ -33,11 +33,14 @@ pub struct Credentials {
     pub controller: Login,
     /// May only subscribe (and declare an observer token).
     pub observer: Login,
+    /// An observer that may also request gain changes.
+    pub operator: Login,
 }
 
 /// The Zenoh user name of each role.
 pub const CONTROLLER_USER: &str = "controller";
 pub const OBSERVER_USER: &str = "observer";
+pub const OPERATOR_USER: &str = "operator";
 
 /// The per-user directory for sockets and credentials, created 0700 and checked to be ours and private.
 pub fn runtime_dir() -> anyhow::Result<PathBuf> {
@@ -129,15 +132,20 @@ impl Issued {
                 user: OBSERVER_USER.into(),
                 password: password(),
             },
+            operator: Login {
+                user: OPERATOR_USER.into(),
+                password: password(),
+            },
         };
         let dictionary = file.with_extension("users");
-        let users = format!(
-            "{}:{}\n{}:{}\n",
-            credentials.controller.user,
-            credentials.controller.password,
-            credentials.observer.user,
-            credentials.observer.password
-        );
+        let users: String = [
+            &credentials.controller,
+            &credentials.observer,
+            &credentials.operator,
+        ]
+        .iter()
+        .map(|l| format!("{}:{}\n", l.user, l.password))
+        .collect();
         write_private(&dictionary, &users)?;
         write_private(&file, &(serde_json::to_string_pretty(&credentials)? + "\n"))?;
         Ok(Self {
@@ -161,7 +169,7 @@ pub fn read(file: &Path) -> anyhow::Result<Credentials> {
     Ok(serde_json::from_str(&text)?)
 }
 
-/// The credentials of `platoon` for a controller or observer: `file`, or the default path.
+/// The credentials of `platoon` for a controller, observer or operator: `file`, or the default path.
 pub fn find(platoon: &str, file: Option<&Path>) -> anyhow::Result<Credentials> {
     let path = match file {
         Some(f) => f.to_path_buf(),

@@ -9,6 +9,9 @@
 //! platoon/<platoon>/bridge            liveliness token of the bridge
 //! platoon/<platoon>/observer/<id>     liveliness token of an observer (e.g. watch_platoon.py)
 //! platoon/<platoon>/status            run status, JSON RunStatus
+//! platoon/<platoon>/live              bridge -> watchers, every 20 ms of simulated time, JSON LiveFrame
+//! platoon/<platoon>/<i>/gain          operator -> controller of follower i, JSON GainRequest
+//! platoon/<platoon>/<i>/gain/reply    controller of follower i -> operator, JSON GainReply
 //! ```
 
 /// Key builder for one platoon name.
@@ -105,6 +108,31 @@ impl Keys {
     /// The run-status key.
     pub fn status(&self) -> String {
         format!("{}/status", self.prefix)
+    }
+
+    /// The live-frame key.
+    pub fn live(&self) -> String {
+        format!("{}/live", self.prefix)
+    }
+
+    /// Follower `vehicle`'s gain-request key.
+    pub fn gain(&self, vehicle: usize) -> String {
+        format!("{}/{vehicle}/gain", self.prefix)
+    }
+
+    /// Follower `vehicle`'s gain-reply key.
+    pub fn gain_reply(&self, vehicle: usize) -> String {
+        format!("{}/reply", self.gain(vehicle))
+    }
+
+    /// The wildcard over every follower's gain requests.
+    pub fn every_gain(&self) -> String {
+        format!("{}/*/gain", self.prefix)
+    }
+
+    /// The wildcard over every follower's gain replies.
+    pub fn every_gain_reply(&self) -> String {
+        format!("{}/reply", self.every_gain())
     }
 
     /// The bridge's liveliness key.

@@ -93,9 +93,18 @@ pub enum Role {
     Bridge,
     /// A client of the bridge: connects, never listens.
     Controllers,
+    /// A client that watches and may change gains (`platoon dashboard`): connects, never listens.
+    Operator,
     /// A Zenoh router between hosts (`platoon router`): listens, routes, and is then the hub that
     /// authenticates and controls access, so it needs --zenoh-config on a network endpoint.
     Router,
+}
+
+impl Role {
+    /// Whether the session only connects to the platoon's hub.
+    fn is_client(self) -> bool {
+        matches!(self, Role::Controllers | Role::Operator)
+    }
 }
 
 /// How a session keeps others out.
@@ -190,7 +199,7 @@ impl ZenohArgs {
             let default = format!("unixsock-stream/{}", socket.display());
             match role {
                 Role::Bridge => listen.push(default),
-                Role::Controllers => connect.push(default),
+                Role::Controllers | Role::Operator => connect.push(default),
                 Role::Router => {}
             }
         }
@@ -209,7 +218,7 @@ impl ZenohArgs {
             Security::Insecure
         } else if self.zenoh_config.is_some() {
             Security::UserConfig
-        } else if role == Role::Controllers && self.credentials.is_some() {
+        } else if role.is_client() && self.credentials.is_some() {
             Security::Credentials
         } else if listen.iter().chain(connect).all(local) {
             Security::Private
@@ -258,7 +267,7 @@ impl ZenohArgs {
             (Some(m), _) => Some(m.as_str()),
             (None, _) if self.zenoh_config.is_some() => None,
             (None, Role::Bridge) => Some("peer"),
-            (None, Role::Controllers) => Some("client"),
+            (None, Role::Controllers | Role::Operator) => Some("client"),
         };
         if let Some(mode) = mode {
             if !["peer", "client", "router"].contains(&mode) {
@@ -270,8 +279,8 @@ impl ZenohArgs {
             set(&mut c, "mode", &format!("\"{mode}\""))?;
         }
         let (listen, connect) = self.endpoints(role, keys)?;
-        if role == Role::Controllers {
-            // A controller is only ever a client: nobody can reach it but through the bridge.
+        if role.is_client() {
+            // A controller or operator is only ever a client: nobody can reach it but through the bridge.
             set(&mut c, "listen/endpoints", "[]")?;
         } else if !listen.is_empty() {
             set(&mut c, "listen/endpoints", &serde_json::to_string(&listen)?)?;
@@ -294,8 +303,8 @@ impl ZenohArgs {
         let issued = self.secure(&mut c, role, keys, &listen, &connect)?;
         // Zenoh reports a refused login as a connect timeout: say what else it may be.
         let hint = match self.security(role, &listen, &connect) {
-            Security::Credentials if role == Role::Controllers => "; if the bridge is up, it refused the login: pass the credential file of its current run (--credentials)",
-            Security::Private | Security::Insecure if role == Role::Controllers => "; a bridge that asks for logins or TLS refuses this session",
+            Security::Credentials if role.is_client() => "; if the bridge is up, it refused the login: pass the credential file of its current run (--credentials)",
+            Security::Private | Security::Insecure if role.is_client() => "; a bridge that asks for logins or TLS refuses this session",
             _ => "",
         };
         default_runtime();
@@ -322,7 +331,7 @@ impl ZenohArgs {
     ) -> anyhow::Result<Option<credentials::Issued>> {
         match (self.security(role, listen, connect), role) {
             (Security::Private | Security::Insecure, _)
-            | (Security::UserConfig, Role::Controllers) => Ok(None),
+            | (Security::UserConfig, Role::Controllers | Role::Operator) => Ok(None),
             (Security::UserConfig, Role::Bridge | Role::Router) => {
                 check_user_config(
                     c,
@@ -366,14 +375,22 @@ impl ZenohArgs {
                             Identity::User(credentials::OBSERVER_USER.into()),
                             Grant::Observer,
                         ),
+                        (
+                            Identity::User(credentials::OPERATOR_USER.into()),
+                            Grant::Operator,
+                        ),
                     ],
                 );
                 set(c, "access_control", &acl.to_string())?;
                 Ok(Some(issued))
             }
-            (Security::Credentials, Role::Controllers) => {
-                let keys = keys.context("a controller node has a platoon")?;
-                let login = credentials::find(keys.name(), self.credentials.as_deref())?.controller;
+            (Security::Credentials, Role::Controllers | Role::Operator) => {
+                let keys = keys.context("a client has a platoon")?;
+                let found = credentials::find(keys.name(), self.credentials.as_deref())?;
+                let login = match role {
+                    Role::Operator => found.operator,
+                    _ => found.controller,
+                };
                 set(
                     c,
                     "transport/auth/usrpwd/user",

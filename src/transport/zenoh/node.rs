@@ -73,6 +73,8 @@ struct Slot {
     command_key: KeyExpr<'static>,
     /// Where this follower's own broadcast goes, when the platoon's radio is on.
     broadcast_key: Option<KeyExpr<'static>>,
+    /// Where the answers to gain requests go.
+    reply_key: KeyExpr<'static>,
     measurement: Option<Measurement>,
     predecessor: Heard,
     leader: Heard,
@@ -171,6 +173,18 @@ impl State {
             return;
         };
         let command = s.onboard.step(&m, predecessor, leader);
+        if let Some((edit, reason)) = s.onboard.take_answer() {
+            let reply = wire::GainReply {
+                vehicle: s.vehicle as usize,
+                gain: Some(edit.gain),
+                value: Some(edit.value),
+                step: Some(m.seq),
+                accepted: edit.accepted,
+                reason,
+            };
+            self.reply(j, &reply);
+        }
+        let s = &mut self.slots[j];
         s.measurement = None;
         s.answered = Some(m.seq);
         if m.seq != self.step || self.answered_in_step == 0 {
@@ -200,6 +214,39 @@ impl State {
         if self.publish(&self.slots[j].command_key, express, Locality::Any) {
             self.commands_sent += 1;
         }
+    }
+
+    /// A gain request for slot j: queued for its next step, or answered at once when unreadable
+    /// or when too many are waiting.
+    fn on_gain(&mut self, j: usize, bytes: &[u8]) {
+        let vehicle = self.slots[j].vehicle as usize;
+        let refuse = |gain, value, reason: String| wire::GainReply {
+            vehicle,
+            gain,
+            value,
+            step: None,
+            accepted: false,
+            reason: Some(reason),
+        };
+        let reply = match wire::decode_gain_request(bytes) {
+            Ok(r) if self.slots[j].onboard.request(r.gain, r.value) => return,
+            Ok(r) => refuse(
+                Some(r.gain),
+                Some(r.value),
+                format!(
+                    "{} requests are already waiting for follower {vehicle}: one is taken per step",
+                    crate::onboard::MAX_PENDING_REQUESTS
+                ),
+            ),
+            Err(e) => refuse(None, None, e),
+        };
+        self.reply(j, &reply);
+    }
+
+    fn reply(&mut self, j: usize, reply: &wire::GainReply) {
+        wire::encode(reply, &mut self.buf);
+        let key = self.slots[j].reply_key.clone();
+        self.publish(&key, false, Locality::Any);
     }
 
     /// Puts the encoded buffer on `key`; false (and a message) when Zenoh refuses.
@@ -287,6 +334,10 @@ impl ControllerNode {
                 } else {
                     None
                 },
+                reply_key: session
+                    .declare_keyexpr(keys.gain_reply(v))
+                    .wait()
+                    .map_err(zerr("declaring a gain-reply key"))?,
                 measurement: None,
                 predecessor: Heard::default(),
                 leader: Heard::default(),
@@ -317,6 +368,17 @@ impl ControllerNode {
                     })
                     .wait()
                     .map_err(zerr("subscribing to measurements"))?,
+            );
+            let st = state.clone();
+            subscribers.push(
+                session
+                    .declare_subscriber(keys.gain(v))
+                    .callback(move |s| {
+                        let mut st = st.lock().unwrap_or_else(|p| p.into_inner());
+                        st.on_gain(j, &s.payload().to_bytes());
+                    })
+                    .wait()
+                    .map_err(zerr("subscribing to gain requests"))?,
             );
             let v2v = uses[j];
             let senders: Vec<(usize, Sender)> = match (v2v.predecessor(), v2v.leader()) {

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::{Command, CommandStatus, Measurement, Missing, Mode, V2v};
+use crate::core::{Command, CommandStatus, Gain, GainEdit, Measurement, Missing, Mode, V2v};
 
 /// The run-status message on `platoon/<platoon>/status`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -22,6 +22,28 @@ pub struct RunStatus {
     pub followers: usize,
     /// Why the run was refused or failed, when the bridge knows.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// An operator's request on `platoon/<platoon>/<i>/gain`: follower i's gain to a new value.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainRequest {
+    pub gain: Gain,
+    pub value: f64,
+}
+
+/// A controller's answer on `platoon/<platoon>/<i>/gain/reply`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainReply {
+    pub vehicle: usize,
+    /// None when the request could not be read.
+    pub gain: Option<Gain>,
+    pub value: Option<f64>,
+    /// The step from which the gain is in force, or at which it was refused.
+    pub step: Option<u64>,
+    pub accepted: bool,
     pub reason: Option<String>,
 }
 
@@ -64,6 +86,8 @@ struct CommandWire {
     mode: Option<Mode>,
     #[serde(default)]
     predecessor_v2v_seq: Option<u64>,
+    #[serde(default)]
+    gain_edit: Option<GainEdit>,
 }
 
 fn nan(x: Option<f64>) -> f64 {
@@ -116,6 +140,7 @@ pub fn decode_command(bytes: &[u8]) -> Result<Command, String> {
         status: w.status,
         mode: w.mode,
         predecessor_v2v_seq: w.predecessor_v2v_seq,
+        gain_edit: w.gain_edit,
     };
     if !c.force_n.is_finite() {
         return Err(format!("force_n {} is not finite", c.force_n));
@@ -130,6 +155,12 @@ pub fn decode_command(bytes: &[u8]) -> Result<Command, String> {
         return Err("status held_late is the bridge's fallback, not a controller's".into());
     }
     Ok(c)
+}
+
+/// Decodes a gain request.
+pub fn decode_gain_request(bytes: &[u8]) -> Result<GainRequest, String> {
+    serde_json::from_slice(bytes)
+        .map_err(|e| format!("not a gain request {{\"gain\": ..., \"value\": ...}}: {e}"))
 }
 
 /// Decodes a run status.
