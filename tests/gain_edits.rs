@@ -76,6 +76,17 @@ fn an_operator_retunes_k3_live_the_bound_is_enforced_and_the_edits_replay_exactl
         })
         .wait()
         .unwrap();
+    let frames = Arc::new(Mutex::new(Vec::<platoon::record::live::LiveFrame>::new()));
+    let kept = frames.clone();
+    let _frames = observer
+        .declare_subscriber(format!("{prefix}/live"))
+        .callback(move |s| {
+            kept.lock()
+                .unwrap()
+                .push(serde_json::from_slice(&s.payload().to_bytes()).unwrap());
+        })
+        .wait()
+        .unwrap();
     // At step 300 (0.3 s) the operator asks: follower 3's k3 to 60 (valid), follower 2's k3 to
     // 5000 (k3*T = 5 breaks the bound), and the observer tries follower 4's k3.
     let (op, obs, p) = (operator.clone(), observer.clone(), prefix.clone());
@@ -138,6 +149,32 @@ fn an_operator_retunes_k3_live_the_bound_is_enforced_and_the_edits_replay_exactl
         !replies.iter().any(|r| r.vehicle == 4),
         "the observer's request reached a controller: {replies:?}"
     );
+
+    // The observer saw a frame every 20 ms of the run (a frame may be dropped rather than slow
+    // the run), with the new k3 from the edit's step on.
+    let frames = frames.lock().unwrap().clone();
+    let steps: Vec<u64> = frames.iter().map(|f| f.step).collect();
+    assert!(steps.len() >= 40 && steps.len() <= 51, "{steps:?}");
+    assert!(steps.windows(2).all(|w| w[0] < w[1]) && steps.iter().all(|k| k % 20 == 0));
+    assert_eq!(steps.last(), Some(&1000));
+    let k3 = |f: &platoon::record::live::LiveFrame| f.followers[2].gains["k3"];
+    for f in &frames {
+        assert_eq!(f.followers.len(), 8);
+        assert_eq!(
+            k3(f) == 60.0,
+            f.step >= step,
+            "step {}: k3 {}",
+            f.step,
+            k3(f)
+        );
+        assert!(f.followers.iter().all(|g| g.spacing_error_m.is_some()));
+    }
+    let triggers: usize = frames
+        .iter()
+        .flat_map(|f| &f.followers)
+        .map(|g| g.trigger_times_s.len())
+        .sum();
+    assert!(triggers > 0, "no trigger instant reached the observer");
 
     let recorded = summary(&live_dir).gain_edits;
     assert_eq!(recorded.len(), 2, "{recorded:?}");
