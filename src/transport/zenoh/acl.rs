@@ -160,6 +160,31 @@ mod tests {
     }
 
     #[test]
+    fn an_operator_may_request_gains_and_nothing_else_a_controller_answers_only_its_own() {
+        let keys = Keys::new("p").unwrap();
+        let acl = access_control(
+            &keys,
+            &[
+                (Identity::User("operator".into()), Grant::Operator),
+                (
+                    Identity::CertCommonName("node-a".into()),
+                    Grant::Controller(Some(vec![2])),
+                ),
+            ],
+        );
+        let rules = acl["rules"].as_array().unwrap();
+        let rule = |id: &str| rules.iter().find(|r| r["id"] == id).unwrap().to_string();
+        assert!(rule("subject-0-edit").contains("\"platoon/p/*/gain\""));
+        let operator = acl["policies"][0]["rules"].to_string();
+        assert!(operator.contains("subject-0-edit") && !operator.contains("publish"));
+        let node = rule("subject-1-publish");
+        assert!(node.contains("platoon/p/2/gain/reply") && !node.contains("platoon/p/1/gain"));
+        let mut c = zenoh::Config::default();
+        c.insert_json5("access_control", &acl.to_string())
+            .expect("Zenoh accepts the section");
+    }
+
+    #[test]
     fn a_bridge_behind_a_router_may_publish_measurements_and_a_router_forwards_controllers() {
         let keys = Keys::new("p").unwrap();
         let acl = access_control(
