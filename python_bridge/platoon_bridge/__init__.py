@@ -119,9 +119,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any, Literal, NamedTuple, NotRequired, TypedDict
 
-import libsumo
 
-from . import cc
+from . import _api, cc, gui
 
 __all__ = ["Bridge", "VehicleRow", "Collision", "StepEvents", "StepResult", "Beacon", "CcFeed",
            "DepartSpec", "PlatoonSpec", "VTypeFacts", "SumoFacts", "RouteStart"]
@@ -225,7 +224,7 @@ class _Events(TypedDict):
     removed: NotRequired[list[str]]
 
 
-_C = libsumo.constants
+_C = _api.sumo.constants
 _SIM_COLLISIONS = _C.VAR_COLLIDING_VEHICLES_NUMBER
 _SIM_TELEPORTS = _C.VAR_TELEPORT_STARTING_VEHICLES_IDS
 _SIM_ARRIVED = _C.VAR_ARRIVED_VEHICLES_IDS
@@ -238,7 +237,6 @@ LANE_CHANGE_MODE_NONE = 0
 _new_row = tuple.__new__  # a NamedTuple without its Python-level __new__
 _NO_LEADER = ("", -1.0)
 _ABSENT_ROW = VehicleRow(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
-_SUMO_ERRORS = (libsumo.TraCIException, libsumo.FatalTraCIError)
 
 _clock = time.perf_counter
 _active: Bridge | None = None  # the open Bridge, if any (libsumo: one simulation per process)
@@ -264,13 +262,13 @@ def _start_capturing_stderr(cmd: list[str]) -> None:
     except OSError:
         saved = None
     if saved is None:
-        libsumo.start(cmd)
+        _api.sumo.start(cmd)
         return
     with tempfile.TemporaryFile(mode="w+b") as tmp:
         try:
             os.dup2(tmp.fileno(), 2)
             try:
-                libsumo.start(cmd)
+                _api.sumo.start(cmd)
                 exc: Exception | None = None
             except Exception as e:  # noqa: BLE001 - TraCIException, FatalTraCIError, SWIG errors
                 exc = e
@@ -340,7 +338,7 @@ class Bridge:
     _closed: bool
 
     def __init__(self, sumocfg: str, step_length_s: float, extra_args: Sequence[str],
-                 positions: bool = True) -> None:
+                 positions: bool = True, gui_options: gui.GuiOptions | None = None) -> None:
         global _active
         if _active is not None and not _active._closed:
             raise RuntimeError("a platoon_bridge.Bridge is already open (libsumo: one per process)")
@@ -356,7 +354,12 @@ class Bridge:
                     "--step-method.ballistic", "true", "--no-step-log", "true",
                     "--no-warnings", "true", "--collision.action", "warn",
                     "--collision.check-junctions", "true"] + [str(a) for a in extra_args]
-        _start_capturing_stderr(self.cmd)  # ValueError (libsumo closed again) on failure
+        if gui_options is None:
+            _start_capturing_stderr(self.cmd)  # ValueError (libsumo closed again) on failure
+            self._view: gui.View | None = None
+        else:
+            gui.start(self.cmd)  # traci and a sumo-gui process from here on, until close
+            self._view = gui.View(gui.GuiOptions(*gui_options))
         self._closed = False
         _active = self
         # watch list: ids in order added, and the follower minGap per id (added to getLeader's dist)
@@ -374,8 +377,8 @@ class Bridge:
         self.libsumo_s = 0.0
         self._glue_s = 0.0
         try:
-            libsumo.simulation.subscribe(_SIM_VARS)
-        except _SUMO_ERRORS as exc:
+            _api.sumo.simulation.subscribe(_SIM_VARS)
+        except _api.ERRORS as exc:
             self.close()
             raise ValueError(f"SUMO simulation subscription failed: {_sumo_reason(exc)}") from None
 
@@ -387,7 +390,7 @@ class Bridge:
     def _vtype(self, type_id: str) -> tuple[float, float]:
         cached = self._vtype_cache.get(type_id)
         if cached is None:
-            cached = (libsumo.vehicletype.getLength(type_id), libsumo.vehicletype.getMinGap(type_id))
+            cached = (_api.sumo.vehicletype.getLength(type_id), _api.sumo.vehicletype.getMinGap(type_id))
             self._vtype_cache[type_id] = cached
         return cached
 
@@ -401,14 +404,14 @@ class Bridge:
 
     def _sim_step_collect(self) -> None:
         """simulationStep outside step(): keep its events for the next step()."""
-        libsumo.simulationStep()
+        _api.sumo.simulationStep()
         self._collect_sim_events(self._pending)
 
     def _collect_sim_events(self, ev: _Events) -> None:
-        res = libsumo.simulation.getSubscriptionResults()
+        res = _api.sumo.simulation.getSubscriptionResults()
         if res[_SIM_COLLISIONS]:
             ev["collisions"].extend(
-                (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())
+                (c.collider, c.victim, c.type) for c in _api.sumo.simulation.getCollisions())
             self._has_pending = True
         if res[_SIM_TELEPORTS]:
             ev["teleports"].extend(res[_SIM_TELEPORTS])
@@ -447,7 +450,7 @@ class Bridge:
                     raise ValueError(f"vehicles {front.vid} and {rear.vid}: insufficient space on "
                                      f"{edge}_{lane}: bumper gap {gap:g} m < minGap {rear.min_gap:g} m "
                                      f"of vType {rear.type_id} (SUMO refuses the insertion)")
-        veh = libsumo.vehicle
+        veh = _api.sumo.vehicle
         added: list[str] = []
         try:
             for p in parsed:
@@ -457,7 +460,7 @@ class Bridge:
                 # modes set before insertion are kept (checked: 32/0 after the insertion step)
                 veh.setSpeedMode(p.vid, SPEED_MODE_ALL_CHECKS_OFF)
                 veh.setLaneChangeMode(p.vid, LANE_CHANGE_MODE_NONE)
-        except _SUMO_ERRORS as exc:
+        except _api.ERRORS as exc:
             for vid in added:
                 _try(veh.remove, vid)
             raise ValueError(f"add_platoon: SUMO rejected vehicle {p.vid}: {_sumo_reason(exc)}") from None
@@ -465,13 +468,13 @@ class Bridge:
         present = set(veh.getIDList())
         missing = [p for p in parsed if p.vid not in present]
         if missing:
-            pending = set(libsumo.simulation.getPendingVehicles())
+            pending = set(_api.sumo.simulation.getPendingVehicles())
             reasons = []
             for m in missing:
                 ahead = [p for p in parsed if (p.edge, p.lane) == (m.edge, m.lane) and p.pos > m.pos]
                 if ahead:
                     f = min(ahead, key=lambda p: p.pos)
-                    decel = libsumo.vehicletype.getDecel(m.type_id)
+                    decel = _api.sumo.vehicletype.getDecel(m.type_id)
                     ctx = (f"bumper gap {f.pos - f.length - m.pos:g} m to {f.vid} ({f.speed:g} m/s) is "
                            f"too small for its depart speed: SUMO's insertion check wants roughly "
                            f"v^2 <= v_ahead^2 + 2*decel*gap (decel {decel:g} m/s^2 of vType "
@@ -491,26 +494,26 @@ class Bridge:
     def _parse_platoon(self, route_id: str, type_id: str, vehicles: Sequence[DepartSpec],
                        cc_type_id: str | None, cc_ids: Iterable[str], taken: set[str]) -> list[_Depart]:
         """One platoon's vehicles, checked (see the module docstring) but not inserted."""
-        veh = libsumo.vehicle
-        if route_id not in libsumo.route.getIDList():
+        veh = _api.sumo.vehicle
+        if route_id not in _api.sumo.route.getIDList():
             raise ValueError(f"add_platoon: unknown route {route_id!r}")
-        if type_id not in libsumo.vehicletype.getIDList():
+        if type_id not in _api.sumo.vehicletype.getIDList():
             raise ValueError(f"add_platoon: unknown vehicle type {type_id!r}")
         if not vehicles:
             raise ValueError("add_platoon: no vehicles given")
         length, min_gap = self._vtype(type_id)
         cc_set = set(cc_ids)
         if cc_set:
-            if cc_type_id is None or cc_type_id not in libsumo.vehicletype.getIDList():
+            if cc_type_id is None or cc_type_id not in _api.sumo.vehicletype.getIDList():
                 raise ValueError(f"add_platoon: unknown CC vehicle type {cc_type_id!r}")
             if self._vtype(cc_type_id) != (length, min_gap):
                 raise ValueError(
                     f"add_platoon: CC vehicle type {cc_type_id!r} has length and minGap "
                     f"{self._vtype(cc_type_id)}, vehicle type {type_id!r} has {(length, min_gap)}: "
                     f"they must agree")
-        first_edge = libsumo.route.getEdges(route_id)[0]
-        n_lanes = libsumo.edge.getLaneNumber(first_edge)
-        existing = set(veh.getIDList()) | set(libsumo.simulation.getPendingVehicles())
+        first_edge = _api.sumo.route.getEdges(route_id)[0]
+        n_lanes = _api.sumo.edge.getLaneNumber(first_edge)
+        existing = set(veh.getIDList()) | set(_api.sumo.simulation.getPendingVehicles())
         parsed: list[_Depart] = []
         seen: set[str] = set()
         for item in vehicles:
@@ -533,7 +536,7 @@ class Bridge:
             if not 0 <= lane < n_lanes:
                 raise ValueError(f"add_platoon: vehicle {vid}: lane index {lane} does not exist on "
                                  f"edge {first_edge} ({n_lanes} lane(s))")
-            lane_len = libsumo.lane.getLength(f"{first_edge}_{lane}")
+            lane_len = _api.sumo.lane.getLength(f"{first_edge}_{lane}")
             if pos > lane_len:
                 raise ValueError(f"vehicle {vid} does not fit: depart position {pos:g} m beyond edge "
                                  f"{first_edge} length {lane_len:g} m")
@@ -549,31 +552,31 @@ class Bridge:
     def facts(self) -> SumoFacts:
         """The routes and vTypes SUMO loaded (see the module docstring)."""
         self._require_open()
-        vt = libsumo.vehicletype
+        vt = _api.sumo.vehicletype
         vtypes = []
         for tid in vt.getIDList():
             found = cc.vtype_element(tid)
             vtypes.append(VTypeFacts(tid, vt.getLength(tid), vt.getMinGap(tid),
                                      found[0] if found else ""))
-        return SumoFacts(list(libsumo.route.getIDList()), vtypes)
+        return SumoFacts(list(_api.sumo.route.getIDList()), vtypes)
 
     def route_start(self, route_id: str) -> RouteStart:
         """The first edge of ``route_id`` and its lane lengths."""
         self._require_open()
-        if route_id not in libsumo.route.getIDList():
+        if route_id not in _api.sumo.route.getIDList():
             raise ValueError(f"route_start: unknown route {route_id!r}")
-        edge = libsumo.route.getEdges(route_id)[0]
-        lanes = libsumo.edge.getLaneNumber(edge)
-        return RouteStart(edge, [libsumo.lane.getLength(f"{edge}_{i}") for i in range(lanes)])
+        edge = _api.sumo.route.getEdges(route_id)[0]
+        lanes = _api.sumo.edge.getLaneNumber(edge)
+        return RouteStart(edge, [_api.sumo.lane.getLength(f"{edge}_{i}") for i in range(lanes)])
 
     def vehicle_type_of(self, vehicle_id: str) -> VTypeFacts:
         """The vType of a vehicle in the network, with the vehicle's length and minGap."""
         self._require_open()
-        veh = libsumo.vehicle
+        veh = _api.sumo.vehicle
         try:
             tid = veh.getTypeID(vehicle_id).split("@")[0]  # singular copies: "t@veh"
             length, min_gap = veh.getLength(vehicle_id), veh.getMinGap(vehicle_id)
-        except _SUMO_ERRORS as exc:
+        except _api.ERRORS as exc:
             raise ValueError(f"vehicle_type_of: {vehicle_id!r}: {_sumo_reason(exc)}") from None
         found = cc.vtype_element(tid)
         return VTypeFacts(tid, length, min_gap, found[0] if found else "")
@@ -592,7 +595,7 @@ class Bridge:
         if vid in self._watch_set:
             raise ValueError(f"add_sumo_leader: vehicle {vid!r} is already watched")
         max_steps = max(1, int(math.ceil(float(max_wait_s) / self.step_length_s)))
-        veh = libsumo.vehicle
+        veh = _api.sumo.vehicle
         steps = 0
         while vid not in veh.getIDList():
             if steps >= max_steps:
@@ -619,7 +622,7 @@ class Bridge:
                 if not isfinite(v) or v < 0.0:
                     raise ValueError(f"step: invalid speed {v!r} m/s for vehicle {vid!r} (must be "
                                      f"finite and >= 0; nothing was sent to SUMO)")
-        set_speed = libsumo.vehicle.setSpeed
+        set_speed = _api.sumo.vehicle.setSpeed
         gone = self._gone
         t0 = _clock()
         try:
@@ -630,19 +633,34 @@ class Bridge:
             else:
                 for vid, v in zip(ids, speeds_mps):
                     set_speed(vid, v)
-        except _SUMO_ERRORS as exc:
+        except _api.ERRORS as exc:
             raise ValueError(f"step: setSpeed failed: {_sumo_reason(exc)}") from None
         if cc_feeds:
             try:
                 for vid, pred, lead in cc_feeds:
                     if vid not in gone:
                         cc.feed(vid, pred and cc.Broadcast(*pred), lead and cc.Broadcast(*lead))
-            except _SUMO_ERRORS as exc:
+            except _api.ERRORS as exc:
                 raise ValueError(f"step: feeding the CC model failed: {_sumo_reason(exc)}") from None
-        libsumo.simulationStep()
+        _api.sumo.simulationStep()
         out = self._collect()
         self.libsumo_s += _clock() - t0 - self._glue_s
+        if self._view is not None:
+            self._view.after_step(out.time_s)
         return out
+
+    def follow(self, ids: Sequence[str]) -> None:
+        """GUI only: colours the leader ``ids[0]`` and makes the view follow the platoon ``ids``."""
+        self._require_open()
+        if self._view is not None:
+            self._view.follow(ids)
+
+    def paint(self, ids: Sequence[str], errors_m: Sequence[float]) -> None:
+        """GUI only: colours each follower in ``ids`` by its spacing error (:func:`gui.error_color`)."""
+        self._require_open()
+        if self._view is not None:
+            self._view.paint([v for v in ids if v not in self._gone],
+                             [e for v, e in zip(ids, errors_m) if v not in self._gone])
 
     def observe(self) -> StepResult:
         """The current ``(time_s, rows, events)`` without stepping."""
@@ -650,8 +668,8 @@ class Bridge:
         return self._collect()
 
     def _collect(self) -> StepResult:
-        sim = libsumo.simulation.getSubscriptionResults()
-        veh = libsumo.vehicle
+        sim = _api.sumo.simulation.getSubscriptionResults()
+        veh = _api.sumo.vehicle
         speed, accel, odometer, leader = (veh.getSpeed, veh.getAcceleration, veh.getDistance,
                                           veh.getLeader)
         lane_pos, road, xy = veh.getLanePosition, veh.getRoadID, veh.getPosition
@@ -677,7 +695,7 @@ class Bridge:
                         True, speed(vid), accel(vid), lane_pos(vid) if positions else 0.0,
                         road(vid) if positions else "", x, y, odometer(vid), lid,
                         ldist + mg if lid else -1.0))
-                except libsumo.TraCIException:  # not in the network any more
+                except _api.sumo.TraCIException:  # not in the network any more
                     row = None
             if row is None:
                 append(_ABSENT_ROW)
@@ -703,7 +721,7 @@ class Bridge:
             # (measured: gap -0.0010 m not reported, -0.0011 m reported); the vTypes use factor 0.
             if sim[_SIM_COLLISIONS]:
                 ev["collisions"].extend(
-                    (c.collider, c.victim, c.type) for c in libsumo.simulation.getCollisions())
+                    (c.collider, c.victim, c.type) for c in _api.sumo.simulation.getCollisions())
             if sim[_SIM_TELEPORTS]:
                 ev["teleports"].extend(sim[_SIM_TELEPORTS])
             if sim[_SIM_ARRIVED]:
@@ -716,7 +734,7 @@ class Bridge:
         self._glue_s = _clock() - t_glue
         cc_u = ([0.0 if vid in self._gone else cc.controller_accel(vid) for vid in self._cc_ids]
                 if self._cc_ids else [])
-        return _new_row(StepResult, (libsumo.simulation.getTime(), rows, events, cc_u))
+        return _new_row(StepResult, (_api.sumo.simulation.getTime(), rows, events, cc_u))
 
     @property
     def watch(self) -> list[str]:
@@ -729,7 +747,13 @@ class Bridge:
         if self._closed:
             return
         self._closed = True
-        _safe_close()
+        view, self._view = getattr(self, "_view", None), None
+        try:
+            if view is not None:
+                view.finish()
+        finally:
+            _safe_close()
+            _api.select(False)
         if _active is self:
             _active = None
 
@@ -756,6 +780,6 @@ def _try(fn: Callable[..., Any], *args: Any) -> None:
 
 def _safe_close() -> None:
     try:
-        libsumo.close()
+        _api.sumo.close()
     except Exception:  # noqa: BLE001 - not loaded / already closed
         pass

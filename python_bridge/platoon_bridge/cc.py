@@ -42,7 +42,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TypedDict
 
-import libsumo
+from . import _api
+
 
 __all__ = ["Broadcast", "CcState", "configure", "controller_accel", "feed", "read",
            "vtype_cf_attribute", "vtype_element", "LAWS", "ACC_STANDSTILL_M", "PLOEG_STANDSTILL_M", "RADAR_RANGE_M"]
@@ -124,26 +125,26 @@ def _num(key: str, value: float, positive: bool) -> str:
 def _set(vehicle_id: str, key: str, value: str) -> None:
     """Set the CC parameter ``key``; ValueError naming it if SUMO refuses the value."""
     try:
-        libsumo.vehicle.setParameter(vehicle_id, _P + key, value)
-    except libsumo.TraCIException as exc:
+        _api.sumo.vehicle.setParameter(vehicle_id, _P + key, value)
+    except _api.ERRORS as exc:
         raise ValueError(f"{key}: SUMO refused {value!r} for {vehicle_id!r}: "
                          f"{exc.args[0] if exc.args else exc}") from None
 
 
 def _get(vehicle_id: str, key: str) -> str:
     """The CC parameter ``key`` as SUMO formats it ("" for an unknown key or a non-CC vehicle)."""
-    value: str = libsumo.vehicle.getParameter(vehicle_id, _P + key)
+    value: str = _api.sumo.vehicle.getParameter(vehicle_id, _P + key)
     return value
 
 
 def vtype_element(type_id: str) -> tuple[str, ET.Element] | None:
     """The file and ``<vType>`` element that define ``type_id`` among the loaded route/additional
     files, or ``None`` (e.g. SUMO's built-in DEFAULT_VEHTYPE)."""
-    cfg: str = libsumo.simulation.getOption("configuration-file")
+    cfg: str = _api.sumo.simulation.getOption("configuration-file")
     bases: list[str] = [os.path.dirname(os.path.abspath(cfg))] if cfg else []
     bases.append(os.getcwd())
     for opt in ("route-files", "additional-files"):
-        for name in (s.strip() for s in libsumo.simulation.getOption(opt).split(",")):
+        for name in (s.strip() for s in _api.sumo.simulation.getOption(opt).split(",")):
             if not name:
                 continue
             for base in bases:
@@ -165,7 +166,7 @@ def vtype_cf_attribute(vehicle_id: str, attribute: str) -> str | None:
     """The value of a car-following attribute (e.g. ``lambda``) of the vehicle's vType as written in
     the loaded route/additional files (libsumo cannot read CC attributes back). ``None`` if the vType
     or the attribute is not found (then SUMO uses its default)."""
-    type_id: str = libsumo.vehicle.getTypeID(vehicle_id).split("@")[0]  # singular copies: "t@veh"
+    type_id: str = _api.sumo.vehicle.getTypeID(vehicle_id).split("@")[0]  # singular copies: "t@veh"
     found = vtype_element(type_id)
     return found[1].get(attribute) if found else None
 
@@ -209,7 +210,7 @@ def configure(vehicle_id: str, law: str, params: Mapping[str, float],
                 raise ValueError(
                     f"lambda_per_s: SUMO's CC model takes ACC's lambda only from the vType "
                     f"attribute 'lambda' (no runtime key); vType "
-                    f"{libsumo.vehicle.getTypeID(vehicle_id)!r} of {vehicle_id!r} has "
+                    f"{_api.sumo.vehicle.getTypeID(vehicle_id)!r} of {vehicle_id!r} has "
                     f"{have!r}, requested {lam!r}: use a vType with lambda=\"{lam!r}\"")
             continue
         else:
@@ -267,7 +268,7 @@ def read(vehicle_id: str) -> CcState:
     6 digits), ``acc_accel_mps2`` (``ccacc``: what ACC would command now, 6 digits), ``law``
     (``ccac`` as int), ``crashed`` (``cccr``), ``time_s``.
     """
-    veh = libsumo.vehicle
+    veh = _api.sumo.vehicle
     sa = _get(vehicle_id, "ccsa").split(":")
     rd = _get(vehicle_id, "ccrd").split(":")
     return {

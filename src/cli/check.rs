@@ -89,7 +89,7 @@ fn parse_window(s: &str) -> Result<[f64; 2], String> {
 }
 
 /// The scenario file named `name` under ./sumo_scenarios/*/, if there is one.
-fn scenario_by_name(name: &str) -> Option<PathBuf> {
+pub(crate) fn scenario_by_name(name: &str) -> Option<PathBuf> {
     let mut dirs: Vec<PathBuf> = std::fs::read_dir("sumo_scenarios")
         .ok()?
         .flatten()

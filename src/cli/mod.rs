@@ -5,7 +5,9 @@ pub mod check;
 pub mod compare;
 pub mod control;
 pub mod design;
+pub mod gui;
 pub mod preflight;
+pub mod replay;
 pub mod report;
 pub mod router;
 pub mod run;
@@ -65,6 +67,8 @@ pub struct RunArgs {
     pub real_time: bool,
     #[command(flatten)]
     pub zenoh: crate::transport::zenoh::ZenohArgs,
+    #[command(flatten)]
+    pub gui: gui::GuiArgs,
 }
 
 /// Loads a scenario or fleet file, under the comparison law `law` when one is named.
@@ -96,6 +100,8 @@ pub enum Command {
     Run(RunArgs),
     /// Run SUMO and the plants only, and wait for `platoon control` processes over Zenoh
     Bridge(RunArgs),
+    /// Replay a finished SUMO run in sumo-gui from its trace.csv (no controllers run)
+    Replay(replay::ReplayArgs),
     /// Check a run directory against a spacing-error envelope (exit 0 held, 1 violated, 2 bad input)
     Check(check::CheckArgs),
     /// Spacing-error envelopes: record one from a run
@@ -139,6 +145,7 @@ pub fn main(cli: Cli) -> i32 {
             run::run(&args)
         }
         Command::Check(args) => check::check(&args),
+        Command::Replay(args) => replay::replay(&args),
         Command::Compare(args) => compare::compare(&args),
         Command::ZenohAcl(args) => acl::zenoh_acl(&args),
         Command::Sweep(cmd) => sweep::sweep(&cmd),

@@ -11,6 +11,7 @@ pub mod pure;
 pub mod sensors;
 pub mod sumo;
 pub mod sumo_check;
+pub mod sumo_gui;
 
 use crate::core::{Measurement, V2v};
 pub use event::{EventRecord, VehicleRef, WorldEvent};

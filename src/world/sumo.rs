@@ -1,7 +1,7 @@
 //! The SUMO world: libsumo embedded through PyO3 (python_bridge/platoon_bridge). SUMO owns the
 //! road, the gaps and the other traffic; the followers' (and a virtual leader's) speeds come from
 //! the Rust plants, integrated under each command and pushed with setSpeed.
-//! The only module that imports pyo3.
+//! With sumo_gui.rs (sumo-gui's options and replays), the only module that imports pyo3.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -15,6 +15,7 @@ use super::in_world::{cc_followers, CcFollower};
 use super::plants::Plants;
 use super::sensors::Sensors;
 use super::sumo_check;
+use super::sumo_gui::{GuiOptions, PAINT_PERIOD_S};
 use super::{leader_broadcast, Observation, VehicleRef, VehicleTruth, World, WorldEvent};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::mailbox::Mailbox;
@@ -115,7 +116,7 @@ fn venv_site_packages(root: &Path) -> anyhow::Result<PathBuf> {
 }
 
 /// Imports platoon_bridge into the embedded interpreter, with the venv's packages on its path.
-fn import_bridge(py: Python<'_>) -> anyhow::Result<Bound<'_, PyModule>> {
+pub(super) fn import_bridge(py: Python<'_>) -> anyhow::Result<Bound<'_, PyModule>> {
     let root = project_root();
     let site_packages = venv_site_packages(&root)?;
     let path = py.import("sys")?.getattr("path")?;
@@ -131,7 +132,7 @@ fn import_bridge(py: Python<'_>) -> anyhow::Result<Bound<'_, PyModule>> {
 }
 
 /// A ValueError from the bridge is bad input (exit 2); anything else is a failure.
-fn bridge_error(py: Python<'_>, e: PyErr, file: &Path, key: &str) -> anyhow::Error {
+pub(super) fn bridge_error(py: Python<'_>, e: PyErr, file: &Path, key: &str) -> anyhow::Error {
     if e.is_instance_of::<pyo3::exceptions::PyValueError>(py) {
         let msg = e.value(py).to_string();
         InputError::new(file, key, msg).into()
@@ -189,6 +190,8 @@ pub struct SumoWorld {
     closed: bool,
     /// Wall time spent in calls into Python (PyO3 crossing, bridge code and libsumo), s.
     python_s: f64,
+    /// In sumo-gui: the platoons are coloured by spacing error every this many steps.
+    paint_every: Option<u64>,
 }
 
 /// One platoon of the network: its plants and on-board devices, and where its rows are.
@@ -367,6 +370,16 @@ impl SumoPlatoon {
 impl SumoWorld {
     /// Starts SUMO on the platoons' .sumocfg (one for all, checked by `Fleet`) and inserts them in order.
     pub fn new(platoons: &[Scenario]) -> anyhow::Result<Self> {
+        Self::open(platoons, None)
+    }
+
+    /// As `new`, in sumo-gui: the view follows the first platoon, whose vehicles are coloured by
+    /// spacing error as the run goes (the dynamics are those of `new`).
+    pub fn with_gui(platoons: &[Scenario], gui: &GuiOptions) -> anyhow::Result<Self> {
+        Self::open(platoons, Some(gui))
+    }
+
+    fn open(platoons: &[Scenario], gui: Option<&GuiOptions>) -> anyhow::Result<Self> {
         let first = platoons.first().context("a SUMO world needs a platoon")?;
         for s in platoons {
             if s.file.sumo.is_none() {
@@ -409,6 +422,7 @@ impl SumoWorld {
                     first.control_period_s,
                     sumo.extra_args.clone(),
                     false, // rows without lane position, road and x/y: nothing here reads them
+                    gui.map(GuiOptions::as_tuple),
                 ))
                 .map_err(|e| bridge_error(py, e, &cfg, "sumo.config"))?;
             // Everything SUMO knows is checked before a vehicle is inserted, and every platoon is
@@ -427,6 +441,9 @@ impl SumoWorld {
                     .map_err(|e| bridge_error(py, e, &first.path, "platoon.initial_position_m"))?;
                 for (m, s) in members.iter().zip(platoons) {
                     m.configure_cc(py, &bridge, s).map_err(|e| named(s, e))?;
+                }
+                if gui.is_some() {
+                    bridge.call_method1("follow", (members[0].ids.clone(),))?;
                 }
                 Ok(bridge.getattr("watch")?.extract()?)
             };
@@ -463,6 +480,9 @@ impl SumoWorld {
             aborted: None,
             closed: false,
             python_s: 0.0,
+            paint_every: gui.map(|_| {
+                ((PAINT_PERIOD_S / first.control_period_s).round() as u64).max(1)
+            }),
         })
     }
 
@@ -528,6 +548,17 @@ impl SumoWorld {
         for (m, o) in self.platoons.iter_mut().zip(&mut self.obs) {
             let own_cc = &cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
             m.fill(self.step, t, &rows, own_cc, o);
+        }
+        Ok(())
+    }
+
+    /// In sumo-gui: colours every follower by the spacing error its command reports.
+    fn paint(&mut self, commands: &[Vec<Command>]) -> anyhow::Result<()> {
+        for (m, c) in self.platoons.iter().zip(commands) {
+            let errors: Vec<f64> = c.iter().map(|c| c.spacing_error_m).collect();
+            let args = (m.ids[1..].to_vec(), errors);
+            Python::attach(|py| self.bridge.bind(py).call_method1("paint", args).map(|_| ()))
+                .context("SUMO bridge paint")?;
         }
         Ok(())
     }
@@ -757,6 +788,9 @@ impl World for SumoWorld {
             }
         }
         self.pending = Some(out);
+        if self.paint_every.is_some_and(|k| step % k == 0) {
+            self.paint(commands)?;
+        }
         self.step += 1;
         Ok(())
     }
