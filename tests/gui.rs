@@ -19,12 +19,19 @@ fn short_scenario(dir: &Path) -> PathBuf {
         std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
     }
     let text = std::fs::read_to_string(dir.join("eps_0_1.toml")).unwrap();
-    for key in ["duration_s = 15.0", "\neps_m = 0.1\n"] {
-        assert!(text.contains(key), "eps_0_1.toml changed: no {key:?}");
+    let edits = [
+        ("duration_s = 15.0", "duration_s = 1.0"),
+        ("\neps_m = 0.1\n", "\neps_m = 2.0\n"),
+        (
+            "settle_window_s = [12.0, 15.0]",
+            "settle_window_s = [0.5, 1.0]",
+        ),
+    ];
+    let mut text = text;
+    for (from, to) in edits {
+        assert!(text.contains(from), "eps_0_1.toml changed: no {from:?}");
+        text = text.replacen(from, to, 1);
     }
-    let text = text
-        .replacen("duration_s = 15.0", "duration_s = 1.0", 1)
-        .replacen("\neps_m = 0.1\n", "\neps_m = 2.0\n", 1);
     let file = dir.join("short.toml");
     std::fs::write(&file, text).unwrap();
     file
@@ -39,7 +46,15 @@ struct Xvfb {
 impl Xvfb {
     fn start() -> Self {
         let mut child = Command::new("Xvfb")
-            .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1280x800x24",
+                "-nolisten",
+                "tcp",
+            ])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
@@ -131,9 +146,18 @@ fn gui_run_and_replay_show_the_coloured_platoon_and_keep_the_trace() {
     let s = scenario.to_str().unwrap();
     let out = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
     let (headless, live, shot) = (out("headless"), out("live"), out("shot.png"));
-    let common = ["--transport", "local", "--no-plots", "--quiet", "--no-check"];
+    let common = [
+        "--transport",
+        "local",
+        "--no-plots",
+        "--quiet",
+        "--no-check",
+    ];
 
-    let h = platoon_on(None, &[&["run", s, "--out", &headless][..], &common].concat());
+    let h = platoon_on(
+        None,
+        &[&["run", s, "--out", &headless][..], &common].concat(),
+    );
     assert!(h.status.success(), "headless: {}", show(&h));
     let g = platoon_on(
         Some(&x.display),
@@ -208,7 +232,17 @@ fn replay_refuses_what_it_cannot_replay() {
     let sumo = dir.path().join("sumo");
     let o = platoon_on(
         None,
-        &["run", s, "--out", sumo.to_str().unwrap(), "--transport", "local", "--no-plots", "--quiet", "--no-check"],
+        &[
+            "run",
+            s,
+            "--out",
+            sumo.to_str().unwrap(),
+            "--transport",
+            "local",
+            "--no-plots",
+            "--quiet",
+            "--no-check",
+        ],
     );
     assert!(o.status.success(), "run: {}", show(&o));
     // Another scenario than the run's.
@@ -221,5 +255,8 @@ fn replay_refuses_what_it_cannot_replay() {
     let o = replay(&sumo, &["--scenario", s]);
     common::expect_bad_input(&o, &["platoon replay", "DISPLAY=:9999 is unreachable"]);
     std::fs::remove_file(sumo.join("trace.csv")).unwrap();
-    common::expect_bad_input(&replay(&sumo, &["--scenario", s]), &["trace.csv", "missing"]);
+    common::expect_bad_input(
+        &replay(&sumo, &["--scenario", s]),
+        &["trace.csv", "missing"],
+    );
 }

@@ -161,10 +161,11 @@ class Replay:
                *[str(a) for a in extra_args], "--no-step-log", "true", "--no-warnings", "true",
                "--collision.action", "none", "--time-to-teleport", "-1"]
         start(cmd)
-        self.view = View(options)
+        self.view = View(GuiOptions(*options))
         self.ids = list(ids)
         self._own = set(self.ids)
         self._route_id, self._type_id, self._lane = route_id, type_id, lane
+        self._step_s = float(step_length_s)
         self._added = False
         self._segments = self._route_segments(route_id, lane)
 
@@ -199,10 +200,11 @@ class Replay:
             left -= length
         return last
 
-    def frame(self, time_s: float, route_m: Sequence[float], present: Sequence[bool],
-              errors_m: Sequence[float]) -> None:
+    def frame(self, time_s: float, route_m: Sequence[float], speeds_mps: Sequence[float],
+              present: Sequence[bool], errors_m: Sequence[float]) -> None:
         """Shows one recorded step: vehicle i at ``route_m[i]`` (metres from the route's start,
-        front bumper), follower i coloured by ``errors_m[i - 1]``; absent vehicles are removed."""
+        front bumper) with speed ``speeds_mps[i]``, follower i coloured by ``errors_m[i - 1]``;
+        absent vehicles are removed."""
         s = _api.sumo
         veh = s.vehicle
         if not self._added:
@@ -219,15 +221,17 @@ class Replay:
         live = set(veh.getIDList())
         for vid in live - self._own:  # the route file's own traffic is not part of the replay
             veh.remove(vid)
-        for vid, x, here in zip(self.ids, route_m, present):
+        for vid, x, v, here in zip(self.ids, route_m, speeds_mps, present):
             if vid not in live:
                 continue
             if not here:
                 veh.remove(vid)
                 continue
-            lane_id, pos = self._place(x)
+            # Put a step behind, at its recorded speed: the step brings it to its place (and
+            # the brake lights show only when it brakes).
+            lane_id, pos = self._place(x - v * self._step_s)
             veh.moveTo(vid, lane_id, pos)
-            veh.setSpeed(vid, 0.0)  # stays where it was put during the step
+            veh.setSpeed(vid, v)
         shown = [(v, e) for v, e in zip(self.ids[1:], errors_m) if v in live]
         self.view.paint([v for v, _ in shown], [e for _, e in shown])
         s.simulationStep()

@@ -56,7 +56,9 @@ pub fn parse_screenshot(s: &str) -> Result<Screenshot, String> {
 pub fn parse_speed(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
-        _ => Err(format!("{s:?} is not a speed: a finite number >= 0 (1 = real time)")),
+        _ => Err(format!(
+            "{s:?} is not a speed: a finite number >= 0 (1 = real time)"
+        )),
     }
 }
 
@@ -110,7 +112,9 @@ pub fn require_display(file: &Path, flag: &str) -> Result<(), InputError> {
         Err(InputError::new(
             file,
             flag,
-            format!("{why}: sumo-gui needs a display (on a headless machine: xvfb-run -a platoon ...)"),
+            format!(
+                "{why}: sumo-gui needs a display (on a headless machine: xvfb-run -a platoon ...)"
+            ),
         ))
     };
     let display = match std::env::var("DISPLAY") {

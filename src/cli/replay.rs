@@ -10,7 +10,7 @@ use crate::envelope::RunRecord;
 use crate::error::InputError;
 use crate::record::TraceRow;
 use crate::scenario::Scenario;
-use crate::world::sumo_gui::Replay;
+use crate::world::sumo_gui::{FrameVehicles, Replay};
 
 /// `platoon replay <run-dir>`.
 #[derive(Args, Debug, Clone)]
@@ -98,7 +98,11 @@ fn scenario_of(args: &ReplayArgs, run: &RunRecord) -> Result<Scenario, InputErro
     };
     run.made_from(&scenario)?;
     if scenario.file.sumo.is_none() {
-        return Err(InputError::new(&path, "sumo", "missing: a replay needs a [sumo] section"));
+        return Err(InputError::new(
+            &path,
+            "sumo",
+            "missing: a replay needs a [sumo] section",
+        ));
     }
     Ok(scenario)
 }
@@ -117,7 +121,11 @@ fn play(trace_path: &Path, scenario: &Scenario, player: &mut Replay) -> anyhow::
     for row in reader.deserialize::<TraceRow>() {
         let row = row.map_err(|e| {
             let line = e.position().map_or(0, |p| p.line());
-            InputError::new(trace_path, format!("line {line}"), format!("malformed: {e}"))
+            InputError::new(
+                trace_path,
+                format!("line {line}"),
+                format!("malformed: {e}"),
+            )
         })?;
         let v = row.vehicle as usize;
         if v > n {
@@ -133,10 +141,12 @@ fn play(trace_path: &Path, scenario: &Scenario, player: &mut Replay) -> anyhow::
             frame.step = Some(row.step);
         }
         frame.time_s = row.time_s;
-        frame.route_m[v] = row.position_m + offset_m;
-        frame.present[v] = row.present;
+        let f = &mut frame.vehicles;
+        f.route_m[v] = row.position_m + offset_m;
+        f.speeds_mps[v] = row.speed_mps;
+        f.present[v] = row.present;
         if v > 0 {
-            frame.errors_m[v - 1] = row.spacing_error_m.unwrap_or(f64::NAN);
+            f.errors_m[v - 1] = row.spacing_error_m.unwrap_or(f64::NAN);
         }
     }
     frame.show(player)
@@ -146,9 +156,7 @@ fn play(trace_path: &Path, scenario: &Scenario, player: &mut Replay) -> anyhow::
 struct Frame {
     step: Option<u64>,
     time_s: f64,
-    route_m: Vec<f64>,
-    present: Vec<bool>,
-    errors_m: Vec<f64>,
+    vehicles: FrameVehicles,
 }
 
 impl Frame {
@@ -156,9 +164,12 @@ impl Frame {
         Self {
             step: None,
             time_s: 0.0,
-            route_m: vec![0.0; followers + 1],
-            present: vec![false; followers + 1],
-            errors_m: vec![f64::NAN; followers],
+            vehicles: FrameVehicles {
+                route_m: vec![0.0; followers + 1],
+                speeds_mps: vec![0.0; followers + 1],
+                present: vec![false; followers + 1],
+                errors_m: vec![f64::NAN; followers],
+            },
         }
     }
 
@@ -166,6 +177,6 @@ impl Frame {
         if self.step.is_none() {
             return Ok(());
         }
-        player.frame(self.time_s, &self.route_m, &self.present, &self.errors_m)
+        player.frame(self.time_s, &self.vehicles)
     }
 }

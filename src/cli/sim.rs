@@ -40,7 +40,8 @@ pub fn options(args: &RunArgs, fleet: &Fleet, envelope: Option<&Envelope>) -> Ru
 /// Runs the scenario or fleet in the pure model, then checks its envelope; exit 1 when either fails.
 pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let fleet = super::load_fleet(&args.scenario, args.law.as_deref())?;
-    args.gui.refuse(&args.scenario, "needs SUMO: use `platoon run`")?;
+    args.gui
+        .refuse(&args.scenario, "needs SUMO: use `platoon run`")?;
     let envelope = super::preflight::check(args, &fleet, "pure")?;
     let mut world = PureWorld::new(&fleet.platoons)?;
     let default = TransportKind::Local;

@@ -480,9 +480,8 @@ impl SumoWorld {
             aborted: None,
             closed: false,
             python_s: 0.0,
-            paint_every: gui.map(|_| {
-                ((PAINT_PERIOD_S / first.control_period_s).round() as u64).max(1)
-            }),
+            paint_every: gui
+                .map(|_| ((PAINT_PERIOD_S / first.control_period_s).round() as u64).max(1)),
         })
     }
 

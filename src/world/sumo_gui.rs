@@ -38,6 +38,15 @@ impl GuiOptions {
     }
 }
 
+/// One recorded step's vehicles, leader first; `errors_m` has the followers' only.
+#[derive(Clone, Debug, Default)]
+pub struct FrameVehicles {
+    pub route_m: Vec<f64>,
+    pub speeds_mps: Vec<f64>,
+    pub present: Vec<bool>,
+    pub errors_m: Vec<f64>,
+}
+
 /// A recorded run in sumo-gui (platoon_bridge.gui.Replay): frames in, nothing controlled.
 pub struct Replay {
     player: Py<PyAny>,
@@ -83,19 +92,15 @@ impl Replay {
         })
     }
 
-    /// Shows one recorded step: each vehicle's distance along the route (front bumper), whether
-    /// it is present, and each follower's spacing error (NaN: none recorded).
-    pub fn frame(
-        &mut self,
-        time_s: f64,
-        route_m: &[f64],
-        present: &[bool],
-        errors_m: &[f64],
-    ) -> anyhow::Result<()> {
+    /// Shows one recorded step: each vehicle's distance along the route (front bumper), speed
+    /// and presence, and each follower's spacing error (NaN: none recorded).
+    pub fn frame(&mut self, time_s: f64, vehicles: &FrameVehicles) -> anyhow::Result<()> {
+        let v = vehicles;
+        let args = (time_s, &v.route_m, &v.speeds_mps, &v.present, &v.errors_m);
         Python::attach(|py| {
             self.player
                 .bind(py)
-                .call_method1("frame", (time_s, route_m, present, errors_m))
+                .call_method1("frame", args)
                 .map(|_| ())
                 .map_err(|e| anyhow!("sumo-gui replay at {time_s} s: {e}"))
         })
