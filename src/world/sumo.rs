@@ -787,7 +787,7 @@ impl World for SumoWorld {
             }
         }
         self.pending = Some(out);
-        if self.paint_every.is_some_and(|k| step % k == 0) {
+        if self.paint_every.is_some_and(|k| step.is_multiple_of(k)) {
             self.paint(commands)?;
         }
         self.step += 1;
