@@ -19,6 +19,13 @@ API
     FatalTraCIError is re-raised as ``ValueError("...: <reason>")``). After a failed start libsumo is
     closed again, so the process can exit cleanly or try again. ``RuntimeError`` if another Bridge is open.
 
+``Bridge(..., positions: bool = True, gui_options: gui.GuiOptions | None = None)``
+    With ``gui_options`` (``(speed, screenshot, screenshot_time_s)``), the same simulation runs in a
+    sumo-gui process driven through traci instead of libsumo (:mod:`platoon_bridge.gui`): every
+    call below is the same, ``step`` keeps to the chosen speed, and ``close`` saves the screenshot.
+    ``follow(ids)`` then colours the leader and makes the view follow the platoon, and
+    ``paint(ids, errors_m)`` colours followers by spacing error; without a GUI both do nothing.
+
 ``add_platoon(route_id: str, type_id: str, vehicles: Sequence[tuple[str, float, float, int]],
 cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     ``vehicles`` = ``(vehicle_id, depart_pos_m, depart_speed_mps, lane_index)``; depart_pos_m is the
