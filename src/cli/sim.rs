@@ -44,6 +44,8 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
         args.law.as_deref(),
         args.gain_edits.as_deref(),
     )?;
+    args.gui
+        .refuse(&args.scenario, "needs SUMO: use `platoon run`")?;
     let envelope = super::preflight::check(args, &fleet, "pure")?;
     let mut world = PureWorld::new(&fleet.platoons)?;
     let default = TransportKind::Local;
