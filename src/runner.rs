@@ -9,6 +9,7 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::onboard::radio::RadioMonitor;
+use crate::record::animation::{self, Frames};
 use crate::record::figures::{Figures, Window};
 use crate::record::series::PlotSeries;
 use crate::record::summary::{self, RealTime, RunFacts};
@@ -28,6 +29,8 @@ pub struct RunOptions {
     pub stop: Arc<AtomicBool>,
     pub progress: bool,
     pub plots: bool,
+    /// Also write the spacing-error GIF into each platoon's folder (regardless of `plots`).
+    pub animate: bool,
     /// Windows to keep figures on beyond the scenario's (e.g. the envelope's).
     pub windows: Vec<Window>,
     /// Pace the steps at wall-clock speed and count the overruns.
@@ -43,6 +46,7 @@ impl RunOptions {
             stop,
             progress: false,
             plots: false,
+            animate: false,
             windows: Vec::new(),
             real_time: false,
         }
@@ -120,6 +124,7 @@ struct Member<'a> {
     recorder: Recorder,
     figures: Figures,
     series: Option<PlotSeries>,
+    frames: Option<Frames>,
     events: Vec<EventRecord>,
     radio: RadioMonitor,
 }
@@ -314,6 +319,7 @@ impl<'a> Member<'a> {
             scenario,
             figures: Figures::new(n, &windows, o.transient_s),
             series: (opts.plots && dir.is_some()).then(|| PlotSeries::new(n)),
+            frames: (opts.animate && dir.is_some()).then(|| Frames::new(n, scenario.steps)),
             dir,
             recorder,
             events: Vec::new(),
@@ -326,11 +332,15 @@ impl<'a> Member<'a> {
         obs: &crate::world::Observation,
         commands: &[crate::core::Command],
     ) -> anyhow::Result<()> {
-        for r in self.recorder.record(obs, commands)? {
+        let rows = self.recorder.record(obs, commands)?;
+        for r in rows {
             self.figures.push(r);
             if let Some(s) = &mut self.series {
                 s.push(r);
             }
+        }
+        if let Some(f) = &mut self.frames {
+            f.push(rows);
         }
         Ok(())
     }
@@ -383,6 +393,9 @@ impl<'a> Member<'a> {
             write_summary(&summary, dir)?;
             if let (Some(s), None) = (&self.series, &error) {
                 plots::write_all(s, dir, &format!("{}: spacing errors", scenario.file.name))?;
+            }
+            if let (Some(f), None) = (&self.frames, &error) {
+                animation::write(f, &dir.join(animation::FILE), &scenario.file.name)?;
             }
         }
         Ok(RunResult {

@@ -40,6 +40,10 @@ pub struct RunArgs {
     /// Do not draw the PNG figures
     #[arg(long)]
     pub no_plots: bool,
+    /// Also write spacing_errors.gif: ~10 s of animation of every follower's spacing error
+    /// along the platoon over the run (one per platoon of a fleet); drawn even with --no-plots
+    #[arg(long)]
+    pub animate: bool,
     /// Do not show a progress bar, even on a terminal
     #[arg(long)]
     pub quiet: bool,

@@ -32,6 +32,7 @@ pub fn options(args: &RunArgs, fleet: &Fleet, envelope: Option<&Envelope>) -> Ru
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
         plots: !args.no_plots,
+        animate: args.animate,
         windows: envelope.map(crate::envelope::windows).unwrap_or_default(),
         real_time: args.real_time,
     }

@@ -2,6 +2,7 @@
 //! and the PNGs.
 
 pub mod across;
+pub mod animation;
 pub mod compare;
 pub mod figures;
 pub mod fleet;
