@@ -30,7 +30,8 @@ fn paper(dir: &Path, duration_s: f64) -> PathBuf {
     path
 }
 
-/// `platoon <verb> <file> --out <out> --quiet --no-check <extra>`, which must exit 0.
+/// `platoon <verb> <file> --out <out> --quiet --no-check <extra>`, which must complete (a
+/// shortened run may miss the objectives: exit 1).
 fn run(verb: &str, file: &Path, out: &Path, extra: &[&str]) {
     let mut args = vec![
         verb,
@@ -42,7 +43,23 @@ fn run(verb: &str, file: &Path, out: &Path, extra: &[&str]) {
     ];
     args.extend_from_slice(extra);
     let o = platoon(&args);
-    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", show(&o));
+    // The run's summary, or each platoon's in a fleet.
+    let dirs = std::fs::read_dir(out).unwrap().map(|e| e.unwrap().path());
+    let platoons: Vec<PathBuf> = dirs.filter(|d| d.join("summary.json").exists()).collect();
+    let dirs = if platoons.is_empty() {
+        vec![out.to_path_buf()]
+    } else {
+        platoons
+    };
+    for d in dirs {
+        assert!(
+            common::summary(&d).completed,
+            "{}: {}",
+            d.display(),
+            show(&o)
+        );
+    }
 }
 
 /// One decoded frame: RGBA pixels, its size and delay (10 ms units).
@@ -190,4 +207,28 @@ fn each_platoon_of_a_fleet_gets_its_own_gif() {
             .all(|f| f.size == SIZE && f.count([255, 0, 0]) > 300));
     }
     assert!(!out.join(FILE).exists(), "no GIF for the fleet as a whole");
+}
+
+#[test]
+fn a_gif_that_cannot_be_written_fails_the_run_naming_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sc = paper(tmp.path(), 0.05);
+    let out = tmp.path().join("out");
+    // A directory where the GIF goes.
+    std::fs::create_dir_all(out.join(FILE)).unwrap();
+    let o = platoon(&[
+        "sim",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--no-check",
+        "--animate",
+    ]);
+    assert!(!o.status.success(), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("writing {}", out.join(FILE).display())),
+        "{err}"
+    );
 }
