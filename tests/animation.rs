@@ -231,4 +231,6 @@ fn a_gif_that_cannot_be_written_fails_the_run_naming_the_file() {
         err.contains(&format!("writing {}", out.join(FILE).display())),
         "{err}"
     );
+    let part = out.join(FILE).with_extension("gif.part");
+    assert!(!part.exists(), "nothing half-written");
 }

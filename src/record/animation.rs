@@ -121,13 +121,28 @@ fn points(errors: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Draws `frames` into the GIF at `path`; `title` heads every frame, with its time.
+/// Draws `frames` into the GIF at `path` (whole or not at all); `title` heads every frame, with
+/// its time.
 pub fn write(frames: &Frames, path: &Path, title: &str) -> anyhow::Result<()> {
     let fail = |e: &dyn std::fmt::Display| anyhow!("writing {}: {e}", path.display());
     if frames.is_empty() {
         return Err(fail(&"the run recorded no step"));
     }
-    let backend = BitMapBackend::gif(path, SIZE, FRAME_DELAY_MS).map_err(|e| fail(&e))?;
+    let part = path.with_extension("gif.part");
+    // Created here first for a plain I/O error (plotters' own says IOError(Os { .. })).
+    let drawn = std::fs::File::create(&part)
+        .map_err(|e| fail(&e))
+        .and_then(|_| draw(frames, &part, title).map_err(|e| fail(&e)))
+        .and_then(|()| std::fs::rename(&part, path).map_err(|e| fail(&e)));
+    if drawn.is_err() {
+        let _ = std::fs::remove_file(&part);
+    }
+    drawn
+}
+
+/// Every frame into the GIF at `path`.
+fn draw(frames: &Frames, path: &Path, title: &str) -> anyhow::Result<()> {
+    let backend = BitMapBackend::gif(path, SIZE, FRAME_DELAY_MS).map_err(err)?;
     let gif = backend.into_drawing_area();
     let n = frames.followers;
     let half = frames.half_range_m();
@@ -135,13 +150,13 @@ pub fn write(frames: &Frames, path: &Path, title: &str) -> anyhow::Result<()> {
     for k in 0..frames.len() {
         {
             let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
-            draw_frame(&root, frames, k, n, half, title).map_err(|e| fail(&e))?;
-            root.present().map_err(|e| fail(&e))?;
+            draw_frame(&root, frames, k, n, half, title)?;
+            root.present().map_err(err)?;
         }
         posterize(&mut rgb);
         let image = BitMapElement::with_ref((0, 0), SIZE, &rgb).expect("a frame-sized buffer");
-        gif.draw(&image).map_err(|e| fail(&e))?;
-        gif.present().map_err(|e| fail(&e))?;
+        gif.draw(&image).map_err(err)?;
+        gif.present().map_err(err)?;
     }
     Ok(())
 }
