@@ -422,7 +422,8 @@ impl<'a> Member<'a> {
                 plots::write_all(s, dir, &format!("{}: spacing errors", scenario.file.name))?;
             }
             if let (Some(f), None) = (&self.frames, &error) {
-                animation::write(f, &dir.join(animation::FILE), &scenario.file.name)?;
+                let from_s = scenario.file.objectives.transient_s;
+                animation::write(f, &dir.join(animation::FILE), &scenario.file.name, from_s)?;
             }
         }
         Ok(RunResult {

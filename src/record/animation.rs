@@ -100,10 +100,12 @@ impl Frames {
         &self.errors_m[k * self.followers..(k + 1) * self.followers]
     }
 
-    /// Half the y range: the largest |e| of any frame, padded, and at least `MIN_HALF_RANGE_M`.
-    pub fn half_range_m(&self) -> f64 {
-        let peak = self
-            .errors_m
+    /// Half the y range: the largest |e| of the frames from `from_s` on (all frames when none
+    /// is that late), padded, and at least `MIN_HALF_RANGE_M`. Earlier errors are clipped to it,
+    /// so that a start-up transient does not flatten the rest of the run.
+    pub fn half_range_m(&self, from_s: f64) -> f64 {
+        let late = self.times_s.iter().position(|&t| t >= from_s).unwrap_or(0);
+        let peak = self.errors_m[late * self.followers..]
             .iter()
             .filter(|e| e.is_finite())
             .fold(0.0, |m: f64, e| m.max(e.abs()));
@@ -112,18 +114,18 @@ impl Frames {
 }
 
 /// A frame's errors as (follower, e) points; a follower without an error is left out.
-fn points(errors: &[f64]) -> Vec<(f64, f64)> {
+fn points(errors: &[f64], half: f64) -> Vec<(f64, f64)> {
     errors
         .iter()
         .enumerate()
         .filter(|(_, e)| e.is_finite())
-        .map(|(i, &e)| ((i + 1) as f64, e))
+        .map(|(i, &e)| ((i + 1) as f64, e.clamp(-half, half)))
         .collect()
 }
 
 /// Draws `frames` into the GIF at `path` (whole or not at all); `title` heads every frame, with
-/// its time.
-pub fn write(frames: &Frames, path: &Path, title: &str) -> anyhow::Result<()> {
+/// its time. The y range fits the errors from `scale_from_s` on (the objectives' transient).
+pub fn write(frames: &Frames, path: &Path, title: &str, scale_from_s: f64) -> anyhow::Result<()> {
     let fail = |e: &dyn std::fmt::Display| anyhow!("writing {}: {e}", path.display());
     if frames.is_empty() {
         return Err(fail(&"the run recorded no step"));
@@ -132,7 +134,7 @@ pub fn write(frames: &Frames, path: &Path, title: &str) -> anyhow::Result<()> {
     // Created here first for a plain I/O error (plotters' own says IOError(Os { .. })).
     let drawn = std::fs::File::create(&part)
         .map_err(|e| fail(&e))
-        .and_then(|_| draw(frames, &part, title).map_err(|e| fail(&e)))
+        .and_then(|_| draw(frames, &part, title, scale_from_s).map_err(|e| fail(&e)))
         .and_then(|()| std::fs::rename(&part, path).map_err(|e| fail(&e)));
     if drawn.is_err() {
         let _ = std::fs::remove_file(&part);
@@ -141,11 +143,11 @@ pub fn write(frames: &Frames, path: &Path, title: &str) -> anyhow::Result<()> {
 }
 
 /// Every frame into the GIF at `path`.
-fn draw(frames: &Frames, path: &Path, title: &str) -> anyhow::Result<()> {
+fn draw(frames: &Frames, path: &Path, title: &str, scale_from_s: f64) -> anyhow::Result<()> {
     let backend = BitMapBackend::gif(path, SIZE, FRAME_DELAY_MS).map_err(err)?;
     let gif = backend.into_drawing_area();
     let n = frames.followers;
-    let half = frames.half_range_m();
+    let half = frames.half_range_m(scale_from_s);
     let mut rgb = vec![0u8; 3 * (SIZE.0 * SIZE.1) as usize];
     for k in 0..frames.len() {
         {
@@ -185,7 +187,12 @@ fn draw_frame(
     title: &str,
 ) -> anyhow::Result<()> {
     root.fill(&WHITE).map_err(err)?;
-    let caption = format!("{title}   t = {:.2} s", frames.times_s[k]);
+    let clipped = frames.errors(k).iter().any(|e| e.abs() > half);
+    let caption = format!(
+        "{title}   t = {:.2} s{}",
+        frames.times_s[k],
+        if clipped { "   (clipped)" } else { "" }
+    );
     let mut chart = ChartBuilder::on(root)
         .caption(caption, ("sans-serif", 20))
         .margin(12)
@@ -208,7 +215,7 @@ fn draw_frame(
     chart
         .draw_series(LineSeries::new([(0.5, 0.0), (n as f64 + 0.5, 0.0)], BLACK))
         .map_err(err)?;
-    let now = points(frames.errors(k));
+    let now = points(frames.errors(k), half);
     let bar = BLUE.mix(0.25).filled();
     chart
         .draw_series(
@@ -219,7 +226,10 @@ fn draw_frame(
     for back in (1..=TRAIL.min(k)).rev() {
         let faint = BLACK.mix(0.35 - 0.05 * back as f64);
         chart
-            .draw_series(LineSeries::new(points(frames.errors(k - back)), faint))
+            .draw_series(LineSeries::new(
+                points(frames.errors(k - back), half),
+                faint,
+            ))
             .map_err(err)?;
     }
     let line = RED.stroke_width(2);
@@ -291,8 +301,8 @@ mod tests {
         let mut r = rows(2, 0);
         r[2].present = false;
         f.push(&r);
-        assert_eq!(f.half_range_m(), MIN_HALF_RANGE_M);
+        assert_eq!(f.half_range_m(0.0), MIN_HALF_RANGE_M);
         assert!(f.errors(0)[1].is_nan());
-        assert_eq!(points(f.errors(0)), vec![(1.0, 0.0)]);
+        assert_eq!(points(f.errors(0), 1.0), vec![(1.0, 0.0)]);
     }
 }
