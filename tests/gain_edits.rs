@@ -251,3 +251,90 @@ fn scheduled_edits_are_validated_naming_the_edit_and_the_bound() {
     assert_eq!(edits.len(), 1);
     assert!(edits[0].accepted && edits[0].step == 100 && edits[0].follower == 2);
 }
+
+fn platoon(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn in_sumo_a_run_s_recorded_edits_replay_it_byte_for_byte_and_bad_sources_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    // The scenario's SUMO files beside the shortened copies.
+    let sumo = zenoh_support::root().join("sumo_scenarios/paper_straight");
+    for entry in std::fs::read_dir(sumo).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e != "toml") {
+            std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let plain = scenario(tmp.path(), "eps_0_1.toml", "ge_sumo", 1.0);
+    let scheduled = tmp.path().join("scheduled.toml");
+    std::fs::copy(&plain, &scheduled).unwrap();
+    with_tables(
+        &scheduled,
+        "[[gain_edits]]\nstep = 250\nfollower = 4\ngain = \"k3\"\nvalue = 80.0\n\n[[gain_edits]]\nstep = 600\nfollower = 4\ngain = \"k1\"\nvalue = 2.0\n",
+    );
+    let (first, again) = (tmp.path().join("first"), tmp.path().join("again"));
+    let run = |scenario: &std::path::Path, out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+            "--no-check",
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        let o = platoon(&args);
+        assert!(
+            o.status.code() == Some(0) || o.status.code() == Some(1),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    // SUMO with the controllers over Zenoh (run's default), then the plain scenario with the
+    // first run's edits replayed.
+    run(&scheduled, &first, &[]);
+    let recorded = summary(&first).gain_edits;
+    assert_eq!(
+        recorded
+            .iter()
+            .map(|e| (e.step, e.accepted))
+            .collect::<Vec<_>>(),
+        vec![(250, true), (600, true)]
+    );
+    run(&plain, &again, &["--gain-edits", first.to_str().unwrap()]);
+    assert!(
+        trace(&first) == trace(&again),
+        "the replayed SUMO run differs"
+    );
+    assert_eq!(summary(&again).gain_edits, recorded);
+
+    // Bad sources: exit 2, naming --gain-edits and the reason, nothing written.
+    let other = scenario(tmp.path(), "eps_0_1.toml", "ge_other", 1.0);
+    let out = tmp.path().join("never");
+    for (scenario, source, reason) in [
+        (&plain, tmp.path().join("missing"), "cannot read"),
+        (&other, first.clone(), "not 'ge_other'"),
+    ] {
+        let o = platoon(&[
+            "sim",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--gain-edits",
+            source.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("--gain-edits") && err.contains(reason),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+}
