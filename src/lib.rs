@@ -8,6 +8,7 @@
 
 pub mod cli;
 pub mod core;
+pub mod dashboard;
 pub mod design;
 pub mod envelope;
 pub mod error;

@@ -4,6 +4,7 @@ pub mod acl;
 pub mod check;
 pub mod compare;
 pub mod control;
+pub mod dashboard;
 pub mod design;
 pub mod preflight;
 pub mod report;
@@ -103,6 +104,8 @@ pub enum Command {
     Envelope(check::EnvelopeCommand),
     /// Host followers' controllers and answer a bridge over Zenoh (`--vehicles 1,2,5`)
     Control(control::ControlArgs),
+    /// A live web page of a run over Zenoh, with a panel to edit followers' gains while it runs
+    Dashboard(dashboard::DashboardArgs),
     /// A Zenoh router between hosts: the bridge and the controllers connect to it (runs until Ctrl-C or SIGTERM)
     Router(router::RouterArgs),
     /// Run one or more scenarios under several `[comparison.laws]` (one process each) and tabulate and plot them
@@ -133,6 +136,7 @@ pub fn main(cli: Cli) -> i32 {
         Command::Sim(args) => sim::sim(&args),
         Command::Control(args) => control::control(&args),
         Command::Router(args) => router::router(&args),
+        Command::Dashboard(args) => dashboard::dashboard(&args),
         Command::Run(args) => run::run(&args),
         Command::Bridge(mut args) => {
             args.external_controllers = true;

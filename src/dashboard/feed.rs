@@ -1,0 +1,87 @@
+//! The Zenoh side of the dashboard: one client session of the run that subscribes to its live
+//! frames, status and gain replies, declares an observer token and puts operators' gain edits.
+
+use std::sync::Arc;
+
+use zenoh::Wait;
+
+use super::history::{Hub, Kind};
+use crate::transport::zenoh::{Keys, Role, ZenohArgs};
+
+/// An open feed; dropping it closes the session and withdraws the observer token.
+pub struct Feed {
+    session: zenoh::Session,
+    keys: Keys,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+/// The key of follower `vehicle`'s gain edits.
+pub fn gain_key(keys: &Keys, vehicle: usize) -> String {
+    format!("{}/{vehicle}/gain", keys.prefix())
+}
+
+/// The wildcard over every follower's gain replies.
+pub fn gain_replies(keys: &Keys) -> String {
+    format!("{}/*/gain/reply", keys.prefix())
+}
+
+/// This process's observer token key.
+pub fn observer_key(keys: &Keys) -> String {
+    format!("{}/observer/dashboard-{}", keys.prefix(), std::process::id())
+}
+
+impl Feed {
+    /// Connects as the run's operator and feeds `hub`.
+    pub fn open(args: &ZenohArgs, keys: &Keys, hub: Arc<Hub>) -> anyhow::Result<Self> {
+        let session = args.open(Role::Controllers, keys)?.session;
+        Self::on(session, keys, hub)
+    }
+
+    /// Feeds `hub` from an open session.
+    pub fn on(session: zenoh::Session, keys: &Keys, hub: Arc<Hub>) -> anyhow::Result<Self> {
+        let live = format!("{}/live", keys.prefix());
+        let mut subscribers = Vec::new();
+        for (key, kind) in [
+            (live, Kind::Frame),
+            (keys.status(), Kind::Status),
+            (gain_replies(keys), Kind::Reply),
+        ] {
+            let hub = hub.clone();
+            let sub = session
+                .declare_subscriber(key.clone())
+                .callback(move |sample| {
+                    let bytes = sample.payload().to_bytes();
+                    if let Err(e) = hub.push(kind, &bytes) {
+                        eprintln!("platoon dashboard: ignored a message on {}: {e}", sample.key_expr());
+                    }
+                })
+                .wait()
+                .map_err(|e| anyhow::anyhow!("subscribing to {key}: {e}"))?;
+            subscribers.push(sub);
+        }
+        let token_key = observer_key(keys);
+        let token = session
+            .liveliness()
+            .declare_token(token_key.clone())
+            .wait()
+            .map_err(|e| anyhow::anyhow!("declaring the observer token {token_key}: {e}"))?;
+        Ok(Self {
+            session,
+            keys: keys.clone(),
+            _subscribers: subscribers,
+            _token: token,
+        })
+    }
+
+    /// Puts one gain edit, `{"gain": .., "value": ..}`, on follower `vehicle`'s gain key.
+    pub fn put_gain(&self, vehicle: usize, gain: &str, value: f64) -> anyhow::Result<String> {
+        let key = gain_key(&self.keys, vehicle);
+        let body = serde_json::json!({"gain": gain, "value": value}).to_string();
+        self.session
+            .put(key.clone(), body)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("putting on {key}: {e}"))?;
+        Ok(key)
+    }
+}
