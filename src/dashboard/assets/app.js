@@ -20,16 +20,18 @@ const run = {
   last: null, status: null, lastStep: -1,
 };
 const charts = {};
-window.dashboard = { charts, run, frames: 0 };
+window.dashboard = { charts, run, frames: 0, errors: [] };
+window.addEventListener("error", (e) => window.dashboard.errors.push(String(e.message)));
 
 function color(k) { return COLORS[k % COLORS.length]; }
 
-function lineChart(el, title, unit, vehicles) {
+function lineChart(el, title, unit, vehicles, legend) {
   const series = [{ label: "t (s)" }].concat(vehicles.map((v, k) => ({
     label: "follower " + v, stroke: color(k), width: 1,
   })));
   const opts = {
-    title, width: el.clientWidth || 800, height: 200, series,
+    title, width: el.clientWidth || 800, height: 170, series,
+    legend: { show: !!legend, live: false },
     scales: { x: { time: false } },
     axes: [{ label: "time (s)" }, { label: unit }],
   };
@@ -42,7 +44,8 @@ function rasterChart(el, vehicles) {
     paths: () => null, points: { show: true, size: 4, fill: color(k) },
   })));
   const opts = {
-    title: "Event triggers", width: el.clientWidth || 800, height: 160, series,
+    title: "Event triggers", width: el.clientWidth || 800, height: 150, series,
+    legend: { show: false },
     scales: { x: { time: false }, y: { range: [0.5, vehicles.length + 0.5] } },
     axes: [{ label: "time (s)" }, { label: "follower" }],
   };
@@ -58,7 +61,7 @@ function reset(vehicles) {
   run.age = vehicles.map(() => []);
   run.satFrames = vehicles.map(() => 0);
   run.trigCount = vehicles.map(() => 0);
-  charts.spacing = lineChart($("chart-spacing"), "Spacing error", "m", vehicles);
+  charts.spacing = lineChart($("chart-spacing"), "Spacing error", "m", vehicles, true);
   charts.force = lineChart($("chart-force"), "Force", "N", vehicles);
   charts.triggers = rasterChart($("chart-triggers"), vehicles);
   charts.v2v = lineChart($("chart-v2v"), "V2V age", "s", vehicles);
