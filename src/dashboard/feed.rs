@@ -6,6 +6,7 @@ use std::sync::Arc;
 use zenoh::Wait;
 
 use super::history::{Hub, Kind};
+use crate::transport::zenoh::wire::{self, GainRequest};
 use crate::transport::zenoh::{Keys, Role, ZenohArgs};
 
 /// An open feed; dropping it closes the session and withdraws the observer token.
@@ -16,36 +17,29 @@ pub struct Feed {
     _token: zenoh::liveliness::LivelinessToken,
 }
 
-/// The key of follower `vehicle`'s gain edits.
-pub fn gain_key(keys: &Keys, vehicle: usize) -> String {
-    format!("{}/{vehicle}/gain", keys.prefix())
-}
-
-/// The wildcard over every follower's gain replies.
-pub fn gain_replies(keys: &Keys) -> String {
-    format!("{}/*/gain/reply", keys.prefix())
-}
-
 /// This process's observer token key.
 pub fn observer_key(keys: &Keys) -> String {
-    format!("{}/observer/dashboard-{}", keys.prefix(), std::process::id())
+    format!(
+        "{}/observer/dashboard-{}",
+        keys.prefix(),
+        std::process::id()
+    )
 }
 
 impl Feed {
     /// Connects as the run's operator and feeds `hub`.
     pub fn open(args: &ZenohArgs, keys: &Keys, hub: Arc<Hub>) -> anyhow::Result<Self> {
-        let session = args.open(Role::Controllers, keys)?.session;
+        let session = args.open(Role::Operator, keys)?.session;
         Self::on(session, keys, hub)
     }
 
     /// Feeds `hub` from an open session.
     pub fn on(session: zenoh::Session, keys: &Keys, hub: Arc<Hub>) -> anyhow::Result<Self> {
-        let live = format!("{}/live", keys.prefix());
         let mut subscribers = Vec::new();
         for (key, kind) in [
-            (live, Kind::Frame),
+            (keys.live(), Kind::Frame),
             (keys.status(), Kind::Status),
-            (gain_replies(keys), Kind::Reply),
+            (keys.every_gain_reply(), Kind::Reply),
         ] {
             let hub = hub.clone();
             let sub = session
@@ -53,7 +47,10 @@ impl Feed {
                 .callback(move |sample| {
                     let bytes = sample.payload().to_bytes();
                     if let Err(e) = hub.push(kind, &bytes) {
-                        eprintln!("platoon dashboard: ignored a message on {}: {e}", sample.key_expr());
+                        eprintln!(
+                            "platoon dashboard: ignored a message on {}: {e}",
+                            sample.key_expr()
+                        );
                     }
                 })
                 .wait()
@@ -74,10 +71,11 @@ impl Feed {
         })
     }
 
-    /// Puts one gain edit, `{"gain": .., "value": ..}`, on follower `vehicle`'s gain key.
-    pub fn put_gain(&self, vehicle: usize, gain: &str, value: f64) -> anyhow::Result<String> {
-        let key = gain_key(&self.keys, vehicle);
-        let body = serde_json::json!({"gain": gain, "value": value}).to_string();
+    /// Puts one gain request on follower `vehicle`'s gain key.
+    pub fn put_gain(&self, vehicle: usize, request: GainRequest) -> anyhow::Result<String> {
+        let key = self.keys.gain(vehicle);
+        let mut body = Vec::new();
+        wire::encode(&request, &mut body);
         self.session
             .put(key.clone(), body)
             .wait()

@@ -105,9 +105,15 @@ impl Hub {
                 let t = s.time_s.unwrap_or(f64::NAN);
                 kept.followers = kept.followers.max(s.followers.len());
                 kept.frames.push_back((t, json.clone()));
-                let newest = kept.frames.iter().rev().find_map(|(t, _)| t.is_finite().then_some(*t));
+                let newest = kept
+                    .frames
+                    .iter()
+                    .rev()
+                    .find_map(|(t, _)| t.is_finite().then_some(*t));
                 while kept.frames.len() > MAX_FRAMES
-                    || newest.zip(kept.frames.front()).is_some_and(|(n, (t, _))| *t < n - HISTORY_S)
+                    || newest
+                        .zip(kept.frames.front())
+                        .is_some_and(|(n, (t, _))| *t < n - HISTORY_S)
                 {
                     kept.frames.pop_front();
                 }
@@ -196,7 +202,8 @@ mod tests {
         let hub = Hub::new();
         let (_, mut rx) = hub.subscribe();
         let done = hub.done();
-        hub.push(Kind::Reply, br#"{"vehicle":3,"accepted":true}"#).unwrap();
+        hub.push(Kind::Reply, br#"{"vehicle":3,"accepted":true}"#)
+            .unwrap();
         let status = r#"{"state":"finished","steps_run":3,"steps_planned":2,"followers":8}"#;
         hub.push(Kind::Status, status.as_bytes()).unwrap();
         assert_eq!(rx.try_recv().unwrap().kind, Kind::Reply);

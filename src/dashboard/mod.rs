@@ -38,7 +38,11 @@ fn token() -> String {
 /// the run it waited for failed.
 pub fn run(opts: &Options) -> anyhow::Result<i32> {
     let keys = Keys::new(&opts.platoon).map_err(|e| {
-        crate::InputError::new(std::path::Path::new("(command line)"), "--platoon", format!("{e:#}"))
+        crate::InputError::new(
+            std::path::Path::new("(command line)"),
+            "--platoon",
+            format!("{e:#}"),
+        )
     })?;
     let hub = Arc::new(history::Hub::new());
     let feed = Arc::new(feed::Feed::open(&opts.zenoh, &keys, hub.clone())?);
@@ -56,18 +60,20 @@ async fn serve(
     hub: Arc<history::Hub>,
     feed: Arc<feed::Feed>,
 ) -> anyhow::Result<i32> {
-    let listener = tokio::net::TcpListener::bind(opts.http).await.map_err(|e| {
-        crate::InputError::new(
-            std::path::Path::new("(command line)"),
-            "--http",
-            format!("cannot listen on {}: {e}", opts.http),
-        )
-    })?;
+    let listener = tokio::net::TcpListener::bind(opts.http)
+        .await
+        .map_err(|e| {
+            crate::InputError::new(
+                std::path::Path::new("(command line)"),
+                "--http",
+                format!("cannot listen on {}: {e}", opts.http),
+            )
+        })?;
     let addr = listener.local_addr()?;
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let app = server::App {
         hub: hub.clone(),
-        gain: Arc::new(move |v, g, x| feed.put_gain(v, g, x)),
+        gain: Arc::new(move |v, r| feed.put_gain(v, r)),
         token: token(),
         prefix: keys.prefix().to_string(),
         stop: stop_rx,

@@ -16,12 +16,14 @@ use serde::Deserialize;
 use tokio::sync::{broadcast, watch};
 
 use super::history::{Hub, Message};
+use crate::core::Gain;
+use crate::transport::zenoh::wire::GainRequest;
 
 /// The header that must carry the page's token on POST /gain.
 pub const TOKEN_HEADER: &str = "x-platoon-token";
 
 /// Puts one gain edit (follower, gain, value) on the run and names the key it went to.
-pub type GainSink = Arc<dyn Fn(usize, &str, f64) -> anyhow::Result<String> + Send + Sync>;
+pub type GainSink = Arc<dyn Fn(usize, GainRequest) -> anyhow::Result<String> + Send + Sync>;
 
 /// Everything a request may need.
 #[derive(Clone)]
@@ -40,11 +42,22 @@ pub struct App {
 pub fn router(app: App) -> Router {
     Router::new()
         .route("/", get(page))
-        .route("/app.js", get(|| asset("text/javascript", include_str!("assets/app.js"))))
-        .route("/style.css", get(|| asset("text/css", include_str!("assets/style.css"))))
+        .route(
+            "/app.js",
+            get(|| asset("text/javascript", include_str!("assets/app.js"))),
+        )
+        .route(
+            "/style.css",
+            get(|| asset("text/css", include_str!("assets/style.css"))),
+        )
         .route(
             "/vendor/uPlot.iife.min.js",
-            get(|| asset("text/javascript", include_str!("assets/vendor/uPlot.iife.min.js"))),
+            get(|| {
+                asset(
+                    "text/javascript",
+                    include_str!("assets/vendor/uPlot.iife.min.js"),
+                )
+            }),
         )
         .route(
             "/vendor/uPlot.min.css",
@@ -86,8 +99,16 @@ async fn events(State(app): State<App>) -> Sse<impl Stream<Item = Result<Event, 
     let mut first = vec![Ok(Event::default()
         .event("frames")
         .data(format!("[{}]", snap.frames.join(","))))];
-    first.extend(snap.status.iter().map(|s| Ok(Event::default().event("status").data(&**s))));
-    first.extend(snap.replies.iter().map(|r| Ok(Event::default().event("reply").data(&**r))));
+    first.extend(
+        snap.status
+            .iter()
+            .map(|s| Ok(Event::default().event("status").data(&**s))),
+    );
+    first.extend(
+        snap.replies
+            .iter()
+            .map(|r| Ok(Event::default().event("reply").data(&**r))),
+    );
     let live = stream::unfold((rx, app.stop), |(mut rx, mut stop)| async move {
         if *stop.borrow() {
             return None;
@@ -111,14 +132,18 @@ async fn events(State(app): State<App>) -> Sse<impl Stream<Item = Result<Event, 
 /// POST /gain's body.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct GainRequest {
+struct GainPost {
     vehicle: usize,
-    gain: String,
+    gain: Gain,
     value: f64,
 }
 
 fn refuse(code: StatusCode, reason: impl Into<String>) -> Response {
-    (code, axum::Json(serde_json::json!({"error": reason.into()}))).into_response()
+    (
+        code,
+        axum::Json(serde_json::json!({"error": reason.into()})),
+    )
+        .into_response()
 }
 
 /// Checks the page's token, then puts the edit on the follower's gain key: 202, the reply follows on /events.
@@ -130,7 +155,7 @@ async fn gain(State(app): State<App>, headers: HeaderMap, body: Bytes) -> Respon
             format!("missing or wrong {TOKEN_HEADER}: post gain edits from this dashboard's page"),
         );
     }
-    let req: GainRequest = match serde_json::from_slice(&body) {
+    let req: GainPost = match serde_json::from_slice(&body) {
         Ok(r) => r,
         Err(e) => {
             return refuse(
@@ -146,16 +171,18 @@ async fn gain(State(app): State<App>, headers: HeaderMap, body: Bytes) -> Respon
             format!("vehicle {} is not a follower (1..={n})", req.vehicle),
         );
     }
-    let name_ok = !req.gain.is_empty()
-        && req.gain.len() <= 64
-        && req.gain.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-    if !name_ok {
-        return refuse(StatusCode::BAD_REQUEST, format!("{:?} is not a gain name", req.gain));
-    }
     let sink = app.gain.clone();
-    let put = tokio::task::spawn_blocking(move || sink(req.vehicle, &req.gain, req.value)).await;
+    let request = GainRequest {
+        gain: req.gain,
+        value: req.value,
+    };
+    let put = tokio::task::spawn_blocking(move || sink(req.vehicle, request)).await;
     match put {
-        Ok(Ok(key)) => (StatusCode::ACCEPTED, axum::Json(serde_json::json!({"key": key}))).into_response(),
+        Ok(Ok(key)) => (
+            StatusCode::ACCEPTED,
+            axum::Json(serde_json::json!({"key": key})),
+        )
+            .into_response(),
         Ok(Err(e)) => refuse(StatusCode::BAD_GATEWAY, format!("{e:#}")),
         Err(e) => refuse(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()),
     }

@@ -25,17 +25,27 @@ window.addEventListener("error", (e) => window.dashboard.errors.push(String(e.me
 
 function color(k) { return COLORS[k % COLORS.length]; }
 
-function lineChart(el, title, unit, vehicles, legend) {
+// A y range over the 1st to 99th percentile of what is shown, so one spike does not flatten the rest.
+function robust(u) {
+  const xs = u.data.slice(1).flat().filter((x) => x !== null && Number.isFinite(x)).sort((a, b) => a - b);
+  if (!xs.length) return [-1, 1];
+  const lo = xs[Math.floor(0.01 * (xs.length - 1))], hi = xs[Math.ceil(0.99 * (xs.length - 1))];
+  const pad = 0.1 * (hi - lo) || 1;
+  return [lo - pad, hi + pad];
+}
+
+function lineChart(el, title, unit, vehicles, opts) {
+  opts = opts || {};
   const series = [{ label: "t (s)" }].concat(vehicles.map((v, k) => ({
     label: "follower " + v, stroke: color(k), width: 1,
   })));
-  const opts = {
-    title, width: el.clientWidth || 800, height: 170, series,
-    legend: { show: !!legend, live: false },
-    scales: { x: { time: false } },
-    axes: [{ label: "time (s)" }, { label: unit }],
-  };
-  return new uPlot(opts, [[]].concat(vehicles.map(() => [])), el);
+  const y = opts.robust ? { range: (u) => robust(u) } : {};
+  return new uPlot({
+    title, width: el.clientWidth || 800, height: 190, series,
+    legend: { show: !!opts.legend, live: false },
+    scales: { x: { time: false }, y },
+    axes: [{ label: "time (s)" }, { label: unit, space: 20, size: 60 }],
+  }, [[]].concat(vehicles.map(() => [])), el);
 }
 
 function rasterChart(el, vehicles) {
@@ -47,7 +57,7 @@ function rasterChart(el, vehicles) {
     title: "Event triggers", width: el.clientWidth || 800, height: 150, series,
     legend: { show: false },
     scales: { x: { time: false }, y: { range: [0.5, vehicles.length + 0.5] } },
-    axes: [{ label: "time (s)" }, { label: "follower" }],
+    axes: [{ label: "time (s)" }, { label: "follower", space: 12, size: 60, incrs: [1] }],
   };
   return new uPlot(opts, [[]].concat(vehicles.map(() => [])), el);
 }
@@ -61,8 +71,8 @@ function reset(vehicles) {
   run.age = vehicles.map(() => []);
   run.satFrames = vehicles.map(() => 0);
   run.trigCount = vehicles.map(() => 0);
-  charts.spacing = lineChart($("chart-spacing"), "Spacing error", "m", vehicles, true);
-  charts.force = lineChart($("chart-force"), "Force", "N", vehicles);
+  charts.spacing = lineChart($("chart-spacing"), "Spacing error", "m", vehicles, { legend: true });
+  charts.force = lineChart($("chart-force"), "Force (1st to 99th percentile)", "N", vehicles, { robust: true });
   charts.triggers = rasterChart($("chart-triggers"), vehicles);
   charts.v2v = lineChart($("chart-v2v"), "V2V age", "s", vehicles);
   fillFollowers();
@@ -143,7 +153,7 @@ function showRun() {
 function showFollowers() {
   const f = run.last;
   if (!f) return;
-  const rows = f.followers.map((x, k) => "<tr><td>" + x.vehicle + "</td><td>" + x.law +
+  const rows = f.followers.map((x, k) => "<tr><td>" + x.vehicle + "</td><td>" + (x.law || "–") +
     "</td><td>" + fmt(x.spacing_error_m, 3) + "</td><td>" + fmt(x.force_n, 0) +
     "</td><td>" + fmt(x.applied_force_n, 0) + "</td><td" + (x.saturated ? ' class="sat"' : "") + ">" +
     (x.saturated ? "yes" : "no") + " (" + run.satFrames[k] + ")</td><td>" + fmt(x.v2v_age_s, 3) +
@@ -194,7 +204,7 @@ function addReply(cls, text) {
 }
 
 function showReply(r) {
-  const what = "follower " + r.vehicle + ": " + r.gain + " = " + r.value;
+  const what = "follower " + r.vehicle + ": " + (r.gain === null ? "request" : r.gain + " = " + r.value);
   if (r.accepted) addReply("accepted", what + " applied at step " + r.step);
   else addReply("refused", what + " refused" + (r.step === null ? "" : " at step " + r.step) + ": " + r.reason);
 }
