@@ -57,7 +57,11 @@ function rasterChart(el, vehicles) {
     title: "Event triggers", width: el.clientWidth || 800, height: 150, series,
     legend: { show: false },
     scales: { x: { time: false }, y: { range: [0.5, vehicles.length + 0.5] } },
-    axes: [{ label: "time (s)" }, { label: "follower", space: 12, size: 60, incrs: [1] }],
+    axes: [{ label: "time (s)" }, {
+      label: "follower", size: 60,
+      splits: () => vehicles.map((_, k) => k + 1),
+      values: (u, ticks) => ticks.map((t) => vehicles[t - 1]),
+    }],
   };
   return new uPlot(opts, [[]].concat(vehicles.map(() => [])), el);
 }
