@@ -131,6 +131,21 @@ fn dashboard_url(child: &mut Child) -> String {
     rest.split(' ').next().unwrap().to_string()
 }
 
+/// Waits for `child` to exit, at most LIMIT.
+fn wait(child: &mut Child) -> std::process::ExitStatus {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        assert!(
+            start.elapsed() < LIMIT,
+            "a dashboard still runs after {LIMIT:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 /// The first number of an element's text (e.g. the step of "120 / 8000").
 fn number(tab: &Tab, id: &str) -> f64 {
     let text = js(tab, &format!("document.getElementById('{id}').textContent"));
@@ -228,6 +243,20 @@ fn the_dashboard_shows_a_live_run_and_edits_its_gains_in_chromium() {
         "127.0.0.1:0",
     ])));
     let url = dashboard_url(dashboard.child());
+    // A second one finds the platoon's name in the scenario and exits when the run is done.
+    let mut second = Guard(Some(spawn(&[
+        "dashboard",
+        "--connect",
+        &endpoint,
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--credentials",
+        credentials.to_str().unwrap(),
+        "--http",
+        "127.0.0.1:0",
+        "--exit-when-done",
+    ])));
+    assert!(dashboard_url(second.child()).starts_with("http://127.0.0.1:"));
     tab.navigate_to(&url)
         .unwrap()
         .wait_until_navigated()
@@ -373,20 +402,16 @@ fn the_dashboard_shows_a_live_run_and_edits_its_gains_in_chromium() {
         "{refused:?}"
     );
 
+    let done = wait(second.child());
+    assert!(
+        done.success(),
+        "the --exit-when-done dashboard exited with {done:?}"
+    );
+
     // SIGTERM (as Ctrl-C) stops the dashboard cleanly.
     let pid = dashboard.child().id() as libc::pid_t;
     unsafe { libc::kill(pid, libc::SIGTERM) };
-    let start = Instant::now();
-    let stopped = loop {
-        if let Some(s) = dashboard.child().try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            start.elapsed() < LIMIT,
-            "the dashboard ignored SIGTERM for {LIMIT:?}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let stopped = wait(dashboard.child());
     assert!(stopped.success(), "the dashboard stopped with {stopped:?}");
 }
 

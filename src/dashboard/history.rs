@@ -169,7 +169,7 @@ mod tests {
     fn frame(step: u64) -> String {
         format!(
             r#"{{"step":{step},"time_s":{},"steps_planned":1,"followers":[{{"vehicle":1}}]}}"#,
-            step as f64 * 0.02
+            step as f64 * 0.25
         )
     }
 
@@ -180,10 +180,10 @@ mod tests {
             hub.push(Kind::Frame, frame(step).as_bytes()).unwrap();
         }
         let (snap, _) = hub.subscribe();
-        // 60 s at 20 ms: 3001 frames, the newest at 199.98 s.
-        assert_eq!(snap.frames.len(), 3001);
+        // 60 s at 0.25 s (exact in binary): 241 frames, the newest at 2499.75 s.
+        assert_eq!(snap.frames.len(), 241);
         assert!(snap.frames.last().unwrap().contains("\"step\":9999"));
-        assert!(snap.frames[0].contains("\"step\":6999"));
+        assert!(snap.frames[0].contains("\"step\":9759"));
         assert_eq!(hub.followers(), 1);
     }
 
