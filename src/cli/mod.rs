@@ -6,7 +6,9 @@ pub mod compare;
 pub mod control;
 pub mod dashboard;
 pub mod design;
+pub mod gui;
 pub mod preflight;
+pub mod replay;
 pub mod report;
 pub mod router;
 pub mod run;
@@ -44,6 +46,10 @@ pub struct RunArgs {
     /// Do not draw the PNG figures
     #[arg(long)]
     pub no_plots: bool,
+    /// Also write spacing_errors.gif: ~10 s of animation of every follower's spacing error
+    /// along the platoon over the run (one per platoon of a fleet); drawn even with --no-plots
+    #[arg(long)]
+    pub animate: bool,
     /// Do not show a progress bar, even on a terminal
     #[arg(long)]
     pub quiet: bool,
@@ -69,6 +75,8 @@ pub struct RunArgs {
     pub real_time: bool,
     #[command(flatten)]
     pub zenoh: crate::transport::zenoh::ZenohArgs,
+    #[command(flatten)]
+    pub gui: gui::GuiArgs,
 }
 
 /// Loads a scenario or fleet file, under the comparison law `law` when one is named, with the
@@ -115,6 +123,8 @@ pub enum Command {
     Run(RunArgs),
     /// Run SUMO and the plants only, and wait for `platoon control` processes over Zenoh
     Bridge(RunArgs),
+    /// Replay a finished SUMO run in sumo-gui from its trace.csv (no controllers run)
+    Replay(replay::ReplayArgs),
     /// Check a run directory against a spacing-error envelope (exit 0 held, 1 violated, 2 bad input)
     Check(check::CheckArgs),
     /// Spacing-error envelopes: record one from a run
@@ -161,6 +171,7 @@ pub fn main(cli: Cli) -> i32 {
             run::run(&args)
         }
         Command::Check(args) => check::check(&args),
+        Command::Replay(args) => replay::replay(&args),
         Command::Compare(args) => compare::compare(&args),
         Command::ZenohAcl(args) => acl::zenoh_acl(&args),
         Command::Sweep(cmd) => sweep::sweep(&cmd),

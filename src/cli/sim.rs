@@ -32,6 +32,7 @@ pub fn options(args: &RunArgs, fleet: &Fleet, envelope: Option<&Envelope>) -> Ru
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
         plots: !args.no_plots,
+        animate: args.animate,
         windows: envelope.map(crate::envelope::windows).unwrap_or_default(),
         real_time: args.real_time,
     }
@@ -44,6 +45,8 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
         args.law.as_deref(),
         args.gain_edits.as_deref(),
     )?;
+    args.gui
+        .refuse(&args.scenario, "needs SUMO: use `platoon run`")?;
     let envelope = super::preflight::check(args, &fleet, "pure")?;
     let mut world = PureWorld::new(&fleet.platoons)?;
     let default = TransportKind::Local;
