@@ -16,10 +16,10 @@ pub const FRAMES: usize = 100;
 /// How long each frame shows (10 fps; GIF delays are in units of 10 ms).
 pub const FRAME_DELAY_MS: u32 = 100;
 /// Pixel size of the GIF.
-pub const SIZE: (u32, u32) = (720, 405);
-/// Every colour channel is rounded to a multiple of this (5 levels): anti-aliased text in a
+pub const SIZE: (u32, u32) = (640, 360);
+/// Every colour channel is rounded to a multiple of this (3 levels): anti-aliased text in a
 /// handful of shades instead of dozens keeps a frame near 4 KB instead of 8.
-const CHANNEL_STEP: u32 = 64;
+const CHANNEL_STEP: u32 = 128;
 /// The y axis spans at least +-this, so that a quiet run does not fill it with noise.
 pub const MIN_HALF_RANGE_M: f64 = 0.1;
 /// Earlier frames drawn faintly behind each frame.
@@ -283,7 +283,7 @@ mod tests {
     fn posterizing_keeps_black_white_and_pure_colours() {
         let mut px = [0, 255, 191, 20, 40, 100];
         posterize(&mut px);
-        assert_eq!(px, [0, 255, 192, 0, 64, 128]);
+        assert_eq!(px, [0, 255, 128, 0, 0, 128]);
     }
 
     #[test]
