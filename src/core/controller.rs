@@ -62,7 +62,7 @@ impl AnyController {
 }
 
 /// The controllers a scenario can name, dispatched without allocation.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum AnyController {
     EtEsoDsc(EtEsoDsc),
     Linear(Linear),

@@ -5,6 +5,13 @@
 //! beta_{k+1} = beta_k - T eta_k/kappa, so that the -eta/kappa feed-forward in alpha_2 and u
 //! equals the discrete derivative of beta (shared/NOTES.md). beta_1(0) = alpha_1(0) and
 //! beta_2(0) = alpha_2(0) (the paper prints alpha_1(0) for the latter; the proof needs eta_2(0) = 0).
+//! Under `Discretisation::ZeroOrderHold` the filters move exactly,
+//! beta_{k+1} = beta_k - (1 - exp(-T/kappa)) eta_k, and the feed-forward is that step over T,
+//! so that it still equals the discrete derivative of beta.
+//! The cross-coupling terms take the anti-windup compensated surfaces (`anti_windup`).
+
+use super::anti_windup::Compensator;
+use super::discretisation::Discretisation;
 
 /// Controller gains (Section 3).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -23,6 +30,8 @@ pub struct DscGains {
     pub b_hat: f64,
     /// T, control period, s.
     pub t: f64,
+    /// How the filters move over T.
+    pub discretisation: Discretisation,
 }
 
 /// Filter states beta_1, beta_2.
@@ -32,6 +41,8 @@ pub struct Dsc {
     pub beta1: f64,
     pub beta2: f64,
     started: bool,
+    /// 1 - exp(-T/kappa_1), 1 - exp(-T/kappa_2) (zero-order hold only).
+    shares: [f64; 2],
 }
 
 impl Dsc {
@@ -42,11 +53,35 @@ impl Dsc {
             beta1: 0.0,
             beta2: 0.0,
             started: false,
+            shares: shares(&gains),
         }
     }
 
-    /// u_i from e_i, v_i, a_i, v_{i-1} and q_hat_i (eq. u_i); then advances the filters by T.
-    pub fn control(&mut self, e: f64, v: f64, a: f64, v_prev: f64, q_hat: f64) -> f64 {
+    /// New gains; the filter states are kept.
+    pub fn set_gains(&mut self, gains: DscGains) {
+        self.gains = gains;
+        self.shares = shares(&gains);
+    }
+
+    /// The filter's feed-forward -beta' and its step over T, for eta = beta - alpha.
+    fn filter(&self, eta: f64, kappa: f64, share: f64) -> (f64, f64) {
+        match self.gains.discretisation {
+            Discretisation::ForwardEuler => (eta / kappa, self.gains.t * eta / kappa),
+            Discretisation::ZeroOrderHold => (share * eta / self.gains.t, share * eta),
+        }
+    }
+
+    /// u_i from e_i, v_i, a_i, v_{i-1} and q_hat_i (eq. u_i), the cross terms compensated by `xi`;
+    /// then advances the filters by T.
+    pub fn control(
+        &mut self,
+        e: f64,
+        v: f64,
+        a: f64,
+        v_prev: f64,
+        q_hat: f64,
+        xi: &Compensator,
+    ) -> f64 {
         let DscGains {
             k1,
             k2,
@@ -56,7 +91,7 @@ impl Dsc {
             h1,
             h2,
             b_hat,
-            t,
+            ..
         } = self.gains;
         // eq. alpha_1i
         let alpha1 = (v_prev + k1 * e) / h1;
@@ -65,21 +100,27 @@ impl Dsc {
         }
         let eta1 = self.beta1 - alpha1;
         let z1 = v / h1 - self.beta1; // eq. z_1i
-                                      // eq. alpha_2i
-        let alpha2 = h1 * (-k2 * z1 - eta1 / kappa1 + h1 * e) / h2;
+        let (e_bar, z1_bar) = (e - xi.xi0, z1 - xi.xi1);
+        let (ff1, step1) = self.filter(eta1, kappa1, self.shares[0]);
+        let alpha2 = h1 * (-k2 * z1 - ff1 + h1 * e_bar) / h2; // eq. alpha_2i
         if !self.started {
             self.beta2 = alpha2;
             self.started = true;
         }
         let eta2 = self.beta2 - alpha2;
         let z2 = a / h2 - self.beta2; // eq. z_2i
-                                      // eq. u_i
-        let u = h2 * (-q_hat / h2 - k3 * z2 - h2 * z1 / h1 - eta2 / kappa2) / b_hat;
-        // eqs. beta_1i, beta_2i: beta' = (alpha - beta)/kappa = -eta/kappa
-        self.beta1 -= t * eta1 / kappa1;
-        self.beta2 -= t * eta2 / kappa2;
+        let (ff2, step2) = self.filter(eta2, kappa2, self.shares[1]);
+        let u = h2 * (-q_hat / h2 - k3 * z2 - h2 * z1_bar / h1 - ff2) / b_hat; // eq. u_i
+                                                                               // eqs. beta_1i, beta_2i: beta' = (alpha - beta)/kappa = -eta/kappa
+        self.beta1 -= step1;
+        self.beta2 -= step2;
         u
     }
+}
+
+fn shares(g: &DscGains) -> [f64; 2] {
+    let share = |kappa| Discretisation::ZeroOrderHold.step_share(g.t, kappa);
+    [share(g.kappa1), share(g.kappa2)]
 }
 
 #[cfg(test)]
@@ -96,6 +137,12 @@ mod tests {
         h2: 8.0,
         b_hat: 0.003,
         t: 1e-3,
+        discretisation: Discretisation::ForwardEuler,
+    };
+    const FREE: Compensator = Compensator {
+        xi0: 0.0,
+        xi1: 0.0,
+        xi2: 0.0,
     };
 
     #[test]
@@ -105,7 +152,7 @@ mod tests {
         // alpha2 = 2 (1.5*0.4 + 2)/8 = 0.65 = beta2, z2 = -0.65,
         // u = 8 (300*0.65 + 8*0.4/2)/0.003 = 8*196.6/0.003.
         let mut dsc = Dsc::new(GAINS);
-        let u = dsc.control(1.0, 10.0, 0.0, 10.0, 0.0);
+        let u = dsc.control(1.0, 10.0, 0.0, 10.0, 0.0, &FREE);
         assert!((u - 8.0 * 196.6 / 0.003).abs() < 1e-6, "u = {u}");
         assert!((dsc.beta1 - 5.4).abs() < 1e-12);
         assert!((dsc.beta2 - 0.65).abs() < 1e-12);
@@ -115,8 +162,8 @@ mod tests {
     fn filters_move_by_forward_euler() {
         // Second sample with e = 0: alpha1 = 5, eta1 = 0.4, beta1 -> 5.4 - 1e-3*0.4/0.05 = 5.392.
         let mut dsc = Dsc::new(GAINS);
-        dsc.control(1.0, 10.0, 0.0, 10.0, 0.0);
-        dsc.control(0.0, 10.0, 0.0, 10.0, 0.0);
+        dsc.control(1.0, 10.0, 0.0, 10.0, 0.0, &FREE);
+        dsc.control(0.0, 10.0, 0.0, 10.0, 0.0, &FREE);
         assert!((dsc.beta1 - 5.392).abs() < 1e-12);
     }
 
@@ -124,7 +171,7 @@ mod tests {
     fn equilibrium_gives_the_force_that_cancels_q_hat() {
         // At e = 0, equal speeds v = 2 h1 ... i.e. z1 = 0, a = 0: u = -q_hat/b_hat.
         let mut dsc = Dsc::new(GAINS);
-        let u = dsc.control(0.0, 10.0, 0.0, 10.0, -1.5);
+        let u = dsc.control(0.0, 10.0, 0.0, 10.0, -1.5, &FREE);
         assert!((u - 1.5 / 0.003).abs() < 1e-9);
     }
 }

@@ -2,7 +2,11 @@
 //!
 //! Discretisation at control period T: the trigger is evaluated at each sample t_k = kT,
 //! and s is advanced by forward Euler with gamma held over [t_k, t_k + T). Forward Euler is
-//! stable when l*T*b/b_hat < 2 (see `EsoGains::euler_margin`).
+//! stable when l*T*b/b_hat < 2 (see `EsoGains::euler_margin`). Under
+//! `Discretisation::ZeroOrderHold`, s moves exactly with a and gamma held:
+//! s_{k+1} = s_eq + exp(-l T) (s_k - s_eq), s_eq = -l a - b_hat gamma, stable for every T.
+
+use super::discretisation::Discretisation;
 
 /// Observer gains.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -15,6 +19,8 @@ pub struct EsoGains {
     pub m_threshold: f64,
     /// T, control period, s.
     pub t: f64,
+    /// How s moves over T.
+    pub discretisation: Discretisation,
 }
 
 impl EsoGains {
@@ -36,6 +42,8 @@ pub struct EtEso {
     started: bool,
     /// Number of triggering instants so far.
     pub triggers: u64,
+    /// 1 - exp(-l T) (zero-order hold only).
+    share: f64,
 }
 
 impl EtEso {
@@ -47,7 +55,14 @@ impl EtEso {
             gamma: 0.0,
             started: false,
             triggers: 0,
+            share: share(&gains),
         }
+    }
+
+    /// New gains; s, gamma and the trigger count are kept.
+    pub fn set_gains(&mut self, gains: EsoGains) {
+        self.gains = gains;
+        self.share = share(&gains);
     }
 
     /// q_hat = s + l a (eq. ESO).
@@ -66,11 +81,22 @@ impl EtEso {
         fire
     }
 
-    /// s' = -l s - l^2 a - l b_hat gamma (eq. ESO), one forward-Euler step of T.
+    /// s' = -l s - l^2 a - l b_hat gamma (eq. ESO), one step of T.
     pub fn advance(&mut self, a: f64) {
         let EsoGains { l, b_hat, t, .. } = self.gains;
-        self.s += t * (-l * self.s - l * l * a - l * b_hat * self.gamma);
+        match self.gains.discretisation {
+            Discretisation::ForwardEuler => {
+                self.s += t * (-l * self.s - l * l * a - l * b_hat * self.gamma)
+            }
+            Discretisation::ZeroOrderHold => {
+                self.s -= self.share * (self.s + l * a + b_hat * self.gamma)
+            }
+        }
     }
+}
+
+fn share(g: &EsoGains) -> f64 {
+    Discretisation::ZeroOrderHold.step_share(g.t, 1.0 / g.l)
 }
 
 #[cfg(test)]
@@ -82,6 +108,7 @@ mod tests {
         b_hat: 0.003,
         m_threshold: 50.0,
         t: 1e-3,
+        discretisation: Discretisation::ForwardEuler,
     };
 
     #[test]
@@ -115,5 +142,29 @@ mod tests {
             a += GAINS.t * q;
         }
         assert!((eso.q_hat(a) - q).abs() < 1e-6, "q_hat = {}", eso.q_hat(a));
+    }
+
+    #[test]
+    fn exact_update_is_stable_where_euler_is_not() {
+        // l T = 3 > 2: Euler diverges, the exact update reaches s_eq = -l a - b_hat gamma.
+        let coarse = |discretisation| EsoGains {
+            t: 2.5e-3,
+            discretisation,
+            ..GAINS
+        };
+        let mut euler = EtEso::new(coarse(Discretisation::ForwardEuler));
+        let mut exact = EtEso::new(coarse(Discretisation::ZeroOrderHold));
+        for eso in [&mut euler, &mut exact] {
+            eso.sample_input(100.0);
+            for _ in 0..100 {
+                eso.advance(1.0);
+            }
+        }
+        assert!(euler.s.abs() > 1e6, "Euler s = {}", euler.s);
+        assert!(
+            (exact.s - (-1200.0 - 0.3)).abs() < 1e-9,
+            "exact s = {}",
+            exact.s
+        );
     }
 }

@@ -6,8 +6,11 @@
 //! `design`, which checks the paper's conditions on them.
 
 pub mod acc;
+pub mod anti_windup;
 pub mod controller;
 pub mod degraded_cacc;
+pub mod delay_line;
+pub mod discretisation;
 pub mod dsc;
 pub mod eso;
 pub mod et_eso_dsc;
@@ -19,6 +22,7 @@ pub mod message;
 pub mod path_cacc;
 pub mod plant;
 pub mod ploeg;
+pub mod predictor;
 pub mod sample_hold;
 pub mod spacing;
 pub mod tuning;

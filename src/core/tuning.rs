@@ -69,8 +69,8 @@ impl AnyController {
         match (self, tuned) {
             (AnyController::EtEsoDsc(c), AnyController::EtEsoDsc(t)) => {
                 // eq. ESO, ET1-ET2 and eq. alpha_1i, alpha_2i, u_i: new gains, the states carried on.
-                c.eso.gains = t.eso.gains;
-                c.dsc.gains = t.dsc.gains;
+                c.eso.set_gains(t.eso.gains);
+                c.dsc.set_gains(t.dsc.gains);
                 true
             }
             (AnyController::Linear(c), AnyController::Linear(t)) => {

@@ -1,39 +1,54 @@
 //! The sampled-data loop of one follower, linearised: the plant of eq. Model integrated over T by
 //! the scenario's RK4 under the held force, and the controller stepped exactly as
-//! `core::et_eso_dsc::EtEsoDsc::step` steps it (q_hat, u, trigger, forward-Euler ESO and filters).
+//! `core::et_eso_dsc::EtEsoDsc::step` steps it (q_hat, u, trigger, observer and filters under the
+//! law's discretisation, its command line of d_law periods).
 //!
 //! The trigger is taken as time-triggered (the ESO receives u at every sample, M = 0): between
-//! events the ESO runs open-loop on a held gamma, which no fixed linear map describes.
-//! State x = (e, v, a, s, beta_1, beta_2); the preceding vehicle drives at the constant cruise
-//! speed v*, the disturbance is zero (it is an input, not a parameter of the linearisation).
-//! Equilibrium: e = 0, v = v*, a = 0, u* = c v*^2 + m g mu, s = -b_hat u*, beta_1 = v*/h1,
-//! beta_2 = 0. The Jacobian of the one-step map is taken by central differences; the loop is
-//! locally stable iff its spectral radius is < 1. Pure.
+//! events the ESO runs open-loop on a held gamma, which no fixed linear map describes. The law's
+//! force limits are left out: near the equilibrium no limit is hit, and the anti-windup
+//! compensator stays at 0 (whether the limits are hit from the initial states, only a simulation
+//! tells). The plant feels a force d_plant periods after it was issued.
+//! State x = (e, v, a, s, beta_1, beta_2, u_{k-D}, ..., u_{k-1}) with D = max(d_law, d_plant):
+//! the issued forces still in flight, oldest first. The preceding vehicle drives at the constant
+//! cruise speed v*, the disturbance is zero (it is an input, not a parameter of the
+//! linearisation). Equilibrium: e = 0, v = v*, a = 0, u* = c v*^2 + m g mu, s = -b_hat u*,
+//! beta_1 = v*/h1, beta_2 = 0, every force in flight u*. The Jacobian of the one-step map is taken
+//! by central differences; the loop is locally stable iff its spectral radius is < 1. Pure.
 
-use nalgebra::{DMatrix, SMatrix, SVector, Schur};
+use nalgebra::{DMatrix, DVector, Schur};
 use serde::Serialize;
 
 use super::{Condition, DesignInput, ParameterBox};
+use crate::core::delay_line::DelayLine;
 use crate::core::dsc::DscGains;
 use crate::core::eso::EsoGains;
-use crate::core::et_eso_dsc::EtEsoDsc;
+use crate::core::et_eso_dsc::{ActuatorModel, EtEsoDsc};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::message::{Measurement, Missing};
 use crate::core::plant::{Disturbance, FollowerParams, State, G};
 
-/// The loop state (e, v, a, s, beta_1, beta_2).
-pub type LoopState = SVector<f64, 6>;
+/// The loop state (e, v, a, s, beta_1, beta_2, forces in flight).
+pub type LoopState = DVector<f64>;
 /// The one-step Jacobian.
-pub type LoopMatrix = SMatrix<f64, 6, 6>;
+pub type LoopMatrix = DMatrix<f64>;
 
 /// Any bumper-to-bumper gap at e = 0: the loop only sees gap - desired gap.
 const DESIRED_GAP_M: f64 = 4.0;
 
-/// One follower's sampled loop: gains at period T, the plant's RK4 step and the cruise speed.
+/// The states before the forces in flight.
+const CORE_STATES: usize = 6;
+
+/// One follower's sampled loop: gains at period T, the delays, the plant's RK4 step and the cruise speed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SampledLoop {
     pub eso: EsoGains,
     pub dsc: DscGains,
+    /// d_law: the delay the law's observer is fed with, periods.
+    pub law_delay_periods: usize,
+    /// d_plant: the delay between an issued force and the plant, periods.
+    pub plant_delay_periods: usize,
+    /// Whether the law predicts its state d_law periods ahead.
+    pub predictor: bool,
     /// T, s.
     pub period_s: f64,
     /// Largest RK4 step of the plant; the period is split into whole steps no longer than it, s.
@@ -43,7 +58,7 @@ pub struct SampledLoop {
 }
 
 impl SampledLoop {
-    /// The loop of `eso`/`dsc` at period `period_s`, time-triggered.
+    /// The loop of `eso`/`dsc` at period `period_s`, time-triggered, without delay.
     pub fn new(
         eso: EsoGains,
         dsc: DscGains,
@@ -58,10 +73,50 @@ impl SampledLoop {
                 ..eso
             },
             dsc: DscGains { t: period_s, ..dsc },
+            law_delay_periods: 0,
+            plant_delay_periods: 0,
+            predictor: false,
             period_s,
             plant_step_s,
             speed_mps,
         }
+    }
+
+    /// The same loop with the law's and the plant's delays, periods.
+    pub fn with_delays(self, law: usize, plant: usize) -> Self {
+        Self {
+            law_delay_periods: law,
+            plant_delay_periods: plant,
+            ..self
+        }
+    }
+
+    /// The same loop with or without the law's predictor.
+    pub fn with_predictor(self, predictor: bool) -> Self {
+        Self { predictor, ..self }
+    }
+
+    /// The same loop at another period, the delays held in periods.
+    pub fn at_period(self, period_s: f64) -> Self {
+        Self::new(
+            self.eso,
+            self.dsc,
+            period_s,
+            self.plant_step_s,
+            self.speed_mps,
+        )
+        .with_delays(self.law_delay_periods, self.plant_delay_periods)
+        .with_predictor(self.predictor)
+    }
+
+    /// D = max(d_law, d_plant), the forces in flight.
+    fn in_flight(&self) -> usize {
+        self.law_delay_periods.max(self.plant_delay_periods)
+    }
+
+    /// The state's dimension.
+    pub fn dimension(&self) -> usize {
+        CORE_STATES + self.in_flight()
     }
 
     fn measurement(&self, x: &LoopState) -> Measurement {
@@ -76,57 +131,90 @@ impl SampledLoop {
         }
     }
 
-    /// The controller holding s, beta_1, beta_2 of `x`, past its first sample.
+    /// The controller holding s, beta_1, beta_2 and its last d_law forces of `x`, past its first sample.
     fn controller(&self, x: &LoopState) -> EtEsoDsc {
         let mut c = EtEsoDsc::new(
             self.eso,
             self.dsc,
             DESIRED_GAP_M,
             NominalVehicle::pure_lag(1.0),
+            ActuatorModel {
+                limits: None,
+                delay_periods: self.law_delay_periods,
+                predictor: self.predictor,
+            },
         );
         c.step(&self.measurement(x)); // initialises the filters; overwritten below
         c.eso.s = x[3];
         c.dsc.beta1 = x[4];
         c.dsc.beta2 = x[5];
+        let flight = x.as_slice()[CORE_STATES..].to_vec();
+        c.line = DelayLine::from_pending(&flight[flight.len() - self.law_delay_periods..]);
         c
     }
 
-    /// x_{k+1} = F(x_k): one control step, then the plant over T under the held force.
+    /// x_{k+1} = F(x_k): one control step, then the plant over T under the force issued d_plant ago.
     pub fn step(&self, params: &FollowerParams, x: &LoopState) -> LoopState {
         let mut c = self.controller(x);
         let u = c.step(&self.measurement(x)).force_n;
+        let d = self.in_flight();
+        let force = match self.plant_delay_periods {
+            0 => u,
+            dp => x[CORE_STATES + d - dp],
+        };
         let n = (self.period_s / self.plant_step_s - 1e-9).ceil().max(1.0) as u32;
         let h = self.period_s / n as f64;
-        let plant = params.integrate(&State::new(0.0, x[1], x[2]), u, 0.0, h, n);
-        LoopState::from([
-            x[0] + self.speed_mps * self.period_s - plant[0], // eq. be_i, predecessor at v*
-            plant[1],
-            plant[2],
-            c.eso.s,
-            c.dsc.beta1,
-            c.dsc.beta2,
-        ])
+        let plant = params.integrate(&State::new(0.0, x[1], x[2]), force, 0.0, h, n);
+        let mut next = LoopState::zeros(self.dimension());
+        next[0] = x[0] + self.speed_mps * self.period_s - plant[0]; // eq. be_i, predecessor at v*
+        next[1] = plant[1];
+        next[2] = plant[2];
+        next[3] = c.eso.s;
+        next[4] = c.dsc.beta1;
+        next[5] = c.dsc.beta2;
+        if d > 0 {
+            for k in 0..d - 1 {
+                next[CORE_STATES + k] = x[CORE_STATES + k + 1];
+            }
+            next[CORE_STATES + d - 1] = u;
+        }
+        next
     }
 
     /// The equilibrium at cruise speed v* for the vehicle `params`.
     pub fn equilibrium(&self, params: &FollowerParams) -> LoopState {
         let v = self.speed_mps;
         let u = params.c * v * v + params.m * G * params.mu;
-        LoopState::from([0.0, v, 0.0, -self.eso.b_hat * u, v / self.dsc.h1, 0.0])
+        let mut x = LoopState::from_element(self.dimension(), u);
+        x.as_mut_slice()[..CORE_STATES].copy_from_slice(&[
+            0.0,
+            v,
+            0.0,
+            -self.eso.b_hat * u,
+            v / self.dsc.h1,
+            0.0,
+        ]);
+        x
     }
 
     /// dF/dx at the equilibrium, by central differences.
     pub fn jacobian(&self, params: &FollowerParams) -> LoopMatrix {
         jacobian(|x| self.step(params, x), &self.equilibrium(params))
     }
+
+    /// The spectral radius at `params`; infinite when it cannot be computed.
+    pub fn radius(&self, params: &FollowerParams) -> f64 {
+        spectral_radius(&self.jacobian(params)).unwrap_or(f64::INFINITY)
+    }
 }
 
 /// The Jacobian of `f` at `x0` by central differences, step 1e-6 max(1, |x_j|).
 pub fn jacobian(f: impl Fn(&LoopState) -> LoopState, x0: &LoopState) -> LoopMatrix {
-    let mut j = LoopMatrix::zeros();
-    for k in 0..6 {
+    let n = x0.len();
+    let mut j = LoopMatrix::zeros(n, n);
+    for k in 0..n {
         let h = 1e-6 * x0[k].abs().max(1.0);
-        let (mut up, mut down) = (*x0, *x0);
+        let (mut up, mut down) = (x0.clone(), x0.clone());
         up[k] += h;
         down[k] -= h;
         j.set_column(k, &((f(&up) - f(&down)) / (2.0 * h)));
@@ -135,9 +223,8 @@ pub fn jacobian(f: impl Fn(&LoopState) -> LoopState, x0: &LoopState) -> LoopMatr
 }
 
 /// max |lambda| of `m`; None when the Schur iteration does not converge (e.g. a NaN entry).
-pub fn spectral_radius<const N: usize>(m: &SMatrix<f64, N, N>) -> Option<f64> {
-    let dynamic = DMatrix::from_column_slice(N, N, m.as_slice());
-    let schur = Schur::try_new(dynamic, f64::EPSILON, 10_000)?;
+pub fn spectral_radius(m: &LoopMatrix) -> Option<f64> {
+    let schur = Schur::try_new(m.clone(), f64::EPSILON, 10_000)?;
     Some(
         schur
             .complex_eigenvalues()
@@ -160,7 +247,7 @@ pub fn corners(p: &ParameterBox) -> Vec<FollowerParams> {
         .collect()
 }
 
-/// The spectral radius at one corner of the box.
+/// The spectral radius at one corner of the box, and its delay margin.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct CornerRadius {
     pub follower: usize,
@@ -168,17 +255,29 @@ pub struct CornerRadius {
     pub air_drag_kg_per_m: f64,
     pub rolling_resistance: f64,
     pub inertial_delay_s: f64,
-    /// max |lambda| of the one-step Jacobian; infinite when it could not be computed.
+    /// max |lambda| of the one-step Jacobian at the scenario's delays; infinite when it could not be computed.
     pub spectral_radius: f64,
+    /// The largest plant input delay that keeps this corner stable; None when the law's own delay does not.
+    pub delay_margin: Option<DelayMargin>,
 }
 
-/// The worst spectral radius over the corners at period `t`.
+/// The largest stable plant input delay, searched upwards from the law's own d_law.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct DelayMargin {
+    pub periods: usize,
+    pub seconds: f64,
+    /// The search stopped at its cap (`MAX_DELAY_S`) still stable: the margin is at least this.
+    pub at_cap: bool,
+}
+
+/// The longest plant delay the margin search tries, s (and at most `MAX_DELAY_PERIODS`).
+pub const MAX_DELAY_S: f64 = 1.0;
+const MAX_DELAY_PERIODS: usize = 400;
+
+/// The worst spectral radius over the corners at period `t`, the delays held in periods.
 pub fn worst_radius(lp: &SampledLoop, corners: &[FollowerParams], t: f64) -> f64 {
-    let at = SampledLoop::new(lp.eso, lp.dsc, t, lp.plant_step_s, lp.speed_mps);
-    corners
-        .iter()
-        .map(|p| spectral_radius(&at.jacobian(p)).unwrap_or(f64::INFINITY))
-        .fold(0.0, f64::max)
+    let at = lp.at_period(t);
+    corners.iter().map(|p| at.radius(p)).fold(0.0, f64::max)
 }
 
 /// The largest stable T on the way up from `t0`: T grows by 2^(1/4) until the worst corner's
@@ -208,6 +307,40 @@ pub fn largest_stable_period(lp: &SampledLoop, corners: &[FollowerParams], t0: f
     Some(lo)
 }
 
+/// The largest plant delay, in periods, from d_law upwards, at which `params` stays stable: the
+/// delay doubles until the loop is unstable, then bisection. None when d_law itself is unstable.
+pub fn delay_margin(lp: &SampledLoop, params: &FollowerParams) -> Option<DelayMargin> {
+    let cap = ((MAX_DELAY_S / lp.period_s).floor() as usize).min(MAX_DELAY_PERIODS);
+    let d0 = lp.law_delay_periods;
+    let stable = |d: usize| lp.with_delays(d0, d).radius(params) < 1.0;
+    let margin = |periods: usize, at_cap| DelayMargin {
+        periods,
+        seconds: periods as f64 * lp.period_s,
+        at_cap,
+    };
+    if !stable(d0) {
+        return None;
+    }
+    let (mut lo, mut hi) = (d0, (2 * d0).max(d0 + 1));
+    while stable(hi.min(cap)) {
+        if hi >= cap {
+            return Some(margin(cap.max(d0), true));
+        }
+        lo = hi;
+        hi *= 2;
+    }
+    let mut hi = hi.min(cap);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if stable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(margin(lo, false))
+}
+
 /// Every corner of every follower whose gains differ from an earlier one's, and the period bound.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DiscreteReport {
@@ -215,36 +348,42 @@ pub struct DiscreteReport {
     pub period_s: f64,
     /// v*, m/s.
     pub speed_mps: f64,
+    /// The plant's input delay in the scenario (`[actuator] input_delay_s`), s.
+    pub plant_delay_s: f64,
     pub corners: Vec<CornerRadius>,
-    /// The largest T, by bisection, at which the worst corner stays below 1 (per distinct gains).
+    /// The largest T, by bisection, at which the worst corner stays below 1 (per distinct gains),
+    /// the delays held in periods.
     pub largest_stable_period_s: Option<f64>,
 }
 
 /// The discrete loop of each follower with distinct gains, at every corner of the box.
 pub fn analyse(input: &DesignInput) -> DiscreteReport {
     let box_corners = corners(&input.params);
-    let mut seen: Vec<(EsoGains, DscGains)> = Vec::new();
+    let mut seen: Vec<(EsoGains, DscGains, ActuatorModel)> = Vec::new();
     let mut out = Vec::new();
     let mut largest: Option<f64> = None;
     for f in &input.followers {
-        if seen.contains(&(f.eso, f.dsc)) {
+        if seen.contains(&(f.eso, f.dsc, f.actuator)) {
             continue;
         }
-        seen.push((f.eso, f.dsc));
+        seen.push((f.eso, f.dsc, f.actuator));
         let lp = SampledLoop::new(
             f.eso,
             f.dsc,
             input.control_period_s,
             input.plant_step_s,
             input.cruise_speed_mps,
-        );
+        )
+        .with_delays(f.actuator.delay_periods, input.plant_delay_periods)
+        .with_predictor(f.actuator.predictor);
         out.extend(box_corners.iter().map(|p| CornerRadius {
             follower: f.index,
             mass_kg: p.m,
             air_drag_kg_per_m: p.c,
             rolling_resistance: p.mu,
             inertial_delay_s: p.tau,
-            spectral_radius: spectral_radius(&lp.jacobian(p)).unwrap_or(f64::INFINITY),
+            spectral_radius: lp.radius(p),
+            delay_margin: delay_margin(&lp, p),
         }));
         let t = largest_stable_period(&lp, &box_corners, input.control_period_s);
         largest = match (largest, t) {
@@ -255,6 +394,7 @@ pub fn analyse(input: &DesignInput) -> DiscreteReport {
     DiscreteReport {
         period_s: input.control_period_s,
         speed_mps: input.cruise_speed_mps,
+        plant_delay_s: input.plant_delay_periods as f64 * input.control_period_s,
         corners: out,
         largest_stable_period_s: largest,
     }
@@ -274,7 +414,10 @@ impl DiscreteReport {
             holds: c.spectral_radius < 1.0,
             follower: Some(c.follower),
             per_follower_margin: vec![],
-            note: "one-step Jacobian at the equilibrium, time-triggered ESO".into(),
+            note: format!(
+                "one-step Jacobian at the equilibrium, time-triggered ESO; {}",
+                describe_margin(c.delay_margin)
+            ),
         };
         let mut out: Vec<Condition> = self.corners.iter().map(corner).collect();
         if let Some(w) = self
@@ -296,13 +439,54 @@ impl DiscreteReport {
                 ..corner(w)
             });
         }
+        if let Some(w) = self
+            .corners
+            .iter()
+            .min_by_key(|c| c.delay_margin.map(|m| m.periods))
+        {
+            let seconds = w.delay_margin.map_or(f64::NEG_INFINITY, |m| m.seconds);
+            out.push(Condition {
+                name: "Discrete loop: delay margin".into(),
+                value: seconds,
+                requires: format!(">= the plant's input delay {} s", self.plant_delay_s),
+                margin: seconds - self.plant_delay_s,
+                holds: seconds >= self.plant_delay_s - 1e-12,
+                follower: Some(w.follower),
+                per_follower_margin: vec![],
+                note: format!(
+                    "worst corner m = {} kg, c = {}, mu = {}, tau = {} s: {}",
+                    w.mass_kg,
+                    w.air_drag_kg_per_m,
+                    w.rolling_resistance,
+                    w.inertial_delay_s,
+                    describe_margin(w.delay_margin)
+                ),
+            });
+        }
         out
+    }
+}
+
+fn describe_margin(m: Option<DelayMargin>) -> String {
+    match m {
+        None => "unstable at the law's own input delay".into(),
+        Some(m) if m.at_cap => format!(
+            "stable for every input delay up to the search's cap, {:.1} ms ({} periods)",
+            m.seconds * 1e3,
+            m.periods
+        ),
+        Some(m) => format!(
+            "delay margin {:.1} ms ({} periods)",
+            m.seconds * 1e3,
+            m.periods
+        ),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::discretisation::Discretisation;
 
     fn paper_loop(t: f64) -> SampledLoop {
         let eso = EsoGains {
@@ -310,6 +494,7 @@ mod tests {
             b_hat: 0.003,
             m_threshold: 50.0,
             t,
+            discretisation: Discretisation::ForwardEuler,
         };
         let dsc = DscGains {
             k1: 0.8,
@@ -321,6 +506,7 @@ mod tests {
             h2: 8.0,
             b_hat: 0.003,
             t,
+            discretisation: Discretisation::ForwardEuler,
         };
         SampledLoop::new(eso, dsc, t, 1e-4, 10.0)
     }
@@ -337,27 +523,48 @@ mod tests {
 
     #[test]
     fn equilibrium_is_a_fixed_point_of_the_step() {
-        let lp = paper_loop(1e-3);
-        let x = lp.equilibrium(&car());
+        for lp in [paper_loop(1e-3), paper_loop(1e-3).with_delays(2, 3)] {
+            let x = lp.equilibrium(&car());
+            let next = lp.step(&car(), &x);
+            assert!((&next - &x).amax() < 1e-9, "moved by {}", (next - x).amax());
+        }
+    }
+
+    #[test]
+    fn a_force_reaches_the_plant_after_the_plant_delay() {
+        // Bump the newest force in flight: with d_plant = 2 it acts one step later, not now.
+        let lp = paper_loop(1e-3).with_delays(0, 2);
+        let mut x = lp.equilibrium(&car());
+        let calm = lp.step(&car(), &x);
+        x[7] += 1000.0;
         let next = lp.step(&car(), &x);
-        assert!((next - x).amax() < 1e-9, "moved by {}", (next - x).amax());
+        assert_eq!(next[2], calm[2], "the bumped force acted at once");
+        assert_eq!(next[6], x[7], "the line did not shift");
+    }
+
+    #[test]
+    fn the_paper_gains_have_no_delay_margin_at_1_ms() {
+        // The realism work: one period of input delay already diverges (issue 21).
+        let lp = paper_loop(1e-3);
+        let m = delay_margin(&lp, &car()).expect("stable without delay");
+        assert_eq!(m.periods, 0, "{m:?}");
     }
 
     #[test]
     fn spectral_radius_of_known_matrices() {
         // A rotation by 0.3 rad scaled by 0.5 has |lambda| = 0.5; a Jordan block keeps its diagonal.
         let (c, s) = (0.3f64.cos(), 0.3f64.sin());
-        let m = SMatrix::<f64, 2, 2>::new(0.5 * c, -0.5 * s, 0.5 * s, 0.5 * c);
+        let m = LoopMatrix::from_row_slice(2, 2, &[0.5 * c, -0.5 * s, 0.5 * s, 0.5 * c]);
         assert!((spectral_radius(&m).unwrap() - 0.5).abs() < 1e-12);
-        let j = SMatrix::<f64, 2, 2>::new(1.2, 1.0, 0.0, 1.2);
+        let j = LoopMatrix::from_row_slice(2, 2, &[1.2, 1.0, 0.0, 1.2]);
         assert!((spectral_radius(&j).unwrap() - 1.2).abs() < 1e-12);
     }
 
     #[test]
     fn jacobian_of_a_linear_map_is_its_matrix() {
-        let a = LoopMatrix::from_fn(|i, j| (i as f64 + 1.0) * 0.1 - j as f64 * 0.05);
-        let x0 = LoopState::from([1.0, 10.0, -2.0, 3.0, 5.0, 0.0]);
-        assert!((jacobian(|x| a * x, &x0) - a).amax() < 1e-8);
+        let a = LoopMatrix::from_fn(6, 6, |i, j| (i as f64 + 1.0) * 0.1 - j as f64 * 0.05);
+        let x0 = LoopState::from_vec(vec![1.0, 10.0, -2.0, 3.0, 5.0, 0.0]);
+        assert!((jacobian(|x| &a * x, &x0) - &a).amax() < 1e-8);
     }
 
     #[test]

@@ -138,6 +138,7 @@ mod tests {
                 b_hat: 0.002,
                 m_threshold,
                 t,
+                discretisation: Default::default(),
             },
             dsc: DscGains {
                 k1: 1.0,
@@ -149,7 +150,9 @@ mod tests {
                 h2: 1.0,
                 b_hat: 0.002,
                 t,
+                discretisation: Default::default(),
             },
+            actuator: Default::default(),
             initial: State::zeros(),
             preceding_initial: State::zeros(),
             e0: 0.0,

@@ -16,6 +16,7 @@ use serde::Serialize;
 
 use crate::core::dsc::DscGains;
 use crate::core::eso::EsoGains;
+use crate::core::et_eso_dsc::ActuatorModel;
 use crate::core::plant::State;
 use crate::core::AnyController;
 use crate::error::InputError;
@@ -68,6 +69,8 @@ pub struct FollowerCase {
     pub index: usize,
     pub eso: EsoGains,
     pub dsc: DscGains,
+    /// What the law knows of its car's actuator (`[controller.actuator]`).
+    pub actuator: ActuatorModel,
     /// (p_i(0), v_i(0), a_i(0)).
     pub initial: State,
     /// (p_{i-1}(0), v_{i-1}(0), a_{i-1}(0)).
@@ -107,6 +110,8 @@ pub struct DesignInput {
     pub control_period_s: f64,
     /// RK4 step of the plant, s.
     pub plant_step_s: f64,
+    /// The plant's input delay (`[actuator] input_delay_s`), control periods.
+    pub plant_delay_periods: usize,
     /// The speed the discrete loop is linearised at: the leader's v_0(0), m/s.
     pub cruise_speed_mps: f64,
 }
@@ -130,7 +135,7 @@ impl DesignInput {
         let mut followers = Vec::with_capacity(s.followers.len());
         for (k, f) in s.followers.iter().enumerate() {
             let i = k + 1;
-            let Some(AnyController::EtEsoDsc(mut c)) = controllers[k] else {
+            let Some(AnyController::EtEsoDsc(mut c)) = controllers[k].clone() else {
                 return Err(InputError::new(
                     &s.path,
                     format!("{}.kind", s.law_key(i)),
@@ -159,6 +164,11 @@ impl DesignInput {
                 index: i,
                 eso: c.eso.gains,
                 dsc: c.dsc.gains,
+                actuator: ActuatorModel {
+                    limits: c.limits,
+                    delay_periods: c.line.periods(),
+                    predictor: c.predictor,
+                },
                 initial: f.initial,
                 preceding_initial: pre,
                 e0,
@@ -193,6 +203,7 @@ impl DesignInput {
                 .fold(f64::INFINITY, f64::min),
             control_period_s: s.control_period_s,
             plant_step_s: s.file.run.plant_step_s,
+            plant_delay_periods: s.realism.actuator.as_ref().map_or(0, |a| a.delay_steps),
             cruise_speed_mps: s.leader_initial[1],
         })
     }

@@ -52,7 +52,7 @@ impl Onboard {
         nominal: NominalVehicle,
     ) -> Self {
         Self {
-            fresh: law,
+            fresh: law.clone(),
             law,
             hold: SampleHold::new(),
             reception,
@@ -153,7 +153,7 @@ impl Onboard {
         } else {
             if std::mem::take(&mut self.down) {
                 self.earlier_triggers += self.law.triggers();
-                self.law = self.fresh;
+                self.law = self.fresh.clone();
                 self.hold = SampleHold::new();
             }
             match self.hold.fill(m) {

@@ -219,7 +219,7 @@ impl RadioMonitor {
             .controllers()
             .iter()
             .enumerate()
-            .map(|(i, c)| c.map(|c| s.reception(i + 1, c.v2v_use())))
+            .map(|(i, c)| c.as_ref().map(|c| s.reception(i + 1, c.v2v_use())))
             .collect();
         Self {
             receivers,

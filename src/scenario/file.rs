@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::core::discretisation::Discretisation;
+
 /// A closed interval [lo, hi] for a randomly drawn parameter.
 pub type Bounds = [f64; 2];
 
@@ -208,6 +210,12 @@ pub enum ControllerSection {
         h2: f64,
         #[serde(default = "default_trigger_threshold")]
         trigger_threshold_n: f64,
+        /// How the observer and the surface filters move over a control period.
+        #[serde(default, skip_serializing_if = "is_default")]
+        discretisation: Discretisation,
+        /// `[controller.actuator]`: what the law knows of its car's actuator.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        actuator: Option<LawActuatorSection>,
     },
     /// The linear comparison law, eq. su_i (needs V2V).
     Linear { kp: f64, kv: f64, ka: f64, kd: f64 },
@@ -256,6 +264,26 @@ pub enum ControllerSection {
         kp: Option<f64>,
         kd: Option<f64>,
     },
+}
+
+/// `[controller.actuator]` of `et_eso_dsc`: the nominal car's limits and input delay, as the law
+/// on the car knows them (the true car is `[actuator]`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LawActuatorSection {
+    /// The law limits its force to [-max_braking_n, max_traction_n], with anti-windup.
+    pub max_traction_n: Option<f64>,
+    pub max_braking_n: Option<f64>,
+    /// The observer is fed the command of this long ago, a whole number of control periods, s.
+    #[serde(default)]
+    pub input_delay_s: f64,
+    /// The surface controller acts on the state predicted input_delay_s ahead.
+    #[serde(default)]
+    pub predictor: bool,
+}
+
+fn is_default<T: Default + PartialEq>(x: &T) -> bool {
+    *x == T::default()
 }
 
 /// Which of SUMO's CC controllers a `sumo_cc` law selects.

@@ -13,11 +13,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::core::acc::{Acc, AccParams};
+use crate::core::anti_windup::ForceLimits;
 use crate::core::controller::LawKind;
 use crate::core::degraded_cacc::{DegradedCacc, DegradedCaccParams};
 use crate::core::dsc::DscGains;
 use crate::core::eso::EsoGains;
-use crate::core::et_eso_dsc::EtEsoDsc;
+use crate::core::et_eso_dsc::{ActuatorModel, EtEsoDsc};
 use crate::core::leader::Sin2Pulse;
 use crate::core::linear::{Linear, LinearGains};
 use crate::core::lower_level::NominalVehicle;
@@ -250,12 +251,15 @@ impl Scenario {
                 h1,
                 h2,
                 trigger_threshold_n,
+                discretisation,
+                actuator,
             } => AnyController::EtEsoDsc(EtEsoDsc::new(
                 EsoGains {
                     l,
                     b_hat,
                     m_threshold: trigger_threshold_n,
                     t,
+                    discretisation,
                 },
                 DscGains {
                     k1,
@@ -267,9 +271,11 @@ impl Scenario {
                     h2,
                     b_hat,
                     t,
+                    discretisation,
                 },
                 desired_gap_m,
                 self.nominal,
+                actuator.map_or_else(ActuatorModel::default, |a| law_actuator(&a, t)),
             )),
             ControllerSection::Linear { kp, kv, ka, kd } => AnyController::Linear(Linear::new(
                 LinearGains { kp, kv, ka, kd },
@@ -415,7 +421,7 @@ impl Scenario {
                     _ => None,
                 },
                 constant_gap_m: f.spacing_m - self.vehicle_length_m,
-                spacing: controllers[i].map_or_else(
+                spacing: controllers[i].as_ref().map_or_else(
                     || {
                         let cc = in_world.iter().find(|c| c.follower == i + 1);
                         cc.expect("a follower without a controller runs inside the world")
@@ -475,6 +481,21 @@ impl Scenario {
 }
 
 /// The kind of a law section.
+/// The law's actuator model from a validated `[controller.actuator]`.
+fn law_actuator(a: &file::LawActuatorSection, period_s: f64) -> ActuatorModel {
+    ActuatorModel {
+        limits: a
+            .max_traction_n
+            .zip(a.max_braking_n)
+            .map(|(t, b)| ForceLimits {
+                max_traction_n: t,
+                max_braking_n: b,
+            }),
+        delay_periods: (a.input_delay_s / period_s).round() as usize,
+        predictor: a.predictor,
+    }
+}
+
 pub fn law_kind(law: &ControllerSection) -> LawKind {
     match law {
         ControllerSection::EtEsoDsc { .. } => LawKind::EtEsoDsc,

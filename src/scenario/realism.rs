@@ -186,7 +186,12 @@ fn periods(c: &Check, key: &str, x: f64, dt: f64) -> Result<u64, InputError> {
 }
 
 /// A delay as a whole number of control periods, no longer than the run.
-fn delay_periods(c: &Check, key: &str, x: f64, run: &RunSection) -> Result<usize, InputError> {
+pub(super) fn delay_periods(
+    c: &Check,
+    key: &str,
+    x: f64,
+    run: &RunSection,
+) -> Result<usize, InputError> {
     let n = periods(c, key, x, run.control_period_s)?;
     within_run(c, key, x, run.duration_s)?;
     Ok(n as usize)

@@ -38,6 +38,7 @@ impl ControllerSection {
                 h1,
                 h2,
                 trigger_threshold_n,
+                ..
             } => vec![
                 (Gain::K1, k1),
                 (Gain::K2, k2),

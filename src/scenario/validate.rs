@@ -2,7 +2,10 @@
 
 use std::path::Path;
 
-use super::file::{Bounds, CcModel, ControllerSection, LeaderSection, RunSection, ScenarioFile};
+use super::file::{
+    Bounds, CcModel, ControllerSection, LawActuatorSection, LeaderSection, RunSection, ScenarioFile,
+};
+use crate::core::discretisation::Discretisation;
 use crate::error::InputError;
 
 pub(super) struct Check<'a> {
@@ -392,6 +395,39 @@ pub(super) fn check_broadcasts(
     Ok(())
 }
 
+/// `[controller.actuator]`: both limits or neither, each > 0; the delay a whole number of periods.
+fn check_law_actuator(
+    c: &Check,
+    f: &ScenarioFile,
+    at: &str,
+    a: &LawActuatorSection,
+) -> Result<(), InputError> {
+    let key = |k: &str| format!("{at}.{k}");
+    match (a.max_traction_n, a.max_braking_n) {
+        (Some(traction), Some(braking)) => {
+            c.positive(&key("max_traction_n"), traction)?;
+            c.positive(&key("max_braking_n"), braking)?;
+        }
+        (None, None) => {}
+        (Some(_), None) => c.fail(
+            &key("max_braking_n"),
+            "missing: the law limits its force only with both max_traction_n and max_braking_n",
+        )?,
+        (None, Some(_)) => c.fail(
+            &key("max_traction_n"),
+            "missing: the law limits its force only with both max_traction_n and max_braking_n",
+        )?,
+    }
+    let d = super::realism::delay_periods(c, &key("input_delay_s"), a.input_delay_s, &f.run)?;
+    if a.predictor && d == 0 {
+        c.fail(
+            &key("predictor"),
+            "predicts the state input_delay_s ahead, but input_delay_s is 0: set a delay or drop the predictor",
+        )?;
+    }
+    Ok(())
+}
+
 /// Gains must be finite and in range, and the control period fine enough for forward Euler of the stiff loop.
 pub(super) fn check_law(
     c: &Check,
@@ -417,6 +453,8 @@ pub(super) fn check_law(
             h1,
             h2,
             trigger_threshold_n,
+            discretisation,
+            actuator,
         } => {
             for (k, x) in [
                 ("k1", k1),
@@ -432,22 +470,27 @@ pub(super) fn check_law(
                 c.positive(&key(k), x)?;
             }
             c.non_negative(&key("trigger_threshold_n"), trigger_threshold_n)?;
+            if let Some(a) = actuator {
+                check_law_actuator(c, f, &key("actuator"), &a)?;
+            }
             let b_max = max_input_gain(f);
             let margin = l * t * b_max / b_hat;
-            if margin >= 2.0 {
+            let euler = discretisation == Discretisation::ForwardEuler;
+            if euler && margin >= 2.0 {
                 c.fail(
                     "run.control_period_s",
                     format!(
                         "too coarse for the ESO gains of {at}: l*T*b_max/b_hat = {margin:.3} must be < 2 \
-                         (l = {l}, T = {t} s, b_max = {b_max:.3e}, b_hat = {b_hat}); use a smaller period"
+                         (l = {l}, T = {t} s, b_max = {b_max:.3e}, b_hat = {b_hat}); use a smaller period \
+                         or discretisation = \"zero_order_hold\""
                     ),
                 )?;
             }
             for (k, kappa) in [("kappa1", kappa1), ("kappa2", kappa2)] {
-                if t / kappa >= 2.0 {
+                if euler && t / kappa >= 2.0 {
                     c.fail(
                         "run.control_period_s",
-                        format!("too coarse for {} = {kappa} s: T/kappa must be < 2", key(k)),
+                        format!("too coarse for {} = {kappa} s: T/kappa must be < 2 under forward Euler", key(k)),
                     )?;
                 }
             }
