@@ -27,8 +27,29 @@ fn paper(name: &str) -> Scenario {
 fn controller_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
     let cmp = scenario("comparison/paper.toml");
-    for name in ["et_eso_dsc", "linear", "acc", "path_cacc", "ploeg"] {
-        let mut ctrl = cmp.with_comparison_law(name).unwrap().controllers()[1].unwrap();
+    let car = scenario("real_car/delay_050ms.toml");
+    let mut law = car.file.controller;
+    if let platoon::scenario::ControllerSection::EtEsoDsc {
+        actuator: Some(a), ..
+    } = &mut law
+    {
+        a.predictor = true;
+    }
+    let predicting = car.with_law(law).unwrap();
+    // The paper's law; the same gains actuator-aware at 50 ms (limits, anti-windup, a 50-period
+    // line, exact updates), and with the predictor too.
+    let cases = [
+        ("et_eso_dsc", &cmp, Some("et_eso_dsc")),
+        ("et_eso_dsc_aware_50ms", &car, None),
+        ("et_eso_dsc_aware_predictor_50ms", &predicting, None),
+        ("linear", &cmp, Some("linear")),
+        ("acc", &cmp, Some("acc")),
+        ("path_cacc", &cmp, Some("path_cacc")),
+        ("ploeg", &cmp, Some("ploeg")),
+    ];
+    for (name, s, law) in cases {
+        let s = law.map_or_else(|| s.clone(), |l| s.with_comparison_law(l).unwrap());
+        let mut ctrl = s.controllers().swap_remove(1).unwrap();
         let mut k = 0u64;
         g.bench_function(name, |b| {
             b.iter(|| {

@@ -21,6 +21,7 @@ const CONDITIONS: &[&str] = &[
     "C3: kappa2",
     "C2-C3: one xi",
     "Discrete loop: worst corner",
+    "Discrete loop: delay margin",
 ];
 
 /// The verdict printed in front of condition `name`, if its line is there.
@@ -165,4 +166,94 @@ fn the_largest_stable_period_separates_runs_that_hold_from_runs_that_diverge() {
             assert!(failure.contains("diverged"), "{period} s: {failure}");
         }
     }
+}
+
+/// `corner_scenario` at 1 ms with lower bandwidths (k3 30, l 60, kappa2 0.05), exact updates, a
+/// law that feeds its observer the command of 10 ms ago, and a plant input delay of `plant_ms`.
+fn delayed_corner_scenario(dir: &std::path::Path, plant_ms: u32) -> std::path::PathBuf {
+    let base = corner_scenario(dir, "0.001");
+    let mut doc: toml::Table = std::fs::read_to_string(&base).unwrap().parse().unwrap();
+    doc["run"]["plant_step_s"] = 1e-4.into();
+    let law = doc["controller"].as_table_mut().unwrap();
+    law.insert("k3".into(), 30.0.into());
+    law.insert("l".into(), 60.0.into());
+    law.insert("kappa2".into(), 0.05.into());
+    law.insert("discretisation".into(), "zero_order_hold".into());
+    let mut actuator = toml::Table::new();
+    actuator.insert("input_delay_s".into(), 0.01.into());
+    law.insert("actuator".into(), actuator.clone().into());
+    actuator.insert("input_delay_s".into(), (plant_ms as f64 * 1e-3).into());
+    doc.insert("actuator".into(), actuator.into());
+    let path = dir.join(format!("delayed_corner_{plant_ms}ms.toml"));
+    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn the_delay_margin_separates_runs_that_hold_from_runs_that_do_not() {
+    // The design's worst-corner delay margin for these gains is 21 ms; the pure model at that
+    // corner settles within eps at 21 ms of plant delay, and at 22 ms its error grows instead.
+    let tmp = tempfile::tempdir().unwrap();
+    let json = platoon(&[
+        "design",
+        delayed_corner_scenario(tmp.path(), 10).to_str().unwrap(),
+        "--json",
+    ]);
+    let report: serde_json::Value = serde_json::from_slice(&json.stdout).expect("design JSON");
+    let margins: Vec<u64> = report["discrete"]["corners"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["delay_margin"]["periods"].as_u64().expect("a margin"))
+        .collect();
+    let edge = *margins.iter().min().unwrap() as u32;
+    assert_eq!(
+        edge, 21,
+        "worst-corner delay margin in periods: {margins:?}"
+    );
+    let mut settle = Vec::new();
+    for (plant_ms, stable) in [(edge, true), (edge + 1, false)] {
+        let path = delayed_corner_scenario(tmp.path(), plant_ms);
+        let design = platoon(&["design", path.to_str().unwrap()]);
+        let want = if stable { "holds" } else { "FAILS" };
+        let text = String::from_utf8_lossy(&design.stdout);
+        assert_eq!(
+            verdict(&text, "Discrete loop: worst corner"),
+            Some(want),
+            "{plant_ms} ms: {text}"
+        );
+        let out = tempfile::tempdir().unwrap();
+        let run = platoon(&[
+            "sim",
+            path.to_str().unwrap(),
+            "--out",
+            out.path().to_str().unwrap(),
+            "--no-plots",
+            "--no-check",
+            "--quiet",
+        ]);
+        let s = common::summary(out.path());
+        assert!(s.completed, "{plant_ms} ms: {}", show(&run));
+        let held = s.eps_held_on_settle_window;
+        assert_eq!(
+            held,
+            stable,
+            "{plant_ms} ms: eps held = {held}: {}",
+            show(&run)
+        );
+        let on_settle = s
+            .overall
+            .windows
+            .iter()
+            .find(|w| w.from_s == 12.0 && w.to_s == 15.0);
+        settle.push(
+            on_settle
+                .and_then(|w| w.max_abs_error_m)
+                .expect("the settle window"),
+        );
+    }
+    assert!(
+        settle[1] > 5.0 * settle[0],
+        "settle-window errors at the edge and one period past it: {settle:?}"
+    );
 }

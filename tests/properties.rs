@@ -28,12 +28,19 @@ fn every_law() -> Vec<(String, AnyController)> {
         .map(|(name, law)| {
             (
                 name.clone(),
-                cmp.with_law(*law).unwrap().controllers()[1].unwrap(),
+                cmp.with_law(*law)
+                    .unwrap()
+                    .controllers()
+                    .swap_remove(1)
+                    .unwrap(),
             )
         })
         .collect();
     for name in ["eps_0_01.toml", "linear.toml"] {
-        let c = scenario(&format!("paper_straight/{name}")).controllers()[1].unwrap();
+        let c = scenario(&format!("paper_straight/{name}"))
+            .controllers()
+            .swap_remove(1)
+            .unwrap();
         all.push((name.into(), c));
     }
     all

@@ -33,6 +33,8 @@ pub struct AcrossRow {
     pub degraded_s: Option<f64>,
     /// Steps with a saturated actuator, summed over followers; None without realism.
     pub saturated_steps: Option<u64>,
+    /// Share of the time-triggered observer updates the event trigger saved; None for laws without one.
+    pub updates_saved_share: Option<f64>,
 }
 
 impl AcrossRow {
@@ -55,6 +57,7 @@ impl AcrossRow {
             v2v_lost: s.realism.as_ref().map(|r| r.v2v_lost),
             degraded_s: s.realism.as_ref().map(|r| r.degraded_s),
             saturated_steps: s.realism.as_ref().map(|r| r.saturated_steps),
+            updates_saved_share: s.overall.updates_saved_share,
         }
     }
 }
@@ -66,7 +69,7 @@ pub struct Across {
 }
 
 /// The column names of across.csv.
-pub const CSV_HEADER: [&str; 10] = [
+pub const CSV_HEADER: [&str; 11] = [
     "law",
     "scenario",
     "max_abs_error_m",
@@ -77,6 +80,7 @@ pub const CSV_HEADER: [&str; 10] = [
     "v2v_lost",
     "degraded_s",
     "saturated_steps",
+    "updates_saved_share",
 ];
 
 fn count(x: Option<u64>) -> String {
@@ -101,6 +105,7 @@ impl Across {
                 count(r.v2v_lost),
                 csv_number(r.degraded_s),
                 count(r.saturated_steps),
+                csv_number(r.updates_saved_share),
             ])?;
         }
         w.flush()
@@ -110,14 +115,14 @@ impl Across {
     /// The Markdown table, followed by what its columns mean.
     pub fn markdown(&self) -> String {
         let mut out = String::from(
-            "| law | scenario | max\\|e\\| run (m) | max\\|e\\| settle (m) | min gap (m) | collisions | completed | V2V lost | degraded (s) | saturated steps |\n\
-             |---|---|---:|---:|---:|---:|---|---:|---:|---:|\n",
+            "| law | scenario | max\\|e\\| run (m) | max\\|e\\| settle (m) | min gap (m) | collisions | completed | V2V lost | degraded (s) | saturated steps | updates saved |\n\
+             |---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|\n",
         );
         let dash = |x: Option<u64>| x.map_or_else(|| "-".into(), |n| n.to_string());
         for r in &self.rows {
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.law,
                 r.scenario,
                 md_number(Some(r.max_abs_error_m), 4, false),
@@ -128,9 +133,11 @@ impl Across {
                 dash(r.v2v_lost),
                 md_number(r.degraded_s, 3, false),
                 dash(r.saturated_steps),
+                r.updates_saved_share
+                    .map_or_else(|| "-".into(), |x| format!("{:.2}%", 100.0 * x)),
             );
         }
-        out += "\nEach row is read from `<scenario>/<law>/summary.json`. max|e| is the worst follower's, over each law's own spacing error; settle is on `objectives.settle_window_s` (`-` when that window is not one of `objectives.windows_s`). V2V lost, degraded and saturated steps are summed over the followers (`-` for a scenario without a realism table). NaN marks a non-finite series.\n";
+        out += "\nEach row is read from `<scenario>/<law>/summary.json`. max|e| is the worst follower's, over each law's own spacing error; settle is on `objectives.settle_window_s` (`-` when that window is not one of `objectives.windows_s`). V2V lost, degraded and saturated steps are summed over the followers (`-` for a scenario without a realism table). Updates saved is the share of time-triggered observer updates the event trigger saved, over all followers (`-` for laws without an event-triggered observer). NaN marks a non-finite series.\n";
         out
     }
 
@@ -208,6 +215,7 @@ mod tests {
             v2v_lost: None,
             degraded_s: None,
             saturated_steps: None,
+            updates_saved_share: None,
         }
     }
 
