@@ -253,3 +253,108 @@ fn realism_tables_are_refused_with_sumos_own_model() {
     common::expect_bad_input(&out, &["bad.toml", "radio", "sumo_cc"]);
     assert!(!out_dir.exists());
 }
+
+#[test]
+fn bad_actuator_aware_options_name_the_key() {
+    let car = "real_car/delay_050ms.toml";
+    let own = "max_traction_n = 6000.0\nmax_braking_n = 12000.0\ninput_delay_s = 0.05";
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            own,
+            "max_traction_n = 6000.0\ninput_delay_s = 0.05",
+            &["controller.actuator.max_braking_n", "both"],
+        ),
+        (
+            own,
+            "max_traction_n = -1.0\nmax_braking_n = 12000.0\ninput_delay_s = 0.05",
+            &["controller.actuator.max_traction_n", "must be positive"],
+        ),
+        (
+            own,
+            "max_traction_n = 6000.0\nmax_braking_n = 12000.0\ninput_delay_s = 0.0505",
+            &[
+                "controller.actuator.input_delay_s",
+                "whole number of control periods",
+            ],
+        ),
+        (
+            own,
+            "max_traction_n = 6000.0\nmax_braking_n = 12000.0\ninput_delay_s = -0.05",
+            &["controller.actuator.input_delay_s", "negative"],
+        ),
+        (
+            own,
+            "max_traction_n = 6000.0\nmax_braking_n = 12000.0\npredictor = true",
+            &["controller.actuator.predictor", "input_delay_s is 0"],
+        ),
+        (
+            own,
+            "max_traction_n = 6000.0\nmax_braking_n = 12000.0\ninput_delay_s = 0.05\nsmith = true",
+            &["unknown field `smith`"],
+        ),
+        (
+            "discretisation = \"zero_order_hold\"\n\n[controller.actuator]",
+            "discretisation = \"tustin\"\n\n[controller.actuator]",
+            &[
+                "unknown variant `tustin`",
+                "forward_euler",
+                "zero_order_hold",
+            ],
+        ),
+        (
+            "actuator = { max_traction_n = 6000.0, max_braking_n = 12000.0, input_delay_s = 0.05 }",
+            "actuator = { max_braking_n = 12000.0, input_delay_s = 0.05 }",
+            &[
+                "comparison.laws.et_eso_dsc_aware.actuator.max_traction_n",
+                "both",
+            ],
+        ),
+    ];
+    for (from, to, expect) in cases {
+        check_rejected_in(car, from, to, &[], expect);
+    }
+}
+
+#[test]
+fn a_coarse_period_for_euler_is_accepted_with_exact_updates() {
+    // l T = 2.4 > 2: refused under forward Euler, naming the way out; run with zero_order_hold.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scenario("paper_straight/eps_0_1.toml")).unwrap();
+    let coarse = text.replacen("control_period_s = 0.001", "control_period_s = 0.002", 1);
+    let euler = dir.path().join("euler.toml");
+    std::fs::write(&euler, &coarse).unwrap();
+    let out = platoon(&[
+        "sim",
+        euler.to_str().unwrap(),
+        "--out",
+        dir.path().join("e").to_str().unwrap(),
+    ]);
+    common::expect_bad_input(
+        &out,
+        &["euler.toml", "run.control_period_s", "zero_order_hold"],
+    );
+    let exact = dir.path().join("exact.toml");
+    let law = "trigger_threshold_n = 50.0   # M\ndiscretisation = \"zero_order_hold\"";
+    let with_zoh = coarse.replacen("trigger_threshold_n = 50.0   # M", law, 1);
+    assert_ne!(with_zoh, coarse, "fixture lacks the trigger threshold line");
+    std::fs::write(&exact, with_zoh).unwrap();
+    let out = platoon(&[
+        "sim",
+        exact.to_str().unwrap(),
+        "--out",
+        dir.path().join("z").to_str().unwrap(),
+        "--no-plots",
+        "--no-check",
+        "--quiet",
+    ]);
+    assert!(
+        out.status.code() == Some(0) || out.status.code() == Some(1),
+        "{}",
+        show(&out)
+    );
+    assert!(
+        common::summary(&dir.path().join("z")).completed,
+        "{}",
+        show(&out)
+    );
+}
