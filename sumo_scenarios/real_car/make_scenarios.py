@@ -15,3 +15,27 @@ for ms in DELAYS_MS:
     text = TEMPLATE.replace("@MS@", f"{ms:03d}").replace("@DELAY_S@", repr(ms / 1000))
     (HERE / f"delay_{ms:03d}ms.toml").write_text(text)
     print(f"wrote delay_{ms:03d}ms.toml")
+
+# The Monte Carlo study at 50 ms: from equilibrium with random initial errors up to Table 1's,
+# vehicle parameters drawn per seed, [controller] only.
+PLATOON = TEMPLATE[TEMPLATE.index("initial_position_m"):TEMPLATE.index("[vehicles]")]
+EQUILIBRIUM = """initial_position_m = [80.0, 72.0, 64.0, 56.0, 48.0, 40.0, 32.0, 24.0, 16.0]
+initial_speed_mps = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
+initial_accel_mps2 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+[platoon.random_initial]     # Table 1's largest |e_i(0)|, |v_i(0) - v_0| and |a_i(0)|
+max_spacing_error_m = 1.5
+max_speed_error_mps = 3.5
+max_accel_mps2 = 2.0
+
+"""
+mc = TEMPLATE.replace(PLATOON, EQUILIBRIUM)
+mc = mc[:mc.index("[comparison.laws.")] + mc[mc.index("[objectives]"):]
+mc = mc.replace("@MS@ms", "@MS@ms_monte_carlo", 1).replace("@MS@", "050").replace("@DELAY_S@", "0.05")
+mc = mc.replace("# The paper's manoeuvre and Table-1 states", "# Monte Carlo over 1000 seeds: the paper's manoeuvre, random initial errors up to Table 1's")
+mc += """
+[sweep]                      # platoon sweep's default grid
+seeds = "1..1000"
+"""
+(HERE / "monte_carlo_050ms.toml").write_text(mc)
+print("wrote monte_carlo_050ms.toml")
