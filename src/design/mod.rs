@@ -119,7 +119,7 @@ impl DesignInput {
                 inertial_delay_s,
                 pulses,
             } => (*inertial_delay_s, pulses.clone()),
-            LeaderSpec::Sumo { .. } => return Err(InputError::new(
+            LeaderSpec::Sumo { .. } | LeaderSpec::Recorded { .. } => return Err(InputError::new(
                 &s.path,
                 "leader.kind",
                 "design needs a virtual leader: Assumption A1 bounds the leader's u_0 and v_0, \

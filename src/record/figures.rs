@@ -143,12 +143,32 @@ impl RealismTally {
     }
 }
 
+/// What the leader did: its largest |acceleration| and |jerk|, the jerk between successive samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LeaderTally {
+    pub peak_abs_accel_mps2: Option<Extreme>,
+    pub peak_abs_jerk_mps3: Option<Extreme>,
+    /// The last sample's time and acceleration.
+    last: Option<(f64, f64)>,
+}
+
+impl LeaderTally {
+    fn push(&mut self, t: f64, a: f64) {
+        keep_max(&mut self.peak_abs_accel_mps2, a.abs(), t);
+        if let Some((t0, a0)) = self.last.filter(|(t0, _)| t > *t0) {
+            keep_max(&mut self.peak_abs_jerk_mps3, ((a - a0) / (t - t0)).abs(), t);
+        }
+        self.last = Some((t, a));
+    }
+}
+
 /// Every follower's figures, on the whole run and on the windows asked for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Figures {
     pub windows: Vec<Window>,
     pub transient_s: f64,
     pub followers: Vec<FollowerTally>,
+    pub leader: LeaderTally,
     /// Steps seen (rows of the leader).
     pub steps: u64,
     /// Status names seen so far: serialised once, not per row.
@@ -172,6 +192,7 @@ impl Figures {
             windows: ws,
             transient_s,
             followers: vec![tally; n],
+            leader: LeaderTally::default(),
             steps: 0,
             names: Vec::new(),
         }
@@ -219,6 +240,20 @@ impl Figures {
                 min_nan,
             );
         }
+        for (best, theirs) in [
+            (
+                &mut self.leader.peak_abs_accel_mps2,
+                other.leader.peak_abs_accel_mps2,
+            ),
+            (
+                &mut self.leader.peak_abs_jerk_mps3,
+                other.leader.peak_abs_jerk_mps3,
+            ),
+        ] {
+            if let Some((v, t)) = theirs {
+                keep_max(best, v, t);
+            }
+        }
         self.steps = self.steps.min(other.steps);
         Ok(())
     }
@@ -237,6 +272,9 @@ impl Figures {
     pub fn push(&mut self, r: &TraceRow) {
         if r.vehicle == 0 {
             self.steps += 1;
+            if r.present {
+                self.leader.push(r.time_s, r.accel_mps2);
+            }
             return;
         }
         let (Some(e), Some(gap), Some(u)) = (r.spacing_error_m, r.gap_m, r.force_n) else {
@@ -409,6 +447,20 @@ mod tests {
         assert_eq!((f.whole(1).triggers, f.whole(1).samples), (2, 4));
         let empty = figures(&[1.0], Some([1.5, 1.6]));
         assert_eq!(empty.on(1, Some([1.5, 1.6])).peak_abs_error_m, None);
+    }
+
+    #[test]
+    fn the_leaders_peak_accel_and_jerk_are_over_its_samples() {
+        let mut f = Figures::new(0, &[], 0.0);
+        for (k, a) in [0.0, 0.5, -0.25, 0.0].into_iter().enumerate() {
+            f.push(&TraceRow {
+                time_s: k as f64 * 0.5,
+                accel_mps2: a,
+                ..row(k as u64, 0, 0.0)
+            });
+        }
+        assert_eq!(f.leader.peak_abs_accel_mps2, Some((0.5, 0.5)));
+        assert_eq!(f.leader.peak_abs_jerk_mps3, Some((1.5, 1.0)));
     }
 
     #[test]

@@ -56,6 +56,14 @@ pub struct FollowerFigures {
     pub v2v: LinkCounts,
 }
 
+/// What the leader did, from its samples: the largest |acceleration| and |jerk| (the jerk
+/// between successive samples); null when no leader sample was recorded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LeaderFigures {
+    pub max_abs_accel_mps2: Option<f64>,
+    pub max_abs_jerk_mps3: Option<f64>,
+}
+
 /// What realism did over the run, summed over the followers.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RealismSummary {
@@ -98,6 +106,8 @@ pub struct Summary {
     pub rejected_messages: u64,
     pub followers: Vec<FollowerFigures>,
     pub overall: FollowerFigures,
+    #[serde(default)]
+    pub leader: LeaderFigures,
     /// No collision, no teleport, run completed, delta and eps held.
     pub ok: bool,
     /// Why the run failed (its error); null when it ran to its end or was interrupted.
@@ -314,6 +324,10 @@ impl Summary {
             gain_edits: facts.gain_edits,
             followers,
             overall,
+            leader: LeaderFigures {
+                max_abs_accel_mps2: fig.leader.peak_abs_accel_mps2.map(|p| p.0),
+                max_abs_jerk_mps3: fig.leader.peak_abs_jerk_mps3.map(|p| p.0),
+            },
         }
     }
 
@@ -372,6 +386,12 @@ impl Summary {
             self.eps_held_on_settle_window,
             self.collisions.len(),
             self.teleports.len()
+        );
+        let num = |x: Option<f64>| x.map_or("-".into(), |x| format!("{x:.4}"));
+        out += &format!(
+            "leader: max|a| = {} m/s^2, max|jerk| = {} m/s^3 (between samples)\n",
+            num(self.leader.max_abs_accel_mps2),
+            num(self.leader.max_abs_jerk_mps3)
         );
         out
     }

@@ -150,7 +150,7 @@ pub struct GivenVehicle {
     pub sine_freq_rad_per_s: f64,
 }
 
-/// `[leader]`: a virtual leader model or a SUMO-driven vehicle.
+/// `[leader]`: a virtual leader model (manoeuvres or a recorded drive) or a SUMO-driven vehicle.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum LeaderSection {
@@ -160,6 +160,18 @@ pub enum LeaderSection {
         #[serde(default)]
         manoeuvres: Vec<Manoeuvre>,
         /// Whether the leader has a radio and broadcasts its speed and acceleration.
+        #[serde(default)]
+        broadcasts: bool,
+    },
+    /// The leader of eq. Model0 driven through a recorded drive: a CSV of time and speed or
+    /// acceleration (see `recording.rs`).
+    Recorded {
+        /// The CSV, relative to the scenario file.
+        file: String,
+        inertial_delay_s: f64,
+        /// The recording's time at the run's t = 0 [default: its first row's], s.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        start_s: Option<f64>,
         #[serde(default)]
         broadcasts: bool,
     },
@@ -175,9 +187,9 @@ impl LeaderSection {
     /// Whether the leader broadcasts.
     pub fn broadcasts(&self) -> bool {
         match self {
-            LeaderSection::Virtual { broadcasts, .. } | LeaderSection::Sumo { broadcasts, .. } => {
-                *broadcasts
-            }
+            LeaderSection::Virtual { broadcasts, .. }
+            | LeaderSection::Recorded { broadcasts, .. }
+            | LeaderSection::Sumo { broadcasts, .. } => *broadcasts,
         }
     }
 }

@@ -3,6 +3,7 @@
 pub mod file;
 pub mod fleet;
 pub mod realism;
+pub mod recording;
 pub mod streams;
 pub mod tuning;
 mod validate;
@@ -18,7 +19,7 @@ use crate::core::degraded_cacc::{DegradedCacc, DegradedCaccParams};
 use crate::core::dsc::DscGains;
 use crate::core::eso::EsoGains;
 use crate::core::et_eso_dsc::EtEsoDsc;
-use crate::core::leader::Sin2Pulse;
+use crate::core::leader::{LeaderDrive, Sin2Pulse};
 use crate::core::linear::{Linear, LinearGains};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::path_cacc::{PathCacc, PathCaccParams};
@@ -52,6 +53,14 @@ pub enum LeaderSpec {
     Virtual {
         inertial_delay_s: f64,
         pulses: Vec<Sin2Pulse>,
+    },
+    /// eq. Model0 driven through a recorded drive, integrated by the world.
+    Recorded {
+        inertial_delay_s: f64,
+        drive: crate::core::leader::LeaderDrive,
+        /// The CSV and the SHA-256 of its bytes.
+        file: PathBuf,
+        sha256: String,
     },
     /// A SUMO vehicle driven by SUMO.
     Sumo { vehicle_id: String },
@@ -118,10 +127,11 @@ impl Scenario {
         })?;
         validate::check(path, &file)?;
         let realism = realism::check(&validate::Check::new(path), &file)?;
-        Ok(Self::build(path, file, realism))
+        let leader = leader_spec(path, &file)?;
+        Ok(Self::build(path, file, realism, leader))
     }
 
-    fn build(path: &Path, file: ScenarioFile, realism: Realism) -> Self {
+    fn build(path: &Path, file: ScenarioFile, realism: Realism, leader: LeaderSpec) -> Self {
         let p = &file.platoon;
         let run = &file.run;
         let initial = initial_states(&file);
@@ -135,33 +145,22 @@ impl Scenario {
                 law: law_of(&file, i + 1),
             })
             .collect();
-        let leader = match &file.leader {
-            LeaderSection::Virtual {
-                inertial_delay_s,
-                manoeuvres,
-                ..
-            } => LeaderSpec::Virtual {
-                inertial_delay_s: *inertial_delay_s,
-                pulses: manoeuvres
-                    .iter()
-                    .map(|m| Sin2Pulse {
-                        start: m.start_s,
-                        duration: m.duration_s,
-                        peak: m.peak_accel_mps2,
-                    })
-                    .collect(),
-            },
-            LeaderSection::Sumo { vehicle_id, .. } => LeaderSpec::Sumo {
-                vehicle_id: vehicle_id.clone(),
-            },
-        };
+        let mut leader_initial = state(0);
+        if let LeaderSpec::Recorded {
+            drive: LeaderDrive::Recorded { profile, start_s },
+            ..
+        } = &leader
+        {
+            leader_initial[1] = profile.speed(*start_s);
+            leader_initial[2] = profile.accel(*start_s);
+        }
         Self {
             path: path.to_path_buf(),
             control_period_s: run.control_period_s,
             plant_substeps: validate::substeps(run).expect("validated"),
             steps: (run.duration_s / run.control_period_s).round() as u64,
             leader,
-            leader_initial: state(0),
+            leader_initial,
             followers,
             vehicle_length_m: p.vehicle_length_m,
             leader_broadcasts: file.leader.broadcasts(),
@@ -320,7 +319,7 @@ impl Scenario {
         file.controller_override.clear();
         validate::check(&self.path, &file)?;
         let realism = realism::check(&validate::Check::new(&self.path), &file)?;
-        Ok(Self::build(&self.path, file, realism))
+        Ok(Self::build(&self.path, file, realism, self.leader.clone()))
     }
 
     /// The same scenario with `edits` (recorded in `source`) added to its `[[gain_edits]]`, validated again.
@@ -338,7 +337,7 @@ impl Scenario {
                 format!("the scenario does not take these edits: {e}"),
             )
         })?;
-        let mut s = Self::build(&self.path, file, self.realism.clone());
+        let mut s = Self::build(&self.path, file, self.realism.clone(), self.leader.clone());
         s.law_name = self.law_name.clone();
         Ok(s)
     }
@@ -437,6 +436,9 @@ impl Scenario {
             map.remove("description");
             map.remove("objectives");
             map.remove("sweep");
+            if let LeaderSpec::Recorded { sha256, .. } = &self.leader {
+                map.insert("recording_sha256".into(), sha256.clone().into());
+            }
         }
         let shaping = serde_json::json!({
             "program": env!("CARGO_PKG_VERSION"),
@@ -653,4 +655,41 @@ fn draw_params(file: &ScenarioFile) -> Vec<FollowerParams> {
             },
         })
         .collect()
+}
+/// How the leader of a checked scenario file moves; a recorded drive is read and checked here.
+fn leader_spec(path: &Path, file: &ScenarioFile) -> Result<LeaderSpec, InputError> {
+    Ok(match &file.leader {
+        LeaderSection::Virtual {
+            inertial_delay_s,
+            manoeuvres,
+            ..
+        } => LeaderSpec::Virtual {
+            inertial_delay_s: *inertial_delay_s,
+            pulses: manoeuvres
+                .iter()
+                .map(|m| Sin2Pulse {
+                    start: m.start_s,
+                    duration: m.duration_s,
+                    peak: m.peak_accel_mps2,
+                })
+                .collect(),
+        },
+        LeaderSection::Recorded {
+            file: csv,
+            inertial_delay_s,
+            start_s,
+            ..
+        } => {
+            let r = recording::load(path, file, csv, *start_s)?;
+            LeaderSpec::Recorded {
+                inertial_delay_s: *inertial_delay_s,
+                drive: r.drive,
+                file: r.file,
+                sha256: r.sha256,
+            }
+        }
+        LeaderSection::Sumo { vehicle_id, .. } => LeaderSpec::Sumo {
+            vehicle_id: vehicle_id.clone(),
+        },
+    })
 }

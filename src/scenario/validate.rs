@@ -219,6 +219,20 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
                 c.finite("leader.manoeuvres.peak_accel_mps2", m.peak_accel_mps2)?;
             }
         }
+        LeaderSection::Recorded {
+            file,
+            inertial_delay_s,
+            start_s,
+            ..
+        } => {
+            c.positive("leader.inertial_delay_s", *inertial_delay_s)?;
+            if let Some(t) = start_s {
+                c.finite("leader.start_s", *t)?;
+            }
+            if file.is_empty() {
+                c.fail("leader.file", "must not be empty")?;
+            }
+        }
         LeaderSection::Sumo { vehicle_id, .. } => {
             if vehicle_id.is_empty() {
                 c.fail("leader.vehicle_id", "must not be empty")?;

@@ -1,6 +1,6 @@
 //! The true plants every world integrates: the virtual leader and the followers, RK4 at the plant step.
 
-use crate::core::leader::{leader_input, Sin2Pulse};
+use crate::core::leader::{advance_recorded, leader_input, LeaderDrive};
 use crate::core::plant::{integrate, leader_derivative, FollowerParams, State};
 use crate::scenario::{LeaderSpec, Scenario};
 use crate::world::HiddenDynamics;
@@ -9,16 +9,31 @@ use crate::world::HiddenDynamics;
 #[derive(Clone, Debug)]
 pub struct VirtualLeader {
     pub inertial_delay_s: f64,
-    pub pulses: Vec<Sin2Pulse>,
+    pub drive: LeaderDrive,
     pub state: State,
 }
+
+/// A recorded leader's speed this close below zero is round-off at a standstill, m/s.
+const STANDSTILL_ROUND_OFF_MPS: f64 = 1e-9;
 
 impl VirtualLeader {
     /// Advances over [t0, t0 + n h].
     pub fn advance(&mut self, t0: f64, h: f64, n: u32) {
-        let (tau0, pulses) = (self.inertial_delay_s, &self.pulses);
-        let f = |t: f64, x: &State| leader_derivative(tau0, x, leader_input(pulses, tau0, t));
-        self.state = integrate(f, t0, &self.state, h, n);
+        let tau0 = self.inertial_delay_s;
+        match &self.drive {
+            LeaderDrive::Manoeuvres(pulses) => {
+                let f =
+                    |t: f64, x: &State| leader_derivative(tau0, x, leader_input(pulses, tau0, t));
+                self.state = integrate(f, t0, &self.state, h, n);
+            }
+            LeaderDrive::Recorded { profile, start_s } => {
+                self.state = advance_recorded(profile, *start_s, tau0, &self.state, t0, h, n);
+                let v = self.state[1];
+                if v < 0.0 && v > -STANDSTILL_ROUND_OFF_MPS {
+                    self.state[1] = 0.0;
+                }
+            }
+        }
     }
 }
 
@@ -62,7 +77,16 @@ impl Plants {
                 pulses,
             } => Some(VirtualLeader {
                 inertial_delay_s: *inertial_delay_s,
-                pulses: pulses.clone(),
+                drive: LeaderDrive::Manoeuvres(pulses.clone()),
+                state: s.leader_initial,
+            }),
+            LeaderSpec::Recorded {
+                inertial_delay_s,
+                drive,
+                ..
+            } => Some(VirtualLeader {
+                inertial_delay_s: *inertial_delay_s,
+                drive: drive.clone(),
                 state: s.leader_initial,
             }),
             LeaderSpec::Sumo { .. } => None,

@@ -237,7 +237,7 @@ impl SumoPlatoon {
         let n = s.follower_count();
         let plants = Plants::new(s);
         let ids: Vec<String> = std::iter::once(match &s.leader {
-            LeaderSpec::Virtual { .. } => s.vehicle_id(0),
+            LeaderSpec::Virtual { .. } | LeaderSpec::Recorded { .. } => s.vehicle_id(0),
             LeaderSpec::Sumo { vehicle_id } => vehicle_id.clone(),
         })
         .chain((1..=n).map(|i| s.vehicle_id(i)))
