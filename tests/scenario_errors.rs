@@ -253,3 +253,177 @@ fn realism_tables_are_refused_with_sumos_own_model() {
     common::expect_bad_input(&out, &["bad.toml", "radio", "sumo_cc"]);
     assert!(!out_dir.exists());
 }
+
+/// Runs `platoon sim` on the HWFET scenario with its recording replaced by `csv` (and `from`
+/// replaced by `to` in the scenario), and expects exit 2 naming `expect`, with nothing written.
+fn check_recording_rejected(csv: &str, from: &str, to: &str, expect: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scenario("drive_cycles/hwfet.toml")).unwrap();
+    assert!(text.contains(from), "fixture lacks {from:?}");
+    let text = text
+        .replacen("file = \"hwfet.csv\"", "file = \"drive.csv\"", 1)
+        .replacen(from, to, 1);
+    let file = dir.path().join("drive.toml");
+    std::fs::write(&file, text).unwrap();
+    std::fs::write(dir.path().join("drive.csv"), csv).unwrap();
+    let out_dir = dir.path().join("out");
+    let out = platoon(&[
+        "sim",
+        file.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    common::expect_bad_input(&out, expect);
+    assert!(!out_dir.exists(), "output written despite bad input");
+}
+
+/// The HWFET's rows, with `edit` applied to the data row `row` (from 1).
+fn hwfet_with(row: usize, edit: &str) -> String {
+    let text = std::fs::read_to_string(scenario("drive_cycles/hwfet.csv")).unwrap();
+    let mut k = 0;
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let data = l.as_bytes()[0].is_ascii_digit();
+            k += usize::from(data);
+            if data && k == row {
+                edit.to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn a_recording_whose_time_does_not_increase_names_its_row() {
+    // Data row 11 is t = 10 s, on line 12 (the header is line 1).
+    check_recording_rejected(
+        &hwfet_with(11, "9,21.8"),
+        "",
+        "",
+        &["drive.csv", "row 11 (line 12), time_s", "does not increase"],
+    );
+}
+
+#[test]
+fn a_gap_in_a_recording_names_its_row() {
+    let csv = "time_s,speed_mps\n0,10\n1,10\n2,10\n3,10\n14,10\n15,10\n";
+    check_recording_rejected(
+        csv,
+        "start_s = 42.0",
+        "start_s = 0.0",
+        &[
+            "drive.csv",
+            "row 5 (line 6), time_s",
+            "a gap: 11 s",
+            "10 times the median step (10 s)",
+        ],
+    );
+}
+
+#[test]
+fn a_negative_speed_names_its_row_and_column() {
+    check_recording_rejected(
+        &hwfet_with(101, "100,-48.5"),
+        "",
+        "",
+        &[
+            "drive.csv",
+            "row 101 (line 102), speed_mph",
+            "negative speed -48.5",
+        ],
+    );
+}
+
+#[test]
+fn a_value_that_is_not_a_number_names_its_row_and_column() {
+    check_recording_rejected(
+        &hwfet_with(51, "50,fast"),
+        "",
+        "",
+        &[
+            "drive.csv",
+            "row 51 (line 52), speed_mph",
+            "`fast` is not a finite number",
+        ],
+    );
+    check_recording_rejected(
+        &hwfet_with(51, "50,NaN"),
+        "",
+        "",
+        &["drive.csv", "row 51 (line 52), speed_mph", "`NaN`"],
+    );
+}
+
+#[test]
+fn a_recording_without_its_columns_names_the_header() {
+    for csv in [
+        "",
+        "time_s,speed\n0,1\n1,2\n",
+        "t,speed_mps\n0,1\n1,2\n",
+        "time_s,speed_mps,speed_mph\n0,1,2\n1,2,4\n",
+    ] {
+        check_recording_rejected(
+            csv,
+            "",
+            "",
+            &[
+                "drive.csv",
+                "header",
+                "time_s and one of speed_mps, speed_kmh, speed_mph, accel_mps2",
+            ],
+        );
+    }
+}
+
+#[test]
+fn a_row_with_a_missing_field_names_its_row() {
+    check_recording_rejected(&hwfet_with(3, "2"), "", "", &["drive.csv", "row 3"]);
+}
+
+#[test]
+fn a_recording_of_one_row_is_refused() {
+    check_recording_rejected(
+        "time_s,speed_mps\n0,16.54048\n",
+        "",
+        "",
+        &["drive.csv", "rows", "at least two data rows; found 1"],
+    );
+}
+
+#[test]
+fn a_run_longer_than_its_recording_names_run_duration() {
+    check_recording_rejected(
+        &hwfet_with(0, ""),
+        "duration_s = 723.0",
+        "duration_s = 724.0",
+        &["drive.toml", "run.duration_s", "past its last row at 765 s"],
+    );
+}
+
+#[test]
+fn a_leader_initial_speed_off_the_recording_names_the_key_and_the_recorded_speed() {
+    check_recording_rejected(
+        &hwfet_with(0, ""),
+        "initial_speed_mps = [16.54048,",
+        "initial_speed_mps = [16.0,",
+        &["drive.toml", "platoon.initial_speed_mps[0]", "16.5405 m/s"],
+    );
+}
+
+#[test]
+fn an_acceleration_recording_whose_speed_goes_negative_names_the_row() {
+    // From 16.54048 m/s at 42 s, -2 m/s^2 from 44 s on: below zero at t = 52 s (row 53).
+    let mut csv = String::from("time_s,accel_mps2\n");
+    for t in 0..=800 {
+        csv += &format!("{t},{}\n", if t < 44 { 0.0 } else { -2.0 });
+    }
+    check_recording_rejected(
+        &csv,
+        "",
+        "",
+        &["drive.csv", "row 53 (line 54), accel_mps2", "falls to"],
+    );
+}

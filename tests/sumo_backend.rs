@@ -456,3 +456,82 @@ fn a_leader_that_arrives_ends_the_run_cleanly_with_a_complete_trace() {
     assert_eq!(trace.steps, r.steps_recorded);
     assert!(trace.steps > 10_000, "stopped after {} steps", trace.steps);
 }
+
+/// The HWFET's (time, speed) in s and m/s, from the shipped CSV.
+fn hwfet() -> (Vec<f64>, Vec<f64>) {
+    let mut r = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_path(scenario("drive_cycles/hwfet.csv"))
+        .unwrap();
+    r.records()
+        .map(|row| {
+            let row = row.unwrap();
+            let x = |i: usize| row[i].parse::<f64>().unwrap();
+            (x(0), x(1) * 0.44704)
+        })
+        .unzip()
+}
+
+/// Checks a recorded-leader run against the HWFET from 42 s: the leader's speed is the
+/// recording's PCHIP within 1e-6 m/s at every step, and the summary's largest leader
+/// acceleration and jerk are the trace's.
+fn check_follows_hwfet(dir: &Path, steps: u64) {
+    let r = summary(dir);
+    assert!(r.completed && r.ok, "{r:?}");
+    assert_eq!(r.steps_recorded, steps + 1);
+    let (t, v) = hwfet();
+    let profile = platoon::core::leader::SpeedProfile::pchip(t, v);
+    let mut rows = csv::Reader::from_path(dir.join("trace.csv")).unwrap();
+    let (mut worst, mut max_a, mut max_j) = (0.0f64, 0.0f64, 0.0f64);
+    let mut last: Option<(f64, f64)> = None;
+    for row in rows.deserialize::<platoon::record::TraceRow>() {
+        let row = row.unwrap();
+        if row.vehicle != 0 {
+            continue;
+        }
+        worst = worst.max((row.speed_mps - profile.speed(42.0 + row.time_s)).abs());
+        max_a = max_a.max(row.accel_mps2.abs());
+        if let Some((t0, a0)) = last {
+            max_j = max_j.max(((row.accel_mps2 - a0) / (row.time_s - t0)).abs());
+        }
+        last = Some((row.time_s, row.accel_mps2));
+    }
+    assert!(worst < 1e-6, "the leader is {worst} m/s off the recording");
+    let l = r.leader;
+    assert_eq!(l.max_abs_accel_mps2, Some(max_a));
+    let j = l.max_abs_jerk_mps3.unwrap();
+    assert!((j - max_j).abs() < 1e-9 * max_j, "{j} vs {max_j}");
+    // The HWFET's steepest 1 s step is 3.3 mph (1.48 m/s^2); PCHIP peaks a little above.
+    assert!(
+        (1.3..2.0).contains(&max_a) && (0.5..5.0).contains(&j),
+        "{l:?}"
+    );
+}
+
+#[test]
+fn a_recorded_leader_drives_the_hwfet_in_the_pure_model() {
+    let out_dir = tempfile::tempdir().unwrap();
+    let out = run_to("sim", &scenario("drive_cycles/hwfet.toml"), out_dir.path());
+    assert!(out.status.success(), "{}", show(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("leader: max|a| = 1.63"), "{text}");
+    check_follows_hwfet(out_dir.path(), 72_300);
+}
+
+#[test]
+fn a_recorded_leader_drives_a_section_of_the_hwfet_in_sumo() {
+    // 100 s of the cycle, from 42 s, to keep the test short.
+    let dir = copy_folder("drive_cycles");
+    edit(
+        dir.path(),
+        "hwfet.toml",
+        "duration_s = 723.0",
+        "duration_s = 100.0",
+    );
+    edit(dir.path(), "hwfet.toml", "[718.0, 723.0]", "[95.0, 100.0]");
+    let out_dir = tempfile::tempdir().unwrap();
+    let out = run_local(&dir.path().join("hwfet.toml"), out_dir.path());
+    assert!(out.status.success(), "{}", show(&out));
+    assert_eq!(summary(out_dir.path()).backend, "sumo");
+    check_follows_hwfet(out_dir.path(), 10_000);
+}
