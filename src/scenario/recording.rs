@@ -126,7 +126,7 @@ pub(super) fn load(
             format!("needs at least two data rows; found {}", rows.len()),
         ));
     }
-    let mut steps: Vec<f64> = rows.windows(2).map(|w| w[1].time_s - w[0].time_s).collect();
+    let steps: Vec<f64> = rows.windows(2).map(|w| w[1].time_s - w[0].time_s).collect();
     let largest = MAX_STEP_OVER_MEDIAN * median(&mut steps.clone());
     if let Some(k) = steps.iter().position(|&h| h > largest) {
         let r = &rows[k + 1];
@@ -138,7 +138,6 @@ pub(super) fn load(
             ),
         ));
     }
-    steps.clear();
 
     let times: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
     let xs: Vec<f64> = rows.iter().map(|r| r.value).collect();
