@@ -184,7 +184,7 @@ pub(super) fn load(
                 path,
                 key,
                 format!(
-                    "{given} {unit}, but the recorded leader starts where {} has it at {start} s: {rec:.4} {unit} (within {INITIAL_TOLERANCE})",
+                    "is {given} {unit}, but the recorded leader starts as {} has it at {start} s, at {rec:.4} {unit}: give that, within {INITIAL_TOLERANCE}",
                     csv_path.display()
                 ),
             ));
