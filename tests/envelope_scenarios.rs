@@ -48,9 +48,13 @@ fn uses_sumo_cc(v: &Variant) -> bool {
     overridden || v.kind() == Some("sumo_cc")
 }
 
-fn virtual_leader(v: &Variant) -> bool {
+/// Whether the leader is eq. Model0's (virtual or recorded), which the pure model integrates.
+fn model_leader(v: &Variant) -> bool {
     let leader = v.table.get("leader").and_then(|l| l.get("kind"));
-    leader.and_then(|k| k.as_str()) == Some("virtual") && !uses_sumo_cc(v)
+    matches!(
+        leader.and_then(|k| k.as_str()),
+        Some("virtual" | "recorded")
+    ) && !uses_sumo_cc(v)
 }
 
 /// SUMO takes every scenario with a [sumo] section except the linear baseline, whose follower 6
@@ -63,7 +67,7 @@ const BACKENDS: &[Backend] = &[
     Backend {
         name: "pure",
         verb: "sim",
-        supports: virtual_leader,
+        supports: model_leader,
     },
     Backend {
         name: "sumo",
