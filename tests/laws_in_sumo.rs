@@ -50,7 +50,7 @@ fn run_law(scenario: &str, law: &str, out: &Path) {
 /// Measured: 0.33 mm (ACC), 0.34 mm (PATH CACC), 0.41 mm (Ploeg), from SUMO's backward-Euler
 /// engine step a += T/(tau + T) (u - a) against our plant's exact lag and SUMO's 6-digit
 /// controller acceleration in the V2V data; 1 cm leaves room for neither to matter.
-fn cross_check(law: &str) {
+fn cross_check(law: &str) -> HashMap<(u64, u32), TraceRow> {
     let tmp = tempfile::tempdir().unwrap();
     let scenario = "sumo_scenarios/cc_crosscheck/cc_crosscheck.toml";
     let (ours, theirs) = (tmp.path().join("ours"), tmp.path().join("sumo"));
@@ -59,27 +59,54 @@ fn cross_check(law: &str) {
     let (a, b) = (rows(&ours), rows(&theirs));
     assert_eq!(a.len(), b.len(), "both runs record every step");
     assert_eq!(a.len(), 20_001 * 4);
-    let mut worst = (0.0f64, (0, 0));
-    let mut largest = 0.0f64;
-    for (k, r) in &a {
-        let (e, e_cc) = (r.spacing_error_m.unwrap(), b[k].spacing_error_m.unwrap());
-        largest = largest.max(e.abs());
-        if (e - e_cc).abs() > worst.0 {
-            worst = ((e - e_cc).abs(), *k);
-        }
-    }
+    let (worst, at) = max_difference(&a, &b);
+    println!("{law}: max |e - e_sumo_cc| = {worst:.3e} m at (step, follower) {at:?}");
     assert!(
-        worst.0 <= 0.01,
-        "{law}: spacing errors differ by {} m at (step, follower) {:?}",
-        worst.0,
-        worst.1
+        worst <= 0.01,
+        "{law}: spacing errors differ by {worst} m at (step, follower) {at:?}"
     );
     // The law does work: errors of a metre or more, so 1 cm is a tight agreement.
+    let largest = a
+        .values()
+        .map(|r| r.spacing_error_m.unwrap().abs())
+        .fold(0.0, f64::max);
     assert!(largest > 1.0, "{law}: the largest |e| is only {largest} m");
     let laws: Vec<_> = b.values().filter_map(|r| r.law).collect();
     assert!(laws
         .iter()
         .all(|l| *l == platoon::core::controller::LawKind::SumoCc));
+    b
+}
+
+/// The largest |difference| of two runs' spacing errors, m, and where it is.
+fn max_difference(
+    a: &HashMap<(u64, u32), TraceRow>,
+    b: &HashMap<(u64, u32), TraceRow>,
+) -> (f64, (u64, u32)) {
+    let mut worst = (0.0f64, (0, 0));
+    for (k, r) in a {
+        let (e, e_b) = (r.spacing_error_m.unwrap(), b[k].spacing_error_m.unwrap());
+        if (e - e_b).abs() > worst.0 {
+            worst = ((e - e_b).abs(), *k);
+        }
+    }
+    worst
+}
+
+/// With plexe-pyapi's ccca = 0 (`v2v_accel = "measured"`), ours still agree with SUMO's within
+/// 1 cm, and SUMO's run moves away from its ccca = 1 run by more than that: the key reaches SUMO.
+fn cross_check_measured(law: &str, moved_m: f64) {
+    let measured = cross_check(&format!("{law}_measured"));
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = "sumo_scenarios/cc_crosscheck/cc_crosscheck.toml";
+    run_law(scenario, &format!("sumo_cc_{law}"), tmp.path());
+    let desired = rows(tmp.path());
+    let (moved, at) = max_difference(&measured, &desired);
+    println!("{law}: SUMO's ccca = 0 run differs from its ccca = 1 run by {moved:.3e} m at {at:?}");
+    assert!(
+        moved > moved_m,
+        "{law}: ccca = 0 and 1 differ by only {moved} m"
+    );
 }
 
 #[test]
@@ -95,6 +122,16 @@ fn path_cacc_agrees_with_sumo_cc_within_1_cm() {
 #[test]
 fn ploeg_agrees_with_sumo_cc_within_1_cm() {
     cross_check("ploeg");
+}
+
+#[test]
+fn path_cacc_measured_agrees_with_sumo_cc_within_1_cm() {
+    cross_check_measured("path_cacc", 0.01);
+}
+
+#[test]
+fn ploeg_measured_agrees_with_sumo_cc_within_1_cm() {
+    cross_check_measured("ploeg", 0.01);
 }
 
 fn trace_bytes(dir: &Path) -> Vec<u8> {

@@ -78,6 +78,35 @@ fn out_of_range_law_parameter_names_its_key() {
 }
 
 #[test]
+fn an_unknown_v2v_accel_names_its_key() {
+    check_rejected_in(
+        "cc_crosscheck/cc_crosscheck.toml",
+        "v2v_accel = \"measured\"",
+        "v2v_accel = \"commanded\"",
+        &[],
+        &[
+            "comparison.laws.path_cacc_measured.v2v_accel",
+            "unknown variant `commanded`",
+            "`desired` or `measured`",
+        ],
+    );
+    check_rejected_in(
+        "comparison/mixed.toml",
+        "omega_n_rad_per_s = 0.5 }",
+        "omega_n_rad_per_s = 0.5, v2v_accel = 1 }",
+        &[],
+        &["controller_override[1].law.v2v_accel", "desired"],
+    );
+    check_rejected_in(
+        "cc_crosscheck/cc_crosscheck.toml",
+        "lambda_per_s = 0.1\n\n[comparison.laws.path_cacc]",
+        "lambda_per_s = 0.1\nv2v_accel = \"measured\"\n\n[comparison.laws.path_cacc]",
+        &[],
+        &["comparison.laws.sumo_cc_acc.v2v_accel", "reads no V2V"],
+    );
+}
+
+#[test]
 fn path_cacc_without_the_leader_broadcast_names_the_key() {
     check_rejected_in(
         "cc_crosscheck/cc_crosscheck.toml",

@@ -47,7 +47,7 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     add_platoon for several platoons in the same ONE simulationStep, so that no platoon moves before
     the last is inserted; the overlap checks run across them, lane by lane.
 
-``configure_cc(vehicle_id: str, law: str, params: Mapping[str, float], cruise_speed_mps: float) -> None``
+``configure_cc(vehicle_id: str, law: str, params: Mapping[str, float], cruise_speed_mps: float, v2v_accel: str = "desired") -> None``
     Selects the CC law of a CC vehicle added by add_platoon (:func:`platoon_bridge.cc.configure`) and
     appends it to the list whose controller accelerations every :class:`StepResult` reports.
 
@@ -589,10 +589,10 @@ class Bridge:
         return VTypeFacts(tid, length, min_gap, found[0] if found else "")
 
     def configure_cc(self, vehicle_id: str, law: str, params: Mapping[str, float],
-                     cruise_speed_mps: float) -> None:
+                     cruise_speed_mps: float, v2v_accel: str = "desired") -> None:
         """Selects SUMO's CC controller ``law`` for a CC vehicle added by add_platoon (cc.configure)."""
         self._require_open()
-        cc.configure(vehicle_id, law, params, cruise_speed_mps)
+        cc.configure(vehicle_id, law, params, cruise_speed_mps, v2v_accel)
         self._cc_ids.append(vehicle_id)
 
     def add_sumo_leader(self, vehicle_id: str, max_wait_s: float = 60.0) -> None:

@@ -29,8 +29,9 @@ Which fields each law really uses (SUMO 1.28, ``MSCFModel_CC::_v``):
   accelerations from ``ccpsa``/``cclsa``. Until both were fed once the controller output is 0.
 * Ploeg (``ccac`` 4): gap AND predecessor speed from SUMO's leader; only the predecessor's
   acceleration from ``ccpsa``. Until ``ccpsa`` was fed once the output is 0.
-* With ``ccca`` = 1 (SUMO's default, kept by :func:`configure`) the *fed* acceleration used is
-  ``desired_accel_mps2`` (the predecessor's controller output u); with ``ccca`` = 0 it is ``accel_mps2``.
+* With ``ccca`` = 1 (SUMO's default; :func:`configure` with ``v2v_accel="desired"``) the *fed*
+  acceleration used is ``desired_accel_mps2`` (the sender's controller output u); with ``ccca`` = 0
+  (``v2v_accel="measured"``, what plexe-pyapi sets) it is ``accel_mps2``.
 """
 
 from __future__ import annotations
@@ -67,6 +68,8 @@ _LAW_KEYS: dict[str, dict[str, tuple[str, bool]]] = {
                   "omega_n_rad_per_s": ("ccon", True), "desired_gap_m": ("ccsp", False)},
     "ploeg": {"time_gap_s": ("ccph", True), "kp": ("ccpkp", False), "kd": ("ccpkd", False)},
 }
+#: ``ccca`` for each ``v2v_accel``: which fed acceleration CACC and Ploeg read
+_CCCA: dict[str, str] = {"desired": "1", "measured": "0"}
 _OPTIONAL: dict[str, tuple[str, bool]] = {
     "engine_tau_s": ("cctau", True), "u_min_mps2": ("ccumin", False),
     "u_max_mps2": ("ccumax", False)}
@@ -172,7 +175,7 @@ def vtype_cf_attribute(vehicle_id: str, attribute: str) -> str | None:
 
 
 def configure(vehicle_id: str, law: str, params: Mapping[str, float],
-              cruise_speed_mps: float) -> None:
+              cruise_speed_mps: float, v2v_accel: str = "desired") -> None:
     """Select the CC law of ``vehicle_id`` and set its gains.
 
     ``law``: ``"acc"`` (params ``time_gap_s``, ``lambda_per_s``), ``"path_cacc"`` (``c1``, ``xi``,
@@ -185,14 +188,17 @@ def configure(vehicle_id: str, law: str, params: Mapping[str, float],
 
     ACC's ``lambda_per_s`` has no runtime key in SUMO 1.28; it is taken from the vType attribute
     ``lambda`` at insertion. If given, it is compared with the vType's value and a ValueError is
-    raised when they differ. Gains are set before ``ccac``, and ``ccca`` is set to 1 (use the
-    fed controller acceleration u, SUMO's default).
+    raised when they differ. Gains are set before ``ccac``. ``v2v_accel`` sets ``ccca``:
+    ``"desired"`` 1 (use the fed controller acceleration u, SUMO's default), ``"measured"`` 0 (the
+    fed measured acceleration, as plexe-pyapi sets it).
 
     Raises ValueError naming the key on an unknown law/parameter, a non-finite value or a
     non-positive time gap / omega_n / engine tau, and if the vehicle is not a CC vehicle.
     """
     if law not in _LAW_KEYS:
         raise ValueError(f"law: unknown CC law {law!r} (expected one of {sorted(_LAW_KEYS)})")
+    if v2v_accel not in _CCCA:
+        raise ValueError(f"v2v_accel: {v2v_accel!r} is not one of {sorted(_CCCA)}")
     if _get(vehicle_id, "ccac") == "":
         raise ValueError(f"ccac: vehicle {vehicle_id!r} does not use carFollowModel=\"CC\"")
     keys = _LAW_KEYS[law]
@@ -225,7 +231,7 @@ def configure(vehicle_id: str, law: str, params: Mapping[str, float],
     for ck, v in todo:
         _set(vehicle_id, ck, v)
     _set(vehicle_id, "ccds", cs)
-    _set(vehicle_id, "ccca", "1")
+    _set(vehicle_id, "ccca", _CCCA[v2v_accel])
     _set(vehicle_id, "ccac", str(LAWS[law]))
 
 

@@ -2,14 +2,14 @@
 //! degradation of cooperative adaptive cruise control", IEEE T-ITS 16(1), 2015.
 //!
 //! Ploeg's CACC (see `ploeg.rs`) feeds forward the predecessor's desired acceleration u_{i-1}
-//! from V2V. When the predecessor's broadcast held is older than a timeout, or none is held,
+//! from V2V (or its measured one, with `v2v_accel = "measured"`). When the predecessor's broadcast held is older than a timeout, or none is held,
 //! the law falls back to dCACC: u_{i-1} is replaced by an estimate of the predecessor's actual
 //! acceleration from radar, a first-order low-pass filtered difference of the radar's preceding
 //! speed (the paper uses a Kalman filter on the same signal). The estimator runs in both modes so
 //! it is settled when V2V drops; the law returns to CACC as soon as a fresh broadcast is held.
 //! A missing sensor sample is held (`sample_hold.rs`). Pure: no I/O, no clock.
 
-use super::message::{Inbox, Measurement, Mode};
+use super::message::{Inbox, Measurement, Mode, V2vAccel};
 use super::ploeg::{Ploeg, PloegParams};
 
 /// Gains of the degraded CACC.
@@ -73,8 +73,15 @@ impl DegradedCacc {
         }
     }
 
-    /// One control period: the desired acceleration, m/s^2.
-    pub fn desired_accel_mps2(&mut self, m: &Measurement, inbox: &Inbox, dt_s: f64) -> f64 {
+    /// One control period: the desired acceleration, m/s^2. In CACC mode the feed-forward is the
+    /// broadcast acceleration `which`; degraded, it is the radar estimate (a measured one) either way.
+    pub fn desired_accel_mps2(
+        &mut self,
+        m: &Measurement,
+        inbox: &Inbox,
+        dt_s: f64,
+        which: V2vAccel,
+    ) -> f64 {
         let estimated = self.radar.update(
             m.preceding_speed_mps,
             dt_s,
@@ -82,7 +89,7 @@ impl DegradedCacc {
         );
         self.mode = self.mode_for(m.seq, inbox);
         let feedforward = match (self.mode, inbox.predecessor) {
-            (Mode::Cacc, Some(p)) => p.desired_accel_mps2,
+            (Mode::Cacc, Some(p)) => p.accel_for(which),
             _ => estimated,
         };
         self.ploeg.step(
@@ -145,6 +152,24 @@ mod tests {
     }
 
     #[test]
+    fn measured_feeds_forward_the_broadcast_acceleration_not_the_command() {
+        let fresh = Inbox {
+            predecessor: Some(V2v {
+                accel_mps2: 0.3,
+                ..broadcast(0, 2.0)
+            }),
+            leader: None,
+        };
+        let (mut desired, mut measured) = (law(), law());
+        let m = measurement(1, 10.0);
+        desired.desired_accel_mps2(&m, &fresh, 0.1, V2vAccel::Desired);
+        measured.desired_accel_mps2(&m, &fresh, 0.1, V2vAccel::Measured);
+        let by_hand = |up| Ploeg::new(PloegParams::default()).step(10.0, 0.0, 10.0, up, 7.0, 0.1);
+        assert_eq!(desired.ploeg.desired_accel_mps2, by_hand(2.0));
+        assert_eq!(measured.ploeg.desired_accel_mps2, by_hand(0.3));
+    }
+
+    #[test]
     fn degraded_feeds_forward_the_radar_estimate_of_the_predecessor() {
         // Radar speeds 10.0 then 10.2 over 0.1 s: 2 m/s^2 unfiltered (time constant 0).
         let (mut cacc, mut degraded) = (law(), law());
@@ -153,8 +178,13 @@ mod tests {
             leader: None,
         };
         for (seq, vp) in [(0, 10.0), (1, 10.2)] {
-            cacc.desired_accel_mps2(&measurement(seq, vp), &fresh, 0.1);
-            degraded.desired_accel_mps2(&measurement(seq, vp), &Inbox::default(), 0.1);
+            cacc.desired_accel_mps2(&measurement(seq, vp), &fresh, 0.1, V2vAccel::Desired);
+            degraded.desired_accel_mps2(
+                &measurement(seq, vp),
+                &Inbox::default(),
+                0.1,
+                V2vAccel::Desired,
+            );
         }
         assert_eq!(cacc.mode, Mode::Cacc);
         assert_eq!(degraded.mode, Mode::Degraded);

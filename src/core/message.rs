@@ -90,6 +90,14 @@ impl V2v {
             .all(|x| x.is_finite())
     }
 
+    /// The acceleration a law reading `which` takes from this broadcast, m/s^2.
+    pub fn accel_for(&self, which: V2vAccel) -> f64 {
+        match which {
+            V2vAccel::Desired => self.desired_accel_mps2,
+            V2vAccel::Measured => self.accel_mps2,
+        }
+    }
+
     /// Follower `vehicle`'s broadcast after answering `m` with `c`.
     pub fn of_follower(vehicle: u32, m: &Measurement, c: &Command) -> Self {
         Self {
@@ -98,6 +106,32 @@ impl V2v {
             speed_mps: m.speed_mps,
             accel_mps2: m.accel_mps2,
             desired_accel_mps2: c.desired_accel_mps2,
+        }
+    }
+}
+
+/// Which of a sender's broadcast accelerations a V2V law feeds forward (Plexe's `ccca`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum V2vAccel {
+    /// The sender's controller (desired) acceleration: SUMO's default, `ccca` = 1.
+    #[default]
+    Desired,
+    /// The sender's measured acceleration: plexe-pyapi's `ccca` = 0.
+    Measured,
+}
+
+impl V2vAccel {
+    /// True for the default, `desired`.
+    pub fn is_desired(&self) -> bool {
+        *self == V2vAccel::Desired
+    }
+
+    /// Its name in scenario files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            V2vAccel::Desired => "desired",
+            V2vAccel::Measured => "measured",
         }
     }
 }

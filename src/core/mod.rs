@@ -25,6 +25,8 @@ pub mod tuning;
 pub mod upper_level;
 
 pub use controller::{AnyController, Controller};
-pub use message::{Command, CommandStatus, Inbox, Measurement, Missing, Mode, V2v, V2vUse};
+pub use message::{
+    Command, CommandStatus, Inbox, Measurement, Missing, Mode, V2v, V2vAccel, V2vUse,
+};
 pub use spacing::SpacingPolicy;
 pub use tuning::{Gain, GainEdit};

@@ -4,7 +4,7 @@
 use super::acc::Acc;
 use super::degraded_cacc::DegradedCacc;
 use super::lower_level::NominalVehicle;
-use super::message::{Command, CommandStatus, Inbox, Measurement, Mode, V2vUse};
+use super::message::{Command, CommandStatus, Inbox, Measurement, Mode, V2vAccel, V2vUse};
 use super::path_cacc::PathCacc;
 use super::ploeg::Ploeg;
 use super::spacing::SpacingPolicy;
@@ -63,6 +63,7 @@ impl UpperLaw {
         m: &Measurement,
         inbox: &Inbox,
         dt_s: f64,
+        v2v_accel: V2vAccel,
     ) -> Result<f64, CommandStatus> {
         let missing = CommandStatus::HeldNoV2v;
         match self {
@@ -74,13 +75,13 @@ impl UpperLaw {
                     inbox.predecessor.ok_or(missing)?,
                     inbox.leader.ok_or(missing)?,
                 );
-                // As SUMO's CC model with ccca = 1: broadcast speeds and controller accelerations.
+                // As SUMO's CC model: broadcast speeds and the accelerations `ccca` selects.
                 Ok(l.desired_accel_mps2(
                     m.speed_mps,
                     p.speed_mps,
-                    p.desired_accel_mps2,
+                    p.accel_for(v2v_accel),
                     ld.speed_mps,
-                    ld.desired_accel_mps2,
+                    ld.accel_for(v2v_accel),
                     m.gap_m,
                 ))
             }
@@ -90,12 +91,12 @@ impl UpperLaw {
                     m.speed_mps,
                     m.accel_mps2,
                     m.preceding_speed_mps,
-                    p.desired_accel_mps2,
+                    p.accel_for(v2v_accel),
                     m.gap_m,
                     dt_s,
                 ))
             }
-            UpperLaw::DegradedCacc(l) => Ok(l.desired_accel_mps2(m, inbox, dt_s)),
+            UpperLaw::DegradedCacc(l) => Ok(l.desired_accel_mps2(m, inbox, dt_s, v2v_accel)),
         }
     }
 }
@@ -107,6 +108,8 @@ pub struct AccelLaw<L> {
     pub vehicle: NominalVehicle,
     /// Control period, s.
     pub dt_s: f64,
+    /// Which broadcast acceleration the V2V laws feed forward.
+    pub v2v_accel: V2vAccel,
     last: Command,
 }
 
@@ -117,7 +120,16 @@ impl AccelLaw<UpperLaw> {
             law,
             vehicle,
             dt_s,
+            v2v_accel: V2vAccel::Desired,
             last: Command::INITIAL,
+        }
+    }
+
+    /// The same controller feeding forward the broadcast acceleration `which`.
+    pub fn with_v2v_accel(self, which: V2vAccel) -> Self {
+        Self {
+            v2v_accel: which,
+            ..self
         }
     }
 
@@ -133,7 +145,7 @@ impl AccelLaw<UpperLaw> {
             return hold(&self.last, CommandStatus::HeldBadInput);
         }
         let saved = self.law;
-        let a_des = match self.law.desired_accel(m, inbox, self.dt_s) {
+        let a_des = match self.law.desired_accel(m, inbox, self.dt_s, self.v2v_accel) {
             Ok(a) => a,
             Err(status) => return hold(&self.last, status),
         };
@@ -147,5 +159,53 @@ impl AccelLaw<UpperLaw> {
             ..Command::computed(m.seq, force_n, a_des, e)
         };
         self.last
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::message::{Missing, V2v};
+
+    #[test]
+    fn path_cacc_feeds_forward_the_acceleration_v2v_accel_names() {
+        let m = Measurement {
+            seq: 1,
+            time_s: 0.1,
+            speed_mps: 10.0,
+            accel_mps2: 0.0,
+            preceding_speed_mps: 10.0,
+            gap_m: 8.0,
+            missing: Missing::NONE,
+        };
+        let b = |vehicle, accel_mps2, desired_accel_mps2| V2v {
+            vehicle,
+            seq: 0,
+            speed_mps: 10.0,
+            accel_mps2,
+            desired_accel_mps2,
+        };
+        let inbox = Inbox {
+            predecessor: Some(b(1, 0.2, 0.6)),
+            leader: Some(b(0, 0.4, 1.0)),
+        };
+        let vehicle = NominalVehicle {
+            mass_kg: 1500.0,
+            air_drag_kg_per_m: 0.0,
+            rolling_resistance: 0.0,
+        };
+        let law = UpperLaw::PathCacc(PathCacc::new(crate::core::path_cacc::PathCaccParams {
+            desired_gap_m: 8.0,
+            ..Default::default()
+        }));
+        let a = |which| {
+            AccelLaw::new(law, vehicle, 0.1)
+                .with_v2v_accel(which)
+                .step(&m, &inbox)
+                .desired_accel_mps2
+        };
+        // At spacing with equal speeds only the feed-forward acts: 0.5 a_p + 0.5 a_l.
+        assert!((a(V2vAccel::Desired) - 0.8).abs() < 1e-12);
+        assert!((a(V2vAccel::Measured) - 0.3).abs() < 1e-12);
     }
 }

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::core::message::V2vAccel;
+
 /// A closed interval [lo, hi] for a randomly drawn parameter.
 pub type Bounds = [f64; 2];
 
@@ -223,6 +225,9 @@ pub enum ControllerSection {
         c1: f64,
         xi: f64,
         omega_n_rad_per_s: f64,
+        /// Which broadcast acceleration is fed forward [default: desired].
+        #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
+        v2v_accel: V2vAccel,
     },
     /// Ploeg et al. 2011 CACC with a time gap; the predecessor's broadcast desired acceleration.
     Ploeg {
@@ -231,6 +236,9 @@ pub enum ControllerSection {
         kd: f64,
         #[serde(default = "default_standstill")]
         standstill_gap_m: f64,
+        /// Which broadcast acceleration is fed forward [default: desired].
+        #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
+        v2v_accel: V2vAccel,
     },
     /// Degraded CACC (Ploeg et al. 2015): Ploeg's CACC while the predecessor's broadcast is
     /// fresh, the predecessor's acceleration estimated from radar when it is not.
@@ -244,6 +252,9 @@ pub enum ControllerSection {
         v2v_timeout_s: f64,
         /// Low-pass time constant of the radar acceleration estimate, s.
         estimator_time_constant_s: f64,
+        /// Which broadcast acceleration is fed forward [default: desired].
+        #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
+        v2v_accel: V2vAccel,
     },
     /// SUMO's own CC car-following model drives the vehicle (SUMO backend only).
     SumoCc {
@@ -255,6 +266,9 @@ pub enum ControllerSection {
         omega_n_rad_per_s: Option<f64>,
         kp: Option<f64>,
         kd: Option<f64>,
+        /// `ccca`: 1 for desired, 0 for measured (PATH CACC and Ploeg).
+        #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
+        v2v_accel: V2vAccel,
     },
 }
 

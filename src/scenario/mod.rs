@@ -30,7 +30,7 @@ use crate::error::InputError;
 use crate::onboard::radio::Reception;
 use crate::onboard::Onboard;
 use crate::record::trace::FollowerRecord;
-pub use file::{CcModel, ControllerSection, LeaderSection, ScenarioFile};
+pub use file::{CcModel, ControllerSection, LeaderSection, ScenarioFile, V2vAccel};
 pub use fleet::Fleet;
 pub use realism::Realism;
 
@@ -106,6 +106,9 @@ impl Scenario {
 
     /// Validates scenario text as if read from `path`.
     pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
+        if let Ok(t) = text.parse::<toml::Table>() {
+            validate::check_v2v_accel(path, &t)?;
+        }
         let file: ScenarioFile = toml::from_str(text).map_err(|e| {
             if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("platoons")) {
                 return InputError::new(
@@ -237,7 +240,9 @@ impl Scenario {
         desired_gap_m: f64,
     ) -> Option<AnyController> {
         let t = self.control_period_s;
-        let upper = |law| AnyController::Accel(AccelLaw::new(law, self.nominal, t));
+        let which = v2v_accel(law);
+        let upper =
+            |l| AnyController::Accel(AccelLaw::new(l, self.nominal, t).with_v2v_accel(which));
         Some(match *law {
             ControllerSection::EtEsoDsc {
                 k1,
@@ -289,6 +294,7 @@ impl Scenario {
                 c1,
                 xi,
                 omega_n_rad_per_s,
+                ..
             } => upper(UpperLaw::PathCacc(PathCacc::new(PathCaccParams {
                 c1,
                 xi,
@@ -503,6 +509,17 @@ pub fn v2v_use(law: &ControllerSection) -> V2vUse {
     }
 }
 
+/// Which broadcast acceleration a law section feeds forward (`desired` for laws without the key).
+pub fn v2v_accel(law: &ControllerSection) -> V2vAccel {
+    match *law {
+        ControllerSection::PathCacc { v2v_accel, .. }
+        | ControllerSection::Ploeg { v2v_accel, .. }
+        | ControllerSection::DegradedCacc { v2v_accel, .. }
+        | ControllerSection::SumoCc { v2v_accel, .. } => v2v_accel,
+        _ => V2vAccel::Desired,
+    }
+}
+
 /// The Ploeg gains of a Ploeg or degraded-CACC law.
 pub(crate) fn ploeg_params(law: &ControllerSection) -> Option<PloegParams> {
     match *law {
@@ -511,6 +528,7 @@ pub(crate) fn ploeg_params(law: &ControllerSection) -> Option<PloegParams> {
             kp,
             kd,
             standstill_gap_m,
+            ..
         }
         | ControllerSection::DegradedCacc {
             time_gap_s,

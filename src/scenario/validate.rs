@@ -2,7 +2,9 @@
 
 use std::path::Path;
 
-use super::file::{Bounds, CcModel, ControllerSection, LeaderSection, RunSection, ScenarioFile};
+use super::file::{
+    Bounds, CcModel, ControllerSection, LeaderSection, RunSection, ScenarioFile, V2vAccel,
+};
 use crate::error::InputError;
 
 pub(super) struct Check<'a> {
@@ -87,6 +89,34 @@ impl<'a> Check<'a> {
         }
         Ok(())
     }
+}
+
+/// `v2v_accel` in every law table, checked on the raw TOML so that a bad value names its key.
+pub(super) fn check_v2v_accel(path: &Path, t: &toml::Table) -> Result<(), InputError> {
+    let mut laws: Vec<(String, &toml::Value)> = Vec::new();
+    laws.extend(t.get("controller").map(|l| ("controller".to_string(), l)));
+    if let Some(toml::Value::Array(overrides)) = t.get("controller_override") {
+        for (k, o) in overrides.iter().enumerate() {
+            let at = format!("controller_override[{}].law", k + 1);
+            laws.extend(o.get("law").map(|l| (at, l)));
+        }
+    }
+    if let Some(toml::Value::Table(named)) = t.get("comparison").and_then(|c| c.get("laws")) {
+        laws.extend(
+            named
+                .iter()
+                .map(|(n, l)| (format!("comparison.laws.{n}"), l)),
+        );
+    }
+    for (at, law) in laws {
+        if let Some(v) = law.get("v2v_accel") {
+            if let Err(e) = v.clone().try_into::<V2vAccel>() {
+                let reason = e.message().trim().to_string();
+                return Err(InputError::new(path, format!("{at}.v2v_accel"), reason));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Control period divided by plant step, when it is a whole number.
@@ -479,6 +509,7 @@ pub(super) fn check_law(
             c1,
             xi,
             omega_n_rad_per_s,
+            ..
         } => param(
             crate::core::path_cacc::PathCaccParams {
                 c1,
@@ -530,11 +561,18 @@ fn check_sumo_cc(
         omega_n_rad_per_s,
         kp,
         kd,
+        v2v_accel,
         ..
     } = *law
     else {
         return Ok(());
     };
+    if model == CcModel::Acc && !v2v_accel.is_desired() {
+        c.fail(
+            &format!("{at}.v2v_accel"),
+            "unknown for model Acc: SUMO's ACC reads no V2V acceleration",
+        )?;
+    }
     let all = [
         ("time_gap_s", time_gap_s),
         ("lambda_per_s", lambda_per_s),

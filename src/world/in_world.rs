@@ -2,7 +2,7 @@
 //! controllers). What they are configured with and the V2V they are fed; no I/O here.
 
 use crate::core::lower_level::NominalVehicle;
-use crate::core::{Command, Measurement, SpacingPolicy, V2vUse};
+use crate::core::{Command, Measurement, SpacingPolicy, V2vAccel, V2vUse};
 use crate::scenario::{CcModel, ControllerSection, Scenario};
 
 /// SUMO's hard-coded standstill gap of its ACC and Ploeg controllers, m.
@@ -20,6 +20,8 @@ pub struct CcFollower {
     pub key: String,
     /// Parameters for platoon_bridge.cc.configure, with the follower's engine lag.
     pub params: Vec<(&'static str, f64)>,
+    /// Which fed acceleration the model reads (`ccca`).
+    pub v2v_accel: V2vAccel,
 }
 
 impl CcFollower {
@@ -57,6 +59,7 @@ pub fn cc_followers(s: &Scenario) -> Vec<CcFollower> {
             omega_n_rad_per_s,
             kp,
             kd,
+            v2v_accel,
         } = f.law
         else {
             continue;
@@ -103,6 +106,7 @@ pub fn cc_followers(s: &Scenario) -> Vec<CcFollower> {
             spacing,
             key: s.law_key(i + 1),
             params,
+            v2v_accel,
         });
     }
     out

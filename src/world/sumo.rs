@@ -359,6 +359,7 @@ impl SumoPlatoon {
                         c.law_name(),
                         params,
                         CC_CRUISE_SPEED_MPS,
+                        c.v2v_accel.as_str(),
                     ),
                 )
                 .map_err(|e| bridge_error(py, e, &s.path, &c.key))?;
