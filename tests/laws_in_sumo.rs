@@ -94,7 +94,9 @@ fn max_difference(
 }
 
 /// With plexe-pyapi's ccca = 0 (`v2v_accel = "measured"`), ours still agree with SUMO's within
-/// 1 cm, and SUMO's run moves away from its ccca = 1 run by more than that: the key reaches SUMO.
+/// 1 cm, and SUMO's run moves away from its ccca = 1 run by more than `moved_m`: the key reaches SUMO.
+///
+/// Measured: 0.50 mm (PATH CACC), 0.71 mm (Ploeg); SUMO's runs move by 0.63 m and 0.90 m.
 fn cross_check_measured(law: &str, moved_m: f64) {
     let measured = cross_check(&format!("{law}_measured"));
     let tmp = tempfile::tempdir().unwrap();
@@ -126,12 +128,12 @@ fn ploeg_agrees_with_sumo_cc_within_1_cm() {
 
 #[test]
 fn path_cacc_measured_agrees_with_sumo_cc_within_1_cm() {
-    cross_check_measured("path_cacc", 0.01);
+    cross_check_measured("path_cacc", 0.1);
 }
 
 #[test]
 fn ploeg_measured_agrees_with_sumo_cc_within_1_cm() {
-    cross_check_measured("ploeg", 0.01);
+    cross_check_measured("ploeg", 0.1);
 }
 
 fn trace_bytes(dir: &Path) -> Vec<u8> {
