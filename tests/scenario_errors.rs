@@ -81,8 +81,8 @@ fn out_of_range_law_parameter_names_its_key() {
 fn an_unknown_v2v_accel_names_its_key() {
     check_rejected_in(
         "cc_crosscheck/cc_crosscheck.toml",
-        "v2v_accel = \"measured\"",
-        "v2v_accel = \"commanded\"",
+        "0.2\nv2v_accel = \"measured\"",
+        "0.2\nv2v_accel = \"commanded\"",
         &[],
         &[
             "comparison.laws.path_cacc_measured.v2v_accel",
@@ -95,7 +95,7 @@ fn an_unknown_v2v_accel_names_its_key() {
         "omega_n_rad_per_s = 0.5 }",
         "omega_n_rad_per_s = 0.5, v2v_accel = 1 }",
         &[],
-        &["controller_override[1].law.v2v_accel", "desired"],
+        &["controller_override[2].law.v2v_accel", "got 1"],
     );
     check_rejected_in(
         "cc_crosscheck/cc_crosscheck.toml",

@@ -109,12 +109,15 @@ pub(super) fn check_v2v_accel(path: &Path, t: &toml::Table) -> Result<(), InputE
         );
     }
     for (at, law) in laws {
-        if let Some(v) = law.get("v2v_accel") {
-            if let Err(e) = v.clone().try_into::<V2vAccel>() {
-                let reason = e.message().trim().to_string();
-                return Err(InputError::new(path, format!("{at}.v2v_accel"), reason));
-            }
-        }
+        let reason = match law.get("v2v_accel") {
+            Some(v @ toml::Value::String(_)) => match v.clone().try_into::<V2vAccel>() {
+                Ok(_) => continue,
+                Err(e) => e.message().trim().to_string(),
+            },
+            Some(v) => format!("must be \"desired\" or \"measured\", got {v}"),
+            None => continue,
+        };
+        return Err(InputError::new(path, format!("{at}.v2v_accel"), reason));
     }
     Ok(())
 }
