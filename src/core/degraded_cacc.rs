@@ -2,11 +2,12 @@
 //! degradation of cooperative adaptive cruise control", IEEE T-ITS 16(1), 2015.
 //!
 //! Ploeg's CACC (see `ploeg.rs`) feeds forward the predecessor's desired acceleration u_{i-1}
-//! from V2V (or its measured one, with `v2v_accel = "measured"`). When the predecessor's broadcast held is older than a timeout, or none is held,
-//! the law falls back to dCACC: u_{i-1} is replaced by an estimate of the predecessor's actual
-//! acceleration from radar, a first-order low-pass filtered difference of the radar's preceding
-//! speed (the paper uses a Kalman filter on the same signal). The estimator runs in both modes so
-//! it is settled when V2V drops; the law returns to CACC as soon as a fresh broadcast is held.
+//! from V2V (or its measured one, with `v2v_accel = "measured"`). When the predecessor's
+//! broadcast held is older than a timeout, or none is held, the law falls back to dCACC: u_{i-1}
+//! is replaced by an estimate of the predecessor's actual acceleration from radar, a first-order
+//! low-pass filtered difference of the radar's preceding speed (the paper uses a Kalman filter on
+//! the same signal), whatever `v2v_accel` says. The estimator runs in both modes so it is settled
+//! when V2V drops; the law returns to CACC as soon as a fresh broadcast is held.
 //! A missing sensor sample is held (`sample_hold.rs`). Pure: no I/O, no clock.
 
 use super::message::{Inbox, Measurement, Mode, V2vAccel};
