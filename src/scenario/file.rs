@@ -229,7 +229,7 @@ pub enum ControllerSection {
         #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
         v2v_accel: V2vAccel,
     },
-    /// Ploeg et al. 2011 CACC with a time gap; the predecessor's broadcast desired (or measured) acceleration.
+    /// Ploeg et al. 2011 CACC with a time gap; the predecessor's broadcast acceleration.
     Ploeg {
         time_gap_s: f64,
         kp: f64,
