@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use super::file::{
-    Bounds, CcModel, ControllerSection, LawActuatorSection, LeaderSection, RunSection, ScenarioFile,
-    V2vAccel,
+    Bounds, CcModel, ControllerSection, LawActuatorSection, LeaderSection, RunSection,
+    ScenarioFile, V2vAccel,
 };
 use crate::core::discretisation::Discretisation;
 use crate::error::InputError;
