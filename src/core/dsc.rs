@@ -110,8 +110,9 @@ impl Dsc {
         let eta2 = self.beta2 - alpha2;
         let z2 = a / h2 - self.beta2; // eq. z_2i
         let (ff2, step2) = self.filter(eta2, kappa2, self.shares[1]);
-        let u = h2 * (-q_hat / h2 - k3 * z2 - h2 * z1_bar / h1 - ff2) / b_hat; // eq. u_i
-                                                                               // eqs. beta_1i, beta_2i: beta' = (alpha - beta)/kappa = -eta/kappa
+        // eq. u_i
+        let u = h2 * (-q_hat / h2 - k3 * z2 - h2 * z1_bar / h1 - ff2) / b_hat;
+        // eqs. beta_1i, beta_2i: beta' = (alpha - beta)/kappa = -eta/kappa
         self.beta1 -= step1;
         self.beta2 -= step2;
         u
