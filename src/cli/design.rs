@@ -1,13 +1,16 @@
 //! `platoon design <scenario>`: prints Lemma 1, Theorem 1 (C1-C3) and the discrete loop's
 //! conditions for a scenario's gains; exit 0 when all hold, 1 when one fails, 2 for bad input.
+//! `platoon design --tune <scenario>`: searches the gains (design::tune); exit 0 when the best
+//! gains hold delta and eps everywhere, 1 when they do not, 2 for bad input.
 
 use std::fmt::Write;
 use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::design::{evaluate, Condition, DesignInput, Report};
+use crate::design::{evaluate, tune, Condition, DesignInput, Report};
 use crate::scenario::Scenario;
+use crate::sweep::Status;
 
 /// `platoon design <scenario>`.
 #[derive(Args, Debug, Clone)]
@@ -15,12 +18,40 @@ pub struct DesignArgs {
     /// Scenario file (TOML) whose followers run et_eso_dsc behind a virtual leader
     pub scenario: PathBuf,
     /// Print the report as JSON (one object per condition, with the bounds behind them)
-    #[arg(long)]
+    #[arg(long, conflicts_with = "tune")]
     pub json: bool,
+    /// Search the gains k1, k2, k3, kappa1, kappa2, l for the scenario (Nelder-Mead): maximise
+    /// the worst corner's delay margin while delta and eps hold at every corner and Monte Carlo draw
+    #[arg(long)]
+    pub tune: bool,
+    /// --tune: output directory for tune.toml, tune.json and journal.jsonl [default: runs/tune_<scenario name>]
+    #[arg(long, requires = "tune")]
+    pub out: Option<PathBuf>,
+    /// --tune: seed of the corner runs, the Monte Carlo draws and the initial simplex [default: the scenario's run.seed]
+    #[arg(long, requires = "tune")]
+    pub seed: Option<u64>,
+    /// --tune: Nelder-Mead iterations
+    #[arg(long, requires = "tune", default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_iters: u64,
+    /// --tune: Monte Carlo draws of the scenario's parameter box per candidate, besides the 16 corners
+    #[arg(long, requires = "tune", default_value_t = 4)]
+    pub mc_draws: u64,
+    /// --tune: replay the journal in --out and continue the search
+    #[arg(long, requires = "tune")]
+    pub resume: bool,
+    /// --tune: simulations at once [default: every core]
+    #[arg(long, requires = "tune", value_parser = clap::value_parser!(u64).range(1..))]
+    pub jobs: Option<u64>,
+    /// --tune: no progress display, even on a terminal
+    #[arg(long, requires = "tune")]
+    pub quiet: bool,
 }
 
 /// Evaluates and prints the design report.
 pub fn design(args: &DesignArgs) -> anyhow::Result<i32> {
+    if args.tune {
+        return tune(args);
+    }
     let scenario = Scenario::load(&args.scenario)?;
     let input = DesignInput::from_scenario(&scenario)?;
     let report = evaluate(&input);
@@ -232,5 +263,196 @@ fn condition(c: &Condition, last: Option<&Condition>, n: usize) -> String {
     if last.is_none_or(|l| l.note != c.note) {
         let _ = writeln!(s, "{:8}from: {}", "", c.note);
     }
+    s
+}
+
+/// `platoon design --tune`.
+fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
+    use std::io::IsTerminal;
+    let (_, scenario) = tune::check_scenario(&args.scenario)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        std::path::Path::new("runs").join(format!("tune_{}", scenario.file.name))
+    });
+    let jobs = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |n| n as usize,
+    );
+    let req = tune::Request {
+        scenario: args.scenario.clone(),
+        out: out.clone(),
+        seed: args.seed,
+        max_iters: args.max_iters,
+        mc_draws: args.mc_draws,
+        jobs,
+        resume: args.resume,
+    };
+    let progress = !args.quiet && std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    let tuner = tune::Tuner::new(&req, super::stop_flag(), progress)?;
+    let snippet_of = |g: &[f64]| tune::snippet(&scenario, g);
+    let outcome = match tuner.run(args.max_iters) {
+        Ok(o) => o,
+        Err(e) if e.to_string().contains("interrupted") => {
+            eprintln!(
+                "platoon: tune interrupted; the journal is in {}: rerun with --resume to continue",
+                out.display()
+            );
+            return Ok(1);
+        }
+        Err(e) => return Err(e),
+    };
+    let snippet = snippet_of(&outcome.best.gains);
+    tune::write_atomic(
+        &out.join("tune.toml"),
+        tune_header(&outcome, &snippet).as_bytes(),
+    )?;
+    let mut json = serde_json::to_string_pretty(&outcome)?;
+    json.push('\n');
+    tune::write_atomic(&out.join("tune.json"), json.as_bytes())?;
+    print!("{}", tune_text(&outcome));
+    println!(
+        "wall time {:.1} s; wrote {}, {} and {}",
+        started.elapsed().as_secs_f64(),
+        out.join("tune.toml").display(),
+        out.join("tune.json").display(),
+        out.join(tune::journal::FILE).display()
+    );
+    Ok(if outcome.best.feasible { 0 } else { 1 })
+}
+
+/// tune.toml: a comment with the verdict, then the `[controller]` snippet.
+fn tune_header(o: &tune::Outcome, snippet: &str) -> String {
+    format!(
+        "# platoon design --tune {} (seed {}, {} iterations, {} Monte Carlo draws)\n\
+         # {}\n{snippet}",
+        o.scenario,
+        o.seed,
+        o.max_iters,
+        o.mc_draws,
+        if o.best.feasible {
+            "delta, eps and no collision hold at every corner and draw".to_string()
+        } else {
+            format!(
+                "NOT met at every corner and draw: worst settle max|e| {} m (eps {} m), worst max|e| {} m (delta {} m)",
+                num(worst(&o.best, |r| r.settle_max_abs_error_m)),
+                o.eps_m,
+                num(worst(&o.best, |r| r.max_abs_error_m)),
+                o.delta_m
+            )
+        }
+    )
+}
+
+fn worst(e: &tune::Evaluation, f: fn(&tune::RunFigures) -> f64) -> f64 {
+    e.runs().map(f).fold(0.0, f64::max)
+}
+
+/// The tune's text report: gains, margins, figures per corner, Monte Carlo shares, verdict.
+fn tune_text(o: &tune::Outcome) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "platoon design --tune {}: seed {}, {} of {} iterations, {} candidates simulated, {} from the journal",
+        o.scenario, o.seed, o.iterations, o.max_iters, o.evaluations, o.replayed
+    );
+    let _ = writeln!(
+        s,
+        "objectives: delta = {} m, eps = {} m; plant input delay {} s\n",
+        o.delta_m, o.eps_m, o.plant_delay_s
+    );
+    let _ = writeln!(
+        s,
+        "  {:<8} {:>12} {:>12}   searched range (log)",
+        "gain", "start", "found"
+    );
+    for (k, g) in o.ranges.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  {:<8} {:>12} {:>12}   [{}, {}]",
+            g.key,
+            num(o.start.gains[k]),
+            num(o.best.gains[k]),
+            g.lo,
+            g.hi
+        );
+    }
+    for (name, e) in [("start", &o.start), ("found", &o.best)] {
+        let _ = writeln!(
+            s,
+            "\n{name}: cost {}, worst corner spectral radius {}, delay margin {}",
+            num(e.cost),
+            num(e.spectral_radius),
+            e.delay_margin_s.map_or(
+                "none (unstable at the scenario's delay)".to_string(),
+                |m| format!("{} s", num(m))
+            )
+        );
+        let _ = writeln!(
+            s,
+            "  worst over {} corners and {} draws: max|e| {} m, settle max|e| {} m, least gap {} m, \
+             {} collided or failed, least updates saved {}",
+            e.corners.len(),
+            e.draws.len(),
+            num(worst(e, |r| r.max_abs_error_m)),
+            num(worst(e, |r| r.settle_max_abs_error_m)),
+            num(e.runs().map(|r| r.min_gap_m).fold(f64::INFINITY, f64::min)),
+            e.runs()
+                .filter(|r| matches!(r.status, Status::Collided | Status::Failed))
+                .count(),
+            e.runs()
+                .filter_map(|r| r.updates_saved_share)
+                .fold(f64::INFINITY, f64::min)
+        );
+    }
+    let b = &o.best;
+    let _ = writeln!(
+        s,
+        "\nfound, per run (worst follower):\n  {:<44} {:>9} {:>10} {:>9} {:>9} {:>6} {:>6} {:>10} {:>10}",
+        "run", "status", "max|e| m", "settle m", "gap m", "delta", "eps", "saved", "margin s"
+    );
+    for (k, r) in b.runs().enumerate() {
+        let margin = match (k < b.corners.len(), o.best_corner_margins_s.get(k)) {
+            (true, Some(Some(m))) => num(*m),
+            (true, _) => "unstable".into(),
+            _ => String::new(),
+        };
+        let _ = writeln!(
+            s,
+            "  {:<44} {:>9} {:>10} {:>9} {:>9} {:>6} {:>6} {:>10} {:>10}",
+            r.label,
+            r.status.as_str(),
+            num(r.max_abs_error_m),
+            num(r.settle_max_abs_error_m),
+            num(r.min_gap_m),
+            r.delta_held,
+            r.eps_held,
+            r.updates_saved_share.map_or("n/a".into(), num),
+            margin
+        );
+    }
+    if !b.draws.is_empty() {
+        let n = b.draws.len() as f64;
+        let share =
+            |f: fn(&tune::RunFigures) -> bool| b.draws.iter().filter(|r| f(r)).count() as f64 / n;
+        let _ = writeln!(
+            s,
+            "\nMonte Carlo ({} draws): delta held {:.0} %, eps held {:.0} %, no collision {:.0} %",
+            b.draws.len(),
+            100.0 * share(|r| r.delta_held),
+            100.0 * share(|r| r.eps_held),
+            100.0 * share(|r| !matches!(r.status, Status::Collided | Status::Failed))
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nverdict: {}",
+        if b.feasible {
+            "the found gains hold delta and eps with no collision at every corner and draw"
+                .to_string()
+        } else {
+            "no gain set found holds eps (or delta) at every corner and draw; the best figures are above"
+                .to_string()
+        }
+    );
     s
 }

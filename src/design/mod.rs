@@ -11,6 +11,7 @@ pub mod bounds;
 pub mod discrete;
 pub mod lemma;
 pub mod theorem;
+pub mod tune;
 
 use serde::Serialize;
 

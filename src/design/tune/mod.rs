@@ -1,0 +1,680 @@
+//! `platoon design --tune`: a Nelder-Mead search (argmin) over et_eso_dsc's gains for a
+//! scenario's actuator, parameter box and objectives. Unlike the rest of design/, this runs
+//! simulations (the pure model, through the sweep engine's `run_point`) and journals every
+//! evaluated candidate (`journal`), so that a rerun replays the deterministic search from the
+//! cache. The scenario's actuator-aware options (limits, delay, discretisation) are kept as written.
+//!
+//! Searched: ln k1, ln k2, ln k3, ln kappa1, ln kappa2, ln l in [`GAINS`]'s ranges; h1, h2, b_hat
+//! and trigger_threshold_n stay as in the scenario (h1, h2 only rescale the surfaces whose
+//! bandwidths k1..kappa2 set, b_hat is the model's nominal input gain, M trades triggers against
+//! observer error and is not part of the stability question).
+//!
+//! Cost of a candidate, from the worst max|e| E over the run and the worst settle-window max|e| S
+//! over every corner run and Monte Carlo draw, and k runs that collided or failed:
+//!   v = max(0, S/eps - 1) + max(0, E/delta - 1) + 10 k;
+//!   v > 0 (infeasible): cost = 1 + v + max(0, rho - 1), rho the worst corner's spectral radius;
+//!   v = 0, rho >= 1:   cost = rho - 1 (in [0, 1));
+//!   v = 0, rho < 1:    cost = -(worst corner's delay margin, s).
+//! A candidate outside the ranges is clamped onto them and pays its ln-distance outside.
+
+pub mod journal;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use anyhow::Context;
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::discrete::{corners, delay_margin, SampledLoop};
+use super::DesignInput;
+use crate::error::InputError;
+use crate::scenario::file::{ControllerSection, LawActuatorSection};
+use crate::scenario::Scenario;
+use crate::sweep::{Axis, Backend, Grid, Job, Point, RunRow, Status};
+
+/// One searched gain: its scenario key under `[controller]` and its range.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Gain {
+    pub key: &'static str,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// The searched gains, each in log space over [lo, hi].
+pub const GAINS: [Gain; 6] = [
+    Gain {
+        key: "k1",
+        lo: 0.05,
+        hi: 10.0,
+    },
+    Gain {
+        key: "k2",
+        lo: 0.05,
+        hi: 20.0,
+    },
+    Gain {
+        key: "k3",
+        lo: 5.0,
+        hi: 5000.0,
+    },
+    Gain {
+        key: "kappa1",
+        lo: 0.002,
+        hi: 1.0,
+    },
+    Gain {
+        key: "kappa2",
+        lo: 0.0005,
+        hi: 0.5,
+    },
+    Gain {
+        key: "l",
+        lo: 20.0,
+        hi: 10000.0,
+    },
+];
+
+/// The initial simplex's step from the scenario's gains, ln units (about a factor 2).
+const SIMPLEX_STEP: f64 = 0.7;
+
+/// What the command line asks of a tune.
+#[derive(Clone, Debug)]
+pub struct Request {
+    pub scenario: PathBuf,
+    pub out: PathBuf,
+    /// Seeds the corner runs (their sensor noise), the Monte Carlo draws and the initial simplex.
+    pub seed: Option<u64>,
+    /// Nelder-Mead iterations.
+    pub max_iters: u64,
+    /// Monte Carlo draws per candidate (seeds seed+1 ..= seed+draws).
+    pub mc_draws: u64,
+    pub jobs: usize,
+    pub resume: bool,
+}
+
+/// The worst follower's figures of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunFigures {
+    /// "corner m=... c=... mu=... tau=..." or "draw seed N".
+    pub label: String,
+    pub seed: u64,
+    pub status: Status,
+    pub reason: String,
+    pub max_abs_error_m: f64,
+    pub settle_max_abs_error_m: f64,
+    pub min_gap_m: f64,
+    /// The smallest over the followers of 1 - triggers / samples.
+    pub updates_saved_share: Option<f64>,
+    pub delta_held: bool,
+    pub eps_held: bool,
+}
+
+/// One evaluated candidate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// The gains simulated (clamped onto the ranges), in [`GAINS`] order.
+    pub gains: Vec<f64>,
+    pub cost: f64,
+    /// Every corner run and Monte Carlo draw held delta and eps without collision.
+    pub feasible: bool,
+    /// The worst corner's spectral radius at the scenario's delays.
+    pub spectral_radius: f64,
+    /// The worst corner's delay margin, s; computed for feasible candidates and the result only.
+    pub delay_margin_s: Option<f64>,
+    pub corners: Vec<RunFigures>,
+    pub draws: Vec<RunFigures>,
+}
+
+impl Evaluation {
+    /// Every run, corners first.
+    pub fn runs(&self) -> impl Iterator<Item = &RunFigures> {
+        self.corners.iter().chain(&self.draws)
+    }
+}
+
+/// The search problem: the scenario, its corner and draw grids, the cache and the journal.
+pub struct Tuner {
+    path: PathBuf,
+    text: String,
+    scenario: Scenario,
+    seed: u64,
+    mc_draws: u64,
+    corner_axes: Vec<Axis>,
+    pool: rayon::ThreadPool,
+    cache: Mutex<journal::Cache>,
+    journal: Mutex<journal::Writer>,
+    stop: Arc<AtomicBool>,
+    /// Evaluations done, and replayed from the journal.
+    pub evaluated: AtomicU64,
+    pub replayed: AtomicU64,
+    best: Mutex<f64>,
+    bar: indicatif::ProgressBar,
+}
+
+/// The tune's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    pub scenario: String,
+    pub seed: u64,
+    pub mc_draws: u64,
+    pub max_iters: u64,
+    pub iterations: u64,
+    pub evaluations: u64,
+    pub replayed: u64,
+    pub ranges: Vec<Gain>,
+    pub start: Evaluation,
+    pub best: Evaluation,
+    /// The corners' delay margins of the best candidate, s (None: unstable at the scenario's delay).
+    pub best_corner_margins_s: Vec<Option<f64>>,
+    /// The plant's input delay, s.
+    pub plant_delay_s: f64,
+    pub delta_m: f64,
+    pub eps_m: f64,
+}
+
+/// Checks the scenario: et_eso_dsc for every follower from `[controller]`, a virtual leader.
+pub fn check_scenario(path: &Path) -> Result<(String, Scenario), InputError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?;
+    let s = Scenario::parse(path, &text)?;
+    DesignInput::from_scenario(&s)?;
+    if !s.file.controller_override.is_empty() {
+        return Err(InputError::new(
+            path,
+            "controller_override",
+            "--tune sets [controller]'s gains for every follower: remove the overrides",
+        ));
+    }
+    Ok((text, s))
+}
+
+/// The scenario's gains in [`GAINS`] order.
+fn scenario_gains(s: &Scenario) -> [f64; 6] {
+    match s.file.controller {
+        ControllerSection::EtEsoDsc {
+            k1,
+            k2,
+            k3,
+            kappa1,
+            kappa2,
+            l,
+            ..
+        } => [k1, k2, k3, kappa1, kappa2, l],
+        _ => unreachable!("checked by check_scenario"),
+    }
+}
+
+/// The gains of ln-space point `x`, clamped onto the ranges, and its ln-distance outside them.
+pub fn gains_of(x: &[f64]) -> (Vec<f64>, f64) {
+    let mut outside = 0.0;
+    let g = x
+        .iter()
+        .zip(GAINS)
+        .map(|(&xi, g)| {
+            let (lo, hi) = (g.lo.ln(), g.hi.ln());
+            let c = if xi.is_nan() { lo } else { xi.clamp(lo, hi) };
+            outside += (xi - c).abs();
+            c.exp()
+        })
+        .collect();
+    (g, outside)
+}
+
+/// `x` written for a scenario value: Rust's shortest round-trip form, always with a point.
+fn value(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// The 16 corners of (m, c, mu, tau) as sweep axes with degenerate bounds, and the disturbance
+/// at its worst end: largest amplitudes, slowest decay, fastest sine.
+fn corner_axes(s: &Scenario) -> Vec<Axis> {
+    let v = &s.file.vehicles;
+    let d = &v.disturbance;
+    let both = |key: &str, b: [f64; 2]| Axis {
+        key: format!("vehicles.{key}"),
+        values: b
+            .iter()
+            .map(|&x| format!("[{}, {}]", value(x), value(x)))
+            .collect(),
+    };
+    let one = |key: &str, x: f64| Axis {
+        key: format!("vehicles.disturbance.{key}"),
+        values: vec![format!("[{}, {}]", value(x), value(x))],
+    };
+    vec![
+        both("mass_kg", v.mass_kg),
+        both("air_drag_kg_per_m", v.air_drag_kg_per_m),
+        both("rolling_resistance", v.rolling_resistance),
+        both("inertial_delay_s", v.inertial_delay_s),
+        one("decay_amplitude_mps3", d.decay_amplitude_mps3[1]),
+        one("decay_rate_per_s", d.decay_rate_per_s[0]),
+        one("sine_amplitude_mps3", d.sine_amplitude_mps3[1]),
+        one("sine_freq_rad_per_s", d.sine_freq_rad_per_s[1]),
+    ]
+}
+
+/// The axes that set `gains` under `[controller]`.
+fn gain_axes(gains: &[f64]) -> Vec<Axis> {
+    GAINS
+        .iter()
+        .zip(gains)
+        .map(|(g, &x)| Axis {
+            key: format!("controller.{}", g.key),
+            values: vec![value(x)],
+        })
+        .collect()
+}
+
+/// The worst follower's figures of a run.
+fn figures(label: String, row: &RunRow, samples: f64) -> RunFigures {
+    let f = &row.followers;
+    RunFigures {
+        label,
+        seed: row.seed,
+        status: row.status,
+        reason: row.reason.clone(),
+        max_abs_error_m: row.worst_error_m(),
+        settle_max_abs_error_m: row.worst_settle_error_m(),
+        min_gap_m: f
+            .iter()
+            .map(|f| f.min_gap_m.unwrap_or(f64::NEG_INFINITY))
+            .fold(f64::INFINITY, f64::min),
+        updates_saved_share: f
+            .iter()
+            .map(|f| f.triggers.map(|n| 1.0 - n as f64 / samples))
+            .try_fold(f64::INFINITY, |m, x| x.map(|x| m.min(x))),
+        delta_held: row.delta_held(),
+        eps_held: row.eps_held(),
+    }
+}
+
+impl Tuner {
+    /// The tuner of `req`'s scenario, with its journal opened (replayed with `resume`).
+    pub fn new(req: &Request, stop: Arc<AtomicBool>, progress: bool) -> anyhow::Result<Self> {
+        let (text, scenario) = check_scenario(&req.scenario)?;
+        let seed = req.seed.unwrap_or(scenario.file.run.seed);
+        let header = journal::Header {
+            scenario_fingerprint: scenario.fingerprint(),
+            objectives: serde_json::to_value(&scenario.file.objectives)?,
+            seed,
+            mc_draws: req.mc_draws,
+            ranges: GAINS
+                .iter()
+                .map(|g| (g.key.to_string(), g.lo, g.hi))
+                .collect(),
+            program_version: env!("CARGO_PKG_VERSION").to_string(),
+        };
+        let (writer, cache) = journal::open(&req.out, &header, req.resume)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(req.jobs)
+            .build()
+            .context("starting the tune's threads")?;
+        let bar = if progress {
+            let b = indicatif::ProgressBar::new_spinner();
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} {spinner} {pos} candidates, {msg}",
+                )
+                .expect("static template"),
+            );
+            b.enable_steady_tick(std::time::Duration::from_millis(200));
+            b
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        Ok(Self {
+            path: req.scenario.clone(),
+            corner_axes: corner_axes(&scenario),
+            text,
+            scenario,
+            seed,
+            mc_draws: req.mc_draws,
+            pool,
+            cache: Mutex::new(cache),
+            journal: Mutex::new(writer),
+            stop,
+            evaluated: AtomicU64::new(0),
+            replayed: AtomicU64::new(0),
+            best: Mutex::new(f64::INFINITY),
+            bar,
+        })
+    }
+
+    fn job(&self, grid: Grid) -> Job {
+        Job {
+            scenario_path: self.path.clone(),
+            scenario_text: self.text.clone(),
+            law: None,
+            grid,
+            backend: Backend::Pure,
+            traces: None,
+            trace_every: 1,
+        }
+    }
+
+    /// The corner grid and the draw grid of `gains`.
+    fn grids(&self, gains: &[f64]) -> (Job, Job) {
+        let mut axes = gain_axes(gains);
+        axes.extend(self.corner_axes.iter().cloned());
+        let corner = self.job(Grid {
+            seeds: vec![self.seed],
+            axes,
+        });
+        let draws = self.job(Grid {
+            seeds: (1..=self.mc_draws)
+                .map(|k| self.seed.wrapping_add(k))
+                .collect(),
+            axes: gain_axes(gains),
+        });
+        (corner, draws)
+    }
+
+    /// The sampled loop of `gains` and the design input it comes from.
+    fn sampled_loop(&self, gains: &[f64]) -> anyhow::Result<(SampledLoop, DesignInput)> {
+        let (_, draws) = self.grids(gains);
+        let point = Point {
+            run: 0,
+            seed: self.seed,
+            settings: draws
+                .grid
+                .axes
+                .iter()
+                .map(|a| a.values[0].clone())
+                .collect(),
+        };
+        let s = draws.scenario(&point)?;
+        let input = DesignInput::from_scenario(&s)?;
+        let f = input.followers[0];
+        let lp = SampledLoop::new(
+            f.eso,
+            f.dsc,
+            input.control_period_s,
+            input.plant_step_s,
+            input.cruise_speed_mps,
+        )
+        .with_delays(f.actuator.delay_periods, input.plant_delay_periods)
+        .with_predictor(f.actuator.predictor);
+        Ok((lp, input))
+    }
+
+    /// The delay margin of every corner of the box, s.
+    pub fn corner_margins(&self, gains: &[f64]) -> anyhow::Result<Vec<Option<f64>>> {
+        let (lp, input) = self.sampled_loop(gains)?;
+        let box_corners = corners(&input.params);
+        Ok(self.pool.install(|| {
+            box_corners
+                .par_iter()
+                .map(|p| delay_margin(&lp, p).map(|m| m.seconds))
+                .collect()
+        }))
+    }
+
+    /// Simulates `gains` at every corner and every draw and scores them.
+    pub fn evaluate(&self, gains: Vec<f64>, outside: f64) -> anyhow::Result<Evaluation> {
+        let (corner, draws) = self.grids(&gains);
+        let (lp, input) = self.sampled_loop(&gains)?;
+        let box_corners = corners(&input.params);
+        let samples = (self.scenario.file.run.duration_s / input.control_period_s).round() + 1.0;
+        let points: Vec<(&Job, Point)> = (0..corner.grid.len())
+            .map(|r| (&corner, corner.grid.point(r)))
+            .chain((0..draws.grid.len()).map(|r| (&draws, draws.grid.point(r))))
+            .collect();
+        let stop = self.stop.clone();
+        let (rows, radii) = self.pool.install(|| {
+            let rows: anyhow::Result<Vec<RunRow>> = points
+                .par_iter()
+                .with_max_len(1)
+                .map(|(job, p)| {
+                    crate::sweep::execute::run_point(job, p, stop.clone())?
+                        .ok_or_else(|| anyhow::anyhow!("interrupted"))
+                })
+                .collect();
+            let radii: Vec<f64> = box_corners.par_iter().map(|p| lp.radius(p)).collect();
+            (rows, radii)
+        });
+        let rows = rows?;
+        let n_corner = corner.grid.len() as usize;
+        let label = |row: &RunRow, k: usize| {
+            if k < n_corner {
+                let s = &row.settings[GAINS.len()..GAINS.len() + 4];
+                let lo = |v: &str| {
+                    v.trim_start_matches('[')
+                        .split(',')
+                        .next()
+                        .unwrap_or("")
+                        .to_string()
+                };
+                format!(
+                    "corner m={} c={} mu={} tau={}",
+                    lo(&s[0]),
+                    lo(&s[1]),
+                    lo(&s[2]),
+                    lo(&s[3])
+                )
+            } else {
+                format!("draw seed {}", row.seed)
+            }
+        };
+        let runs: Vec<RunFigures> = rows
+            .iter()
+            .enumerate()
+            .map(|(k, r)| figures(label(r, k), r, samples))
+            .collect();
+        let o = &self.scenario.file.objectives;
+        let worst = |f: fn(&RunFigures) -> f64| runs.iter().map(f).fold(0.0, f64::max);
+        let (e, s) = (
+            worst(|r| r.max_abs_error_m),
+            worst(|r| r.settle_max_abs_error_m),
+        );
+        let bad = runs
+            .iter()
+            .filter(|r| matches!(r.status, Status::Collided | Status::Failed))
+            .count() as f64;
+        let v = (s / o.eps_m - 1.0).max(0.0) + (e / o.delta_m - 1.0).max(0.0) + 10.0 * bad;
+        let v = if v.is_nan() { f64::INFINITY } else { v };
+        let rho = radii.iter().copied().fold(0.0, f64::max);
+        let feasible = v == 0.0;
+        let mut margin = None;
+        let cost = if !feasible {
+            1.0 + v + (rho - 1.0).max(0.0)
+        } else if rho.is_nan() || rho >= 1.0 {
+            (rho - 1.0).min(0.999)
+        } else {
+            let m = self.corner_margins(&gains)?;
+            let worst = m
+                .iter()
+                .map(|x| x.unwrap_or(0.0))
+                .fold(f64::INFINITY, f64::min);
+            margin = Some(worst);
+            -worst
+        };
+        let (corners, draws) = runs.split_at(n_corner);
+        Ok(Evaluation {
+            gains,
+            cost: cost + outside,
+            feasible,
+            spectral_radius: rho,
+            delay_margin_s: margin,
+            corners: corners.to_vec(),
+            draws: draws.to_vec(),
+        })
+    }
+
+    /// The evaluation of ln-space point `x`: from the cache, or simulated and journalled.
+    pub fn candidate(&self, x: &[f64]) -> anyhow::Result<Evaluation> {
+        let key = journal::key(x);
+        let cached = self.cache.lock().expect("cache").get(&key).cloned();
+        let e = match cached {
+            Some(e) => {
+                self.replayed.fetch_add(1, Ordering::Relaxed);
+                e
+            }
+            None => {
+                if self.stop.load(Ordering::Relaxed) {
+                    anyhow::bail!("interrupted");
+                }
+                let (gains, outside) = gains_of(x);
+                let e = self.evaluate(gains, outside)?;
+                self.journal.lock().expect("journal").append(x, &e)?;
+                self.cache.lock().expect("cache").insert(key, e.clone());
+                self.evaluated.fetch_add(1, Ordering::Relaxed);
+                e
+            }
+        };
+        let mut best = self.best.lock().expect("best");
+        *best = best.min(e.cost);
+        self.bar.inc(1);
+        self.bar.set_message(format!(
+            "best cost {:.4}, last: settle max|e| {:.3} m",
+            *best,
+            e.runs()
+                .map(|r| r.settle_max_abs_error_m)
+                .fold(0.0, f64::max)
+        ));
+        Ok(e)
+    }
+
+    /// The initial simplex: the scenario's gains and one vertex per gain, stepped by
+    /// +-SIMPLEX_STEP times a seeded factor in [0.5, 1].
+    pub fn simplex(&self) -> Vec<Vec<f64>> {
+        let x0: Vec<f64> = gains_of(&scenario_gains(&self.scenario).map(f64::ln))
+            .0
+            .iter()
+            .map(|g| g.ln())
+            .collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
+        let mut out = vec![x0.clone()];
+        for (j, g) in GAINS.iter().enumerate() {
+            let mut x = x0.clone();
+            let step = SIMPLEX_STEP * rng.random_range(0.5..=1.0);
+            // Step towards the middle of the range, so that the vertex stays inside.
+            let mid = 0.5 * (g.lo.ln() + g.hi.ln());
+            x[j] += if x0[j] > mid { -step } else { step };
+            out.push(x);
+        }
+        out
+    }
+
+    /// Runs the search, then the best candidate's corner margins.
+    pub fn run(self, max_iters: u64) -> anyhow::Result<Outcome> {
+        let simplex = self.simplex();
+        let start = self.candidate(&simplex[0])?;
+        let solver = NelderMead::new(simplex).with_sd_tolerance(1e-6)?;
+        let problem = Problem { tuner: &self };
+        let res = Executor::new(problem, solver)
+            .configure(|s| s.max_iters(max_iters))
+            .run()?;
+        let state = res.state();
+        let x = state
+            .get_best_param()
+            .cloned()
+            .context("the search found no candidate")?;
+        let iterations = state.get_iter();
+        let mut best = self.candidate(&x)?;
+        let margins = self.corner_margins(&best.gains)?;
+        best.delay_margin_s = worst_margin(&margins);
+        self.bar.finish_and_clear();
+        let (_, input) = self.sampled_loop(&best.gains)?;
+        let o = &self.scenario.file.objectives;
+        Ok(Outcome {
+            scenario: self.path.display().to_string(),
+            seed: self.seed,
+            mc_draws: self.mc_draws,
+            max_iters,
+            iterations,
+            evaluations: self.evaluated.load(Ordering::Relaxed),
+            replayed: self.replayed.load(Ordering::Relaxed),
+            ranges: GAINS.to_vec(),
+            start,
+            best,
+            best_corner_margins_s: margins,
+            plant_delay_s: input.plant_delay_periods as f64 * input.control_period_s,
+            delta_m: o.delta_m,
+            eps_m: o.eps_m,
+        })
+    }
+
+    /// The scenario's `[controller]` with `gains` in, as a TOML snippet.
+    pub fn snippet(&self, gains: &[f64]) -> String {
+        snippet(&self.scenario, gains)
+    }
+}
+
+/// The smallest corner margin; None when a corner is unstable at the scenario's delay.
+fn worst_margin(m: &[Option<f64>]) -> Option<f64> {
+    m.iter().try_fold(f64::INFINITY, |w, x| x.map(|x| w.min(x)))
+}
+
+/// `[controller]` and `[controller.actuator]` of `s` with `gains` set.
+pub fn snippet(s: &Scenario, gains: &[f64]) -> String {
+    let ControllerSection::EtEsoDsc {
+        h1,
+        h2,
+        b_hat,
+        trigger_threshold_n,
+        discretisation,
+        actuator,
+        ..
+    } = s.file.controller
+    else {
+        unreachable!("checked by check_scenario")
+    };
+    let section = ControllerSection::EtEsoDsc {
+        k1: gains[0],
+        k2: gains[1],
+        k3: gains[2],
+        kappa1: gains[3],
+        kappa2: gains[4],
+        l: gains[5],
+        b_hat,
+        h1,
+        h2,
+        trigger_threshold_n,
+        discretisation,
+        actuator: actuator.or(Some(LawActuatorSection {
+            max_traction_n: None,
+            max_braking_n: None,
+            input_delay_s: 0.0,
+            predictor: false,
+        })),
+    };
+    #[derive(Serialize)]
+    struct Doc {
+        controller: ControllerSection,
+    }
+    toml::to_string(&Doc {
+        controller: section,
+    })
+    .expect("a controller serialises")
+}
+
+struct Problem<'a> {
+    tuner: &'a Tuner,
+}
+
+impl CostFunction for Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        Ok(self.tuner.candidate(x)?.cost)
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same directory, renamed into place.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    use std::io::Write;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("creating a file in {}", dir.display()))?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
