@@ -31,11 +31,14 @@ pub struct DesignArgs {
     #[arg(long, requires = "tune")]
     pub seed: Option<u64>,
     /// --tune: Nelder-Mead iterations
-    #[arg(long, requires = "tune", default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, requires = "tune", default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_iters: u64,
     /// --tune: Monte Carlo draws of the scenario's parameter box per candidate, besides the 16 corners
     #[arg(long, requires = "tune", default_value_t = 4)]
     pub mc_draws: u64,
+    /// --tune: the disturbance of the corner runs: at the box's worst end, or drawn by the seed
+    #[arg(long, requires = "tune", value_enum, default_value_t = tune::CornerDisturbance::Worst)]
+    pub corner_disturbance: tune::CornerDisturbance,
     /// --tune: replay the journal in --out and continue the search
     #[arg(long, requires = "tune")]
     pub resume: bool,
@@ -285,6 +288,7 @@ fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
         mc_draws: args.mc_draws,
         jobs,
         resume: args.resume,
+        corner_disturbance: args.corner_disturbance,
     };
     let progress = !args.quiet && std::io::stderr().is_terminal();
     let started = std::time::Instant::now();
@@ -323,12 +327,13 @@ fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
 /// tune.toml: a comment with the verdict, then the `[controller]` snippet.
 fn tune_header(o: &tune::Outcome, snippet: &str) -> String {
     format!(
-        "# platoon design --tune {} (seed {}, {} iterations, {} Monte Carlo draws)\n\
+        "# platoon design --tune {} (seed {}, {} iterations, {} Monte Carlo draws, corner disturbance {:?})\n\
          # {}\n{snippet}",
         o.scenario,
         o.seed,
         o.max_iters,
         o.mc_draws,
+        o.corner_disturbance,
         if o.best.feasible {
             "delta, eps and no collision hold at every corner and draw".to_string()
         } else {

@@ -24,6 +24,7 @@ pub struct Header {
     pub objectives: serde_json::Value,
     pub seed: u64,
     pub mc_draws: u64,
+    pub corner_disturbance: super::CornerDisturbance,
     pub ranges: Vec<(String, f64, f64)>,
     pub program_version: String,
 }

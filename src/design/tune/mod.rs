@@ -11,10 +11,13 @@
 //!
 //! Cost of a candidate, from the worst max|e| E over the run and the worst settle-window max|e| S
 //! over every corner run and Monte Carlo draw, and k runs that collided or failed:
-//!   v = max(0, S/eps - 1) + max(0, E/delta - 1) + 10 k;
+//!   v = min(100, max(0, S/eps - 1)) + min(100, max(0, E/delta - 1)) + 10 k;
 //!   v > 0 (infeasible): cost = 1 + v + max(0, rho - 1), rho the worst corner's spectral radius;
 //!   v = 0, rho >= 1:   cost = rho - 1 (in [0, 1));
 //!   v = 0, rho < 1:    cost = -(worst corner's delay margin, s).
+//! The corner runs set every follower's m, c, mu, tau to the corner (degenerate bounds) and, by
+//! default, the disturbance to its worst end (largest amplitudes, slowest decay, fastest sine);
+//! `--corner-disturbance drawn` leaves it to the corner run's seed. The draws sample the whole box.
 //! A candidate outside the ranges is clamped onto them and pays its ln-distance outside.
 
 pub mod journal;
@@ -79,6 +82,9 @@ pub const GAINS: [Gain; 6] = [
     },
 ];
 
+/// The largest excess of S/eps or E/delta the cost counts (a diverged run has no figures).
+const MAX_EXCESS: f64 = 100.0;
+
 /// The initial simplex's step from the scenario's gains, ln units (about a factor 2).
 const SIMPLEX_STEP: f64 = 0.7;
 
@@ -95,6 +101,18 @@ pub struct Request {
     pub mc_draws: u64,
     pub jobs: usize,
     pub resume: bool,
+    /// How the corner runs take the disturbance box.
+    pub corner_disturbance: CornerDisturbance,
+}
+
+/// How the corner runs take `[vehicles.disturbance]`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CornerDisturbance {
+    /// At its worst end: largest amplitudes, slowest decay, fastest sine
+    Worst,
+    /// As the corner run's seed draws it from the box
+    Drawn,
 }
 
 /// The worst follower's figures of one run.
@@ -144,6 +162,7 @@ pub struct Tuner {
     scenario: Scenario,
     seed: u64,
     mc_draws: u64,
+    corner_disturbance: CornerDisturbance,
     corner_axes: Vec<Axis>,
     pool: rayon::ThreadPool,
     cache: Mutex<journal::Cache>,
@@ -162,6 +181,7 @@ pub struct Outcome {
     pub scenario: String,
     pub seed: u64,
     pub mc_draws: u64,
+    pub corner_disturbance: CornerDisturbance,
     pub max_iters: u64,
     pub iterations: u64,
     pub evaluations: u64,
@@ -230,9 +250,9 @@ fn value(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// The 16 corners of (m, c, mu, tau) as sweep axes with degenerate bounds, and the disturbance
-/// at its worst end: largest amplitudes, slowest decay, fastest sine.
-fn corner_axes(s: &Scenario) -> Vec<Axis> {
+/// The 16 corners of (m, c, mu, tau) as sweep axes with degenerate bounds and, with
+/// `CornerDisturbance::Worst`, the disturbance at its worst end.
+fn corner_axes(s: &Scenario, how: CornerDisturbance) -> Vec<Axis> {
     let v = &s.file.vehicles;
     let d = &v.disturbance;
     let both = |key: &str, b: [f64; 2]| Axis {
@@ -246,16 +266,21 @@ fn corner_axes(s: &Scenario) -> Vec<Axis> {
         key: format!("vehicles.disturbance.{key}"),
         values: vec![format!("[{}, {}]", value(x), value(x))],
     };
-    vec![
+    let mut axes = vec![
         both("mass_kg", v.mass_kg),
         both("air_drag_kg_per_m", v.air_drag_kg_per_m),
         both("rolling_resistance", v.rolling_resistance),
         both("inertial_delay_s", v.inertial_delay_s),
-        one("decay_amplitude_mps3", d.decay_amplitude_mps3[1]),
-        one("decay_rate_per_s", d.decay_rate_per_s[0]),
-        one("sine_amplitude_mps3", d.sine_amplitude_mps3[1]),
-        one("sine_freq_rad_per_s", d.sine_freq_rad_per_s[1]),
-    ]
+    ];
+    if how == CornerDisturbance::Worst {
+        axes.extend([
+            one("decay_amplitude_mps3", d.decay_amplitude_mps3[1]),
+            one("decay_rate_per_s", d.decay_rate_per_s[0]),
+            one("sine_amplitude_mps3", d.sine_amplitude_mps3[1]),
+            one("sine_freq_rad_per_s", d.sine_freq_rad_per_s[1]),
+        ]);
+    }
+    axes
 }
 
 /// The axes that set `gains` under `[controller]`.
@@ -303,6 +328,7 @@ impl Tuner {
             objectives: serde_json::to_value(&scenario.file.objectives)?,
             seed,
             mc_draws: req.mc_draws,
+            corner_disturbance: req.corner_disturbance,
             ranges: GAINS
                 .iter()
                 .map(|g| (g.key.to_string(), g.lo, g.hi))
@@ -329,11 +355,12 @@ impl Tuner {
         };
         Ok(Self {
             path: req.scenario.clone(),
-            corner_axes: corner_axes(&scenario),
+            corner_axes: corner_axes(&scenario, req.corner_disturbance),
             text,
             scenario,
             seed,
             mc_draws: req.mc_draws,
+            corner_disturbance: req.corner_disturbance,
             pool,
             cache: Mutex::new(cache),
             journal: Mutex::new(writer),
@@ -475,8 +502,9 @@ impl Tuner {
             .iter()
             .filter(|r| matches!(r.status, Status::Collided | Status::Failed))
             .count() as f64;
-        let v = (s / o.eps_m - 1.0).max(0.0) + (e / o.delta_m - 1.0).max(0.0) + 10.0 * bad;
-        let v = if v.is_nan() { f64::INFINITY } else { v };
+        let excess = |x: f64| (x - 1.0).clamp(0.0, MAX_EXCESS);
+        let v = excess(s / o.eps_m) + excess(e / o.delta_m) + 10.0 * bad;
+        let v = if v.is_nan() { 2.0 * MAX_EXCESS } else { v };
         let rho = radii.iter().copied().fold(0.0, f64::max);
         let feasible = v == 0.0;
         let mut margin = None;
@@ -585,6 +613,7 @@ impl Tuner {
             scenario: self.path.display().to_string(),
             seed: self.seed,
             mc_draws: self.mc_draws,
+            corner_disturbance: self.corner_disturbance,
             max_iters,
             iterations,
             evaluations: self.evaluated.load(Ordering::Relaxed),
