@@ -707,3 +707,37 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gains_are_clamped_onto_their_ranges_and_pay_the_distance() {
+        let inside: Vec<f64> = [0.8, 1.5, 300.0, 0.05, 0.01, 1200.0].map(f64::ln).to_vec();
+        let (g, outside) = gains_of(&inside);
+        assert_eq!(outside, 0.0);
+        for (a, b) in g.iter().zip([0.8, 1.5, 300.0, 0.05, 0.01, 1200.0]) {
+            assert!((a / b - 1.0).abs() < 1e-12, "{a} vs {b}");
+        }
+        let mut far = inside.clone();
+        far[2] = 10000f64.ln() + 1.0;
+        let (g, outside) = gains_of(&far);
+        assert!((g[2] - 5000.0).abs() < 1e-9);
+        assert!((outside - (1.0 + 2f64.ln())).abs() < 1e-12, "{outside}");
+    }
+
+    #[test]
+    fn values_round_trip_through_toml_as_floats() {
+        for x in [0.8, 300.0, 1.0 / 3.0, 1e-4, 12345.678901234567] {
+            let v: toml_edit::Value = value(x).parse().unwrap();
+            assert_eq!(v.as_float(), Some(x), "{}", value(x));
+        }
+    }
+
+    #[test]
+    fn the_worst_margin_is_none_when_a_corner_is_unstable() {
+        assert_eq!(worst_margin(&[Some(0.2), Some(0.1)]), Some(0.1));
+        assert_eq!(worst_margin(&[Some(0.2), None]), None);
+    }
+}
