@@ -11,7 +11,7 @@
 //!
 //! Cost of a candidate, from the worst max|e| E over the run and the worst settle-window max|e| S
 //! over every corner run and Monte Carlo draw, and k runs that collided or failed:
-//!   v = min(100, max(0, S/eps - 1)) + min(100, max(0, E/delta - 1)) + 10 k;
+//!   v = min(1e4, max(0, S/eps - 1)) + min(1e4, max(0, E/delta - 1)) + 10 k;
 //!   v > 0 (infeasible): cost = 1 + v + max(0, rho - 1), rho the worst corner's spectral radius;
 //!   v = 0, rho >= 1:   cost = rho - 1 (in [0, 1));
 //!   v = 0, rho < 1:    cost = -(worst corner's delay margin, s).
@@ -83,7 +83,7 @@ pub const GAINS: [Gain; 6] = [
 ];
 
 /// The largest excess of S/eps or E/delta the cost counts (a diverged run has no figures).
-const MAX_EXCESS: f64 = 100.0;
+const MAX_EXCESS: f64 = 1e4;
 
 /// The initial simplex's step from the scenario's gains, ln units (about a factor 2).
 const SIMPLEX_STEP: f64 = 0.7;
