@@ -333,7 +333,7 @@ fn tune_header(o: &tune::Outcome, snippet: &str) -> String {
         o.seed,
         o.max_iters,
         o.mc_draws,
-        o.corner_disturbance,
+        format!("{:?}", o.corner_disturbance).to_lowercase(),
         if o.best.feasible {
             "delta, eps and no collision hold at every corner and draw".to_string()
         } else {
