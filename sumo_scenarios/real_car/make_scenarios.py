@@ -10,9 +10,31 @@ from pathlib import Path
 DELAYS_MS = [0, 20, 50, 100, 200]
 HERE = Path(__file__).resolve().parent
 TEMPLATE = (HERE / "template.toml.in").read_text()
+# The gains `platoon design --tune delay_050ms.toml --corner-disturbance drawn` found (README),
+# told each file's delay. Not at 200 ms: there they collide and a follower then drives
+# backwards, which SUMO cannot represent (README: On a real car).
+TUNED = """[comparison.laws.et_eso_dsc_tuned]   # `platoon design --tune delay_050ms.toml --corner-disturbance drawn` (README), told this file's delay
+kind = "et_eso_dsc"
+k1 = 0.760
+k2 = 2.07
+k3 = 454.0
+kappa1 = 0.0421
+kappa2 = 0.0215
+l = 1079.0
+b_hat = 0.003
+h1 = 2.0
+h2 = 8.0
+trigger_threshold_n = 50.0
+discretisation = "zero_order_hold"
+actuator = { max_traction_n = 6000.0, max_braking_n = 12000.0, input_delay_s = @DELAY_S@ }
+
+"""
+TUNED_UP_TO_MS = 100
 
 for ms in DELAYS_MS:
-    text = TEMPLATE.replace("@MS@", f"{ms:03d}").replace("@DELAY_S@", repr(ms / 1000))
+    tuned = TUNED if ms <= TUNED_UP_TO_MS else ""
+    text = TEMPLATE.replace("@TUNED@", tuned)
+    text = text.replace("@MS@", f"{ms:03d}").replace("@DELAY_S@", repr(ms / 1000))
     (HERE / f"delay_{ms:03d}ms.toml").write_text(text)
     print(f"wrote delay_{ms:03d}ms.toml")
 
@@ -29,7 +51,7 @@ max_speed_error_mps = 3.5
 max_accel_mps2 = 2.0
 
 """
-mc = TEMPLATE.replace(PLATOON, EQUILIBRIUM)
+mc = TEMPLATE.replace("@TUNED@", "").replace(PLATOON, EQUILIBRIUM)
 mc = mc[:mc.index("[comparison.laws.")] + mc[mc.index("[objectives]"):]
 mc = mc.replace("@MS@ms", "@MS@ms_monte_carlo", 1).replace("@MS@", "050").replace("@DELAY_S@", "0.05")
 mc = mc.replace("# The paper's manoeuvre and Table-1 states", "# Monte Carlo over 1000 seeds: the paper's manoeuvre, random initial errors up to Table 1's")
