@@ -129,6 +129,34 @@ fn corner_scenario(dir: &std::path::Path, period_s: &str) -> std::path::PathBuf 
     path
 }
 
+/// Asserts the design's worst-corner verdict on `path` (`stable`: holds), then runs it in the
+/// pure model and returns its summary and output.
+fn design_then_run(
+    path: &std::path::Path,
+    stable: bool,
+    what: &str,
+) -> (platoon::record::Summary, std::process::Output) {
+    let design = platoon(&["design", path.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&design.stdout);
+    let want = if stable { "holds" } else { "FAILS" };
+    assert_eq!(
+        verdict(&text, "Discrete loop: worst corner"),
+        Some(want),
+        "{what}: {text}"
+    );
+    let out = tempfile::tempdir().unwrap();
+    let run = platoon(&[
+        "sim",
+        path.to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+        "--no-plots",
+        "--no-check",
+        "--quiet",
+    ]);
+    (common::summary(out.path()), run)
+}
+
 #[test]
 fn the_largest_stable_period_separates_runs_that_hold_from_runs_that_diverge() {
     // `platoon design` puts the edge at 1.45 ms for the paper's gains (README); the pure model
@@ -136,25 +164,7 @@ fn the_largest_stable_period_separates_runs_that_hold_from_runs_that_diverge() {
     let tmp = tempfile::tempdir().unwrap();
     for (period, stable) in [("0.00144", true), ("0.00148", false)] {
         let path = corner_scenario(tmp.path(), period);
-        let design = platoon(&["design", path.to_str().unwrap()]);
-        let text = String::from_utf8_lossy(&design.stdout);
-        let want = if stable { "holds" } else { "FAILS" };
-        assert_eq!(
-            verdict(&text, "Discrete loop: worst corner"),
-            Some(want),
-            "{period} s: {text}"
-        );
-        let out = tempfile::tempdir().unwrap();
-        let run = platoon(&[
-            "sim",
-            path.to_str().unwrap(),
-            "--out",
-            out.path().to_str().unwrap(),
-            "--no-plots",
-            "--no-check",
-            "--quiet",
-        ]);
-        let summary = common::summary(out.path());
+        let (summary, run) = design_then_run(&path, stable, &format!("{period} s"));
         if stable {
             assert!(
                 summary.completed && summary.ok,
@@ -214,25 +224,7 @@ fn the_delay_margin_separates_runs_that_hold_from_runs_that_do_not() {
     let mut settle = Vec::new();
     for (plant_ms, stable) in [(edge, true), (edge + 1, false)] {
         let path = delayed_corner_scenario(tmp.path(), plant_ms);
-        let design = platoon(&["design", path.to_str().unwrap()]);
-        let want = if stable { "holds" } else { "FAILS" };
-        let text = String::from_utf8_lossy(&design.stdout);
-        assert_eq!(
-            verdict(&text, "Discrete loop: worst corner"),
-            Some(want),
-            "{plant_ms} ms: {text}"
-        );
-        let out = tempfile::tempdir().unwrap();
-        let run = platoon(&[
-            "sim",
-            path.to_str().unwrap(),
-            "--out",
-            out.path().to_str().unwrap(),
-            "--no-plots",
-            "--no-check",
-            "--quiet",
-        ]);
-        let s = common::summary(out.path());
+        let (s, run) = design_then_run(&path, stable, &format!("{plant_ms} ms"));
         assert!(s.completed, "{plant_ms} ms: {}", show(&run));
         let held = s.eps_held_on_settle_window;
         assert_eq!(

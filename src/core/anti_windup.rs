@@ -56,20 +56,9 @@ impl Compensator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::discretisation::Discretisation;
+    use crate::core::dsc::PAPER_GAINS;
 
-    const GAINS: DscGains = DscGains {
-        k1: 0.8,
-        k2: 1.5,
-        k3: 300.0,
-        kappa1: 0.05,
-        kappa2: 0.01,
-        h1: 2.0,
-        h2: 8.0,
-        b_hat: 0.003,
-        t: 1e-3,
-        discretisation: Discretisation::ForwardEuler,
-    };
+    const GAINS: DscGains = PAPER_GAINS;
 
     #[test]
     fn stays_zero_without_saturation_and_decays_after_it() {

@@ -124,22 +124,26 @@ fn shares(g: &DscGains) -> [f64; 2] {
     [share(g.kappa1), share(g.kappa2)]
 }
 
+/// The eps = 0.1 gains of Section 5 at T = 1 ms, for unit tests.
+#[cfg(test)]
+pub(crate) const PAPER_GAINS: DscGains = DscGains {
+    k1: 0.8,
+    k2: 1.5,
+    k3: 300.0,
+    kappa1: 0.05,
+    kappa2: 0.01,
+    h1: 2.0,
+    h2: 8.0,
+    b_hat: 0.003,
+    t: 1e-3,
+    discretisation: Discretisation::ForwardEuler,
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const GAINS: DscGains = DscGains {
-        k1: 0.8,
-        k2: 1.5,
-        k3: 300.0,
-        kappa1: 0.05,
-        kappa2: 0.01,
-        h1: 2.0,
-        h2: 8.0,
-        b_hat: 0.003,
-        t: 1e-3,
-        discretisation: Discretisation::ForwardEuler,
-    };
+    const GAINS: DscGains = PAPER_GAINS;
     const FREE: Compensator = Compensator {
         xi0: 0.0,
         xi1: 0.0,

@@ -125,6 +125,7 @@ impl EtEsoDsc {
 mod tests {
     use super::*;
     use crate::core::discretisation::Discretisation;
+    use crate::core::dsc::PAPER_GAINS;
     use crate::core::message::Missing;
 
     const ESO: EsoGains = EsoGains {
@@ -134,18 +135,7 @@ mod tests {
         t: 1e-3,
         discretisation: Discretisation::ForwardEuler,
     };
-    const DSC: DscGains = DscGains {
-        k1: 0.8,
-        k2: 1.5,
-        k3: 300.0,
-        kappa1: 0.05,
-        kappa2: 0.01,
-        h1: 2.0,
-        h2: 8.0,
-        b_hat: 0.003,
-        t: 1e-3,
-        discretisation: Discretisation::ForwardEuler,
-    };
+    const DSC: DscGains = PAPER_GAINS;
     const LIMITS: ForceLimits = ForceLimits {
         max_traction_n: 6000.0,
         max_braking_n: 12000.0,
