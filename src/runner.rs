@@ -404,6 +404,7 @@ impl<'a> Member<'a> {
                 events: self.events,
                 late_commands: stats.late_commands,
                 rejected_messages: stats.rejected_messages,
+                foreign_commands: stats.foreign_commands,
                 failure,
                 trace_sha256: digest.as_ref().ok().cloned().flatten(),
                 scenario_fingerprint: scenario.fingerprint(),

@@ -97,7 +97,7 @@ fn an_operator_retunes_k3_live_the_bound_is_enforced_and_the_edits_replay_exactl
             if m.seq == 300 {
                 let put = |who: &zenoh::Session, i: u32, v: f64| {
                     who.put(
-                        format!("{p}/{i}/gain"),
+                        format!("{p}/@lockstep/{i}/gain"),
                         format!("{{\"gain\":\"k3\",\"value\":{v}}}"),
                     )
                     .wait()

@@ -68,7 +68,8 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
             if m.seq >= 10 {
                 return;
             }
-            let key = "platoon/zt_malformed/1/command";
+            // Under a key that is not the claim's: rejected as foreign, or before that as malformed.
+            let key = "platoon/zt_malformed/@lockstep/1/command/0123456789abcdef0123456789abcdef";
             let wrong_step = format!(
                 "{{\"seq\":{},\"force_n\":1e9,\"unmodelled_estimate_mps3\":null,\"triggered\":false,\"status\":\"ok\"}}",
                 m.seq + 1000
@@ -86,7 +87,7 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
             let mut forged = Vec::new();
             wire::encode(&future, &mut forged);
             pub_session
-                .put("platoon/zt_malformed/1/measurement", forged)
+                .put("platoon/zt_malformed/@lockstep/1/measurement", forged)
                 .allowed_destination(zenoh::sample::Locality::Remote)
                 .congestion_control(zenoh::qos::CongestionControl::Block)
                 .wait()
@@ -158,7 +159,7 @@ fn a_command_that_misses_the_deadline_holds_the_previous_force_and_is_recorded()
     let _token = silent
         .liveliness()
         .declare_token(format!(
-            "platoon/zt_late/8/controller/{}/silent",
+            "platoon/zt_late/8/controller/{}/silent/d0",
             s.fingerprint()
         ))
         .wait()
@@ -195,7 +196,7 @@ fn a_controller_that_keeps_missing_the_deadline_fails_the_run_by_name() {
     let _token = silent
         .liveliness()
         .declare_token(format!(
-            "platoon/zt_stuck/8/controller/{}/silent",
+            "platoon/zt_stuck/8/controller/{}/silent/d0",
             s.fingerprint()
         ))
         .wait()

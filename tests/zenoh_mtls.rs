@@ -97,7 +97,7 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
     .wait()
     .unwrap();
     let heard = Arc::new(AtomicU64::new(0));
-    let (session, count) = (rogue.clone(), heard.clone());
+    let (session, count, keys_5) = (rogue.clone(), heard.clone(), keys.clone());
     let _sub = rogue
         .declare_subscriber(keys.vehicle(5, platoon::transport::zenoh::keys::Topic::Measurement))
         .callback(move |sample| {
@@ -107,14 +107,14 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
                 "{{\"seq\":{},\"force_n\":1e12,\"desired_accel_mps2\":0.0,\"spacing_error_m\":0.0,\"unmodelled_estimate_mps3\":null,\"triggered\":false,\"status\":\"ok\"}}",
                 m.seq
             );
-            let _ = session.put("platoon/zs_mtls/5/command", huge).wait();
+            let _ = session.put(keys_5.command(5, "0123456789abcdef0123456789abcdef"), huge).wait();
         })
         .wait()
         .unwrap();
     // And a takeover: a claim on follower 5, under the right fingerprint.
     let _claim = rogue
         .liveliness()
-        .declare_token(keys.claim(5, &s.fingerprint(), "rogue"))
+        .declare_token(keys.claim(5, &s.fingerprint(), "rogue", "d0"))
         .wait();
     let _observer = rogue
         .liveliness()

@@ -76,6 +76,7 @@ fn python_watcher_receives_every_step_of_a_live_run() {
         "watcher summary: {last}\nstdout:\n{}",
         w.stdout
     );
+    assert!(last.ends_with("missed=0 gaps=0"), "watcher summary: {last}");
     assert!(
         w.stdout.contains("step    100 t=   0.100 s e 1:"),
         "{}",

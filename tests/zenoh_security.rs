@@ -144,18 +144,24 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
                 };
                 wire::encode(&off, &mut forged);
                 // Remote only: its own subscriber would hear it and forge again.
-                let _ = session
-                    .put(format!("{p}/3/measurement"), forged.clone())
-                    .allowed_destination(zenoh::sample::Locality::Remote)
-                    .wait();
+                // The exchange's key and the observers' copy: both denied to an observer.
+                for space in ["@lockstep/", ""] {
+                    let _ = session
+                        .put(format!("{p}/{space}3/measurement"), forged.clone())
+                        .allowed_destination(zenoh::sample::Locality::Remote)
+                        .wait();
+                }
             }
+            let secret = "0123456789abcdef0123456789abcdef";
+            let _ = session.put(format!("{p}/@lockstep/3/command/{secret}"), huge.clone()).wait();
             let _ = session.put(format!("{p}/3/command"), huge).wait();
             let v2v = format!(
                 "{{\"vehicle\":2,\"seq\":{},\"speed_mps\":90.0,\"accel_mps2\":5.0,\"desired_accel_mps2\":5.0}}",
                 m.seq
             );
+            let _ = session.put(format!("{p}/@lockstep/2/v2v"), v2v.clone()).wait();
             let _ = session.put(format!("{p}/2/v2v"), v2v).wait();
-            tally.forged.fetch_add(4, Ordering::Relaxed);
+            tally.forged.fetch_add(8, Ordering::Relaxed);
         })
         .wait()
         .unwrap();
@@ -163,7 +169,7 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
     let _claim = attacker
         .liveliness()
         .declare_token(format!(
-            "{prefix}/3/controller/{}/attacker",
+            "{prefix}/3/controller/{}/attacker/d0",
             s.fingerprint()
         ))
         .wait();

@@ -5,11 +5,13 @@ Subscribes to platoon/<name>/** and prints, every --every steps, each follower's
 (gap minus desired gap, the desired gap read from the scenario TOML) or its gap when no scenario
 is given. Counts per step the followers' measurements and commands and the V2V broadcasts: the
 followers' (v2v) and, with the radio on, the leader's (leader_v2v, vehicle 0); a step is complete
-when all of them arrived. Declares the liveliness token platoon/<name>/observer/<pid>, so that a bridge started
+when all of them arrived. What it receives are the observers' copies, dropped rather than queued when
+this watcher lags (it can never hold up the run): at the end it reports the samples it missed and the
+gaps of steps they fell in, from the step numbers (seq) every sample carries. Declares the liveliness token platoon/<name>/observer/<pid>, so that a bridge started
 with --wait-for-observers 1 does not begin before this watcher listens. Exits when the run status
 says finished or failed, after the last step's messages are in (or --grace-s passed), and prints:
 
-    watch_platoon: status=finished steps=1001 first=0 last=1000 complete=1001 incomplete=0 measurements=8008 commands=8008 v2v=0 leader_v2v=0 undecodable=0
+    watch_platoon: status=finished steps=1001 first=0 last=1000 complete=1001 incomplete=0 measurements=8008 commands=8008 v2v=0 leader_v2v=0 undecodable=0 missed=0 gaps=0
 
 Exit 0 when the run finished, 1 when it failed or no final status came within --timeout-s.
 
@@ -189,6 +191,19 @@ def main() -> None:
         v2v_expected = any(c[2] or c[3] for c in counts.values())
         steps = sorted(k for k in counts if isinstance(k, int))
         first, last = (steps[0], steps[-1]) if steps else (-1, -1)
+        if steps and status.get("steps_run"):
+            last = status["steps_run"] - 1  # from the first step heard (it may have joined late)
+        expected = [n, n, n if v2v_expected else 0, 1 if v2v_expected else 0]
+        missed, gaps = 0, []  # gaps: [first step, last step] with samples missing
+        for k in range(first, last + 1):
+            c = counts.get(k, [0, 0, 0, 0])
+            short = sum(max(e - g, 0) for e, g in zip(expected, c))
+            if short:
+                missed += short
+                if gaps and gaps[-1][1] == k - 1:
+                    gaps[-1][1] = k
+                else:
+                    gaps.append([k, k])
         complete = sum(
             1 for k in steps
             if counts[k][0] == n and counts[k][1] == n
@@ -196,10 +211,19 @@ def main() -> None:
         )
         tot = [sum(c[i] for c in counts.values()) for i in range(4)]
         state = status.get("state", "unknown")
+        if gaps:
+            shown = ", ".join(f"{g[0]}-{g[1]}" if g[1] > g[0] else f"{g[0]}" for g in gaps[:5])
+            more = f" and {len(gaps) - 5} more" if len(gaps) > 5 else ""
+            print(
+                f"watch_platoon: missed {missed} samples in {len(gaps)} gap(s) of steps: {shown}{more} "
+                "(dropped while this watcher lagged: observers never hold up the run)",
+                flush=True,
+            )
         print(
             f"watch_platoon: status={state} steps={len(steps)} first={first} last={last} "
-            f"complete={complete} incomplete={len(steps) - complete} measurements={tot[0]} "
-            f"commands={tot[1]} v2v={tot[2]} leader_v2v={tot[3]} undecodable={rejected[0]}",
+            f"complete={complete} incomplete={last - first + 1 - complete} measurements={tot[0]} "
+            f"commands={tot[1]} v2v={tot[2]} leader_v2v={tot[3]} undecodable={rejected[0]} "
+            f"missed={missed} gaps={len(gaps)}",
             flush=True,
         )
     sys.exit(0 if state == "finished" else 1)

@@ -104,6 +104,9 @@ pub struct Summary {
     pub other_events: Vec<EventRecord>,
     pub late_commands: u64,
     pub rejected_messages: u64,
+    /// Of the rejected messages, commands not from the session that claims their follower.
+    #[serde(default)]
+    pub foreign_commands: u64,
     pub followers: Vec<FollowerFigures>,
     pub overall: FollowerFigures,
     #[serde(default)]
@@ -232,6 +235,7 @@ pub struct RunFacts<'a> {
     pub events: Vec<EventRecord>,
     pub late_commands: u64,
     pub rejected_messages: u64,
+    pub foreign_commands: u64,
     /// Why the run failed (its error), None when it ran to its end or was interrupted.
     pub failure: Option<String>,
     /// SHA-256 of trace.csv, hex; None when trace.csv could not be finished.
@@ -315,6 +319,7 @@ impl Summary {
             other_events,
             late_commands: facts.late_commands,
             rejected_messages: facts.rejected_messages,
+            foreign_commands: facts.foreign_commands,
             failure: facts.failure,
             trace_sha256: facts.trace_sha256,
             scenario_fingerprint: facts.scenario_fingerprint,
@@ -445,6 +450,7 @@ mod tests {
             events: vec![],
             late_commands: 0,
             rejected_messages: 0,
+            foreign_commands: 0,
             failure: None,
             trace_sha256: None,
             scenario_fingerprint: String::new(),

@@ -15,6 +15,8 @@ pub struct TransportStats {
     pub late_commands: u64,
     /// Messages that failed to decode or did not match the step, rejected and never applied.
     pub rejected_messages: u64,
+    /// Of those, commands not on their follower's claimed key (another session with the login).
+    pub foreign_commands: u64,
 }
 
 /// Lock-step exchange: step k's sensed data out, step k's commands (or their fallbacks) back.

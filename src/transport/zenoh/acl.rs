@@ -1,7 +1,8 @@
 //! Zenoh access control for a platoon, enforced by the hub its clients reach (the bridge, or a
 //! `platoon router` between hosts) on what its clients send: only the bridge publishes measurements
 //! and the run status, a controller publishes only its followers' commands, V2V, claims and gain
-//! replies, an operator only gain requests, and observers only subscribe. Everything the hub forwards to its clients is allowed.
+//! replies, an operator only gain requests, and observers only subscribe. The hub forwards the
+//! lock-step space only to the bridge, controllers and routers (see `keys`).
 
 use serde_json::{json, Value};
 
@@ -57,11 +58,21 @@ fn subject(id: &str, who: &Identity) -> Value {
 }
 
 /// The `access_control` section for `subjects` of platoon `keys`; default deny.
+///
+/// Observers and operators get nothing of the lock-step space, neither to read nor forwarded:
+/// what they see are the copies under `platoon/<p>/...`, and a controller may not read commands,
+/// so no login but the bridge's side learns a claim's command key.
 pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
     let prefix = keys.prefix();
     let mut rules = vec![
         rule("read", vec![format!("{prefix}/**")], &READ, "ingress"),
         rule("forwarded", vec!["**".into()], &EVERY_MESSAGE, "egress"),
+        rule(
+            "forwarded-lockstep",
+            vec![keys.lockstep_space()],
+            &EVERY_MESSAGE,
+            "egress",
+        ),
         rule(
             "observer-token",
             vec![keys.observers()],
@@ -74,55 +85,84 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
         let id = format!("subject-{n}");
         subject_list.push(subject(&id, who));
         let mut granted = vec!["read".to_string(), "forwarded".to_string()];
+        let mut add = |name: &str, keys: Vec<String>, messages: &[&str]| {
+            let name = format!("{id}-{name}");
+            rules.push(rule(&name, keys, messages, "ingress"));
+            granted.push(name);
+        };
         let controller = match grant {
             Grant::Controller(followers) => Some(followers.as_ref()),
             Grant::Router => Some(None),
             Grant::Observer | Grant::Operator | Grant::Bridge => None,
         };
+        if matches!(grant, Grant::Operator | Grant::Router) {
+            add("edit", vec![keys.every_gain()], &["put"]);
+        }
+        match grant {
+            Grant::Router => add("lockstep-read", vec![keys.lockstep_space()], &READ),
+            Grant::Bridge => {
+                add(
+                    "publish",
+                    vec![
+                        keys.every_lockstep(Topic::Measurement),
+                        keys.every_lockstep(Topic::V2v),
+                        keys.lockstep_status(),
+                        keys.every(Topic::Measurement),
+                        keys.every(Topic::Command),
+                        keys.every(Topic::V2v),
+                        keys.status(),
+                        keys.live(),
+                    ],
+                    &["put"],
+                );
+                add(
+                    "lockstep-read",
+                    vec![format!("{}/*", keys.every_lockstep(Topic::Command))],
+                    &READ,
+                );
+                add("token", vec![keys.bridge()], &["liveliness_token"]);
+            }
+            _ => {}
+        }
+        if let Some(followers) = controller {
+            let per = |f: &dyn Fn(usize) -> String, every: String| match followers {
+                None => vec![every],
+                Some(v) => v.iter().map(|&i| f(i)).collect::<Vec<_>>(),
+            };
+            let mut out = per(
+                &|i| keys.any_command(i),
+                format!("{}/*", keys.every_lockstep(Topic::Command)),
+            );
+            out.extend(per(
+                &|i| keys.lockstep(i, Topic::V2v),
+                keys.every_lockstep(Topic::V2v),
+            ));
+            out.extend(per(
+                &|i| keys.vehicle(i, Topic::V2v),
+                keys.every(Topic::V2v),
+            ));
+            out.extend(per(&|i| keys.gain_reply(i), keys.every_gain_reply()));
+            add("publish", out, &["put"]);
+            if grant != &Grant::Router {
+                let mut read = per(
+                    &|i| keys.lockstep(i, Topic::Measurement),
+                    keys.every_lockstep(Topic::Measurement),
+                );
+                read.extend(per(&|i| keys.gain(i), keys.every_gain()));
+                read.extend([keys.every_lockstep(Topic::V2v), keys.lockstep_status()]);
+                add("lockstep-read", read, &READ);
+            }
+            let claims = per(
+                &|i| format!("{}/**", keys.vehicle(i, Topic::Controller)),
+                format!("{}/**", keys.every(Topic::Controller)),
+            );
+            add("claim", claims, &["liveliness_token"]);
+        }
         if matches!(grant, Grant::Observer | Grant::Operator | Grant::Router) {
             granted.push("observer-token".into());
         }
-        if matches!(grant, Grant::Operator | Grant::Router) {
-            let edit = format!("{id}-edit");
-            rules.push(rule(&edit, vec![keys.every_gain()], &["put"], "ingress"));
-            granted.push(edit);
-        }
-        if *grant == Grant::Bridge {
-            let (publish, token) = (format!("{id}-publish"), format!("{id}-token"));
-            let out = vec![
-                keys.every(Topic::Measurement),
-                keys.every(Topic::V2v),
-                keys.status(),
-                keys.live(),
-            ];
-            rules.push(rule(&publish, out, &["put"], "ingress"));
-            rules.push(rule(
-                &token,
-                vec![keys.bridge()],
-                &["liveliness_token"],
-                "ingress",
-            ));
-            granted.extend([publish, token]);
-        }
-        if let Some(followers) = controller {
-            let per = |topic: Topic| match followers {
-                None => vec![keys.every(topic)],
-                Some(f) => f.iter().map(|&i| keys.vehicle(i, topic)).collect(),
-            };
-            let (publish, claim) = (format!("{id}-publish"), format!("{id}-claim"));
-            let mut out = per(Topic::Command);
-            out.extend(per(Topic::V2v));
-            out.extend(match followers {
-                None => vec![keys.every_gain_reply()],
-                Some(f) => f.iter().map(|&i| keys.gain_reply(i)).collect(),
-            });
-            rules.push(rule(&publish, out, &["put"], "ingress"));
-            let claims = per(Topic::Controller)
-                .into_iter()
-                .map(|k| format!("{k}/**"))
-                .collect();
-            rules.push(rule(&claim, claims, &["liveliness_token"], "ingress"));
-            granted.extend([publish, claim]);
+        if !matches!(grant, Grant::Observer | Grant::Operator) {
+            granted.push("forwarded-lockstep".into());
         }
         policies.push(json!({"rules": granted, "subjects": [id]}));
     }
@@ -150,10 +190,19 @@ mod tests {
             )],
         );
         let text = acl.to_string();
-        assert!(text.contains("platoon/p/2/command"), "{text}");
+        assert!(
+            text.contains("\"platoon/p/@lockstep/2/command/*\""),
+            "{text}"
+        );
+        assert!(
+            text.contains("\"platoon/p/@lockstep/2/measurement\""),
+            "{text}"
+        );
         assert!(text.contains("platoon/p/2/controller/**"), "{text}");
-        assert!(!text.contains("platoon/p/1/command"), "{text}");
-        assert!(!text.contains("measurement"), "{text}");
+        assert!(!text.contains("platoon/p/@lockstep/1/"), "{text}");
+        let rules = acl["rules"].as_array().unwrap();
+        let read = rules.iter().find(|r| r["id"] == "subject-0-lockstep-read");
+        assert!(!read.unwrap().to_string().contains("command"), "{text}");
         let mut c = zenoh::Config::default();
         c.insert_json5("access_control", &text)
             .expect("Zenoh accepts the section");
@@ -174,9 +223,10 @@ mod tests {
         );
         let rules = acl["rules"].as_array().unwrap();
         let rule = |id: &str| rules.iter().find(|r| r["id"] == id).unwrap().to_string();
-        assert!(rule("subject-0-edit").contains("\"platoon/p/*/gain\""));
+        assert!(rule("subject-0-edit").contains("\"platoon/p/@lockstep/*/gain\""));
         let operator = acl["policies"][0]["rules"].to_string();
         assert!(operator.contains("subject-0-edit") && !operator.contains("publish"));
+        assert!(!operator.contains("lockstep"), "{operator}");
         let node = rule("subject-1-publish");
         assert!(node.contains("platoon/p/2/gain/reply") && !node.contains("platoon/p/1/gain"));
         let mut c = zenoh::Config::default();
@@ -196,10 +246,12 @@ mod tests {
         );
         let text = acl.to_string();
         for key in [
+            "platoon/p/@lockstep/*/measurement",
+            "platoon/p/@lockstep/status",
             "platoon/p/*/measurement",
             "platoon/p/status",
             "platoon/p/bridge",
-            "platoon/p/*/command",
+            "platoon/p/@lockstep/*/command/*",
             "platoon/p/*/controller/**",
         ] {
             assert!(text.contains(&format!("\"{key}\"")), "{key}: {text}");
@@ -212,5 +264,19 @@ mod tests {
         let mut c = zenoh::Config::default();
         c.insert_json5("access_control", &text)
             .expect("Zenoh accepts the section");
+    }
+
+    #[test]
+    fn an_observer_is_neither_granted_nor_forwarded_the_lock_step_space() {
+        let keys = Keys::new("p").unwrap();
+        let acl = access_control(
+            &keys,
+            &[(Identity::User("observer".into()), Grant::Observer)],
+        );
+        let observer = acl["policies"][0]["rules"].to_string();
+        assert_eq!(observer, r#"["read","forwarded","observer-token"]"#);
+        let rules = acl["rules"].as_array().unwrap();
+        let read = rules.iter().find(|r| r["id"] == "read").unwrap();
+        assert_eq!(read["key_exprs"].to_string(), r#"["platoon/p/**"]"#);
     }
 }

@@ -5,6 +5,11 @@
 //! then waits once for all the commands. The followers' own broadcasts travel between the
 //! controller nodes. A command that misses the deadline is replaced by the previous command with
 //! status held_late.
+//!
+//! A command counts only on its follower's claimed key: the one whose secret hashes to the digest
+//! in the claim token. Anything else under the controller login is rejected and counted, and a
+//! second claim on a follower fails the run naming both sessions. Observers get copies of
+//! the measurements, applied commands, broadcasts and status (`copies`), never the exchange itself.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -18,7 +23,8 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
-use super::keys::{Keys, Topic};
+use super::copies::Copy;
+use super::keys::{self, Claim, Keys, Topic};
 use super::wire::{self, RunStatus};
 use super::{Opened, Role, ZenohArgs};
 use crate::core::{Command, CommandStatus};
@@ -31,16 +37,18 @@ enum Incoming {
     Command {
         vehicle: usize,
         command: Command,
+        /// The secret in the command's key.
+        secret: Secret,
     },
     Rejected {
         key: String,
         reason: String,
     },
-    /// A liveliness claim on `key` (follower, and fingerprint and session when well formed).
+    /// A liveliness claim on `key` (follower, and the claim when well formed).
     Claim {
         key: String,
         vehicle: usize,
-        claim: Option<(String, String)>,
+        claim: Option<Claim>,
         alive: bool,
     },
     Observer {
@@ -52,6 +60,14 @@ enum Incoming {
 /// Rejections printed to stderr before the bridge falls silent about them (all are counted).
 const REJECTIONS_SHOWN: u64 = 5;
 
+/// A claim's secret as it appears in a command key: 32 hex characters.
+type Secret = [u8; 32];
+
+/// The secret chunk that ends a command key, if it has the secret's shape.
+fn secret_of(key: &str) -> Option<Secret> {
+    key.rsplit('/').next()?.as_bytes().try_into().ok()
+}
+
 /// The bridge side of the Zenoh transport; one per run.
 pub struct ZenohBridge {
     session: Session,
@@ -59,7 +75,11 @@ pub struct ZenohBridge {
     measurement_keys: Vec<KeyExpr<'static>>,
     /// Vehicle j's radio (index j) for the vehicles without a controller of ours: the leader and
     /// followers driven inside the world, published on their behalf when the platoon's radio is on.
-    broadcast_keys: Vec<Option<KeyExpr<'static>>>,
+    broadcast_keys: Vec<Option<(KeyExpr<'static>, Copy)>>,
+    /// The observers' copies, per follower: measurements and applied commands.
+    measurement_copies: Vec<Copy>,
+    command_copies: Vec<Copy>,
+    status_copy: Copy,
     /// Whether follower i (index i - 1) has a controller of ours; the others are driven inside the world.
     hosted: Vec<bool>,
     status_key: KeyExpr<'static>,
@@ -72,8 +92,10 @@ pub struct ZenohBridge {
     /// The scenario's fingerprint: a claim under another is refused.
     fingerprint: String,
     scenario_path: std::path::PathBuf,
-    /// Per follower, the sessions that claim it and their fingerprints.
-    claimants: Vec<BTreeMap<String, String>>,
+    /// Per follower, the sessions that claim it and their claims.
+    claimants: Vec<BTreeMap<String, Claim>>,
+    /// Per follower, the secret whose digest matched its claim's.
+    verified: Vec<Option<Secret>>,
     /// Why the run cannot start, once a claim was refused.
     refusal: Option<String>,
     alive: Vec<bool>,
@@ -125,19 +147,30 @@ impl ZenohBridge {
                 .map_err(zerr("declaring a key"))
         };
         let measurement_keys = (1..=n)
-            .map(|i| declare(keys.vehicle(i, Topic::Measurement)))
+            .map(|i| declare(keys.lockstep(i, Topic::Measurement)))
             .collect::<anyhow::Result<Vec<_>>>()?;
+        let copies = |topic: Topic| {
+            (1..=n)
+                .map(|i| Copy::declare(&session, keys.vehicle(i, topic)))
+                .collect::<anyhow::Result<Vec<_>>>()
+        };
+        let (measurement_copies, command_copies) =
+            (copies(Topic::Measurement)?, copies(Topic::Command)?);
         let hosted: Vec<bool> = scenario.controllers().iter().map(Option::is_some).collect();
         let mut broadcast_keys = Vec::with_capacity(n + 1);
         for j in 0..=n {
             let world_side = j == 0 || !hosted[j - 1];
             broadcast_keys.push(if scenario.radio_on() && world_side {
-                Some(declare(keys.vehicle(j, Topic::V2v))?)
+                Some((
+                    declare(keys.lockstep(j, Topic::V2v))?,
+                    Copy::declare(&session, keys.vehicle(j, Topic::V2v))?,
+                ))
             } else {
                 None
             });
         }
-        let status_key = declare(keys.status())?;
+        let status_key = declare(keys.lockstep_status())?;
+        let status_copy = Copy::declare(&session, keys.status())?;
         let live_key = declare(keys.live())?;
         let (tx, rx) = mpsc::channel();
 
@@ -149,12 +182,22 @@ impl ZenohBridge {
             let t = tx.clone();
             subscribers.push(
                 session
-                    .declare_subscriber(keys.vehicle(vehicle, Topic::Command))
+                    .declare_subscriber(keys.any_command(vehicle))
                     .callback(move |s| {
-                        let msg = match wire::decode_command(&s.payload().to_bytes()) {
-                            Ok(command) => Incoming::Command { vehicle, command },
-                            Err(reason) => Incoming::Rejected {
-                                key: s.key_expr().as_str().to_string(),
+                        let key = s.key_expr().as_str();
+                        let decoded = wire::decode_command(&s.payload().to_bytes());
+                        let msg = match (secret_of(key), decoded) {
+                            (Some(secret), Ok(command)) => Incoming::Command {
+                                vehicle,
+                                command,
+                                secret,
+                            },
+                            (None, _) => Incoming::Rejected {
+                                key: key.to_string(),
+                                reason: "no claim's secret ends this command key".into(),
+                            },
+                            (_, Err(reason)) => Incoming::Rejected {
+                                key: key.to_string(),
                                 reason,
                             },
                         };
@@ -211,6 +254,9 @@ impl ZenohBridge {
             keys,
             measurement_keys,
             broadcast_keys,
+            measurement_copies,
+            command_copies,
+            status_copy,
             status_key,
             live_key,
             rx,
@@ -221,6 +267,7 @@ impl ZenohBridge {
             fingerprint: scenario.fingerprint(),
             scenario_path: scenario.path.clone(),
             claimants: vec![BTreeMap::new(); n],
+            verified: vec![None; n],
             refusal: None,
             alive: hosted.iter().map(|h| !h).collect(),
             hosted,
@@ -317,8 +364,10 @@ impl ZenohBridge {
     /// Handles a message outside a step's wait (start-up, finish): commands then are stale.
     fn handle_idle(&mut self, msg: Incoming) {
         match msg {
-            Incoming::Command { vehicle, command } => self.reject(
-                &self.keys.vehicle(vehicle, Topic::Command),
+            Incoming::Command {
+                vehicle, command, ..
+            } => self.reject(
+                &self.keys.any_command(vehicle),
                 &format!("command for step {} outside any step", command.seq),
             ),
             Incoming::Rejected { key, reason } => self.reject(&key, &reason),
@@ -339,17 +388,12 @@ impl ZenohBridge {
     }
 
     /// Books a claim on follower `vehicle`; one that cannot be honoured sets the refusal.
-    fn on_claim(
-        &mut self,
-        key: &str,
-        vehicle: usize,
-        claim: Option<(String, String)>,
-        alive: bool,
-    ) {
+    fn on_claim(&mut self, key: &str, vehicle: usize, claim: Option<Claim>, alive: bool) {
         let n = self.alive.len();
-        let Some((fingerprint, zid)) = claim else {
-            return self.refuse(format!("a controller claims follower {vehicle} with the malformed token {key} (expected .../controller/<fingerprint>/<zenoh id>)"));
+        let Some(claim) = claim else {
+            return self.refuse(format!("a controller claims follower {vehicle} with the malformed token {key} (expected .../controller/<fingerprint>/<zenoh id>/<digest>)"));
         };
+        let zid = claim.zid.clone();
         if !(1..=n).contains(&vehicle) || !self.hosted[vehicle - 1] {
             if alive {
                 self.refuse(format!("controller {zid} claims follower {vehicle}, which has no controller of ours (followers 1..={n}; sumo_cc followers run inside SUMO)"));
@@ -360,20 +404,23 @@ impl ZenohBridge {
         if !alive {
             held.remove(&zid);
             self.alive[vehicle - 1] = !held.is_empty();
+            self.verified[vehicle - 1] = None;
             return;
         }
         if held.contains_key(&zid) {
             return;
         }
-        if fingerprint != self.fingerprint {
-            held.insert(zid.clone(), fingerprint.clone());
+        if claim.fingerprint != self.fingerprint {
+            let fingerprint = claim.fingerprint.clone();
+            held.insert(zid.clone(), claim);
             return self.refuse(format!(
                 "controller {zid} claims follower {vehicle} with scenario fingerprint {fingerprint}, but this bridge runs {} (another scenario file, --law or program version)",
                 self.fingerprint
             ));
         }
         let others: Vec<String> = held.keys().cloned().collect();
-        held.insert(zid.clone(), fingerprint);
+        held.insert(zid.clone(), claim);
+        self.verified[vehicle - 1] = None;
         self.alive[vehicle - 1] = true;
         if let Some(first) = others.first() {
             let when = if self.started {
@@ -432,7 +479,25 @@ impl ZenohBridge {
             reason,
         };
         wire::encode(&status, &mut self.buf);
-        self.put(&self.status_key, self.buf.clone(), true)
+        self.put(&self.status_key, self.buf.clone(), true)?;
+        self.status_copy.put(&self.buf)
+    }
+
+    /// Whether `secret` is follower `vehicle`'s claimed one: its digest is the claim's.
+    fn claimed(&mut self, vehicle: usize, secret: &Secret) -> bool {
+        if self.verified[vehicle - 1].as_ref() == Some(secret) {
+            return true;
+        }
+        let Ok(text) = std::str::from_utf8(secret) else {
+            return false;
+        };
+        let digest = keys::digest(text);
+        let held = &self.claimants[vehicle - 1];
+        let ok = held.len() == 1 && held.values().all(|c| c.digest == digest);
+        if ok {
+            self.verified[vehicle - 1] = Some(*secret);
+        }
+        ok
     }
 
     fn disappeared(&mut self, first: usize, seq: u64) -> anyhow::Error {
@@ -519,9 +584,10 @@ impl Transport for ZenohBridge {
             self.handle_non_command(msg, seq)?;
         }
         for b in &sensed.broadcasts {
-            if let Some(Some(key)) = self.broadcast_keys.get(b.vehicle as usize) {
+            if let Some(Some((key, copy))) = self.broadcast_keys.get(b.vehicle as usize) {
                 wire::encode(b, &mut self.buf);
                 self.put(key, self.buf.clone(), false)?;
+                copy.put(&self.buf)?;
             }
         }
         let last_hosted = self.hosted.iter().rposition(|&h| h);
@@ -534,6 +600,13 @@ impl Transport for ZenohBridge {
         {
             wire::encode(m, &mut self.buf);
             self.put(key, self.buf.clone(), Some(i) == last_hosted)?;
+        }
+        // The copies after the step's batch has gone: observers never delay it.
+        for (i, m) in sensed.measurements.iter().enumerate() {
+            if self.hosted[i] {
+                wire::encode(m, &mut self.buf);
+                self.measurement_copies[i].put(&self.buf)?;
+            }
         }
         Ok(())
     }
@@ -550,12 +623,22 @@ impl Transport for ZenohBridge {
                 break;
             };
             match msg {
-                Incoming::Command { vehicle, command } => {
-                    let key = self.keys.vehicle(vehicle, Topic::Command);
+                Incoming::Command {
+                    vehicle,
+                    command,
+                    secret,
+                } => {
+                    let key = self.keys.any_command(vehicle);
                     if !(1..=n).contains(&vehicle) || !self.hosted[vehicle - 1] {
                         self.reject(
                             &key,
                             &format!("follower {vehicle} has no controller of ours"),
+                        );
+                    } else if !self.claimed(vehicle, &secret) {
+                        self.stats.foreign_commands += 1;
+                        self.reject(
+                            &key,
+                            &format!("a command for step {} under a key that is not its claim's: not from the session that claims follower {vehicle} (another process with the controller login?)", command.seq),
                         );
                     } else if command.seq != sensed.measurements[vehicle - 1].seq {
                         self.reject(
@@ -602,6 +685,12 @@ impl Transport for ZenohBridge {
             };
             self.last[i] = c;
             commands.push(c);
+        }
+        for (i, c) in commands.iter().enumerate() {
+            if self.hosted[i] {
+                wire::encode(c, &mut self.buf);
+                self.command_copies[i].put(&self.buf)?;
+            }
         }
         self.steps_run += 1;
         Ok(())

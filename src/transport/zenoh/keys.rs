@@ -1,18 +1,32 @@
 //! The key space of one platoon: every key a bridge, a controller node or an observer uses.
 //!
+//! Two spaces. The lock-step exchange lives under the verbatim chunk `@lockstep`, which no
+//! wildcard matches (`platoon/<p>/**` does not reach it) and the access control opens only to the
+//! bridge, the controllers and the router: reliable, blocking, real-time. Everything observers
+//! read is a copy under `platoon/<p>/...`, put at low priority and dropped rather than queued, so a
+//! slow or stalled observer never pushes back on the exchange.
+//!
 //! ```text
-//! platoon/<platoon>/<i>/measurement   bridge -> controller of follower i (i = 1..=N), JSON Measurement
-//! platoon/<platoon>/<i>/command       controller of follower i -> bridge, JSON Command
-//! platoon/<platoon>/<j>/v2v           vehicle j's broadcast, j = 0..=N (the bridge publishes the leader's and sumo_cc followers'), JSON V2v
-//! platoon/<platoon>/<i>/controller/<fingerprint>/<zid>   liveliness token: session <zid> claims
-//!                                     follower i, running the scenario with that fingerprint
-//! platoon/<platoon>/bridge            liveliness token of the bridge
-//! platoon/<platoon>/observer/<id>     liveliness token of an observer (e.g. watch_platoon.py)
-//! platoon/<platoon>/status            run status, JSON RunStatus
-//! platoon/<platoon>/live              bridge -> watchers, every 20 ms of simulated time, JSON LiveFrame
-//! platoon/<platoon>/<i>/gain          operator -> controller of follower i, JSON GainRequest
-//! platoon/<platoon>/<i>/gain/reply    controller of follower i -> operator, JSON GainReply
+//! platoon/<p>/@lockstep/<i>/measurement      bridge -> controller of follower i (i = 1..=N), JSON Measurement
+//! platoon/<p>/@lockstep/<i>/command/<secret> controller of follower i -> bridge, JSON Command; <secret> is the
+//!                                            claim's, whose digest the claim token carries
+//! platoon/<p>/@lockstep/<j>/v2v              vehicle j's broadcast, j = 0..=N, JSON V2v
+//! platoon/<p>/@lockstep/status               bridge -> controllers, JSON RunStatus
+//! platoon/<p>/@lockstep/<i>/gain             operator -> controller of follower i, JSON GainRequest
+//!
+//! platoon/<p>/<i>/measurement, <i>/command, <j>/v2v, status   the observers' copies (dropped when congested)
+//! platoon/<p>/live                           bridge -> watchers, every 20 ms of simulated time, JSON LiveFrame
+//! platoon/<p>/<i>/gain/reply                 controller of follower i -> operator, JSON GainReply
+//! platoon/<p>/<i>/controller/<fingerprint>/<zid>/<digest>   liveliness token: session <zid> claims
+//!                                            follower i, running the scenario with that fingerprint
+//! platoon/<p>/bridge                         liveliness token of the bridge
+//! platoon/<p>/observer/<id>                  liveliness token of an observer (e.g. watch_platoon.py)
 //! ```
+
+use sha2::Digest;
+
+/// The verbatim chunk of the lock-step space.
+pub const LOCKSTEP: &str = "@lockstep";
 
 /// Key builder for one platoon name.
 #[derive(Clone, Debug)]
@@ -27,6 +41,24 @@ pub enum Topic {
     Command,
     V2v,
     Controller,
+}
+
+/// A well-formed claim: the scenario's fingerprint, the claiming session and its secret's digest.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Claim {
+    pub fingerprint: String,
+    pub zid: String,
+    pub digest: String,
+}
+
+/// The digest a claim token carries for the secret in its command key (hex, 128 bits of SHA-256).
+pub fn digest(secret: &str) -> String {
+    hex::encode(&sha2::Sha256::digest(secret.as_bytes())[..16])
+}
+
+/// A fresh per-claim secret: 128 random bits, hex.
+pub fn new_secret() -> String {
+    hex::encode(rand::random::<[u8; 16]>())
 }
 
 impl Topic {
@@ -44,8 +76,8 @@ impl Keys {
     /// Keys under `platoon/<name>`; the name must be one key chunk (no `/`, `*`, `$`, `?`, `#`).
     pub fn new(name: &str) -> anyhow::Result<Self> {
         anyhow::ensure!(
-            !name.is_empty() && !name.contains(['/', '*', '$', '?', '#']),
-            "platoon name {name:?} cannot be a Zenoh key chunk: it must be non-empty without '/', '*', '$', '?' or '#' (choose one with --platoon)"
+            !name.is_empty() && !name.starts_with('@') && !name.contains(['/', '*', '$', '?', '#']),
+            "platoon name {name:?} cannot be a Zenoh key chunk: it must be non-empty, not start with '@', and have no '/', '*', '$', '?' or '#' (choose one with --platoon)"
         );
         Ok(Self {
             prefix: format!("platoon/{name}"),
@@ -72,10 +104,42 @@ impl Keys {
         self.prefix.trim_start_matches("platoon/")
     }
 
-    /// The liveliness key by which session `zid` claims follower `vehicle` under scenario `fingerprint`.
-    pub fn claim(&self, vehicle: usize, fingerprint: &str, zid: &str) -> String {
+    /// Follower `vehicle`'s (or vehicle j's) key of `topic` in the lock-step space; a command key
+    /// takes the claim's secret with [`Keys::command`].
+    pub fn lockstep(&self, vehicle: usize, topic: Topic) -> String {
+        format!("{}/{LOCKSTEP}/{vehicle}/{}", self.prefix, topic.as_str())
+    }
+
+    /// Follower `vehicle`'s command key under the claim whose secret is `secret`.
+    pub fn command(&self, vehicle: usize, secret: &str) -> String {
+        format!("{}/{secret}", self.lockstep(vehicle, Topic::Command))
+    }
+
+    /// The wildcard over follower `vehicle`'s command keys, whatever the secret.
+    pub fn any_command(&self, vehicle: usize) -> String {
+        self.command(vehicle, "*")
+    }
+
+    /// The wildcard over every vehicle's lock-step `topic`.
+    pub fn every_lockstep(&self, topic: Topic) -> String {
+        format!("{}/{LOCKSTEP}/*/{}", self.prefix, topic.as_str())
+    }
+
+    /// The whole lock-step space.
+    pub fn lockstep_space(&self) -> String {
+        format!("{}/{LOCKSTEP}/**", self.prefix)
+    }
+
+    /// The lock-step run-status key (the controllers').
+    pub fn lockstep_status(&self) -> String {
+        format!("{}/{LOCKSTEP}/status", self.prefix)
+    }
+
+    /// The liveliness key by which session `zid` claims follower `vehicle` under scenario
+    /// `fingerprint`, with the digest of the secret its command key carries.
+    pub fn claim(&self, vehicle: usize, fingerprint: &str, zid: &str, digest: &str) -> String {
         format!(
-            "{}/{fingerprint}/{zid}",
+            "{}/{fingerprint}/{zid}/{digest}",
             self.vehicle(vehicle, Topic::Controller)
         )
     }
@@ -85,9 +149,9 @@ impl Keys {
         format!("{}/**", self.every(Topic::Controller))
     }
 
-    /// The follower, fingerprint and session of a claim key; the fingerprint and session are
-    /// `None` when the key under `<i>/controller` is not `<fingerprint>/<zid>`.
-    pub fn parse_claim(&self, key: &str) -> Option<(usize, Option<(String, String)>)> {
+    /// The follower and claim of a claim key; the claim is `None` when the key under
+    /// `<i>/controller` is not `<fingerprint>/<zid>/<digest>`.
+    pub fn parse_claim(&self, key: &str) -> Option<(usize, Option<Claim>)> {
         let rest = key.strip_prefix(&self.prefix)?.strip_prefix('/')?;
         let (num, rest) = rest.split_once('/')?;
         let claim = rest.strip_prefix(Topic::Controller.as_str())?;
@@ -99,7 +163,13 @@ impl Keys {
         Some((
             vehicle,
             match parts[..] {
-                [fp, zid] if !fp.is_empty() && !zid.is_empty() => Some((fp.into(), zid.into())),
+                [fp, zid, digest] if [fp, zid, digest].iter().all(|p| !p.is_empty()) => {
+                    Some(Claim {
+                        fingerprint: fp.into(),
+                        zid: zid.into(),
+                        digest: digest.into(),
+                    })
+                }
                 _ => None,
             },
         ))
@@ -115,24 +185,24 @@ impl Keys {
         format!("{}/live", self.prefix)
     }
 
-    /// Follower `vehicle`'s gain-request key.
+    /// Follower `vehicle`'s gain-request key (lock-step space: only controllers read it).
     pub fn gain(&self, vehicle: usize) -> String {
-        format!("{}/{vehicle}/gain", self.prefix)
+        format!("{}/{LOCKSTEP}/{vehicle}/gain", self.prefix)
     }
 
-    /// Follower `vehicle`'s gain-reply key.
+    /// Follower `vehicle`'s gain-reply key (an observers' key: the operator reads it).
     pub fn gain_reply(&self, vehicle: usize) -> String {
-        format!("{}/reply", self.gain(vehicle))
+        format!("{}/{vehicle}/gain/reply", self.prefix)
     }
 
     /// The wildcard over every follower's gain requests.
     pub fn every_gain(&self) -> String {
-        format!("{}/*/gain", self.prefix)
+        format!("{}/{LOCKSTEP}/*/gain", self.prefix)
     }
 
     /// The wildcard over every follower's gain replies.
     pub fn every_gain_reply(&self) -> String {
-        format!("{}/reply", self.every_gain())
+        format!("{}/*/gain/reply", self.prefix)
     }
 
     /// The bridge's liveliness key.
@@ -145,7 +215,7 @@ impl Keys {
         format!("{}/observer/*", self.prefix)
     }
 
-    /// The vehicle number in a per-vehicle key of `topic`, if the key is one.
+    /// The vehicle number in an observers' per-vehicle key of `topic`, if the key is one.
     pub fn parse_vehicle(&self, key: &str, topic: Topic) -> Option<usize> {
         let rest = key.strip_prefix(&self.prefix)?.strip_prefix('/')?;
         let (num, t) = rest.split_once('/')?;
@@ -181,12 +251,48 @@ mod tests {
             None
         );
         assert_eq!(
-            k.parse_claim(&k.claim(3, "ab12", "z9")),
-            Some((3, Some(("ab12".into(), "z9".into()))))
+            k.parse_claim(&k.claim(3, "ab12", "z9", "d0")),
+            Some((
+                3,
+                Some(Claim {
+                    fingerprint: "ab12".into(),
+                    zid: "z9".into(),
+                    digest: "d0".into()
+                })
+            ))
         );
         assert_eq!(k.parse_claim("platoon/p1/3/controller"), Some((3, None)));
+        assert_eq!(
+            k.parse_claim("platoon/p1/3/controller/ab12/z9"),
+            Some((3, None))
+        );
+        assert_eq!(k.command(3, "s3"), "platoon/p1/@lockstep/3/command/s3");
+        assert_eq!(digest("s3").len(), 32);
+        assert_ne!(new_secret(), new_secret());
         assert_eq!(k.parse_claim("platoon/p1/3/command"), None);
         assert!(Keys::new("a/b").is_err());
         assert!(Keys::new("").is_err());
+        assert!(Keys::new("@p").is_err());
+    }
+
+    #[test]
+    fn no_wildcard_under_the_prefix_reaches_the_lock_step_space() {
+        use zenoh::key_expr::KeyExpr;
+        let k = Keys::new("p").unwrap();
+        let everything = KeyExpr::new(format!("{}/**", k.prefix())).unwrap();
+        for key in [
+            k.lockstep(3, Topic::Measurement),
+            k.command(3, &new_secret()),
+            k.lockstep(0, Topic::V2v),
+            k.lockstep_status(),
+            k.gain(3),
+        ] {
+            let key = KeyExpr::new(key).unwrap();
+            assert!(!everything.intersects(&key), "{key}");
+            assert!(KeyExpr::new(k.lockstep_space()).unwrap().intersects(&key));
+        }
+        for key in [k.vehicle(3, Topic::Command), k.status(), k.gain_reply(3)] {
+            assert!(everything.intersects(&KeyExpr::new(key).unwrap()));
+        }
     }
 }

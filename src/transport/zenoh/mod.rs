@@ -6,6 +6,7 @@
 
 pub mod acl;
 pub mod bridge;
+pub mod copies;
 pub mod credentials;
 pub mod keys;
 pub mod node;

@@ -3,8 +3,9 @@
 //! The controllers step inside the subscriber callbacks (no thread hop): a follower steps when its
 //! step-k measurement is in and, for V2V laws, the step-(k-1) broadcasts of the vehicles it reads
 //! (one control period of latency, as on every transport). Each follower then publishes its own
-//! broadcast on `platoon/<p>/<i>/v2v` and its command; the node's last command of a step is sent
-//! express, which flushes the step's messages in one batch.
+//! broadcast on `platoon/<p>/@lockstep/<i>/v2v` (and its observers' copy) and its command, on the
+//! key that carries its claim's secret; the node's last command of a step is sent express, which
+//! flushes the step's messages in one batch.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -18,7 +19,8 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::{Locality, SampleKind};
 use zenoh::{Session, Wait};
 
-use super::keys::{Keys, Topic};
+use super::copies::Copy;
+use super::keys::{self, Keys, Topic};
 use super::wire;
 use super::{Role, ZenohArgs};
 use crate::core::{Measurement, V2v, V2vUse};
@@ -71,10 +73,10 @@ struct Slot {
     onboard: Onboard,
     v2v: V2vUse,
     command_key: KeyExpr<'static>,
-    /// Where this follower's own broadcast goes, when the platoon's radio is on.
-    broadcast_key: Option<KeyExpr<'static>>,
-    /// Where the answers to gain requests go.
-    reply_key: KeyExpr<'static>,
+    /// Where this follower's own broadcast goes, and its observers' copy, when the platoon's radio is on.
+    broadcast_key: Option<(KeyExpr<'static>, Copy)>,
+    /// Where the answers to gain requests go (an observers' key: the operator reads it there).
+    reply: Copy,
     measurement: Option<Measurement>,
     predecessor: Heard,
     leader: Heard,
@@ -194,12 +196,15 @@ impl State {
         self.answered_in_step += 1;
         let express = self.answered_in_step == self.slots.len();
         let slot = &self.slots[j];
-        if let Some(key) = &slot.broadcast_key {
+        if let Some((key, copy)) = &slot.broadcast_key {
             let b = V2v::of_follower(slot.vehicle, &m, &command);
             wire::encode(&b, &mut self.buf);
             // Other processes through Zenoh; this node's own followers directly (a local put
             // would call back into this locked state).
             self.publish(key, false, Locality::Remote);
+            if let Err(e) = copy.put(&self.buf) {
+                eprintln!("zenoh controllers: {e:#}");
+            }
             let links: Vec<(usize, Sender)> = self
                 .local_links
                 .iter()
@@ -245,8 +250,9 @@ impl State {
 
     fn reply(&mut self, j: usize, reply: &wire::GainReply) {
         wire::encode(reply, &mut self.buf);
-        let key = self.slots[j].reply_key.clone();
-        self.publish(&key, false, Locality::Any);
+        if let Err(e) = self.slots[j].reply.put(&self.buf) {
+            eprintln!("zenoh controllers: {e:#}");
+        }
     }
 
     /// Puts the encoded buffer on `key`; false (and a message) when Zenoh refuses.
@@ -306,6 +312,8 @@ impl ControllerNode {
         let session = args.open(Role::Controllers, &keys)?.session;
         let zid = session.zid().to_string();
         let fingerprint = scenario.fingerprint();
+        // Only this session knows it: its command keys end with it, its claims carry its digest.
+        let secret = keys::new_secret();
         let zerr = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
         let mut all = scenario.onboard();
         let radio_on = scenario.radio_on();
@@ -321,23 +329,21 @@ impl ControllerNode {
                 v2v: onboard.v2v_use(),
                 onboard,
                 command_key: session
-                    .declare_keyexpr(keys.vehicle(v, Topic::Command))
+                    .declare_keyexpr(keys.command(v, &secret))
                     .wait()
                     .map_err(zerr("declaring a command key"))?,
                 broadcast_key: if radio_on {
-                    Some(
+                    Some((
                         session
-                            .declare_keyexpr(keys.vehicle(v, Topic::V2v))
+                            .declare_keyexpr(keys.lockstep(v, Topic::V2v))
                             .wait()
                             .map_err(zerr("declaring a V2V key"))?,
-                    )
+                        Copy::declare(&session, keys.vehicle(v, Topic::V2v))?,
+                    ))
                 } else {
                     None
                 },
-                reply_key: session
-                    .declare_keyexpr(keys.gain_reply(v))
-                    .wait()
-                    .map_err(zerr("declaring a gain-reply key"))?,
+                reply: Copy::declare(&session, keys.gain_reply(v))?,
                 measurement: None,
                 predecessor: Heard::default(),
                 leader: Heard::default(),
@@ -361,7 +367,7 @@ impl ControllerNode {
             let st = state.clone();
             subscribers.push(
                 session
-                    .declare_subscriber(keys.vehicle(v, Topic::Measurement))
+                    .declare_subscriber(keys.lockstep(v, Topic::Measurement))
                     .callback(move |s| {
                         let mut st = st.lock().unwrap_or_else(|p| p.into_inner());
                         st.on_measurement(j, s.key_expr().as_str(), &s.payload().to_bytes());
@@ -397,7 +403,7 @@ impl ControllerNode {
                 let st = state.clone();
                 subscribers.push(
                     session
-                        .declare_subscriber(keys.vehicle(from, Topic::V2v))
+                        .declare_subscriber(keys.lockstep(from, Topic::V2v))
                         .callback(move |s| {
                             let mut st = st.lock().unwrap_or_else(|p| p.into_inner());
                             let (key, bytes) = (s.key_expr().as_str(), s.payload().to_bytes());
@@ -411,7 +417,7 @@ impl ControllerNode {
         let t = tx.clone();
         subscribers.push(
             session
-                .declare_subscriber(keys.status())
+                .declare_subscriber(keys.lockstep_status())
                 .callback(move |s| {
                     let status = wire::decode_status(&s.payload().to_bytes());
                     let _ = t.send(Event::Status(status));
@@ -436,7 +442,7 @@ impl ControllerNode {
             .map(|&v| {
                 session
                     .liveliness()
-                    .declare_token(keys.claim(v, &fingerprint, &zid))
+                    .declare_token(keys.claim(v, &fingerprint, &zid, &keys::digest(&secret)))
                     .wait()
                     .map_err(zerr("declaring a controller's liveliness"))
             })
@@ -481,7 +487,7 @@ impl ControllerNode {
                 Ok(Event::Status(Ok(_))) => {}
                 Ok(Event::Status(Err(e))) => {
                     let mut st = self.state.lock().unwrap_or_else(|p| p.into_inner());
-                    st.reject(&self.keys.status(), &e);
+                    st.reject(&self.keys.lockstep_status(), &e);
                 }
                 Ok(Event::Bridge(true)) => bridge_seen = true,
                 Ok(Event::Bridge(false)) => {

@@ -1,0 +1,491 @@
+//! Watching can never hurt a run: stalled, slow, unread and churning observers beside a bridge and
+//! two `control` processes, all real processes on loopback TCP with the run's observer login.
+//! Each run is compared with one without the misbehaving observers: the same trace bytes, and
+//! about the same stepping time as the test's own well-behaved observer sees it (first to last
+//! measurement). Needs the venv: `bash python_bridge/setup_venv.sh`.
+
+mod zenoh_support;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use platoon::transport::zenoh::credentials;
+use zenoh::Wait;
+use zenoh_support::{finish, listening_on, root, run, scenario, spawn};
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+/// The runs of this file one at a time: each compares wall times.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn python() -> Option<PathBuf> {
+    let p = root().join(".venv/bin/python");
+    if p.exists() {
+        return Some(p);
+    }
+    assert!(
+        std::env::var_os("PLATOON_REQUIRE_PYTHON").is_none(),
+        "{} missing: run `bash python_bridge/setup_venv.sh`",
+        p.display()
+    );
+    eprintln!("skipped: {} missing", p.display());
+    None
+}
+
+/// The test's own observer: when it heard the first and the last step's measurement of follower 1.
+#[derive(Default)]
+struct Heard {
+    first: Option<Instant>,
+    last: Option<(u64, Instant)>,
+}
+
+fn watch(
+    ep: &str,
+    cred: &Path,
+    platoon: &str,
+) -> (
+    zenoh::Session,
+    zenoh::liveliness::LivelinessToken,
+    Arc<Mutex<Heard>>,
+) {
+    let login = wait_for_credentials(cred).observer;
+    let mut c = zenoh::Config::default();
+    for (k, v) in [
+        ("mode", "\"client\"".to_string()),
+        ("scouting/multicast/enabled", "false".into()),
+        ("connect/endpoints", format!("[\"{ep}\"]")),
+        ("transport/auth/usrpwd/user", format!("\"{}\"", login.user)),
+        (
+            "transport/auth/usrpwd/password",
+            format!("\"{}\"", login.password),
+        ),
+    ] {
+        c.insert_json5(k, &v).unwrap();
+    }
+    let session = zenoh::open(c).wait().expect("the test's observer logs in");
+    let heard = Arc::new(Mutex::new(Heard::default()));
+    let h = heard.clone();
+    session
+        .declare_subscriber(format!("platoon/{platoon}/1/measurement"))
+        .callback(move |s| {
+            let m = platoon::transport::zenoh::wire::decode_measurement(&s.payload().to_bytes())
+                .unwrap();
+            let mut h = h.lock().unwrap();
+            let now = Instant::now();
+            h.first.get_or_insert(now);
+            h.last = Some((m.seq, now));
+        })
+        .background()
+        .wait()
+        .unwrap();
+    let token = session
+        .liveliness()
+        .declare_token(format!("platoon/{platoon}/observer/test"))
+        .wait()
+        .unwrap();
+    (session, token, heard)
+}
+
+fn wait_for_credentials(file: &Path) -> credentials::Credentials {
+    let until = Instant::now() + Duration::from_secs(30);
+    loop {
+        if let Ok(c) = credentials::read(file) {
+            return c;
+        }
+        assert!(
+            Instant::now() < until,
+            "no credentials in {}",
+            file.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// One of tests/zenoh_support/observer.py's misbehaviours, logged in as the run's observer.
+fn misbehave(python: &Path, ep: &str, cred: &Path, platoon: &str, how: &[&str]) -> Child {
+    let mut child = Command::new(python)
+        .arg(root().join("tests/zenoh_support/observer.py"))
+        .args(["--platoon", platoon, "--connect", ep])
+        .arg("--credentials")
+        .arg(cred)
+        .args(how)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start observer.py");
+    // Subscribed before the run can start: the bridge waits for its token.
+    let mut line = String::new();
+    use std::io::BufRead;
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    out.read_line(&mut line).unwrap();
+    assert_eq!(line.trim(), "observer: ready", "observer.py {how:?}");
+    std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
+    child
+}
+
+/// What a split run left: its trace, how long the test's observer saw it step, the bridge's stderr.
+struct Split {
+    trace: Vec<u8>,
+    stepping: Duration,
+    stderr: String,
+}
+
+/// A bridge and two `control` processes on loopback TCP, the test's observer, and whatever
+/// `attach` starts (it gets the endpoint and credential file; the bridge waits for `extra` more
+/// observers). `during` runs once the run steps, with the bridge's pid.
+fn split_run(
+    s: &Path,
+    out: &Path,
+    platoon: &str,
+    extra: usize,
+    flags: &[&str],
+    attach: &mut dyn FnMut(&str, &Path) -> Vec<Child>,
+    during: &mut dyn FnMut(u32, &str),
+) -> Split {
+    let (s, o) = (s.to_str().unwrap(), out.to_str().unwrap());
+    let cred = out.with_extension("credentials.json");
+    let wanted = (extra + 1).to_string();
+    let mut bridge = spawn(
+        &[
+            &[
+                "sim",
+                s,
+                "--out",
+                o,
+                "--external-controllers",
+                "--listen",
+                "tcp/127.0.0.1:0",
+                "--credentials",
+                cred.to_str().unwrap(),
+                "--wait-for-observers",
+                &wanted,
+                "--startup-timeout-s",
+                "60",
+                "--no-plots",
+                "--quiet",
+            ][..],
+            flags,
+        ]
+        .concat(),
+    );
+    let pid = bridge.id();
+    let (ep, stderr) = listening_on(&mut bridge, "tcp");
+    let control = |vehicles: &str| {
+        spawn(&[
+            "control",
+            s,
+            "--connect",
+            &ep,
+            "--credentials",
+            cred.to_str().unwrap(),
+            "--vehicles",
+            vehicles,
+            "--startup-timeout-s",
+            "60",
+        ])
+    };
+    let (c1, c2) = (control("1,2,3,4"), control("5,6,7,8"));
+    let (_session, _token, heard) = watch(&ep, &cred, platoon);
+    let mut others = attach(&ep, &cred);
+    let until = Instant::now() + LIMIT;
+    while heard.lock().unwrap().first.is_none() && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    during(pid, &ep);
+    let mut b = finish(bridge, LIMIT, "bridge");
+    b.stderr = stderr.join().unwrap();
+    for (c, what) in [(c1, "control 1-4"), (c2, "control 5-8")] {
+        let r = finish(c, LIMIT, what);
+        assert!(
+            r.status.success(),
+            "{what}: {}\nbridge: {}",
+            r.stderr,
+            b.stderr
+        );
+    }
+    for o in &mut others {
+        let _ = o.kill();
+        let _ = o.wait();
+    }
+    assert!(b.status.success(), "bridge: {}", b.stderr);
+    let h = heard.lock().unwrap();
+    let (first, (last_seq, last)) = (h.first.unwrap(), h.last.unwrap());
+    assert!(
+        last_seq > 1000,
+        "the test's observer heard step {last_seq} last"
+    );
+    Split {
+        trace: std::fs::read(out.join("trace.csv")).unwrap(),
+        stepping: last - first,
+        stderr: b.stderr,
+    }
+}
+
+/// The paper scenario, copied under `name`, `duration_s` long; the initial errors (up to 1.5 m)
+/// count on its whole-run settle window, so eps is widened to a bound it meets: every run exits 0.
+fn paper(dir: &Path, name: &str, duration_s: f64) -> PathBuf {
+    let path = scenario(dir, "eps_0_1.toml", name, duration_s);
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("\neps_m = 0.1\n"), "eps_0_1.toml changed");
+    std::fs::write(
+        &path,
+        text.replacen("\neps_m = 0.1\n", "\neps_m = 2.0\n", 1),
+    )
+    .unwrap();
+    path
+}
+
+/// Runs `s` without and with the misbehaving observers, and again without (the machine's noise on
+/// both sides); the trace bytes agree and the run with them steps within 20 % (plus 0.5 s) of
+/// the slower reference.
+fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> Vec<Child>) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let s = paper(tmp.path(), name, 15.0);
+    let local = run(
+        &[
+            "sim",
+            s.to_str().unwrap(),
+            "--out",
+            tmp.path().join("local").to_str().unwrap(),
+            "--no-plots",
+            "--quiet",
+        ],
+        LIMIT,
+    );
+    assert!(local.status.success(), "{}", local.stderr);
+    let reference = std::fs::read(tmp.path().join("local/trace.csv")).unwrap();
+    let plain = |tag: &str| {
+        split_run(
+            &s,
+            &tmp.path().join(tag),
+            name,
+            0,
+            &[],
+            &mut |_, _| vec![],
+            &mut |_, _| {},
+        )
+    };
+    let before = plain("before");
+    let with = split_run(
+        &s,
+        &tmp.path().join("with"),
+        name,
+        extra,
+        &[],
+        attach,
+        &mut |_, _| {},
+    );
+    let after = plain("after");
+    for (run, tag) in [(&before, "before"), (&with, "with"), (&after, "after")] {
+        assert!(
+            run.trace == reference,
+            "{tag}: the trace differs from the local run's"
+        );
+    }
+    let slower = before.stepping.max(after.stepping);
+    eprintln!(
+        "{name}: stepping {:.3} s with the observers, {:.3} s and {:.3} s without",
+        with.stepping.as_secs_f64(),
+        before.stepping.as_secs_f64(),
+        after.stepping.as_secs_f64()
+    );
+    assert!(
+        with.stepping <= slower.mul_f64(1.2) + Duration::from_millis(500),
+        "with the observers the run stepped {:?}, without {:?} and {:?}\n{}",
+        with.stepping,
+        before.stepping,
+        after.stepping,
+        with.stderr
+    );
+}
+
+#[test]
+fn an_observer_whose_callback_blocks_longer_than_the_run_changes_nothing() {
+    let Some(py) = python() else { return };
+    let name = "zo_stalled";
+    unaffected(name, 1, &mut |ep, cred| {
+        vec![misbehave(&py, ep, cred, name, &["--stall-s", "600"])]
+    });
+}
+
+#[test]
+fn a_reader_at_a_tenth_of_the_rate_and_one_whose_socket_is_not_read_change_nothing() {
+    let Some(py) = python() else { return };
+    let name = "zo_slow";
+    unaffected(name, 2, &mut |ep, cred| {
+        let slow = misbehave(&py, ep, cred, name, &["--slow"]);
+        let frozen = misbehave(&py, ep, cred, name, &[]);
+        // SIGSTOP: the process, its callbacks and its socket stop; the kernel buffers fill.
+        // SAFETY: kill(2) on a child's pid.
+        assert_eq!(unsafe { libc::kill(frozen.id() as i32, libc::SIGSTOP) }, 0);
+        vec![slow, frozen]
+    });
+}
+
+/// Resident memory of process `pid`, kB.
+fn rss_kb(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// Established TCP connections whose local port is `ep`'s: the bridge's sessions.
+fn sessions(ep: &str) -> usize {
+    let port = ep.rsplit(':').next().unwrap().parse::<u16>().unwrap();
+    let table = std::fs::read_to_string("/proc/net/tcp").unwrap();
+    table
+        .lines()
+        .skip(1)
+        .filter(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            f.len() > 3
+                && f[3] == "01"
+                && f[1]
+                    .rsplit(':')
+                    .next()
+                    .and_then(|p| u16::from_str_radix(p, 16).ok())
+                    == Some(port)
+        })
+        .count()
+}
+
+#[test]
+fn observers_that_come_and_go_every_few_hundred_steps_leave_no_trace_in_the_bridge() {
+    let Some(py) = python() else { return };
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let name = "zo_churn";
+    let tmp = tempfile::tempdir().unwrap();
+    let s = paper(tmp.path(), name, 20.0);
+    let local = run(
+        &[
+            "sim",
+            s.to_str().unwrap(),
+            "--out",
+            tmp.path().join("local").to_str().unwrap(),
+            "--no-plots",
+            "--quiet",
+        ],
+        LIMIT,
+    );
+    assert!(local.status.success(), "{}", local.stderr);
+    let cycles = 20;
+    let mut figures = (0, 0, 0, 0, Vec::new());
+    let churned = split_run(
+        &s,
+        &tmp.path().join("churn"),
+        name,
+        0,
+        // Paced: the churn is spread over the first half of the run's 20 s.
+        &["--real-time"],
+        &mut |_, _| vec![],
+        &mut |pid, ep| {
+            std::thread::sleep(Duration::from_millis(500));
+            let (rss0, n0) = (rss_kb(pid), sessions(ep));
+            let cred = tmp.path().join("churn.credentials.json");
+            let mut churn = misbehave(
+                &py,
+                ep,
+                &cred,
+                name,
+                &["--churn-steps", "300", "--cycles", &cycles.to_string()],
+            );
+            let mut during = Vec::new();
+            while churn.try_wait().unwrap().is_none() {
+                during.push(sessions(ep));
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let mut out = String::new();
+            use std::io::Read;
+            churn
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_string(&mut out)
+                .unwrap();
+            assert!(churn.wait().unwrap().success(), "observer.py: {out}");
+            std::thread::sleep(Duration::from_millis(500));
+            figures = (rss0, n0, rss_kb(pid), sessions(ep), during);
+        },
+    );
+    let (rss0, n0, rss1, n1, during) = figures;
+    assert!(
+        churned.trace == std::fs::read(tmp.path().join("local/trace.csv")).unwrap(),
+        "churning observers changed the trace"
+    );
+    eprintln!(
+        "churn: bridge RSS {rss0} kB before, {rss1} kB after {cycles} cycles; sessions {n0} before, {n1} after, up to {} during",
+        during.iter().max().unwrap_or(&0)
+    );
+    // Two controllers and the test's observer, before and after; a churning one came and went.
+    assert_eq!(n0, 3, "sessions before the churn");
+    assert_eq!(n1, n0, "sessions after the churn");
+    assert!(
+        during.contains(&(n0 + 1)),
+        "the churning observer was seen: {during:?}"
+    );
+    assert!(
+        rss1 <= rss0 + 2048,
+        "the bridge's memory grew from {rss0} kB to {rss1} kB over {cycles} observer sessions"
+    );
+}
+
+#[test]
+fn a_dashboard_page_that_stops_reading_its_event_stream_changes_nothing() {
+    if python().is_none() {
+        return;
+    }
+    let name = "zo_dashboard";
+    let mut page = None;
+    unaffected(name, 1, &mut |ep, cred| {
+        let mut dashboard = spawn(&[
+            "dashboard",
+            "--connect",
+            ep,
+            "--platoon",
+            name,
+            "--credentials",
+            cred.to_str().unwrap(),
+            "--http",
+            "127.0.0.1:0",
+        ]);
+        let mut line = String::new();
+        use std::io::{BufRead, Write};
+        let mut out = std::io::BufReader::new(dashboard.stdout.take().unwrap());
+        out.read_line(&mut line).unwrap();
+        let addr = line
+            .strip_prefix("dashboard: http://")
+            .and_then(|r| r.split('/').next())
+            .unwrap_or_else(|| panic!("not the URL line: {line}"))
+            .to_string();
+        std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
+        // A page that asks for the event stream and never reads it: a 4 kB receive buffer fills.
+        let mut stream = std::net::TcpStream::connect(&addr).unwrap();
+        let small: libc::c_int = 4096;
+        use std::os::fd::AsRawFd;
+        // SAFETY: setsockopt(2) on an open socket, with an int of the size given.
+        let set = unsafe {
+            libc::setsockopt(
+                stream.as_raw_fd(),
+                libc::SOL_SOCKET,
+                libc::SO_RCVBUF,
+                (&small as *const libc::c_int).cast(),
+                std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+            )
+        };
+        assert_eq!(set, 0);
+        write!(
+            stream,
+            "GET /events HTTP/1.1\r\nHost: {addr}\r\nAccept: text/event-stream\r\n\r\n"
+        )
+        .unwrap();
+        page = Some(stream);
+        vec![dashboard]
+    });
+    drop(page);
+}
