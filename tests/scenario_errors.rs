@@ -561,3 +561,112 @@ fn a_coarse_period_for_euler_is_accepted_with_exact_updates() {
         show(&out)
     );
 }
+
+/// Runs `platoon sim` on the eps = 0.1 scenario with `--out out`: exit 2, naming --out and `reason`.
+fn check_out_refused(out: &std::path::Path, reason: &str) {
+    let s = scenario("paper_straight/eps_0_1.toml");
+    let o = platoon(&[
+        "sim",
+        s.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--out") && err.contains(reason),
+        "the message does not name --out and {reason:?}: {err}"
+    );
+    assert!(o.stdout.is_empty(), "the run started: {}", show(&o));
+}
+
+#[test]
+fn an_existing_file_as_out_is_refused_and_left_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("taken");
+    std::fs::write(&file, "mine").unwrap();
+    check_out_refused(&file, "is an existing file");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+    let entries = std::fs::read_dir(dir.path()).unwrap().count();
+    assert_eq!(entries, 1, "something was written next to the file");
+}
+
+#[test]
+fn an_out_in_a_directory_we_may_not_write_is_refused() {
+    use std::os::unix::fs::PermissionsExt;
+    if unsafe { libc::geteuid() } == 0 {
+        eprintln!("skipped: running as root, which may write into a mode 0555 directory");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let locked = dir.path().join("locked");
+    std::fs::create_dir(&locked).unwrap();
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o555)).unwrap();
+    check_out_refused(&locked, "permission denied");
+    check_out_refused(&locked.join("run"), "permission denied");
+    let entries = std::fs::read_dir(&locked).unwrap().count();
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o755)).unwrap();
+    assert_eq!(
+        entries, 0,
+        "something was written into the locked directory"
+    );
+}
+
+#[test]
+fn an_out_on_a_pseudo_filesystem_is_refused() {
+    check_out_refused(
+        std::path::Path::new("/proc/self/platoon-out"),
+        "on a pseudo-filesystem (proc)",
+    );
+}
+
+#[test]
+fn a_missing_out_below_a_file_is_refused_without_creating_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("f"), "").unwrap();
+    check_out_refused(
+        &dir.path().join("f/a/b"),
+        "is an existing file, not a directory",
+    );
+}
+
+#[test]
+fn every_command_with_an_out_refuses_an_existing_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("taken");
+    std::fs::write(&file, "mine").unwrap();
+    let (f, s) = (
+        file.to_str().unwrap(),
+        scenario("paper_straight/eps_0_1.toml"),
+    );
+    let s = s.to_str().unwrap();
+    let compare = scenario("comparison/paper.toml").display().to_string();
+    let cases: &[&[&str]] = &[
+        &["run", s, "--out", f],
+        &["bridge", s, "--out", f],
+        &["compare", &compare, "--laws", "acc", "--out", f],
+        &["sweep", s, "--seeds", "1,2", "--out", f],
+        &["design", s, "--tune", "--out", f],
+        &["sweep", "merge", s, "--out", f],
+    ];
+    for args in cases {
+        let o = platoon(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", show(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("--out") && err.contains("is an existing file"),
+            "{args:?}: {err}"
+        );
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+    // envelope record --out is a file: a directory there is refused.
+    let runs = dir.path().to_str().unwrap();
+    let o = platoon(&["envelope", "record", runs, "--out", runs]);
+    assert_eq!(o.status.code(), Some(2), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--out") && err.contains("is an existing directory, not a file"),
+        "{err}"
+    );
+}

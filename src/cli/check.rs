@@ -298,6 +298,9 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
             .into());
         }
     }
+    if let Some(out) = &args.out {
+        super::out::check_file(out, "--out")?;
+    }
     let runs = fleet_runs(&args.run_dir)?;
     let run = &runs[0];
     let windows = if args.windows.is_empty() {

@@ -498,6 +498,9 @@ fn write_across(plans: &[Plan], across: &Across, out: &Path) -> anyhow::Result<(
 pub fn compare(args: &CompareArgs) -> anyhow::Result<i32> {
     let plans = plans(args)?;
     for plan in &plans {
+        super::out::check_dir(&plan.out, "--out")?;
+    }
+    for plan in &plans {
         std::fs::create_dir_all(&plan.out)
             .with_context(|| format!("creating {}", plan.out.display()))?;
     }

@@ -276,6 +276,7 @@ fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
     let out = args.out.clone().unwrap_or_else(|| {
         std::path::Path::new("runs").join(format!("tune_{}", scenario.file.name))
     });
+    super::out::check_dir(&out, "--out")?;
     let jobs = args.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         |n| n as usize,

@@ -7,6 +7,7 @@ pub mod control;
 pub mod dashboard;
 pub mod design;
 pub mod gui;
+pub mod out;
 pub mod preflight;
 pub mod replay;
 pub mod report;

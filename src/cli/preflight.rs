@@ -1,4 +1,4 @@
-//! Checks made before a run writes anything: that its trace fits (the size limit and the free
+//! Checks made before a run writes anything: that --out is usable, that its trace fits (the size limit and the free
 //! space of the output filesystem), and that the scenario's envelope fits the run.
 
 use std::path::Path;
@@ -126,6 +126,8 @@ pub fn envelope_fits(
 /// The flags a fleet refuses and both checks, before anything of the run is written; returns the envelope to check against.
 pub fn check(args: &RunArgs, fleet: &Fleet, backend: &str) -> Result<Option<Envelope>, InputError> {
     super::sim::fleet_flags(args, fleet)?;
-    trace_fits(args, fleet, &super::sim::out_dir(args, fleet))?;
+    let out = super::sim::out_dir(args, fleet);
+    super::out::check_dir(&out, "--out")?;
+    trace_fits(args, fleet, &out)?;
     envelope_fits(args, fleet, backend)
 }

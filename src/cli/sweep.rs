@@ -107,6 +107,7 @@ pub fn sweep(cmd: &SweepCommand) -> anyhow::Result<i32> {
         trace_every: a.trace_every.or(a.traces.then_some(1)),
     };
     let plan = sweep::Plan::new(&req)?;
+    super::out::check_dir(&plan.dir, "--out")?;
     let jobs = a.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         |n| n as usize,
@@ -148,6 +149,7 @@ pub fn sweep(cmd: &SweepCommand) -> anyhow::Result<i32> {
 }
 
 fn merge(m: &MergeArgs) -> anyhow::Result<i32> {
+    super::out::check_dir(&m.out, "--out")?;
     let (manifest, rows) = sweep::merge::merge(&m.dirs)?;
     sweep::merge::write(&m.out, &manifest, &rows)?;
     sweep::report(&m.out, &manifest, &rows, !m.no_plots)?;
