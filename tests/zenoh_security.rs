@@ -1,5 +1,6 @@
-//! Only the platoon may command: a bridge on a network endpoint authenticates its clients and
-//! enforces the access control, and controllers prove which scenario and followers they hold.
+//! Only the platoon may command: a bridge on a network endpoint authenticates its clients, names the
+//! logins it refuses (as a router does) and enforces the access control, and controllers prove
+//! which scenario and followers they hold.
 //! Real Zenoh sessions; the attackers are plain zenoh clients, as a third party would write them.
 
 mod zenoh_support;
@@ -270,4 +271,214 @@ fn a_controller_running_another_scenario_is_refused_naming_both_fingerprints() {
         .reason
         .unwrap_or_default()
         .contains(&other.fingerprint()));
+}
+
+/// A bridge process for `s` on tcp/127.0.0.1:0 with per-run credentials in `runtime` (its
+/// XDG_RUNTIME_DIR), and the endpoint it reports; the handle gives its whole stderr at exit.
+fn bridge_process(
+    s: &std::path::Path,
+    runtime: &std::path::Path,
+    out: &std::path::Path,
+) -> (std::process::Child, String, std::thread::JoinHandle<String>) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(["sim", s.to_str().unwrap(), "--external-controllers"])
+        .args(["--listen", "tcp/127.0.0.1:0", "--startup-timeout-s", "60"])
+        .args([
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+            "--quiet",
+            "--no-check",
+        ])
+        .env("XDG_RUNTIME_DIR", runtime)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn the bridge");
+    let (ep, stderr) = zenoh_support::listening_on(&mut child, "tcp");
+    (child, ep, stderr)
+}
+
+/// `platoon control` for every follower of `s` against `ep`, with `credentials` if given.
+fn control_process(
+    s: &std::path::Path,
+    ep: &str,
+    runtime: &std::path::Path,
+    credentials: Option<&std::path::Path>,
+) -> zenoh_support::Finished {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_platoon"));
+    cmd.args([
+        "control",
+        s.to_str().unwrap(),
+        "--vehicles",
+        "1,2,3,4,5,6,7,8",
+    ])
+    .args(["--connect", ep, "--connect-timeout-s", "2"])
+    .env("XDG_RUNTIME_DIR", runtime)
+    .stdin(std::process::Stdio::null())
+    .stdout(std::process::Stdio::piped())
+    .stderr(std::process::Stdio::piped());
+    if let Some(c) = credentials {
+        cmd.arg("--credentials").arg(c);
+    }
+    let child = cmd.spawn().expect("spawn platoon control");
+    zenoh_support::finish(child, Duration::from_secs(60), "platoon control")
+}
+
+/// The credential file the bridge wrote in `runtime`, with another controller password.
+fn stale_credentials(
+    runtime: &std::path::Path,
+    name: &str,
+    dir: &std::path::Path,
+) -> std::path::PathBuf {
+    let real = runtime.join("platoon").join(format!("{name}.json"));
+    let mut c = credentials::read(&real).expect("the bridge's credential file");
+    c.controller.password = "0".repeat(c.controller.password.len());
+    let path = dir.join("stale.json");
+    std::fs::write(&path, serde_json::to_string(&c).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn a_refused_login_is_named_on_both_sides() {
+    let tmp = tempfile::tempdir().unwrap();
+    let name = "zs_refused";
+    let s = scenario(tmp.path(), "eps_0_1.toml", name, 0.01);
+    let runtime = tempfile::tempdir().unwrap();
+    let (mut bridge, ep, stderr) = bridge_process(&s, runtime.path(), &tmp.path().join("out"));
+    let stale = stale_credentials(runtime.path(), name, tmp.path());
+    let control = control_process(&s, &ep, runtime.path(), Some(&stale));
+    let _ = bridge.kill();
+    let _ = bridge.wait();
+    let bridge_err = stderr.join().unwrap();
+    assert_ne!(control.status.code(), Some(0), "{}", control.stderr);
+    assert!(
+        control.stderr.contains("the login was refused"),
+        "the client does not say its login was refused: {}",
+        control.stderr
+    );
+    assert!(
+        bridge_err.contains("bridge: refused a Zenoh login from tcp/127.0.0.1:")
+            && bridge_err.contains(": wrong password"),
+        "the bridge does not name the refused login: {bridge_err}"
+    );
+}
+
+#[test]
+fn a_client_of_a_bridge_that_is_down_says_nothing_listens() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "zs_down", 0.01);
+    // A port nobody listens on any more.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let creds = tmp.path().join("creds.json");
+    let login = |user: &str| credentials::Login {
+        user: user.into(),
+        password: "x".into(),
+    };
+    let c = credentials::Credentials {
+        platoon: "zs_down".into(),
+        bridge_pid: 0,
+        controller: login(credentials::CONTROLLER_USER),
+        observer: login(credentials::OBSERVER_USER),
+        operator: login(credentials::OPERATOR_USER),
+    };
+    std::fs::write(&creds, serde_json::to_string(&c).unwrap()).unwrap();
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let control = control_process(&s, &ep, tmp.path(), Some(&creds));
+    assert_ne!(control.status.code(), Some(0), "{}", control.stderr);
+    assert!(
+        control
+            .stderr
+            .contains("nothing listens there (connection refused)")
+            && !control.stderr.contains("login was refused"),
+        "{}",
+        control.stderr
+    );
+}
+
+#[test]
+fn a_flood_of_refused_logins_prints_a_bounded_number_of_lines_and_the_total() {
+    let tmp = tempfile::tempdir().unwrap();
+    let name = "zs_flood";
+    let s = scenario(tmp.path(), "eps_0_1.toml", name, 0.01);
+    let runtime = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let (bridge, ep, stderr) = bridge_process(&s, runtime.path(), &out);
+    let forged = credentials::Login {
+        user: credentials::CONTROLLER_USER.into(),
+        password: "guessed".into(),
+    };
+    let attempts = zt::refusals::PRINTED as usize + 5;
+    let clients: Vec<_> = (0..attempts)
+        .map(|_| {
+            let (ep, forged) = (ep.clone(), forged.clone());
+            std::thread::spawn(move || client(&ep, Some(&forged)).is_err())
+        })
+        .collect();
+    for c in clients {
+        assert!(c.join().unwrap(), "a forged login connected");
+    }
+    // The real controller lets the run finish, so the bridge reports its total.
+    let control = control_process(&s, &ep, runtime.path(), None);
+    assert_eq!(control.status.code(), Some(0), "{}", control.stderr);
+    let bridge = zenoh_support::finish(bridge, Duration::from_secs(60), "the bridge");
+    let err = stderr.join().unwrap();
+    // The run ends on its own (exit 1: a 0.01 s run misses the paper's settling objective).
+    assert!(
+        bridge.stdout.contains("steps: 11/11"),
+        "{}\n{err}",
+        bridge.stdout
+    );
+    let lines = err.matches("bridge: refused a Zenoh login from").count();
+    assert_eq!(lines as u64, zt::refusals::PRINTED, "{err}");
+    let total: u64 = err
+        .lines()
+        .find_map(|l| l.strip_prefix("bridge: ")?.strip_suffix(" printed)"))
+        .and_then(|l| l.split(' ').next()?.parse().ok())
+        .unwrap_or_else(|| panic!("no total of refused logins: {err}"));
+    assert!(total >= attempts as u64, "{total} < {attempts}: {err}");
+}
+
+#[test]
+fn a_router_names_the_logins_it_refuses() {
+    let tmp = tempfile::tempdir().unwrap();
+    let users = tmp.path().join("users");
+    std::fs::write(&users, "controller:right\n").unwrap();
+    let config = zenoh_support::write_config(
+        &tmp.path().join("router.json"),
+        serde_json::json!({
+            "mode": "router",
+            "listen": { "endpoints": ["tcp/127.0.0.1:0"] },
+            "scouting": { "multicast": { "enabled": false } },
+            "transport": { "auth": { "usrpwd": { "dictionary_file": users } } },
+            "access_control": {
+                "enabled": true, "default_permission": "deny",
+                "rules": [], "subjects": [], "policies": [],
+            },
+        }),
+    );
+    let mut router = zenoh_support::spawn(&["router", "--zenoh-config", config.to_str().unwrap()]);
+    let (ep, stderr) = zenoh_support::listening_on(&mut router, "tcp");
+    let forged = credentials::Login {
+        user: "controller".into(),
+        password: "wrong".into(),
+    };
+    assert!(
+        client(&ep, Some(&forged)).is_err(),
+        "a wrong password connected"
+    );
+    unsafe { libc::kill(router.id() as libc::pid_t, libc::SIGINT) };
+    let router = zenoh_support::finish(router, Duration::from_secs(30), "the router");
+    let err = stderr.join().unwrap();
+    assert_eq!(router.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("router: refused a Zenoh login from tcp/127.0.0.1:")
+            && err.contains(": wrong password"),
+        "{err}"
+    );
 }

@@ -180,6 +180,9 @@ pub fn main(cli: Cli) -> i32 {
         Command::Envelope(cmd) => check::envelope(&cmd),
         Command::Design(args) => design::design(&args),
     };
+    if let Some(line) = crate::transport::zenoh::refusals::summary() {
+        eprintln!("{line}");
+    }
     match result {
         Ok(code) => code,
         Err(e) => {

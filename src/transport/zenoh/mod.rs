@@ -9,6 +9,7 @@ pub mod bridge;
 pub mod credentials;
 pub mod keys;
 pub mod node;
+pub mod refusals;
 pub mod wire;
 
 use std::path::{Path, PathBuf};
@@ -301,14 +302,15 @@ impl ZenohArgs {
             set(&mut c, "connect/exit_on_failure", "true")?;
         }
         let issued = self.secure(&mut c, role, keys, &listen, &connect)?;
-        // Zenoh reports a refused login as a connect timeout: say what else it may be.
-        let hint = match self.security(role, &listen, &connect) {
-            Security::Credentials if role.is_client() => "; if the bridge is up, it refused the login: pass the credential file of its current run (--credentials)",
-            Security::Private | Security::Insecure if role.is_client() => "; a bridge that asks for logins or TLS refuses this session",
-            _ => "",
-        };
+        let security = self.security(role, &listen, &connect);
         default_runtime();
+        refusals::install(match role {
+            Role::Router => "router",
+            _ => "bridge",
+        });
+        refusals::begin_open();
         let session = zenoh::open(c).wait().map_err(|e| {
+            let hint = open_hint(role, security, refusals::open_failure());
             anyhow::anyhow!(
                 "cannot open the Zenoh session (listen {listen:?}, connect {connect:?}{}): {e}{hint}",
                 self.zenoh_config
@@ -404,6 +406,35 @@ impl ZenohArgs {
                 Ok(None)
             }
         }
+    }
+}
+
+/// What to add to a failed open: what Zenoh saw of the last attempt, else what it may have been.
+fn open_hint(role: Role, security: Security, seen: Option<refusals::OpenFailure>) -> String {
+    use refusals::OpenFailure;
+    let fix = match security {
+        Security::Credentials => "pass the credential file of its current run (--credentials)",
+        Security::Private | Security::Insecure => {
+            "it asks for a login or TLS that this session does not offer"
+        }
+        Security::UserConfig => "check the authentication in --zenoh-config",
+    };
+    match seen {
+        _ if !role.is_client() => String::new(),
+        Some(OpenFailure::ClosedInHandshake) => format!(
+            "; the login was refused: the other side accepted the connection and closed it during the login handshake (its stderr names the reason); {fix}"
+        ),
+        Some(OpenFailure::NobodyListens) => {
+            "; nothing listens there (connection refused): is the bridge (or router) running, and is --connect right?".into()
+        }
+        // Zenoh reports a refused login as a connect timeout: say what else it may be.
+        Some(OpenFailure::Other(_)) | None => match security {
+            Security::Credentials => format!("; if the bridge is up, it refused the login: {fix}"),
+            Security::Private | Security::Insecure => {
+                "; a bridge that asks for logins or TLS refuses this session".into()
+            }
+            Security::UserConfig => String::new(),
+        },
     }
 }
 
