@@ -7,6 +7,7 @@ pub mod control;
 pub mod dashboard;
 pub mod design;
 pub mod gui;
+pub mod out;
 pub mod preflight;
 pub mod replay;
 pub mod report;
@@ -179,6 +180,9 @@ pub fn main(cli: Cli) -> i32 {
         Command::Envelope(cmd) => check::envelope(&cmd),
         Command::Design(args) => design::design(&args),
     };
+    if let Some(line) = crate::transport::zenoh::refusals::summary() {
+        eprintln!("{line}");
+    }
     match result {
         Ok(code) => code,
         Err(e) => {
