@@ -361,15 +361,32 @@ impl ZenohBridge {
         }
     }
 
+    /// Rejects and counts a command for `vehicle` that is not on its claim's key.
+    fn foreign(&mut self, vehicle: usize, seq: u64) {
+        self.stats.foreign_commands += 1;
+        self.reject(
+            &self.keys.any_command(vehicle),
+            &format!("a command for step {seq} under a key that is not its claim's: not from the session that claims follower {vehicle} (another process with the controller login?)"),
+        );
+    }
+
     /// Handles a message outside a step's wait (start-up, finish): commands then are stale.
     fn handle_idle(&mut self, msg: Incoming) {
         match msg {
             Incoming::Command {
-                vehicle, command, ..
-            } => self.reject(
-                &self.keys.any_command(vehicle),
-                &format!("command for step {} outside any step", command.seq),
-            ),
+                vehicle,
+                command,
+                secret,
+            } => {
+                if self.hosted.get(vehicle - 1) == Some(&true) && !self.claimed(vehicle, &secret) {
+                    self.foreign(vehicle, command.seq);
+                } else {
+                    self.reject(
+                        &self.keys.any_command(vehicle),
+                        &format!("command for step {} outside any step", command.seq),
+                    );
+                }
+            }
             Incoming::Rejected { key, reason } => self.reject(&key, &reason),
             Incoming::Claim {
                 key,
@@ -635,11 +652,7 @@ impl Transport for ZenohBridge {
                             &format!("follower {vehicle} has no controller of ours"),
                         );
                     } else if !self.claimed(vehicle, &secret) {
-                        self.stats.foreign_commands += 1;
-                        self.reject(
-                            &key,
-                            &format!("a command for step {} under a key that is not its claim's: not from the session that claims follower {vehicle} (another process with the controller login?)", command.seq),
-                        );
+                        self.foreign(vehicle, command.seq);
                     } else if command.seq != sensed.measurements[vehicle - 1].seq {
                         self.reject(
                             &key,

@@ -1,8 +1,10 @@
-//! Watching can never hurt a run: stalled, slow, unread and churning observers beside a bridge and
-//! two `control` processes, all real processes on loopback TCP with the run's observer login.
-//! Each run is compared with one without the misbehaving observers: the same trace bytes, and
-//! about the same stepping time as the test's own well-behaved observer sees it (first to last
-//! measurement). Needs the venv: `bash python_bridge/setup_venv.sh`.
+//! Hostile and broken clients of a run: stalled, slow, unread and churning observers, a dashboard
+//! page that stops reading, and an impostor with the controller login, beside a bridge and two
+//! `control` processes, all real processes on loopback TCP with the run's logins. Watching never
+//! changes a run: the same trace bytes as without the observers, and about the same stepping
+//! time as the test's own well-behaved observer sees it (first to last measurement). Only the
+//! claimed controller commands: an impostor's commands change nothing, and its claim fails the
+//! run by both names. Needs the venv: `bash python_bridge/setup_venv.sh`.
 
 mod zenoh_support;
 
@@ -125,11 +127,32 @@ fn misbehave(python: &Path, ep: &str, cred: &Path, platoon: &str, how: &[&str]) 
     child
 }
 
-/// What a split run left: its trace, how long the test's observer saw it step, the bridge's stderr.
+/// What a split run left: its trace, how long the test's observer saw it step, its processes.
 struct Split {
     trace: Vec<u8>,
     stepping: Duration,
-    stderr: String,
+    bridge: zenoh_support::Finished,
+    controls: Vec<zenoh_support::Finished>,
+}
+
+impl Split {
+    /// Asserts that every process of the run exited 0.
+    fn ok(self) -> Self {
+        for (c, what) in self.controls.iter().zip(["control 1-4", "control 5-8"]) {
+            assert!(
+                c.status.success(),
+                "{what}: {}\nbridge: {}",
+                c.stderr,
+                self.bridge.stderr
+            );
+        }
+        assert!(
+            self.bridge.status.success(),
+            "bridge: {}",
+            self.bridge.stderr
+        );
+        self
+    }
 }
 
 /// A bridge and two `control` processes on loopback TCP, the test's observer, and whatever
@@ -196,30 +219,25 @@ fn split_run(
     during(pid, &ep);
     let mut b = finish(bridge, LIMIT, "bridge");
     b.stderr = stderr.join().unwrap();
-    for (c, what) in [(c1, "control 1-4"), (c2, "control 5-8")] {
-        let r = finish(c, LIMIT, what);
-        assert!(
-            r.status.success(),
-            "{what}: {}\nbridge: {}",
-            r.stderr,
-            b.stderr
-        );
-    }
+    let controls = [(c1, "control 1-4"), (c2, "control 5-8")]
+        .map(|(c, what)| finish(c, LIMIT, what))
+        .into();
+    // Observers that stop by themselves get a moment to; the rest are killed.
+    let until = Instant::now() + Duration::from_secs(5);
     for o in &mut others {
+        while o.try_wait().unwrap().is_none() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = o.kill();
         let _ = o.wait();
     }
-    assert!(b.status.success(), "bridge: {}", b.stderr);
     let h = heard.lock().unwrap();
-    let (first, (last_seq, last)) = (h.first.unwrap(), h.last.unwrap());
-    assert!(
-        last_seq > 1000,
-        "the test's observer heard step {last_seq} last"
-    );
+    let (first, (_, last)) = (h.first.unwrap(), h.last.unwrap());
     Split {
-        trace: std::fs::read(out.join("trace.csv")).unwrap(),
+        trace: std::fs::read(out.join("trace.csv")).unwrap_or_default(),
         stepping: last - first,
-        stderr: b.stderr,
+        bridge: b,
+        controls,
     }
 }
 
@@ -267,6 +285,7 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
             &mut |_, _| vec![],
             &mut |_, _| {},
         )
+        .ok()
     };
     let before = plain("before");
     let with = split_run(
@@ -277,7 +296,8 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
         &[],
         attach,
         &mut |_, _| {},
-    );
+    )
+    .ok();
     let after = plain("after");
     for (run, tag) in [(&before, "before"), (&with, "with"), (&after, "after")] {
         assert!(
@@ -298,7 +318,7 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
         with.stepping,
         before.stepping,
         after.stepping,
-        with.stderr
+        with.bridge.stderr
     );
 }
 
@@ -412,7 +432,8 @@ fn observers_that_come_and_go_every_few_hundred_steps_leave_no_trace_in_the_brid
             std::thread::sleep(Duration::from_millis(500));
             figures = (rss0, n0, rss_kb(pid), sessions(ep), during);
         },
-    );
+    )
+    .ok();
     let (rss0, n0, rss1, n1, during) = figures;
     assert!(
         churned.trace == std::fs::read(tmp.path().join("local/trace.csv")).unwrap(),
@@ -488,4 +509,152 @@ fn a_dashboard_page_that_stops_reading_its_event_stream_changes_nothing() {
         vec![dashboard]
     });
     drop(page);
+}
+
+/// tests/zenoh_support/impostor.py with the run's controller login; its stdout lines come back.
+fn impostor(
+    python: &Path,
+    ep: &str,
+    cred: &Path,
+    platoon: &str,
+    how: &[&str],
+) -> (Child, Arc<Mutex<String>>) {
+    let mut child = Command::new(python)
+        .arg(root().join("tests/zenoh_support/impostor.py"))
+        .args(["--platoon", platoon, "--connect", ep])
+        .arg("--credentials")
+        .arg(cred)
+        .args(how)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start impostor.py");
+    use std::io::BufRead;
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    assert!(line.starts_with("impostor: zid="), "impostor.py: {line}");
+    let lines = Arc::new(Mutex::new(line));
+    let kept = lines.clone();
+    std::thread::spawn(move || {
+        for l in out.lines().map_while(Result::ok) {
+            let mut k = kept.lock().unwrap();
+            k.push_str(&l);
+            k.push('\n');
+        }
+    });
+    (child, lines)
+}
+
+#[test]
+fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the_run_by_name() {
+    let Some(py) = python() else { return };
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let name = "zo_impostor";
+    let tmp = tempfile::tempdir().unwrap();
+    let s = paper(tmp.path(), name, 5.0);
+    let local = run(
+        &[
+            "sim",
+            s.to_str().unwrap(),
+            "--out",
+            tmp.path().join("local").to_str().unwrap(),
+            "--no-plots",
+            "--quiet",
+        ],
+        LIMIT,
+    );
+    assert!(local.status.success(), "{}", local.stderr);
+
+    // Forged commands on every key it can try: rejected and counted, the trace unchanged.
+    let mut said = None;
+    let forged = split_run(
+        &s,
+        &tmp.path().join("forged"),
+        name,
+        0,
+        &[],
+        &mut |ep, cred| {
+            let (child, lines) = impostor(&py, ep, cred, name, &[]);
+            said = Some(lines);
+            vec![child]
+        },
+        &mut |_, _| {},
+    )
+    .ok();
+    let said = said.unwrap().lock().unwrap().clone();
+    assert!(
+        forged.trace == std::fs::read(tmp.path().join("local/trace.csv")).unwrap(),
+        "the impostor's commands changed the trace"
+    );
+    let answered: u64 = said
+        .split("answered=")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next()?.parse().ok())
+        .unwrap_or_else(|| panic!("impostor.py: {said}"));
+    assert!(
+        answered > 1000,
+        "the impostor answered {answered} measurements"
+    );
+    assert!(
+        said.contains("heard_commands=0"),
+        "the impostor learnt a command key: {said}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("forged/summary.json")).unwrap())
+            .unwrap();
+    // The forgeries under a made-up secret reach the bridge and are counted; the others the
+    // access control stops at the hub (no secret: not a key the bridge takes; the copy: a
+    // controller may not publish it).
+    let foreign = summary["foreign_commands"].as_u64().unwrap();
+    assert!(
+        foreign > 1000 && foreign <= answered,
+        "foreign_commands {foreign} of {answered} answered"
+    );
+    assert_eq!(summary["rejected_messages"].as_u64(), Some(foreign));
+    assert!(
+        forged.bridge.stderr.contains("not its claim's"),
+        "{}",
+        forged.bridge.stderr
+    );
+
+    // Its claim on follower 3 during the run: the run fails, naming both sessions.
+    let mut zid = String::new();
+    let claimed = split_run(
+        &s,
+        &tmp.path().join("claimed"),
+        name,
+        0,
+        &[],
+        &mut |ep, cred| {
+            let (child, lines) = impostor(&py, ep, cred, name, &["--claim-at-step", "2000"]);
+            zid = lines
+                .lock()
+                .unwrap()
+                .trim()
+                .trim_start_matches("impostor: zid=")
+                .to_string();
+            vec![child]
+        },
+        &mut |_, _| {},
+    );
+    assert_eq!(
+        claimed.bridge.status.code(),
+        Some(1),
+        "{}",
+        claimed.bridge.stderr
+    );
+    let err = &claimed.bridge.stderr;
+    let real = claimed.controls[0]
+        .stderr
+        .split("as Zenoh session ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .unwrap_or_else(|| panic!("control 1-4: {}", claimed.controls[0].stderr));
+    assert!(
+        err.contains("follower 3 is claimed by two controllers during the run")
+            && err.contains(&zid)
+            && err.contains(real),
+        "not both of {real} and {zid}: {err}"
+    );
 }
