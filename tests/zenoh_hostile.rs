@@ -603,17 +603,17 @@ fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(tmp.path().join("forged/summary.json")).unwrap())
             .unwrap();
-    // The forgeries under a made-up secret reach the bridge and are counted; the others the
-    // access control stops at the hub (no secret: not a key the bridge takes; the copy: a
-    // controller may not publish it).
+    // The forgeries on the command key, with a made-up secret and with none, reach the bridge
+    // and are counted; the access control stops the copies at the hub (a controller may not
+    // publish them).
     let foreign = summary["foreign_commands"].as_u64().unwrap();
     assert!(
-        foreign > 1000 && foreign <= answered,
-        "foreign_commands {foreign} of {answered} answered"
+        foreign > 2000 && foreign <= 2 * answered,
+        "foreign_commands {foreign} for {answered} answered"
     );
     assert_eq!(summary["rejected_messages"].as_u64(), Some(foreign));
     assert!(
-        forged.bridge.stderr.contains("not its claim's"),
+        forged.bridge.stderr.contains("without its claim's secret"),
         "{}",
         forged.bridge.stderr
     );

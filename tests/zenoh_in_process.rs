@@ -68,8 +68,8 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
             if m.seq >= 10 {
                 return;
             }
-            // Under a key that is not the claim's: rejected as foreign, or before that as malformed.
-            let key = "platoon/zt_malformed/@lockstep/1/command/0123456789abcdef0123456789abcdef";
+            // Without the claim's secret: rejected as foreign, or before that as malformed.
+            let key = "platoon/zt_malformed/@lockstep/1/command";
             let wrong_step = format!(
                 "{{\"seq\":{},\"force_n\":1e9,\"unmodelled_estimate_mps3\":null,\"triggered\":false,\"status\":\"ok\"}}",
                 m.seq + 1000

@@ -107,7 +107,7 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
                 "{{\"seq\":{},\"force_n\":1e12,\"desired_accel_mps2\":0.0,\"spacing_error_m\":0.0,\"unmodelled_estimate_mps3\":null,\"triggered\":false,\"status\":\"ok\"}}",
                 m.seq
             );
-            let _ = session.put(keys_5.command(5, "0123456789abcdef0123456789abcdef"), huge).wait();
+            let _ = session.put(keys_5.lockstep(5, platoon::transport::zenoh::keys::Topic::Command), huge).wait();
         })
         .wait()
         .unwrap();

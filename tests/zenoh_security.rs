@@ -154,7 +154,10 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
                 }
             }
             let secret = "0123456789abcdef0123456789abcdef";
-            let _ = session.put(format!("{p}/@lockstep/3/command/{secret}"), huge.clone()).wait();
+            let _ = session
+                .put(format!("{p}/@lockstep/3/command"), huge.clone())
+                .attachment(secret)
+                .wait();
             let _ = session.put(format!("{p}/3/command"), huge).wait();
             let v2v = format!(
                 "{{\"vehicle\":2,\"seq\":{},\"speed_mps\":90.0,\"accel_mps2\":5.0,\"desired_accel_mps2\":5.0}}",

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """An impostor for tests/zenoh_hostile.rs: logs in with the run's *controller* login, read from the
 credential file as any process of the user can, and answers follower 3's measurements with 3000 N,
-racing the real controller. It puts each forged command on every key it could try: under a made-up
-secret, without one, and on the observers' copy; it also subscribes to follower 3's command keys to
-learn the real one. With --claim-at-step K it also claims follower 3 then, under the fingerprint of
+racing the real controller. It puts each forged command on every key it could try: the command
+key with a made-up secret attached and with none, and the observers' copy; it also subscribes to
+follower 3's command key to learn the real secret. With --claim-at-step K it also claims follower 3 then, under the fingerprint of
 the real claim. Prints "impostor: zid=<zid>" once subscribed, and at exit (when the bridge's token
 goes or the run status is final) "impostor: answered=N heard_commands=M".
 """
@@ -47,7 +47,7 @@ def main() -> None:
     def claim() -> None:
         real = [str(r.ok.key_expr) for r in session.liveliness().get(f"{prefix}/3/controller/**") if r.ok]
         fingerprint = real[0].split("/")[4]
-        key = f"{prefix}/3/controller/{fingerprint}/{zid}/{made_up[:32]}"
+        key = f"{prefix}/3/controller/{fingerprint}/{zid}/{made_up}"
         state["claim"] = session.liveliness().declare_token(key)
 
     def on_measurement(sample: zenoh.Sample) -> None:
@@ -55,8 +55,8 @@ def main() -> None:
         forged = json.dumps({"seq": m["seq"], "force_n": 3000.0, "desired_accel_mps2": 0.0,
                              "spacing_error_m": 0.0, "unmodelled_estimate_mps3": None,
                              "triggered": False, "status": "ok"})
-        for key in (f"{prefix}/@lockstep/3/command/{made_up}", f"{prefix}/@lockstep/3/command",
-                    f"{prefix}/3/command"):
+        session.put(f"{prefix}/@lockstep/3/command", forged, attachment=made_up)
+        for key in (f"{prefix}/@lockstep/3/command", f"{prefix}/3/command"):
             session.put(key, forged)
         with lock:
             state["answered"] += 1
@@ -64,8 +64,8 @@ def main() -> None:
             threading.Thread(target=claim).start()
 
     def on_command(sample: zenoh.Sample) -> None:
-        if str(sample.key_expr).endswith(made_up):
-            return  # its own forgery, delivered within this session
+        if sample.attachment is None or sample.attachment.to_bytes() == made_up.encode():
+            return  # its own forgeries, delivered within this session
         with lock:
             state["heard"] += 1
 
@@ -79,7 +79,7 @@ def main() -> None:
 
     subs = [
         session.declare_subscriber(f"{prefix}/@lockstep/3/measurement", on_measurement),
-        session.declare_subscriber(f"{prefix}/@lockstep/3/command/*", on_command),
+        session.declare_subscriber(f"{prefix}/@lockstep/3/command", on_command),
         session.liveliness().declare_subscriber(f"{prefix}/bridge", on_bridge),
         session.declare_subscriber(f"{prefix}/status", on_status),
     ]

@@ -117,7 +117,7 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
                 );
                 add(
                     "lockstep-read",
-                    vec![format!("{}/*", keys.every_lockstep(Topic::Command))],
+                    vec![keys.every_lockstep(Topic::Command)],
                     &READ,
                 );
                 add("token", vec![keys.bridge()], &["liveliness_token"]);
@@ -130,8 +130,8 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
                 Some(v) => v.iter().map(|&i| f(i)).collect::<Vec<_>>(),
             };
             let mut out = per(
-                &|i| keys.any_command(i),
-                format!("{}/*", keys.every_lockstep(Topic::Command)),
+                &|i| keys.lockstep(i, Topic::Command),
+                keys.every_lockstep(Topic::Command),
             );
             out.extend(per(
                 &|i| keys.lockstep(i, Topic::V2v),
@@ -190,10 +190,7 @@ mod tests {
             )],
         );
         let text = acl.to_string();
-        assert!(
-            text.contains("\"platoon/p/@lockstep/2/command/*\""),
-            "{text}"
-        );
+        assert!(text.contains("\"platoon/p/@lockstep/2/command\""), "{text}");
         assert!(
             text.contains("\"platoon/p/@lockstep/2/measurement\""),
             "{text}"
@@ -251,7 +248,7 @@ mod tests {
             "platoon/p/*/measurement",
             "platoon/p/status",
             "platoon/p/bridge",
-            "platoon/p/@lockstep/*/command/*",
+            "platoon/p/@lockstep/*/command",
             "platoon/p/*/controller/**",
         ] {
             assert!(text.contains(&format!("\"{key}\"")), "{key}: {text}");

@@ -6,8 +6,8 @@
 //! controller nodes. A command that misses the deadline is replaced by the previous command with
 //! status held_late.
 //!
-//! A command counts only on its follower's claimed key: the one whose secret hashes to the digest
-//! in the claim token. Anything else under the controller login is rejected and counted, and a
+//! A command counts only with its follower's claim's secret attached: the one that hashes to the
+//! digest in the claim token. Anything else under the controller login is rejected and counted, and a
 //! second claim on a follower fails the run naming both sessions. Observers get copies of
 //! the measurements, applied commands, broadcasts and status (`copies`), never the exchange itself.
 
@@ -37,8 +37,8 @@ enum Incoming {
     Command {
         vehicle: usize,
         command: Command,
-        /// The secret in the command's key.
-        secret: Secret,
+        /// The secret attached to the command, if it has a secret's shape.
+        secret: Option<Secret>,
     },
     Rejected {
         key: String,
@@ -60,12 +60,12 @@ enum Incoming {
 /// Rejections printed to stderr before the bridge falls silent about them (all are counted).
 const REJECTIONS_SHOWN: u64 = 5;
 
-/// A claim's secret as it appears in a command key: 32 hex characters.
+/// A claim's secret as a command carries it: 32 hex characters.
 type Secret = [u8; 32];
 
-/// The secret chunk that ends a command key, if it has the secret's shape.
-fn secret_of(key: &str) -> Option<Secret> {
-    key.rsplit('/').next()?.as_bytes().try_into().ok()
+/// The secret attached to a sample, if it has the secret's shape.
+fn secret_of(sample: &zenoh::sample::Sample) -> Option<Secret> {
+    sample.attachment()?.to_bytes().as_ref().try_into().ok()
 }
 
 /// The bridge side of the Zenoh transport; one per run.
@@ -182,22 +182,16 @@ impl ZenohBridge {
             let t = tx.clone();
             subscribers.push(
                 session
-                    .declare_subscriber(keys.any_command(vehicle))
+                    .declare_subscriber(keys.lockstep(vehicle, Topic::Command))
                     .callback(move |s| {
-                        let key = s.key_expr().as_str();
-                        let decoded = wire::decode_command(&s.payload().to_bytes());
-                        let msg = match (secret_of(key), decoded) {
-                            (Some(secret), Ok(command)) => Incoming::Command {
+                        let msg = match wire::decode_command(&s.payload().to_bytes()) {
+                            Ok(command) => Incoming::Command {
                                 vehicle,
                                 command,
-                                secret,
+                                secret: secret_of(&s),
                             },
-                            (None, _) => Incoming::Rejected {
-                                key: key.to_string(),
-                                reason: "no claim's secret ends this command key".into(),
-                            },
-                            (_, Err(reason)) => Incoming::Rejected {
-                                key: key.to_string(),
+                            Err(reason) => Incoming::Rejected {
+                                key: s.key_expr().as_str().to_string(),
                                 reason,
                             },
                         };
@@ -361,12 +355,23 @@ impl ZenohBridge {
         }
     }
 
+    /// Brings every copy's matching up to date: an observer just declared itself.
+    fn refresh_copies(&mut self) {
+        let copies = self.measurement_copies.iter().chain(&self.command_copies);
+        let broadcasts = self.broadcast_keys.iter().flatten().map(|(_, c)| c);
+        for c in copies.chain(broadcasts).chain([&self.status_copy]) {
+            if let Err(e) = c.refresh() {
+                eprintln!("zenoh bridge: {e:#}");
+            }
+        }
+    }
+
     /// Rejects and counts a command for `vehicle` that is not on its claim's key.
     fn foreign(&mut self, vehicle: usize, seq: u64) {
         self.stats.foreign_commands += 1;
         self.reject(
-            &self.keys.any_command(vehicle),
-            &format!("a command for step {seq} under a key that is not its claim's: not from the session that claims follower {vehicle} (another process with the controller login?)"),
+            &self.keys.lockstep(vehicle, Topic::Command),
+            &format!("a command for step {seq} without its claim's secret: not from the session that claims follower {vehicle} (another process with the controller login?)"),
         );
     }
 
@@ -382,7 +387,7 @@ impl ZenohBridge {
                     self.foreign(vehicle, command.seq);
                 } else {
                     self.reject(
-                        &self.keys.any_command(vehicle),
+                        &self.keys.lockstep(vehicle, Topic::Command),
                         &format!("command for step {} outside any step", command.seq),
                     );
                 }
@@ -396,6 +401,7 @@ impl ZenohBridge {
             } => self.on_claim(&key, vehicle, claim, alive),
             Incoming::Observer { key, alive } => {
                 if alive {
+                    self.refresh_copies();
                     self.observers.insert(key);
                 } else {
                     self.observers.remove(&key);
@@ -501,7 +507,10 @@ impl ZenohBridge {
     }
 
     /// Whether `secret` is follower `vehicle`'s claimed one: its digest is the claim's.
-    fn claimed(&mut self, vehicle: usize, secret: &Secret) -> bool {
+    fn claimed(&mut self, vehicle: usize, secret: &Option<Secret>) -> bool {
+        let Some(secret) = secret else {
+            return false;
+        };
         if self.verified[vehicle - 1].as_ref() == Some(secret) {
             return true;
         }
@@ -620,7 +629,7 @@ impl Transport for ZenohBridge {
         }
         // The copies after the step's batch has gone: observers never delay it.
         for (i, m) in sensed.measurements.iter().enumerate() {
-            if self.hosted[i] {
+            if self.hosted[i] && self.measurement_copies[i].wanted() {
                 wire::encode(m, &mut self.buf);
                 self.measurement_copies[i].put(&self.buf)?;
             }
@@ -645,7 +654,7 @@ impl Transport for ZenohBridge {
                     command,
                     secret,
                 } => {
-                    let key = self.keys.any_command(vehicle);
+                    let key = self.keys.lockstep(vehicle, Topic::Command);
                     if !(1..=n).contains(&vehicle) || !self.hosted[vehicle - 1] {
                         self.reject(
                             &key,
@@ -700,7 +709,7 @@ impl Transport for ZenohBridge {
             commands.push(c);
         }
         for (i, c) in commands.iter().enumerate() {
-            if self.hosted[i] {
+            if self.hosted[i] && self.command_copies[i].wanted() {
                 wire::encode(c, &mut self.buf);
                 self.command_copies[i].put(&self.buf)?;
             }

@@ -8,8 +8,8 @@
 //!
 //! ```text
 //! platoon/<p>/@lockstep/<i>/measurement      bridge -> controller of follower i (i = 1..=N), JSON Measurement
-//! platoon/<p>/@lockstep/<i>/command/<secret> controller of follower i -> bridge, JSON Command; <secret> is the
-//!                                            claim's, whose digest the claim token carries
+//! platoon/<p>/@lockstep/<i>/command         controller of follower i -> bridge, JSON Command, with the
+//!                                            claim's secret as attachment (its digest is in the claim token)
 //! platoon/<p>/@lockstep/<j>/v2v              vehicle j's broadcast, j = 0..=N, JSON V2v
 //! platoon/<p>/@lockstep/status               bridge -> controllers, JSON RunStatus
 //! platoon/<p>/@lockstep/<i>/gain             operator -> controller of follower i, JSON GainRequest
@@ -51,7 +51,7 @@ pub struct Claim {
     pub digest: String,
 }
 
-/// The digest a claim token carries for the secret in its command key (hex, 128 bits of SHA-256).
+/// The digest a claim token carries for the secret its commands carry (hex, 128 bits of SHA-256).
 pub fn digest(secret: &str) -> String {
     hex::encode(&sha2::Sha256::digest(secret.as_bytes())[..16])
 }
@@ -104,20 +104,9 @@ impl Keys {
         self.prefix.trim_start_matches("platoon/")
     }
 
-    /// Follower `vehicle`'s (or vehicle j's) key of `topic` in the lock-step space; a command key
-    /// takes the claim's secret with [`Keys::command`].
+    /// Follower `vehicle`'s (or vehicle j's) key of `topic` in the lock-step space.
     pub fn lockstep(&self, vehicle: usize, topic: Topic) -> String {
         format!("{}/{LOCKSTEP}/{vehicle}/{}", self.prefix, topic.as_str())
-    }
-
-    /// Follower `vehicle`'s command key under the claim whose secret is `secret`.
-    pub fn command(&self, vehicle: usize, secret: &str) -> String {
-        format!("{}/{secret}", self.lockstep(vehicle, Topic::Command))
-    }
-
-    /// The wildcard over follower `vehicle`'s command keys, whatever the secret.
-    pub fn any_command(&self, vehicle: usize) -> String {
-        self.command(vehicle, "*")
     }
 
     /// The wildcard over every vehicle's lock-step `topic`.
@@ -136,7 +125,7 @@ impl Keys {
     }
 
     /// The liveliness key by which session `zid` claims follower `vehicle` under scenario
-    /// `fingerprint`, with the digest of the secret its command key carries.
+    /// `fingerprint`, with the digest of the secret its commands carry.
     pub fn claim(&self, vehicle: usize, fingerprint: &str, zid: &str, digest: &str) -> String {
         format!(
             "{}/{fingerprint}/{zid}/{digest}",
@@ -266,7 +255,10 @@ mod tests {
             k.parse_claim("platoon/p1/3/controller/ab12/z9"),
             Some((3, None))
         );
-        assert_eq!(k.command(3, "s3"), "platoon/p1/@lockstep/3/command/s3");
+        assert_eq!(
+            k.lockstep(3, Topic::Command),
+            "platoon/p1/@lockstep/3/command"
+        );
         assert_eq!(digest("s3").len(), 32);
         assert_ne!(new_secret(), new_secret());
         assert_eq!(k.parse_claim("platoon/p1/3/command"), None);
@@ -282,7 +274,7 @@ mod tests {
         let everything = KeyExpr::new(format!("{}/**", k.prefix())).unwrap();
         for key in [
             k.lockstep(3, Topic::Measurement),
-            k.command(3, &new_secret()),
+            k.lockstep(3, Topic::Command),
             k.lockstep(0, Topic::V2v),
             k.lockstep_status(),
             k.gain(3),

@@ -3,9 +3,9 @@
 //! The controllers step inside the subscriber callbacks (no thread hop): a follower steps when its
 //! step-k measurement is in and, for V2V laws, the step-(k-1) broadcasts of the vehicles it reads
 //! (one control period of latency, as on every transport). Each follower then publishes its own
-//! broadcast on `platoon/<p>/@lockstep/<i>/v2v` (and its observers' copy) and its command, on the
-//! key that carries its claim's secret; the node's last command of a step is sent express, which
-//! flushes the step's messages in one batch.
+//! broadcast on `platoon/<p>/@lockstep/<i>/v2v` (and its observers' copy) and its command, with
+//! its claim's secret attached; the node's last command of a step is sent express, which flushes
+//! the step's messages in one batch.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -104,6 +104,8 @@ struct State {
     buf: Vec<u8>,
     /// Broadcasts between followers of this node, delivered directly: (sender, receiving slot, as what).
     local_links: Vec<(u32, usize, Sender)>,
+    /// Attached to every command: only this session knows it; its claims carry its digest.
+    secret: zenoh::bytes::ZBytes,
 }
 
 impl State {
@@ -201,7 +203,7 @@ impl State {
             wire::encode(&b, &mut self.buf);
             // Other processes through Zenoh; this node's own followers directly (a local put
             // would call back into this locked state).
-            self.publish(key, false, Locality::Remote);
+            self.publish(key, false, Locality::Remote, None);
             if let Err(e) = copy.put(&self.buf) {
                 eprintln!("zenoh controllers: {e:#}");
             }
@@ -216,7 +218,8 @@ impl State {
             }
         }
         wire::encode(&command, &mut self.buf);
-        if self.publish(&self.slots[j].command_key, express, Locality::Any) {
+        let secret = Some(self.secret.clone());
+        if self.publish(&self.slots[j].command_key, express, Locality::Any, secret) {
             self.commands_sent += 1;
         }
     }
@@ -256,7 +259,13 @@ impl State {
     }
 
     /// Puts the encoded buffer on `key`; false (and a message) when Zenoh refuses.
-    fn publish(&self, key: &KeyExpr<'static>, express: bool, to: Locality) -> bool {
+    fn publish(
+        &self,
+        key: &KeyExpr<'static>,
+        express: bool,
+        to: Locality,
+        attachment: Option<zenoh::bytes::ZBytes>,
+    ) -> bool {
         let sent = self
             .session
             .put(key, self.buf.clone())
@@ -264,6 +273,7 @@ impl State {
             .priority(Priority::RealTime)
             .express(express)
             .allowed_destination(to)
+            .attachment(attachment)
             .wait();
         match sent {
             Ok(()) => true,
@@ -312,7 +322,7 @@ impl ControllerNode {
         let session = args.open(Role::Controllers, &keys)?.session;
         let zid = session.zid().to_string();
         let fingerprint = scenario.fingerprint();
-        // Only this session knows it: its command keys end with it, its claims carry its digest.
+        // Only this session knows it: its commands carry it, its claims its digest.
         let secret = keys::new_secret();
         let zerr = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
         let mut all = scenario.onboard();
@@ -329,7 +339,7 @@ impl ControllerNode {
                 v2v: onboard.v2v_use(),
                 onboard,
                 command_key: session
-                    .declare_keyexpr(keys.command(v, &secret))
+                    .declare_keyexpr(keys.lockstep(v, Topic::Command))
                     .wait()
                     .map_err(zerr("declaring a command key"))?,
                 broadcast_key: if radio_on {
@@ -338,12 +348,12 @@ impl ControllerNode {
                             .declare_keyexpr(keys.lockstep(v, Topic::V2v))
                             .wait()
                             .map_err(zerr("declaring a V2V key"))?,
-                        Copy::declare(&session, keys.vehicle(v, Topic::V2v))?,
+                        Copy::declare_always(&session, keys.vehicle(v, Topic::V2v))?,
                     ))
                 } else {
                     None
                 },
-                reply: Copy::declare(&session, keys.gain_reply(v))?,
+                reply: Copy::declare_always(&session, keys.gain_reply(v))?,
                 measurement: None,
                 predecessor: Heard::default(),
                 leader: Heard::default(),
@@ -360,6 +370,7 @@ impl ControllerNode {
             rejected: 0,
             buf: Vec::with_capacity(256),
             local_links: Vec::new(),
+            secret: secret.clone().into_bytes().into(),
         }));
         let (tx, events) = mpsc::channel();
         let mut subscribers = Vec::new();
