@@ -131,6 +131,8 @@ struct Member<'a> {
     radio: RadioMonitor,
     gains: GainBook,
     gain_edits: Vec<GainEditRecord>,
+    /// Follower i's gain requests refused for a full queue (index i - 1).
+    gain_requests_overflowed: Vec<u64>,
     /// Frames for watchers, when the transport carries them.
     live: Option<LiveFeed>,
 }
@@ -338,6 +340,7 @@ impl<'a> Member<'a> {
             radio: RadioMonitor::new(scenario),
             gains: GainBook::new(scenario),
             gain_edits: Vec::new(),
+            gain_requests_overflowed: vec![0; n],
             live: live.then(|| LiveFeed::new(scenario.control_period_s, scenario.steps, n)),
         })
     }
@@ -361,6 +364,9 @@ impl<'a> Member<'a> {
         if commands.iter().any(|c| c.gain_edit.is_some()) {
             let edits = self.gains.take(obs.step(), obs.time_s(), commands);
             self.gain_edits.extend(edits);
+        }
+        for (count, c) in self.gain_requests_overflowed.iter_mut().zip(commands) {
+            *count += u64::from(c.gain_requests_overflowed);
         }
         if let Some(feed) = &mut self.live {
             if let Some(frame) = feed.push(rows, &self.gains) {
@@ -413,6 +419,7 @@ impl<'a> Member<'a> {
                 v2v: self.radio.counts(),
                 real_time: ended.real_time,
                 gain_edits: self.gain_edits,
+                gain_requests_overflowed: self.gain_requests_overflowed,
             },
         );
         let error = looped.or(digest.err());

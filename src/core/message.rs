@@ -231,6 +231,13 @@ pub struct Command {
     /// A gain change the controller handled at this step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain_edit: Option<super::tuning::GainEdit>,
+    /// Live gain requests refused since the previous command because the queue was full.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub gain_requests_overflowed: u32,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 /// A law's operating mode, or the fallback a vehicle applies while its controller is down.
@@ -273,6 +280,7 @@ impl Command {
             status,
             mode: None,
             gain_edit: None,
+            gain_requests_overflowed: 0,
             ..*previous
         }
     }
@@ -290,6 +298,7 @@ impl Command {
             mode: None,
             predecessor_v2v_seq: None,
             gain_edit: None,
+            gain_requests_overflowed: 0,
         }
     }
 
@@ -314,5 +323,6 @@ impl Command {
         mode: None,
         predecessor_v2v_seq: None,
         gain_edit: None,
+        gain_requests_overflowed: 0,
     };
 }

@@ -4,6 +4,7 @@
 
 pub mod fault;
 pub mod radio;
+pub mod requests;
 
 use crate::core::lower_level::NominalVehicle;
 use crate::core::sample_hold::SampleHold;
@@ -15,6 +16,8 @@ use crate::core::{
 use crate::scenario::tuning::Tuner;
 use fault::FaultWindow;
 use radio::{LinkCounts, Reception};
+use requests::GainRequests;
+pub use requests::MAX_PENDING_REQUESTS;
 
 /// One follower's controller with its receiver and fault schedule.
 #[derive(Clone, Debug)]
@@ -35,13 +38,10 @@ pub struct Onboard {
     /// Edits due at a step (the scenario's `[[gain_edits]]`), in step order.
     scheduled: VecDeque<(u64, Gain, f64)>,
     /// Live requests, one taken per step when none is scheduled.
-    requests: VecDeque<(Gain, f64)>,
+    requests: GainRequests,
     /// The edit handled at the last step, with the reason of a refusal.
     answer: Option<(GainEdit, Option<String>)>,
 }
-
-/// The most live gain requests a follower holds before refusing more (one is taken per step).
-pub const MAX_PENDING_REQUESTS: usize = 64;
 
 impl Onboard {
     /// A follower hosting `law`, receiving through `reception`, down over `faults`.
@@ -63,7 +63,7 @@ impl Onboard {
             earlier_triggers: 0,
             tuner: None,
             scheduled: VecDeque::new(),
-            requests: VecDeque::new(),
+            requests: GainRequests::default(),
             answer: None,
         }
     }
@@ -76,13 +76,10 @@ impl Onboard {
         self
     }
 
-    /// Queues a live request for the next step boundary; false when the queue is full.
-    pub fn request(&mut self, gain: Gain, value: f64) -> bool {
-        if self.requests.len() >= MAX_PENDING_REQUESTS {
-            return false;
-        }
-        self.requests.push_back((gain, value));
-        true
+    /// Queues a live request to follower `vehicle` for a coming step boundary; Err(reason) when
+    /// the queue is full (counted in the next command's `gain_requests_overflowed`).
+    pub fn request(&mut self, vehicle: usize, gain: Gain, value: f64) -> Result<(), String> {
+        self.requests.push(vehicle, gain, value)
     }
 
     /// The edit handled at the last step and why it was refused, once.
@@ -98,7 +95,7 @@ impl Onboard {
                 self.scheduled.pop_front();
                 (g, v)
             }
-            _ => self.requests.pop_front()?,
+            _ => self.requests.pop()?,
         };
         let tuner = self.tuner.as_mut()?;
         let (accepted, reason) = match tuner.retune(gain, value) {
@@ -169,6 +166,7 @@ impl Onboard {
         self.last = Command {
             predecessor_v2v_seq: held_seq,
             gain_edit,
+            gain_requests_overflowed: self.requests.take_overflowed(),
             ..command
         };
         self.last

@@ -127,6 +127,14 @@ pub struct Summary {
     /// Every gain edit a controller handled, taken or refused, with its step.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub gain_edits: Vec<GainEditRecord>,
+    /// Follower i's live gain requests (index i - 1) refused because the queue was full (64 waiting);
+    /// absent when there were none.
+    #[serde(default, skip_serializing_if = "none_overflowed")]
+    pub gain_requests_overflowed: Vec<u64>,
+}
+
+fn none_overflowed(v: &[u64]) -> bool {
+    v.iter().all(|&n| n == 0)
 }
 
 /// Pacing of a run at wall-clock speed (`--real-time`).
@@ -245,6 +253,8 @@ pub struct RunFacts<'a> {
     pub v2v: Vec<LinkCounts>,
     pub real_time: Option<RealTime>,
     pub gain_edits: Vec<GainEditRecord>,
+    /// Follower i's gain requests refused for a full queue, at index i - 1.
+    pub gain_requests_overflowed: Vec<u64>,
 }
 
 impl Summary {
@@ -322,6 +332,7 @@ impl Summary {
             realism,
             real_time: facts.real_time,
             gain_edits: facts.gain_edits,
+            gain_requests_overflowed: facts.gain_requests_overflowed,
             followers,
             overall,
             leader: LeaderFigures {
@@ -454,6 +465,7 @@ mod tests {
             v2v: vec![],
             real_time: None,
             gain_edits: Vec::new(),
+            gain_requests_overflowed: Vec::new(),
         };
         Summary::compute(&fig, &o, facts)
     }

@@ -192,6 +192,8 @@ pub struct GainEditRecord {
 #[derive(Clone, Debug)]
 pub struct GainBook {
     tuners: Vec<Option<Tuner>>,
+    /// Whether follower i (index i - 1) is driven by SUMO's CC model inside the world.
+    in_world: Vec<bool>,
 }
 
 impl GainBook {
@@ -205,6 +207,11 @@ impl GainBook {
                     (!law.tunable_gains().is_empty()).then(|| Tuner::new(shared.clone(), i))
                 })
                 .collect(),
+            in_world: scenario
+                .followers
+                .iter()
+                .map(|f| matches!(f.law, ControllerSection::SumoCc { .. }))
+                .collect(),
         }
     }
 
@@ -216,6 +223,7 @@ impl GainBook {
             let checked = match &mut self.tuners[i] {
                 Some(t) if e.accepted => t.follow(e.gain, e.value).err(),
                 Some(t) => t.check(e.gain, e.value).err(),
+                None if self.in_world[i] => Some(crate::onboard::requests::in_world_reason(i + 1)),
                 None => Some("the law takes no gain edits".into()),
             };
             let reason = match (e.accepted, checked) {

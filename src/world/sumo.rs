@@ -784,7 +784,13 @@ impl World for SumoWorld {
                 let meas = &o.truth.measurements[c.follower - 1];
                 let command = c.command(meas, *u, &m.nominal);
                 o.applied[c.follower - 1].force_n = command.force_n;
-                commands[p][c.follower - 1] = command;
+                // What the transport said about gain requests for this follower stays.
+                let placeholder = commands[p][c.follower - 1];
+                commands[p][c.follower - 1] = Command {
+                    gain_edit: placeholder.gain_edit,
+                    gain_requests_overflowed: placeholder.gain_requests_overflowed,
+                    ..command
+                };
             }
         }
         self.pending = Some(out);

@@ -94,6 +94,7 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
                 keys.every(Topic::V2v),
                 keys.status(),
                 keys.live(),
+                keys.every_gain_reply(),
             ];
             rules.push(rule(&publish, out, &["put"], "ingress"));
             rules.push(rule(

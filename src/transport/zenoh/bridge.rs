@@ -92,6 +92,8 @@ pub struct ZenohBridge {
     steps_planned: u64,
     stats: TransportStats,
     buf: Vec<u8>,
+    /// Answers gain requests for followers without a controller of ours.
+    gains: super::gain_desk::GainDesk,
 }
 
 fn zerr(what: &str) -> impl FnOnce(zenoh::Error) -> anyhow::Error + '_ {
@@ -206,6 +208,7 @@ impl ZenohBridge {
             status: CommandStatus::HeldLate,
             ..Command::INITIAL
         };
+        let gains = super::gain_desk::GainDesk::open(&session, &keys, &hosted)?;
         Ok(Self {
             session,
             keys,
@@ -238,6 +241,7 @@ impl ZenohBridge {
             steps_planned: scenario.steps,
             stats: TransportStats::default(),
             buf: Vec::with_capacity(256),
+            gains,
         })
     }
 
@@ -603,12 +607,17 @@ impl Transport for ZenohBridge {
             self.last[i] = c;
             commands.push(c);
         }
+        self.gains.at_step(seq, commands);
         self.steps_run += 1;
         Ok(())
     }
 
     fn stats(&self) -> TransportStats {
-        self.stats
+        let unknown = self.gains.unknown_followers();
+        TransportStats {
+            rejected_messages: self.stats.rejected_messages + unknown,
+            ..self.stats
+        }
     }
 
     fn name(&self) -> &'static str {

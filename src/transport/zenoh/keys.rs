@@ -125,6 +125,18 @@ impl Keys {
         format!("{}/reply", self.gain(vehicle))
     }
 
+    /// The vehicle number in a gain-request key, if the key is one (a number without leading zeros).
+    pub fn parse_gain(&self, key: &str) -> Option<usize> {
+        let num = key
+            .strip_prefix(&self.prefix)?
+            .strip_prefix('/')?
+            .strip_suffix("/gain")?;
+        if num.contains('/') || (num.len() > 1 && num.starts_with('0')) {
+            return None;
+        }
+        num.parse().ok()
+    }
+
     /// The wildcard over every follower's gain requests.
     pub fn every_gain(&self) -> String {
         format!("{}/*/gain", self.prefix)

@@ -7,6 +7,7 @@
 pub mod acl;
 pub mod bridge;
 pub mod credentials;
+pub mod gain_desk;
 pub mod keys;
 pub mod node;
 pub mod wire;

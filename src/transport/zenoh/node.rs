@@ -229,15 +229,10 @@ impl State {
             reason: Some(reason),
         };
         let reply = match wire::decode_gain_request(bytes) {
-            Ok(r) if self.slots[j].onboard.request(r.gain, r.value) => return,
-            Ok(r) => refuse(
-                Some(r.gain),
-                Some(r.value),
-                format!(
-                    "{} requests are already waiting for follower {vehicle}: one is taken per step",
-                    crate::onboard::MAX_PENDING_REQUESTS
-                ),
-            ),
+            Ok(r) => match self.slots[j].onboard.request(vehicle, r.gain, r.value) {
+                Ok(()) => return,
+                Err(e) => refuse(Some(r.gain), Some(r.value), e),
+            },
             Err(e) => refuse(None, None, e),
         };
         self.reply(j, &reply);

@@ -88,6 +88,8 @@ struct CommandWire {
     predecessor_v2v_seq: Option<u64>,
     #[serde(default)]
     gain_edit: Option<GainEdit>,
+    #[serde(default)]
+    gain_requests_overflowed: u32,
 }
 
 fn nan(x: Option<f64>) -> f64 {
@@ -141,6 +143,7 @@ pub fn decode_command(bytes: &[u8]) -> Result<Command, String> {
         mode: w.mode,
         predecessor_v2v_seq: w.predecessor_v2v_seq,
         gain_edit: w.gain_edit,
+        gain_requests_overflowed: w.gain_requests_overflowed,
     };
     if !c.force_n.is_finite() {
         return Err(format!("force_n {} is not finite", c.force_n));
