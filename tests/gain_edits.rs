@@ -338,3 +338,464 @@ fn in_sumo_a_run_s_recorded_edits_replay_it_byte_for_byte_and_bad_sources_are_re
         assert!(!out.exists());
     }
 }
+
+// Abuse: a flood, two operators at once, followers without a controller of ours. Each run is
+// a `platoon` process; the operators are zenoh clients of this test holding the operator login.
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+/// A run started by `args` that listens on loopback TCP, writes its credentials to `cred` and
+/// holds step 0 until an observer appears; a `control` process too when `control` is set.
+struct Held {
+    run: Option<std::process::Child>,
+    control: Option<std::process::Child>,
+    stderr: Option<std::thread::JoinHandle<String>>,
+    keys: zt::Keys,
+    operator: credentials::Login,
+    ep: String,
+}
+
+impl Held {
+    fn start(cmd: &str, scenario: &std::path::Path, args: &[&str], control: bool) -> Self {
+        let cred = scenario.with_extension("cred.json");
+        let (s, c) = (scenario.to_str().unwrap(), cred.to_str().unwrap());
+        let name = scenario.file_stem().unwrap().to_str().unwrap();
+        let mut all = vec![cmd, s, "--listen", "tcp/127.0.0.1:0", "--credentials", c];
+        all.extend_from_slice(&["--wait-for-observers", "1", "--startup-timeout-s", "60"]);
+        all.extend_from_slice(args);
+        let mut run = zenoh_support::spawn(&all);
+        let (ep, stderr) = zenoh_support::listening_on(&mut run, "tcp");
+        let control = control.then(|| {
+            zenoh_support::spawn(&[
+                "control",
+                s,
+                "--connect",
+                &ep,
+                "--credentials",
+                c,
+                "--startup-timeout-s",
+                "60",
+            ])
+        });
+        let logins = credentials::read(&cred).unwrap();
+        Self {
+            run: Some(run),
+            control,
+            stderr: Some(stderr),
+            keys: zt::Keys::new(name).unwrap(),
+            operator: logins.operator,
+            ep,
+        }
+    }
+
+    /// An operator session, once the controllers of `claims` followers have claimed them.
+    fn operator(&self, claims: usize) -> zenoh::Session {
+        let op = client(&self.ep, &self.operator);
+        let until = std::time::Instant::now() + LIMIT;
+        loop {
+            let got = op
+                .liveliness()
+                .get(self.keys.every_claim())
+                .timeout(Duration::from_secs(5))
+                .wait()
+                .unwrap();
+            if got.iter().count() >= claims {
+                return op;
+            }
+            assert!(std::time::Instant::now() < until, "no controllers");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// Lets the run start (an observer token from `who`) and waits for its processes.
+    fn release_and_finish(mut self, who: &zenoh::Session) {
+        let observer = self.keys.observers().replace('*', "abuse");
+        let _token = who.liveliness().declare_token(observer).wait().unwrap();
+        let r = zenoh_support::finish(self.run.take().unwrap(), LIMIT, "the run");
+        let stderr = self.stderr.take().unwrap().join().unwrap();
+        assert!(matches!(r.status.code(), Some(0 | 1)), "{stderr}");
+        if let Some(c) = self.control.take() {
+            let c = zenoh_support::finish(c, LIMIT, "control");
+            assert!(c.status.success(), "control: {}", c.stderr);
+        }
+    }
+}
+
+impl Drop for Held {
+    /// A test that failed early leaves no process behind.
+    fn drop(&mut self) {
+        for c in self.run.iter_mut().chain(self.control.as_mut()) {
+            if matches!(c.try_wait(), Ok(None)) {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+}
+
+/// Replies on every follower's reply key, as they come.
+fn replies(
+    op: &zenoh::Session,
+    keys: &zt::Keys,
+) -> (
+    Arc<Mutex<Vec<wire::GainReply>>>,
+    zenoh::pubsub::Subscriber<()>,
+) {
+    let got = Arc::new(Mutex::new(Vec::new()));
+    let g = got.clone();
+    let sub = op
+        .declare_subscriber(keys.every_gain_reply())
+        .callback(move |s| {
+            let r: wire::GainReply = serde_json::from_slice(&s.payload().to_bytes()).unwrap();
+            g.lock().unwrap().push(r);
+        })
+        .wait()
+        .unwrap();
+    (got, sub)
+}
+
+/// Waits until `pred` holds for the replies so far.
+fn until(got: &Mutex<Vec<wire::GainReply>>, what: &str, pred: impl Fn(&[wire::GainReply]) -> bool) {
+    let end = std::time::Instant::now() + LIMIT;
+    while !pred(&got.lock().unwrap()) {
+        assert!(
+            std::time::Instant::now() < end,
+            "{what}: {:?}",
+            got.lock().unwrap().len()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn put(op: &zenoh::Session, key: String, payload: String) {
+    op.put(key, payload)
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .wait()
+        .unwrap();
+}
+
+fn request(gain: &str, value: f64) -> String {
+    format!("{{\"gain\":\"{gain}\",\"value\":{value:?}}}")
+}
+
+/// Runs `platoon` to completion and asserts it ran.
+fn replay(args: &[&str]) {
+    let o = platoon(args);
+    assert!(
+        matches!(o.status.code(), Some(0 | 1)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn trace_of(dir: &std::path::Path, run: &str) -> Vec<u8> {
+    trace(&dir.join(run))
+}
+
+#[test]
+fn a_burst_of_10000_requests_takes_64_one_per_step_refuses_and_counts_the_rest_and_replays_exactly()
+{
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "ge_burst", 1.0);
+    let dir = |d: &str| tmp.path().join(d).to_str().unwrap().to_string();
+    let quiet = ["--no-plots", "--quiet"];
+    let (live, args) = (dir("live"), ["--external-controllers"]);
+    let held = Held::start(
+        "sim",
+        &s,
+        &[&["--out", &live][..], &args, &quiet].concat(),
+        true,
+    );
+    let op = held.operator(8);
+    let (got, _sub) = replies(&op, &held.keys);
+    // Before step 0, so that none is taken meanwhile: 64 wait, the rest are refused at once.
+    // In bursts of 500, each followed by marks until one is answered (after every request
+    // before it; replies are dropped rather than wait for a full link): unpaced, under load,
+    // about a third of the requests never reached the controller.
+    let value = |n: usize| 100.0 + (n % 50) as f64;
+    let end = std::time::Instant::now() + LIMIT;
+    for burst in 0..20 {
+        for n in burst * 500..(burst + 1) * 500 {
+            put(&op, held.keys.gain(3), request("k3", value(n)));
+        }
+        let id = format!("`mark{burst}`");
+        while !got
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|r| is_mark(r) && reason(r).contains(&id))
+        {
+            assert!(std::time::Instant::now() < end, "no mark answered");
+            mark(&op, held.keys.gain(3), burst);
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+    held.release_and_finish(&op);
+    until(&got, "64 taken", |r| {
+        r.iter().filter(|r| r.step.is_some()).count() >= 64
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    let got: Vec<_> = got
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|r| !is_mark(r))
+        .cloned()
+        .collect();
+    let (taken, refused): (Vec<_>, Vec<_>) = got.iter().partition(|r| r.step.is_some());
+    let overflow = platoon::onboard::requests::overflow_reason(3);
+    assert!(
+        !refused.is_empty() && refused.len() <= 9936,
+        "{}",
+        refused.len()
+    );
+    for r in &refused {
+        assert!(
+            r.vehicle == 3 && !r.accepted && r.reason.as_deref() == Some(&overflow),
+            "{r:?}"
+        );
+    }
+    // The first 64 sent, in order, one per step from step 0.
+    let taken: Vec<(u64, f64, bool)> = taken
+        .iter()
+        .map(|r| (r.step.unwrap(), r.value.unwrap(), r.accepted))
+        .collect();
+    let expected: Vec<(u64, f64, bool)> = (0..64).map(|n| (n as u64, value(n), true)).collect();
+    assert_eq!(taken, expected);
+
+    // Every refusal counted, whether or not its reply got through.
+    let sum = summary(&tmp.path().join("live"));
+    let recorded: Vec<(u64, f64, bool)> = sum
+        .gain_edits
+        .iter()
+        .map(|e| (e.step, e.value, e.accepted))
+        .collect();
+    assert_eq!(recorded, expected);
+    assert!(sum.gain_edits.iter().all(|e| e.follower == 3));
+    assert_eq!(
+        sum.gain_requests_overflowed,
+        vec![0, 0, 9936, 0, 0, 0, 0, 0]
+    );
+    assert_eq!((sum.late_commands, sum.rejected_messages), (0, 0));
+    assert!(sum.completed && sum.failure.is_none(), "{:?}", sum.failure);
+
+    // The accepted edits replayed, without Zenoh: the same trace; without them, another.
+    let s = s.to_str().unwrap();
+    let (again, plain) = (dir("again"), dir("plain"));
+    replay(
+        &[
+            &["sim", s, "--gain-edits", &live, "--out", &again][..],
+            &quiet,
+        ]
+        .concat(),
+    );
+    replay(&[&["sim", s, "--out", &plain][..], &quiet].concat());
+    assert!(
+        trace_of(tmp.path(), "again") == trace_of(tmp.path(), "live"),
+        "the replay differs"
+    );
+    assert!(
+        trace_of(tmp.path(), "plain") != trace_of(tmp.path(), "live"),
+        "the edits changed nothing"
+    );
+    let replayed = summary(&tmp.path().join("again"));
+    assert_eq!(replayed.gain_edits, sum.gain_edits);
+    assert!(replayed.gain_requests_overflowed.is_empty());
+}
+
+/// A request for gain `mark<id>`, which is none: answered at once, naming it, so its reply shows
+/// that what `op` put on `key` before it has reached the answering side (one session's puts
+/// arrive in order).
+fn mark(op: &zenoh::Session, key: String, id: usize) {
+    put(op, key, format!("{{\"gain\":\"mark{id}\",\"value\":0}}"));
+}
+
+fn reason(r: &wire::GainReply) -> &str {
+    r.reason.as_deref().unwrap_or("")
+}
+
+fn is_mark(r: &wire::GainReply) -> bool {
+    r.gain.is_none()
+        && r.reason
+            .as_deref()
+            .is_some_and(|m| m.contains("not a gain request"))
+}
+
+#[test]
+fn two_operators_setting_one_gain_at_once_are_both_taken_in_arrival_order_and_replay_exactly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario(tmp.path(), "eps_0_1.toml", "ge_two_ops", 1.0);
+    let dir = |d: &str| tmp.path().join(d).to_str().unwrap().to_string();
+    let quiet = ["--no-plots", "--quiet"];
+    let live = dir("live");
+    let held = Held::start(
+        "sim",
+        &s,
+        &[&["--out", &live, "--transport", "zenoh"][..], &quiet].concat(),
+        false,
+    );
+    let (a, b) = (held.operator(8), held.operator(8));
+    let (got, _sub) = replies(&a, &held.keys);
+    let frames = Arc::new(Mutex::new(Vec::<platoon::record::live::LiveFrame>::new()));
+    let kept = frames.clone();
+    let _frames = a
+        .declare_subscriber(held.keys.live())
+        .callback(move |s| {
+            let f = serde_json::from_slice(&s.payload().to_bytes()).unwrap();
+            kept.lock().unwrap().push(f);
+        })
+        .wait()
+        .unwrap();
+    // Both at the same instant, both waiting at the same step boundary (the run holds step 0).
+    let gate = Arc::new(std::sync::Barrier::new(2));
+    let both: Vec<_> = [(a.clone(), 60.0), (b.clone(), 90.0)]
+        .into_iter()
+        .map(|(op, v)| {
+            let (gate, key) = (gate.clone(), held.keys.gain(3));
+            std::thread::spawn(move || {
+                gate.wait();
+                put(&op, key.clone(), request("k3", v));
+                mark(&op, key, 0);
+            })
+        })
+        .collect();
+    both.into_iter().for_each(|t| t.join().unwrap());
+    until(&got, "both marks", |r| {
+        r.iter().filter(|r| is_mark(r)).count() == 2
+    });
+    held.release_and_finish(&a);
+    until(&got, "both replies", |r| r.len() >= 4);
+    std::thread::sleep(Duration::from_millis(200));
+    let got: Vec<_> = got
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|r| !is_mark(r))
+        .cloned()
+        .collect();
+    assert_eq!(got.len(), 2, "{got:?}");
+    assert!(got.iter().all(|r| r.vehicle == 3 && r.accepted), "{got:?}");
+    let taken: Vec<(u64, f64)> = got
+        .iter()
+        .map(|r| (r.step.unwrap(), r.value.unwrap()))
+        .collect();
+    // The first to arrive at step 0, the other at step 1: it is in force from then on.
+    assert_eq!(taken.iter().map(|t| t.0).collect::<Vec<_>>(), vec![0, 1]);
+    let mut values = vec![taken[0].1, taken[1].1];
+    values.sort_by(f64::total_cmp);
+    assert_eq!(values, vec![60.0, 90.0]);
+    let sum = summary(&tmp.path().join("live"));
+    let recorded: Vec<(u64, f64)> = sum.gain_edits.iter().map(|e| (e.step, e.value)).collect();
+    assert_eq!(recorded, taken);
+    assert!(sum.gain_edits.iter().all(|e| e.accepted && e.follower == 3));
+    let frames = frames.lock().unwrap().clone();
+    let later: Vec<f64> = frames
+        .iter()
+        .filter(|f| f.step >= 20)
+        .map(|f| f.followers[2].gains["k3"])
+        .collect();
+    assert!(later.len() >= 10, "{} frames", later.len());
+    assert!(later.iter().all(|&k3| k3 == taken[1].1), "{later:?}");
+
+    let s = s.to_str().unwrap();
+    let again = dir("again");
+    replay(
+        &[
+            &["sim", s, "--gain-edits", &live, "--out", &again][..],
+            &quiet,
+        ]
+        .concat(),
+    );
+    assert!(
+        trace_of(tmp.path(), "again") == trace_of(tmp.path(), "live"),
+        "the replay differs"
+    );
+}
+
+#[test]
+fn in_sumo_requests_for_a_sumo_cc_follower_or_no_follower_are_refused_with_the_reason() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sumo = zenoh_support::root().join("sumo_scenarios/comparison");
+    for entry in std::fs::read_dir(sumo).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e != "toml") {
+            std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    // Follower 5 is driven by SUMO's CC model, follower 7 by the ET-ESO law; 7 followers.
+    let s = scenario(tmp.path(), "comparison/mixed.toml", "ge_cc", 1.0);
+    let dir = |d: &str| tmp.path().join(d).to_str().unwrap().to_string();
+    let quiet = ["--no-plots", "--quiet", "--no-check"];
+    let live = dir("live");
+    let held = Held::start("run", &s, &[&["--out", &live][..], &quiet].concat(), false);
+    let op = held.operator(6);
+    let (got, _sub) = replies(&op, &held.keys);
+    for (i, v) in [(5, 60.0), (7, 60.0), (0, 60.0), (8, 60.0)] {
+        put(&op, held.keys.gain(i), request("k3", v));
+    }
+    mark(&op, held.keys.gain(5), 5);
+    mark(&op, held.keys.gain(7), 7);
+    // The two marks and the two followers that do not exist, before step 0.
+    until(&got, "the immediate replies", |r| r.len() >= 4);
+    held.release_and_finish(&op);
+    until(&got, "every reply", |r| r.len() >= 6);
+    std::thread::sleep(Duration::from_millis(200));
+    let got = got.lock().unwrap().clone();
+    assert_eq!(got.len(), 6, "{got:?}");
+    let of = |i: usize| -> Vec<&wire::GainReply> {
+        got.iter()
+            .filter(|r| r.vehicle == i && !is_mark(r))
+            .collect()
+    };
+    let cc = platoon::onboard::requests::in_world_reason(5);
+    assert!(cc.contains("SUMO's CC model"), "{cc}");
+    let five = of(5);
+    assert_eq!(five.len(), 1);
+    assert_eq!(
+        (five[0].step, five[0].accepted, five[0].reason.as_deref()),
+        (Some(0), false, Some(cc.as_str()))
+    );
+    let seven = of(7);
+    assert_eq!(
+        (seven.len(), seven[0].step, seven[0].accepted),
+        (1, Some(0), true)
+    );
+    for i in [0, 8] {
+        let r = of(i);
+        assert_eq!(r.len(), 1, "{got:?}");
+        let reason = r[0].reason.as_deref().unwrap();
+        assert_eq!((r[0].step, r[0].accepted), (None, false));
+        assert_eq!(
+            reason,
+            format!("there is no follower {i} in platoon 'ge_cc': followers are 1..=7")
+        );
+    }
+    let sum = summary(&tmp.path().join("live"));
+    let recorded: Vec<(u64, usize, bool, Option<String>)> = sum
+        .gain_edits
+        .iter()
+        .map(|e| (e.step, e.follower, e.accepted, e.reason.clone()))
+        .collect();
+    assert_eq!(recorded, vec![(0, 5, false, Some(cc)), (0, 7, true, None)]);
+    assert_eq!(sum.rejected_messages, 2, "the two requests for no follower");
+
+    let s = s.to_str().unwrap();
+    let again = dir("again");
+    let args = [
+        "run",
+        s,
+        "--gain-edits",
+        &live,
+        "--out",
+        &again,
+        "--transport",
+        "local",
+    ];
+    replay(&[&args[..], &quiet].concat());
+    assert!(
+        trace_of(tmp.path(), "again") == trace_of(tmp.path(), "live"),
+        "the replay differs"
+    );
+    let replayed = summary(&tmp.path().join("again")).gain_edits;
+    assert_eq!((replayed.len(), replayed[0].follower), (1, 7));
+}

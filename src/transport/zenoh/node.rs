@@ -238,10 +238,19 @@ impl State {
         self.reply(j, &reply);
     }
 
+    /// Dropped rather than wait: a blocking put inside a callback stalls this session's
+    /// receiving, and a flood of requests then deadlocks it (seen at about 1000 requests).
     fn reply(&mut self, j: usize, reply: &wire::GainReply) {
         wire::encode(reply, &mut self.buf);
-        let key = self.slots[j].reply_key.clone();
-        self.publish(&key, false, Locality::Any);
+        let sent = self
+            .session
+            .put(&self.slots[j].reply_key, self.buf.clone())
+            .congestion_control(CongestionControl::Drop)
+            .priority(Priority::Data)
+            .wait();
+        if let Err(e) = sent {
+            eprintln!("zenoh controllers: answering a gain request: {e}");
+        }
     }
 
     /// Puts the encoded buffer on `key`; false (and a message) when Zenoh refuses.
