@@ -127,10 +127,10 @@ impl Keys {
 
     /// The vehicle number in a gain-request key, if the key is one (a number without leading zeros).
     pub fn parse_gain(&self, key: &str) -> Option<usize> {
-        let num = key
-            .strip_prefix(&self.prefix)?
-            .strip_prefix('/')?
-            .strip_suffix("/gain")?;
+        // Read off `gain` itself, so that the two cannot disagree.
+        let probe = self.gain(usize::MAX);
+        let (head, tail) = probe.split_once(&usize::MAX.to_string())?;
+        let num = key.strip_prefix(head)?.strip_suffix(tail)?;
         if num.contains('/') || (num.len() > 1 && num.starts_with('0')) {
             return None;
         }
