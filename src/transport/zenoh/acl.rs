@@ -112,12 +112,14 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
                         keys.every(Topic::V2v),
                         keys.status(),
                         keys.live(),
+                        keys.every_gain_reply(),
                     ],
                     &["put"],
                 );
+                // Commands, and the gain requests no controller of ours takes (sumo_cc followers).
                 add(
                     "lockstep-read",
-                    vec![keys.every_lockstep(Topic::Command)],
+                    vec![keys.every_lockstep(Topic::Command), keys.every_gain()],
                     &READ,
                 );
                 add("token", vec![keys.bridge()], &["liveliness_token"]);

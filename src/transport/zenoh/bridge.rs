@@ -114,6 +114,8 @@ pub struct ZenohBridge {
     steps_planned: u64,
     stats: TransportStats,
     buf: Vec<u8>,
+    /// Answers gain requests for followers without a controller of ours.
+    gains: super::gain_desk::GainDesk,
 }
 
 fn zerr(what: &str) -> impl FnOnce(zenoh::Error) -> anyhow::Error + '_ {
@@ -243,6 +245,7 @@ impl ZenohBridge {
             status: CommandStatus::HeldLate,
             ..Command::INITIAL
         };
+        let gains = super::gain_desk::GainDesk::open(&session, &keys, &hosted)?;
         Ok(Self {
             session,
             keys,
@@ -279,6 +282,7 @@ impl ZenohBridge {
             steps_planned: scenario.steps,
             stats: TransportStats::default(),
             buf: Vec::with_capacity(256),
+            gains,
         })
     }
 
@@ -708,6 +712,7 @@ impl Transport for ZenohBridge {
             self.last[i] = c;
             commands.push(c);
         }
+        self.gains.at_step(seq, commands);
         for (i, c) in commands.iter().enumerate() {
             if self.hosted[i] && self.command_copies[i].wanted() {
                 wire::encode(c, &mut self.buf);
@@ -719,7 +724,11 @@ impl Transport for ZenohBridge {
     }
 
     fn stats(&self) -> TransportStats {
-        self.stats
+        let unknown = self.gains.unknown_followers();
+        TransportStats {
+            rejected_messages: self.stats.rejected_messages + unknown,
+            ..self.stats
+        }
     }
 
     fn name(&self) -> &'static str {

@@ -184,6 +184,18 @@ impl Keys {
         format!("{}/{vehicle}/gain/reply", self.prefix)
     }
 
+    /// The vehicle number in a gain-request key, if the key is one (a number without leading zeros).
+    pub fn parse_gain(&self, key: &str) -> Option<usize> {
+        // Read off `gain` itself, so that the two cannot disagree.
+        let probe = self.gain(usize::MAX);
+        let (head, tail) = probe.split_once(&usize::MAX.to_string())?;
+        let num = key.strip_prefix(head)?.strip_suffix(tail)?;
+        if num.contains('/') || (num.len() > 1 && num.starts_with('0')) {
+            return None;
+        }
+        num.parse().ok()
+    }
+
     /// The wildcard over every follower's gain requests.
     pub fn every_gain(&self) -> String {
         format!("{}/{LOCKSTEP}/*/gain", self.prefix)

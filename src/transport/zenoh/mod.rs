@@ -8,6 +8,7 @@ pub mod acl;
 pub mod bridge;
 pub mod copies;
 pub mod credentials;
+pub mod gain_desk;
 pub mod keys;
 pub mod node;
 pub mod refusals;
