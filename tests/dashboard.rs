@@ -374,6 +374,11 @@ fn the_dashboard_shows_a_live_run_and_edits_its_gains_in_chromium() {
         dashboard.child().try_wait().unwrap().is_none(),
         "the dashboard exited with the run"
     );
+    // Keeping up, it missed no frame (a lagging one would show how many, from the step numbers).
+    assert_eq!(
+        js(&tab, "document.getElementById('missed-frames').textContent"),
+        "0"
+    );
 
     // summary.json records both edits, the taken one at the step the page showed.
     let edits = common::summary(&out).gain_edits;

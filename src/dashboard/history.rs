@@ -22,6 +22,8 @@ pub enum Kind {
     Frame,
     Status,
     Reply,
+    /// The frames this dashboard missed so far (dropped while it lagged), made here.
+    Gaps,
 }
 
 impl Kind {
@@ -31,6 +33,7 @@ impl Kind {
             Kind::Frame => "frame",
             Kind::Status => "status",
             Kind::Reply => "reply",
+            Kind::Gaps => "gaps",
         }
     }
 }
@@ -48,13 +51,26 @@ pub struct Snapshot {
     pub frames: Vec<Arc<str>>,
     pub status: Option<Arc<str>>,
     pub replies: Vec<Arc<str>>,
+    pub gaps: Option<Arc<str>>,
 }
 
 /// The fields of a live frame the history needs.
 #[derive(Deserialize)]
 struct Stamp {
+    step: u64,
     time_s: Option<f64>,
+    #[serde(default)]
+    every_steps: u64,
     followers: Vec<serde_json::Value>,
+}
+
+/// The frames missed, from the step numbers: `missed_frames` in `gaps` runs, the last one
+/// between `last_gap_steps`.
+#[derive(Default, serde::Serialize)]
+struct Gaps {
+    missed_frames: u64,
+    gaps: u64,
+    last_gap_steps: Option<[u64; 2]>,
 }
 
 /// The fields of a run status the history needs.
@@ -70,6 +86,8 @@ struct Kept {
     status: Option<Arc<str>>,
     replies: VecDeque<Arc<str>>,
     followers: usize,
+    last_step: Option<u64>,
+    gaps: Gaps,
 }
 
 /// The run's recent messages and their subscribers.
@@ -104,6 +122,9 @@ impl Hub {
                 let s: Stamp = serde_json::from_str(&json).map_err(|e| e.to_string())?;
                 let t = s.time_s.unwrap_or(f64::NAN);
                 kept.followers = kept.followers.max(s.followers.len());
+                if let Some(g) = kept.missed(s.step, s.every_steps) {
+                    let _ = self.tx.send(g);
+                }
                 kept.frames.push_back((t, json.clone()));
                 let newest = kept
                     .frames
@@ -126,6 +147,7 @@ impl Hub {
                     self.done.send_replace(Some(s.state));
                 }
             }
+            Kind::Gaps => return Err("gap counts are the dashboard's own, not a key's".into()),
             Kind::Reply => {
                 serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&json)
                     .map_err(|e| e.to_string())?;
@@ -147,6 +169,7 @@ impl Hub {
             frames: kept.frames.iter().map(|(_, j)| j.clone()).collect(),
             status: kept.status.clone(),
             replies: kept.replies.iter().cloned().collect(),
+            gaps: (kept.gaps.gaps > 0).then(|| kept.gaps_json()),
         };
         (snap, self.tx.subscribe())
     }
@@ -159,6 +182,29 @@ impl Hub {
     /// Becomes the run's final state ("finished", "failed", "refused") once its status says so.
     pub fn done(&self) -> watch::Receiver<Option<String>> {
         self.done.subscribe()
+    }
+}
+
+impl Kept {
+    /// Books a frame at `step`; the gaps message when frames before it are missing.
+    fn missed(&mut self, step: u64, every: u64) -> Option<Message> {
+        let last = self.last_step.replace(step)?;
+        if every == 0 || step <= last + every {
+            return None;
+        }
+        self.gaps.missed_frames += (step - last) / every - 1;
+        self.gaps.gaps += 1;
+        self.gaps.last_gap_steps = Some([last, step]);
+        Some(Message {
+            kind: Kind::Gaps,
+            json: self.gaps_json(),
+        })
+    }
+
+    fn gaps_json(&self) -> Arc<str> {
+        serde_json::to_string(&self.gaps)
+            .expect("counts serialise")
+            .into()
     }
 }
 
@@ -220,5 +266,31 @@ mod tests {
         assert!(hub.push(Kind::Status, br#"{"state":"running"}"#).is_err());
         assert!(hub.push(Kind::Reply, b"[1]").is_err());
         assert!(hub.subscribe().0.frames.is_empty());
+    }
+
+    #[test]
+    fn missing_frames_are_counted_from_the_step_numbers() {
+        let hub = Hub::new();
+        let (_, mut rx) = hub.subscribe();
+        let f = |step: u64| {
+            format!(
+                r#"{{"step":{step},"time_s":0.0,"steps_planned":1,"every_steps":20,"followers":[]}}"#
+            )
+        };
+        for step in [0, 20, 40, 100, 120, 200] {
+            hub.push(Kind::Frame, f(step).as_bytes()).unwrap();
+        }
+        let gaps: Vec<String> = std::iter::from_fn(|| rx.try_recv().ok())
+            .filter(|m| m.kind == Kind::Gaps)
+            .map(|m| m.json.to_string())
+            .collect();
+        assert_eq!(
+            gaps,
+            [
+                r#"{"missed_frames":2,"gaps":1,"last_gap_steps":[40,100]}"#,
+                r#"{"missed_frames":5,"gaps":2,"last_gap_steps":[120,200]}"#
+            ]
+        );
+        assert_eq!(hub.subscribe().0.gaps.as_deref(), Some(gaps[1].as_str()));
     }
 }

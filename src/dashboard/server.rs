@@ -109,6 +109,11 @@ async fn events(State(app): State<App>) -> Sse<impl Stream<Item = Result<Event, 
             .iter()
             .map(|r| Ok(Event::default().event("reply").data(&**r))),
     );
+    first.extend(
+        snap.gaps
+            .iter()
+            .map(|g| Ok(Event::default().event("gaps").data(&**g))),
+    );
     let live = stream::unfold((rx, app.stop), |(mut rx, mut stop)| async move {
         if *stop.borrow() {
             return None;

@@ -36,6 +36,9 @@ pub struct LiveFrame {
     pub step: u64,
     pub time_s: f64,
     pub steps_planned: u64,
+    /// Steps from one frame to the next: a watcher that sees a larger step missed frames.
+    #[serde(default)]
+    pub every_steps: u64,
     pub followers: Vec<LiveFollower>,
 }
 
@@ -61,12 +64,14 @@ impl LiveFeed {
                 gains: BTreeMap::new(),
             })
             .collect();
+        let every = ((FRAME_PERIOD_S / period_s).round() as u64).max(1);
         Self {
-            every: ((FRAME_PERIOD_S / period_s).round() as u64).max(1),
+            every,
             frame: LiveFrame {
                 step: 0,
                 time_s: 0.0,
                 steps_planned,
+                every_steps: every,
                 followers,
             },
         }

@@ -251,4 +251,9 @@ source.addEventListener("frame", (e) => {
 });
 source.addEventListener("status", (e) => { run.status = JSON.parse(e.data); showRun(); });
 source.addEventListener("reply", (e) => showReply(JSON.parse(e.data)));
+// Frames the dashboard's Zenoh session missed (dropped while it lagged; the run never waits).
+source.addEventListener("gaps", (e) => {
+  const g = JSON.parse(e.data);
+  $("missed-frames").textContent = g.missed_frames + " in " + g.gaps + " gap(s), last between steps " + g.last_gap_steps.join(" and ");
+});
 source.addEventListener("lagged", (e) => { $("conn").textContent = "connected (skipped " + e.data + " messages)"; });
