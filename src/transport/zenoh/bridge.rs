@@ -549,6 +549,9 @@ impl ZenohBridge {
     }
 }
 
+/// How long, once the controllers have left, the bridge waits for observers to leave too.
+const OBSERVER_GRACE: Duration = Duration::from_millis(500);
+
 /// How long the bridge polls for commands before it sleeps on the channel: waking a parked thread
 /// costs tens of microseconds on these VMs, more than a whole controller step.
 const SPIN: Duration = Duration::from_micros(300);
@@ -750,15 +753,22 @@ impl Transport for ZenohBridge {
             .map_err(|e| anyhow::anyhow!("publishing on {}: {e}", self.live_key))
     }
 
-    /// Publishes the final run status, then waits (at most 2 s) for the nodes and observers to leave,
-    /// so that the status has reached them before this session closes.
+    /// Publishes the final run status, then waits (at most 2 s) for the nodes to leave and at most
+    /// OBSERVER_GRACE more for the observers, so that the status has reached them before this
+    /// session closes.
     fn finish(&mut self, status: &str) {
         if let Err(e) = self.publish_status(status) {
             eprintln!("zenoh bridge: {e:#}");
             return;
         }
-        let until = Instant::now() + Duration::from_secs(2);
+        let mut until = Instant::now() + Duration::from_secs(2);
+        let mut nodes_gone = false;
         while self.alive.iter().any(|&a| a) || !self.observers.is_empty() {
+            if !nodes_gone && !self.alive.iter().any(|&a| a) {
+                // Observers get a moment more, not the whole wait: a stalled one never leaves.
+                nodes_gone = true;
+                until = until.min(Instant::now() + OBSERVER_GRACE);
+            }
             let left = until.saturating_duration_since(Instant::now());
             match self.rx.recv_timeout(left) {
                 Ok(msg) => self.handle_idle(msg),
