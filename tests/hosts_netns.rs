@@ -191,13 +191,7 @@ fn short_scenario(dir: &Path, name: &str) -> PathBuf {
     let path = zenoh_support::scenario(&copy, "eps_0_1.toml", name, DURATION_S);
     // The initial errors (up to 1.5 m) have not settled within 2 s: a bound the short run meets,
     // so that every run here must exit 0.
-    let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.contains("\neps_m = 0.1\n"), "eps_0_1.toml changed");
-    std::fs::write(
-        &path,
-        text.replacen("\neps_m = 0.1\n", "\neps_m = 2.0\n", 1),
-    )
-    .unwrap();
+    zenoh_support::widen_eps(&path);
     path
 }
 

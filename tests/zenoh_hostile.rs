@@ -245,14 +245,16 @@ fn split_run(
 /// count on its whole-run settle window, so eps is widened to a bound it meets: every run exits 0.
 fn paper(dir: &Path, name: &str, duration_s: f64) -> PathBuf {
     let path = scenario(dir, "eps_0_1.toml", name, duration_s);
-    let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.contains("\neps_m = 0.1\n"), "eps_0_1.toml changed");
-    std::fs::write(
-        &path,
-        text.replacen("\neps_m = 0.1\n", "\neps_m = 2.0\n", 1),
-    )
-    .unwrap();
+    zenoh_support::widen_eps(&path);
     path
+}
+
+/// The trace bytes of `s` on the local transport, run into `out`.
+fn local_trace(s: &Path, out: &Path) -> Vec<u8> {
+    let (s, o) = (s.to_str().unwrap(), out.to_str().unwrap());
+    let local = run(&["sim", s, "--out", o, "--no-plots", "--quiet"], LIMIT);
+    assert!(local.status.success(), "{}", local.stderr);
+    std::fs::read(out.join("trace.csv")).unwrap()
 }
 
 /// Runs `s` without and with the misbehaving observers, and again without (the machine's noise on
@@ -262,19 +264,7 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let tmp = tempfile::tempdir().unwrap();
     let s = paper(tmp.path(), name, 15.0);
-    let local = run(
-        &[
-            "sim",
-            s.to_str().unwrap(),
-            "--out",
-            tmp.path().join("local").to_str().unwrap(),
-            "--no-plots",
-            "--quiet",
-        ],
-        LIMIT,
-    );
-    assert!(local.status.success(), "{}", local.stderr);
-    let reference = std::fs::read(tmp.path().join("local/trace.csv")).unwrap();
+    let reference = local_trace(&s, &tmp.path().join("local"));
     let plain = |tag: &str| {
         split_run(
             &s,
@@ -382,18 +372,7 @@ fn observers_that_come_and_go_every_few_hundred_steps_leave_no_trace_in_the_brid
     let name = "zo_churn";
     let tmp = tempfile::tempdir().unwrap();
     let s = paper(tmp.path(), name, 20.0);
-    let local = run(
-        &[
-            "sim",
-            s.to_str().unwrap(),
-            "--out",
-            tmp.path().join("local").to_str().unwrap(),
-            "--no-plots",
-            "--quiet",
-        ],
-        LIMIT,
-    );
-    assert!(local.status.success(), "{}", local.stderr);
+    let reference = local_trace(&s, &tmp.path().join("local"));
     let cycles = 20;
     let mut figures = (0, 0, 0, 0, Vec::new());
     let churned = split_run(
@@ -436,7 +415,7 @@ fn observers_that_come_and_go_every_few_hundred_steps_leave_no_trace_in_the_brid
     .ok();
     let (rss0, n0, rss1, n1, during) = figures;
     assert!(
-        churned.trace == std::fs::read(tmp.path().join("local/trace.csv")).unwrap(),
+        churned.trace == reference,
         "churning observers changed the trace"
     );
     eprintln!(
@@ -553,18 +532,7 @@ fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the
     let name = "zo_impostor";
     let tmp = tempfile::tempdir().unwrap();
     let s = paper(tmp.path(), name, 5.0);
-    let local = run(
-        &[
-            "sim",
-            s.to_str().unwrap(),
-            "--out",
-            tmp.path().join("local").to_str().unwrap(),
-            "--no-plots",
-            "--quiet",
-        ],
-        LIMIT,
-    );
-    assert!(local.status.success(), "{}", local.stderr);
+    let reference = local_trace(&s, &tmp.path().join("local"));
 
     // Forged commands on every key it can try: rejected and counted, the trace unchanged.
     let mut said = None;
@@ -584,7 +552,7 @@ fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the
     .ok();
     let said = said.unwrap().lock().unwrap().clone();
     assert!(
-        forged.trace == std::fs::read(tmp.path().join("local/trace.csv")).unwrap(),
+        forged.trace == reference,
         "the impostor's commands changed the trace"
     );
     let answered: u64 = said

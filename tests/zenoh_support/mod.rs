@@ -49,6 +49,14 @@ pub fn scenario(dir: &Path, base: &str, name: &str, duration_s: f64) -> PathBuf 
     path
 }
 
+/// Widens a copy of eps_0_1.toml's eps to 2 m: its initial errors (up to 1.5 m) count on a
+/// short run's settle window, and every run of it must exit 0.
+pub fn widen_eps(path: &Path) {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(text.contains("\neps_m = 0.1\n"), "eps_0_1.toml changed");
+    std::fs::write(path, text.replacen("\neps_m = 0.1\n", "\neps_m = 2.0\n", 1)).unwrap();
+}
+
 /// Rewrites the scenario at `path` with the tables of the TOML `fragment` added or replaced.
 pub fn with_tables(path: &Path, fragment: &str) {
     let mut t: toml::Table = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
