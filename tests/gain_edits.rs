@@ -433,10 +433,13 @@ impl Drop for Held {
     }
 }
 
-/// Replies on every follower's reply key, as they come.
+/// Replies on every follower's reply key, as they come, once the path is up: marks to follower
+/// `via` until one is answered (a reply put before the controller has heard of this subscriber
+/// goes nowhere, as Zenoh routes by the subscriptions it knows), then none kept.
 fn replies(
     op: &zenoh::Session,
     keys: &zt::Keys,
+    via: usize,
 ) -> (
     Arc<Mutex<Vec<wire::GainReply>>>,
     zenoh::pubsub::Subscriber<()>,
@@ -451,6 +454,15 @@ fn replies(
         })
         .wait()
         .unwrap();
+    let end = std::time::Instant::now() + LIMIT;
+    while got.lock().unwrap().is_empty() {
+        assert!(std::time::Instant::now() < end, "no reply to a mark");
+        mark(op, keys.gain(via), 999);
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Stragglers of the earlier marks, then a clean slate.
+    std::thread::sleep(Duration::from_millis(300));
+    got.lock().unwrap().clear();
     (got, sub)
 }
 
@@ -507,7 +519,7 @@ fn a_burst_of_10000_requests_takes_64_one_per_step_refuses_and_counts_the_rest_a
         true,
     );
     let op = held.operator(8);
-    let (got, _sub) = replies(&op, &held.keys);
+    let (got, _sub) = replies(&op, &held.keys, 3);
     // Before step 0, so that none is taken meanwhile: 64 wait, the rest are refused at once.
     // In bursts of 500, each followed by marks until one is answered (after every request
     // before it; replies are dropped rather than wait for a full link): unpaced, under load,
@@ -635,7 +647,7 @@ fn two_operators_setting_one_gain_at_once_are_both_taken_in_arrival_order_and_re
         false,
     );
     let (a, b) = (held.operator(8), held.operator(8));
-    let (got, _sub) = replies(&a, &held.keys);
+    let (got, _sub) = replies(&a, &held.keys, 3);
     let frames = Arc::new(Mutex::new(Vec::<platoon::record::live::LiveFrame>::new()));
     let kept = frames.clone();
     let _frames = a
@@ -729,7 +741,7 @@ fn in_sumo_requests_for_a_sumo_cc_follower_or_no_follower_are_refused_with_the_r
     let live = dir("live");
     let held = Held::start("run", &s, &[&["--out", &live][..], &quiet].concat(), false);
     let op = held.operator(6);
-    let (got, _sub) = replies(&op, &held.keys);
+    let (got, _sub) = replies(&op, &held.keys, 7);
     for (i, v) in [(5, 60.0), (7, 60.0), (0, 60.0), (8, 60.0)] {
         put(&op, held.keys.gain(i), request("k3", v));
     }
