@@ -42,21 +42,27 @@ rss_start=$(rss)
     --churn-steps 300 --timeout-s 100000 > "$dir/observer.out" 2> "$dir/observer.err" &
 rss_peak=$rss_start
 rss_last=$rss_start
+: > "$dir/rss.log"
+t=0
 while kill -0 "$bridge" 2>/dev/null; do
   r=$(rss); [ "$r" -gt 0 ] && rss_last=$r && [ "$r" -gt "$rss_peak" ] && rss_peak=$r
-  sleep 1
+  [ $((t % 30)) -eq 0 ] && [ "$r" -gt 0 ] && echo "$t $r" >> "$dir/rss.log"
+  sleep 1; t=$((t + 1))
 done
 wait "$bridge" && status=0 || status=$?
 wait || true
 summary=$dir/out/summary.json
 echo "soak: ${soak_s} s simulated; bridge exit $status"
-"$py" - "$summary" "$rss_start" "$rss_last" "$rss_peak" "$dir/observer.out" <<'EOF'
+"$py" - "$summary" "$rss_start" "$rss_last" "$rss_peak" "$dir/observer.out" "$dir/rss.log" <<'EOF'
 import json, sys
 s = json.load(open(sys.argv[1]))
 steps = s.get("steps_run", s.get("steps"))
 print(f"soak: steps held {s['steps_recorded'] if 'steps_recorded' in s else steps} of {s.get('steps_planned')}")
 print(f"soak: bridge RSS {sys.argv[2]} kB at 5 s, {sys.argv[3]} kB at the end, peak {sys.argv[4]} kB")
 print(f"soak: late commands {s['late_commands']}, rejected messages {s['rejected_messages']}, collisions {len(s['collisions'])}")
+series = [line.split() for line in open(sys.argv[6])]
+print("soak: bridge RSS every 30 s of wall time (s: kB): " + ", ".join(f"{t}: {r}" for t, r in series))
+print(f"soak: delta held {s['delta_held']}, eps held on the settle window {s['eps_held_on_settle_window']}")
 print("soak: observer " + open(sys.argv[5]).read().strip().splitlines()[-1])
 EOF
-tail -3 "$dir/c1.out" "$dir/c2.out"
+for f in bridge.err c1.out c2.out; do echo "soak: $f: $(tail -n 2 "$dir/$f" | tr '\n' ' ')"; done
