@@ -391,7 +391,9 @@ fn across_hosts(tag: &str, security: Security) -> String {
     if let Some(rogue) = rogue {
         let r = finish(rogue, LIMIT, "node-a's control of 5-8");
         assert!(r.status.success(), "node-a's control of 5-8: {}", r.stderr);
-        // It heard the measurements and answered them: the router dropped its commands.
+        // The router's access control gives node-a no read of followers 5-8's measurements
+        // (nor their claims or command keys): it hears nothing to answer, and the run went on
+        // with the real controllers (its trace is checked below).
         let sent: u64 = r
             .stdout
             .split("run finished: ")
@@ -399,11 +401,7 @@ fn across_hosts(tag: &str, security: Security) -> String {
             .and_then(|rest| rest.split(' ').next())
             .and_then(|n| n.parse().ok())
             .unwrap_or_else(|| panic!("node-a's control of 5-8: {}", r.stdout));
-        assert!(
-            sent > 0,
-            "node-a's control of 5-8 sent nothing: {}",
-            r.stdout
-        );
+        assert_eq!(sent, 0, "node-a's control of 5-8: {}", r.stdout);
     }
     if let Some(watcher) = watcher {
         let w = finish(watcher, LIMIT, "watch_platoon.py");
