@@ -194,16 +194,17 @@ def main() -> None:
         if steps and status.get("steps_run"):
             last = status["steps_run"] - 1  # from the first step heard (it may have joined late)
         expected = [n, n, n if v2v_expected else 0, 1 if v2v_expected else 0]
-        missed, gaps = 0, []  # gaps: [first step, last step] with samples missing
+        missed = 0
+        gap_ranges: list[list[int]] = []  # [first step, last step] with samples missing
         for k in range(first, last + 1):
             c = counts.get(k, [0, 0, 0, 0])
             short = sum(max(e - g, 0) for e, g in zip(expected, c))
             if short:
                 missed += short
-                if gaps and gaps[-1][1] == k - 1:
-                    gaps[-1][1] = k
+                if gap_ranges and gap_ranges[-1][1] == k - 1:
+                    gap_ranges[-1][1] = k
                 else:
-                    gaps.append([k, k])
+                    gap_ranges.append([k, k])
         complete = sum(
             1 for k in steps
             if counts[k][0] == n and counts[k][1] == n
@@ -211,11 +212,11 @@ def main() -> None:
         )
         tot = [sum(c[i] for c in counts.values()) for i in range(4)]
         state = status.get("state", "unknown")
-        if gaps:
-            shown = ", ".join(f"{g[0]}-{g[1]}" if g[1] > g[0] else f"{g[0]}" for g in gaps[:5])
-            more = f" and {len(gaps) - 5} more" if len(gaps) > 5 else ""
+        if gap_ranges:
+            shown = ", ".join(f"{g[0]}-{g[1]}" if g[1] > g[0] else f"{g[0]}" for g in gap_ranges[:5])
+            more = f" and {len(gap_ranges) - 5} more" if len(gap_ranges) > 5 else ""
             print(
-                f"watch_platoon: missed {missed} samples in {len(gaps)} gap(s) of steps: {shown}{more} "
+                f"watch_platoon: missed {missed} samples in {len(gap_ranges)} gap(s) of steps: {shown}{more} "
                 "(dropped while this watcher lagged: observers never hold up the run)",
                 flush=True,
             )
@@ -223,7 +224,7 @@ def main() -> None:
             f"watch_platoon: status={state} steps={len(steps)} first={first} last={last} "
             f"complete={complete} incomplete={last - first + 1 - complete} measurements={tot[0]} "
             f"commands={tot[1]} v2v={tot[2]} leader_v2v={tot[3]} undecodable={rejected[0]} "
-            f"missed={missed} gaps={len(gaps)}",
+            f"missed={missed} gaps={len(gap_ranges)}",
             flush=True,
         )
     sys.exit(0 if state == "finished" else 1)
