@@ -26,20 +26,7 @@ fn summary(dir: &std::path::Path) -> platoon::record::Summary {
 
 /// A client session to `ep` logged in as `login`.
 fn client(ep: &str, login: &credentials::Login) -> zenoh::Session {
-    let mut c = zenoh::Config::default();
-    for (k, v) in [
-        ("mode", "\"client\"".to_string()),
-        ("scouting/multicast/enabled", "false".into()),
-        ("connect/endpoints", format!("[\"{ep}\"]")),
-        ("transport/auth/usrpwd/user", format!("\"{}\"", login.user)),
-        (
-            "transport/auth/usrpwd/password",
-            format!("\"{}\"", login.password),
-        ),
-    ] {
-        c.insert_json5(k, &v).unwrap();
-    }
-    zenoh::open(c).wait().unwrap()
+    zenoh_support::logged_in(ep, login)
 }
 
 #[test]

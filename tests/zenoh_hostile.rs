@@ -53,20 +53,7 @@ fn watch(
     Arc<Mutex<Heard>>,
 ) {
     let login = wait_for_credentials(cred).observer;
-    let mut c = zenoh::Config::default();
-    for (k, v) in [
-        ("mode", "\"client\"".to_string()),
-        ("scouting/multicast/enabled", "false".into()),
-        ("connect/endpoints", format!("[\"{ep}\"]")),
-        ("transport/auth/usrpwd/user", format!("\"{}\"", login.user)),
-        (
-            "transport/auth/usrpwd/password",
-            format!("\"{}\"", login.password),
-        ),
-    ] {
-        c.insert_json5(k, &v).unwrap();
-    }
-    let session = zenoh::open(c).wait().expect("the test's observer logs in");
+    let session = zenoh_support::logged_in(ep, &login);
     let heard = Arc::new(Mutex::new(Heard::default()));
     let h = heard.clone();
     session

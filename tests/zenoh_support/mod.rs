@@ -49,6 +49,30 @@ pub fn scenario(dir: &Path, base: &str, name: &str, duration_s: f64) -> PathBuf 
     path
 }
 
+/// A Zenoh client session to `ep`, logged in as `login` (a per-run credential file's login).
+pub fn logged_in(
+    ep: &str,
+    login: &platoon::transport::zenoh::credentials::Login,
+) -> zenoh::Session {
+    use zenoh::Wait;
+    let mut c = zenoh::Config::default();
+    for (k, v) in [
+        ("mode", "\"client\"".to_string()),
+        ("scouting/multicast/enabled", "false".into()),
+        ("connect/endpoints", format!("[\"{ep}\"]")),
+        ("transport/auth/usrpwd/user", format!("\"{}\"", login.user)),
+        (
+            "transport/auth/usrpwd/password",
+            format!("\"{}\"", login.password),
+        ),
+    ] {
+        c.insert_json5(k, &v).unwrap();
+    }
+    zenoh::open(c)
+        .wait()
+        .expect("a client with the run's login")
+}
+
 /// Widens a copy of eps_0_1.toml's eps to 2 m: its initial errors (up to 1.5 m) count on a
 /// short run's settle window, and every run of it must exit 0.
 pub fn widen_eps(path: &Path) {
