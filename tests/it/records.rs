@@ -2,8 +2,8 @@
 //! their trace would not fit, summaries bound to their trace, a summary for every failed run,
 //! envelopes checked before the run. Real runs of the release binary.
 
-mod common;
-mod zenoh_support;
+use crate::common;
+use crate::zenoh_support;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -41,7 +41,7 @@ fn sim_peak_rss_kb(scenario: &Path, out: &Path) -> (i32, i64) {
     let o = Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            "measure_one_run",
+            "records::measure_one_run",
             "--nocapture",
             "--test-threads",
             "1",

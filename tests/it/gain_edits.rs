@@ -3,7 +3,7 @@
 //! bound, only the operator login may ask, and the recorded edits replay the run byte for byte.
 //! Real Zenoh sessions; the operator and the observer are plain zenoh clients.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;

@@ -2,7 +2,7 @@
 //! scenario and clear errors for broken SUMO inputs. Each run is its own process (libsumo allows
 //! one simulation per process).
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! Bad scenario input: exit code 2, a message naming the file, the key and the reason, nothing written.
 
-mod common;
+use crate::common;
 
 use common::{platoon, scenario, show};
 

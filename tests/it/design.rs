@@ -1,7 +1,7 @@
 //! `platoon design`: the paper's conditions printed with a verdict each, the exit-code contract
 //! and the JSON form, on the real binary.
 
-mod common;
+use crate::common;
 
 use common::{expect_bad_input, platoon, scenario, show};
 

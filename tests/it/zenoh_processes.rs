@@ -1,7 +1,7 @@
 //! The Zenoh transport across processes: same trace bytes as in process, faults detected and named.
 //! Real Zenoh sessions on loopback, multicast scouting off, a time limit on every wait.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::time::Duration;
 

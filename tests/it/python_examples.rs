@@ -4,11 +4,11 @@
 //! examples; the venv must import platoon_bridge from this source tree; and pyproject.toml's
 //! dependencies must carry the pins of requirements.txt.
 //!
-//! watch_platoon.py needs a live run and is run by tests/zenoh_python.rs. Needs the venv
+//! watch_platoon.py needs a live run and is run by tests/it/zenoh_python.rs. Needs the venv
 //! (`make venv`); without it these tests fail when PLATOON_REQUIRE_PYTHON is set and are skipped
 //! with a note otherwise.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeSet;
 use std::fs::File;
@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use common::root;
 
 /// Examples run elsewhere, with the test that runs them.
-const RUN_ELSEWHERE: &[(&str, &str)] = &[("watch_platoon.py", "tests/zenoh_python.rs")];
+const RUN_ELSEWHERE: &[(&str, &str)] = &[("watch_platoon.py", "tests/it/zenoh_python.rs")];
 /// Examples run here (each also has its own #[test] below).
 const RUN_HERE: &[&str] = &[
     "smoke_bridge.py",

@@ -7,7 +7,7 @@
 //! Needs root (CI runs as root): without it these tests fail. Needs the venv (`make venv`), as
 //! every SUMO test does.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -27,7 +27,7 @@ fn require_root() {
     let uid = unsafe { libc::geteuid() };
     assert_eq!(
         uid, 0,
-        "tests/hosts_netns.rs needs root to create network namespaces and veth links (CI runs as root); run it as root"
+        "tests/it/hosts_netns.rs needs root to create network namespaces and veth links (CI runs as root); run it as root"
     );
 }
 

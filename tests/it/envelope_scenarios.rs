@@ -58,7 +58,7 @@ fn model_leader(v: &Variant) -> bool {
 }
 
 /// SUMO takes every scenario with a [sumo] section except the linear baseline, whose follower 6
-/// collides at 2.6 s and would drive backwards at 3.2 s (tests/sumo_backend.rs checks that run).
+/// collides at 2.6 s and would drive backwards at 3.2 s (tests/it/sumo_backend.rs checks that run).
 fn runs_in_sumo(v: &Variant) -> bool {
     v.table.contains_key("sumo") && v.kind() != Some("linear")
 }

@@ -1,7 +1,7 @@
 //! `platoon sweep`: grids, shards run as separate processes and merged, resume after a torn
 //! write and after Ctrl-C, failed runs as rows, bad input, and SUMO worker processes.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

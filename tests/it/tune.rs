@@ -1,7 +1,7 @@
 //! `platoon design --tune` on the real binary: the snippet is usable as-is, the same seed gives
 //! the same gains, a resumed run equals an uninterrupted one, and bad input is exit 2.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

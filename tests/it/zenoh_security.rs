@@ -3,7 +3,7 @@
 //! which scenario and followers they hold.
 //! Real Zenoh sessions; the attackers are plain zenoh clients, as a third party would write them.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;

@@ -1,6 +1,6 @@
 //! The paper's Section-5 claims on the pure-model backend.
 
-mod common;
+use crate::common;
 
 use common::{run_to, scenario, show, summary};
 

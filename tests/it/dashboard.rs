@@ -2,8 +2,8 @@
 //! in headless Chromium through the DevTools protocol: live status and charts, gain edits through
 //! the panel (applied, and refused by the validator), a screenshot, and summary.json's record.
 
-mod common;
-mod zenoh_support;
+use crate::common;
+use crate::zenoh_support;
 
 use std::ffi::OsStr;
 use std::io::BufRead;

@@ -2,7 +2,7 @@
 //! runs as it would alone, on every transport; the shipped 64-platoon freeway holds its envelope
 //! in SUMO; bad fleet files are refused before anything is written; --real-time paces a run.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A misbehaving observer for tests/zenoh_observers.rs: logs in with the run's observer login, as
+"""A misbehaving observer for tests/wall_time/zenoh_hostile.rs: logs in with the run's observer login, as
 watch_platoon.py does, subscribes to platoon/<name>/** and then
 
   --stall-s S        blocks its callback for S seconds on the first sample (a frozen watcher);

@@ -3,7 +3,7 @@
 //! in its own process (real SUMO), and a comparison across scenarios tabulates every (law,
 //! scenario) pair's own summary.
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! implementation), and a mixed platoon whose trace is the same bytes on every transport.
 //! Real SUMO (libsumo) and real Zenoh sessions; each run is its own process.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::collections::HashMap;
 use std::path::Path;

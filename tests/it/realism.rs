@@ -2,7 +2,7 @@
 //! bit alone, faults fall back and restart, actuators saturate and delay, sensors drop samples,
 //! degraded CACC leaves and rejoins CACC. Every figure is read back from trace.csv and summary.json.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

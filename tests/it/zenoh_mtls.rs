@@ -2,7 +2,7 @@
 //! README sets it up. The controller of followers 1-4 holds a valid certificate, yet can neither
 //! command nor claim follower 5: the bridge (the router) drops what its certificate is not granted.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;

@@ -3,7 +3,7 @@
 //! do only when the vehicles are coloured and the view follows them. A --gui run's trace is the
 //! same as a headless one's. Without a display, --gui is bad input.
 
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""An impostor for tests/zenoh_hostile.rs: logs in with the run's *controller* login, read from the
+"""An impostor for tests/wall_time/zenoh_hostile.rs: logs in with the run's *controller* login, read from the
 credential file as any process of the user can, and answers follower 3's measurements with 3000 N,
 racing the real controller. It puts each forged command on every key it could try: the command
 key with a made-up secret attached and with none, and the observers' copy; it also subscribes to

@@ -2,7 +2,7 @@
 //! counted, never applied; late commands held and recorded; every f64 crossing the wire exactly.
 //! Real Zenoh sessions on loopback, multicast scouting off, a time limit on every wait.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;

@@ -1,7 +1,7 @@
 //! The world's plausibility rule on commands: a forged or absurd force is never applied, in the
 //! pure model and in SUMO alike, and the trace says so (rejected_implausible) on every transport.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

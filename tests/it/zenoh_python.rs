@@ -1,7 +1,7 @@
 //! The Python subscriber (python_bridge/examples/watch_platoon.py) follows a live run and receives
 //! every step's measurements and commands. Needs the venv: `bash python_bridge/setup_venv.sh`.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::process::{Command, Stdio};
 use std::time::Duration;

@@ -6,7 +6,7 @@
 //! claimed controller commands: an impostor's commands change nothing, and its claim fails the
 //! run by both names. Needs the venv: `bash python_bridge/setup_venv.sh`.
 
-mod zenoh_support;
+use crate::zenoh_support;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -92,10 +92,10 @@ fn wait_for_credentials(file: &Path) -> credentials::Credentials {
     }
 }
 
-/// One of tests/zenoh_support/observer.py's misbehaviours, logged in as the run's observer.
+/// One of tests/it/zenoh_support/observer.py's misbehaviours, logged in as the run's observer.
 fn misbehave(python: &Path, ep: &str, cred: &Path, platoon: &str, how: &[&str]) -> Child {
     let mut child = Command::new(python)
-        .arg(root().join("tests/zenoh_support/observer.py"))
+        .arg(root().join("tests/it/zenoh_support/observer.py"))
         .args(["--platoon", platoon, "--connect", ep])
         .arg("--credentials")
         .arg(cred)
@@ -477,7 +477,7 @@ fn a_dashboard_page_that_stops_reading_its_event_stream_changes_nothing() {
     drop(page);
 }
 
-/// tests/zenoh_support/impostor.py with the run's controller login; its stdout lines come back.
+/// tests/it/zenoh_support/impostor.py with the run's controller login; its stdout lines come back.
 fn impostor(
     python: &Path,
     ep: &str,
@@ -486,7 +486,7 @@ fn impostor(
     how: &[&str],
 ) -> (Child, Arc<Mutex<String>>) {
     let mut child = Command::new(python)
-        .arg(root().join("tests/zenoh_support/impostor.py"))
+        .arg(root().join("tests/it/zenoh_support/impostor.py"))
         .args(["--platoon", platoon, "--connect", ep])
         .arg("--credentials")
         .arg(cred)

@@ -1,7 +1,7 @@
 //! `--animate`: spacing_errors.gif from real runs of the release binary (the pure model, SUMO and
 //! a fleet), decoded and checked frame by frame; a run without the flag writes none.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
@@ -187,7 +187,7 @@ fn each_platoon_of_a_fleet_gets_its_own_gif() {
     std::fs::write(&fleet, toml::to_string(&f).unwrap()).unwrap();
     let base = tmp.path().join("platoon.toml");
     let mut t: toml::Table = std::fs::read_to_string(&base).unwrap().parse().unwrap();
-    // As tests/fleet.rs cuts it: the settle window is the last second, with room for the start.
+    // As tests/it/fleet.rs cuts it: the settle window is the last second, with room for the start.
     t["run"]["duration_s"] = 2.0.into();
     let settle = toml::Value::Array(vec![1.0.into(), 2.0.into()]);
     t["objectives"]["settle_window_s"] = settle.clone();

@@ -1,0 +1,33 @@
+//! Every integration test, in one binary: each module is one former `tests/<name>.rs`. Real SUMO,
+//! real Zenoh and the release binary (`CARGO_BIN_EXE_platoon`). The wall-time comparisons of
+//! hostile clients are in `tests/wall_time/`: they need the machine to themselves.
+
+mod common;
+mod zenoh_support;
+
+mod animation;
+mod command_guard;
+mod compare;
+mod dashboard;
+mod design;
+mod envelope_cli;
+mod envelope_scenarios;
+mod fleet;
+mod gain_edits;
+mod gui;
+mod hosts_netns;
+mod laws_in_sumo;
+mod paper_claims;
+mod properties;
+mod python_examples;
+mod realism;
+mod records;
+mod scenario_errors;
+mod sumo_backend;
+mod sweep;
+mod tune;
+mod zenoh_in_process;
+mod zenoh_mtls;
+mod zenoh_processes;
+mod zenoh_python;
+mod zenoh_security;
