@@ -125,9 +125,59 @@ pub fn envelope_fits(
 
 /// The flags a fleet refuses and both checks, before anything of the run is written; returns the envelope to check against.
 pub fn check(args: &RunArgs, fleet: &Fleet, backend: &str) -> Result<Option<Envelope>, InputError> {
-    super::sim::fleet_flags(args, fleet)?;
-    let out = super::sim::out_dir(args, fleet);
+    fleet_flags(args, fleet)?;
+    let out = out_dir(args, fleet);
     super::out::check_dir(&out, "--out")?;
     trace_fits(args, fleet, &out)?;
     envelope_fits(args, fleet, backend)
+}
+
+/// Where a run writes: --out, or runs/<scenario or fleet name>[_<law>].
+pub fn out_dir(args: &RunArgs, fleet: &Fleet) -> std::path::PathBuf {
+    args.out.clone().unwrap_or_else(|| {
+        let name = match &fleet.first().law_name {
+            Some(law) => format!("{}_{law}", fleet.name),
+            None => fleet.name.clone(),
+        };
+        std::path::Path::new("runs").join(name)
+    })
+}
+
+/// What a fleet of several platoons cannot do yet: controllers in other processes, per-run
+/// credentials (they cover one platoon's keys), and one key prefix for all.
+pub fn fleet_flags(args: &RunArgs, fleet: &Fleet) -> Result<(), crate::InputError> {
+    let refuse = |flag: &str, why: &str| {
+        Err(crate::InputError::new(
+            &args.scenario,
+            flag,
+            format!(
+                "{why} (this file is a fleet of {} platoons)",
+                fleet.platoons.len()
+            ),
+        ))
+    };
+    if !fleet.is_named() {
+        return Ok(());
+    }
+    if args.external_controllers {
+        return refuse(
+            "--external-controllers",
+            "a fleet's controllers run in this process",
+        );
+    }
+    let z = &args.zenoh;
+    let private = |e: &String| e.starts_with("unixsock-stream/");
+    if !(z.insecure || z.zenoh_config.is_some() || z.listen.iter().all(private)) {
+        return refuse(
+            "--listen",
+            "per-run credentials cover one platoon's keys: a fleet listens on a network endpoint with --zenoh-config (its access control covering every platoon) or --insecure",
+        );
+    }
+    if args.zenoh.platoon.is_some() {
+        return refuse(
+            "--platoon",
+            "each platoon of a fleet is keyed by its own name",
+        );
+    }
+    Ok(())
 }

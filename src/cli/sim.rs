@@ -13,21 +13,10 @@ use crate::transport::zenoh::{self, NodeReport, ZenohBridge};
 use crate::transport::Transport;
 use crate::world::pure::PureWorld;
 
-/// Where a run writes: --out, or runs/<scenario or fleet name>[_<law>].
-pub fn out_dir(args: &RunArgs, fleet: &Fleet) -> std::path::PathBuf {
-    args.out.clone().unwrap_or_else(|| {
-        let name = match &fleet.first().law_name {
-            Some(law) => format!("{}_{law}", fleet.name),
-            None => fleet.name.clone(),
-        };
-        std::path::Path::new("runs").join(name)
-    })
-}
-
 /// Options shared by every runner command; figures are kept on the envelope's windows too.
 pub fn options(args: &RunArgs, fleet: &Fleet, envelope: Option<&Envelope>) -> RunOptions {
     RunOptions {
-        out_dir: Some(out_dir(args, fleet)),
+        out_dir: Some(super::preflight::out_dir(args, fleet)),
         trace_every: args.trace_every,
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
@@ -51,45 +40,6 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
     let mut world = PureWorld::new(&fleet.platoons)?;
     let default = TransportKind::Local;
     execute(args, &fleet, envelope.as_ref(), &mut world, default)
-}
-
-/// What a fleet of several platoons cannot do yet: controllers in other processes, per-run
-/// credentials (they cover one platoon's keys), and one key prefix for all.
-pub fn fleet_flags(args: &RunArgs, fleet: &Fleet) -> Result<(), crate::InputError> {
-    let refuse = |flag: &str, why: &str| {
-        Err(crate::InputError::new(
-            &args.scenario,
-            flag,
-            format!(
-                "{why} (this file is a fleet of {} platoons)",
-                fleet.platoons.len()
-            ),
-        ))
-    };
-    if !fleet.is_named() {
-        return Ok(());
-    }
-    if args.external_controllers {
-        return refuse(
-            "--external-controllers",
-            "a fleet's controllers run in this process",
-        );
-    }
-    let z = &args.zenoh;
-    let private = |e: &String| e.starts_with("unixsock-stream/");
-    if !(z.insecure || z.zenoh_config.is_some() || z.listen.iter().all(private)) {
-        return refuse(
-            "--listen",
-            "per-run credentials cover one platoon's keys: a fleet listens on a network endpoint with --zenoh-config (its access control covering every platoon) or --insecure",
-        );
-    }
-    if args.zenoh.platoon.is_some() {
-        return refuse(
-            "--platoon",
-            "each platoon of a fleet is keyed by its own name",
-        );
-    }
-    Ok(())
 }
 
 /// Runs every platoon of `fleet` in `world`, each behind the selected transport, then reports
@@ -124,7 +74,7 @@ pub fn execute(
     let joined: anyhow::Result<Vec<()>> =
         selected.into_iter().map(SelectedTransport::join).collect();
     let mut results = results?;
-    let dir = out_dir(args, fleet);
+    let dir = super::preflight::out_dir(args, fleet);
     if fleet.is_named() {
         return super::report::finish_fleet(args, fleet, envelope, &dir, results, joined);
     }

@@ -59,6 +59,24 @@ impl AnyController {
             AnyController::Accel(c) => c.law.spacing(),
         }
     }
+
+    /// Takes the gains of `tuned` (the same law, built with the new gains) and keeps this
+    /// controller's state. False when the laws differ or the law cannot be retuned live.
+    pub fn retune(&mut self, tuned: &AnyController) -> bool {
+        match (self, tuned) {
+            (AnyController::EtEsoDsc(c), AnyController::EtEsoDsc(t)) => {
+                // eq. ESO, ET1-ET2 and eq. alpha_1i, alpha_2i, u_i: new gains, the states carried on.
+                c.eso.set_gains(t.eso.gains);
+                c.dsc.set_gains(t.dsc.gains);
+                true
+            }
+            (AnyController::Linear(c), AnyController::Linear(t)) => {
+                c.gains = t.gains;
+                true
+            }
+            _ => false,
+        }
+    }
 }
 
 /// The controllers a scenario can name, dispatched without allocation.

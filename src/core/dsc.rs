@@ -10,7 +10,6 @@
 //! so that it still equals the discrete derivative of beta.
 //! The cross-coupling terms take the anti-windup compensated surfaces (`anti_windup`).
 
-use super::anti_windup::Compensator;
 use super::discretisation::Discretisation;
 
 /// Controller gains (Section 3).
@@ -71,8 +70,8 @@ impl Dsc {
         }
     }
 
-    /// u_i from e_i, v_i, a_i, v_{i-1} and q_hat_i (eq. u_i), the cross terms compensated by `xi`;
-    /// then advances the filters by T.
+    /// u_i from e_i, v_i, a_i, v_{i-1} and q_hat_i (eq. u_i), the cross terms compensated by
+    /// `[xi_0, xi_1]` of the anti-windup (`anti_windup.rs`); then advances the filters by T.
     pub fn control(
         &mut self,
         e: f64,
@@ -80,7 +79,7 @@ impl Dsc {
         a: f64,
         v_prev: f64,
         q_hat: f64,
-        xi: &Compensator,
+        [xi0, xi1]: [f64; 2],
     ) -> f64 {
         let DscGains {
             k1,
@@ -100,7 +99,7 @@ impl Dsc {
         }
         let eta1 = self.beta1 - alpha1;
         let z1 = v / h1 - self.beta1; // eq. z_1i
-        let (e_bar, z1_bar) = (e - xi.xi0, z1 - xi.xi1);
+        let (e_bar, z1_bar) = (e - xi0, z1 - xi1);
         let (ff1, step1) = self.filter(eta1, kappa1, self.shares[0]);
         let alpha2 = h1 * (-k2 * z1 - ff1 + h1 * e_bar) / h2; // eq. alpha_2i
         if !self.started {
@@ -144,11 +143,7 @@ mod tests {
     use super::*;
 
     const GAINS: DscGains = PAPER_GAINS;
-    const FREE: Compensator = Compensator {
-        xi0: 0.0,
-        xi1: 0.0,
-        xi2: 0.0,
-    };
+    const FREE: [f64; 2] = [0.0; 2];
 
     #[test]
     fn first_sample_by_hand() {
@@ -157,7 +152,7 @@ mod tests {
         // alpha2 = 2 (1.5*0.4 + 2)/8 = 0.65 = beta2, z2 = -0.65,
         // u = 8 (300*0.65 + 8*0.4/2)/0.003 = 8*196.6/0.003.
         let mut dsc = Dsc::new(GAINS);
-        let u = dsc.control(1.0, 10.0, 0.0, 10.0, 0.0, &FREE);
+        let u = dsc.control(1.0, 10.0, 0.0, 10.0, 0.0, FREE);
         assert!((u - 8.0 * 196.6 / 0.003).abs() < 1e-6, "u = {u}");
         assert!((dsc.beta1 - 5.4).abs() < 1e-12);
         assert!((dsc.beta2 - 0.65).abs() < 1e-12);
@@ -167,8 +162,8 @@ mod tests {
     fn filters_move_by_forward_euler() {
         // Second sample with e = 0: alpha1 = 5, eta1 = 0.4, beta1 -> 5.4 - 1e-3*0.4/0.05 = 5.392.
         let mut dsc = Dsc::new(GAINS);
-        dsc.control(1.0, 10.0, 0.0, 10.0, 0.0, &FREE);
-        dsc.control(0.0, 10.0, 0.0, 10.0, 0.0, &FREE);
+        dsc.control(1.0, 10.0, 0.0, 10.0, 0.0, FREE);
+        dsc.control(0.0, 10.0, 0.0, 10.0, 0.0, FREE);
         assert!((dsc.beta1 - 5.392).abs() < 1e-12);
     }
 
@@ -176,7 +171,7 @@ mod tests {
     fn equilibrium_gives_the_force_that_cancels_q_hat() {
         // At e = 0, equal speeds v = 2 h1 ... i.e. z1 = 0, a = 0: u = -q_hat/b_hat.
         let mut dsc = Dsc::new(GAINS);
-        let u = dsc.control(0.0, 10.0, 0.0, 10.0, -1.5, &FREE);
+        let u = dsc.control(0.0, 10.0, 0.0, 10.0, -1.5, FREE);
         assert!((u - 1.5 / 0.003).abs() < 1e-9);
     }
 }

@@ -73,7 +73,14 @@ impl EtEsoDsc {
         let a = m.accel_mps2;
         let q_hat = eso.q_hat(a);
         let x = self.surface_state(e, m, q_hat);
-        let free = dsc.control(x.e, x.v, x.a, m.preceding_speed_mps, q_hat, &xi);
+        let free = dsc.control(
+            x.e,
+            x.v,
+            x.a,
+            m.preceding_speed_mps,
+            q_hat,
+            [xi.xi0, xi.xi1],
+        );
         let u = self.limits.map_or(free, |l| l.clamp(free));
         let triggered = eso.sample_input(self.line.acting(u));
         eso.advance(a);

@@ -1,9 +1,7 @@
-//! Live retuning: a law takes new gains at a step boundary and keeps its state (observer,
-//! filters, held command), so the run goes on from where it was.
+//! The gains that can change while the platoon drives, and the edits a controller handled.
+//! `AnyController::retune` (controller.rs) takes them and keeps the law's state.
 
 use serde::{Deserialize, Serialize};
-
-use super::controller::AnyController;
 
 /// A gain that can change while the platoon drives, named as in the scenario's `[controller]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -60,24 +58,4 @@ pub struct GainEdit {
     pub gain: Gain,
     pub value: f64,
     pub accepted: bool,
-}
-
-impl AnyController {
-    /// Takes the gains of `tuned` (the same law, built with the new gains) and keeps this
-    /// controller's state. False when the laws differ or the law cannot be retuned live.
-    pub fn retune(&mut self, tuned: &AnyController) -> bool {
-        match (self, tuned) {
-            (AnyController::EtEsoDsc(c), AnyController::EtEsoDsc(t)) => {
-                // eq. ESO, ET1-ET2 and eq. alpha_1i, alpha_2i, u_i: new gains, the states carried on.
-                c.eso.set_gains(t.eso.gains);
-                c.dsc.set_gains(t.dsc.gains);
-                true
-            }
-            (AnyController::Linear(c), AnyController::Linear(t)) => {
-                c.gains = t.gains;
-                true
-            }
-            _ => false,
-        }
-    }
 }

@@ -8,6 +8,7 @@ pub mod guard;
 pub mod in_world;
 pub mod plants;
 pub mod pure;
+pub mod python;
 pub mod sensors;
 pub mod sumo;
 pub mod sumo_check;

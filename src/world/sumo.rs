@@ -1,10 +1,11 @@
 //! The SUMO world: libsumo embedded through PyO3 (python_bridge/platoon_bridge). SUMO owns the
 //! road, the gaps and the other traffic; the followers' (and a virtual leader's) speeds come from
 //! the Rust plants, integrated under each command and pushed with setSpeed.
-//! With sumo_gui.rs (sumo-gui's options and replays), the only module that imports pyo3.
+//! With python.rs (the embedded bridge) and sumo_gui.rs (sumo-gui's options and replays), the only
+//! modules that import pyo3.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{anyhow, Context};
 use pyo3::prelude::*;
@@ -13,6 +14,7 @@ use pyo3::types::{PyDict, PyTuple};
 use super::actuator::CommandPath;
 use super::in_world::{cc_followers, CcFollower};
 use super::plants::Plants;
+use super::python::{bridge_error, import_bridge};
 use super::sensors::Sensors;
 use super::sumo_check;
 use super::sumo_gui::{GuiOptions, PAINT_PERIOD_S};
@@ -90,56 +92,6 @@ type Beacon = (f64, f64, f64, f64);
 
 /// Speed at which SUMO's CC cruise controller would take over: above any platoon speed, m/s.
 const CC_CRUISE_SPEED_MPS: f64 = 50.0;
-
-/// Where the Python side lives: PLATOON_HOME, or the source tree this binary was built from.
-pub fn project_root() -> PathBuf {
-    std::env::var_os("PLATOON_HOME")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
-}
-
-const FIX: &str = "run `make venv` in the repository (it creates .venv with the pinned libsumo)";
-
-fn venv_site_packages(root: &Path) -> anyhow::Result<PathBuf> {
-    let lib = root.join(".venv").join("lib");
-    let entries = std::fs::read_dir(&lib).map_err(|_| {
-        anyhow!(
-            "the project venv {} is missing: {FIX}",
-            root.join(".venv").display()
-        )
-    })?;
-    entries
-        .filter_map(Result::ok)
-        .map(|e| e.path().join("site-packages"))
-        .find(|p| p.is_dir())
-        .ok_or_else(|| anyhow!("no site-packages under {}: {FIX}", lib.display()))
-}
-
-/// Imports platoon_bridge into the embedded interpreter, with the venv's packages on its path.
-pub(super) fn import_bridge(py: Python<'_>) -> anyhow::Result<Bound<'_, PyModule>> {
-    let root = project_root();
-    let site_packages = venv_site_packages(&root)?;
-    let path = py.import("sys")?.getattr("path")?;
-    path.call_method1(
-        "insert",
-        (0, root.join("python_bridge").display().to_string()),
-    )?;
-    py.import("site")?
-        .call_method1("addsitedir", (site_packages.display().to_string(),))?;
-    py.import("libsumo")
-        .map_err(|e| anyhow!("cannot import libsumo ({e}): {FIX}"))?;
-    Ok(py.import("platoon_bridge")?)
-}
-
-/// A ValueError from the bridge is bad input (exit 2); anything else is a failure.
-pub(super) fn bridge_error(py: Python<'_>, e: PyErr, file: &Path, key: &str) -> anyhow::Error {
-    if e.is_instance_of::<pyo3::exceptions::PyValueError>(py) {
-        let msg = e.value(py).to_string();
-        InputError::new(file, key, msg).into()
-    } else {
-        anyhow!("SUMO bridge: {e}")
-    }
-}
 
 /// platoon_bridge.VTypeFacts.
 fn vtype(t: &Bound<'_, PyAny>) -> anyhow::Result<sumo_check::VType> {

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{anyhow, Context};
 use pyo3::prelude::*;
 
-use super::sumo::{bridge_error, import_bridge};
+use super::python::{bridge_error, import_bridge};
 use crate::scenario::Scenario;
 
 /// Simulated time between two colour updates of the platoon, s: cheap, and smooth to the eye.
