@@ -49,7 +49,7 @@ fn controller_step(c: &mut Criterion) {
     ];
     for (name, s, law) in cases {
         let s = law.map_or_else(|| s.clone(), |l| s.with_comparison_law(l).unwrap());
-        let mut ctrl = s.controllers().swap_remove(1).unwrap();
+        let mut ctrl = platoon::assemble::controllers(&s).swap_remove(1).unwrap();
         let mut k = 0u64;
         g.bench_function(name, |b| {
             b.iter(|| {
@@ -91,7 +91,7 @@ fn whole_run(c: &mut Criterion) {
     g.bench_function("pure_with_trace_and_summary", |b| {
         b.iter(|| {
             let mut world = PureWorld::new(std::slice::from_ref(&scenario)).unwrap();
-            let mut transport = LocalTransport::new(scenario.onboard());
+            let mut transport = LocalTransport::new(platoon::assemble::onboard(&scenario));
             black_box(
                 runner::run(&scenario, &mut world, &mut transport, &opts)
                     .unwrap()

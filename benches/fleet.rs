@@ -65,7 +65,7 @@ fn one(fleet: &Fleet, zenoh: bool) -> [f64; 4] {
         locals = fleet
             .platoons
             .iter()
-            .map(|s| LocalTransport::new(s.onboard()))
+            .map(|s| LocalTransport::new(platoon::assemble::onboard(s)))
             .collect();
     }
     let mut transports: Vec<&mut dyn Transport> = if zenoh {

@@ -70,7 +70,7 @@ fn one(scenario: &Scenario, opts: &RunOptions, zenoh: bool) -> [f64; 6] {
         node = n;
         bridge.insert(b)
     } else {
-        local.insert(LocalTransport::new(scenario.onboard()))
+        local.insert(LocalTransport::new(platoon::assemble::onboard(scenario)))
     };
     let mut timed = Timed {
         inner,

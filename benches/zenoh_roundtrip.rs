@@ -126,7 +126,7 @@ fn main() {
     let zenoh_wall = t0.elapsed();
     let t0 = Instant::now();
     let mut world = PureWorld::new(std::slice::from_ref(&paper)).unwrap();
-    let mut local = LocalTransport::new(paper.onboard());
+    let mut local = LocalTransport::new(platoon::assemble::onboard(&paper));
     runner::run(&paper, &mut world, &mut local, &opts).unwrap();
     let local_wall = t0.elapsed();
     let _ = std::fs::remove_dir_all(&tmp);
@@ -142,7 +142,7 @@ fn main() {
         let s = variant(n, duration, &format!("bench_n{n}"));
         let (mut times, wall) = zenoh_steps(&s, &format!("bench_n{n}"));
         times.sort();
-        let (_, local) = stepped(&s, &mut LocalTransport::new(s.onboard()));
+        let (_, local) = stepped(&s, &mut LocalTransport::new(platoon::assemble::onboard(&s)));
         let steps = (s.steps + 1) as f64;
         println!(
             "{n:>4} followers: zenoh {:>7.0} steps/s (exchange p50 {:.0} us, p99 {:.0} us), local {:>8.0} steps/s",

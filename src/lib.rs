@@ -6,6 +6,7 @@
 //! summaries and figures; `runner` is the one loop joining them; `scenario` reads the input files;
 //! `design` evaluates the paper's stability conditions for a scenario's gains (pure, paper symbols).
 
+pub mod assemble;
 pub mod cli;
 pub mod core;
 pub mod dashboard;

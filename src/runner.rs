@@ -11,11 +11,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::onboard::radio::RadioMonitor;
 use crate::record::animation::{self, Frames};
 use crate::record::figures::{Figures, Window};
+use crate::record::gains::GainBook;
 use crate::record::live::LiveFeed;
 use crate::record::series::PlotSeries;
 use crate::record::summary::{self, RealTime, RunFacts};
 use crate::record::{plots, Recorder, Summary};
-use crate::scenario::tuning::{GainBook, GainEditRecord};
+use crate::scenario::tuning::GainEditRecord;
 use crate::scenario::Scenario;
 use crate::transport::Transport;
 use crate::world::{EventRecord, World};
@@ -322,7 +323,7 @@ impl<'a> Member<'a> {
         let trace_path = dir.as_ref().map(|d| d.join("trace.csv"));
         let recorder = Recorder::create(
             trace_path.as_deref(),
-            scenario.recorded(),
+            crate::assemble::recorded(scenario),
             scenario.control_period_s,
             opts.trace_every,
         )?;
@@ -337,7 +338,7 @@ impl<'a> Member<'a> {
             dir,
             recorder,
             events: Vec::new(),
-            radio: RadioMonitor::new(scenario),
+            radio: crate::assemble::radio_monitor(scenario),
             gains: GainBook::new(scenario),
             gain_edits: Vec::new(),
             gain_requests_overflowed: vec![0; n],

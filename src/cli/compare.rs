@@ -249,7 +249,7 @@ fn check_pure(s: &Scenario, laws: &[(String, ControllerSection)]) -> Result<(), 
 
 /// The law's kind for the table, with SUMO's model for sumo_cc.
 fn kind_label(law: &ControllerSection) -> String {
-    let kind = scenario::law_kind(law).as_str();
+    let kind = scenario::law::law_kind(law).as_str();
     match law {
         ControllerSection::SumoCc { model, .. } => {
             let model = match model {
@@ -436,7 +436,7 @@ fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<LawRecord>)
         let run = LawRun {
             name,
             kind: kind_label(law),
-            v2v: scenario::v2v_use(law),
+            v2v: scenario::law::v2v_use(law),
             envelope: envelope_check(&rec.run.dir)
                 .map_err(|e| anyhow!("{}: {e:#}", plan.who(name)))?,
             exit_code: *code,

@@ -48,7 +48,7 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
         .into());
     }
     let n = scenario.follower_count();
-    let hosted = scenario.controllers();
+    let hosted = crate::assemble::controllers(scenario);
     let vehicles: Vec<usize> = if args.vehicles.is_empty() {
         (1..=n).filter(|i| hosted[i - 1].is_some()).collect()
     } else {

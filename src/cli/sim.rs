@@ -166,7 +166,9 @@ pub fn select_transports(
         (None, false) => default,
     };
     if kind == TransportKind::Local {
-        let local = |s: &Scenario| SelectedTransport::Local(LocalTransport::new(s.onboard()));
+        let local = |s: &Scenario| {
+            SelectedTransport::Local(LocalTransport::new(crate::assemble::onboard(s)))
+        };
         return Ok(platoons.iter().map(local).collect());
     }
     let timeout = args.zenoh.startup_timeout()?;

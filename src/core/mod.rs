@@ -28,7 +28,7 @@ pub mod spacing;
 pub mod tuning;
 pub mod upper_level;
 
-pub use controller::{AnyController, Controller};
+pub use controller::{AnyController, Controller, LawParams, UpperParams};
 pub use message::{
     Command, CommandStatus, Inbox, Measurement, Missing, Mode, V2v, V2vAccel, V2vUse,
 };

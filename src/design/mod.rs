@@ -21,7 +21,8 @@ use crate::core::et_eso_dsc::ActuatorModel;
 use crate::core::plant::State;
 use crate::core::AnyController;
 use crate::error::InputError;
-use crate::scenario::{law_kind, LeaderSpec, Scenario};
+use crate::scenario::law::law_kind;
+use crate::scenario::{LeaderSpec, Scenario};
 
 pub use bounds::{Bounds, ParameterBox};
 
@@ -132,7 +133,7 @@ impl DesignInput {
                      which only the virtual leader's manoeuvres give",
             )),
         };
-        let controllers = s.controllers();
+        let controllers = crate::assemble::controllers(s);
         let mut followers = Vec::with_capacity(s.followers.len());
         for (k, f) in s.followers.iter().enumerate() {
             let i = k + 1;

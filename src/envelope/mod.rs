@@ -231,7 +231,7 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
     let (n, duration_s) = (scenario.follower_count(), scenario.file.run.duration_s);
     fit(&envelope, n, duration_s)?;
     let mut world = PureWorld::new(std::slice::from_ref(&scenario))?;
-    let mut transport = LocalTransport::new(scenario.onboard());
+    let mut transport = LocalTransport::new(crate::assemble::onboard(&scenario));
     let opts = RunOptions {
         windows: windows(&envelope),
         ..RunOptions::into_dir(out_dir)

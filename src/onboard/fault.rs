@@ -3,25 +3,7 @@
 
 use crate::core::lower_level::NominalVehicle;
 use crate::core::{Command, CommandStatus, Measurement, Mode};
-
-/// What the vehicle does while its controller is down.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Fallback {
-    /// Keep the last force the controller commanded.
-    HoldForce,
-    /// No traction force.
-    Coast,
-    /// Brake at this deceleration, through the nominal vehicle, m/s^2.
-    Brake { decel_mps2: f64 },
-}
-
-/// The controller is down from step `from_step` until `until_step` (never back when None).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FaultWindow {
-    pub from_step: u64,
-    pub until_step: Option<u64>,
-    pub fallback: Fallback,
-}
+use crate::scenario::spec::realism::{Fallback, FaultWindow};
 
 impl FaultWindow {
     /// Whether the controller is down at step `k`.

@@ -3,8 +3,10 @@
 //! through `Onboard`, so all of them see the same inputs at the same steps. No I/O here.
 
 pub mod fault;
+pub mod law;
 pub mod radio;
 pub mod requests;
+pub mod tuner;
 
 use crate::core::lower_level::NominalVehicle;
 use crate::core::sample_hold::SampleHold;
@@ -13,11 +15,11 @@ use std::collections::VecDeque;
 use crate::core::{
     AnyController, Command, CommandStatus, Controller, Gain, GainEdit, Measurement, V2v, V2vUse,
 };
-use crate::scenario::tuning::Tuner;
-use fault::FaultWindow;
+use crate::scenario::spec::realism::FaultWindow;
 use radio::{LinkCounts, Reception};
 use requests::GainRequests;
 pub use requests::MAX_PENDING_REQUESTS;
+use tuner::Tuner;
 
 /// One follower's controller with its receiver and fault schedule.
 #[derive(Clone, Debug)]

@@ -8,45 +8,9 @@ use std::collections::VecDeque;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::core::{Command, CommandStatus, Controller, Inbox, V2v, V2vUse};
+use crate::core::{Command, CommandStatus, Inbox, V2v, V2vUse};
+use crate::scenario::spec::realism::{Delay, Loss, RadioSpec};
 use crate::scenario::streams::{stream, Stream};
-use crate::scenario::Scenario;
-
-/// How beacons are lost on a link.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Loss {
-    None,
-    /// Each beacon is lost with this probability.
-    Bernoulli {
-        probability: f64,
-    },
-    /// A two-state burst channel; the state moves once per beacon, before the beacon's loss draw.
-    GilbertElliott {
-        good_to_bad: f64,
-        bad_to_good: f64,
-        loss_in_good: f64,
-        loss_in_bad: f64,
-    },
-}
-
-/// How long a beacon takes, s.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Delay {
-    Constant { delay_s: f64 },
-    Uniform { min_s: f64, max_s: f64 },
-}
-
-/// The platoon's radio.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RadioSpec {
-    /// A vehicle beacons at steps that are multiples of this.
-    pub beacon_period_steps: u64,
-    pub loss: Loss,
-    pub delay: Delay,
-    /// Steps [from, until) in which every beacon sent is lost.
-    pub blackouts_steps: Vec<[u64; 2]>,
-    pub control_period_s: f64,
-}
 
 /// What became of a link's beacons.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -213,18 +177,17 @@ pub struct RadioMonitor {
 }
 
 impl RadioMonitor {
-    /// The receivers of the scenario's hosted followers, as `Scenario::onboard` builds them.
-    pub fn new(s: &Scenario) -> Self {
-        let receivers = s
-            .controllers()
-            .iter()
-            .enumerate()
-            .map(|(i, c)| c.as_ref().map(|c| s.reception(i + 1, c.v2v_use())))
-            .collect();
+    /// Follower i's receiver at index i - 1 (None: its law runs inside the world), and which
+    /// vehicles broadcast.
+    pub fn new(
+        receivers: Vec<Option<Reception>>,
+        leader_broadcasts: bool,
+        followers_broadcast: bool,
+    ) -> Self {
         Self {
             receivers,
-            leader_broadcasts: s.leader_broadcasts,
-            followers_broadcast: s.radio_on(),
+            leader_broadcasts,
+            followers_broadcast,
         }
     }
 

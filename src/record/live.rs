@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::trace::TraceRow;
 use crate::core::controller::LawKind;
-use crate::scenario::tuning::GainBook;
+use crate::record::gains::GainBook;
 
 /// Simulated time between two frames, s.
 pub const FRAME_PERIOD_S: f64 = 0.02;

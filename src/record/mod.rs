@@ -6,6 +6,7 @@ pub mod animation;
 pub mod compare;
 pub mod figures;
 pub mod fleet;
+pub mod gains;
 pub mod live;
 pub mod plots;
 pub mod series;

@@ -78,7 +78,7 @@ pub fn run_point(
         trace_every: job.trace_every,
         ..RunOptions::in_memory(stop)
     };
-    let mut transport = LocalTransport::new(scenario.onboard());
+    let mut transport = LocalTransport::new(crate::assemble::onboard(&scenario));
     let result = match job.backend {
         Backend::Pure => {
             let mut world = crate::world::pure::PureWorld::new(std::slice::from_ref(&scenario))?;
@@ -115,7 +115,7 @@ fn failed(point: &Point, scenario: &Scenario, reason: &str) -> RunRow {
             .zip(&scenario.followers)
             .map(|(i, f)| FollowerRow {
                 follower: i,
-                law: crate::scenario::law_kind(&f.law).as_str().to_string(),
+                law: crate::scenario::law::law_kind(&f.law).as_str().to_string(),
                 max_abs_error_m: None,
                 window_max_abs_error_m: vec![None; windows],
                 settle_max_abs_error_m: None,

@@ -6,15 +6,8 @@ use std::collections::VecDeque;
 use super::guard::CommandGuard;
 use crate::core::plant::G;
 use crate::core::Command;
+use crate::scenario::spec::realism::{ActuatorSpec, ForceBound};
 use crate::scenario::Scenario;
-
-/// A force bound: in N, or as an acceleration times the vehicle's true mass.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ForceBound {
-    Unlimited,
-    Newtons(f64),
-    AccelMps2(f64),
-}
 
 impl ForceBound {
     fn newtons(self, mass_kg: f64) -> f64 {
@@ -24,18 +17,6 @@ impl ForceBound {
             ForceBound::AccelMps2(a) => a * mass_kg,
         }
     }
-}
-
-/// Every follower's actuator.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ActuatorSpec {
-    pub max_traction: ForceBound,
-    pub max_braking: ForceBound,
-    /// Tyre-road friction coefficient: |force| <= friction m g.
-    pub tyre_friction: Option<f64>,
-    pub rate_limit_n_per_s: Option<f64>,
-    /// A command acts on the plant this many control periods after it was issued.
-    pub delay_steps: usize,
 }
 
 /// What an actuator applied at a step.

@@ -102,7 +102,7 @@ pub fn cc_followers(s: &Scenario) -> Vec<CcFollower> {
         out.push(CcFollower {
             follower: i + 1,
             model,
-            v2v: crate::scenario::v2v_use(&f.law),
+            v2v: crate::scenario::law::v2v_use(&f.law),
             spacing,
             key: s.law_key(i + 1),
             params,

@@ -10,54 +10,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::core::{Measurement, Missing};
+use crate::scenario::spec::realism::{ChannelSpec, SensorSpec};
 use crate::scenario::streams::{stream, Stream};
-
-/// One channel's imperfections, in the channel's unit (m, m/s or m/s^2).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ChannelSpec {
-    pub noise_std: f64,
-    pub bias: f64,
-    /// Resolution: the reading is rounded to a multiple of it (0: none).
-    pub quantum: f64,
-    /// The reading is the value of this many control periods ago.
-    pub delay_steps: usize,
-    pub dropout_probability: f64,
-}
-
-impl ChannelSpec {
-    /// A perfect sensor.
-    pub const EXACT: ChannelSpec = ChannelSpec {
-        noise_std: 0.0,
-        bias: 0.0,
-        quantum: 0.0,
-        delay_steps: 0,
-        dropout_probability: 0.0,
-    };
-
-    /// True for a perfect sensor.
-    pub fn is_exact(&self) -> bool {
-        *self == Self::EXACT
-    }
-}
-
-/// Every follower's sensors, the same specification for each.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SensorSpec {
-    pub gap: ChannelSpec,
-    pub preceding_speed: ChannelSpec,
-    pub speed: ChannelSpec,
-    pub accel: ChannelSpec,
-}
-
-impl SensorSpec {
-    /// Perfect sensors.
-    pub const EXACT: SensorSpec = SensorSpec {
-        gap: ChannelSpec::EXACT,
-        preceding_speed: ChannelSpec::EXACT,
-        speed: ChannelSpec::EXACT,
-        accel: ChannelSpec::EXACT,
-    };
-}
 
 /// Channel numbers of the seeded streams.
 const GAP: u32 = 0;

@@ -22,7 +22,7 @@ const FORGED: std::ops::Range<u64> = 500..700;
 /// for every follower: a command within its bound passes unchanged, any other is replaced by the
 /// previous applied one. Returns the largest true speed of any follower.
 fn run_forged(world: &mut dyn World, s: &Scenario) -> f64 {
-    let mut transport = LocalTransport::new(s.onboard());
+    let mut transport = LocalTransport::new(platoon::assemble::onboard(s));
     let mut commands = vec![Vec::new()];
     let bound_n: Vec<f64> = s
         .followers

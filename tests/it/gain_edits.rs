@@ -177,7 +177,7 @@ fn an_operator_retunes_k3_live_the_bound_is_enforced_and_the_edits_replay_exactl
     let replay_dir = tmp.path().join("replay");
     run_pure(
         &replayed,
-        &mut LocalTransport::new(replayed.onboard()),
+        &mut LocalTransport::new(platoon::assemble::onboard(&replayed)),
         &replay_dir,
     )
     .unwrap();
@@ -187,7 +187,12 @@ fn an_operator_retunes_k3_live_the_bound_is_enforced_and_the_edits_replay_exactl
     );
     // And the edit mattered: without it the trace differs.
     let plain_dir = tmp.path().join("plain");
-    run_pure(&s, &mut LocalTransport::new(s.onboard()), &plain_dir).unwrap();
+    run_pure(
+        &s,
+        &mut LocalTransport::new(platoon::assemble::onboard(&s)),
+        &plain_dir,
+    )
+    .unwrap();
     assert!(trace(&plain_dir) != trace(&live_dir), "k3 changed nothing");
 }
 
@@ -233,7 +238,12 @@ fn scheduled_edits_are_validated_naming_the_edit_and_the_bound() {
     );
     let s = Scenario::load(&path).unwrap();
     let dir = tmp.path().join("ok");
-    run_pure(&s, &mut LocalTransport::new(s.onboard()), &dir).unwrap();
+    run_pure(
+        &s,
+        &mut LocalTransport::new(platoon::assemble::onboard(&s)),
+        &dir,
+    )
+    .unwrap();
     let edits = summary(&dir).gain_edits;
     assert_eq!(edits.len(), 1);
     assert!(edits[0].accepted && edits[0].step == 100 && edits[0].follower == 2);

@@ -23,22 +23,19 @@ fn every_law() -> Vec<(String, AnyController)> {
         .laws
         .iter()
         .filter(|(_, law)| {
-            platoon::scenario::law_kind(law) != platoon::core::controller::LawKind::SumoCc
+            platoon::scenario::law::law_kind(law) != platoon::core::controller::LawKind::SumoCc
         })
         .map(|(name, law)| {
             (
                 name.clone(),
-                cmp.with_law(*law)
-                    .unwrap()
-                    .controllers()
+                platoon::assemble::controllers(&cmp.with_law(*law).unwrap())
                     .swap_remove(1)
                     .unwrap(),
             )
         })
         .collect();
     for name in ["eps_0_01.toml", "linear.toml"] {
-        let c = scenario(&format!("paper_straight/{name}"))
-            .controllers()
+        let c = platoon::assemble::controllers(&scenario(&format!("paper_straight/{name}")))
             .swap_remove(1)
             .unwrap();
         all.push((name.into(), c));

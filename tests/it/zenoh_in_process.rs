@@ -18,7 +18,7 @@ use zenoh::Wait;
 use zenoh_support::{endpoint, run_pure, scenario};
 
 fn local_trace(s: &Scenario, dir: &std::path::Path) -> String {
-    let mut t = LocalTransport::new(s.onboard());
+    let mut t = LocalTransport::new(platoon::assemble::onboard(s));
     run_pure(s, &mut t, dir).unwrap();
     std::fs::read_to_string(dir.join("trace.csv")).unwrap()
 }

@@ -22,7 +22,7 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
     let dir = tmp.path();
     let name = "zs_mtls";
     let s = Scenario::load(&scenario(dir, "eps_0_1.toml", name, 0.2)).unwrap();
-    let mut local = LocalTransport::new(s.onboard());
+    let mut local = LocalTransport::new(platoon::assemble::onboard(&s));
     run_pure(&s, &mut local, &dir.join("local")).unwrap();
 
     certificates(dir, &["bridge", "node-a", "node-b"], &["localhost"]);

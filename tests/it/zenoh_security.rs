@@ -109,7 +109,7 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
     let tmp = tempfile::tempdir().unwrap();
     let name = "zs_observer";
     let s = Scenario::load(&scenario(tmp.path(), "linear.toml", name, 0.2)).unwrap();
-    let mut local = LocalTransport::new(s.onboard());
+    let mut local = LocalTransport::new(platoon::assemble::onboard(&s));
     run_pure(&s, &mut local, &tmp.path().join("local")).unwrap();
 
     let mut a = tcp_args(name);

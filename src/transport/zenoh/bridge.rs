@@ -158,7 +158,10 @@ impl ZenohBridge {
         };
         let (measurement_copies, command_copies) =
             (copies(Topic::Measurement)?, copies(Topic::Command)?);
-        let hosted: Vec<bool> = scenario.controllers().iter().map(Option::is_some).collect();
+        let hosted: Vec<bool> = crate::assemble::controllers(scenario)
+            .iter()
+            .map(Option::is_some)
+            .collect();
         let mut broadcast_keys = Vec::with_capacity(n + 1);
         for j in 0..=n {
             let world_side = j == 0 || !hosted[j - 1];

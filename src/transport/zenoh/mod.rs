@@ -542,7 +542,7 @@ pub fn spawn_in_process(
     bridges[0].keep(private);
     let mut out = Vec::with_capacity(platoons.len());
     for (bridge, s) in bridges.into_iter().zip(platoons) {
-        let hosted = s.controllers();
+        let hosted = crate::assemble::controllers(s);
         let vehicles: Vec<usize> = (1..=hosted.len())
             .filter(|i| hosted[i - 1].is_some())
             .collect();

@@ -288,7 +288,7 @@ enum Event {
     Bridge(bool),
 }
 
-/// Hosts one or more followers' controllers (`scenario.onboard()[i - 1]` for follower i).
+/// Hosts one or more followers' controllers (`crate::assemble::onboard(&scenario)[i - 1]` for follower i).
 pub struct ControllerNode {
     session: Session,
     keys: Keys,
@@ -322,7 +322,7 @@ impl ControllerNode {
         // Only this session knows it: its commands carry it, its claims its digest.
         let secret = keys::new_secret();
         let zerr = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
-        let mut all = scenario.onboard();
+        let mut all = crate::assemble::onboard(scenario);
         let radio_on = scenario.radio_on();
         let mut slots = Vec::with_capacity(vehicles.len());
         for &v in vehicles {

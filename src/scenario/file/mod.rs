@@ -2,8 +2,11 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod realism;
+
 use crate::core::discretisation::Discretisation;
 pub use crate::core::message::V2vAccel;
+use crate::core::Gain;
 
 /// A closed interval [lo, hi] for a randomly drawn parameter.
 pub type Bounds = [f64; 2];
@@ -31,16 +34,16 @@ pub struct ScenarioFile {
     pub sumo: Option<SumoSection>,
     /// Realism: actuator limits and delay, sensor imperfections, the radio and controller faults.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub actuator: Option<super::realism::ActuatorSection>,
+    pub actuator: Option<realism::ActuatorSection>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sensors: Option<super::realism::SensorsSection>,
+    pub sensors: Option<realism::SensorsSection>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub radio: Option<super::realism::RadioSection>,
+    pub radio: Option<realism::RadioSection>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub faults: Vec<super::realism::FaultSection>,
+    pub faults: Vec<realism::FaultSection>,
     /// Gains that change during the run, at given steps (a live run's edits, replayed).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub gain_edits: Vec<super::tuning::GainEditSpec>,
+    pub gain_edits: Vec<GainEditSpec>,
     /// The grid `platoon sweep` runs by default; it does not shape a run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<SweepSection>,
@@ -392,4 +395,14 @@ pub enum AccelSensor {
     Plant,
     /// SUMO's reported acceleration: (v_k - v_{k-1})/T, the mean over the last step.
     Sumo,
+}
+
+/// `[[gain_edits]]`: follower `follower`'s gain `gain` becomes `value` from step `step` on.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainEditSpec {
+    pub step: u64,
+    pub follower: usize,
+    pub gain: Gain,
+    pub value: f64,
 }

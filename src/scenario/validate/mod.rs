@@ -8,6 +8,9 @@ use super::file::{
 };
 use crate::core::discretisation::Discretisation;
 use crate::error::InputError;
+use crate::scenario::law;
+
+pub(super) mod realism;
 
 pub(super) struct Check<'a> {
     path: &'a Path,
@@ -314,7 +317,7 @@ fn check_gain_edits(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
     let n = f.platoon.followers;
     let mut order: Vec<usize> = (0..f.gain_edits.len()).collect();
     order.sort_by_key(|&k| (f.gain_edits[k].follower, f.gain_edits[k].step));
-    let mut laws: Vec<ControllerSection> = (0..=n).map(|i| super::law_of(f, i.max(1))).collect();
+    let mut laws: Vec<ControllerSection> = (0..=n).map(|i| law::law_of(f, i.max(1))).collect();
     let mut last: Option<(usize, u64, usize)> = None;
     for k in order {
         let e = &f.gain_edits[k];
@@ -352,7 +355,7 @@ fn check_gain_edits(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
                 format!(
                     "follower {}'s law {} has no live gain {}",
                     e.follower,
-                    super::law_kind(law).as_str(),
+                    law::law_kind(law).as_str(),
                     e.gain
                 ),
             );
@@ -402,7 +405,7 @@ fn check_laws(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
         }
     }
     for i in 1..=n {
-        check_broadcasts(c, f, i, &super::law_of(f, i))?;
+        check_broadcasts(c, f, i, &law::law_of(f, i))?;
     }
     let is_cc = |l: &ControllerSection| matches!(l, ControllerSection::SumoCc { .. });
     let any_cc = is_cc(&f.controller)
@@ -427,14 +430,14 @@ pub(super) fn check_broadcasts(
     follower: usize,
     law: &ControllerSection,
 ) -> Result<(), InputError> {
-    let v2v = super::v2v_use(law);
+    let v2v = law::v2v_use(law);
     let needs_leader = v2v.leader() || (follower == 1 && v2v.predecessor());
     if needs_leader && !f.leader.broadcasts() {
         c.fail(
             "leader.broadcasts",
             format!(
                 "follower {follower}'s law {} reads the leader's V2V broadcast, but the leader does not broadcast: set broadcasts = true in [leader]",
-                super::law_kind(law).as_str()
+                law::law_kind(law).as_str()
             ),
         )?;
     }
@@ -464,7 +467,7 @@ fn check_law_actuator(
             "missing: the law limits its force only with both max_traction_n and max_braking_n",
         )?,
     }
-    let d = super::realism::delay_periods(c, &key("input_delay_s"), a.input_delay_s, &f.run)?;
+    let d = delay_periods(c, &key("input_delay_s"), a.input_delay_s, &f.run)?;
     if a.predictor && d == 0 {
         c.fail(
             &key("predictor"),
@@ -579,14 +582,14 @@ pub(super) fn check_law(
             .validate(),
         )?,
         ControllerSection::Ploeg { .. } => {
-            param(super::ploeg_params(law).expect("a Ploeg law").validate())?
+            param(law::ploeg_params(law).expect("a Ploeg law").validate())?
         }
         ControllerSection::DegradedCacc {
             v2v_timeout_s,
             estimator_time_constant_s,
             ..
         } => {
-            param(super::ploeg_params(law).expect("a Ploeg law").validate())?;
+            param(law::ploeg_params(law).expect("a Ploeg law").validate())?;
             let dt = f.run.control_period_s;
             c.non_negative(
                 &format!("{at}.estimator_time_constant_s"),
@@ -675,4 +678,42 @@ fn max_input_gain(f: &ScenarioFile) -> f64 {
             .fold(0.0, f64::max),
         None => 1.0 / (f.vehicles.mass_kg[0] * f.vehicles.inertial_delay_s[0]),
     }
+}
+
+/// A duration as a whole number of control periods, or an error naming `key`.
+pub(super) fn periods(c: &Check, key: &str, x: f64, dt: f64) -> Result<u64, InputError> {
+    c.non_negative(key, x)?;
+    let n = (x / dt).round();
+    if (n * dt - x).abs() > 1e-9 * dt.max(x) {
+        return Err(c.error(
+            key,
+            format!(
+                "must be a whole number of control periods (run.control_period_s = {dt}), got {x}"
+            ),
+        ));
+    }
+    Ok(n as u64)
+}
+
+/// A delay as a whole number of control periods, no longer than the run.
+pub(super) fn delay_periods(
+    c: &Check,
+    key: &str,
+    x: f64,
+    run: &RunSection,
+) -> Result<usize, InputError> {
+    let n = periods(c, key, x, run.control_period_s)?;
+    within_run(c, key, x, run.duration_s)?;
+    Ok(n as usize)
+}
+
+/// A delay longer than the run holds memory for nothing: refused.
+pub(super) fn within_run(c: &Check, key: &str, x: f64, duration_s: f64) -> Result<(), InputError> {
+    if x > duration_s {
+        c.fail(
+            key,
+            format!("must not exceed the run (run.duration_s = {duration_s}), got {x}"),
+        )?;
+    }
+    Ok(())
 }

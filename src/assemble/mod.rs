@@ -1,0 +1,80 @@
+//! Assembly: a validated scenario (`scenario::Scenario`, plain data) turned into the running
+//! parts: each follower's law, its on-board stack and radio receiver, the radio's replay for the
+//! recorder, and what the recorder needs of each follower. The one place that builds them.
+
+use std::sync::Arc;
+
+use crate::core::{AnyController, Controller, V2vUse};
+use crate::onboard::law;
+use crate::onboard::radio::{RadioMonitor, Reception};
+use crate::onboard::tuner::Tuner;
+use crate::onboard::Onboard;
+use crate::record::trace::FollowerRecord;
+use crate::scenario::law::law_kind;
+use crate::scenario::{ControllerSection, Scenario};
+use crate::world::in_world::cc_followers;
+
+/// One fresh controller per follower; None for a follower whose law runs inside the world (sumo_cc).
+pub fn controllers(s: &Scenario) -> Vec<Option<AnyController>> {
+    (1..=s.follower_count())
+        .map(|i| law::build(s, i, &s.followers[i - 1].law))
+        .collect()
+}
+
+/// Every follower as its transport hosts it: the controller with its radio receiver, fault
+/// schedule and gain edits; None for a follower whose law runs inside the world (sumo_cc).
+pub fn onboard(s: &Scenario) -> Vec<Option<Onboard>> {
+    let shared = Arc::new(s.clone());
+    controllers(s)
+        .into_iter()
+        .enumerate()
+        .map(|(i, c)| {
+            c.map(|c| {
+                let reception = reception(s, i + 1, c.v2v_use());
+                Onboard::new(c, reception, s.realism.faults[i].clone(), s.nominal)
+                    .with_tuning(Tuner::new(shared.clone(), i + 1), s.scheduled_edits(i + 1))
+            })
+        })
+        .collect()
+}
+
+/// Follower `i`'s radio receiver for a law reading `v2v`.
+pub fn reception(s: &Scenario, i: usize, v2v: V2vUse) -> Reception {
+    Reception::new(s.realism.radio.as_ref(), s.file.run.seed, i as u32, v2v)
+}
+
+/// The receivers of the hosted followers, as `onboard` builds them, replayed for the recorder.
+pub fn radio_monitor(s: &Scenario) -> RadioMonitor {
+    let receivers = controllers(s)
+        .iter()
+        .enumerate()
+        .map(|(i, c)| c.as_ref().map(|c| reception(s, i + 1, c.v2v_use())))
+        .collect();
+    RadioMonitor::new(receivers, s.leader_broadcasts, s.radio_on())
+}
+
+/// What the recorder needs of each follower.
+pub fn recorded(s: &Scenario) -> Vec<FollowerRecord> {
+    let controllers = controllers(s);
+    let in_world = cc_followers(s);
+    s.followers
+        .iter()
+        .enumerate()
+        .map(|(i, f)| FollowerRecord {
+            law: law_kind(&f.law),
+            b_hat: match f.law {
+                ControllerSection::EtEsoDsc { b_hat, .. } => Some(b_hat),
+                _ => None,
+            },
+            constant_gap_m: f.spacing_m - s.vehicle_length_m,
+            spacing: controllers[i].as_ref().map_or_else(
+                || {
+                    let cc = in_world.iter().find(|c| c.follower == i + 1);
+                    cc.expect("a follower without a controller runs inside the world")
+                        .spacing
+                },
+                |c| c.spacing(),
+            ),
+        })
+        .collect()
+}

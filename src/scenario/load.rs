@@ -1,0 +1,295 @@
+//! Reads a scenario file and validates it once, at the edge, into its description.
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::core::leader::{LeaderDrive, Sin2Pulse};
+use crate::core::lower_level::NominalVehicle;
+use crate::core::plant::{Disturbance, FollowerParams, State};
+use crate::error::InputError;
+use crate::scenario::file::{self, ControllerSection, GainEditSpec, LeaderSection, ScenarioFile};
+use crate::scenario::law::law_of;
+use crate::scenario::spec::realism::Realism;
+use crate::scenario::spec::{FollowerSpec, LeaderSpec, Scenario};
+use crate::scenario::{recording, streams, validate};
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, InputError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?;
+        if text
+            .parse::<toml::Table>()
+            .is_ok_and(|t| t.contains_key("platoons"))
+        {
+            return Err(InputError::new(
+                path,
+                "platoons",
+                "this is a fleet file; this command takes one platoon's scenario (`platoon sim` and `platoon run` take fleets)",
+            ));
+        }
+        Self::parse(path, &text)
+    }
+
+    /// Validates scenario text as if read from `path`.
+    pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
+        if let Ok(t) = text.parse::<toml::Table>() {
+            validate::check_v2v_accel(path, &t)?;
+        }
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| {
+            if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("platoons")) {
+                return InputError::new(
+                    path,
+                    "platoons",
+                    "this is a fleet file; this command takes one platoon's scenario (`platoon sim` and `platoon run` take fleets)",
+                );
+            }
+            InputError::from_toml(path, text, &e)
+        })?;
+        validate::check(path, &file)?;
+        let realism = validate::realism::check(&validate::Check::new(path), &file)?;
+        let leader = leader_spec(path, &file)?;
+        Ok(Self::build(path, file, realism, leader))
+    }
+
+    fn build(path: &Path, file: ScenarioFile, realism: Realism, leader: LeaderSpec) -> Self {
+        let p = &file.platoon;
+        let run = &file.run;
+        let initial = initial_states(&file);
+        let state = |i: usize| initial[i];
+        let params = draw_params(&file);
+        let followers = (0..p.followers)
+            .map(|i| FollowerSpec {
+                params: params[i],
+                initial: state(i + 1),
+                spacing_m: spacing(p, i),
+                law: law_of(&file, i + 1),
+            })
+            .collect();
+        let mut leader_initial = state(0);
+        if let LeaderSpec::Recorded {
+            drive: LeaderDrive::Recorded { profile, start_s },
+            ..
+        } = &leader
+        {
+            leader_initial[1] = profile.speed(*start_s);
+            leader_initial[2] = profile.accel(*start_s);
+        }
+        Self {
+            path: path.to_path_buf(),
+            control_period_s: run.control_period_s,
+            plant_substeps: validate::substeps(run).expect("validated"),
+            steps: (run.duration_s / run.control_period_s).round() as u64,
+            leader,
+            leader_initial,
+            followers,
+            vehicle_length_m: p.vehicle_length_m,
+            leader_broadcasts: file.leader.broadcasts(),
+            nominal: nominal_vehicle(&file),
+            max_accel_mps2: file
+                .vehicles
+                .max_accel_mps2
+                .unwrap_or(file::DEFAULT_MAX_ACCEL_MPS2),
+            law_name: None,
+            realism,
+            platoon: None,
+            fleet: None,
+            file,
+        }
+    }
+
+    /// The same scenario with `law` as every follower's law (no overrides), validated again.
+    pub fn with_law(&self, law: ControllerSection) -> Result<Scenario, InputError> {
+        let mut file = self.file.clone();
+        file.controller = law;
+        file.controller_override.clear();
+        validate::check(&self.path, &file)?;
+        let realism = validate::realism::check(&validate::Check::new(&self.path), &file)?;
+        Ok(Self::build(&self.path, file, realism, self.leader.clone()))
+    }
+
+    /// The same scenario with `edits` (recorded in `source`) added to its `[[gain_edits]]`, validated again.
+    pub fn with_gain_edits(
+        &self,
+        edits: &[GainEditSpec],
+        source: &Path,
+    ) -> Result<Scenario, InputError> {
+        let mut file = self.file.clone();
+        file.gain_edits.extend_from_slice(edits);
+        validate::check(&self.path, &file).map_err(|e| {
+            InputError::new(
+                source,
+                "gain_edits",
+                format!("the scenario does not take these edits: {e}"),
+            )
+        })?;
+        let mut s = Self::build(&self.path, file, self.realism.clone(), self.leader.clone());
+        s.law_name = self.law_name.clone();
+        Ok(s)
+    }
+
+    /// The same scenario with the `[comparison.laws]` entry `name` as every follower's law.
+    pub fn with_comparison_law(&self, name: &str) -> Result<Scenario, InputError> {
+        let mut s = self.with_law(self.comparison_law(name)?)?;
+        s.law_name = Some(name.to_string());
+        Ok(s)
+    }
+}
+
+/// `[vehicles.nominal]`, or the middle of the bounds (the mean of given vehicles).
+fn nominal_vehicle(file: &ScenarioFile) -> NominalVehicle {
+    let v = &file.vehicles;
+    if let Some(n) = v.nominal {
+        return NominalVehicle {
+            mass_kg: n.mass_kg,
+            air_drag_kg_per_m: n.air_drag_kg_per_m,
+            rolling_resistance: n.rolling_resistance,
+        };
+    }
+    let mid = |b: [f64; 2]| 0.5 * (b[0] + b[1]);
+    match &v.given {
+        Some(g) => {
+            let mean =
+                |f: fn(&file::GivenVehicle) -> f64| g.iter().map(f).sum::<f64>() / g.len() as f64;
+            NominalVehicle {
+                mass_kg: mean(|g| g.mass_kg),
+                air_drag_kg_per_m: mean(|g| g.air_drag_kg_per_m),
+                rolling_resistance: mean(|g| g.rolling_resistance),
+            }
+        }
+        None => NominalVehicle {
+            mass_kg: mid(v.mass_kg),
+            air_drag_kg_per_m: mid(v.air_drag_kg_per_m),
+            rolling_resistance: mid(v.rolling_resistance),
+        },
+    }
+}
+
+fn spacing(p: &file::PlatoonSection, i: usize) -> f64 {
+    p.spacing_per_follower_m
+        .as_ref()
+        .map_or(p.spacing_m, |s| s[i])
+}
+
+/// Every follower's true parameters: given, or drawn uniformly in the bounds by the seeded RNG.
+/// Every vehicle's initial state, leader first, with the seeded random initial errors added.
+fn initial_states(file: &ScenarioFile) -> Vec<State> {
+    let p = &file.platoon;
+    let mut states: Vec<State> = (0..=p.followers)
+        .map(|i| {
+            State::new(
+                p.initial_position_m[i],
+                p.initial_speed_mps[i],
+                p.initial_accel_mps2[i],
+            )
+        })
+        .collect();
+    let Some(r) = &p.random_initial else {
+        return states;
+    };
+    let mut shift_m = 0.0;
+    for (i, s) in states.iter_mut().enumerate().skip(1) {
+        let mut rng = streams::stream(
+            file.run.seed,
+            streams::Stream::Initial { follower: i as u32 },
+        );
+        let mut draw = |max: f64| {
+            if max > 0.0 {
+                rng.random_range(-max..=max)
+            } else {
+                0.0
+            }
+        };
+        // e_i = p_(i-1) - p_i - r_i: moving p_i back by the draw (and everyone behind it) adds
+        // exactly the draw to e_i.
+        shift_m += draw(r.max_spacing_error_m);
+        s[0] -= shift_m;
+        s[1] += draw(r.max_speed_error_mps);
+        s[2] += draw(r.max_accel_mps2);
+    }
+    states
+}
+
+fn draw_params(file: &ScenarioFile) -> Vec<FollowerParams> {
+    let v = &file.vehicles;
+    if let Some(given) = &v.given {
+        return given
+            .iter()
+            .map(|g| FollowerParams {
+                m: g.mass_kg,
+                c: g.air_drag_kg_per_m,
+                mu: g.rolling_resistance,
+                tau: g.inertial_delay_s,
+                sigma: Disturbance {
+                    l1: g.decay_amplitude_mps3,
+                    l2: g.decay_rate_per_s,
+                    l3: g.sine_amplitude_mps3,
+                    l4: g.sine_freq_rad_per_s,
+                },
+            })
+            .collect();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(file.run.seed);
+    let mut draw = |b: [f64; 2]| {
+        if b[0] == b[1] {
+            b[0]
+        } else {
+            rng.random_range(b[0]..=b[1])
+        }
+    };
+    let d = &v.disturbance;
+    (0..file.platoon.followers)
+        .map(|_| FollowerParams {
+            m: draw(v.mass_kg),
+            c: draw(v.air_drag_kg_per_m),
+            mu: draw(v.rolling_resistance),
+            tau: draw(v.inertial_delay_s),
+            sigma: Disturbance {
+                l1: draw(d.decay_amplitude_mps3),
+                l2: draw(d.decay_rate_per_s),
+                l3: draw(d.sine_amplitude_mps3),
+                l4: draw(d.sine_freq_rad_per_s),
+            },
+        })
+        .collect()
+}
+
+/// How the leader of a checked scenario file moves; a recorded drive is read and checked here.
+fn leader_spec(path: &Path, file: &ScenarioFile) -> Result<LeaderSpec, InputError> {
+    Ok(match &file.leader {
+        LeaderSection::Virtual {
+            inertial_delay_s,
+            manoeuvres,
+            ..
+        } => LeaderSpec::Virtual {
+            inertial_delay_s: *inertial_delay_s,
+            pulses: manoeuvres
+                .iter()
+                .map(|m| Sin2Pulse {
+                    start: m.start_s,
+                    duration: m.duration_s,
+                    peak: m.peak_accel_mps2,
+                })
+                .collect(),
+        },
+        LeaderSection::Recorded {
+            file: csv,
+            inertial_delay_s,
+            start_s,
+            ..
+        } => {
+            let r = recording::load(path, file, csv, *start_s)?;
+            LeaderSpec::Recorded {
+                inertial_delay_s: *inertial_delay_s,
+                drive: r.drive,
+                file: r.file,
+                sha256: r.sha256,
+            }
+        }
+        LeaderSection::Sumo { vehicle_id, .. } => LeaderSpec::Sumo {
+            vehicle_id: vehicle_id.clone(),
+        },
+    })
+}

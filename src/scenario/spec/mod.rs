@@ -1,0 +1,192 @@
+//! A validated scenario as plain, typed descriptions: the followers, the leader, the realism, and
+//! the file it came from. `scenario::load` builds it; `assemble` turns it into running parts.
+
+pub mod realism;
+
+use std::path::{Path, PathBuf};
+
+use crate::core::leader::Sin2Pulse;
+use crate::core::lower_level::NominalVehicle;
+use crate::core::plant::{FollowerParams, State};
+use crate::core::{Gain, V2vUse};
+use crate::error::InputError;
+use crate::scenario::file::{ControllerSection, ScenarioFile};
+use crate::scenario::law::v2v_use;
+use realism::Realism;
+
+/// One follower as the world sees it: hidden parameters and initial state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FollowerSpec {
+    pub params: FollowerParams,
+    pub initial: State,
+    /// r_i, front-to-front, m.
+    pub spacing_m: f64,
+    /// The follower's law: the default or its override.
+    pub law: ControllerSection,
+}
+
+/// How the leader moves.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LeaderSpec {
+    /// eq. Model0 with inertial delay and manoeuvres, integrated by the world.
+    Virtual {
+        inertial_delay_s: f64,
+        pulses: Vec<Sin2Pulse>,
+    },
+    /// eq. Model0 driven through a recorded drive, integrated by the world.
+    Recorded {
+        inertial_delay_s: f64,
+        drive: crate::core::leader::LeaderDrive,
+        /// The CSV and the SHA-256 of its bytes.
+        file: PathBuf,
+        sha256: String,
+    },
+    /// A SUMO vehicle driven by SUMO.
+    Sumo { vehicle_id: String },
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub path: PathBuf,
+    pub file: ScenarioFile,
+    pub control_period_s: f64,
+    pub plant_substeps: u32,
+    /// Number of control periods; steps 0..=steps are recorded.
+    pub steps: u64,
+    pub leader: LeaderSpec,
+    pub leader_initial: State,
+    pub followers: Vec<FollowerSpec>,
+    pub vehicle_length_m: f64,
+    /// Whether the leader broadcasts over V2V.
+    pub leader_broadcasts: bool,
+    /// The vehicle the lower-level force step assumes.
+    pub nominal: NominalVehicle,
+    /// A command's |force_n| / mass beyond which the world refuses it, m/s^2.
+    pub max_accel_mps2: f64,
+    /// The `[comparison.laws]` entry every follower runs, when one was chosen (`--law`).
+    pub law_name: Option<String>,
+    /// Actuators, sensors, radio and controller faults.
+    pub realism: Realism,
+    /// Its name in a fleet file; None for a lone platoon.
+    pub platoon: Option<String>,
+    /// The fleet file's name, for a platoon of one.
+    pub fleet: Option<String>,
+}
+
+impl Scenario {
+    /// The scenario's folder, against which its relative paths resolve.
+    pub fn dir(&self) -> &Path {
+        self.path.parent().unwrap_or(Path::new("."))
+    }
+
+    /// Follower `i`'s `[[gain_edits]]` as (step, gain, value).
+    pub fn scheduled_edits(&self, i: usize) -> Vec<(u64, Gain, f64)> {
+        self.file
+            .gain_edits
+            .iter()
+            .filter(|e| e.follower == i)
+            .map(|e| (e.step, e.gain, e.value))
+            .collect()
+    }
+
+    /// The law named `name` in `[comparison.laws]`.
+    pub fn comparison_law(&self, name: &str) -> Result<ControllerSection, InputError> {
+        let laws = self.file.comparison.as_ref().map(|c| &c.laws);
+        laws.and_then(|l| l.get(name)).copied().ok_or_else(|| {
+            let known = laws.map_or_else(
+                || "the file has no [comparison.laws]".to_string(),
+                |l| {
+                    format!(
+                        "it names {}",
+                        l.keys().cloned().collect::<Vec<_>>().join(", ")
+                    )
+                },
+            );
+            InputError::new(
+                &self.path,
+                format!("comparison.laws.{name}"),
+                format!("no such law: {known}"),
+            )
+        })
+    }
+
+    /// The scenario table follower `i`'s law comes from, e.g. `controller_override[2].law`.
+    pub fn law_key(&self, i: usize) -> String {
+        if let Some(name) = &self.law_name {
+            return format!("comparison.laws.{name}");
+        }
+        self.file
+            .controller_override
+            .iter()
+            .rposition(|o| o.followers.contains(&i))
+            .map_or("controller".into(), |k| {
+                format!("controller_override[{}].law", k + 1)
+            })
+    }
+
+    /// Whether any follower's law reads V2V: then every vehicle broadcasts.
+    pub fn radio_on(&self) -> bool {
+        self.followers
+            .iter()
+            .any(|f| v2v_use(&f.law) != V2vUse::None)
+    }
+
+    /// The scenario key of the first law that only SUMO can run (`sumo_cc`), if any.
+    pub fn sumo_only_law(&self) -> Option<String> {
+        let i = self
+            .followers
+            .iter()
+            .position(|f| matches!(f.law, ControllerSection::SumoCc { .. }))?;
+        Some(format!("{}.kind", self.law_key(i + 1)))
+    }
+
+    /// A digest of everything that shapes the controllers and the plants: the scenario file as
+    /// parsed (without its description and objectives), the chosen comparison law and this
+    /// program's version. 16 hex digits of SHA-256; equal on every host that runs the same run.
+    pub fn fingerprint(&self) -> String {
+        use sha2::Digest;
+        let mut file = serde_json::to_value(&self.file).expect("a parsed scenario serialises");
+        if let Some(map) = file.as_object_mut() {
+            map.remove("description");
+            map.remove("objectives");
+            map.remove("sweep");
+            if let LeaderSpec::Recorded { sha256, .. } = &self.leader {
+                map.insert("recording_sha256".into(), sha256.clone().into());
+            }
+        }
+        let shaping = serde_json::json!({
+            "program": env!("CARGO_PKG_VERSION"),
+            "law": self.law_name,
+            "scenario": file,
+        });
+        let digest = sha2::Sha256::digest(shaping.to_string().as_bytes());
+        hex::encode(&digest[..8])
+    }
+
+    /// Vehicle `v`'s initial state (0: the leader), with any random initial errors drawn.
+    pub fn initial(&self, v: usize) -> State {
+        match v {
+            0 => self.leader_initial,
+            i => self.followers[i - 1].initial,
+        }
+    }
+
+    /// Vehicle `v`'s SUMO id (0: a virtual leader's): `leader`, `f1`, ..., prefixed `<platoon>.` in a fleet.
+    pub fn vehicle_id(&self, v: usize) -> String {
+        let prefix = self
+            .platoon
+            .as_ref()
+            .map(|p| format!("{p}."))
+            .unwrap_or_default();
+        match v {
+            0 => format!("{prefix}leader"),
+            i => format!("{prefix}f{i}"),
+        }
+    }
+
+    /// Number of followers.
+    pub fn follower_count(&self) -> usize {
+        self.followers.len()
+    }
+}
