@@ -26,3 +26,8 @@ pub use error::InputError;
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
+
+/// The guide's Rust examples (docs/src), compiled and run by `cargo test --doc`.
+#[cfg(doctest)]
+#[doc = include_str!("../docs/src/envelopes.md")]
+pub struct GuideEnvelopesDoctests;
