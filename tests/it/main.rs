@@ -10,6 +10,7 @@ mod command_guard;
 mod compare;
 mod dashboard;
 mod design;
+mod docs;
 mod envelope_cli;
 mod envelope_scenarios;
 mod fleet;
