@@ -6,7 +6,7 @@ BIN := target/release/platoon
 SCENARIO := sumo_scenarios/paper_straight/eps_0_1.toml
 OUT := runs/paper_straight_eps_0_1
 
-.PHONY: run test venv system build bench lint
+.PHONY: run test venv system build bench lint docs
 # Debian packages the display and browser tests need: Xvfb (sumo-gui) and Chromium (the dashboard).
 SYSTEM_PACKAGES := xvfb chromium fonts-dejavu-core
 
@@ -39,3 +39,8 @@ bench: venv build
 lint:
 	cargo fmt --check
 	cargo clippy --release --all-targets -- -D warnings
+
+# The guide (docs/src) as a book in docs/book, when mdbook is installed; CI does not need it.
+docs:
+	@if command -v mdbook >/dev/null; then mdbook build docs; \
+	else echo "docs: mdbook is not installed (cargo install mdbook --locked); the guide reads as Markdown in docs/src"; fi

@@ -143,10 +143,7 @@ fn markdown_files(dir: &Path) -> Vec<PathBuf> {
 /// The chapter files SUMMARY.md links, in order, relative to docs/src.
 fn summary_chapters() -> Vec<String> {
     let text = std::fs::read_to_string(common::root().join("docs/src/SUMMARY.md")).unwrap();
-    links(&text)
-        .into_iter()
-        .map(|(_, target)| target)
-        .collect()
+    links(&text).into_iter().map(|(_, target)| target).collect()
 }
 
 /// Every inline link and image target outside code: (line, target).
@@ -282,9 +279,7 @@ fn marker(line: &str, at: &str, lang: &str, errors: &mut Vec<String>) -> Marker 
         match reason.strip_prefix("merged over ") {
             Some(p) => return Marker::MergedOver(p.trim().to_string()),
             None => {
-                errors.push(format!(
-                    "{at}: {line}: say `toml: merged over <path>`"
-                ));
+                errors.push(format!("{at}: {line}: say `toml: merged over <path>`"));
                 return Marker::None;
             }
         }
@@ -344,7 +339,9 @@ fn summary_lists_every_chapter_and_only_chapters_that_exist() {
     let mut seen = HashSet::new();
     for c in &listed {
         if !src.join(c).is_file() {
-            errors.push(format!("docs/src/SUMMARY.md lists {c}, which does not exist"));
+            errors.push(format!(
+                "docs/src/SUMMARY.md lists {c}, which does not exist"
+            ));
         }
         if !seen.insert(c.clone()) {
             errors.push(format!("docs/src/SUMMARY.md lists {c} twice"));
@@ -664,21 +661,30 @@ fn check_command(command: &str, makefile: &str) -> Result<(), String> {
     match first.as_str() {
         "make" => {
             for target in words[1..].iter().filter(|w| !w.starts_with('-')) {
-                if !makefile.lines().any(|l| l.starts_with(&format!("{target}:"))) {
+                if !makefile
+                    .lines()
+                    .any(|l| l.starts_with(&format!("{target}:")))
+                {
                     return Err(format!("make {target}: no such Makefile target"));
                 }
             }
         }
-        "cargo" if words.get(1).is_some_and(|w| w == "bench") && words.contains(&"--bench".into()) => {
+        "cargo"
+            if words.get(1).is_some_and(|w| w == "bench") && words.contains(&"--bench".into()) =>
+        {
             let bench = arg("--bench")?;
             if !root.join("benches").join(format!("{bench}.rs")).is_file() {
-                return Err(format!("cargo bench --bench {bench}: no benches/{bench}.rs"));
+                return Err(format!(
+                    "cargo bench --bench {bench}: no benches/{bench}.rs"
+                ));
             }
         }
         "cargo" if words.contains(&"--test".into()) => {
             let t = arg("--test")?;
             if t != "it" && t != "wall_time" {
-                return Err(format!("--test {t}: the test binaries are it and wall_time"));
+                return Err(format!(
+                    "--test {t}: the test binaries are it and wall_time"
+                ));
             }
         }
         "bash" | ".venv/bin/python" => {
@@ -706,7 +712,10 @@ fn every_command_parses() {
             }
         }
     }
-    assert!(platoon_commands > 40, "only {platoon_commands} platoon commands");
+    assert!(
+        platoon_commands > 40,
+        "only {platoon_commands} platoon commands"
+    );
     fail_on(errors);
 }
 
@@ -724,7 +733,13 @@ impl Sandbox {
     fn new() -> Sandbox {
         let root = common::root();
         let dir = tempfile::tempdir().unwrap();
-        for name in ["sumo_scenarios", "python_bridge", "benches", "docs", "Makefile"] {
+        for name in [
+            "sumo_scenarios",
+            "python_bridge",
+            "benches",
+            "docs",
+            "Makefile",
+        ] {
             std::os::unix::fs::symlink(root.join(name), dir.path().join(name)).unwrap();
         }
         let bin = PathBuf::from(env!("CARGO_BIN_EXE_platoon"));
@@ -793,10 +808,7 @@ fn every_command_not_marked_otherwise_runs() {
     for b in blocks.iter().filter(|b| b.lang == "sh") {
         let scripts: Vec<(String, i32)> = match &b.marker {
             Marker::NotRun(_) => continue,
-            Marker::Exits(code) => commands(&b.body)
-                .into_iter()
-                .map(|c| (c, *code))
-                .collect(),
+            Marker::Exits(code) => commands(&b.body).into_iter().map(|c| (c, *code)).collect(),
             _ => vec![(b.body.clone(), 0)],
         };
         for (script, want) in scripts {
@@ -865,9 +877,15 @@ fn toml_blocks_parse_and_pass_the_validators() {
         };
         let dir = tmp.path().join(format!("block{n}"));
         std::fs::create_dir_all(&dir).unwrap();
-        let is_envelope = ["envelope", "safety", "spacing_error", "gap", "control_effort"]
-            .iter()
-            .any(|k| fragment.contains_key(*k));
+        let is_envelope = [
+            "envelope",
+            "safety",
+            "spacing_error",
+            "gap",
+            "control_effort",
+        ]
+        .iter()
+        .any(|k| fragment.contains_key(*k));
         if is_envelope {
             let file = dir.join("doc_example.envelope.toml");
             std::fs::write(&file, &b.body).unwrap();
