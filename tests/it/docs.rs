@@ -817,7 +817,7 @@ fn every_command_not_marked_otherwise_runs() {
             }
             let start = Instant::now();
             let (code, log) = sandbox.bash(&script);
-            times.insert(b.at(), start.elapsed().as_secs_f64());
+            *times.entry(b.at()).or_default() += start.elapsed().as_secs_f64();
             if code != Some(want) {
                 errors.push(format!(
                     "{}: exit {code:?}, the guide says {want}:\n{script}\n--- output (last lines):\n{log}\n",
