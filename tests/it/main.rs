@@ -18,6 +18,7 @@ mod gain_edits;
 mod gui;
 mod hosts_netns;
 mod laws_in_sumo;
+mod modules;
 mod paper_claims;
 mod properties;
 mod python_examples;
