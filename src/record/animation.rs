@@ -7,6 +7,7 @@ use std::path::Path;
 use anyhow::anyhow;
 use plotters::prelude::*;
 
+use super::style::{self, err};
 use super::trace::TraceRow;
 
 /// The file written into the run's (or platoon's) folder.
@@ -171,15 +172,9 @@ fn posterize(rgb: &mut [u8]) {
     }
 }
 
-type Root<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
-
-fn err(e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("{e}")
-}
-
 /// Frame `k`: its bars and line over the faint lines of the `TRAIL` frames before it.
 fn draw_frame(
-    root: &Root,
+    root: &style::Area,
     frames: &Frames,
     k: usize,
     n: usize,
@@ -194,9 +189,9 @@ fn draw_frame(
         if clipped { "   (clipped)" } else { "" }
     );
     let mut chart = ChartBuilder::on(root)
-        .caption(caption, ("sans-serif", 20))
+        .caption(caption, (style::FONT, 20))
         .margin(12)
-        .x_label_area_size(40)
+        .x_label_area_size(style::X_LABEL_AREA)
         .y_label_area_size(70)
         .build_cartesian_2d(0.5..n as f64 + 0.5, -half..half)
         .map_err(err)?;
@@ -232,7 +227,7 @@ fn draw_frame(
             ))
             .map_err(err)?;
     }
-    let line = RED.stroke_width(2);
+    let line = RED.stroke_width(style::LINE_WIDTH);
     chart
         .draw_series(LineSeries::new(now.iter().copied(), line))
         .map_err(err)?;

@@ -9,6 +9,7 @@ pub mod fleet;
 pub mod live;
 pub mod plots;
 pub mod series;
+pub mod style;
 pub mod summary;
 pub mod trace;
 

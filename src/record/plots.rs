@@ -2,21 +2,14 @@
 
 use std::path::Path;
 
-use anyhow::anyhow;
 use plotters::prelude::*;
 
 use super::series::PlotSeries;
+use super::style::{self, canvas, colour, err, legend, legend_line, LINE_WIDTH, SIZE};
 
-const SIZE: (u32, u32) = (1000, 600);
-
-fn err(e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("plotting: {e}")
-}
-
+/// The padded range that shows `xs` (+-1 around a single value or none).
 fn range(xs: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
-        (lo.min(x), hi.max(x))
-    });
+    let (lo, hi) = style::extent(xs);
     if !lo.is_finite() || hi - lo < 1e-9 {
         (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
     } else {
@@ -27,17 +20,11 @@ fn range(xs: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Spacing errors e_i(t) of every follower (Figs. 2, 3 and 6).
 pub fn spacing_errors(series: &PlotSeries, path: &Path, title: &str) -> anyhow::Result<()> {
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    let root = canvas(path, SIZE)?;
     let curves: Vec<Vec<(f64, f64)>> = series.spacing_error_m.iter().map(|d| d.points()).collect();
     let (lo, hi) = range(curves.iter().flatten().map(|p| p.1));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 24))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..series.end_time_s.max(1e-3), lo..hi)
-        .map_err(err)?;
+    let x = 0.0..series.end_time_s.max(1e-3);
+    let mut chart = style::chart(&root, title, 70, x, lo..hi)?;
     chart
         .configure_mesh()
         .x_desc("time (s)")
@@ -45,26 +32,20 @@ pub fn spacing_errors(series: &PlotSeries, path: &Path, title: &str) -> anyhow::
         .draw()
         .map_err(err)?;
     for (i, pts) in curves.into_iter().enumerate() {
-        let color = Palette99::pick(i).to_rgba();
+        let line = colour(i).stroke_width(LINE_WIDTH);
         chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .draw_series(LineSeries::new(pts, line))
             .map_err(err)?
             .label(format!("e_{}", i + 1))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+            .legend(legend_line(line));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
     root.present().map_err(err)
 }
 
 /// True and estimated unmodelled dynamics q, q_hat for the two featured followers (Fig. 4).
 pub fn unmodelled(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
-    let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 * 3 / 2)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    let root = canvas(path, (SIZE.0, SIZE.1 * 3 / 2))?;
     let t_end = series.end_time_s.max(1e-3);
     for (k, area) in root.split_evenly((2, 1)).iter().enumerate() {
         let i = series.featured[k];
@@ -78,7 +59,7 @@ pub fn unmodelled(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
         );
         let (lo, hi) = range(q.iter().chain(&q_hat).map(|p| p.1));
         let mut chart = ChartBuilder::on(area)
-            .caption(format!("follower {i}: q and q_hat"), ("sans-serif", 22))
+            .caption(format!("follower {i}: q and q_hat"), (style::FONT, 22))
             .margin(12)
             .x_label_area_size(35)
             .y_label_area_size(70)
@@ -92,36 +73,24 @@ pub fn unmodelled(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
             .map_err(err)?;
         for (label, pts, color) in [("q (true)", q, BLUE), ("q_hat (ESO)", q_hat, RED)] {
             let pts = pts.into_iter().map(|(t, v)| (t, v.clamp(lo, hi)));
+            let line = color.stroke_width(LINE_WIDTH);
             chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                .draw_series(LineSeries::new(pts, line))
                 .map_err(err)?
                 .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                .legend(legend_line(line));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
     }
     root.present().map_err(err)
 }
 
 /// Triggering instants of each follower's ESO (Fig. 5), one tick per bucket that triggered.
 pub fn triggers(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    let root = canvas(path, SIZE)?;
     let n = series.triggered.len();
-    let mut chart = ChartBuilder::on(&root)
-        .caption("ESO triggering instants", ("sans-serif", 24))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..series.end_time_s.max(1e-3), 0.5..n as f64 + 0.5)
-        .map_err(err)?;
+    let (x, y) = (0.0..series.end_time_s.max(1e-3), 0.5..n as f64 + 0.5);
+    let mut chart = style::chart(&root, "ESO triggering instants", 60, x, y)?;
     chart
         .configure_mesh()
         .x_desc("time (s)")
@@ -130,7 +99,7 @@ pub fn triggers(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
         .draw()
         .map_err(err)?;
     for (i, d) in series.triggered.iter().enumerate() {
-        let color = Palette99::pick(i).to_rgba();
+        let color = colour(i);
         let y = (i + 1) as f64;
         let ticks = d.points().into_iter().filter(|p| p.1 > 0.5).map(|p| p.0);
         chart
@@ -188,35 +157,31 @@ pub fn curves(path: &Path, chart: &CurveChart, curves: &[Curve]) -> anyhow::Resu
         })
         .collect();
     let all = || drawn.iter().flatten();
-    let (x_lo, x_hi) = if chart.x_categories.is_empty() {
-        range(all().map(|p| p.0))
+    let x = if chart.x_categories.is_empty() {
+        let (lo, hi) = range(all().map(|p| p.0));
+        lo..hi
     } else {
-        (-0.5, chart.x_categories.len() as f64 - 0.5)
+        style::categories(chart.x_categories.len())
     };
     let fitted = all().filter(|p| chart.fit_y_from_x.is_none_or(|x0| p.0 >= x0));
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    let root = canvas(path, SIZE)?;
     if chart.log_y {
-        let (lo, hi) = fitted
-            .map(|p| p.1)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
-                (lo.min(y), hi.max(y))
-            });
+        let (lo, hi) = style::extent(fitted.map(|p| p.1));
         let (lo, hi) = if lo.is_finite() {
             (lo / 1.5, hi * 1.5)
         } else {
             (0.1, 10.0)
         };
         let y = (lo..hi).log_scale();
-        draw_curves(&root, chart, curves, &drawn, x_lo..x_hi, y, (lo, hi))
+        draw_curves(&root, chart, curves, &drawn, x, y, (lo, hi))
     } else {
         let (lo, hi) = range(fitted.map(|p| p.1));
-        draw_curves(&root, chart, curves, &drawn, x_lo..x_hi, lo..hi, (lo, hi))
+        draw_curves(&root, chart, curves, &drawn, x, lo..hi, (lo, hi))
     }
 }
 
 fn draw_curves<Y>(
-    root: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    root: &style::Area,
     chart: &CurveChart,
     curves: &[Curve],
     drawn: &[Vec<(f64, f64)>],
@@ -228,22 +193,9 @@ where
     Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
     Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
 {
-    let mut c = ChartBuilder::on(root)
-        .caption(chart.title, ("sans-serif", 24))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x, y)
-        .map_err(err)?;
+    let mut c = style::chart(root, chart.title, 80, x, y)?;
     let integer = |v: &f64| format!("{v:.0}");
-    // A tick that falls between two categories stays unlabelled.
-    let category = |v: &f64| {
-        let k = v.round();
-        match chart.x_categories.get(k as usize) {
-            Some(name) if (v - k).abs() < 1e-6 && k >= 0.0 => name.clone(),
-            _ => String::new(),
-        }
-    };
+    let category = |v: &f64| style::category(chart.x_categories, *v);
     let mut mesh = c.configure_mesh();
     mesh.x_desc(chart.x_desc).y_desc(chart.y_desc);
     if !chart.x_categories.is_empty() {
@@ -255,24 +207,21 @@ where
     }
     mesh.draw().map_err(err)?;
     for (i, (curve, pts)) in curves.iter().zip(drawn).enumerate() {
-        let color = Palette99::pick(i).to_rgba();
+        let color = colour(i);
+        let line = color.stroke_width(LINE_WIDTH);
         let clipped: Vec<(f64, f64)> = pts
             .iter()
             .map(|&(x, y)| (x, y.clamp(clip.0, clip.1)))
             .collect();
-        c.draw_series(LineSeries::new(clipped.clone(), color.stroke_width(2)))
+        c.draw_series(LineSeries::new(clipped.clone(), line))
             .map_err(err)?
             .label(curve.label.as_str())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+            .legend(legend_line(line));
         if chart.markers {
             c.draw_series(clipped.iter().map(|&p| Circle::new(p, 4, color.filled())))
                 .map_err(err)?;
         }
     }
-    c.configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend(&mut c, SeriesLabelPosition::MiddleRight)?;
     root.present().map_err(err)
 }

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use super::grid::{Grid, Point};
 use super::journal::Journal;
-use super::row::{FollowerRow, RunRow, Status};
+use super::row::{Ended, RunRow, Status};
 use crate::runner::{self, RunOptions};
 use crate::scenario::Scenario;
 use crate::transport::local::LocalTransport;
@@ -87,47 +87,18 @@ pub fn run_point(
         Backend::Sumo => {
             match crate::world::sumo::SumoWorld::new(std::slice::from_ref(&scenario)) {
                 Ok(mut world) => runner::run(&scenario, &mut world, &mut transport, &opts)?,
-                Err(e) => return Ok(Some(failed(point, &scenario, &format!("{e:#}")))),
+                Err(e) => {
+                    let ended = Ended::Failed(format!("{e:#}"));
+                    return Ok(Some(RunRow::new(point, &scenario, ended)));
+                }
             }
         }
     };
     if result.summary.interrupted {
         return Ok(None);
     }
-    Ok(Some(RunRow::new(
-        point,
-        &scenario,
-        &result.summary,
-        &result.figures,
-    )))
-}
-
-/// The row of a run that left no figures: every follower's figures missing, nothing held.
-fn failed(point: &Point, scenario: &Scenario, reason: &str) -> RunRow {
-    let windows = scenario.file.objectives.windows_s.len();
-    RunRow {
-        run: point.run,
-        seed: point.seed,
-        settings: point.settings.clone(),
-        status: Status::Failed,
-        reason: reason.to_string(),
-        followers: (1..=scenario.follower_count() as u32)
-            .zip(&scenario.followers)
-            .map(|(i, f)| FollowerRow {
-                follower: i,
-                law: crate::scenario::law_kind(&f.law).as_str().to_string(),
-                max_abs_error_m: None,
-                window_max_abs_error_m: vec![None; windows],
-                settle_max_abs_error_m: None,
-                min_gap_m: None,
-                max_abs_force_n: None,
-                triggers: None,
-                delta_held: false,
-                eps_held: false,
-                drawn: super::row::Drawn::of(scenario, i as usize),
-            })
-            .collect(),
-    }
+    let ended = Ended::Ran(&result.summary, &result.figures);
+    Ok(Some(RunRow::new(point, &scenario, ended)))
 }
 
 /// Runs `point` in a worker process (`platoon sweep-worker`): the job on its standard input,
@@ -159,11 +130,8 @@ fn run_in_worker(job: &Job, point: &Point) -> anyhow::Result<Option<RunRow>> {
             .rev()
             .find(|l| !l.trim().is_empty())
             .unwrap_or("");
-        return Ok(Some(failed(
-            point,
-            &scenario,
-            &format!("worker exited with {}: {reason}", out.status),
-        )));
+        let ended = Ended::Failed(format!("worker exited with {}: {reason}", out.status));
+        return Ok(Some(RunRow::new(point, &scenario, ended)));
     }
     serde_json::from_slice(&out.stdout).with_context(|| {
         format!(

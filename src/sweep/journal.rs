@@ -87,6 +87,30 @@ impl Manifest {
         fields.into_iter().find(|(_, same)| !same).map(|(f, _)| f)
     }
 
+    /// Refuses `dir` when its sweep.json is another sweep's or another shard's; says whether
+    /// it holds this one.
+    pub fn claim(&self, dir: &Path) -> Result<bool, InputError> {
+        let path = dir.join(MANIFEST);
+        if !path.is_file() {
+            return Ok(false);
+        }
+        let old = Manifest::load(dir)?;
+        match old
+            .differs(self)
+            .or((old.shard != self.shard).then_some("shard"))
+        {
+            None => Ok(true),
+            Some(field) => Err(InputError::new(
+                &path,
+                field,
+                format!(
+                    "differs from this sweep's: {} holds another sweep (choose another --out, or delete it)",
+                    dir.display()
+                ),
+            )),
+        }
+    }
+
     /// sweep.csv's header.
     pub fn header(&self) -> Vec<String> {
         let keys: Vec<String> = self.grid.axes.iter().map(|a| a.key.clone()).collect();
@@ -199,22 +223,7 @@ impl Journal {
     /// sweep; returns the runs already done. Another sweep's directory is an input error.
     pub fn open(dir: &Path, manifest: Manifest) -> anyhow::Result<(Self, Vec<RunRow>)> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let done = if dir.join(MANIFEST).is_file() {
-            let old = Manifest::load(dir)?;
-            if let Some(field) = old
-                .differs(&manifest)
-                .or((old.shard != manifest.shard).then_some("shard"))
-            {
-                return Err(InputError::new(
-                    &dir.join(MANIFEST),
-                    field,
-                    format!(
-                        "differs from this sweep's: {} holds another sweep (choose another --out, or delete it)",
-                        dir.display()
-                    ),
-                )
-                .into());
-            }
+        let done = if manifest.claim(dir)? {
             if dir.join(TABLE).is_file() {
                 read_table(dir, &manifest)?
             } else {

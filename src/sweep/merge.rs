@@ -88,17 +88,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Manifest, Vec<RunRow>), InputError> {
 
 /// Writes a merged sweep into `out`, which must not hold another sweep.
 pub fn write(out: &Path, manifest: &Manifest, runs: &[RunRow]) -> anyhow::Result<()> {
-    if out.join(journal::MANIFEST).is_file() {
-        let old = Manifest::load(out)?;
-        if old != *manifest {
-            return Err(InputError::new(
-                &out.join(journal::MANIFEST),
-                old.differs(manifest).unwrap_or("shard"),
-                format!("differs: {} holds another sweep", out.display()),
-            )
-            .into());
-        }
-    }
+    manifest.claim(out)?;
     std::fs::create_dir_all(out)?;
     manifest.write(out)?;
     journal::write_table(out, manifest, runs)

@@ -6,25 +6,16 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use anyhow::anyhow;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
-use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::aggregate::{self, percentile, short, Aggregate, Group};
 use super::{Grid, RunRow};
-
-/// The size and caption font of the run's figures (record::plots).
-const SIZE: (u32, u32) = (1000, 600);
-const CAPTION: (&str, u32) = ("sans-serif", 24);
-
-type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
-
-fn err(e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("plotting: {e}")
-}
+use crate::record::style::{
+    self, canvas, category, colour, err, legend, legend_line, Area, LINE_WIDTH, SIZE,
+};
 
 /// All figures of the sweep into `dir`, with the objectives `eps_m` (settle window) and
 /// `delta_m` (whole run) as lines; returns the paths written. Without rows, writes nothing.
@@ -91,15 +82,6 @@ fn not_drawn_note(n: usize) -> String {
     }
 }
 
-/// The label of category tick `v`: the `v`-th label; a tick between categories stays empty.
-fn category(labels: &[String], v: f64) -> String {
-    let k = v.round();
-    match labels.get(k as usize) {
-        Some(name) if (v - k).abs() < 1e-6 && k >= 0.0 => name.clone(),
-        _ => String::new(),
-    }
-}
-
 /// A value axis: logarithmic when the values are positive and span more than a decade.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Scale {
@@ -110,11 +92,7 @@ enum Scale {
 impl Scale {
     /// The padded scale that shows the finite `values`.
     fn fit(values: impl Iterator<Item = f64>) -> Self {
-        let (lo, hi) = values
-            .filter(|v| v.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                (lo.min(v), hi.max(v))
-            });
+        let (lo, hi) = style::extent(values.filter(|v| v.is_finite()));
         if !lo.is_finite() {
             Scale::Linear(0.0, 1.0)
         } else if lo > 0.0 && hi / lo > 10.0 {
@@ -188,9 +166,8 @@ fn settle_error_box(
         not_drawn_note(not_drawn)
     );
     let width = SIZE.0.max(130 * groups.len() as u32 + 200);
-    let root = BitMapBackend::new(path, (width, SIZE.1)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let x = -0.5..groups.len() as f64 - 0.5;
+    let root = canvas(path, (width, SIZE.1))?;
+    let x = style::categories(groups.len());
     let figure = BoxFigure {
         caption: &caption,
         labels,
@@ -218,13 +195,7 @@ impl BoxFigure<'_> {
         Y::CoordDescType: ValueFormatter<f64>,
     {
         let (x_lo, x_hi) = (x.start, x.end);
-        let mut chart = ChartBuilder::on(root)
-            .caption(self.caption, CAPTION)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x, y)
-            .map_err(err)?;
+        let mut chart = style::chart(root, self.caption, 80, x, y)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -234,7 +205,7 @@ impl BoxFigure<'_> {
             .y_desc("settle-window max|e|, worst follower (m)")
             .draw()
             .map_err(err)?;
-        let eps_style = RED.stroke_width(2);
+        let eps_style = RED.stroke_width(LINE_WIDTH);
         chart
             .draw_series(LineSeries::new(
                 [(x_lo, self.eps_m), (x_hi, self.eps_m)],
@@ -242,19 +213,13 @@ impl BoxFigure<'_> {
             ))
             .map_err(err)?
             .label(format!("eps = {} m", self.eps_m))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], eps_style));
+            .legend(legend_line(eps_style));
         for (k, b) in self.boxes.iter().enumerate() {
             if let Some(b) = b {
-                draw_box(&mut chart, k as f64, b, Palette99::pick(k).to_rgba())?;
+                draw_box(&mut chart, k as f64, b, colour(k))?;
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         root.present().map_err(err)
     }
 }
@@ -267,13 +232,12 @@ fn draw_box<Y: Ranged<ValueType = f64>>(
     color: RGBAColor,
 ) -> anyhow::Result<()> {
     let (half, cap) = (0.3, 0.12);
-    let line =
-        |points: [(f64, f64); 2], width: u32| PathElement::new(points, color.stroke_width(width));
+    let line = |points: [(f64, f64); 2]| PathElement::new(points, color.stroke_width(LINE_WIDTH));
     let corners = [(x - half, b.q1_m), (x + half, b.q3_m)];
     chart
         .draw_series([
             Rectangle::new(corners, color.mix(0.25).filled()),
-            Rectangle::new(corners, color.stroke_width(2)),
+            Rectangle::new(corners, color.stroke_width(LINE_WIDTH)),
         ])
         .map_err(err)?;
     chart
@@ -282,10 +246,10 @@ fn draw_box<Y: Ranged<ValueType = f64>>(
                 [(x - half, b.median_m), (x + half, b.median_m)],
                 BLACK.stroke_width(3),
             ),
-            line([(x, b.q3_m), (x, b.high_m)], 2),
-            line([(x, b.q1_m), (x, b.low_m)], 2),
-            line([(x - cap, b.high_m), (x + cap, b.high_m)], 2),
-            line([(x - cap, b.low_m), (x + cap, b.low_m)], 2),
+            line([(x, b.q3_m), (x, b.high_m)]),
+            line([(x, b.q1_m), (x, b.low_m)]),
+            line([(x - cap, b.high_m), (x + cap, b.high_m)]),
+            line([(x - cap, b.low_m), (x + cap, b.low_m)]),
         ])
         .map_err(err)?;
     chart
@@ -340,20 +304,14 @@ fn settle_error_heatmap(
     if not_drawn > 0 {
         caption += &format!("; {not_drawn} failed/NaN as inf");
     }
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    let root = canvas(path, SIZE)?;
     let (main, bar) = root.split_horizontally(SIZE.0 - 170);
     let names = aggregate::short_keys(&grid.axes.iter().map(|x| x.key.clone()).collect::<Vec<_>>());
-    let mut chart = ChartBuilder::on(&main)
-        .caption(caption, CAPTION)
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(80)
-        .build_cartesian_2d(
-            -0.5..columns.len() as f64 - 0.5,
-            -0.5..rows.len() as f64 - 0.5,
-        )
-        .map_err(err)?;
+    let (x, y) = (
+        style::categories(columns.len()),
+        style::categories(rows.len()),
+    );
+    let mut chart = style::chart(&main, &caption, 80, x, y)?;
     chart
         .configure_mesh()
         .disable_mesh()
@@ -376,14 +334,14 @@ fn settle_error_heatmap(
             )])
             .map_err(err)?;
         let ink = if is_dark(fill) { WHITE } else { BLACK };
-        let style = TextStyle::from(("sans-serif", 18).into_font())
+        let text = TextStyle::from((style::FONT, 18).into_font())
             .color(&ink)
             .pos(Pos::new(HPos::Center, VPos::Center));
         let [top, bottom] = cell_text(&c.agg);
         chart
             .draw_series([EmptyElement::at((x, y))
-                + Text::new(top, (0, -11), style.clone())
-                + Text::new(bottom, (0, 11), style.clone())])
+                + Text::new(top, (0, -11), text.clone())
+                + Text::new(bottom, (0, 11), text.clone())])
             .map_err(err)?;
     }
     colour_bar(&bar, decades)?;
@@ -393,12 +351,8 @@ fn settle_error_heatmap(
 /// The log10 range of the finite positive `values` for the colour scale, at least a decade wide
 /// around a single value.
 fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite() && *v > 0.0)
-        .map(f64::log10)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
+    let decades = values.filter(|v| v.is_finite() && *v > 0.0).map(f64::log10);
+    let (lo, hi) = style::extent(decades);
     if !lo.is_finite() {
         (-1.0, 0.0)
     } else if hi - lo < 1e-9 {
@@ -439,10 +393,10 @@ fn cell_text(agg: &Aggregate) -> [String; 2] {
 /// The colour bar of the heat map: viridis over `decades` (log10 m), labelled in m.
 fn colour_bar(area: &Area, (lo, hi): (f64, f64)) -> anyhow::Result<()> {
     let mut chart = ChartBuilder::on(area)
-        .caption("median (m)", ("sans-serif", 18))
-        .margin(15)
+        .caption("median (m)", (style::FONT, 18))
+        .margin(style::MARGIN)
         .margin_top(25)
-        .x_label_area_size(40)
+        .x_label_area_size(style::X_LABEL_AREA)
         .right_y_label_area_size(80)
         .build_cartesian_2d(0.0..1.0, (10f64.powf(lo)..10f64.powf(hi)).log_scale())
         .map_err(err)?;
@@ -450,7 +404,7 @@ fn colour_bar(area: &Area, (lo, hi): (f64, f64)) -> anyhow::Result<()> {
         .configure_mesh()
         .disable_mesh()
         .x_labels(0)
-        .label_style(("sans-serif", 14))
+        .label_style((style::FONT, 14))
         .draw()
         .map_err(err)?;
     let steps = 64;
@@ -506,8 +460,7 @@ fn worst_error_cdf(
     }
     let scale = Scale::fit(values.iter().flatten().copied().chain([delta_m]));
     let curves: Vec<Vec<(f64, f64)>> = values.iter().map(|v| cdf_steps(v, scale.high())).collect();
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    let root = canvas(path, SIZE)?;
     let figure = CdfFigure {
         caption: &caption,
         labels,
@@ -535,13 +488,7 @@ impl CdfFigure<'_> {
         X::CoordDescType: ValueFormatter<f64>,
     {
         let top = 1.02;
-        let mut chart = ChartBuilder::on(root)
-            .caption(self.caption, CAPTION)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x, 0.0..top)
-            .map_err(err)?;
+        let mut chart = style::chart(root, self.caption, 70, x, 0.0..top)?;
         chart
             .configure_mesh()
             .x_desc("max|e| over the run, worst follower (m)")
@@ -552,19 +499,14 @@ impl CdfFigure<'_> {
             if curve.is_empty() {
                 continue;
             }
-            let color = Palette99::pick(k).to_rgba();
+            let line = colour(k).stroke_width(LINE_WIDTH);
             chart
-                .draw_series(LineSeries::new(
-                    curve.iter().copied(),
-                    color.stroke_width(2),
-                ))
+                .draw_series(LineSeries::new(curve.iter().copied(), line))
                 .map_err(err)?
                 .label(label.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                .legend(legend_line(line));
         }
-        let delta_style = BLACK.stroke_width(2);
+        let delta_style = BLACK.stroke_width(LINE_WIDTH);
         chart
             .draw_series(LineSeries::new(
                 [(self.delta_m, 0.0), (self.delta_m, top)],
@@ -572,14 +514,8 @@ impl CdfFigure<'_> {
             ))
             .map_err(err)?
             .label(format!("delta = {} m", self.delta_m))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], delta_style));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+            .legend(legend_line(delta_style));
+        legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         root.present().map_err(err)
     }
 }

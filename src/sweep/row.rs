@@ -134,56 +134,24 @@ pub struct RunRow {
     pub followers: Vec<FollowerRow>,
 }
 
+/// How a run ended, as its row is built from it.
+pub enum Ended<'a> {
+    /// It ran to a summary and figures.
+    Ran(&'a Summary, &'a Figures),
+    /// It left no figures, for this reason.
+    Failed(String),
+}
+
 impl RunRow {
-    /// The row of a run of `scenario` from its summary and figures.
-    pub fn new(
-        point: &super::Point,
-        scenario: &crate::scenario::Scenario,
-        summary: &Summary,
-        fig: &Figures,
-    ) -> Self {
-        let objectives = &scenario.file.objectives;
-        let peak = |p: Option<(f64, f64)>| p.map(|(x, _)| x);
-        let followers = (1..=fig.followers.len() as u32)
-            .map(|i| {
-                let whole = fig.whole(i);
-                let settle = peak(fig.on(i, Some(objectives.settle_window_s)).peak_abs_error_m);
-                let max_e = peak(whole.peak_abs_error_m);
-                let f = &fig.followers[i as usize - 1];
-                FollowerRow {
-                    follower: i,
-                    law: f.law.map_or("", |l| l.as_str()).to_string(),
-                    max_abs_error_m: max_e,
-                    window_max_abs_error_m: objectives
-                        .windows_s
-                        .iter()
-                        .map(|w| peak(fig.on(i, Some(*w)).peak_abs_error_m))
-                        .collect(),
-                    settle_max_abs_error_m: settle,
-                    min_gap_m: peak(whole.min_gap_m),
-                    max_abs_force_n: peak(whole.peak_abs_force_n),
-                    triggers: f.has_eso.then_some(whole.triggers),
-                    delta_held: at_most(max_e, objectives.delta_m),
-                    eps_held: at_most(settle, objectives.eps_m),
-                    drawn: Drawn::of(scenario, i as usize),
-                }
-            })
-            .collect();
-        let collided = !summary.collisions.is_empty() || !summary.teleports.is_empty();
-        let (status, reason) = match (&summary.failure, collided) {
-            (Some(e), _) => (Status::Failed, e.clone()),
-            (None, true) => (
-                Status::Collided,
-                summary
-                    .collisions
-                    .iter()
-                    .chain(&summary.teleports)
-                    .map(|e| format!("{:?} at {} s", e.event, e.time_s))
-                    .next()
-                    .unwrap_or_default(),
-            ),
-            (None, false) if summary.ok => (Status::Held, String::new()),
-            (None, false) => (Status::Violated, String::new()),
+    /// The row of a run of `scenario` at `point`. A failed run's followers have every figure
+    /// missing and hold nothing.
+    pub fn new(point: &super::Point, scenario: &crate::scenario::Scenario, ended: Ended) -> Self {
+        let (status, reason, followers) = match ended {
+            Ended::Ran(summary, fig) => {
+                let (status, reason) = status_of(summary);
+                (status, reason, ran_followers(scenario, fig))
+            }
+            Ended::Failed(reason) => (Status::Failed, reason, failed_followers(scenario)),
         };
         Self {
             run: point.run,
@@ -221,6 +189,78 @@ impl RunRow {
     fn ended_cleanly(&self) -> bool {
         !matches!(self.status, Status::Failed | Status::Collided) && !self.followers.is_empty()
     }
+}
+
+/// A finished run's status and reason, from its summary.
+fn status_of(summary: &Summary) -> (Status, String) {
+    let collided = !summary.collisions.is_empty() || !summary.teleports.is_empty();
+    match (&summary.failure, collided) {
+        (Some(e), _) => (Status::Failed, e.clone()),
+        (None, true) => (
+            Status::Collided,
+            summary
+                .collisions
+                .iter()
+                .chain(&summary.teleports)
+                .map(|e| format!("{:?} at {} s", e.event, e.time_s))
+                .next()
+                .unwrap_or_default(),
+        ),
+        (None, false) if summary.ok => (Status::Held, String::new()),
+        (None, false) => (Status::Violated, String::new()),
+    }
+}
+
+/// Each follower's row from a run's figures.
+fn ran_followers(scenario: &crate::scenario::Scenario, fig: &Figures) -> Vec<FollowerRow> {
+    let objectives = &scenario.file.objectives;
+    let peak = |p: Option<(f64, f64)>| p.map(|(x, _)| x);
+    (1..=fig.followers.len() as u32)
+        .map(|i| {
+            let whole = fig.whole(i);
+            let settle = peak(fig.on(i, Some(objectives.settle_window_s)).peak_abs_error_m);
+            let max_e = peak(whole.peak_abs_error_m);
+            let f = &fig.followers[i as usize - 1];
+            FollowerRow {
+                follower: i,
+                law: f.law.map_or("", |l| l.as_str()).to_string(),
+                max_abs_error_m: max_e,
+                window_max_abs_error_m: objectives
+                    .windows_s
+                    .iter()
+                    .map(|w| peak(fig.on(i, Some(*w)).peak_abs_error_m))
+                    .collect(),
+                settle_max_abs_error_m: settle,
+                min_gap_m: peak(whole.min_gap_m),
+                max_abs_force_n: peak(whole.peak_abs_force_n),
+                triggers: f.has_eso.then_some(whole.triggers),
+                delta_held: at_most(max_e, objectives.delta_m),
+                eps_held: at_most(settle, objectives.eps_m),
+                drawn: Drawn::of(scenario, i as usize),
+            }
+        })
+        .collect()
+}
+
+/// Each follower's row of a run that left no figures: every figure missing, nothing held.
+fn failed_followers(scenario: &crate::scenario::Scenario) -> Vec<FollowerRow> {
+    let windows = scenario.file.objectives.windows_s.len();
+    (1..=scenario.follower_count() as u32)
+        .zip(&scenario.followers)
+        .map(|(i, f)| FollowerRow {
+            follower: i,
+            law: crate::scenario::law_kind(&f.law).as_str().to_string(),
+            max_abs_error_m: None,
+            window_max_abs_error_m: vec![None; windows],
+            settle_max_abs_error_m: None,
+            min_gap_m: None,
+            max_abs_force_n: None,
+            triggers: None,
+            delta_held: false,
+            eps_held: false,
+            drawn: Drawn::of(scenario, i as usize),
+        })
+        .collect()
 }
 
 /// The largest value, NaN and None counting as infinitely bad, and so does no value at all.
