@@ -11,6 +11,8 @@
 //! Pure: no I/O, no clock, no allocation. It only computes the law; SUMO's CC/ACC switch
 //! (`min(_cc, _acc)`, CC alone when gap > 250 m) and actuator limits live elsewhere.
 
+use super::bounds::{finite_and, Refusal};
+
 /// SUMO's `accHeadwayTime` default, s (`CC_VehicleVariables` constructor; set with `ccaht`).
 pub const SUMO_TIME_GAP_S: f64 = 1.5;
 /// SUMO's `accLambda` default, 1/s (vType attribute `lambda`, default 0.1).
@@ -42,10 +44,15 @@ impl Default for AccParams {
 
 impl AccParams {
     /// Refuses non-finite values, h <= 0, lambda <= 0 and s0 < 0; the error names the key.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        positive("time_gap_s", self.time_gap_s)?;
-        positive("lambda_per_s", self.lambda_per_s)?;
-        non_negative("standstill_gap_m", self.standstill_gap_m)
+    pub fn validate(&self) -> Result<(), Refusal> {
+        let Self {
+            time_gap_s: h,
+            lambda_per_s: lambda,
+            standstill_gap_m: s0,
+        } = *self;
+        finite_and("time_gap_s", h, h > 0.0, "> 0")?;
+        finite_and("lambda_per_s", lambda, lambda > 0.0, "> 0")?;
+        finite_and("standstill_gap_m", s0, s0 >= 0.0, ">= 0")
     }
 }
 
@@ -75,20 +82,6 @@ impl Acc {
     pub fn spacing_error_m(&self, speed_mps: f64, gap_m: f64) -> f64 {
         gap_m - (self.params.standstill_gap_m + self.params.time_gap_s * speed_mps)
     }
-}
-
-fn positive(key: &'static str, x: f64) -> Result<(), (&'static str, String)> {
-    if !x.is_finite() || x <= 0.0 {
-        return Err((key, format!("must be finite and > 0, got {x}")));
-    }
-    Ok(())
-}
-
-fn non_negative(key: &'static str, x: f64) -> Result<(), (&'static str, String)> {
-    if !x.is_finite() || x < 0.0 {
-        return Err((key, format!("must be finite and >= 0, got {x}")));
-    }
-    Ok(())
 }
 
 #[cfg(test)]

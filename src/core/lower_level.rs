@@ -11,6 +11,7 @@
 //! clamped to the vType's [-decel, accel]: see [`sumo_first_order_lag_mps2`].
 //! Pure: no I/O, no clock, no allocation; no feedback on the measured acceleration.
 
+use super::bounds::{finite_and, Refusal};
 use super::plant::G;
 
 /// SUMO's default engine time constant, s (vType attribute `tauEngine`, key `cctau`).
@@ -38,22 +39,15 @@ impl NominalVehicle {
     }
 
     /// Refuses non-finite values, m <= 0, c < 0 and mu < 0; the error names the key.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let check = |key, x: f64, ok: bool, want: &str| {
-            if x.is_finite() && ok {
-                Ok(())
-            } else {
-                Err((key, format!("must be finite and {want}, got {x}")))
-            }
-        };
+    pub fn validate(&self) -> Result<(), Refusal> {
         let (m, c, mu) = (
             self.mass_kg,
             self.air_drag_kg_per_m,
             self.rolling_resistance,
         );
-        check("mass_kg", m, m > 0.0, "> 0")?;
-        check("air_drag_kg_per_m", c, c >= 0.0, ">= 0")?;
-        check("rolling_resistance", mu, mu >= 0.0, ">= 0")
+        finite_and("mass_kg", m, m > 0.0, "> 0")?;
+        finite_and("air_drag_kg_per_m", c, c >= 0.0, ">= 0")?;
+        finite_and("rolling_resistance", mu, mu >= 0.0, ">= 0")
     }
 
     /// u = m a_des + c v^2 + m g mu, N.

@@ -7,6 +7,7 @@
 
 pub mod acc;
 pub mod anti_windup;
+pub mod bounds;
 pub mod controller;
 pub mod degraded_cacc;
 pub mod delay_line;

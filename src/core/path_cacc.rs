@@ -21,6 +21,8 @@
 //! The predecessor and leader speeds are the received ones too; only the gap is radar.
 //! Pure: no I/O, no clock, no allocation.
 
+use super::bounds::{finite_and, Refusal};
+
 /// SUMO's default C1 (vType attribute `c1`).
 pub const SUMO_C1: f64 = 0.5;
 /// SUMO's default damping ratio xi (vType attribute `xi`).
@@ -58,35 +60,18 @@ impl Default for PathCaccParams {
 impl PathCaccParams {
     /// Refuses non-finite values, C1 outside [0, 1], xi < 1 (sqrt(xi^2 - 1) would be NaN),
     /// omega_n <= 0 and a negative gap; the error names the key.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), Refusal> {
         let Self {
             c1,
             xi,
             omega_n_rad_per_s: wn,
             desired_gap_m,
         } = *self;
-        if !c1.is_finite() || !(0.0..=1.0).contains(&c1) {
-            return Err(("c1", format!("must be finite and in [0, 1], got {c1}")));
-        }
-        if !xi.is_finite() || xi < 1.0 {
-            return Err((
-                "xi",
-                format!("must be finite and >= 1 (sqrt(xi^2 - 1)), got {xi}"),
-            ));
-        }
-        if !wn.is_finite() || wn <= 0.0 {
-            return Err((
-                "omega_n_rad_per_s",
-                format!("must be finite and > 0, got {wn}"),
-            ));
-        }
-        if !desired_gap_m.is_finite() || desired_gap_m < 0.0 {
-            return Err((
-                "desired_gap_m",
-                format!("must be finite and >= 0, got {desired_gap_m}"),
-            ));
-        }
-        Ok(())
+        let gap = desired_gap_m;
+        finite_and("c1", c1, (0.0..=1.0).contains(&c1), "in [0, 1]")?;
+        finite_and("xi", xi, xi >= 1.0, ">= 1 (sqrt(xi^2 - 1))")?;
+        finite_and("omega_n_rad_per_s", wn, wn > 0.0, "> 0")?;
+        finite_and("desired_gap_m", gap, gap >= 0.0, ">= 0")
     }
 }
 

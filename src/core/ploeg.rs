@@ -24,6 +24,8 @@
 //! v_{i-1} is the radar speed, not the received one.
 //! Pure: no I/O, no clock, no allocation.
 
+use super::bounds::{finite_and, Refusal};
+
 /// SUMO's default time gap h, s (vType attribute `ploegH`, key `ccph`).
 pub const SUMO_TIME_GAP_S: f64 = 0.5;
 /// SUMO's default kp, 1/s^2 (vType attribute `ploegKp`, key `ccpkp`).
@@ -60,24 +62,17 @@ impl Default for PloegParams {
 
 impl PloegParams {
     /// Refuses non-finite values, h <= 0, kp <= 0, kd < 0 and r < 0; the error names the key.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let check = |key, x: f64, ok: bool, want: &str| {
-            if x.is_finite() && ok {
-                Ok(())
-            } else {
-                Err((key, format!("must be finite and {want}, got {x}")))
-            }
-        };
+    pub fn validate(&self) -> Result<(), Refusal> {
         let Self {
             time_gap_s: h,
             kp,
             kd,
             standstill_gap_m: r,
         } = *self;
-        check("time_gap_s", h, h > 0.0, "> 0")?;
-        check("kp", kp, kp > 0.0, "> 0")?;
-        check("kd", kd, kd >= 0.0, ">= 0")?;
-        check("standstill_gap_m", r, r >= 0.0, ">= 0")
+        finite_and("time_gap_s", h, h > 0.0, "> 0")?;
+        finite_and("kp", kp, kp > 0.0, "> 0")?;
+        finite_and("kd", kd, kd >= 0.0, ">= 0")?;
+        finite_and("standstill_gap_m", r, r >= 0.0, ">= 0")
     }
 }
 

@@ -18,7 +18,7 @@
 use nalgebra::{DMatrix, DVector, Schur};
 use serde::Serialize;
 
-use super::{Condition, DesignInput, ParameterBox};
+use super::{Condition, DesignInput, FollowerCase, ParameterBox};
 use crate::core::delay_line::DelayLine;
 use crate::core::dsc::DscGains;
 use crate::core::eso::EsoGains;
@@ -80,6 +80,20 @@ impl SampledLoop {
             plant_step_s,
             speed_mps,
         }
+    }
+
+    /// Follower `f`'s loop in `input`: its gains and actuator, the plant's step and delay, at
+    /// the cruise speed.
+    pub fn of(input: &DesignInput, f: &FollowerCase) -> Self {
+        Self::new(
+            f.eso,
+            f.dsc,
+            input.control_period_s,
+            input.plant_step_s,
+            input.cruise_speed_mps,
+        )
+        .with_delays(f.actuator.delay_periods, input.plant_delay_periods)
+        .with_predictor(f.actuator.predictor)
     }
 
     /// The same loop with the law's and the plant's delays, periods.
@@ -367,15 +381,7 @@ pub fn analyse(input: &DesignInput) -> DiscreteReport {
             continue;
         }
         seen.push((f.eso, f.dsc, f.actuator));
-        let lp = SampledLoop::new(
-            f.eso,
-            f.dsc,
-            input.control_period_s,
-            input.plant_step_s,
-            input.cruise_speed_mps,
-        )
-        .with_delays(f.actuator.delay_periods, input.plant_delay_periods)
-        .with_predictor(f.actuator.predictor);
+        let lp = SampledLoop::of(input, f);
         out.extend(box_corners.iter().map(|p| CornerRadius {
             follower: f.index,
             mass_kg: p.m,
@@ -487,6 +493,7 @@ fn describe_margin(m: Option<DelayMargin>) -> String {
 mod tests {
     use super::*;
     use crate::core::discretisation::Discretisation;
+    use crate::core::dsc::PAPER_GAINS;
 
     fn paper_loop(t: f64) -> SampledLoop {
         let eso = EsoGains {
@@ -496,18 +503,7 @@ mod tests {
             t,
             discretisation: Discretisation::ForwardEuler,
         };
-        let dsc = DscGains {
-            k1: 0.8,
-            k2: 1.5,
-            k3: 300.0,
-            kappa1: 0.05,
-            kappa2: 0.01,
-            h1: 2.0,
-            h2: 8.0,
-            b_hat: 0.003,
-            t,
-            discretisation: Discretisation::ForwardEuler,
-        };
+        let dsc = DscGains { t, ..PAPER_GAINS };
         SampledLoop::new(eso, dsc, t, 1e-4, 10.0)
     }
 

@@ -179,20 +179,11 @@ fn c1(input: &DesignInput, f: &FollowerCase) -> (Condition, f64) {
     let (h1, h2, k2) = (f.dsc.h1, f.dsc.h2, f.dsc.k2);
     let (vd, a) = (v_d0(f), f.initial[2]);
     let value = vd * vd / (h1 * h1) + (a - k2 * vd).powi(2) / (h2 * h2);
-    let d2 = input.delta * input.delta;
-    let c = Condition {
-        name: "C1".into(),
-        value,
-        requires: format!("v_d(0)^2/h1^2 + (a(0) - k2 v_d(0))^2/h2^2 <= delta^2 = {d2}"),
-        margin: d2 - value,
-        holds: value <= d2,
-        follower: Some(f.index),
-        per_follower_margin: vec![],
-        note: format!(
-            "v_d(0) = {vd} m/s, a(0) = {a} m/s^2 from platoon.initial_speed_mps/initial_accel_mps2"
-        ),
-    };
-    (c, (d2 - value) / d2)
+    let note = format!(
+        "v_d(0) = {vd} m/s, a(0) = {a} m/s^2 from platoon.initial_speed_mps/initial_accel_mps2"
+    );
+    let lhs = "v_d(0)^2/h1^2 + (a(0) - k2 v_d(0))^2/h2^2";
+    within_delta_squared(input, f, "C1", lhs, value, note)
 }
 
 fn c1_with_e0(input: &DesignInput, f: &FollowerCase) -> (Condition, f64) {
@@ -202,16 +193,30 @@ fn c1_with_e0(input: &DesignInput, f: &FollowerCase) -> (Condition, f64) {
     let z1 = (-vd - g.k1 * e) / g.h1;
     let z2 = (a - g.k2 * vd - (g.k1 * g.k2 + g.h1 * g.h1) * e) / g.h2;
     let value = e * e + z1 * z1 + z2 * z2;
+    let note = format!("e(0) = {e:.3} m from platoon.initial_position_m and spacing_m");
+    let lhs = "2 V_i(0) = e(0)^2 + z1(0)^2 + z2(0)^2";
+    within_delta_squared(input, f, "C1 with e_i(0)", lhs, value, note)
+}
+
+/// Follower `f`'s condition `lhs` = `value` <= delta^2, scored by its margin over delta^2.
+fn within_delta_squared(
+    input: &DesignInput,
+    f: &FollowerCase,
+    name: &str,
+    lhs: &str,
+    value: f64,
+    note: String,
+) -> (Condition, f64) {
     let d2 = input.delta * input.delta;
     let c = Condition {
-        name: "C1 with e_i(0)".into(),
+        name: name.into(),
         value,
-        requires: format!("2 V_i(0) = e(0)^2 + z1(0)^2 + z2(0)^2 <= delta^2 = {d2}"),
+        requires: format!("{lhs} <= delta^2 = {d2}"),
         margin: d2 - value,
         holds: value <= d2,
         follower: Some(f.index),
         per_follower_margin: vec![],
-        note: format!("e(0) = {e:.3} m from platoon.initial_position_m and spacing_m"),
+        note,
     };
     (c, (d2 - value) / d2)
 }

@@ -290,8 +290,12 @@ fn push_opt_f64(out: &mut Vec<u8>, x: Option<f64>) {
     }
 }
 
-fn push_bool(out: &mut Vec<u8>, b: bool) {
-    out.extend_from_slice(if b { b"true" } else { b"false" });
+fn bool_text(b: bool) -> &'static str {
+    if b {
+        "true"
+    } else {
+        "false"
+    }
 }
 
 fn push_str(out: &mut Vec<u8>, s: Option<&str>) {
@@ -311,7 +315,7 @@ fn push_row(out: &mut Vec<u8>, r: &TraceRow) {
     out.push(b',');
     push_str(out, r.law.map(LawKind::as_str));
     out.push(b',');
-    push_bool(out, r.present);
+    push_str(out, Some(bool_text(r.present)));
     for x in [r.position_m, r.speed_mps, r.accel_mps2] {
         out.push(b',');
         push_f64(out, x);
@@ -330,9 +334,7 @@ fn push_row(out: &mut Vec<u8>, r: &TraceRow) {
         push_opt_f64(out, x);
     }
     out.push(b',');
-    if let Some(b) = r.triggered {
-        push_bool(out, b);
-    }
+    push_str(out, r.triggered.map(bool_text));
     out.push(b',');
     push_str(out, r.command_status.map(CommandStatus::as_str));
     for x in [
@@ -346,9 +348,7 @@ fn push_row(out: &mut Vec<u8>, r: &TraceRow) {
         push_opt_f64(out, x);
     }
     out.push(b',');
-    if let Some(b) = r.saturated {
-        push_bool(out, b);
-    }
+    push_str(out, r.saturated.map(bool_text));
     out.push(b',');
     push_opt_f64(out, r.v2v_age_s);
     out.push(b',');

@@ -416,16 +416,7 @@ impl Tuner {
         };
         let s = draws.scenario(&point)?;
         let input = DesignInput::from_scenario(&s)?;
-        let f = input.followers[0];
-        let lp = SampledLoop::new(
-            f.eso,
-            f.dsc,
-            input.control_period_s,
-            input.plant_step_s,
-            input.cruise_speed_mps,
-        )
-        .with_delays(f.actuator.delay_periods, input.plant_delay_periods)
-        .with_predictor(f.actuator.predictor);
+        let lp = SampledLoop::of(&input, &input.followers[0]);
         Ok((lp, input))
     }
 
