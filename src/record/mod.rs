@@ -10,6 +10,7 @@ pub mod gains;
 pub mod live;
 pub mod plots;
 pub mod series;
+pub mod style;
 pub mod summary;
 pub mod trace;
 
