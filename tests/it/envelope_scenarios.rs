@@ -1,11 +1,15 @@
 //! Every scenario under sumo_scenarios/ (and every law of its `[comparison.laws]`) has an envelope,
-//! and every backend that supports it runs it and holds that envelope. Adding a backend is one line
+//! and every backend that supports it runs it, writes the trace of the references
+//! (tests/it/byte_identity.rs) and holds that envelope. Adding a backend is one line
 //! in `BACKENDS`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::Mutex;
 
 use platoon::envelope::{self, Envelope};
+
+use crate::byte_identity::{reference, references, Reference};
 
 /// A backend: its name in summary.json, the `platoon` verb that runs it, and which scenarios it takes.
 struct Backend {
@@ -158,48 +162,91 @@ fn every_scenario_has_a_valid_envelope() {
     }
 }
 
-fn run_and_check(backend: &Backend) {
-    let out = tempfile::tempdir().unwrap();
-    let mut ran = 0;
-    for v in variants() {
-        if !(backend.supports)(&v) {
-            continue;
-        }
-        let (s, law) = (&v.path, v.law.as_deref());
-        let stem = s.file_stem().unwrap().to_str().unwrap();
-        let dir = out.path().join(format!("{stem}.{}", law.unwrap_or("own")));
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_platoon"));
-        cmd.args([backend.verb, s.to_str().unwrap(), "--out"])
-            .arg(&dir)
-            .args(["--no-plots", "--quiet", "--no-check"])
-            .current_dir(root());
-        if let Some(law) = law {
-            cmd.args(["--law", law]);
-        }
-        let run = cmd.output().unwrap();
-        // Exit 1 only says the scenario's own objectives failed (the linear baseline); the envelope decides.
-        assert!(
-            run.status.code() == Some(0) || run.status.code() == Some(1),
+/// Runs variant `v` on `backend` into `out`: its trace must be the reference's, and its run must
+/// hold its envelope.
+fn run_one(
+    backend: &Backend,
+    v: &Variant,
+    references: &[Reference],
+    out: &Path,
+) -> Result<(), String> {
+    let (s, law) = (&v.path, v.law.as_deref());
+    let stem = s.file_stem().unwrap().to_str().unwrap();
+    let dir = out.join(format!("{stem}.{}", law.unwrap_or("own")));
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_platoon"));
+    cmd.args([backend.verb, s.to_str().unwrap(), "--out"])
+        .arg(&dir)
+        .args(["--no-plots", "--quiet", "--no-check"])
+        .current_dir(root());
+    if let Some(law) = law {
+        cmd.args(["--law", law]);
+    }
+    let run = cmd.output().unwrap();
+    // Exit 1 only says the scenario's own objectives failed (the linear baseline); the envelope decides.
+    if !matches!(run.status.code(), Some(0 | 1)) {
+        return Err(format!(
             "{} {}: {}",
             backend.verb,
             s.display(),
             String::from_utf8_lossy(&run.stderr)
-        );
-        let path = envelope::find_envelope(s, law, Some(backend.name)).expect("checked above");
-        let env = Envelope::load(&path).unwrap();
-        let report = envelope::check_run(&env, &dir).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(report.backend, backend.name);
-        assert!(
-            report.passed(),
+        ));
+    }
+    let before = reference(references, backend.verb, s, law);
+    if let Some(d) = before.differs(run.status.code(), &dir) {
+        return Err(format!("not the trace of before: {d}"));
+    }
+    let path = envelope::find_envelope(s, law, Some(backend.name)).expect("checked above");
+    let env = Envelope::load(&path).unwrap();
+    let report = envelope::check_run(&env, &dir).map_err(|e| e.to_string())?;
+    assert_eq!(report.backend, backend.name);
+    if !report.passed() {
+        return Err(format!(
             "{} (law {law:?}) on {} left {}:\n{}",
             s.display(),
             backend.name,
             path.display(),
             report.table()
-        );
-        ran += 1;
+        ));
     }
-    assert!(ran > 0, "backend {} supports no scenario", backend.name);
+    Ok(())
+}
+
+/// Every variant `backend` supports, on every core.
+fn run_and_check(backend: &Backend) {
+    let out = tempfile::tempdir().unwrap();
+    let references = references();
+    let supported: Vec<Variant> = variants()
+        .into_iter()
+        .filter(|v| (backend.supports)(v))
+        .collect();
+    assert!(
+        !supported.is_empty(),
+        "backend {} supports no scenario",
+        backend.name
+    );
+    let next = Mutex::new(supported.iter());
+    let failed = Mutex::new(Vec::new());
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let Some(v) = next.lock().unwrap().next() else {
+                    break;
+                };
+                if let Err(e) = run_one(backend, v, &references, out.path()) {
+                    failed.lock().unwrap().push(e);
+                }
+            });
+        }
+    });
+    let failed = failed.into_inner().unwrap();
+    assert!(
+        failed.is_empty(),
+        "{} of {} runs failed:\n{}",
+        failed.len(),
+        supported.len(),
+        failed.join("\n\n")
+    );
 }
 
 #[test]

@@ -6,6 +6,7 @@ mod common;
 mod zenoh_support;
 
 mod animation;
+mod byte_identity;
 mod command_guard;
 mod compare;
 mod dashboard;

@@ -215,18 +215,11 @@ pub fn check_scenario(path: &Path) -> Result<(String, Scenario), InputError> {
 
 /// The scenario's gains in [`GAINS`] order.
 fn scenario_gains(s: &Scenario) -> [f64; 6] {
-    match s.file.controller {
-        ControllerSection::EtEsoDsc {
-            k1,
-            k2,
-            k3,
-            kappa1,
-            kappa2,
-            l,
-            ..
-        } => [k1, k2, k3, kappa1, kappa2, l],
-        _ => unreachable!("checked by check_scenario"),
-    }
+    GAINS.map(|g| {
+        let mut live = s.file.controller.tunable_gains().into_iter();
+        live.find_map(|(n, x)| (n.as_str() == g.key).then_some(x))
+            .expect("an et_eso_dsc law: checked by check_scenario")
+    })
 }
 
 /// The gains of ln-space point `x`, clamped onto the ranges, and its ln-distance outside them.

@@ -7,6 +7,7 @@ use super::file::{
     ScenarioFile, V2vAccel,
 };
 use crate::core::discretisation::Discretisation;
+use crate::core::Gain;
 use crate::error::InputError;
 use crate::scenario::law;
 
@@ -492,33 +493,21 @@ pub(super) fn check_law(
     };
     match *law {
         ControllerSection::EtEsoDsc {
-            k1,
-            k2,
             k3,
             kappa1,
             kappa2,
             l,
             b_hat,
-            h1,
-            h2,
-            trigger_threshold_n,
             discretisation,
             actuator,
+            ..
         } => {
-            for (k, x) in [
-                ("k1", k1),
-                ("k2", k2),
-                ("k3", k3),
-                ("kappa1", kappa1),
-                ("kappa2", kappa2),
-                ("l", l),
-                ("b_hat", b_hat),
-                ("h1", h1),
-                ("h2", h2),
-            ] {
-                c.positive(&key(k), x)?;
+            for (g, x) in law.tunable_gains() {
+                match g {
+                    Gain::TriggerThresholdN => c.non_negative(&key(g.as_str()), x)?,
+                    _ => c.positive(&key(g.as_str()), x)?,
+                }
             }
-            c.non_negative(&key("trigger_threshold_n"), trigger_threshold_n)?;
             if let Some(a) = actuator {
                 check_law_actuator(c, f, &key("actuator"), &a)?;
             }
