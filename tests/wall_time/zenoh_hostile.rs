@@ -206,7 +206,7 @@ fn split_run(
     during(pid, &ep);
     let mut b = finish(bridge, LIMIT, "bridge");
     b.stderr = stderr.join().unwrap();
-    let controls = [(c1, "control 1-4"), (c2, "control 5-8")]
+    let controls: Vec<zenoh_support::Finished> = [(c1, "control 1-4"), (c2, "control 5-8")]
         .map(|(c, what)| finish(c, LIMIT, what))
         .into();
     // Observers that stop by themselves get a moment to; the rest are killed.
@@ -219,7 +219,14 @@ fn split_run(
         let _ = o.wait();
     }
     let h = heard.lock().unwrap();
-    let (first, (_, last)) = (h.first.unwrap(), h.last.unwrap());
+    let (Some(first), Some((_, last))) = (h.first, h.last) else {
+        panic!(
+            "the test's observer heard no measurement of follower 1; bridge: exit {:?}\n{}\ncontrols:\n{}",
+            b.status.code(),
+            b.stderr,
+            controls.iter().map(|c| c.stderr.clone()).collect::<Vec<_>>().join("\n")
+        )
+    };
     Split {
         trace: std::fs::read(out.join("trace.csv")).unwrap_or_default(),
         stepping: last - first,
@@ -314,7 +321,8 @@ fn a_reader_at_a_tenth_of_the_rate_and_one_whose_socket_is_not_read_change_nothi
     let name = "zo_slow";
     unaffected(name, 2, &mut |ep, cred| {
         let slow = misbehave(&py, ep, cred, name, &["--slow"]);
-        let frozen = misbehave(&py, ep, cred, name, &[]);
+        // Its token must reach the bridge before SIGSTOP, or the run waits for it in vain.
+        let frozen = misbehave(&py, ep, cred, name, &["--settle-s", "1"]);
         // SIGSTOP: the process, its callbacks and its socket stop; the kernel buffers fill.
         // SAFETY: kill(2) on a child's pid.
         assert_eq!(unsafe { libc::kill(frozen.id() as i32, libc::SIGSTOP) }, 0);

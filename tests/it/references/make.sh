@@ -6,8 +6,9 @@
 # other, in path order; "none" when it wrote none), its exit code, and the run:
 # - `sim` (pure model, local) and `run` (SUMO, Zenoh in process) of every scenario under its own
 #   laws and under each of its [comparison.laws];
-# - `sim --transport zenoh` under its own laws, except the 64-platoon fleet freeway_many, whose
-#   run takes minutes (tests/it/fleet.rs checks its platoons against their lone runs).
+# - `sim --transport zenoh` under its own laws, except where that run takes minutes: the
+#   64-platoon fleet freeway_many (tests/it/fleet.rs checks its platoons against their lone runs)
+#   and the two HWFET drive cycles, 723 s and 120 s long (their pure and SUMO runs are here).
 set -euo pipefail
 B=$(realpath "$1")
 cd "$(dirname "$0")/../../.."
@@ -29,7 +30,8 @@ runs() {
   for sc in $(find sumo_scenarios -name '*.toml' ! -name '*.envelope.toml' | LC_ALL=C sort); do
     laws=$(python3 -c "import tomllib,sys; d=tomllib.load(open(sys.argv[1],'rb')); print(' '.join(sorted(d.get('comparison',{}).get('laws',{}))))" "$sc")
     for law in - $laws; do echo "sim $sc $law"; echo "run $sc $law"; done
-    [ "$sc" = sumo_scenarios/freeway_many/freeway_many.toml ] || echo "sim $sc - --transport zenoh"
+    case $sc in */freeway_many.toml | */hwfet.toml | */hwfet_050ms.toml) continue ;; esac
+    echo "sim $sc - --transport zenoh"
   done
 }
 echo "# made by bash tests/it/references/make.sh with the binary of commit ${REF_COMMIT:-unknown}"

@@ -34,6 +34,9 @@ def main() -> None:
     p.add_argument("--churn-steps", type=int, default=0)
     p.add_argument("--cycles", type=int, default=1_000_000)
     p.add_argument("--timeout-s", type=float, default=120.0)
+    # Seconds between declaring the token and saying ready, for a caller that then SIGSTOPs this
+    # process: the declaration must have left the socket, or the bridge never counts it.
+    p.add_argument("--settle-s", type=float, default=0.0)
     a = p.parse_args()
     with open(a.credentials, encoding="utf-8") as f:
         login = json.load(f)["observer"]
@@ -86,6 +89,7 @@ def main() -> None:
             break
         sub = session.declare_subscriber(f"{prefix}/**", on_sample)
         token = session.liveliness().declare_token(f"{prefix}/observer/{os.getpid()}")
+        time.sleep(a.settle_s)
         print("observer: ready", flush=True)
         with lock:
             state["first_seq"] = None
