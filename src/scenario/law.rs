@@ -186,6 +186,19 @@ pub fn law_of(file: &ScenarioFile, i: usize) -> ControllerSection {
         .map_or(file.controller, |o| o.law)
 }
 
+/// The table follower `follower`'s law comes from (1-based), as the validator names it:
+/// `controller_override[k].law` or `controller`.
+pub fn law_table(f: &ScenarioFile, follower: usize) -> String {
+    match f
+        .controller_override
+        .iter()
+        .rposition(|o| o.followers.contains(&follower))
+    {
+        Some(k) => format!("controller_override[{}].law", k + 1),
+        None => "controller".into(),
+    }
+}
+
 impl ControllerSection {
     /// The gains that can change live, with their values; empty for laws that cannot be retuned.
     pub fn tunable_gains(&self) -> Vec<(Gain, f64)> {

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::file::{ControllerSection, GainEditSpec, ScenarioFile};
-use super::law::law_kind;
+use super::file::{ControllerSection, GainEditSpec};
+use super::law::{law_kind, law_table};
 use super::spec::Scenario;
 use super::validate::{check_law, Check};
 use crate::core::Gain;
@@ -45,18 +45,6 @@ pub fn check_edit(
     )
     .map_err(|e| e.to_string())?;
     Ok(edited)
-}
-
-/// The scenario key of follower `follower`'s law, as the validator names it.
-fn law_table(f: &ScenarioFile, follower: usize) -> String {
-    match f
-        .controller_override
-        .iter()
-        .rposition(|o| o.followers.contains(&follower))
-    {
-        Some(k) => format!("controller_override[{}].law", k + 1),
-        None => "controller".into(),
-    }
 }
 
 /// A gain edit as the run records it: in summary.json's `gain_edits`, replayed by `--gain-edits`.

@@ -11,7 +11,7 @@ use crate::core::plant::{FollowerParams, State};
 use crate::core::{Gain, V2vUse};
 use crate::error::InputError;
 use crate::scenario::file::{ControllerSection, ScenarioFile};
-use crate::scenario::law::v2v_use;
+use crate::scenario::law::{law_table, v2v_use};
 use realism::Realism;
 
 /// One follower as the world sees it: hidden parameters and initial state.
@@ -116,13 +116,7 @@ impl Scenario {
         if let Some(name) = &self.law_name {
             return format!("comparison.laws.{name}");
         }
-        self.file
-            .controller_override
-            .iter()
-            .rposition(|o| o.followers.contains(&i))
-            .map_or("controller".into(), |k| {
-                format!("controller_override[{}].law", k + 1)
-            })
+        law_table(&self.file, i)
     }
 
     /// Whether any follower's law reads V2V: then every vehicle broadcasts.
