@@ -13,6 +13,7 @@ use crate::record::animation::{self, Frames};
 use crate::record::figures::{Figures, Window};
 use crate::record::gains::GainBook;
 use crate::record::live::LiveFeed;
+use crate::record::manoeuvres::ManoeuvreLog;
 use crate::record::series::PlotSeries;
 use crate::record::summary::{self, RealTime, RunFacts};
 use crate::record::{plots, Recorder, Summary};
@@ -136,6 +137,7 @@ struct Member<'a> {
     gain_requests_overflowed: Vec<u64>,
     /// Frames for watchers, when the transport carries them.
     live: Option<LiveFeed>,
+    manoeuvres: ManoeuvreLog,
 }
 
 /// How the loop ended, the same for every platoon.
@@ -343,6 +345,7 @@ impl<'a> Member<'a> {
             gain_edits: Vec::new(),
             gain_requests_overflowed: vec![0; n],
             live: live.then(|| LiveFeed::new(scenario.control_period_s, scenario.steps, n)),
+            manoeuvres: ManoeuvreLog::new(&scenario.file.manoeuvres),
         })
     }
 
@@ -353,6 +356,8 @@ impl<'a> Member<'a> {
         transport: &mut dyn Transport,
     ) -> anyhow::Result<()> {
         let rows = self.recorder.record(obs, commands)?;
+        self.manoeuvres
+            .push(obs.step(), obs.time_s(), &obs.events, rows);
         for r in rows {
             self.figures.push(r);
             if let Some(s) = &mut self.series {
@@ -422,6 +427,7 @@ impl<'a> Member<'a> {
                 real_time: ended.real_time,
                 gain_edits: self.gain_edits,
                 gain_requests_overflowed: self.gain_requests_overflowed,
+                manoeuvres: self.manoeuvres.finish(),
             },
         );
         let error = looped.or(digest.err());

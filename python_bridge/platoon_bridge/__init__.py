@@ -241,6 +241,11 @@ LEADER_LOOKAHEAD_M = 200.0
 # speedMode 32 = only bit 5 ("disregard right of way within intersections") set: every check off.
 SPEED_MODE_ALL_CHECKS_OFF = 32
 LANE_CHANGE_MODE_NONE = 0
+# SUMO's defaults, for a vehicle handed back to its driver model.
+SPEED_MODE_DEFAULT = 31
+LANE_CHANGE_MODE_DEFAULT = 1621
+# How long a TraCI lane-change request holds the vehicle on its target lane, s.
+LANE_CHANGE_HOLD_S = 1e6
 _new_row = tuple.__new__  # a NamedTuple without its Python-level __new__
 _NO_LEADER = ("", -1.0)
 _ABSENT_ROW = VehicleRow(False, 0.0, 0.0, 0.0, "", 0.0, 0.0, 0.0, "", -1.0)
@@ -378,6 +383,8 @@ class Bridge:
         self._has_pending = False
         self._vtype_cache: dict[str, tuple[float, float]] = {}
         self._cc_ids: list[str] = []
+        # Platoon vehicles handed to SUMO's driver by a manoeuvre: never setSpeed again.
+        self._released: set[str] = set()
         # Whether rows carry lane position, road and x/y (three more libsumo calls per vehicle).
         self._positions = bool(positions)
         # Seconds spent inside libsumo calls during step() (for the benchmark's time split).
@@ -655,6 +662,90 @@ class Bridge:
         if self._view is not None:
             self._view.after_step(out.time_s)
         return out
+
+    # ------------------------------------------------------------------ manoeuvres
+    def manoeuvre_view(self, ids: Sequence[str], ahead: Sequence[str], cutters: Sequence[str],
+                       probe: tuple[int, Sequence[str]] | None
+                       ) -> tuple[list[int], list[float], list[int], bool | None]:
+        """What a platoon's manoeuvres read after a step: each platoon vehicle's lane index (-1:
+        not in the network), the speed of each radar target in ``ahead`` that is not watched
+        (-1.0 for a watched one or none), each cut-in car's lane index, and whether the probe's
+        lane has room beside each of its vehicles (None when not asked)."""
+        self._require_open()
+        veh = _api.sumo.vehicle
+        present = set(veh.getIDList())
+        lane_of = veh.getLaneIndex
+        lanes = [lane_of(v) if v in present else -1 for v in ids]
+        speeds = [veh.getSpeed(a) if a and a not in self._watch_set and a in present else -1.0
+                  for a in ahead]
+        cutter_lanes = [lane_of(c) if c in present else -1 for c in cutters]
+        clear = None
+        if probe is not None:
+            lane, who = probe
+            clear = all(self._room_beside(v, int(lane)) for v in who if v in present)
+        return lanes, speeds, cutter_lanes, clear
+
+    def _room_beside(self, vid: str, lane: int) -> bool:
+        """No vehicle on ``lane`` overlaps ``vid``'s length, with a car length of margin."""
+        veh = _api.sumo.vehicle
+        here = veh.getLaneIndex(vid)
+        if here == lane:
+            return True
+        if abs(here - lane) != 1:
+            return False
+        left = 1 if lane > here else 0
+        margin = veh.getLength(vid)
+        for mode in (left | 2, left):  # leaders, then followers, on that side
+            for other, dist in veh.getNeighbors(vid, mode):
+                if dist < margin:
+                    return False
+        return True
+
+    def act(self, actions: Sequence[tuple[Any, ...]]) -> None:
+        """Carries out a platoon's manoeuvre actions before the next step:
+        ("insert", car, vtype, lane, ahead_id, behind_id), ("change_lane", vid, lane) and
+        ("release", vid, exit_edge or "")."""
+        self._require_open()
+        veh = _api.sumo.vehicle
+        for a in actions:
+            try:
+                if a[0] == "insert":
+                    self._insert_beside(*a[1:])
+                elif a[0] == "change_lane":
+                    veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_NONE)
+                    veh.changeLane(a[1], int(a[2]), LANE_CHANGE_HOLD_S)
+                elif a[0] == "release":
+                    self._released.add(a[1])
+                    veh.setSpeed(a[1], -1.0)
+                    veh.setSpeedMode(a[1], SPEED_MODE_DEFAULT)
+                    veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_DEFAULT)
+                    if a[2]:
+                        veh.changeTarget(a[1], a[2])
+                else:
+                    raise ValueError(f"act: unknown action {a[0]!r}")
+            except _api.ERRORS as exc:
+                raise ValueError(f"act: {a[0]} {a[1]!r} failed: {_sumo_reason(exc)}") from None
+
+    def _insert_beside(self, car: str, vtype: str, lane: int, ahead: str, behind: str) -> None:
+        """Adds ``car`` on ``lane`` of ``behind``'s edge, centred in the gap between ``behind``
+        and ``ahead``, at ``behind``'s speed, on the rest of ``behind``'s route."""
+        veh = _api.sumo.vehicle
+        if car in veh.getIDList() or car in self._watch_set:
+            raise ValueError(f"insert: vehicle id {car!r} is already in the network")
+        edge = veh.getRoadID(behind)
+        route = veh.getRoute(behind)[veh.getRouteIndex(behind):]
+        route_id = f"{car}@route"
+        _api.sumo.route.add(route_id, list(route))
+        length = _api.sumo.vehicletype.getLength(vtype)
+        front_behind = veh.getLanePosition(behind)
+        rear_ahead = veh.getLanePosition(ahead) - veh.getLength(ahead)
+        if veh.getRoadID(ahead) != edge:
+            rear_ahead = front_behind + veh.getLeader(behind, LEADER_LOOKAHEAD_M)[1] \
+                + veh.getMinGap(behind)
+        pos = 0.5 * (front_behind + rear_ahead) + 0.5 * length
+        veh.add(car, route_id, typeID=vtype, depart="now", departLane=str(int(lane)),
+                departPos=repr(pos), departSpeed=repr(veh.getSpeed(behind)))
+        veh.setLaneChangeMode(car, LANE_CHANGE_MODE_NONE)
 
     def follow(self, ids: Sequence[str]) -> None:
         """GUI only: colours the leader ``ids[0]`` and makes the view follow the platoon ``ids``."""

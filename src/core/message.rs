@@ -160,6 +160,24 @@ impl V2vUse {
     }
 }
 
+/// Follower i's place in a platoon whose topology changes (manoeuvres), sent with its step-k
+/// measurement. A run without manoeuvres sends none: every follower keeps the fixed string.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Link {
+    /// Whether the follower is a member its controller drives (false: SUMO's driver drives it).
+    pub member: bool,
+    /// How often the vehicle its radar is locked on has changed since the start.
+    pub switches: u32,
+    /// Whether the vehicle ahead is the sender whose broadcast its law reads (false: a car with
+    /// no V2V of ours; the law then holds the last broadcast, as under radio loss).
+    pub v2v_ahead: bool,
+    /// Gap held beyond the law's own reference (a planned move): m, m/s, m/s^2.
+    pub extra_gap: super::ramp::Motion,
+    /// How long the jump of a switch is absorbed over, s.
+    pub settle_s: f64,
+}
+
 /// The broadcasts a follower holds at a step: the latest received from each sender it reads.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Inbox {
@@ -187,6 +205,9 @@ pub enum CommandStatus {
     HeldMissingSample,
     /// The follower's controller is down (a scheduled fault); the vehicle applies its fallback.
     ControllerDown,
+    /// The vehicle is not a platoon member at this step (before a join, after a leave): SUMO's
+    /// driver drives it and the controller idles.
+    NotMember,
 }
 
 impl CommandStatus {
@@ -200,6 +221,7 @@ impl CommandStatus {
             CommandStatus::RejectedImplausible => "rejected_implausible",
             CommandStatus::HeldMissingSample => "held_missing_sample",
             CommandStatus::ControllerDown => "controller_down",
+            CommandStatus::NotMember => "not_member",
         }
     }
 }

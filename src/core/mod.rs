@@ -24,6 +24,7 @@ pub mod path_cacc;
 pub mod plant;
 pub mod ploeg;
 pub mod predictor;
+pub mod ramp;
 pub mod sample_hold;
 pub mod spacing;
 pub mod tuning;
@@ -31,7 +32,7 @@ pub mod upper_level;
 
 pub use controller::{AnyController, Controller, LawParams, UpperParams};
 pub use message::{
-    Command, CommandStatus, Inbox, Measurement, Missing, Mode, V2v, V2vAccel, V2vUse,
+    Command, CommandStatus, Inbox, Link, Measurement, Missing, Mode, V2v, V2vAccel, V2vUse,
 };
 pub use spacing::SpacingPolicy;
 pub use tuning::{Gain, GainEdit};

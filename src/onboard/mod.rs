@@ -6,6 +6,7 @@ pub mod fault;
 pub mod law;
 pub mod radio;
 pub mod requests;
+pub mod topology;
 pub mod tuner;
 
 use crate::core::lower_level::NominalVehicle;
@@ -13,12 +14,14 @@ use crate::core::sample_hold::SampleHold;
 use std::collections::VecDeque;
 
 use crate::core::{
-    AnyController, Command, CommandStatus, Controller, Gain, GainEdit, Measurement, V2v, V2vUse,
+    AnyController, Command, CommandStatus, Controller, Gain, GainEdit, Link, Measurement, V2v,
+    V2vUse,
 };
 use crate::scenario::spec::realism::FaultWindow;
 use radio::{LinkCounts, Reception};
 use requests::GainRequests;
 pub use requests::MAX_PENDING_REQUESTS;
+use topology::Topology;
 use tuner::Tuner;
 
 /// One follower's controller with its receiver and fault schedule.
@@ -43,6 +46,8 @@ pub struct Onboard {
     requests: GainRequests,
     /// The edit handled at the last step, with the reason of a refusal.
     answer: Option<(GainEdit, Option<String>)>,
+    /// How the law's inputs are moved when the platoon changes.
+    topology: Topology,
 }
 
 impl Onboard {
@@ -67,6 +72,7 @@ impl Onboard {
             scheduled: VecDeque::new(),
             requests: GainRequests::default(),
             answer: None,
+            topology: Topology::default(),
         }
     }
 
@@ -134,11 +140,13 @@ impl Onboard {
         self.reception.counts()
     }
 
-    /// One control period: the step-k measurement and the broadcasts the senders sent at step
-    /// k - 1 (None: none sent) to the vehicle's command.
+    /// One control period: the step-k measurement, the follower's place in the platoon when it
+    /// changes (`link`), and the broadcasts the senders sent at step k - 1 (None: none sent) to
+    /// the vehicle's command.
     pub fn step(
         &mut self,
         m: &Measurement,
+        link: Option<&Link>,
         predecessor: Option<V2v>,
         leader: Option<V2v>,
     ) -> Command {
@@ -146,7 +154,13 @@ impl Onboard {
         // The radio runs whether or not the controller is up.
         let inbox = self.reception.inbox(m.seq, predecessor, leader);
         let held_seq = inbox.predecessor.map(|p| p.seq);
-        let command = if let Some(f) = self.faults.iter().find(|f| f.covers(m.seq)) {
+        let command = if let Some(l) = link.filter(|l| !l.member) {
+            self.topology.leave(l);
+            Command {
+                status: CommandStatus::NotMember,
+                ..Command::in_world(m.seq)
+            }
+        } else if let Some(f) = self.faults.iter().find(|f| f.covers(m.seq)) {
             self.down = true;
             f.fallback_command(m, &self.last, &self.nominal)
         } else {
@@ -156,7 +170,13 @@ impl Onboard {
                 self.hold = SampleHold::new();
             }
             match self.hold.fill(m) {
-                Some(filled) => self.law.step(&filled, &inbox),
+                Some(filled) => match link {
+                    Some(l) => {
+                        let (shaped, inbox) = self.topology.shape(&filled, l, inbox);
+                        self.law.step(&shaped, &inbox)
+                    }
+                    None => self.law.step(&filled, &inbox),
+                },
                 None => Command::held(
                     &self.last,
                     m.seq,

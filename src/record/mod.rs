@@ -8,6 +8,7 @@ pub mod figures;
 pub mod fleet;
 pub mod gains;
 pub mod live;
+pub mod manoeuvres;
 pub mod plots;
 pub mod series;
 pub mod style;

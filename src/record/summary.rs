@@ -124,6 +124,9 @@ pub struct Summary {
     /// Null when the scenario keeps the paper's assumptions (no realism table).
     #[serde(default)]
     pub realism: Option<RealismSummary>,
+    /// Each `[[manoeuvres]]` entry's states, outcome and figures; absent without manoeuvres.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub manoeuvres: Vec<super::manoeuvres::ManoeuvreReport>,
     /// How a `--real-time` run kept to the wall clock; absent otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub real_time: Option<RealTime>,
@@ -259,6 +262,7 @@ pub struct RunFacts<'a> {
     pub gain_edits: Vec<GainEditRecord>,
     /// Follower i's gain requests refused for a full queue, at index i - 1.
     pub gain_requests_overflowed: Vec<u64>,
+    pub manoeuvres: Vec<super::manoeuvres::ManoeuvreReport>,
 }
 
 impl Summary {
@@ -323,7 +327,8 @@ impl Summary {
                 && delta_held
                 && eps_held_on_settle_window
                 && collisions.is_empty()
-                && teleports.is_empty(),
+                && teleports.is_empty()
+                && facts.manoeuvres.iter().all(|m| m.completed),
             collisions,
             teleports,
             other_events,
@@ -336,6 +341,7 @@ impl Summary {
             trace_every: facts.trace_every,
             realism,
             real_time: facts.real_time,
+            manoeuvres: facts.manoeuvres,
             gain_edits: facts.gain_edits,
             gain_requests_overflowed: facts.gain_requests_overflowed,
             followers,
@@ -472,6 +478,7 @@ mod tests {
             real_time: None,
             gain_edits: Vec::new(),
             gain_requests_overflowed: Vec::new(),
+            manoeuvres: vec![],
         };
         Summary::compute(&fig, &o, facts)
     }

@@ -554,8 +554,14 @@ impl Recorder {
                 r.accel_mps2 = m.accel_mps2;
                 r.preceding_speed_mps = Some(m.preceding_speed_mps);
                 r.gap_m = Some(m.gap_m);
-                r.spacing_error_m = Some(f.spacing.error_m(m.gap_m, m.speed_mps));
-                r.constant_spacing_error_m = Some(m.gap_m - f.constant_gap_m);
+                // With manoeuvres: against the reference of the step (a planned extra gap), and
+                // none for a vehicle that is not a member.
+                let link = obs.sensed.links.get(i);
+                let member = link.is_none_or(|l| l.member);
+                let extra_m = link.map_or(0.0, |l| l.extra_gap.value);
+                r.spacing_error_m =
+                    member.then(|| f.spacing.error_m(m.gap_m, m.speed_mps) - extra_m);
+                r.constant_spacing_error_m = member.then(|| m.gap_m - f.constant_gap_m - extra_m);
                 r.force_n = Some(c.force_n);
                 r.desired_accel_mps2 = Some(c.desired_accel_mps2);
                 r.q_mps3 = f

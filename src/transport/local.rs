@@ -62,7 +62,8 @@ impl Transport for LocalTransport {
             commands.push(match c {
                 Some(c) => {
                     let v2v = c.v2v_use();
-                    c.step(m, sent(i, v2v.predecessor()), sent(0, v2v.leader()))
+                    let link = sensed.links.get(i);
+                    c.step(m, link, sent(i, v2v.predecessor()), sent(0, v2v.leader()))
                 }
                 None => Command::in_world(m.seq),
             });

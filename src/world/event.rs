@@ -56,6 +56,15 @@ pub enum WorldEvent {
     Aborted {
         reason: String,
     },
+    /// Manoeuvre `index` (1-based, as in the file) entered `state`; `reason` says why it was
+    /// refused at this step or why it failed.
+    Manoeuvre {
+        index: usize,
+        manoeuvre: String,
+        state: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        reason: Option<String>,
+    },
 }
 
 impl WorldEvent {
@@ -69,7 +78,7 @@ impl WorldEvent {
             | WorldEvent::Arrived { vehicle }
             | WorldEvent::Removed { vehicle } => vehicle.follower(),
             WorldEvent::LostPredecessor { follower, .. } => Some(*follower),
-            WorldEvent::Aborted { .. } => None,
+            WorldEvent::Aborted { .. } | WorldEvent::Manoeuvre { .. } => None,
         }
     }
 }
@@ -89,6 +98,18 @@ impl std::fmt::Display for WorldEvent {
                 seen.as_deref().unwrap_or("nothing within 200 m")
             ),
             WorldEvent::Aborted { reason } => write!(f, "run stopped: {reason}"),
+            WorldEvent::Manoeuvre {
+                index,
+                manoeuvre,
+                state,
+                reason,
+            } => {
+                write!(f, "manoeuvres[{index}] ({manoeuvre}): {state}")?;
+                match reason {
+                    Some(r) => write!(f, " ({r})"),
+                    None => Ok(()),
+                }
+            }
         }
     }
 }

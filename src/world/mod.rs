@@ -6,6 +6,7 @@ pub mod actuator;
 pub mod event;
 pub mod guard;
 pub mod in_world;
+pub mod manoeuvres;
 pub mod plants;
 pub mod pure;
 pub mod python;
@@ -14,7 +15,7 @@ pub mod sumo;
 pub mod sumo_check;
 pub mod sumo_gui;
 
-use crate::core::{Measurement, V2v};
+use crate::core::{Link, Measurement, V2v};
 pub use event::{EventRecord, VehicleRef, WorldEvent};
 
 /// What is true of one vehicle at a sample (not what its controller sees).
@@ -46,6 +47,8 @@ pub struct Sensed {
     /// the leader's of this step (its own sensor values) and those of followers whose law runs
     /// inside the world (stamped with the step whose command they carry).
     pub broadcasts: Vec<V2v>,
+    /// Follower i's place in the platoon at index i - 1, when manoeuvres change it (else empty).
+    pub links: Vec<Link>,
 }
 
 /// The truth at one step, for the recorder only.
@@ -79,6 +82,7 @@ impl Observation {
         self.sensed.time_s = time_s;
         self.sensed.measurements.clear();
         self.sensed.broadcasts.clear();
+        self.sensed.links.clear();
         self.truth.vehicles.clear();
         self.truth.measurements.clear();
         self.truth.hidden.clear();

@@ -50,6 +50,16 @@ impl PurePlatoon {
                 "sumo_cc is SUMO's own CC car-following model and runs only in SUMO: use `platoon run`, or another law for the pure model",
             ));
         }
+        if let Some(m) = s.file.manoeuvres.first() {
+            return Err(InputError::new(
+                &s.path,
+                "manoeuvres[1].kind",
+                format!(
+                    "a {} needs SUMO's road, lanes and traffic: run this scenario with `platoon run`",
+                    m.kind()
+                ),
+            ));
+        }
         let plants = Plants::new(s);
         if plants.leader.is_none() {
             return Err(InputError::new(

@@ -13,6 +13,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use super::actuator::CommandPath;
 use super::in_world::{cc_followers, CcFollower};
+use super::manoeuvres::{Action, Conductor, Target, View};
 use super::plants::Plants;
 use super::python::{bridge_error, import_bridge};
 use super::sensors::Sensors;
@@ -85,6 +86,17 @@ struct StepResult {
     events: StepEvents,
     /// Per CC follower (in `SumoWorld::cc` order), the controller acceleration of the last step.
     cc_accel_mps2: Vec<f64>,
+}
+
+/// platoon_bridge.Bridge.manoeuvre_view: lanes, unwatched radar targets' speeds, cut-in cars'
+/// lanes and whether the probed lane has room.
+type ManoeuvreView = (Vec<i64>, Vec<f64>, Vec<i64>, Option<bool>);
+
+/// A manoeuvre action as platoon_bridge.Bridge.act takes it.
+enum ActionArgs {
+    Insert((&'static str, String, String, u32, String, String)),
+    Lane((&'static str, String, u32)),
+    Release((&'static str, String, String)),
 }
 
 /// A beacon for platoon_bridge.cc.Broadcast: speed, acceleration, desired acceleration, time.
@@ -173,6 +185,11 @@ struct SumoPlatoon {
     rows: Vec<usize>,
     /// Its first CC follower in the bridge's CC list.
     first_cc: usize,
+    /// Its manoeuvres, when it has any.
+    conductor: Option<Conductor>,
+    /// Follower i's radar target's speed at index i - 1 when that is a car SUMO drives that is
+    /// not watched (a cut-in), m/s; negative: watched or none.
+    foreign_speed_mps: Vec<f64>,
 }
 
 /// Where a SUMO run's time went, for the benchmark.
@@ -208,6 +225,7 @@ impl SumoPlatoon {
             .sumo
             .as_ref()
             .map_or(AccelSensor::Plant, |x| x.accel_sensor);
+        let ids_for_conductor = ids.clone();
         Self {
             cc_previous: vec![(0.0, 0.0); cc.len()],
             cc,
@@ -225,6 +243,9 @@ impl SumoPlatoon {
             leader_broadcasts: s.leader_broadcasts,
             rows: Vec::new(),
             first_cc,
+            conductor: (!s.file.manoeuvres.is_empty())
+                .then(|| Conductor::new(&s.file.manoeuvres, ids_for_conductor)),
+            foreign_speed_mps: vec![-1.0; n],
         }
     }
 
@@ -497,11 +518,118 @@ impl SumoWorld {
                 self.obs[p].events.push(event(refs.remove(0)));
             }
         }
+        for p in 0..self.platoons.len() {
+            self.conduct(p, t, &rows)?;
+        }
         for (m, o) in self.platoons.iter_mut().zip(&mut self.obs) {
             let own_cc = &cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
             m.fill(self.step, t, &rows, own_cc, o);
         }
         Ok(())
+    }
+
+    /// Platoon p's manoeuvres after a step: what the network shows them, and their state.
+    fn conduct(&mut self, p: usize, t: f64, all: &[VehicleRow]) -> anyhow::Result<()> {
+        let m = &self.platoons[p];
+        let Some(c) = &m.conductor else {
+            return Ok(());
+        };
+        let ahead: Vec<String> = m.rows[1..]
+            .iter()
+            .map(|&r| all[r].leader_id.clone())
+            .collect();
+        let probe = c
+            .probe()
+            .map(|(lane, who)| (lane, who.iter().map(|&i| m.ids[i].clone()).collect()));
+        let args: (
+            Vec<String>,
+            Vec<String>,
+            Vec<String>,
+            Option<(u32, Vec<String>)>,
+        ) = (m.ids.clone(), ahead.clone(), c.cutters(), probe);
+        let start = std::time::Instant::now();
+        let seen = Python::attach(|py| -> anyhow::Result<ManoeuvreView> {
+            let out = self
+                .bridge
+                .bind(py)
+                .call_method1("manoeuvre_view", args)
+                .context("SUMO bridge manoeuvre_view")?;
+            Ok(out.extract()?)
+        });
+        self.python_s += start.elapsed().as_secs_f64();
+        let (lanes, speeds, cutters, lane_clear) = seen?;
+        let lane = |l: i64| u32::try_from(l).ok();
+        let lanes: Vec<Option<u32>> = lanes.into_iter().map(lane).collect();
+        let cutters: Vec<Option<u32>> = cutters.into_iter().map(lane).collect();
+        let m = &mut self.platoons[p];
+        m.foreign_speed_mps = speeds;
+        let c = m.conductor.as_mut().expect("checked above");
+        c.observe(&View {
+            time_s: t,
+            ahead: &ahead,
+            lanes: &lanes,
+            cutters: &cutters,
+            lane_clear,
+        });
+        Ok(())
+    }
+
+    /// Carries out every platoon's manoeuvre actions before the next step.
+    fn act(&mut self) -> anyhow::Result<()> {
+        let mut todo = Vec::new();
+        for m in &mut self.platoons {
+            let Some(c) = &mut m.conductor else { continue };
+            for a in c.take_actions() {
+                let id = |i: usize| m.ids[i].clone();
+                todo.push(match a {
+                    Action::Insert {
+                        vehicle_id,
+                        vehicle_type,
+                        lane,
+                        ahead,
+                        behind,
+                    } => ActionArgs::Insert((
+                        "insert",
+                        vehicle_id,
+                        vehicle_type,
+                        lane,
+                        id(ahead),
+                        id(behind),
+                    )),
+                    Action::ChangeLane { vehicle, lane } => {
+                        let vid = match vehicle {
+                            Target::Platoon(i) => id(i),
+                            Target::Car(c) => c,
+                        };
+                        ActionArgs::Lane(("change_lane", vid, lane))
+                    }
+                    Action::Release { vehicle, exit_edge } => {
+                        ActionArgs::Release(("release", id(vehicle), exit_edge.unwrap_or_default()))
+                    }
+                });
+            }
+        }
+        if todo.is_empty() {
+            return Ok(());
+        }
+        let start = std::time::Instant::now();
+        let done = Python::attach(|py| -> anyhow::Result<()> {
+            let list = pyo3::types::PyList::empty(py);
+            for a in todo {
+                match a {
+                    ActionArgs::Insert(t) => list.append(t)?,
+                    ActionArgs::Lane(t) => list.append(t)?,
+                    ActionArgs::Release(t) => list.append(t)?,
+                }
+            }
+            self.bridge
+                .bind(py)
+                .call_method1("act", (list,))
+                .map_err(|e| anyhow!("SUMO bridge act: {e}"))?;
+            Ok(())
+        });
+        self.python_s += start.elapsed().as_secs_f64();
+        done
     }
 
     /// In sumo-gui: colours every follower by the spacing error its command reports.
@@ -569,7 +697,8 @@ impl SumoPlatoon {
                     accel_mps2: r.accel_mps2,
                 }),
         );
-        o.finished = rows().any(|r| !r.present);
+        let member = |i: usize| i == 0 || self.conductor.as_ref().is_none_or(|c| c.member(i));
+        o.finished = rows().enumerate().any(|(i, r)| !r.present && member(i));
         // An on-board accelerometer reads the plant; SUMO's value is the mean over the last step.
         // A follower that SUMO's CC model drives has no plant of ours: SUMO's value it is.
         let plant_accel = std::iter::once(self.plants.leader.as_ref().map(|l| l.state[2])).chain(
@@ -577,7 +706,8 @@ impl SumoPlatoon {
                 .followers
                 .iter()
                 .zip(&self.in_world)
-                .map(|(f, cc)| (!cc).then_some(f.state[2])),
+                .zip(1..)
+                .map(|((f, cc), i)| (!cc && member(i)).then_some(f.state[2])),
         );
         let accel: Vec<f64> = rows()
             .zip(plant_accel)
@@ -605,20 +735,27 @@ impl SumoPlatoon {
             *prev = (row(c.follower).speed_mps, accel[c.follower]);
         }
         for (i, f) in self.plants.followers.iter().enumerate() {
-            let (pre, own) = (row(i), row(i + 1));
-            if own.leader_id != self.ids[i] && own.present && pre.present {
-                o.events.push(WorldEvent::LostPredecessor {
-                    follower: i as u32 + 1,
-                    seen: (!own.leader_id.is_empty()).then(|| own.leader_id.clone()),
-                });
-                o.finished = true;
-            }
+            let own = row(i + 1);
+            let preceding_speed_mps = match self.radar_target_speed(i + 1, all) {
+                Some(v) => v,
+                None => {
+                    if own.present && member(i + 1) && (row(i).present || self.conductor.is_some())
+                    {
+                        o.events.push(WorldEvent::LostPredecessor {
+                            follower: i as u32 + 1,
+                            seen: (!own.leader_id.is_empty()).then(|| own.leader_id.clone()),
+                        });
+                        o.finished = true;
+                    }
+                    row(i).speed_mps
+                }
+            };
             o.truth.measurements.push(Measurement {
                 seq: step,
                 time_s: t,
                 speed_mps: own.speed_mps,
                 accel_mps2: accel[i + 1],
-                preceding_speed_mps: pre.speed_mps,
+                preceding_speed_mps,
                 gap_m: own.leader_gap_m,
                 missing: Missing::NONE,
             });
@@ -626,6 +763,29 @@ impl SumoPlatoon {
         }
         self.sensors
             .read(&o.truth.measurements, &mut o.sensed.measurements);
+        if let Some(c) = &mut self.conductor {
+            o.sensed.links.extend_from_slice(c.links());
+            o.events.extend(c.take_events());
+        }
+    }
+
+    /// The speed of what follower i's radar is locked on: its predecessor in a fixed platoon;
+    /// with manoeuvres, whatever SUMO says is ahead (a member, or a car of the traffic). None
+    /// when the radar sees something else, or nothing.
+    fn radar_target_speed(&self, i: usize, all: &[VehicleRow]) -> Option<f64> {
+        let target = &all[self.rows[i]].leader_id;
+        if *target == self.ids[i - 1] {
+            return Some(all[self.rows[i - 1]].speed_mps);
+        }
+        self.conductor.as_ref()?;
+        if target.is_empty() {
+            return None;
+        }
+        if let Some(j) = self.ids.iter().position(|id| id == target) {
+            return Some(all[self.rows[j]].speed_mps);
+        }
+        let v = self.foreign_speed_mps[i - 1];
+        (v >= 0.0).then_some(v)
     }
 
     /// The beacons each CC follower is fed before the step: what it holds from the senders it reads.
@@ -714,6 +874,12 @@ impl World for SumoWorld {
                     }
                     i => m.plants.followers[i - 1].state[1],
                 };
+                let released = i > 0 && m.conductor.as_ref().is_some_and(|c| !c.member(i));
+                if released {
+                    self.driven_speeds[slot] = -1.0;
+                    slot += 1;
+                    continue;
+                }
                 if v < 0.0 {
                     self.aborted = Some(format!(
                         "{}'s plant speed went negative ({v:.4} m/s); SUMO cannot drive it backwards",
@@ -726,10 +892,19 @@ impl World for SumoWorld {
             }
             m.cc_feeds(step, self.control_period_s, c, &o.sensed, &mut feeds);
         }
-        let out = self.call(
-            "step",
-            (self.driven_speeds.clone(), self.driven.clone(), feeds),
-        )?;
+        self.act()?;
+        // A vehicle handed to SUMO's driver (-1.0 above) is not set any more.
+        let (speeds, ids): (Vec<f64>, Vec<String>) = if self.driven_speeds.contains(&-1.0) {
+            self.driven_speeds
+                .iter()
+                .zip(&self.driven)
+                .filter(|(v, _)| **v >= 0.0)
+                .map(|(v, id)| (*v, id.clone()))
+                .unzip()
+        } else {
+            (self.driven_speeds.clone(), self.driven.clone())
+        };
+        let out = self.call("step", (speeds, ids, feeds))?;
         for (p, (m, o)) in self.platoons.iter().zip(&mut self.obs).enumerate() {
             let own_cc = &out.cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
             for (c, u) in m.cc.iter().zip(own_cc) {

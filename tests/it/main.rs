@@ -19,6 +19,7 @@ mod gain_edits;
 mod gui;
 mod hosts_netns;
 mod laws_in_sumo;
+mod manoeuvres;
 mod modules;
 mod paper_claims;
 mod properties;

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod manoeuvre;
 pub mod realism;
 
 use crate::core::discretisation::Discretisation;
@@ -44,6 +45,9 @@ pub struct ScenarioFile {
     /// Gains that change during the run, at given steps (a live run's edits, replayed).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub gain_edits: Vec<GainEditSpec>,
+    /// Changes of the platoon during the run (SUMO only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub manoeuvres: Vec<manoeuvre::ManoeuvreSection>,
     /// The grid `platoon sweep` runs by default; it does not shape a run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<SweepSection>,

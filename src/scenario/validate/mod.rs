@@ -11,6 +11,7 @@ use crate::core::Gain;
 use crate::error::InputError;
 use crate::scenario::law;
 
+mod manoeuvre;
 pub(super) mod realism;
 
 pub(super) struct Check<'a> {
@@ -292,6 +293,7 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
     }
     check_laws(&c, f)?;
     check_gain_edits(&c, f)?;
+    manoeuvre::check(&c, f)?;
 
     let o = &f.objectives;
     c.positive("objectives.delta_m", o.delta_m)?;

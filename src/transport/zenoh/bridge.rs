@@ -634,13 +634,13 @@ impl Transport for ZenohBridge {
             .enumerate()
             .filter(|(i, _)| self.hosted[*i])
         {
-            wire::encode(m, &mut self.buf);
+            wire::encode_step(m, sensed.links.get(i), &mut self.buf);
             self.put(key, self.buf.clone(), Some(i) == last_hosted)?;
         }
         // The copies after the step's batch has gone: observers never delay it.
         for (i, m) in sensed.measurements.iter().enumerate() {
             if self.hosted[i] && self.measurement_copies[i].wanted() {
-                wire::encode(m, &mut self.buf);
+                wire::encode_step(m, sensed.links.get(i), &mut self.buf);
                 self.measurement_copies[i].put(&self.buf)?;
             }
         }

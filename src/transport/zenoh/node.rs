@@ -23,7 +23,7 @@ use super::copies::Copy;
 use super::keys::{self, Keys, Topic};
 use super::wire;
 use super::{Role, ZenohArgs};
-use crate::core::{Measurement, V2v, V2vUse};
+use crate::core::{Link, Measurement, V2v, V2vUse};
 use crate::onboard::Onboard;
 use crate::scenario::Scenario;
 
@@ -77,7 +77,7 @@ struct Slot {
     broadcast_key: Option<(KeyExpr<'static>, Copy)>,
     /// Where the answers to gain requests go (an observers' key: the operator reads it there).
     reply: Copy,
-    measurement: Option<Measurement>,
+    measurement: Option<(Measurement, Option<Link>)>,
     predecessor: Heard,
     leader: Heard,
     /// The last step answered: a measurement for it or an earlier one is out of order.
@@ -117,8 +117,8 @@ impl State {
     }
 
     fn on_measurement(&mut self, j: usize, key: &str, bytes: &[u8]) {
-        let m = match wire::decode_measurement(bytes) {
-            Ok(m) => m,
+        let (m, link) = match wire::decode_step(bytes) {
+            Ok(step) => step,
             Err(e) => return self.reject(key, &e),
         };
         // Only the next step's measurement: one for any other step is not this exchange's.
@@ -132,7 +132,7 @@ impl State {
                 ),
             );
         }
-        self.slots[j].measurement = Some(m);
+        self.slots[j].measurement = Some((m, link));
         self.try_step(j);
     }
 
@@ -168,7 +168,9 @@ impl State {
 
     fn try_step(&mut self, j: usize) {
         let s = &mut self.slots[j];
-        let Some(m) = s.measurement else { return };
+        let Some((m, link)) = s.measurement else {
+            return;
+        };
         let heard = |h: &Heard, wanted: bool| if wanted { h.for_step(m.seq) } else { Ok(None) };
         let (Ok(predecessor), Ok(leader)) = (
             heard(&s.predecessor, s.v2v.predecessor()),
@@ -176,7 +178,7 @@ impl State {
         ) else {
             return;
         };
-        let command = s.onboard.step(&m, predecessor, leader);
+        let command = s.onboard.step(&m, link.as_ref(), predecessor, leader);
         if let Some((edit, reason)) = s.onboard.take_answer() {
             let reply = wire::GainReply {
                 vehicle: s.vehicle as usize,

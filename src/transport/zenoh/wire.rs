@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::{Command, CommandStatus, Gain, GainEdit, Measurement, Missing, Mode, V2v};
+use crate::core::{Command, CommandStatus, Gain, GainEdit, Link, Measurement, Missing, Mode, V2v};
 
 /// The run-status message on `platoon/<platoon>/status`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -59,6 +59,31 @@ struct MeasurementWire {
     gap_m: Option<f64>,
     #[serde(default)]
     missing: Missing,
+    #[serde(default)]
+    link: Option<Link>,
+}
+
+/// A follower's step-k message: its measurement and, when manoeuvres change the platoon, its
+/// place in it at that step (the step stamp is the measurement's `seq`).
+#[derive(Serialize)]
+struct StepOut<'a> {
+    #[serde(flatten)]
+    measurement: &'a Measurement,
+    link: &'a Link,
+}
+
+/// Encodes follower i's step message into `buf`: the bare measurement without a link.
+pub fn encode_step(m: &Measurement, link: Option<&Link>, buf: &mut Vec<u8>) {
+    match link {
+        Some(link) => encode(
+            &StepOut {
+                measurement: m,
+                link,
+            },
+            buf,
+        ),
+        None => encode(m, buf),
+    }
 }
 
 #[derive(Deserialize)]
@@ -104,8 +129,13 @@ pub fn encode<T: Serialize>(msg: &T, buf: &mut Vec<u8>) {
 
 /// Decodes a measurement; nulls become NaN.
 pub fn decode_measurement(bytes: &[u8]) -> Result<Measurement, String> {
+    decode_step(bytes).map(|(m, _)| m)
+}
+
+/// Decodes a follower's step message: its measurement (nulls become NaN) and its link, if any.
+pub fn decode_step(bytes: &[u8]) -> Result<(Measurement, Option<Link>), String> {
     let w: MeasurementWire = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
-    Ok(Measurement {
+    let m = Measurement {
         seq: w.seq,
         time_s: nan(w.time_s),
         speed_mps: nan(w.speed_mps),
@@ -113,7 +143,8 @@ pub fn decode_measurement(bytes: &[u8]) -> Result<Measurement, String> {
         preceding_speed_mps: nan(w.preceding_speed_mps),
         gap_m: nan(w.gap_m),
         missing: w.missing,
-    })
+    };
+    Ok((m, w.link))
 }
 
 /// Decodes a V2V broadcast; null numbers become NaN.

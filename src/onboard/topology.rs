@@ -1,0 +1,140 @@
+//! A follower in a platoon that changes. Its law keeps tracking its own spacing reference; this
+//! stage moves what the law is handed so that neither a switch of the vehicle ahead (a cut-in, a
+//! leave) nor a planned gap change reaches the law as a jump.
+//!
+//! The law sees a virtual predecessor displaced by an offset o(t): gap - o, the predecessor's
+//! speed minus o' and its broadcast accelerations minus o''. The offset is the link's planned
+//! extra gap plus a switch transient. At a switch the transient starts where the gap and the
+//! predecessor's speed the law sees stay continuous, and comes to rest along a quintic (bounded
+//! jerk) over the link's settle time. The observer and filters of every law only ever see those
+//! continuous signals, so they are kept as they are: nothing is reset.
+
+use crate::core::ramp::{Motion, Quintic};
+use crate::core::{Inbox, Link, Measurement, V2v};
+
+/// Time constant of the estimate of the handed predecessor speed's rate, s.
+const RATE_TIME_CONSTANT_S: f64 = 0.1;
+
+/// The largest acceleration a switch transient may ask of the reference, m/s^2.
+pub const SETTLE_ACCEL_MPS2: f64 = 1.0;
+
+/// How long a jump `start` takes to absorb: the link's settle time, longer when the jump is so
+/// large that the move would ask more than `SETTLE_ACCEL_MPS2` (a rest-to-rest quintic over d
+/// in T peaks at 5.77 d / T^2; a start rate v takes about 2 v / a to bring to rest).
+fn settle_time_s(start: Motion, settle_s: f64) -> f64 {
+    let a = SETTLE_ACCEL_MPS2;
+    let by_gap = (5.78 * start.value.abs() / a).sqrt();
+    let by_rate = 2.0 * start.rate.abs() / a;
+    settle_s.max(by_gap).max(by_rate).max(f64::EPSILON)
+}
+
+/// What the law was handed at the last step.
+#[derive(Clone, Copy, Debug)]
+struct Handed {
+    time_s: f64,
+    gap_m: f64,
+    preceding_speed_mps: f64,
+    speed_mps: f64,
+}
+
+impl Handed {
+    /// The gap it would hand at `t` with no switch: the last one moved on by the closing speed.
+    fn gap_at(&self, t: f64) -> f64 {
+        self.gap_m + (self.preceding_speed_mps - self.speed_mps) * (t - self.time_s)
+    }
+
+    /// The predecessor speed it would hand at `t` with no switch, at rate `accel`.
+    fn preceding_speed_at(&self, t: f64, accel_mps2: f64) -> f64 {
+        self.preceding_speed_mps + accel_mps2 * (t - self.time_s)
+    }
+}
+
+/// The shaping state of one follower.
+#[derive(Clone, Debug, Default)]
+pub struct Topology {
+    last: Option<Handed>,
+    switches: u32,
+    /// The switch transient and the time it began, s.
+    transient: Option<(Quintic, f64)>,
+    /// The last predecessor broadcast held while the vehicle ahead was its sender.
+    frozen: Option<V2v>,
+    /// Low-passed rate of the handed predecessor speed, m/s^2.
+    preceding_accel_mps2: f64,
+}
+
+impl Topology {
+    /// Forgets the past: the next member step starts without a transient.
+    pub fn leave(&mut self, link: &Link) {
+        *self = Self {
+            switches: link.switches,
+            ..Self::default()
+        };
+    }
+
+    /// What the law is handed at this step for measurement `m` and held broadcasts `inbox`.
+    pub fn shape(&mut self, m: &Measurement, link: &Link, inbox: Inbox) -> (Measurement, Inbox) {
+        let extra = link.extra_gap;
+        if link.switches != self.switches {
+            self.switches = link.switches;
+            if let Some(last) = self.last {
+                // Value and rate continue the handed gap and speed; the acceleration keeps the
+                // handed speed's rate (the new target's own is not known yet: taken as 0).
+                let a = self.preceding_accel_mps2;
+                let start = Motion {
+                    value: m.gap_m - extra.value - last.gap_at(m.time_s),
+                    rate: m.preceding_speed_mps - extra.rate - last.preceding_speed_at(m.time_s, a),
+                    accel: -extra.accel - a,
+                };
+                let settle = Quintic::new(start, 0.0, settle_time_s(start, link.settle_s));
+                self.transient = Some((settle, m.time_s));
+            }
+        }
+        let transient = match self.transient {
+            Some((q, t0)) if m.time_s - t0 < q.duration_s() => q.at(m.time_s - t0),
+            _ => {
+                self.transient = None;
+                Motion::default()
+            }
+        };
+        let offset = Motion {
+            value: extra.value + transient.value,
+            rate: extra.rate + transient.rate,
+            accel: extra.accel + transient.accel,
+        };
+        let shaped = Measurement {
+            gap_m: m.gap_m - offset.value,
+            preceding_speed_mps: m.preceding_speed_mps - offset.rate,
+            ..*m
+        };
+        if let Some(last) = self.last {
+            let dt = m.time_s - last.time_s;
+            if dt > 0.0 {
+                let rate = (shaped.preceding_speed_mps - last.preceding_speed_mps) / dt;
+                let w = (dt / RATE_TIME_CONSTANT_S).min(1.0);
+                self.preceding_accel_mps2 += w * (rate - self.preceding_accel_mps2);
+            }
+        }
+        self.last = Some(Handed {
+            time_s: m.time_s,
+            gap_m: shaped.gap_m,
+            preceding_speed_mps: shaped.preceding_speed_mps,
+            speed_mps: m.speed_mps,
+        });
+        // The broadcast of the vehicle ahead moves with it; another's (the last one held while
+        // the vehicle ahead was its sender) is handed as it was, ageing as under radio loss.
+        let moved = |v: V2v| V2v {
+            speed_mps: v.speed_mps - offset.rate,
+            accel_mps2: v.accel_mps2 - offset.accel,
+            desired_accel_mps2: v.desired_accel_mps2 - offset.accel,
+            ..v
+        };
+        if link.v2v_ahead {
+            self.frozen = inbox.predecessor.map(moved);
+        }
+        let inbox = Inbox {
+            predecessor: self.frozen,
+            leader: inbox.leader,
+        };
+        (shaped, inbox)
+    }
+}

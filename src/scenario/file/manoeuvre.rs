@@ -1,0 +1,122 @@
+//! `[[manoeuvres]]`: changes of the platoon during a run, in SUMO.
+
+use serde::{Deserialize, Serialize};
+
+/// One manoeuvre. Each starts at `start_s` and must reach its last state within `timeout_s`
+/// of entering each state, else it fails with the reason.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ManoeuvreSection {
+    /// A car that SUMO drives, with no controller and no V2V, is put on `from_lane` beside the
+    /// gap in front of `follower` and changes into it without cooperation; at `leave_s` it
+    /// changes back out.
+    CutIn {
+        start_s: f64,
+        follower: usize,
+        /// The car's SUMO id (new to the network) and its vType in the route file.
+        vehicle_id: String,
+        vehicle_type: String,
+        from_lane: u32,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        leave_s: Option<f64>,
+        /// How long a follower takes to absorb the jump of its gap, s.
+        #[serde(default = "default_settle_s")]
+        settle_s: f64,
+        #[serde(default = "default_timeout_s")]
+        timeout_s: f64,
+    },
+    /// Every member changes to `lane` in the same step (Plexe's mode), once the lane is clear.
+    LaneChange {
+        start_s: f64,
+        lane: u32,
+        #[serde(default = "default_timeout_s")]
+        timeout_s: f64,
+    },
+    /// `follower` opens its gap by `open_gap_m` over `ramp_s`, changes to `lane` and is handed to
+    /// SUMO's driver; the follower behind it closes up on the vehicle ahead of it.
+    Leave {
+        start_s: f64,
+        follower: usize,
+        lane: u32,
+        /// Where SUMO's driver takes it once it has left (an edge, e.g. an off-ramp); default:
+        /// the rest of the platoon's route.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        exit_edge: Option<String>,
+        #[serde(default = "default_open_gap_m")]
+        open_gap_m: f64,
+        #[serde(default = "default_ramp_s")]
+        ramp_s: f64,
+        #[serde(default = "default_settle_s")]
+        settle_s: f64,
+        #[serde(default = "default_timeout_s")]
+        timeout_s: f64,
+    },
+}
+
+fn default_settle_s() -> f64 {
+    8.0
+}
+
+fn default_timeout_s() -> f64 {
+    20.0
+}
+
+fn default_open_gap_m() -> f64 {
+    10.0
+}
+
+fn default_ramp_s() -> f64 {
+    5.0
+}
+
+impl ManoeuvreSection {
+    /// The name in files and summaries.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::CutIn { .. } => "cut_in",
+            Self::LaneChange { .. } => "lane_change",
+            Self::Leave { .. } => "leave",
+        }
+    }
+
+    pub fn start_s(&self) -> f64 {
+        match self {
+            Self::CutIn { start_s, .. }
+            | Self::LaneChange { start_s, .. }
+            | Self::Leave { start_s, .. } => *start_s,
+        }
+    }
+
+    pub fn timeout_s(&self) -> f64 {
+        match self {
+            Self::CutIn { timeout_s, .. }
+            | Self::LaneChange { timeout_s, .. }
+            | Self::Leave { timeout_s, .. } => *timeout_s,
+        }
+    }
+
+    /// The follower it concerns; None: the whole platoon.
+    pub fn follower(&self) -> Option<usize> {
+        match self {
+            Self::CutIn { follower, .. } | Self::Leave { follower, .. } => Some(*follower),
+            Self::LaneChange { .. } => None,
+        }
+    }
+
+    /// The latest time it may still be running, s: its states' timeouts after its start (and its
+    /// leave time), for the overlap check.
+    pub fn latest_end_s(&self) -> f64 {
+        let states = match self {
+            Self::CutIn { .. } => 4.0,
+            Self::LaneChange { .. } => 1.0,
+            Self::Leave { .. } => 3.0,
+        };
+        let from = match self {
+            Self::CutIn {
+                leave_s: Some(l), ..
+            } => *l,
+            _ => self.start_s(),
+        };
+        from + states * self.timeout_s()
+    }
+}

@@ -1,0 +1,122 @@
+//! `[[manoeuvres]]`: who, when and where, checked before anything runs. What only the network
+//! knows (a lane's existence, a free vehicle id, a vType) is checked when SUMO has loaded it.
+
+use super::Check;
+use crate::core::controller::LawKind;
+use crate::error::InputError;
+use crate::scenario::file::manoeuvre::ManoeuvreSection;
+use crate::scenario::file::ScenarioFile;
+use crate::scenario::law::{law_kind, law_of};
+
+/// Every manoeuvre's keys, then no two on one vehicle at once.
+pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
+    let n = f.platoon.followers;
+    for (k, m) in f.manoeuvres.iter().enumerate() {
+        let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
+        if f.sumo.is_none() {
+            c.fail(&at("kind"), "a manoeuvre needs SUMO: add a [sumo] section")?;
+        }
+        c.non_negative(&at("start_s"), m.start_s())?;
+        if m.start_s() > f.run.duration_s {
+            c.fail(
+                &at("start_s"),
+                format!(
+                    "{} s is after the run's end (run.duration_s = {})",
+                    m.start_s(),
+                    f.run.duration_s
+                ),
+            )?;
+        }
+        c.positive(&at("timeout_s"), m.timeout_s())?;
+        if let Some(i) = m.follower() {
+            if !(1..=n).contains(&i) {
+                c.fail(
+                    &at("follower"),
+                    format!("follower {i} does not exist: the platoon has followers 1..={n}"),
+                )?;
+            }
+        }
+        match m {
+            ManoeuvreSection::CutIn {
+                vehicle_id,
+                vehicle_type,
+                leave_s,
+                settle_s,
+                start_s,
+                ..
+            } => {
+                if vehicle_id.is_empty() {
+                    c.fail(&at("vehicle_id"), "must name the car that cuts in")?;
+                }
+                if vehicle_type.is_empty() {
+                    c.fail(&at("vehicle_type"), "must name a vType of the route file")?;
+                }
+                c.positive(&at("settle_s"), *settle_s)?;
+                if let Some(l) = leave_s {
+                    c.finite(&at("leave_s"), *l)?;
+                    if l <= start_s {
+                        c.fail(
+                            &at("leave_s"),
+                            format!("{l} s is not after start_s = {start_s} s"),
+                        )?;
+                    }
+                }
+            }
+            ManoeuvreSection::LaneChange { .. } => {}
+            ManoeuvreSection::Leave {
+                open_gap_m,
+                ramp_s,
+                settle_s,
+                ..
+            } => {
+                c.non_negative(&at("open_gap_m"), *open_gap_m)?;
+                c.positive(&at("ramp_s"), *ramp_s)?;
+                c.positive(&at("settle_s"), *settle_s)?;
+            }
+        }
+    }
+    for i in 1..=n {
+        if f.manoeuvres.is_empty() {
+            break;
+        }
+        if law_kind(&law_of(f, i)) == LawKind::SumoCc {
+            c.fail(
+                "manoeuvres",
+                format!(
+                    "follower {i} runs SUMO's CC model, which cannot follow a changing platoon: \
+                     manoeuvres need laws of ours"
+                ),
+            )?;
+        }
+    }
+    overlaps(c, f)
+}
+
+/// Two manoeuvres on one vehicle whose time spans meet (a lane change concerns every vehicle).
+fn overlaps(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
+    let ms = &f.manoeuvres;
+    for (b, mb) in ms.iter().enumerate() {
+        for (a, ma) in ms.iter().enumerate().take(b) {
+            let shared = match (ma.follower(), mb.follower()) {
+                (Some(x), Some(y)) => x == y,
+                _ => true,
+            };
+            let meet = ma.start_s() <= mb.latest_end_s() && mb.start_s() <= ma.latest_end_s();
+            if shared && meet {
+                c.fail(
+                    &format!("manoeuvres[{}].start_s", b + 1),
+                    format!(
+                        "overlaps manoeuvres[{}] ({}, {} s to at most {} s) on the same vehicle: \
+                         start it after {} s",
+                        a + 1,
+                        ma.kind(),
+                        ma.start_s(),
+                        ma.latest_end_s(),
+                        ma.latest_end_s()
+                    ),
+                )?;
+            }
+        }
+    }
+    Ok(())
+}
