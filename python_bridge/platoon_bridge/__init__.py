@@ -693,9 +693,9 @@ class Bridge:
             return True
         if abs(here - lane) != 1:
             return False
-        left = 1 if lane > here else 0
+        right = 1 if lane < here else 0  # getNeighbors: bit 0 right, bit 1 leaders
         margin = veh.getLength(vid)
-        for mode in (left | 2, left):  # leaders, then followers, on that side
+        for mode in (right | 2, right):  # leaders, then followers, on that side
             for other, dist in veh.getNeighbors(vid, mode):
                 if dist < margin:
                     return False

@@ -10,6 +10,19 @@ pub struct Motion {
     pub accel: f64,
 }
 
+/// The largest acceleration a switch transient may ask of a spacing reference, m/s^2.
+pub const SETTLE_ACCEL_MPS2: f64 = 1.0;
+
+/// How long a jump `start` of a spacing reference takes to absorb: `settle_s`, longer when the
+/// jump is so large that the move would ask more than `SETTLE_ACCEL_MPS2` (a rest-to-rest
+/// quintic over d in T peaks at 5.77 d / T^2; a start rate v takes about 2 v / a to bring to rest).
+pub fn settle_time_s(start: Motion, settle_s: f64) -> f64 {
+    let a = SETTLE_ACCEL_MPS2;
+    let by_gap = (5.78 * start.value.abs() / a).sqrt();
+    let by_rate = 2.0 * start.rate.abs() / a;
+    settle_s.max(by_gap).max(by_rate).max(f64::EPSILON)
+}
+
 /// A move from `start` (at t = 0) to rest at `target` (from t = duration on).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quintic {

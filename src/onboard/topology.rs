@@ -9,24 +9,11 @@
 //! jerk) over the link's settle time. The observer and filters of every law only ever see those
 //! continuous signals, so they are kept as they are: nothing is reset.
 
-use crate::core::ramp::{Motion, Quintic};
+use crate::core::ramp::{settle_time_s, Motion, Quintic};
 use crate::core::{Inbox, Link, Measurement, V2v};
 
 /// Time constant of the estimate of the handed predecessor speed's rate, s.
 const RATE_TIME_CONSTANT_S: f64 = 0.1;
-
-/// The largest acceleration a switch transient may ask of the reference, m/s^2.
-pub const SETTLE_ACCEL_MPS2: f64 = 1.0;
-
-/// How long a jump `start` takes to absorb: the link's settle time, longer when the jump is so
-/// large that the move would ask more than `SETTLE_ACCEL_MPS2` (a rest-to-rest quintic over d
-/// in T peaks at 5.77 d / T^2; a start rate v takes about 2 v / a to bring to rest).
-fn settle_time_s(start: Motion, settle_s: f64) -> f64 {
-    let a = SETTLE_ACCEL_MPS2;
-    let by_gap = (5.78 * start.value.abs() / a).sqrt();
-    let by_rate = 2.0 * start.rate.abs() / a;
-    settle_s.max(by_gap).max(by_rate).max(f64::EPSILON)
-}
 
 /// What the law was handed at the last step.
 #[derive(Clone, Copy, Debug)]

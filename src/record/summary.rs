@@ -293,10 +293,13 @@ impl Summary {
         });
         // NaN compares false: a NaN figure holds no bound.
         let delta_held = overall.max_abs_error_m <= o.delta_m;
+        // With manoeuvres, a vehicle that is not a member over the window has no error there.
+        let exempt = !facts.manoeuvres.is_empty();
         let eps_held_on_settle_window = (1..=fig.followers.len() as u32).all(|i| {
-            fig.on(i, Some(o.settle_window_s))
-                .peak_abs_error_m
-                .is_some_and(|(e, _)| e <= o.eps_m)
+            match fig.on(i, Some(o.settle_window_s)).peak_abs_error_m {
+                Some((e, _)) => e <= o.eps_m,
+                None => exempt,
+            }
         });
         let completed = facts.failure.is_none() && fig.steps == facts.steps_planned + 1;
         let (mut collisions, mut teleports, mut other_events) =

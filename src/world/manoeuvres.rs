@@ -3,7 +3,7 @@
 //! what SUMO must do before the next step, and give every follower its link for the step.
 //! Pure: SUMO is reached by the SUMO world, which carries out the actions.
 
-use crate::core::ramp::{Motion, Quintic};
+use crate::core::ramp::{settle_time_s, Motion, Quintic};
 use crate::core::Link;
 use crate::scenario::file::manoeuvre::ManoeuvreSection;
 use crate::world::WorldEvent;
@@ -18,6 +18,9 @@ pub struct View<'a> {
     pub time_s: f64,
     /// Follower i's radar target (SUMO's leader) at index i - 1; empty: nothing ahead.
     pub ahead: &'a [String],
+    /// Follower i's radar gap, m, and its target's speed, m/s, at index i - 1.
+    pub gaps_m: &'a [f64],
+    pub target_speeds_mps: &'a [f64],
     /// Each platoon vehicle's lane index; None when it is not in the network.
     pub lanes: &'a [Option<u32>],
     /// Each cut-in car's lane index, in manoeuvre order (None: not in the network).
@@ -101,12 +104,18 @@ struct Plan {
 pub struct Conductor {
     plans: Vec<Plan>,
     links: Vec<Link>,
-    /// Follower i's radar target at the last step.
+    /// Follower i's radar target, gap and target speed at the last step.
     last_ahead: Vec<String>,
+    last_gap_m: Vec<f64>,
+    last_target_speed_mps: Vec<f64>,
+    /// When follower i will have absorbed its last switch, s.
+    settled_at_s: Vec<f64>,
     /// The platoon's SUMO ids: the leader, then followers.
     ids: Vec<String>,
     actions: Vec<Action>,
     events: Vec<WorldEvent>,
+    /// The time of the step being observed, s.
+    now_s: f64,
 }
 
 impl Conductor {
@@ -135,9 +144,13 @@ impl Conductor {
                 n
             ],
             last_ahead: (0..n).map(|i| ids[i].clone()).collect(),
+            last_gap_m: vec![f64::NAN; n],
+            last_target_speed_mps: vec![f64::NAN; n],
+            settled_at_s: vec![0.0; n],
             ids,
             actions: Vec::new(),
             events: Vec::new(),
+            now_s: 0.0,
         }
     }
 
@@ -190,6 +203,7 @@ impl Conductor {
     /// Moves every manoeuvre on by what `view` shows and sets this step's links.
     pub fn observe(&mut self, view: &View) {
         let t = view.time_s;
+        self.now_s = t;
         for k in 0..self.plans.len() {
             self.advance(k, view);
         }
@@ -200,8 +214,19 @@ impl Conductor {
                 self.last_ahead[i - 1] = ahead.clone();
                 if link.member && !ahead.is_empty() {
                     link.switches += 1;
+                    // As the follower's onboard stack will time the transient (topology.rs).
+                    let jump = Motion {
+                        value: view.gaps_m[i - 1] - self.last_gap_m[i - 1],
+                        rate: view.target_speeds_mps[i - 1] - self.last_target_speed_mps[i - 1],
+                        accel: 0.0,
+                    };
+                    if jump.value.is_finite() && jump.rate.is_finite() {
+                        self.settled_at_s[i - 1] = t + settle_time_s(jump, link.settle_s);
+                    }
                 }
             }
+            self.last_gap_m[i - 1] = view.gaps_m[i - 1];
+            self.last_target_speed_mps[i - 1] = view.target_speeds_mps[i - 1];
             link.v2v_ahead = *ahead == self.ids[i - 1];
             link.extra_gap = Motion::default();
         }
@@ -348,12 +373,19 @@ impl Conductor {
                     });
                     self.enter(k, State::CuttingOut, t, None);
                 }
-                None if t - entered >= *settle_s => self.enter(k, State::Completed, t, None),
+                None if t - entered >= *settle_s && self.settled(k) => {
+                    self.enter(k, State::Completed, t, None)
+                }
                 _ => {}
             },
             (ManoeuvreSection::CutIn { follower, .. }, State::CuttingOut) => {
                 let ahead = self.member_ahead(*follower);
                 if view.ahead[follower - 1] == self.ids[ahead] {
+                    self.enter(k, State::ClosingUp, t, None);
+                }
+            }
+            (ManoeuvreSection::CutIn { .. }, State::ClosingUp) => {
+                if self.settled(k) {
                     self.enter(k, State::Completed, t, None);
                 }
             }
@@ -430,13 +462,28 @@ impl Conductor {
                     }
                 }
             }
-            (ManoeuvreSection::Leave { settle_s, .. }, State::ClosingUp) => {
-                if t - entered >= *settle_s {
+            (ManoeuvreSection::Leave { .. }, State::ClosingUp) => {
+                // Once the follower behind has its new target and has absorbed the jump.
+                if t > entered && self.settled(k) {
                     self.enter(k, State::Completed, t, None);
                 }
             }
             _ => {}
         }
+    }
+
+    /// Whether the follower a manoeuvre's last switch concerns has absorbed it (the follower
+    /// a car cut in front of, or the one behind a vehicle that left).
+    fn settled(&self, k: usize) -> bool {
+        let p = &self.plans[k];
+        let i = match p.spec {
+            ManoeuvreSection::CutIn { follower, .. } => follower,
+            ManoeuvreSection::Leave { follower, .. } => follower + 1,
+            ManoeuvreSection::LaneChange { .. } => return true,
+        };
+        self.settled_at_s
+            .get(i - 1)
+            .is_none_or(|&at| p.entered_s >= at || self.now_s >= at)
     }
 
     fn cutter_id(&self, k: usize) -> String {

@@ -562,11 +562,22 @@ impl SumoWorld {
         let lanes: Vec<Option<u32>> = lanes.into_iter().map(lane).collect();
         let cutters: Vec<Option<u32>> = cutters.into_iter().map(lane).collect();
         let m = &mut self.platoons[p];
+        let gaps_m: Vec<f64> = m.rows[1..].iter().map(|&r| all[r].leader_gap_m).collect();
+        let target_speeds_mps: Vec<f64> = ahead
+            .iter()
+            .zip(&speeds)
+            .map(|(a, &foreign)| match m.ids.iter().position(|id| id == a) {
+                Some(j) => all[m.rows[j]].speed_mps,
+                None => foreign,
+            })
+            .collect();
         m.foreign_speed_mps = speeds;
         let c = m.conductor.as_mut().expect("checked above");
         c.observe(&View {
             time_s: t,
             ahead: &ahead,
+            gaps_m: &gaps_m,
+            target_speeds_mps: &target_speeds_mps,
             lanes: &lanes,
             cutters: &cutters,
             lane_clear,

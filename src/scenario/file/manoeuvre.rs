@@ -103,20 +103,18 @@ impl ManoeuvreSection {
         }
     }
 
-    /// The latest time it may still be running, s: its states' timeouts after its start (and its
-    /// leave time), for the overlap check.
+    /// The latest time it may still be running, s, for the overlap check: a cut-in's leave
+    /// time (or start) and a leave's ramp, plus one timeout.
     pub fn latest_end_s(&self) -> f64 {
-        let states = match self {
-            Self::CutIn { .. } => 4.0,
-            Self::LaneChange { .. } => 1.0,
-            Self::Leave { .. } => 3.0,
-        };
         let from = match self {
             Self::CutIn {
                 leave_s: Some(l), ..
             } => *l,
+            Self::Leave {
+                start_s, ramp_s, ..
+            } => start_s + ramp_s,
             _ => self.start_s(),
         };
-        from + states * self.timeout_s()
+        from + self.timeout_s()
     }
 }
