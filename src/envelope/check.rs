@@ -104,6 +104,23 @@ fn safety(env: &Envelope, summary: &Summary) -> Vec<Outcome> {
             &summary.teleports,
         );
     }
+    if s.manoeuvres_complete {
+        let done = summary.manoeuvres.iter().filter(|m| m.completed).count();
+        let why: Vec<String> = summary
+            .manoeuvres
+            .iter()
+            .filter_map(|m| {
+                let f = m.failure.as_ref()?;
+                Some(format!("manoeuvres[{}] ({}): {f}", m.index, m.kind))
+            })
+            .collect();
+        let rule = "safety.manoeuvres_complete";
+        let n = summary.manoeuvres.len() as f64;
+        out.push(
+            run_count(rule, "manoeuvres completed", Sense::AtLeast, n, done as f64)
+                .detail(why.join("; ")),
+        );
+    }
     for (rule, what, limit, value) in [
         (
             "safety.max_late_commands",

@@ -40,6 +40,9 @@ pub struct Safety {
     pub max_late_commands: Option<u64>,
     /// At most this many messages were rejected by the transport.
     pub max_rejected_messages: Option<u64>,
+    /// Every manoeuvre of summary.json completed.
+    #[serde(default)]
+    pub manoeuvres_complete: bool,
 }
 
 fn yes() -> bool {
@@ -54,6 +57,7 @@ impl Default for Safety {
             no_teleport: false,
             max_late_commands: None,
             max_rejected_messages: None,
+            manoeuvres_complete: false,
         }
     }
 }
@@ -241,6 +245,7 @@ impl Envelope {
         let s = &self.safety;
         let any_safety = s.no_collision
             || s.no_teleport
+            || s.manoeuvres_complete
             || s.max_late_commands.is_some()
             || s.max_rejected_messages.is_some();
         if self.rules.is_empty() && !any_safety {

@@ -303,6 +303,13 @@ fn safety(summary: &Summary, margin: &Margin) -> Table {
             omitted += &format!("# {key} omitted: the run had {} {what}\n", events.len());
         }
     }
+    if !summary.manoeuvres.is_empty() {
+        if summary.manoeuvres.iter().all(|m| m.completed) {
+            t.insert("manoeuvres_complete", toml_edit::value(true));
+        } else {
+            omitted += "# manoeuvres_complete omitted: a manoeuvre of the run did not complete\n";
+        }
+    }
     for (key, pad, x) in [
         ("max_late_commands", 7, summary.late_commands),
         ("max_rejected_messages", 3, summary.rejected_messages),
@@ -375,6 +382,14 @@ pub fn record(
         }
     }
 
+    // A vehicle that is not a member over a window (after it left) has no samples there: the
+    // window's rules list the followers that have them.
+    let sampled = |win: Window| -> Option<Vec<u32>> {
+        let with: Vec<u32> = (1..=n as u32)
+            .filter(|&i| (rule::SPACING_ERROR.read)(fig, i, win).is_some())
+            .collect();
+        (with.len() != n && !with.is_empty()).then_some(with)
+    };
     w.note("The paper's objectives from the scenario (summary.json), when the run held them.");
     let settle = summary.settle_window_s;
     for (held, win, bound, what) in [
@@ -393,7 +408,9 @@ pub fn record(
     ] {
         let limit = Limit::Fixed(PerFollower::All(bound));
         if held {
-            w.rules(&[rule(&rule::SPACING_ERROR, win, limit)], &what);
+            let mut r = rule(&rule::SPACING_ERROR, win, limit);
+            r.followers = sampled(win);
+            w.rules(&[r], &what);
         } else {
             let on = win.map_or("throughout".to_string(), |s| {
                 format!("on [{}, {}] s", s[0], s[1])
@@ -407,15 +424,15 @@ pub fn record(
 
     w.note("Measured |e_i| per follower, plus the margin.");
     for &win in &ws {
-        let (r, comment) = measured(&rule::SPACING_ERROR, fig, None, win, margin)?;
+        let (r, comment) = measured(&rule::SPACING_ERROR, fig, sampled(win), win, margin)?;
         w.rules(&[r], &comment);
     }
     w.note("Measured least gap per follower, minus the margin.");
-    let (r, comment) = measured(&rule::GAP, fig, None, None, margin)?;
+    let (r, comment) = measured(&rule::GAP, fig, sampled(None), None, margin)?;
     w.rules(&[r], &comment);
     w.note("Measured max |u| per follower, plus the margin.");
     for &win in &ws {
-        let (r, comment) = measured(&rule::CONTROL_EFFORT, fig, None, win, margin)?;
+        let (r, comment) = measured(&rule::CONTROL_EFFORT, fig, sampled(win), win, margin)?;
         w.rules(&[r], &comment);
     }
     triggers(&mut w, fig, margin)?;
@@ -425,7 +442,11 @@ pub fn record(
         );
         w.note("initial errors; the tolerance is the largest measured growth plus the margin.");
         for win in ws.iter().flatten().filter(|x| x[0] > t0 + EDGE_S) {
-            let peaks: Vec<f64> = (1..=n as u32)
+            let listed = sampled(Some(*win));
+            let peaks: Vec<f64> = listed
+                .clone()
+                .unwrap_or_else(|| (1..=n as u32).collect())
+                .into_iter()
                 .map(|i| (rule::STRING_STABILITY.read)(fig, i, Some(*win)).map_or(0.0, |v| v.0))
                 .collect();
             let growth = peaks
@@ -437,10 +458,9 @@ pub fn record(
                 tolerance_ratio: 0.0,
             };
             let comment = format!("largest measured growth {} m", shown(growth, Unit::Metre));
-            w.rules(
-                &[rule(&rule::STRING_STABILITY, Some(*win), limit)],
-                &comment,
-            );
+            let mut r = rule(&rule::STRING_STABILITY, Some(*win), limit);
+            r.followers = listed;
+            w.rules(&[r], &comment);
         }
     }
     Ok(w.finish())

@@ -30,6 +30,8 @@ pub enum Failure {
     Objectives,
     /// The scenario's envelope for the law was violated.
     Envelope,
+    /// Manoeuvres that did not complete, with their number.
+    Manoeuvres(usize),
     /// The run exited with this code for none of the reasons above.
     Exit(i32),
 }
@@ -43,6 +45,7 @@ impl std::fmt::Display for Failure {
             Failure::Teleports(n) => write!(f, "teleports ({n})"),
             Failure::Objectives => write!(f, "objectives"),
             Failure::Envelope => write!(f, "envelope"),
+            Failure::Manoeuvres(n) => write!(f, "manoeuvres not completed ({n})"),
             Failure::Exit(code) => write!(f, "exit {code}"),
         }
     }
@@ -117,6 +120,8 @@ pub struct Row {
     /// max over i = 2..N of ||e_i||_inf / ||e_{i-1}||_inf over the whole run.
     pub string_gain_linf: Option<f64>,
     pub v2v: V2vUse,
+    /// The run's manoeuvres (summary.json's), when it has any.
+    pub manoeuvres: Vec<super::manoeuvres::ManoeuvreReport>,
 }
 
 impl Row {
@@ -180,6 +185,10 @@ fn failures(s: &Summary, envelope: EnvelopeCheck, exit_code: i32) -> Vec<Failure
     if matches!(envelope, EnvelopeCheck::Violated(_)) {
         f.push(Failure::Envelope);
     }
+    let incomplete = s.manoeuvres.iter().filter(|m| !m.completed).count();
+    if incomplete > 0 {
+        f.push(Failure::Manoeuvres(incomplete));
+    }
     if f.is_empty() && exit_code != 0 {
         f.push(Failure::Exit(exit_code));
     }
@@ -227,6 +236,7 @@ pub fn row(run: &LawRun, windows_s: &[[f64; 2]]) -> Row {
         string_gain_l2: string_gain(&l2),
         string_gain_linf: string_gain(&linf),
         v2v: run.v2v,
+        manoeuvres: run.summary.manoeuvres.clone(),
     }
 }
 
@@ -348,7 +358,38 @@ impl Table {
         for r in &self.rows {
             out += &format!("| {} |\n", Self::md_cells(r).join(" | "));
         }
-        out + &self.notes()
+        out + &self.manoeuvres_markdown() + &self.notes()
+    }
+
+    /// Each law's manoeuvres, when the scenario has any: outcome, time and figures while they ran.
+    fn manoeuvres_markdown(&self) -> String {
+        if self.rows.iter().all(|r| r.manoeuvres.is_empty()) {
+            return String::new();
+        }
+        let mut out = String::from(
+            "\n| law | manoeuvre | outcome | time to complete (s) | max\\|e\\| during (m) | least gap during (m) | refusals |\n|---|---|---|---:|---:|---:|---:|\n",
+        );
+        for r in &self.rows {
+            for m in &r.manoeuvres {
+                let outcome = match &m.failure {
+                    None => "completed".to_string(),
+                    Some(why) => format!("failed: {why}"),
+                };
+                let _ = writeln!(
+                    out,
+                    "| {} | {}. {} | {} | {} | {} | {} | {} |",
+                    r.law,
+                    m.index,
+                    m.kind,
+                    outcome,
+                    md_number(m.time_to_complete_s, 3, false),
+                    md_number(m.max_abs_spacing_error_m, 4, false),
+                    md_number(m.least_gap_m, 3, false),
+                    m.refused.len()
+                );
+            }
+        }
+        out
     }
 
     fn md_cells(r: &Row) -> Vec<String> {
@@ -397,8 +438,14 @@ impl Table {
         );
         let _ = writeln!(
             n,
-            "status: failed when the run collided, teleported, stopped early, broke |e| <= delta or the settle-window eps, or violated its envelope (`<stem>.<law>.envelope.toml`; `none` when there is none). NaN marks a non-finite series."
+            "status: failed when the run collided, teleported, stopped early, broke |e| <= delta or the settle-window eps, violated its envelope (`<stem>.<law>.envelope.toml`; `none` when there is none) or left a manoeuvre incomplete. NaN marks a non-finite series."
         );
+        if self.rows.iter().any(|r| !r.manoeuvres.is_empty()) {
+            let _ = writeln!(
+                n,
+                "manoeuvres: summary.json's `manoeuvres`; time to complete runs from its first state after waiting; max|e| and the least gap are over the members while it ran, against the nominal reference (a cut-in's car shortens the gap by design)."
+            );
+        }
         n
     }
 }

@@ -264,7 +264,9 @@ impl SumoPlatoon {
         let loaded = loaded(&bridge.call_method0("facts")?)?;
         let car = check.loaded(&loaded)?;
         let start = bridge.call_method1("route_start", (&sumo.route,))?;
-        check.start(&route_start(&start)?, car)?;
+        let start = route_start(&start)?;
+        check.start(&start, car)?;
+        check.manoeuvres(&start, &loaded)?;
         let depart = |i: usize| {
             let x = s.initial(i);
             (

@@ -104,6 +104,44 @@ impl Check<'_> {
 
     /// The lane exists on the route's first edge, and every depart position (initial position plus
     /// offset) lies on it with the whole vehicle.
+    /// Each manoeuvre's lanes exist where the route starts, and a cut-in's vType is loaded.
+    pub fn manoeuvres(&self, r: &RouteStart, l: &Loaded) -> Result<(), InputError> {
+        use crate::scenario::file::manoeuvre::ManoeuvreSection as M;
+        let lanes = r.lane_lengths_m.len();
+        for (k, m) in self.scenario.file.manoeuvres.iter().enumerate() {
+            let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
+            let (key, lane) = match m {
+                M::CutIn { from_lane, .. } => ("from_lane", *from_lane),
+                M::LaneChange { lane, .. } | M::Leave { lane, .. } => ("lane", *lane),
+            };
+            if lane as usize >= lanes {
+                return Err(self.fail(
+                    &at(key),
+                    format!(
+                        "lane {lane} does not exist: edge {:?}, where route {:?} starts, has {lanes} lane(s), indices 0..={}",
+                        r.edge,
+                        self.sumo.route,
+                        lanes.saturating_sub(1)
+                    ),
+                ));
+            }
+            if let M::CutIn { vehicle_type, .. } = m {
+                if !l.vtypes.iter().any(|t| &t.id == vehicle_type) {
+                    let ids: Vec<String> = l.vtypes.iter().map(|t| t.id.clone()).collect();
+                    return Err(self.fail(
+                        &at("vehicle_type"),
+                        format!(
+                            "no vType {vehicle_type:?} in the SUMO files of {} (it has {})",
+                            self.config.display(),
+                            list(&ids)
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     pub fn start(&self, r: &RouteStart, car: &VType) -> Result<(), InputError> {
         let s = self.sumo;
         let Some(&lane_m) = r.lane_lengths_m.get(s.lane as usize) else {

@@ -11,7 +11,7 @@
 //!   `platoon check` against a run of the paper scenario; anything else is a scenario (or a part
 //!   of one), merged over `sumo_scenarios/paper_straight/eps_0_1.toml` (or over the file a
 //!   `<!-- toml: merged over <path> -->` line names) in a copy of its folder, and run with
-//!   `platoon sim`, which must not call it bad input.
+//!   `platoon sim` (`platoon run` when it has manoeuvres), which must not call it bad input.
 //! - `json5`: a Zenoh configuration, parsed by zenoh.
 //! - `rust`: compiled and run by `cargo test --doc` (the file must be included in src/lib.rs).
 //! - `text`: output; paths it names must exist.
@@ -912,10 +912,16 @@ fn toml_blocks_parse_and_pass_the_validators() {
         let mut scenario: toml::Table =
             toml::from_str(&std::fs::read_to_string(&base).unwrap()).unwrap();
         merge(&mut scenario, &fragment);
+        // A manoeuvre needs SUMO: such a scenario runs with `platoon run`.
+        let verb = if scenario.contains_key("manoeuvres") {
+            "run"
+        } else {
+            "sim"
+        };
         let file = folder_copy(&base, &dir);
         std::fs::write(&file, toml::to_string(&scenario).unwrap()).unwrap();
         let output = common::platoon(&[
-            "sim",
+            verb,
             file.to_str().unwrap(),
             "--out",
             dir.join("out").to_str().unwrap(),

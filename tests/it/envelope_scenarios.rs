@@ -52,13 +52,15 @@ fn uses_sumo_cc(v: &Variant) -> bool {
     overridden || v.kind() == Some("sumo_cc")
 }
 
-/// Whether the leader is eq. Model0's (virtual or recorded), which the pure model integrates.
+/// Whether the leader is eq. Model0's (virtual or recorded), which the pure model integrates,
+/// and nothing needs SUMO's road (a manoeuvre).
 fn model_leader(v: &Variant) -> bool {
     let leader = v.table.get("leader").and_then(|l| l.get("kind"));
     matches!(
         leader.and_then(|k| k.as_str()),
         Some("virtual" | "recorded")
     ) && !uses_sumo_cc(v)
+        && !v.table.contains_key("manoeuvres")
 }
 
 /// SUMO takes every scenario with a [sumo] section except the linear baseline, whose follower 6

@@ -3,9 +3,11 @@
 
 use platoon::core::ramp::Motion;
 use platoon::core::{Link, Measurement, Missing, V2v};
+use std::path::Path;
+
 use platoon::scenario::Scenario;
 
-use crate::common::scenario;
+use crate::common::{expect_bad_input, platoon, run_to, scenario, show, summary};
 
 /// How follower 1 of `s` is told of the vehicle ahead.
 #[derive(Clone, Copy, PartialEq)]
@@ -77,7 +79,6 @@ const SWITCH_STEP: u64 = 3000;
 const STEPS: u64 = 3500;
 
 fn onboard_spacing(s: &Scenario) -> platoon::core::SpacingPolicy {
-    use platoon::core::Controller;
     platoon::assemble::controllers(s)
         .remove(0)
         .expect("a law of ours")
@@ -130,6 +131,150 @@ fn no_law_bumps_its_force_at_a_switch_of_the_vehicle_ahead() {
         assert!(
             after < 0.01 * unshaped,
             "{law}: a step of {after} N in the 0.5 s after the switch"
+        );
+    }
+}
+
+/// `sumo_scenarios/manoeuvres/cut_in.toml` with `edit` applied, in `dir` with its SUMO files.
+fn edited(dir: &Path, tag: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    let base = scenario("manoeuvres/cut_in.toml");
+    for f in ["freeway.sumocfg", "freeway.net.xml", "freeway.rou.xml"] {
+        std::fs::copy(base.with_file_name(f), dir.join(f)).unwrap();
+    }
+    let path = dir.join(format!("{tag}.toml"));
+    std::fs::write(&path, edit(std::fs::read_to_string(&base).unwrap())).unwrap();
+    path
+}
+
+#[test]
+fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
+    let extra_leave =
+        "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 12.0\nfollower = 3\nlane = 0\n";
+    let cases: [(&str, Box<dyn Fn(String) -> String>, &[&str]); 5] = [
+        (
+            "vehicle",
+            Box::new(|t| t.replace("follower = 3", "follower = 9")),
+            &["manoeuvres[1].follower", "follower 9 does not exist"],
+        ),
+        (
+            "lane",
+            Box::new(|t| t.replace("from_lane = 2", "from_lane = 7")),
+            &["manoeuvres[1].from_lane", "lane 7 does not exist"],
+        ),
+        (
+            "vtype",
+            Box::new(|t| t.replace("vehicle_type = \"cutter\"", "vehicle_type = \"truck\"")),
+            &["manoeuvres[1].vehicle_type", "no vType \"truck\""],
+        ),
+        (
+            "overlap",
+            Box::new(move |t| t + extra_leave),
+            &["manoeuvres[2].start_s", "overlaps manoeuvres[1]"],
+        ),
+        (
+            "leave_time",
+            Box::new(|t| t.replace("leave_s = 16.0", "leave_s = 5.0")),
+            &["manoeuvres[1].leave_s", "not after start_s"],
+        ),
+    ];
+    let tmp = tempfile::tempdir().unwrap();
+    for (tag, edit, names) in cases {
+        let s = edited(tmp.path(), tag, edit);
+        let out = tmp.path().join(format!("{tag}_out"));
+        let o = run_to("run", &s, &out);
+        expect_bad_input(&o, names);
+        assert!(!out.exists(), "{tag}: {} was written", out.display());
+    }
+    let out = tmp.path().join("sim");
+    let o = run_to("sim", &scenario("manoeuvres/cut_in.toml"), &out);
+    expect_bad_input(&o, &["manoeuvres[1].kind", "needs SUMO", "platoon run"]);
+    assert!(!out.exists());
+}
+
+fn trace_bytes(dir: &Path) -> Vec<u8> {
+    std::fs::read(dir.join("trace.csv")).expect("trace.csv")
+}
+
+/// The chained scenario (a cut-in, a whole-platoon lane change and a leave) in SUMO with
+/// traffic: every manoeuvre completes, nothing collides, its envelope holds, and the trace is
+/// the same bytes in process, over in-process Zenoh and with the controllers in two processes.
+#[test]
+fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
+    use crate::zenoh_support::{endpoint, finish, spawn};
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scenario("manoeuvres/chained.toml");
+    let s = s.to_str().unwrap();
+    let out = |d: &str| tmp.path().join(d).to_str().unwrap().to_string();
+    let local = platoon(&[
+        "run",
+        s,
+        "--out",
+        &out("local"),
+        "--transport",
+        "local",
+        "--no-plots",
+        "--quiet",
+    ]);
+    assert_eq!(local.status.code(), Some(0), "{}", show(&local));
+    let sum = summary(&tmp.path().join("local"));
+    assert!(sum.collisions.is_empty(), "{:?}", sum.collisions);
+    assert_eq!(sum.manoeuvres.len(), 3);
+    for m in &sum.manoeuvres {
+        assert!(
+            m.completed,
+            "manoeuvres[{}] ({}): {:?}",
+            m.index, m.kind, m.failure
+        );
+        let last = m.states.last().expect("states");
+        assert_eq!(last.state, "completed");
+    }
+    let kinds: Vec<&str> = sum.manoeuvres.iter().map(|m| m.kind.as_str()).collect();
+    assert_eq!(kinds, ["cut_in", "lane_change", "leave"]);
+
+    let zenoh = platoon(&["run", s, "--out", &out("zenoh"), "--no-plots", "--quiet"]);
+    assert_eq!(zenoh.status.code(), Some(0), "{}", show(&zenoh));
+
+    let ep = endpoint();
+    let limit = std::time::Duration::from_secs(300);
+    let prefix = ["--platoon", "manoeuvres_split"];
+    let bridge = spawn(
+        &[
+            &["bridge", s, "--out", &out("procs"), "--listen", &ep][..],
+            &prefix,
+            &[
+                "--startup-timeout-s",
+                "20",
+                "--no-plots",
+                "--quiet",
+                "--no-check",
+            ],
+        ]
+        .concat(),
+    );
+    let controls: Vec<_> = ["1,2,3", "4,5"]
+        .iter()
+        .map(|v| {
+            spawn(
+                &[
+                    &["control", s, "--connect", &ep, "--vehicles", v][..],
+                    &prefix,
+                    &["--startup-timeout-s", "20"],
+                ]
+                .concat(),
+            )
+        })
+        .collect();
+    let b = finish(bridge, limit, "bridge");
+    for c in controls {
+        let c = finish(c, limit, "control");
+        assert!(c.status.success(), "control: {}", c.stderr);
+    }
+    assert_eq!(b.status.code(), Some(0), "bridge: {}", b.stderr);
+    let reference = trace_bytes(&tmp.path().join("local"));
+    for d in ["zenoh", "procs"] {
+        assert!(
+            trace_bytes(&tmp.path().join(d)) == reference,
+            "the {d} trace differs from the local one"
         );
     }
 }
