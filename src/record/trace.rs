@@ -561,7 +561,7 @@ impl Recorder {
                 let extra_m = link.map_or(0.0, |l| l.extra_gap.value);
                 r.spacing_error_m =
                     member.then(|| f.spacing.error_m(m.gap_m, m.speed_mps) - extra_m);
-                r.constant_spacing_error_m = member.then(|| m.gap_m - f.constant_gap_m - extra_m);
+                r.constant_spacing_error_m = member.then_some(m.gap_m - f.constant_gap_m - extra_m);
                 r.force_n = Some(c.force_n);
                 r.desired_accel_mps2 = Some(c.desired_accel_mps2);
                 r.q_mps3 = f

@@ -98,6 +98,8 @@ struct Plan {
     refused_s: Option<f64>,
     /// A leave's lane change has been asked for.
     changing_lane: bool,
+    /// When a leave's gap began to open, s.
+    opened_s: f64,
 }
 
 /// Every manoeuvre of one platoon and the links they give its followers.
@@ -131,6 +133,7 @@ impl Conductor {
                     entered_s: 0.0,
                     refused_s: None,
                     changing_lane: false,
+                    opened_s: 0.0,
                 })
                 .collect(),
             links: vec![
@@ -240,7 +243,7 @@ impl Conductor {
             {
                 if matches!(p.state, State::OpeningGap | State::Leaving) {
                     let ramp = Quintic::new(Motion::default(), open_gap_m, ramp_s);
-                    self.links[follower - 1].extra_gap = ramp.at(t - p.entered_s);
+                    self.links[follower - 1].extra_gap = ramp.at(t - p.opened_s);
                 }
             }
         }
@@ -351,11 +354,9 @@ impl Conductor {
                     ..
                 },
                 State::CuttingIn,
-            ) => {
-                if view.ahead[follower - 1] == *vehicle_id {
-                    self.links[follower - 1].settle_s = spec_settle(&spec);
-                    self.enter(k, State::InGap, t, None);
-                }
+            ) if view.ahead[follower - 1] == *vehicle_id => {
+                self.links[follower - 1].settle_s = spec_settle(&spec);
+                self.enter(k, State::InGap, t, None);
             }
             (
                 ManoeuvreSection::CutIn {
@@ -384,10 +385,8 @@ impl Conductor {
                     self.enter(k, State::ClosingUp, t, None);
                 }
             }
-            (ManoeuvreSection::CutIn { .. }, State::ClosingUp) => {
-                if self.settled(k) {
-                    self.enter(k, State::Completed, t, None);
-                }
+            (ManoeuvreSection::CutIn { .. }, State::ClosingUp) if self.settled(k) => {
+                self.enter(k, State::Completed, t, None);
             }
             (ManoeuvreSection::LaneChange { .. }, State::Waiting) => {
                 self.enter(k, State::Probing, t, None)
@@ -424,14 +423,13 @@ impl Conductor {
                     self.links[*follower].settle_s = spec_settle(&spec);
                 }
                 self.enter(k, State::OpeningGap, t, None);
+                self.plans[k].opened_s = t;
             }
-            (ManoeuvreSection::Leave { ramp_s, .. }, State::OpeningGap) => {
-                if t - entered + 1e-9 >= *ramp_s {
-                    self.enter(k, State::Leaving, t, None);
-                    // The extra gap stays open: its ramp is timed from OPENING_GAP's start.
-                    self.plans[k].entered_s = entered;
-                    self.plans[k].changing_lane = false;
-                }
+            (ManoeuvreSection::Leave { ramp_s, .. }, State::OpeningGap)
+                if t - entered + 1e-9 >= *ramp_s =>
+            {
+                self.enter(k, State::Leaving, t, None);
+                self.plans[k].changing_lane = false;
             }
             (
                 ManoeuvreSection::Leave {
@@ -462,11 +460,11 @@ impl Conductor {
                     }
                 }
             }
-            (ManoeuvreSection::Leave { .. }, State::ClosingUp) => {
-                // Once the follower behind has its new target and has absorbed the jump.
-                if t > entered && self.settled(k) {
-                    self.enter(k, State::Completed, t, None);
-                }
+            // Once the follower behind has its new target and has absorbed the jump.
+            (ManoeuvreSection::Leave { .. }, State::ClosingUp)
+                if t > entered && self.settled(k) =>
+            {
+                self.enter(k, State::Completed, t, None);
             }
             _ => {}
         }

@@ -24,6 +24,7 @@ use crate::core::lower_level::NominalVehicle;
 use crate::core::mailbox::Mailbox;
 use crate::core::{Command, Measurement, Missing, V2v};
 use crate::error::InputError;
+use crate::scenario::file::manoeuvre::ManoeuvreSection;
 use crate::scenario::file::AccelSensor;
 use crate::scenario::{LeaderSpec, Scenario};
 
@@ -91,6 +92,15 @@ struct StepResult {
 /// platoon_bridge.Bridge.manoeuvre_view: lanes, unwatched radar targets' speeds, cut-in cars'
 /// lanes and whether the probed lane has room.
 type ManoeuvreView = (Vec<i64>, Vec<f64>, Vec<i64>, Option<bool>);
+
+/// platoon_bridge.Bridge.manoeuvre_view's arguments: the platoon's ids, each follower's radar
+/// target, the cut-in cars, and the lane to probe with the vehicles that need room on it.
+type ViewArgs = (
+    Vec<String>,
+    Vec<String>,
+    Vec<String>,
+    Option<(u32, Vec<String>)>,
+);
 
 /// A manoeuvre action as platoon_bridge.Bridge.act takes it.
 enum ActionArgs {
@@ -389,6 +399,22 @@ impl SumoWorld {
                 }
             }
         }
+        for (p, s) in platoons.iter().enumerate() {
+            for (k, m) in s.file.manoeuvres.iter().enumerate() {
+                let ManoeuvreSection::CutIn { vehicle_id, .. } = m else {
+                    continue;
+                };
+                if let Some(&(q, i)) = owner.get(vehicle_id) {
+                    let whose = if q == p { "this" } else { "another" };
+                    return Err(InputError::new(
+                        &s.path,
+                        format!("manoeuvres[{}].vehicle_id", k + 1),
+                        format!("{vehicle_id:?} is vehicle {i} of {whose} platoon: name a new car"),
+                    )
+                    .into());
+                }
+            }
+        }
         let (bridge, watched) = Python::attach(|py| -> anyhow::Result<(Py<PyAny>, Vec<String>)> {
             let module = import_bridge(py)?;
             let bridge = module
@@ -543,12 +569,7 @@ impl SumoWorld {
         let probe = c
             .probe()
             .map(|(lane, who)| (lane, who.iter().map(|&i| m.ids[i].clone()).collect()));
-        let args: (
-            Vec<String>,
-            Vec<String>,
-            Vec<String>,
-            Option<(u32, Vec<String>)>,
-        ) = (m.ids.clone(), ahead.clone(), c.cutters(), probe);
+        let args: ViewArgs = (m.ids.clone(), ahead.clone(), c.cutters(), probe);
         let start = std::time::Instant::now();
         let seen = Python::attach(|py| -> anyhow::Result<ManoeuvreView> {
             let out = self

@@ -146,11 +146,14 @@ fn edited(dir: &Path, tag: &str, edit: impl Fn(String) -> String) -> std::path::
     path
 }
 
+/// A change to the scenario's text.
+type Edit = Box<dyn Fn(String) -> String>;
+
 #[test]
 fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
     let extra_leave =
         "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 12.0\nfollower = 3\nlane = 0\n";
-    let cases: [(&str, Box<dyn Fn(String) -> String>, &[&str]); 5] = [
+    let cases: [(&str, Edit, &[&str]); 6] = [
         (
             "vehicle",
             Box::new(|t| t.replace("follower = 3", "follower = 9")),
@@ -170,6 +173,11 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
             "overlap",
             Box::new(move |t| t + extra_leave),
             &["manoeuvres[2].start_s", "overlaps manoeuvres[1]"],
+        ),
+        (
+            "platoon_id",
+            Box::new(|t| t.replace("vehicle_id = \"cutter\"", "vehicle_id = \"f2\"")),
+            &["manoeuvres[1].vehicle_id", "is vehicle 2 of this platoon"],
         ),
         (
             "leave_time",

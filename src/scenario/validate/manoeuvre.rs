@@ -48,6 +48,18 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
                 if vehicle_id.is_empty() {
                     c.fail(&at("vehicle_id"), "must name the car that cuts in")?;
                 }
+                let same = f.manoeuvres[..k].iter().position(|o| {
+                    matches!(o, ManoeuvreSection::CutIn { vehicle_id: v, .. } if v == vehicle_id)
+                });
+                if let Some(j) = same {
+                    c.fail(
+                        &at("vehicle_id"),
+                        format!(
+                            "{vehicle_id:?} is manoeuvres[{}]'s car too: name a new one",
+                            j + 1
+                        ),
+                    )?;
+                }
                 if vehicle_type.is_empty() {
                     c.fail(&at("vehicle_type"), "must name a vType of the route file")?;
                 }
