@@ -385,6 +385,10 @@ pub fn record(
     // A vehicle that is not a member over a window (after it left) has no samples there: the
     // window's rules list the followers that have them.
     let sampled = |win: Window| -> Option<Vec<u32>> {
+        // The settle window is figured only when it is one of the run's windows.
+        if !fig.windows.contains(&win) {
+            return None;
+        }
         let with: Vec<u32> = (1..=n as u32)
             .filter(|&i| (rule::SPACING_ERROR.read)(fig, i, win).is_some())
             .collect();
