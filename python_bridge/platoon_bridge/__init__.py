@@ -703,8 +703,9 @@ class Bridge:
 
     def act(self, actions: Sequence[tuple[Any, ...]]) -> None:
         """Carries out a platoon's manoeuvre actions before the next step:
-        ("insert", car, vtype, lane, ahead_id, behind_id), ("change_lane", vid, lane) and
-        ("release", vid, exit_edge or "")."""
+        ("insert", car, vtype, lane, ahead_id, behind_id), ("change_lane", vid, lane),
+        ("release", vid, exit_edge or ""), ("drive", vid, speed) (SUMO's driver, safely and in
+        lane, at that speed: a joiner) and ("capture", vid) (a joiner that is in: setSpeed only)."""
         self._require_open()
         veh = _api.sumo.vehicle
         for a in actions:
@@ -721,6 +722,13 @@ class Bridge:
                     veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_DEFAULT)
                     if a[2]:
                         veh.changeTarget(a[1], a[2])
+                elif a[0] == "drive":
+                    veh.setSpeedMode(a[1], SPEED_MODE_DEFAULT)
+                    veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_NONE)
+                    veh.setSpeed(a[1], float(a[2]))
+                elif a[0] == "capture":
+                    veh.setSpeedMode(a[1], SPEED_MODE_ALL_CHECKS_OFF)
+                    veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_NONE)
                 else:
                     raise ValueError(f"act: unknown action {a[0]!r}")
             except _api.ERRORS as exc:

@@ -89,6 +89,15 @@ impl AnyController {
         }
     }
 
+    /// Before the first step of a law that takes over a car already moving (a joiner): the
+    /// ESO starts with q_hat = 0 at measured acceleration `accel_mps2` (s = -l a, eq. ESO; at
+    /// t = 0 the paper's s(0) = 0 is that for a(0) = 0). The other laws start from rest as at t = 0.
+    pub fn take_over(&mut self, accel_mps2: f64) {
+        if let AnyController::EtEsoDsc(c) = self {
+            c.eso.s = -c.eso.gains.l * accel_mps2;
+        }
+    }
+
     /// Takes the gains of `tuned` (the same law, built with the new gains) and keeps this
     /// controller's state. False when the laws differ or the law cannot be retuned live.
     pub fn retune(&mut self, tuned: &AnyController) -> bool {

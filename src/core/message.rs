@@ -169,8 +169,11 @@ pub struct Link {
     pub member: bool,
     /// How often the vehicle its radar is locked on has changed since the start.
     pub switches: u32,
-    /// Whether the vehicle ahead is the sender whose broadcast its law reads (false: a car with
-    /// no V2V of ours; the law then holds the last broadcast, as under radio loss).
+    /// The vehicle whose broadcast its law reads as its predecessor's: the nearest member ahead
+    /// (0: the leader).
+    pub v2v_from: u32,
+    /// Whether the vehicle ahead is that sender (false: a car with no V2V of ours; the law then
+    /// holds the last broadcast, as under radio loss).
     pub v2v_ahead: bool,
     /// Gap held beyond the law's own reference (a planned move): m, m/s, m/s^2.
     pub extra_gap: super::ramp::Motion,

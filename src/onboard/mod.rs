@@ -48,6 +48,8 @@ pub struct Onboard {
     answer: Option<(GainEdit, Option<String>)>,
     /// How the law's inputs are moved when the platoon changes.
     topology: Topology,
+    /// Not a member at the last step: the law takes the car over at its next member step.
+    idle: bool,
 }
 
 impl Onboard {
@@ -73,6 +75,7 @@ impl Onboard {
             requests: GainRequests::default(),
             answer: None,
             topology: Topology::default(),
+            idle: false,
         }
     }
 
@@ -156,6 +159,7 @@ impl Onboard {
         let held_seq = inbox.predecessor.map(|p| p.seq);
         let command = if let Some(l) = link.filter(|l| !l.member) {
             self.topology.leave(l);
+            self.idle = true;
             Command {
                 status: CommandStatus::NotMember,
                 ..Command::in_world(m.seq)
@@ -172,6 +176,12 @@ impl Onboard {
             match self.hold.fill(m) {
                 Some(filled) => match link {
                     Some(l) => {
+                        if std::mem::take(&mut self.idle) {
+                            let gap_m = filled.gap_m - l.extra_gap.value;
+                            let error_m = self.law.spacing().error_m(gap_m, filled.speed_mps);
+                            self.topology.take_over(&filled, l, error_m);
+                            self.law.take_over(filled.accel_mps2);
+                        }
                         let (shaped, inbox) = self.topology.shape(&filled, l, inbox);
                         self.law.step(&shaped, &inbox)
                     }

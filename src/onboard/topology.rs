@@ -12,7 +12,7 @@
 use crate::core::ramp::{settle_time_s, Motion, Quintic};
 use crate::core::{Inbox, Link, Measurement, V2v};
 
-/// Time constant of the estimate of the handed predecessor speed's rate, s.
+/// Time constant of the estimate of the measured predecessor speed's rate, s.
 const RATE_TIME_CONSTANT_S: f64 = 0.1;
 
 /// What the law was handed at the last step.
@@ -22,6 +22,9 @@ struct Handed {
     gap_m: f64,
     preceding_speed_mps: f64,
     speed_mps: f64,
+    /// The predecessor speed the radar measured, m/s, and the offset's acceleration, m/s^2.
+    measured_preceding_speed_mps: f64,
+    offset_accel_mps2: f64,
 }
 
 impl Handed {
@@ -45,7 +48,7 @@ pub struct Topology {
     transient: Option<(Quintic, f64)>,
     /// The last predecessor broadcast held while the vehicle ahead was its sender.
     frozen: Option<V2v>,
-    /// Low-passed rate of the handed predecessor speed, m/s^2.
+    /// Low-passed rate of the measured predecessor speed since the last switch, m/s^2.
     preceding_accel_mps2: f64,
 }
 
@@ -58,15 +61,33 @@ impl Topology {
         };
     }
 
+    /// A law taking over a car that moves (a joiner): the transient starts at its spacing error
+    /// `error_m` (less the extra gap) and closing speed, so that the law starts at rest, with no
+    /// error and no error rate, and the real gap reaches it along the same quintic as a switch.
+    pub fn take_over(&mut self, m: &Measurement, link: &Link, error_m: f64) {
+        let extra = link.extra_gap;
+        let start = Motion {
+            value: error_m,
+            rate: m.preceding_speed_mps - extra.rate - m.speed_mps,
+            accel: -extra.accel - m.accel_mps2,
+        };
+        let settle = Quintic::new(start, 0.0, settle_time_s(start, link.settle_s));
+        self.transient = Some((settle, m.time_s));
+        self.switches = link.switches;
+    }
+
     /// What the law is handed at this step for measurement `m` and held broadcasts `inbox`.
     pub fn shape(&mut self, m: &Measurement, link: &Link, inbox: Inbox) -> (Measurement, Inbox) {
         let extra = link.extra_gap;
-        if link.switches != self.switches {
+        let switched = link.switches != self.switches;
+        if switched {
             self.switches = link.switches;
             if let Some(last) = self.last {
                 // Value and rate continue the handed gap and speed; the acceleration keeps the
-                // handed speed's rate (the new target's own is not known yet: taken as 0).
-                let a = self.preceding_accel_mps2;
+                // handed speed's rate (the new target's own is not known yet: taken as 0). The
+                // offset's part of that rate is known exactly: only the measured part is filtered.
+                let a = self.preceding_accel_mps2 - last.offset_accel_mps2;
+                self.preceding_accel_mps2 = 0.0;
                 let start = Motion {
                     value: m.gap_m - extra.value - last.gap_at(m.time_s),
                     rate: m.preceding_speed_mps - extra.rate - last.preceding_speed_at(m.time_s, a),
@@ -93,10 +114,10 @@ impl Topology {
             preceding_speed_mps: m.preceding_speed_mps - offset.rate,
             ..*m
         };
-        if let Some(last) = self.last {
+        if let Some(last) = self.last.filter(|_| !switched) {
             let dt = m.time_s - last.time_s;
             if dt > 0.0 {
-                let rate = (shaped.preceding_speed_mps - last.preceding_speed_mps) / dt;
+                let rate = (m.preceding_speed_mps - last.measured_preceding_speed_mps) / dt;
                 let w = (dt / RATE_TIME_CONSTANT_S).min(1.0);
                 self.preceding_accel_mps2 += w * (rate - self.preceding_accel_mps2);
             }
@@ -106,6 +127,8 @@ impl Topology {
             gap_m: shaped.gap_m,
             preceding_speed_mps: shaped.preceding_speed_mps,
             speed_mps: m.speed_mps,
+            measured_preceding_speed_mps: m.preceding_speed_mps,
+            offset_accel_mps2: offset.accel,
         });
         // The broadcast of the vehicle ahead moves with it; another's (the last one held while
         // the vehicle ahead was its sender) is handed as it was, ageing as under radio loss.

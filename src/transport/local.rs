@@ -63,7 +63,8 @@ impl Transport for LocalTransport {
                 Some(c) => {
                     let v2v = c.v2v_use();
                     let link = sensed.links.get(i);
-                    c.step(m, link, sent(i, v2v.predecessor()), sent(0, v2v.leader()))
+                    let ahead = link.map_or(i, |l| l.v2v_from as usize);
+                    c.step(m, link, sent(ahead, v2v.predecessor()), sent(0, v2v.leader()))
                 }
                 None => Command::in_world(m.seq),
             });

@@ -12,6 +12,11 @@ use crate::world::WorldEvent;
 const UNPLANNED_SETTLE_S: f64 = 8.0;
 /// How often a refusal is repeated in the events while a manoeuvre waits for room, s.
 const REFUSAL_EVERY_S: f64 = 1.0;
+/// A joiner's speed command per metre it is off its place beside the slot, 1/s.
+const JOIN_POSITION_GAIN_PER_S: f64 = 0.5;
+/// How close to its place beside the slot a joiner must be, m, and at what relative speed, m/s.
+const JOIN_AT_M: f64 = 0.5;
+const JOIN_AT_MPS: f64 = 0.3;
 
 /// What the network shows at a step, in platoon order (the leader, then followers 1..=N).
 pub struct View<'a> {
@@ -23,6 +28,9 @@ pub struct View<'a> {
     pub target_speeds_mps: &'a [f64],
     /// Each platoon vehicle's lane index; None when it is not in the network.
     pub lanes: &'a [Option<u32>],
+    /// Each platoon vehicle's position along the route, m, and speed, m/s.
+    pub positions_m: &'a [f64],
+    pub speeds_mps: &'a [f64],
     /// Each cut-in car's lane index, in manoeuvre order (None: not in the network).
     pub cutters: &'a [Option<u32>],
     /// Whether the probed lane (`Conductor::probe`) has room beside every member.
@@ -47,6 +55,10 @@ pub enum Action {
         vehicle: usize,
         exit_edge: Option<String>,
     },
+    /// SUMO's driver model drives platoon vehicle i (a joiner) at `speed_mps`, safely, in lane.
+    Drive { vehicle: usize, speed_mps: f64 },
+    /// Platoon vehicle i (a joiner that is in) is driven by its plant from now on.
+    Capture { vehicle: usize },
 }
 
 /// A vehicle an action concerns.
@@ -63,6 +75,7 @@ enum State {
     CuttingIn,
     InGap,
     CuttingOut,
+    GoingToPosition,
     Probing,
     Changing,
     OpeningGap,
@@ -80,6 +93,7 @@ impl State {
             State::CuttingIn => "cutting_in",
             State::InGap => "in_gap",
             State::CuttingOut => "cutting_out",
+            State::GoingToPosition => "going_to_position",
             State::Probing => "waiting_for_room",
             State::Changing => "changing_lane",
             State::OpeningGap => "opening_gap",
@@ -96,20 +110,26 @@ struct Plan {
     state: State,
     entered_s: f64,
     refused_s: Option<f64>,
-    /// A leave's lane change has been asked for.
+    /// A leave's or a join's lane change has been asked for.
     changing_lane: bool,
-    /// When a leave's gap began to open, s.
+    /// When a leave's or a join's gap began to open, s.
     opened_s: f64,
+    /// The lane a joiner changes to, and the member behind its slot (None: it joins the tail).
+    lane: u32,
+    behind: Option<usize>,
 }
 
 /// Every manoeuvre of one platoon and the links they give its followers.
 pub struct Conductor {
     plans: Vec<Plan>,
     links: Vec<Link>,
-    /// Follower i's radar target, gap and target speed at the last step.
+    /// Follower i's radar target at the last step, and the gap and target speed its law was
+    /// handed before the switch stage (less the extra gap).
     last_ahead: Vec<String>,
     last_gap_m: Vec<f64>,
     last_target_speed_mps: Vec<f64>,
+    /// Follower i's front-to-front spacing r_i, m.
+    spacing_m: Vec<f64>,
     /// When follower i will have absorbed its last switch, s.
     settled_at_s: Vec<f64>,
     /// The platoon's SUMO ids: the leader, then followers.
@@ -121,9 +141,24 @@ pub struct Conductor {
 }
 
 impl Conductor {
-    /// The manoeuvres of a platoon whose vehicles are `ids` (the leader first).
-    pub fn new(manoeuvres: &[ManoeuvreSection], ids: Vec<String>) -> Self {
+    /// The manoeuvres of a platoon whose vehicles are `ids` (the leader first) at front-to-front
+    /// spacings `spacing_m` (follower i's at index i - 1).
+    pub fn new(manoeuvres: &[ManoeuvreSection], ids: Vec<String>, spacing_m: Vec<f64>) -> Self {
         let n = ids.len() - 1;
+        let mut links = vec![
+            Link {
+                member: true,
+                switches: 0,
+                v2v_from: 0,
+                v2v_ahead: true,
+                extra_gap: Motion::default(),
+                settle_s: UNPLANNED_SETTLE_S,
+            };
+            n
+        ];
+        for j in manoeuvres.iter().filter_map(ManoeuvreSection::joiner) {
+            links[j - 1].member = false;
+        }
         Self {
             plans: manoeuvres
                 .iter()
@@ -134,22 +169,16 @@ impl Conductor {
                     refused_s: None,
                     changing_lane: false,
                     opened_s: 0.0,
+                    lane: 0,
+                    behind: None,
                 })
                 .collect(),
-            links: vec![
-                Link {
-                    member: true,
-                    switches: 0,
-                    v2v_ahead: true,
-                    extra_gap: Motion::default(),
-                    settle_s: UNPLANNED_SETTLE_S,
-                };
-                n
-            ],
+            links,
             last_ahead: (0..n).map(|i| ids[i].clone()).collect(),
             last_gap_m: vec![f64::NAN; n],
             last_target_speed_mps: vec![f64::NAN; n],
             settled_at_s: vec![0.0; n],
+            spacing_m,
             ids,
             actions: Vec::new(),
             events: Vec::new(),
@@ -179,6 +208,9 @@ impl Conductor {
             (ManoeuvreSection::Leave { lane, follower, .. }, State::Leaving) => {
                 Some((*lane, vec![*follower]))
             }
+            (ManoeuvreSection::Join { follower, .. }, State::Changing) => {
+                Some((p.lane, vec![*follower]))
+            }
             _ => None,
         })
     }
@@ -186,6 +218,14 @@ impl Conductor {
     /// Whether follower i (1..=N) is a member its controller drives.
     pub fn member(&self, i: usize) -> bool {
         self.links[i - 1].member
+    }
+
+    /// The followers whose plants take over from SUMO's driver before the next step.
+    pub fn captured(&self) -> impl Iterator<Item = usize> + '_ {
+        self.actions.iter().filter_map(|a| match a {
+            Action::Capture { vehicle } => Some(*vehicle),
+            _ => None,
+        })
     }
 
     /// Follower links for the step last observed.
@@ -210,17 +250,22 @@ impl Conductor {
         for k in 0..self.plans.len() {
             self.advance(k, view);
         }
+        self.plan_gaps(t);
         for i in 1..self.links.len() + 1 {
             let ahead = &view.ahead[i - 1];
+            let from = self.member_ahead(i);
             let link = &mut self.links[i - 1];
+            let extra = link.extra_gap;
+            let gap_m = view.gaps_m[i - 1] - extra.value;
+            let target_speed_mps = view.target_speeds_mps[i - 1] - extra.rate;
             if *ahead != self.last_ahead[i - 1] {
                 self.last_ahead[i - 1] = ahead.clone();
                 if link.member && !ahead.is_empty() {
                     link.switches += 1;
                     // As the follower's onboard stack will time the transient (topology.rs).
                     let jump = Motion {
-                        value: view.gaps_m[i - 1] - self.last_gap_m[i - 1],
-                        rate: view.target_speeds_mps[i - 1] - self.last_target_speed_mps[i - 1],
+                        value: gap_m - self.last_gap_m[i - 1],
+                        rate: target_speed_mps - self.last_target_speed_mps[i - 1],
                         accel: 0.0,
                     };
                     if jump.value.is_finite() && jump.rate.is_finite() {
@@ -228,25 +273,79 @@ impl Conductor {
                     }
                 }
             }
-            self.last_gap_m[i - 1] = view.gaps_m[i - 1];
-            self.last_target_speed_mps[i - 1] = view.target_speeds_mps[i - 1];
-            link.v2v_ahead = *ahead == self.ids[i - 1];
-            link.extra_gap = Motion::default();
+            self.last_gap_m[i - 1] = gap_m;
+            self.last_target_speed_mps[i - 1] = target_speed_mps;
+            link.v2v_from = from as u32;
+            link.v2v_ahead = *ahead == self.ids[from];
+        }
+    }
+
+    /// The planned extra gaps at `t`: a leaver's, and the gap the member behind a joiner's slot
+    /// opens for it until the joiner is in.
+    fn plan_gaps(&mut self, t: f64) {
+        for l in &mut self.links {
+            l.extra_gap = Motion::default();
         }
         for p in &self.plans {
-            if let ManoeuvreSection::Leave {
+            let (i, open_m, ramp_s) = match (&p.spec, p.state) {
+                (
+                    ManoeuvreSection::Leave {
+                        follower,
+                        open_gap_m,
+                        ramp_s,
+                        ..
+                    },
+                    State::OpeningGap | State::Leaving,
+                ) => (*follower, *open_gap_m, *ramp_s),
+                (ManoeuvreSection::Join { ramp_s, .. }, State::OpeningGap | State::Changing) => {
+                    let Some(b) = p.behind else { continue };
+                    (b, self.join_gap_m(&p.spec), *ramp_s)
+                }
+                _ => continue,
+            };
+            let ramp = Quintic::new(Motion::default(), open_m, ramp_s);
+            self.links[i - 1].extra_gap = ramp.at(t - p.opened_s);
+        }
+    }
+
+    /// How far a join opens the gap behind the joiner's slot, m.
+    fn join_gap_m(&self, spec: &ManoeuvreSection) -> f64 {
+        match spec {
+            ManoeuvreSection::Join {
                 follower,
                 open_gap_m,
-                ramp_s,
                 ..
-            } = p.spec
-            {
-                if matches!(p.state, State::OpeningGap | State::Leaving) {
-                    let ramp = Quintic::new(Motion::default(), open_gap_m, ramp_s);
-                    self.links[follower - 1].extra_gap = ramp.at(t - p.opened_s);
-                }
-            }
+            } => open_gap_m.unwrap_or(self.spacing_m[follower - 1]),
+            _ => unreachable!("only a join opens a gap for a joiner"),
         }
+    }
+
+    /// Drives joiner k's car beside its slot, centred in the opening gap; its distance to
+    /// that place, m, and its speed relative to the member ahead of the slot, m/s.
+    fn drive_joiner(&mut self, k: usize, view: &View, approach: bool) -> (f64, f64) {
+        let ManoeuvreSection::Join {
+            follower,
+            approach_mps,
+            ..
+        } = self.plans[k].spec
+        else {
+            unreachable!("only a join has a joiner")
+        };
+        let front = self.member_ahead(follower);
+        let place_m = view.positions_m[front]
+            - 0.5 * (self.spacing_m[follower - 1] + self.join_gap_m(&self.plans[k].spec));
+        let off_m = place_m - view.positions_m[follower];
+        let v_front = view.speeds_mps[front];
+        let dv = if approach {
+            (JOIN_POSITION_GAIN_PER_S * off_m).clamp(-approach_mps, approach_mps)
+        } else {
+            0.0
+        };
+        self.actions.push(Action::Drive {
+            vehicle: follower,
+            speed_mps: (v_front + dv).max(0.0),
+        });
+        (off_m, view.speeds_mps[follower] - v_front)
     }
 
     fn enter(&mut self, k: usize, state: State, t: f64, reason: Option<String>) {
@@ -289,6 +388,11 @@ impl Conductor {
             return;
         }
         let spec = self.plans[k].spec.clone();
+        let joiner = matches!(spec, ManoeuvreSection::Join { .. });
+        if joiner && matches!(state, State::Waiting) && t + 1e-9 < spec.start_s() {
+            self.drive_joiner(k, view, false);
+            return;
+        }
         if state == State::Waiting {
             if t + 1e-9 < spec.start_s() {
                 return;
@@ -388,6 +492,64 @@ impl Conductor {
             (ManoeuvreSection::CutIn { .. }, State::ClosingUp) if self.settled(k) => {
                 self.enter(k, State::Completed, t, None);
             }
+            (ManoeuvreSection::Join { .. }, State::Waiting) => {
+                self.drive_joiner(k, view, true);
+                self.enter(k, State::GoingToPosition, t, None);
+            }
+            (ManoeuvreSection::Join { follower, .. }, State::GoingToPosition) => {
+                let (off_m, dv) = self.drive_joiner(k, view, true);
+                if off_m.abs() < JOIN_AT_M && dv.abs() < JOIN_AT_MPS {
+                    let behind = (follower + 1..=self.links.len()).find(|&j| self.member(j));
+                    let front = self.member_ahead(*follower);
+                    let p = &mut self.plans[k];
+                    p.behind = behind;
+                    p.opened_s = t;
+                    p.lane = view.lanes[front].unwrap_or(0);
+                    p.changing_lane = false;
+                    if let Some(b) = behind {
+                        self.links[b - 1].settle_s = spec_settle(&spec);
+                    }
+                    self.enter(k, State::OpeningGap, t, None);
+                }
+            }
+            (ManoeuvreSection::Join { ramp_s, .. }, State::OpeningGap) => {
+                self.drive_joiner(k, view, true);
+                let open = self.plans[k].behind.is_none() || t - entered + 1e-9 >= *ramp_s;
+                if open {
+                    self.enter(k, State::Changing, t, None);
+                }
+            }
+            (ManoeuvreSection::Join { follower, .. }, State::Changing) => {
+                let lane = self.plans[k].lane;
+                let front = self.ids[self.member_ahead(*follower)].as_str();
+                if view.lanes[*follower] == Some(lane) && view.ahead[follower - 1] == front {
+                    // In: its law drives it from this step; its own first radar lock is no switch.
+                    self.links[follower - 1].member = true;
+                    self.last_ahead[follower - 1] = view.ahead[follower - 1].clone();
+                    self.actions.push(Action::Capture { vehicle: *follower });
+                    self.enter(k, State::ClosingUp, t, None);
+                    return;
+                }
+                self.drive_joiner(k, view, true);
+                if self.plans[k].changing_lane {
+                    return;
+                }
+                if view.lane_clear == Some(true) {
+                    self.actions.push(Action::ChangeLane {
+                        vehicle: Target::Platoon(*follower),
+                        lane,
+                    });
+                    self.plans[k].changing_lane = true;
+                } else {
+                    let why = format!("no gap on lane {lane} beside follower {follower}'s slot");
+                    self.refuse(k, t, why);
+                }
+            }
+            (ManoeuvreSection::Join { settle_s, .. }, State::ClosingUp)
+                if t - entered + 1e-9 >= *settle_s && self.settled(k) =>
+            {
+                self.enter(k, State::Completed, t, None);
+            }
             (ManoeuvreSection::LaneChange { .. }, State::Waiting) => {
                 self.enter(k, State::Probing, t, None)
             }
@@ -471,12 +633,16 @@ impl Conductor {
     }
 
     /// Whether the follower a manoeuvre's last switch concerns has absorbed it (the follower
-    /// a car cut in front of, or the one behind a vehicle that left).
+    /// a car cut in front of, the one behind a vehicle that left or that joined).
     fn settled(&self, k: usize) -> bool {
         let p = &self.plans[k];
         let i = match p.spec {
             ManoeuvreSection::CutIn { follower, .. } => follower,
             ManoeuvreSection::Leave { follower, .. } => follower + 1,
+            ManoeuvreSection::Join { .. } => match p.behind {
+                Some(b) => b,
+                None => return true,
+            },
             ManoeuvreSection::LaneChange { .. } => return true,
         };
         self.settled_at_s
@@ -494,9 +660,9 @@ impl Conductor {
 
 fn spec_settle(m: &ManoeuvreSection) -> f64 {
     match m {
-        ManoeuvreSection::CutIn { settle_s, .. } | ManoeuvreSection::Leave { settle_s, .. } => {
-            *settle_s
-        }
+        ManoeuvreSection::CutIn { settle_s, .. }
+        | ManoeuvreSection::Join { settle_s, .. }
+        | ManoeuvreSection::Leave { settle_s, .. } => *settle_s,
         ManoeuvreSection::LaneChange { .. } => UNPLANNED_SETTLE_S,
     }
 }

@@ -107,6 +107,8 @@ enum ActionArgs {
     Insert((&'static str, String, String, u32, String, String)),
     Lane((&'static str, String, u32)),
     Release((&'static str, String, String)),
+    Drive((&'static str, String, f64)),
+    Capture((&'static str, String)),
 }
 
 /// A beacon for platoon_bridge.cc.Broadcast: speed, acceleration, desired acceleration, time.
@@ -253,8 +255,10 @@ impl SumoPlatoon {
             leader_broadcasts: s.leader_broadcasts,
             rows: Vec::new(),
             first_cc,
-            conductor: (!s.file.manoeuvres.is_empty())
-                .then(|| Conductor::new(&s.file.manoeuvres, ids_for_conductor)),
+            conductor: (!s.file.manoeuvres.is_empty()).then(|| {
+                let spacing_m = s.followers.iter().map(|f| f.spacing_m).collect();
+                Conductor::new(&s.file.manoeuvres, ids_for_conductor, spacing_m)
+            }),
             foreign_speed_mps: vec![-1.0; n],
         }
     }
@@ -277,13 +281,24 @@ impl SumoPlatoon {
         let start = route_start(&start)?;
         check.start(&start, car)?;
         check.manoeuvres(&start, &loaded)?;
+        // A joiner drives on its own lane until it joins.
+        let lane = |i: usize| {
+            s.file.manoeuvres.iter().find_map(|m| match m {
+                ManoeuvreSection::Join {
+                    follower,
+                    from_lane,
+                    ..
+                } if *follower == i => Some(*from_lane),
+                _ => None,
+            })
+        };
         let depart = |i: usize| {
             let x = s.initial(i);
             (
                 self.ids[i].clone(),
                 x[0] + sumo.position_offset_m,
                 x[1],
-                sumo.lane,
+                lane(i).unwrap_or(sumo.lane),
             )
         };
         let n = s.follower_count();
@@ -586,6 +601,13 @@ impl SumoWorld {
         let cutters: Vec<Option<u32>> = cutters.into_iter().map(lane).collect();
         let m = &mut self.platoons[p];
         let gaps_m: Vec<f64> = m.rows[1..].iter().map(|&r| all[r].leader_gap_m).collect();
+        let positions_m: Vec<f64> = m
+            .rows
+            .iter()
+            .zip(&m.initial_position_m)
+            .map(|(&r, p0)| p0 + all[r].odometer_m)
+            .collect();
+        let speeds_mps: Vec<f64> = m.rows.iter().map(|&r| all[r].speed_mps).collect();
         let target_speeds_mps: Vec<f64> = ahead
             .iter()
             .zip(&speeds)
@@ -602,9 +624,16 @@ impl SumoWorld {
             gaps_m: &gaps_m,
             target_speeds_mps: &target_speeds_mps,
             lanes: &lanes,
+            positions_m: &positions_m,
+            speeds_mps: &speeds_mps,
             cutters: &cutters,
             lane_clear,
         });
+        // A joiner that is in: its plant starts where SUMO's driver left the car.
+        for i in c.captured() {
+            let r = &all[m.rows[i]];
+            m.plants.followers[i - 1].state = [positions_m[i], r.speed_mps, r.accel_mps2].into();
+        }
         Ok(())
     }
 
@@ -640,6 +669,10 @@ impl SumoWorld {
                     Action::Release { vehicle, exit_edge } => {
                         ActionArgs::Release(("release", id(vehicle), exit_edge.unwrap_or_default()))
                     }
+                    Action::Drive { vehicle, speed_mps } => {
+                        ActionArgs::Drive(("drive", id(vehicle), speed_mps))
+                    }
+                    Action::Capture { vehicle } => ActionArgs::Capture(("capture", id(vehicle))),
                 });
             }
         }
@@ -654,6 +687,8 @@ impl SumoWorld {
                     ActionArgs::Insert(t) => list.append(t)?,
                     ActionArgs::Lane(t) => list.append(t)?,
                     ActionArgs::Release(t) => list.append(t)?,
+                    ActionArgs::Drive(t) => list.append(t)?,
+                    ActionArgs::Capture(t) => list.append(t)?,
                 }
             }
             self.bridge

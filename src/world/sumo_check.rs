@@ -111,7 +111,7 @@ impl Check<'_> {
         for (k, m) in self.scenario.file.manoeuvres.iter().enumerate() {
             let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
             let (key, lane) = match m {
-                M::CutIn { from_lane, .. } => ("from_lane", *from_lane),
+                M::CutIn { from_lane, .. } | M::Join { from_lane, .. } => ("from_lane", *from_lane),
                 M::LaneChange { lane, .. } | M::Leave { lane, .. } => ("lane", *lane),
             };
             if lane as usize >= lanes {
@@ -124,6 +124,17 @@ impl Check<'_> {
                         lanes.saturating_sub(1)
                     ),
                 ));
+            }
+            if let M::Join { from_lane, .. } = m {
+                if from_lane.abs_diff(self.sumo.lane) != 1 {
+                    return Err(self.fail(
+                        &at("from_lane"),
+                        format!(
+                            "lane {from_lane} is not beside the platoon's lane {} (sumo.lane): a joiner changes into the gap from the next lane",
+                            self.sumo.lane
+                        ),
+                    ));
+                }
             }
             if let M::CutIn { vehicle_type, .. } = m {
                 if !l.vtypes.iter().any(|t| &t.id == vehicle_type) {

@@ -54,6 +54,7 @@ fn forces_through_a_cut_in(s: &Scenario, law: &str, ahead: Ahead) -> Vec<f64> {
         let l = Link {
             member: true,
             switches: u32::from(cut_in),
+            v2v_from: 0,
             v2v_ahead: !cut_in,
             extra_gap: Motion::default(),
             settle_s: 8.0,
@@ -135,9 +136,9 @@ fn no_law_bumps_its_force_at_a_switch_of_the_vehicle_ahead() {
     }
 }
 
-/// `sumo_scenarios/manoeuvres/cut_in.toml` with `edit` applied, in `dir` with its SUMO files.
-fn edited(dir: &Path, tag: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
-    let base = scenario("manoeuvres/cut_in.toml");
+/// `sumo_scenarios/manoeuvres/<base>` with `edit` applied, in `dir` with its SUMO files.
+fn edited(dir: &Path, base: &str, tag: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    let base = scenario(&format!("manoeuvres/{base}"));
     for f in ["freeway.sumocfg", "freeway.net.xml", "freeway.rou.xml"] {
         std::fs::copy(base.with_file_name(f), dir.join(f)).unwrap();
     }
@@ -153,41 +154,74 @@ type Edit = Box<dyn Fn(String) -> String>;
 fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
     let extra_leave =
         "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 12.0\nfollower = 3\nlane = 0\n";
-    let cases: [(&str, Edit, &[&str]); 6] = [
+    let join_again = "\n[[manoeuvres]]\nkind = \"join\"\nstart_s = 45.0\nfollower = 3\nfrom_lane = 2\n";
+    let leave_first =
+        "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 1.0\nfollower = 3\nlane = 0\n";
+    let cases: [(&str, &str, Edit, &[&str]); 10] = [
+        (
+            "join_position",
+            "join.toml",
+            Box::new(|t| t.replace("follower = 3", "follower = 6")),
+            &["manoeuvres[1].follower", "follower 6 does not exist"],
+        ),
+        (
+            "join_lane",
+            "join.toml",
+            Box::new(|t| t.replace("from_lane = 2", "from_lane = 1")),
+            &["manoeuvres[1].from_lane", "not beside the platoon's lane 1"],
+        ),
+        (
+            "join_twice",
+            "join.toml",
+            Box::new(move |t| t + join_again),
+            &["manoeuvres[2].follower", "follower 3 joins in manoeuvres[1] already"],
+        ),
+        (
+            "before_join",
+            "join.toml",
+            Box::new(move |t| t + leave_first),
+            &["manoeuvres[1].start_s", "not a member before it joins"],
+        ),
         (
             "vehicle",
+            "cut_in.toml",
             Box::new(|t| t.replace("follower = 3", "follower = 9")),
             &["manoeuvres[1].follower", "follower 9 does not exist"],
         ),
         (
             "lane",
+            "cut_in.toml",
             Box::new(|t| t.replace("from_lane = 2", "from_lane = 7")),
             &["manoeuvres[1].from_lane", "lane 7 does not exist"],
         ),
         (
             "vtype",
+            "cut_in.toml",
             Box::new(|t| t.replace("vehicle_type = \"cutter\"", "vehicle_type = \"truck\"")),
             &["manoeuvres[1].vehicle_type", "no vType \"truck\""],
         ),
         (
             "overlap",
+            "cut_in.toml",
             Box::new(move |t| t + extra_leave),
             &["manoeuvres[2].start_s", "overlaps manoeuvres[1]"],
         ),
         (
             "platoon_id",
+            "cut_in.toml",
             Box::new(|t| t.replace("vehicle_id = \"cutter\"", "vehicle_id = \"f2\"")),
             &["manoeuvres[1].vehicle_id", "is vehicle 2 of this platoon"],
         ),
         (
             "leave_time",
+            "cut_in.toml",
             Box::new(|t| t.replace("leave_s = 16.0", "leave_s = 5.0")),
             &["manoeuvres[1].leave_s", "not after start_s"],
         ),
     ];
     let tmp = tempfile::tempdir().unwrap();
-    for (tag, edit, names) in cases {
-        let s = edited(tmp.path(), tag, edit);
+    for (tag, base, edit, names) in cases {
+        let s = edited(tmp.path(), base, tag, edit);
         let out = tmp.path().join(format!("{tag}_out"));
         let o = run_to("run", &s, &out);
         expect_bad_input(&o, names);
@@ -199,13 +233,27 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
     assert!(!out.exists());
 }
 
+/// (time, command status) of `vehicle`'s rows in the run's trace.
+fn joiner_statuses(dir: &Path, vehicle: &str) -> Vec<(f64, String)> {
+    let mut r = csv::Reader::from_path(dir.join("trace.csv")).expect("trace.csv");
+    let head = r.headers().unwrap().clone();
+    let col = |name: &str| head.iter().position(|h| h == name).expect(name);
+    let (t, v, st) = (col("time_s"), col("vehicle"), col("command_status"));
+    r.records()
+        .map(|row| row.unwrap())
+        .filter(|row| &row[v] == vehicle)
+        .map(|row| (row[t].parse().unwrap(), row[st].to_string()))
+        .collect()
+}
+
 fn trace_bytes(dir: &Path) -> Vec<u8> {
     std::fs::read(dir.join("trace.csv")).expect("trace.csv")
 }
 
-/// The chained scenario (a cut-in, a whole-platoon lane change and a leave) in SUMO with
-/// traffic: every manoeuvre completes, nothing collides, its envelope holds, and the trace is
-/// the same bytes in process, over in-process Zenoh and with the controllers in two processes.
+/// The chained scenario (a join at the tail, a cut-in and a leave) in SUMO with traffic: every
+/// manoeuvre completes, nothing collides, its envelope holds, the joiner is idle until it is in,
+/// and the trace is the same bytes in process, over in-process Zenoh and with the controllers
+/// in two processes (the joiner's in the second).
 #[test]
 fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
     use crate::zenoh_support::{endpoint, finish, spawn};
@@ -241,7 +289,19 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
         assert_eq!(last.state, "completed");
     }
     let kinds: Vec<&str> = sum.manoeuvres.iter().map(|m| m.kind.as_str()).collect();
-    assert_eq!(kinds, ["cut_in", "lane_change", "leave"]);
+    assert_eq!(kinds, ["join", "cut_in", "leave"]);
+    let joined_s = sum.manoeuvres[0]
+        .states
+        .iter()
+        .find(|s| s.state == "closing_up")
+        .expect("the join's closing_up state")
+        .time_s;
+    let statuses = joiner_statuses(&tmp.path().join("local"), "6");
+    assert!(statuses.len() > 1000, "{} rows of follower 6", statuses.len());
+    for (t, status) in &statuses {
+        let want = if *t < joined_s - 1e-9 { "not_member" } else { "ok" };
+        assert_eq!(status, want, "follower 6 at {t} s (in at {joined_s} s)");
+    }
 
     let zenoh = platoon(&[
         "run",
@@ -271,7 +331,7 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
         ]
         .concat(),
     );
-    let controls: Vec<_> = ["1,2,3", "4,5"]
+    let controls: Vec<_> = ["1,2,3", "4,5,6"]
         .iter()
         .map(|v| {
             spawn(

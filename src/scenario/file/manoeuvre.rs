@@ -25,6 +25,26 @@ pub enum ManoeuvreSection {
         #[serde(default = "default_timeout_s")]
         timeout_s: f64,
     },
+    /// `follower`, a car SUMO drives on `from_lane` from the start (its controller idle), takes
+    /// its place in the platoon: it moves beside its slot, the member behind the slot opens its
+    /// gap by `open_gap_m` over `ramp_s`, it changes into the gap and its law takes it over.
+    Join {
+        start_s: f64,
+        follower: usize,
+        from_lane: u32,
+        /// How much faster or slower than the vehicle ahead of its slot it may drive, m/s.
+        #[serde(default = "default_approach_mps")]
+        approach_mps: f64,
+        /// Default: the platoon's spacing_m, room for one car at the nominal gap.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        open_gap_m: Option<f64>,
+        #[serde(default = "default_ramp_s")]
+        ramp_s: f64,
+        #[serde(default = "default_settle_s")]
+        settle_s: f64,
+        #[serde(default = "default_timeout_s")]
+        timeout_s: f64,
+    },
     /// Every member changes to `lane` in the same step (Plexe's mode), once the lane is clear.
     LaneChange {
         start_s: f64,
@@ -65,6 +85,10 @@ fn default_open_gap_m() -> f64 {
     10.0
 }
 
+fn default_approach_mps() -> f64 {
+    2.0
+}
+
 fn default_ramp_s() -> f64 {
     5.0
 }
@@ -74,6 +98,7 @@ impl ManoeuvreSection {
     pub fn kind(&self) -> &'static str {
         match self {
             Self::CutIn { .. } => "cut_in",
+            Self::Join { .. } => "join",
             Self::LaneChange { .. } => "lane_change",
             Self::Leave { .. } => "leave",
         }
@@ -82,6 +107,7 @@ impl ManoeuvreSection {
     pub fn start_s(&self) -> f64 {
         match self {
             Self::CutIn { start_s, .. }
+            | Self::Join { start_s, .. }
             | Self::LaneChange { start_s, .. }
             | Self::Leave { start_s, .. } => *start_s,
         }
@@ -90,6 +116,7 @@ impl ManoeuvreSection {
     pub fn timeout_s(&self) -> f64 {
         match self {
             Self::CutIn { timeout_s, .. }
+            | Self::Join { timeout_s, .. }
             | Self::LaneChange { timeout_s, .. }
             | Self::Leave { timeout_s, .. } => *timeout_s,
         }
@@ -98,13 +125,24 @@ impl ManoeuvreSection {
     /// The follower it concerns; None: the whole platoon.
     pub fn follower(&self) -> Option<usize> {
         match self {
-            Self::CutIn { follower, .. } | Self::Leave { follower, .. } => Some(*follower),
+            Self::CutIn { follower, .. }
+            | Self::Join { follower, .. }
+            | Self::Leave { follower, .. } => Some(*follower),
             Self::LaneChange { .. } => None,
         }
     }
 
+    /// The follower that joins in it, if it is a join.
+    pub fn joiner(&self) -> Option<usize> {
+        match self {
+            Self::Join { follower, .. } => Some(*follower),
+            _ => None,
+        }
+    }
+
     /// The latest time it may still be running, s, for the overlap check: a cut-in's leave
-    /// time (or start) and a leave's ramp, plus one timeout.
+    /// time (or start) and a leave's or a join's ramp, plus one timeout (a join's approach,
+    /// ramp, lane change and closing up each have one).
     pub fn latest_end_s(&self) -> f64 {
         let from = match self {
             Self::CutIn {
@@ -113,6 +151,12 @@ impl ManoeuvreSection {
             Self::Leave {
                 start_s, ramp_s, ..
             } => start_s + ramp_s,
+            Self::Join {
+                start_s,
+                ramp_s,
+                timeout_s,
+                ..
+            } => start_s + ramp_s + 3.0 * timeout_s,
             _ => self.start_s(),
         };
         from + self.timeout_s()

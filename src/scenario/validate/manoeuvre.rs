@@ -74,6 +74,45 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
                     }
                 }
             }
+            ManoeuvreSection::Join {
+                approach_mps,
+                open_gap_m,
+                ramp_s,
+                settle_s,
+                follower,
+                ..
+            } => {
+                c.positive(&at("approach_mps"), *approach_mps)?;
+                if let Some(g) = open_gap_m {
+                    c.non_negative(&at("open_gap_m"), *g)?;
+                }
+                c.positive(&at("ramp_s"), *ramp_s)?;
+                c.positive(&at("settle_s"), *settle_s)?;
+                let twice = f.manoeuvres[..k]
+                    .iter()
+                    .position(|o| o.joiner() == Some(*follower));
+                if let Some(j) = twice {
+                    c.fail(
+                        &at("follower"),
+                        format!("follower {follower} joins in manoeuvres[{}] already", j + 1),
+                    )?;
+                }
+                let before = f.manoeuvres.iter().position(|o| {
+                    o.joiner().is_none()
+                        && o.follower() == Some(*follower)
+                        && o.start_s() < m.start_s()
+                });
+                if let Some(j) = before {
+                    c.fail(
+                        &at("start_s"),
+                        format!(
+                            "follower {follower} is not a member before it joins, but                              manoeuvres[{}] concerns it at {} s",
+                            j + 1,
+                            f.manoeuvres[j].start_s()
+                        ),
+                    )?;
+                }
+            }
             ManoeuvreSection::LaneChange { .. } => {}
             ManoeuvreSection::Leave {
                 open_gap_m,

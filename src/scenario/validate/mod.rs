@@ -184,14 +184,20 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         }
         None => 0.0,
     };
-    for (i, w) in p.initial_position_m.windows(2).enumerate() {
-        if w[0] - w[1] - jitter_m <= p.vehicle_length_m {
+    // A joiner drives on its own lane until it joins: SUMO checks it against that lane's cars.
+    let joiners: Vec<usize> = f.manoeuvres.iter().filter_map(|m| m.joiner()).collect();
+    let in_line: Vec<(usize, f64)> = (0..p.initial_position_m.len())
+        .filter(|i| !joiners.contains(i))
+        .map(|i| (i, p.initial_position_m[i]))
+        .collect();
+    for pair in in_line.windows(2) {
+        let ((i, a), (j, b)) = (pair[0], pair[1]);
+        if a - b - jitter_m <= p.vehicle_length_m {
             c.fail(
                 "platoon.initial_position_m",
                 format!(
-                    "vehicles {i} and {} overlap: {} m apart{} with vehicle_length_m = {}",
-                    i + 1,
-                    w[0] - w[1],
+                    "vehicles {i} and {j} overlap: {} m apart{} with vehicle_length_m = {}",
+                    a - b,
                     if jitter_m > 0.0 {
                         format!(", less platoon.random_initial.max_spacing_error_m = {jitter_m},")
                     } else {

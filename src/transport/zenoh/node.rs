@@ -78,19 +78,10 @@ struct Slot {
     /// Where the answers to gain requests go (an observers' key: the operator reads it there).
     reply: Copy,
     measurement: Option<(Measurement, Option<Link>)>,
-    predecessor: Heard,
-    leader: Heard,
+    /// What it heard from each sender ahead of it (index: the sender, 0 the leader).
+    heard: Vec<Heard>,
     /// The last step answered: a measurement for it or an earlier one is out of order.
     answered: Option<u64>,
-}
-
-/// Which sender a V2V subscription listens to, for a slot.
-#[derive(Clone, Copy)]
-enum Sender {
-    Predecessor,
-    Leader,
-    /// Follower 1 reading both: the leader is its predecessor.
-    Both,
 }
 
 struct State {
@@ -102,8 +93,8 @@ struct State {
     commands_sent: u64,
     rejected: u64,
     buf: Vec<u8>,
-    /// Broadcasts between followers of this node, delivered directly: (sender, receiving slot, as what).
-    local_links: Vec<(u32, usize, Sender)>,
+    /// Broadcasts between followers of this node, delivered directly: (sender, receiving slot).
+    local_links: Vec<(u32, usize)>,
     /// Attached to every command: only this session knows it; its claims carry its digest.
     secret: zenoh::bytes::ZBytes,
 }
@@ -132,11 +123,15 @@ impl State {
                 ),
             );
         }
+        if let Some(l) = link.filter(|l| l.v2v_from >= self.slots[j].vehicle) {
+            let why = format!("link's V2V sender {} is not ahead", l.v2v_from);
+            return self.reject(key, &why);
+        }
         self.slots[j].measurement = Some((m, link));
         self.try_step(j);
     }
 
-    fn on_v2v(&mut self, j: usize, sender: Sender, from: u32, key: &str, bytes: &[u8]) {
+    fn on_v2v(&mut self, j: usize, from: u32, key: &str, bytes: &[u8]) {
         let v = match wire::decode_v2v(bytes) {
             Ok(v) => v,
             Err(e) => return self.reject(key, &e),
@@ -147,21 +142,16 @@ impl State {
                 &format!("broadcast claims to be vehicle {}", v.vehicle),
             );
         }
-        self.hear(j, sender, key, v);
+        self.hear(j, key, v);
     }
 
-    fn hear(&mut self, j: usize, sender: Sender, key: &str, v: V2v) {
+    fn hear(&mut self, j: usize, key: &str, v: V2v) {
         let slot = &mut self.slots[j];
         if slot.answered.is_some_and(|a| v.seq < a) {
             return self.reject(key, &format!("broadcast of step {} is stale", v.seq));
         }
-        match sender {
-            Sender::Predecessor => slot.predecessor.put(v),
-            Sender::Leader => slot.leader.put(v),
-            Sender::Both => {
-                slot.predecessor.put(v);
-                slot.leader.put(v);
-            }
+        if let Some(h) = slot.heard.get_mut(v.vehicle as usize) {
+            h.put(v);
         }
         self.try_step(j);
     }
@@ -171,10 +161,17 @@ impl State {
         let Some((m, link)) = s.measurement else {
             return;
         };
-        let heard = |h: &Heard, wanted: bool| if wanted { h.for_step(m.seq) } else { Ok(None) };
+        let heard = |from: usize, wanted: bool| {
+            if wanted {
+                s.heard[from].for_step(m.seq)
+            } else {
+                Ok(None)
+            }
+        };
+        let ahead = link.map_or(s.vehicle - 1, |l| l.v2v_from) as usize;
         let (Ok(predecessor), Ok(leader)) = (
-            heard(&s.predecessor, s.v2v.predecessor()),
-            heard(&s.leader, s.v2v.leader()),
+            heard(ahead, s.v2v.predecessor()),
+            heard(0, s.v2v.leader()),
         ) else {
             return;
         };
@@ -209,14 +206,14 @@ impl State {
             if let Err(e) = copy.put(&self.buf) {
                 eprintln!("zenoh controllers: {e:#}");
             }
-            let links: Vec<(usize, Sender)> = self
+            let links: Vec<usize> = self
                 .local_links
                 .iter()
                 .filter(|l| l.0 == b.vehicle)
-                .map(|l| (l.1, l.2))
+                .map(|l| l.1)
                 .collect();
-            for (r, sender) in links {
-                self.hear(r, sender, "(this node)", b);
+            for r in links {
+                self.hear(r, "(this node)", b);
             }
         }
         wire::encode(&command, &mut self.buf);
@@ -290,6 +287,18 @@ enum Event {
     Bridge(bool),
 }
 
+/// The senders follower `v`'s law may read: the leader and its predecessor, or in a platoon
+/// that changes, every vehicle ahead of it.
+fn senders(v2v: V2vUse, v: usize, changing: bool) -> Vec<usize> {
+    let ahead = match (v2v.predecessor(), changing) {
+        (false, _) => v..v,
+        (true, false) => v - 1..v,
+        (true, true) => 0..v,
+    };
+    let leader = v2v.leader().then_some(0).filter(|_| !ahead.contains(&0));
+    leader.into_iter().chain(ahead).collect()
+}
+
 /// Hosts one or more followers' controllers (`crate::assemble::onboard(&scenario)[i - 1]` for follower i).
 pub struct ControllerNode {
     session: Session,
@@ -354,12 +363,13 @@ impl ControllerNode {
                 },
                 reply: Copy::declare_always(&session, keys.gain_reply(v))?,
                 measurement: None,
-                predecessor: Heard::default(),
-                leader: Heard::default(),
+                heard: vec![Heard::default(); v],
                 answered: None,
             });
         }
         let uses: Vec<V2vUse> = slots.iter().map(|s| s.v2v).collect();
+        // In a platoon that changes, the nearest member ahead may be any vehicle ahead.
+        let changing = !scenario.file.manoeuvres.is_empty();
         let state = Arc::new(Mutex::new(State {
             session: session.clone(),
             slots,
@@ -396,18 +406,10 @@ impl ControllerNode {
                     .wait()
                     .map_err(zerr("subscribing to gain requests"))?,
             );
-            let v2v = uses[j];
-            let senders: Vec<(usize, Sender)> = match (v2v.predecessor(), v2v.leader()) {
-                (true, true) if v == 1 => vec![(0, Sender::Both)],
-                (true, true) => vec![(v - 1, Sender::Predecessor), (0, Sender::Leader)],
-                (true, false) => vec![(v - 1, Sender::Predecessor)],
-                (false, true) => vec![(0, Sender::Leader)],
-                (false, false) => vec![],
-            };
-            for (from, sender) in senders {
+            for from in senders(uses[j], v, changing) {
                 if vehicles.contains(&from) {
                     let mut st = state.lock().unwrap_or_else(|p| p.into_inner());
-                    st.local_links.push((from as u32, j, sender));
+                    st.local_links.push((from as u32, j));
                     continue;
                 }
                 let st = state.clone();
@@ -417,7 +419,7 @@ impl ControllerNode {
                         .callback(move |s| {
                             let mut st = st.lock().unwrap_or_else(|p| p.into_inner());
                             let (key, bytes) = (s.key_expr().as_str(), s.payload().to_bytes());
-                            st.on_v2v(j, sender, from as u32, key, &bytes);
+                            st.on_v2v(j, from as u32, key, &bytes);
                         })
                         .wait()
                         .map_err(zerr("subscribing to V2V"))?,
