@@ -172,6 +172,9 @@ pub struct Link {
     /// The vehicle whose broadcast its law reads as its predecessor's: the nearest member ahead
     /// (0: the leader).
     pub v2v_from: u32,
+    /// The vehicle whose broadcast its law reads as its leader's: the leader of its part of a
+    /// split platoon (0: the platoon's leader).
+    pub v2v_leader: u32,
     /// Whether the vehicle ahead is that sender (false: a car with no V2V of ours; the law then
     /// holds the last broadcast, as under radio loss).
     pub v2v_ahead: bool,

@@ -64,7 +64,13 @@ impl Transport for LocalTransport {
                     let v2v = c.v2v_use();
                     let link = sensed.links.get(i);
                     let ahead = link.map_or(i, |l| l.v2v_from as usize);
-                    c.step(m, link, sent(ahead, v2v.predecessor()), sent(0, v2v.leader()))
+                    let leader = link.map_or(0, |l| l.v2v_leader as usize);
+                    c.step(
+                        m,
+                        link,
+                        sent(ahead, v2v.predecessor()),
+                        sent(leader, v2v.leader()),
+                    )
                 }
                 None => Command::in_world(m.seq),
             });

@@ -17,6 +17,8 @@ const JOIN_POSITION_GAIN_PER_S: f64 = 0.5;
 /// How close to its place beside the slot a joiner must be, m, and at what relative speed, m/s.
 const JOIN_AT_M: f64 = 0.5;
 const JOIN_AT_MPS: f64 = 0.3;
+/// The most a speed command to SUMO's driver changes per second, m/s^2.
+const DRIVE_ACCEL_MPS2: f64 = 1.0;
 
 /// What the network shows at a step, in platoon order (the leader, then followers 1..=N).
 pub struct View<'a> {
@@ -55,9 +57,10 @@ pub enum Action {
         vehicle: usize,
         exit_edge: Option<String>,
     },
-    /// SUMO's driver model drives platoon vehicle i (a joiner) at `speed_mps`, safely, in lane.
+    /// SUMO's driver model drives platoon vehicle i (a joiner, the leader of a part) at
+    /// `speed_mps`, safely, in lane.
     Drive { vehicle: usize, speed_mps: f64 },
-    /// Platoon vehicle i (a joiner that is in) is driven by its plant from now on.
+    /// Platoon vehicle i (a joiner or a merging leader that is in) is driven by its plant from now on.
     Capture { vehicle: usize },
 }
 
@@ -76,6 +79,7 @@ enum State {
     InGap,
     CuttingOut,
     GoingToPosition,
+    CatchingUp,
     Probing,
     Changing,
     OpeningGap,
@@ -94,6 +98,7 @@ impl State {
             State::InGap => "in_gap",
             State::CuttingOut => "cutting_out",
             State::GoingToPosition => "going_to_position",
+            State::CatchingUp => "catching_up",
             State::Probing => "waiting_for_room",
             State::Changing => "changing_lane",
             State::OpeningGap => "opening_gap",
@@ -130,6 +135,12 @@ pub struct Conductor {
     last_target_speed_mps: Vec<f64>,
     /// Follower i's front-to-front spacing r_i, m.
     spacing_m: Vec<f64>,
+    /// Whether follower i leads a part of the platoon (split off, or not merged yet), and the
+    /// speed SUMO's driver keeps it at then, m/s (NaN: its speed when it began to lead).
+    heads: Vec<bool>,
+    cruise_mps: Vec<f64>,
+    /// The last speed command to SUMO's driver for follower i and when it was given, s.
+    commanded: Vec<Option<(f64, f64)>>,
     /// When follower i will have absorbed its last switch, s.
     settled_at_s: Vec<f64>,
     /// The platoon's SUMO ids: the leader, then followers.
@@ -150,14 +161,21 @@ impl Conductor {
                 member: true,
                 switches: 0,
                 v2v_from: 0,
+                v2v_leader: 0,
                 v2v_ahead: true,
                 extra_gap: Motion::default(),
                 settle_s: UNPLANNED_SETTLE_S,
             };
             n
         ];
-        for j in manoeuvres.iter().filter_map(ManoeuvreSection::joiner) {
+        for j in manoeuvres.iter().filter_map(ManoeuvreSection::newcomer) {
             links[j - 1].member = false;
+        }
+        let mut heads = vec![false; n];
+        for m in manoeuvres {
+            if let ManoeuvreSection::Merge { follower, .. } = m {
+                heads[follower - 1] = true;
+            }
         }
         Self {
             plans: manoeuvres
@@ -179,6 +197,9 @@ impl Conductor {
             last_target_speed_mps: vec![f64::NAN; n],
             settled_at_s: vec![0.0; n],
             spacing_m,
+            heads,
+            cruise_mps: vec![f64::NAN; n],
+            commanded: vec![None; n],
             ids,
             actions: Vec::new(),
             events: Vec::new(),
@@ -247,13 +268,16 @@ impl Conductor {
     pub fn observe(&mut self, view: &View) {
         let t = view.time_s;
         self.now_s = t;
+        let driven = self.actions.len();
         for k in 0..self.plans.len() {
             self.advance(k, view);
         }
+        self.drive_heads(view, driven);
         self.plan_gaps(t);
         for i in 1..self.links.len() + 1 {
             let ahead = &view.ahead[i - 1];
-            let from = self.member_ahead(i);
+            let from = self.in_line_ahead(i);
+            let head = self.head_ahead(i);
             let link = &mut self.links[i - 1];
             let extra = link.extra_gap;
             let gap_m = view.gaps_m[i - 1] - extra.value;
@@ -276,8 +300,44 @@ impl Conductor {
             self.last_gap_m[i - 1] = gap_m;
             self.last_target_speed_mps[i - 1] = target_speed_mps;
             link.v2v_from = from as u32;
+            link.v2v_leader = head as u32;
             link.v2v_ahead = *ahead == self.ids[from];
         }
+    }
+
+    /// Keeps each leader of a part at its cruise speed, unless a manoeuvre drove it this step
+    /// (its actions from index `from` on).
+    fn drive_heads(&mut self, view: &View, from: usize) {
+        for i in 1..=self.heads.len() {
+            let by_plan = self.actions[from..]
+                .iter()
+                .any(|a| matches!(a, Action::Drive { vehicle, .. } if *vehicle == i));
+            if !self.heads[i - 1] || by_plan {
+                continue;
+            }
+            if self.cruise_mps[i - 1].is_nan() {
+                self.cruise_mps[i - 1] = view.speeds_mps[i];
+            }
+            self.drive(i, self.cruise_mps[i - 1], view.time_s);
+        }
+    }
+
+    /// Follower i to `speed_mps` under SUMO's driver, the command moving at most
+    /// `DRIVE_ACCEL_MPS2`.
+    fn drive(&mut self, i: usize, speed_mps: f64, t: f64) {
+        let v = match self.commanded[i - 1] {
+            Some((last, at)) => {
+                let most = DRIVE_ACCEL_MPS2 * (t - at);
+                last + (speed_mps - last).clamp(-most, most)
+            }
+            None => speed_mps,
+        }
+        .max(0.0);
+        self.commanded[i - 1] = Some((v, t));
+        self.actions.push(Action::Drive {
+            vehicle: i,
+            speed_mps: v,
+        });
     }
 
     /// The planned extra gaps at `t`: a leaver's, and the gap the member behind a joiner's slot
@@ -296,6 +356,15 @@ impl Conductor {
                         ..
                     },
                     State::OpeningGap | State::Leaving,
+                ) => (*follower, *open_gap_m, *ramp_s),
+                (
+                    ManoeuvreSection::Split {
+                        follower,
+                        open_gap_m,
+                        ramp_s,
+                        ..
+                    },
+                    State::OpeningGap,
                 ) => (*follower, *open_gap_m, *ramp_s),
                 (ManoeuvreSection::Join { ramp_s, .. }, State::OpeningGap | State::Changing) => {
                     let Some(b) = p.behind else { continue };
@@ -320,32 +389,52 @@ impl Conductor {
         }
     }
 
-    /// Drives joiner k's car beside its slot, centred in the opening gap; its distance to
-    /// that place, m, and its speed relative to the member ahead of the slot, m/s.
-    fn drive_joiner(&mut self, k: usize, view: &View, approach: bool) -> (f64, f64) {
-        let ManoeuvreSection::Join {
-            follower,
-            approach_mps,
-            ..
-        } = self.plans[k].spec
-        else {
-            unreachable!("only a join has a joiner")
+    /// Drives follower `i` of manoeuvre k to its place `behind_m` behind the vehicle in line
+    /// ahead of it; its distance to that place, m, and its speed relative to that vehicle, m/s.
+    fn drive_to(
+        &mut self,
+        k: usize,
+        i: usize,
+        behind_m: f64,
+        view: &View,
+        approach: bool,
+    ) -> (f64, f64) {
+        let approach_mps = match self.plans[k].spec {
+            ManoeuvreSection::Join { approach_mps, .. }
+            | ManoeuvreSection::Merge { approach_mps, .. } => approach_mps,
+            _ => unreachable!("only a join or a merge drives a car to a place"),
         };
-        let front = self.member_ahead(follower);
-        let place_m = view.positions_m[front]
-            - 0.5 * (self.spacing_m[follower - 1] + self.join_gap_m(&self.plans[k].spec));
-        let off_m = place_m - view.positions_m[follower];
+        let front = self.in_line_ahead(i);
+        let off_m = view.positions_m[front] - behind_m - view.positions_m[i];
         let v_front = view.speeds_mps[front];
         let dv = if approach {
             (JOIN_POSITION_GAIN_PER_S * off_m).clamp(-approach_mps, approach_mps)
         } else {
             0.0
         };
-        self.actions.push(Action::Drive {
-            vehicle: follower,
-            speed_mps: (v_front + dv).max(0.0),
-        });
-        (off_m, view.speeds_mps[follower] - v_front)
+        self.drive(i, v_front + dv, view.time_s);
+        (off_m, view.speeds_mps[i] - v_front)
+    }
+
+    /// Drives joiner k's car beside its slot, centred in the opening gap (`drive_to`).
+    fn drive_joiner(&mut self, k: usize, view: &View, approach: bool) -> (f64, f64) {
+        let i = self.plans[k].spec.joiner().expect("a join");
+        let behind_m = 0.5 * (self.spacing_m[i - 1] + self.join_gap_m(&self.plans[k].spec));
+        self.drive_to(k, i, behind_m, view, approach)
+    }
+
+    /// The nearest vehicle in line ahead of follower i, a member or the leader of a part (0:
+    /// the leader).
+    fn in_line_ahead(&self, i: usize) -> usize {
+        (1..i)
+            .rev()
+            .find(|&j| self.member(j) || self.heads[j - 1])
+            .unwrap_or(0)
+    }
+
+    /// The leader of follower i's part of the platoon (0: the platoon's leader).
+    fn head_ahead(&self, i: usize) -> usize {
+        (1..i).rev().find(|&j| self.heads[j - 1]).unwrap_or(0)
     }
 
     fn enter(&mut self, k: usize, state: State, t: f64, reason: Option<String>) {
@@ -374,11 +463,6 @@ impl Conductor {
             state: "refused".to_string(),
             reason: Some(reason),
         });
-    }
-
-    /// The nearest member ahead of follower i (0: the leader).
-    fn member_ahead(&self, i: usize) -> usize {
-        (1..i).rev().find(|&j| self.member(j)).unwrap_or(0)
     }
 
     fn advance(&mut self, k: usize, view: &View) {
@@ -422,7 +506,7 @@ impl Conductor {
                 },
                 State::Waiting,
             ) => {
-                let ahead = self.member_ahead(*follower);
+                let ahead = self.in_line_ahead(*follower);
                 self.actions.push(Action::Insert {
                     vehicle_id: vehicle_id.clone(),
                     vehicle_type: vehicle_type.clone(),
@@ -484,7 +568,7 @@ impl Conductor {
                 _ => {}
             },
             (ManoeuvreSection::CutIn { follower, .. }, State::CuttingOut) => {
-                let ahead = self.member_ahead(*follower);
+                let ahead = self.in_line_ahead(*follower);
                 if view.ahead[follower - 1] == self.ids[ahead] {
                     self.enter(k, State::ClosingUp, t, None);
                 }
@@ -500,7 +584,7 @@ impl Conductor {
                 let (off_m, dv) = self.drive_joiner(k, view, true);
                 if off_m.abs() < JOIN_AT_M && dv.abs() < JOIN_AT_MPS {
                     let behind = (follower + 1..=self.links.len()).find(|&j| self.member(j));
-                    let front = self.member_ahead(*follower);
+                    let front = self.in_line_ahead(*follower);
                     let p = &mut self.plans[k];
                     p.behind = behind;
                     p.opened_s = t;
@@ -521,7 +605,7 @@ impl Conductor {
             }
             (ManoeuvreSection::Join { follower, .. }, State::Changing) => {
                 let lane = self.plans[k].lane;
-                let front = self.ids[self.member_ahead(*follower)].as_str();
+                let front = self.ids[self.in_line_ahead(*follower)].as_str();
                 if view.lanes[*follower] == Some(lane) && view.ahead[follower - 1] == front {
                     // In: its law drives it from this step; its own first radar lock is no switch.
                     self.links[follower - 1].member = true;
@@ -547,6 +631,49 @@ impl Conductor {
             }
             (ManoeuvreSection::Join { settle_s, .. }, State::ClosingUp)
                 if t - entered + 1e-9 >= *settle_s && self.settled(k) =>
+            {
+                self.enter(k, State::Completed, t, None);
+            }
+            (ManoeuvreSection::Split { .. }, State::Waiting) => {
+                self.plans[k].opened_s = t;
+                self.enter(k, State::OpeningGap, t, None);
+            }
+            (
+                ManoeuvreSection::Split {
+                    follower,
+                    ramp_s,
+                    cruise_speed_mps,
+                    ..
+                },
+                State::OpeningGap,
+            ) if t - entered + 1e-9 >= *ramp_s => {
+                // From this step SUMO's driver keeps it in lane at its cruise speed.
+                let i = *follower;
+                self.links[i - 1].member = false;
+                self.heads[i - 1] = true;
+                self.cruise_mps[i - 1] = cruise_speed_mps.unwrap_or(view.speeds_mps[i]);
+                self.commanded[i - 1] = Some((view.speeds_mps[i], t));
+                self.enter(k, State::Completed, t, None);
+            }
+            (ManoeuvreSection::Merge { follower, .. }, State::Waiting) => {
+                self.links[follower - 1].settle_s = spec_settle(&spec);
+                self.enter(k, State::CatchingUp, t, None);
+            }
+            (ManoeuvreSection::Merge { follower, .. }, State::CatchingUp) => {
+                let i = *follower;
+                let (off_m, dv) = self.drive_to(k, i, self.spacing_m[i - 1], view, true);
+                let front = self.ids[self.in_line_ahead(i)].as_str();
+                let at_place = off_m.abs() < JOIN_AT_M && dv.abs() < JOIN_AT_MPS;
+                if at_place && view.ahead[i - 1] == front {
+                    self.heads[i - 1] = false;
+                    self.links[i - 1].member = true;
+                    self.last_ahead[i - 1] = view.ahead[i - 1].clone();
+                    self.actions.push(Action::Capture { vehicle: i });
+                    self.enter(k, State::ClosingUp, t, None);
+                }
+            }
+            (ManoeuvreSection::Merge { settle_s, .. }, State::ClosingUp)
+                if t - entered + 1e-9 >= *settle_s =>
             {
                 self.enter(k, State::Completed, t, None);
             }
@@ -643,7 +770,9 @@ impl Conductor {
                 Some(b) => b,
                 None => return true,
             },
-            ManoeuvreSection::LaneChange { .. } => return true,
+            ManoeuvreSection::LaneChange { .. }
+            | ManoeuvreSection::Split { .. }
+            | ManoeuvreSection::Merge { .. } => return true,
         };
         self.settled_at_s
             .get(i - 1)
@@ -662,7 +791,169 @@ fn spec_settle(m: &ManoeuvreSection) -> f64 {
     match m {
         ManoeuvreSection::CutIn { settle_s, .. }
         | ManoeuvreSection::Join { settle_s, .. }
+        | ManoeuvreSection::Merge { settle_s, .. }
         | ManoeuvreSection::Leave { settle_s, .. } => *settle_s,
-        ManoeuvreSection::LaneChange { .. } => UNPLANNED_SETTLE_S,
+        ManoeuvreSection::LaneChange { .. } | ManoeuvreSection::Split { .. } => UNPLANNED_SETTLE_S,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A leader and followers 1..=n in one lane, 20 m apart at 25 m/s, each locked on the one
+    /// ahead; `at` steps of 0.1 s.
+    struct Road {
+        ids: Vec<String>,
+        ahead: Vec<String>,
+        gaps_m: Vec<f64>,
+        speeds_mps: Vec<f64>,
+        lanes: Vec<Option<u32>>,
+        positions_m: Vec<f64>,
+    }
+
+    impl Road {
+        fn new(n: usize) -> Self {
+            let ids: Vec<String> = (0..=n).map(|i| format!("v{i}")).collect();
+            Self {
+                ahead: ids[..n].to_vec(),
+                gaps_m: vec![16.0; n],
+                speeds_mps: vec![25.0; n + 1],
+                lanes: vec![Some(1); n + 1],
+                positions_m: (0..=n).map(|i| 100.0 - 20.0 * i as f64).collect(),
+                ids,
+            }
+        }
+
+        fn observe(&self, c: &mut Conductor, time_s: f64) {
+            c.observe(&View {
+                time_s,
+                ahead: &self.ahead,
+                gaps_m: &self.gaps_m,
+                target_speeds_mps: &self.speeds_mps[..self.ids.len() - 1],
+                lanes: &self.lanes,
+                positions_m: &self.positions_m,
+                speeds_mps: &self.speeds_mps,
+                cutters: &[],
+                lane_clear: Some(true),
+            });
+        }
+    }
+
+    fn conductor(road: &Road, m: ManoeuvreSection) -> Conductor {
+        let n = road.ids.len() - 1;
+        Conductor::new(&[m], road.ids.clone(), vec![20.0; n])
+    }
+
+    #[test]
+    fn after_a_split_the_rear_part_reads_its_new_leader_and_it_is_kept_at_its_cruise_speed() {
+        let road = Road::new(4);
+        let mut c = conductor(
+            &road,
+            ManoeuvreSection::Split {
+                start_s: 1.0,
+                follower: 2,
+                open_gap_m: 5.0,
+                ramp_s: 1.0,
+                cruise_speed_mps: Some(23.0),
+                timeout_s: 20.0,
+            },
+        );
+        road.observe(&mut c, 0.0);
+        assert_eq!((c.links()[2].v2v_from, c.links()[2].v2v_leader), (2, 0));
+        road.observe(&mut c, 1.0);
+        road.observe(&mut c, 1.5);
+        assert!(
+            c.links()[1].extra_gap.value > 0.0,
+            "follower 2 opens its gap"
+        );
+        c.take_actions();
+        road.observe(&mut c, 2.0);
+        assert!(!c.member(2));
+        let l3 = c.links()[2];
+        assert_eq!((l3.v2v_from, l3.v2v_leader, l3.v2v_ahead), (2, 2, true));
+        assert_eq!(c.links()[3].v2v_leader, 2);
+        assert_eq!(c.links()[0].v2v_leader, 0);
+        c.take_actions();
+        road.observe(&mut c, 2.1);
+        let drives: Vec<f64> = c
+            .take_actions()
+            .into_iter()
+            .filter_map(|a| match a {
+                Action::Drive {
+                    vehicle: 2,
+                    speed_mps,
+                } => Some(speed_mps),
+                _ => None,
+            })
+            .collect();
+        // Toward 23 m/s from 25 m/s at the most 1 m/s^2.
+        assert_eq!(drives.len(), 1);
+        assert!((drives[0] - 24.9).abs() < 1e-9, "{drives:?}");
+    }
+
+    #[test]
+    fn a_merging_leader_is_no_member_until_it_is_at_its_place_and_then_is_taken_over() {
+        let mut road = Road::new(3);
+        // Follower 2 leads followers 2 and 3, 10 m too far back.
+        road.positions_m[2] -= 10.0;
+        road.positions_m[3] -= 10.0;
+        road.gaps_m[1] += 10.0;
+        let mut c = conductor(
+            &road,
+            ManoeuvreSection::Merge {
+                start_s: 1.0,
+                follower: 2,
+                approach_mps: 2.0,
+                settle_s: 1.0,
+                timeout_s: 20.0,
+            },
+        );
+        road.observe(&mut c, 0.0);
+        assert!(!c.member(2));
+        assert_eq!(
+            c.links()[2].v2v_leader,
+            2,
+            "follower 3 reads the second leader"
+        );
+        road.observe(&mut c, 1.0);
+        road.observe(&mut c, 1.1);
+        assert!(c.captured().next().is_none());
+        road.positions_m[2] += 10.0;
+        road.positions_m[3] += 10.0;
+        road.gaps_m[1] -= 10.0;
+        road.observe(&mut c, 1.2);
+        assert!(c.member(2));
+        assert_eq!(c.captured().collect::<Vec<_>>(), [2]);
+        assert_eq!(c.links()[2].v2v_leader, 0);
+        assert_eq!(c.links()[1].switches, 0, "its own first lock is no switch");
+    }
+
+    #[test]
+    fn behind_a_vehicle_that_left_the_follower_reads_the_member_ahead_of_it() {
+        let mut road = Road::new(3);
+        let mut c = conductor(
+            &road,
+            ManoeuvreSection::Leave {
+                start_s: 0.0,
+                follower: 2,
+                lane: 0,
+                exit_edge: None,
+                open_gap_m: 5.0,
+                ramp_s: 1.0,
+                settle_s: 1.0,
+                timeout_s: 20.0,
+            },
+        );
+        road.observe(&mut c, 0.0);
+        road.observe(&mut c, 1.0);
+        road.lanes[2] = Some(0);
+        road.observe(&mut c, 1.1);
+        assert!(!c.member(2));
+        road.ahead[2] = "v1".into();
+        road.gaps_m[2] = 40.0;
+        road.observe(&mut c, 1.2);
+        let l3 = c.links()[2];
+        assert_eq!((l3.v2v_from, l3.v2v_ahead, l3.switches), (1, true, 1));
     }
 }

@@ -113,6 +113,7 @@ impl Check<'_> {
             let (key, lane) = match m {
                 M::CutIn { from_lane, .. } | M::Join { from_lane, .. } => ("from_lane", *from_lane),
                 M::LaneChange { lane, .. } | M::Leave { lane, .. } => ("lane", *lane),
+                M::Split { .. } | M::Merge { .. } => continue,
             };
             if lane as usize >= lanes {
                 return Err(self.fail(

@@ -55,6 +55,7 @@ fn forces_through_a_cut_in(s: &Scenario, law: &str, ahead: Ahead) -> Vec<f64> {
             member: true,
             switches: u32::from(cut_in),
             v2v_from: 0,
+            v2v_leader: 0,
             v2v_ahead: !cut_in,
             extra_gap: Motion::default(),
             settle_s: 8.0,
@@ -137,7 +138,12 @@ fn no_law_bumps_its_force_at_a_switch_of_the_vehicle_ahead() {
 }
 
 /// `sumo_scenarios/manoeuvres/<base>` with `edit` applied, in `dir` with its SUMO files.
-fn edited(dir: &Path, base: &str, tag: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+fn edited(
+    dir: &Path,
+    base: &str,
+    tag: &str,
+    edit: impl Fn(String) -> String,
+) -> std::path::PathBuf {
     let base = scenario(&format!("manoeuvres/{base}"));
     for f in ["freeway.sumocfg", "freeway.net.xml", "freeway.rou.xml"] {
         std::fs::copy(base.with_file_name(f), dir.join(f)).unwrap();
@@ -154,9 +160,9 @@ type Edit = Box<dyn Fn(String) -> String>;
 fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
     let extra_leave =
         "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 12.0\nfollower = 3\nlane = 0\n";
-    let join_again = "\n[[manoeuvres]]\nkind = \"join\"\nstart_s = 45.0\nfollower = 3\nfrom_lane = 2\n";
-    let leave_first =
-        "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 1.0\nfollower = 3\nlane = 0\n";
+    let join_again =
+        "\n[[manoeuvres]]\nkind = \"join\"\nstart_s = 45.0\nfollower = 3\nfrom_lane = 2\n";
+    let leave_first = "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 1.0\nfollower = 3\nlane = 0\n";
     let cases: [(&str, &str, Edit, &[&str]); 10] = [
         (
             "join_position",
@@ -174,13 +180,16 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
             "join_twice",
             "join.toml",
             Box::new(move |t| t + join_again),
-            &["manoeuvres[2].follower", "follower 3 joins in manoeuvres[1] already"],
+            &[
+                "manoeuvres[2].follower",
+                "follower 3 comes in with manoeuvres[1] already",
+            ],
         ),
         (
             "before_join",
             "join.toml",
             Box::new(move |t| t + leave_first),
-            &["manoeuvres[1].start_s", "not a member before it joins"],
+            &["manoeuvres[1].start_s", "not a member before its join"],
         ),
         (
             "vehicle",
@@ -297,9 +306,17 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
         .expect("the join's closing_up state")
         .time_s;
     let statuses = joiner_statuses(&tmp.path().join("local"), "6");
-    assert!(statuses.len() > 1000, "{} rows of follower 6", statuses.len());
+    assert!(
+        statuses.len() > 1000,
+        "{} rows of follower 6",
+        statuses.len()
+    );
     for (t, status) in &statuses {
-        let want = if *t < joined_s - 1e-9 { "not_member" } else { "ok" };
+        let want = if *t < joined_s - 1e-9 {
+            "not_member"
+        } else {
+            "ok"
+        };
         assert_eq!(status, want, "follower 6 at {t} s (in at {joined_s} s)");
     }
 

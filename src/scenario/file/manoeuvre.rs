@@ -45,6 +45,34 @@ pub enum ManoeuvreSection {
         #[serde(default = "default_timeout_s")]
         timeout_s: f64,
     },
+    /// The platoon splits in front of `follower`: it opens its gap by `open_gap_m` over
+    /// `ramp_s`, then leads the rear part, driven by SUMO in lane at `cruise_speed_mps` (default:
+    /// its speed at the split); the followers behind it follow it.
+    Split {
+        start_s: f64,
+        follower: usize,
+        #[serde(default = "default_open_gap_m")]
+        open_gap_m: f64,
+        #[serde(default = "default_ramp_s")]
+        ramp_s: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        cruise_speed_mps: Option<f64>,
+        #[serde(default = "default_timeout_s")]
+        timeout_s: f64,
+    },
+    /// `follower` leads a second platoon from the start, the followers behind it following it,
+    /// driven by SUMO in lane at its initial speed. From `start_s` it catches up with the vehicle
+    /// ahead at up to `approach_mps` faster; at its place behind it, its law takes it over.
+    Merge {
+        start_s: f64,
+        follower: usize,
+        #[serde(default = "default_approach_mps")]
+        approach_mps: f64,
+        #[serde(default = "default_settle_s")]
+        settle_s: f64,
+        #[serde(default = "default_timeout_s")]
+        timeout_s: f64,
+    },
     /// Every member changes to `lane` in the same step (Plexe's mode), once the lane is clear.
     LaneChange {
         start_s: f64,
@@ -99,6 +127,8 @@ impl ManoeuvreSection {
         match self {
             Self::CutIn { .. } => "cut_in",
             Self::Join { .. } => "join",
+            Self::Split { .. } => "split",
+            Self::Merge { .. } => "merge",
             Self::LaneChange { .. } => "lane_change",
             Self::Leave { .. } => "leave",
         }
@@ -108,6 +138,8 @@ impl ManoeuvreSection {
         match self {
             Self::CutIn { start_s, .. }
             | Self::Join { start_s, .. }
+            | Self::Split { start_s, .. }
+            | Self::Merge { start_s, .. }
             | Self::LaneChange { start_s, .. }
             | Self::Leave { start_s, .. } => *start_s,
         }
@@ -117,6 +149,8 @@ impl ManoeuvreSection {
         match self {
             Self::CutIn { timeout_s, .. }
             | Self::Join { timeout_s, .. }
+            | Self::Split { timeout_s, .. }
+            | Self::Merge { timeout_s, .. }
             | Self::LaneChange { timeout_s, .. }
             | Self::Leave { timeout_s, .. } => *timeout_s,
         }
@@ -127,6 +161,8 @@ impl ManoeuvreSection {
         match self {
             Self::CutIn { follower, .. }
             | Self::Join { follower, .. }
+            | Self::Split { follower, .. }
+            | Self::Merge { follower, .. }
             | Self::Leave { follower, .. } => Some(*follower),
             Self::LaneChange { .. } => None,
         }
@@ -136,6 +172,14 @@ impl ManoeuvreSection {
     pub fn joiner(&self) -> Option<usize> {
         match self {
             Self::Join { follower, .. } => Some(*follower),
+            _ => None,
+        }
+    }
+
+    /// The follower that is no member until it completes: a joiner, or a merging leader.
+    pub fn newcomer(&self) -> Option<usize> {
+        match self {
+            Self::Join { follower, .. } | Self::Merge { follower, .. } => Some(*follower),
             _ => None,
         }
     }
@@ -157,6 +201,12 @@ impl ManoeuvreSection {
                 timeout_s,
                 ..
             } => start_s + ramp_s + 3.0 * timeout_s,
+            Self::Split {
+                start_s, ramp_s, ..
+            } => start_s + ramp_s,
+            Self::Merge {
+                start_s, timeout_s, ..
+            } => start_s + timeout_s,
             _ => self.start_s(),
         };
         from + self.timeout_s()

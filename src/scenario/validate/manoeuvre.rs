@@ -88,30 +88,29 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
                 }
                 c.positive(&at("ramp_s"), *ramp_s)?;
                 c.positive(&at("settle_s"), *settle_s)?;
-                let twice = f.manoeuvres[..k]
-                    .iter()
-                    .position(|o| o.joiner() == Some(*follower));
-                if let Some(j) = twice {
-                    c.fail(
-                        &at("follower"),
-                        format!("follower {follower} joins in manoeuvres[{}] already", j + 1),
-                    )?;
+                newcomer(c, f, k, *follower)?;
+            }
+            ManoeuvreSection::Split {
+                open_gap_m,
+                ramp_s,
+                cruise_speed_mps,
+                ..
+            } => {
+                c.non_negative(&at("open_gap_m"), *open_gap_m)?;
+                c.positive(&at("ramp_s"), *ramp_s)?;
+                if let Some(v) = cruise_speed_mps {
+                    c.non_negative(&at("cruise_speed_mps"), *v)?;
                 }
-                let before = f.manoeuvres.iter().position(|o| {
-                    o.joiner().is_none()
-                        && o.follower() == Some(*follower)
-                        && o.start_s() < m.start_s()
-                });
-                if let Some(j) = before {
-                    c.fail(
-                        &at("start_s"),
-                        format!(
-                            "follower {follower} is not a member before it joins, but                              manoeuvres[{}] concerns it at {} s",
-                            j + 1,
-                            f.manoeuvres[j].start_s()
-                        ),
-                    )?;
-                }
+            }
+            ManoeuvreSection::Merge {
+                approach_mps,
+                settle_s,
+                follower,
+                ..
+            } => {
+                c.positive(&at("approach_mps"), *approach_mps)?;
+                c.positive(&at("settle_s"), *settle_s)?;
+                newcomer(c, f, k, *follower)?;
             }
             ManoeuvreSection::LaneChange { .. } => {}
             ManoeuvreSection::Leave {
@@ -141,6 +140,36 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
         }
     }
     overlaps(c, f)
+}
+
+/// Manoeuvre k's `follower` is no member until it completes: no other manoeuvre may bring it
+/// in too, or concern it before.
+fn newcomer(c: &Check, f: &ScenarioFile, k: usize, follower: usize) -> Result<(), InputError> {
+    let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
+    let m = &f.manoeuvres[k];
+    let twice = f.manoeuvres[..k]
+        .iter()
+        .position(|o| o.newcomer() == Some(follower));
+    if let Some(j) = twice {
+        let why = format!(
+            "follower {follower} comes in with manoeuvres[{}] already",
+            j + 1
+        );
+        c.fail(&at("follower"), why)?;
+    }
+    let before = f.manoeuvres.iter().position(|o| {
+        o.newcomer().is_none() && o.follower() == Some(follower) && o.start_s() < m.start_s()
+    });
+    if let Some(j) = before {
+        let why = format!(
+            "follower {follower} is not a member before its {}, but manoeuvres[{}] concerns it at {} s",
+            m.kind(),
+            j + 1,
+            f.manoeuvres[j].start_s()
+        );
+        c.fail(&at("start_s"), why)?;
+    }
+    Ok(())
 }
 
 /// Two manoeuvres on one vehicle whose time spans meet (a lane change concerns every vehicle).

@@ -123,8 +123,12 @@ impl State {
                 ),
             );
         }
-        if let Some(l) = link.filter(|l| l.v2v_from >= self.slots[j].vehicle) {
-            let why = format!("link's V2V sender {} is not ahead", l.v2v_from);
+        let v = self.slots[j].vehicle;
+        if let Some(l) = link.filter(|l| l.v2v_from >= v || l.v2v_leader >= v) {
+            let why = format!(
+                "link's V2V senders {} and {} are not both ahead",
+                l.v2v_from, l.v2v_leader
+            );
             return self.reject(key, &why);
         }
         self.slots[j].measurement = Some((m, link));
@@ -169,9 +173,10 @@ impl State {
             }
         };
         let ahead = link.map_or(s.vehicle - 1, |l| l.v2v_from) as usize;
+        let head = link.map_or(0, |l| l.v2v_leader) as usize;
         let (Ok(predecessor), Ok(leader)) = (
             heard(ahead, s.v2v.predecessor()),
-            heard(0, s.v2v.leader()),
+            heard(head, s.v2v.leader()),
         ) else {
             return;
         };
@@ -288,15 +293,23 @@ enum Event {
 }
 
 /// The senders follower `v`'s law may read: the leader and its predecessor, or in a platoon
-/// that changes, every vehicle ahead of it.
+/// that changes, every vehicle ahead of it (the nearest member ahead, the head of its part).
 fn senders(v2v: V2vUse, v: usize, changing: bool) -> Vec<usize> {
-    let ahead = match (v2v.predecessor(), changing) {
-        (false, _) => v..v,
-        (true, false) => v - 1..v,
-        (true, true) => 0..v,
-    };
-    let leader = v2v.leader().then_some(0).filter(|_| !ahead.contains(&0));
-    leader.into_iter().chain(ahead).collect()
+    if v2v == V2vUse::None {
+        return Vec::new();
+    }
+    if changing {
+        return (0..v).collect();
+    }
+    let mut from = Vec::new();
+    if v2v.leader() {
+        from.push(0);
+    }
+    if v2v.predecessor() {
+        from.push(v - 1);
+    }
+    from.dedup();
+    from
 }
 
 /// Hosts one or more followers' controllers (`crate::assemble::onboard(&scenario)[i - 1]` for follower i).
