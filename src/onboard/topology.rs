@@ -11,9 +11,14 @@
 
 use crate::core::ramp::{settle_time_s, Motion, Quintic};
 use crate::core::{Inbox, Link, Measurement, V2v};
+use nalgebra::{Matrix3, Vector3};
+use std::collections::VecDeque;
 
-/// Time constant of the estimate of the measured predecessor speed's rate, s.
-const RATE_TIME_CONSTANT_S: f64 = 0.1;
+/// How far back the measured predecessor speed is fitted for its rate at a switch, s. A
+/// quadratic fit has no lag for a constant jerk; a low-pass of 0.1 s lagged 0.4 m/s^2 behind a
+/// leaver ending its gap ramp, and the paper's law answers each m/s^2 of a wrong rate with
+/// about 340 N per 1 ms step.
+const RATE_WINDOW_S: f64 = 0.1;
 
 /// What the law was handed at the last step.
 #[derive(Clone, Copy, Debug)]
@@ -22,8 +27,7 @@ struct Handed {
     gap_m: f64,
     preceding_speed_mps: f64,
     speed_mps: f64,
-    /// The predecessor speed the radar measured, m/s, and the offset's acceleration, m/s^2.
-    measured_preceding_speed_mps: f64,
+    /// The offset's acceleration, m/s^2.
     offset_accel_mps2: f64,
 }
 
@@ -48,8 +52,9 @@ pub struct Topology {
     transient: Option<(Quintic, f64)>,
     /// The last predecessor broadcast held while the vehicle ahead was its sender.
     frozen: Option<V2v>,
-    /// Low-passed rate of the measured predecessor speed since the last switch, m/s^2.
-    preceding_accel_mps2: f64,
+    /// The measured predecessor speed over the last `RATE_WINDOW_S` since the last switch:
+    /// (time, s; speed, m/s).
+    preceding_speeds: VecDeque<(f64, f64)>,
 }
 
 impl Topology {
@@ -86,8 +91,7 @@ impl Topology {
                 // Value and rate continue the handed gap and speed; the acceleration keeps the
                 // handed speed's rate (the new target's own is not known yet: taken as 0). The
                 // offset's part of that rate is known exactly: only the measured part is filtered.
-                let a = self.preceding_accel_mps2 - last.offset_accel_mps2;
-                self.preceding_accel_mps2 = 0.0;
+                let a = end_slope(&self.preceding_speeds) - last.offset_accel_mps2;
                 let start = Motion {
                     value: m.gap_m - extra.value - last.gap_at(m.time_s),
                     rate: m.preceding_speed_mps - extra.rate - last.preceding_speed_at(m.time_s, a),
@@ -114,20 +118,23 @@ impl Topology {
             preceding_speed_mps: m.preceding_speed_mps - offset.rate,
             ..*m
         };
-        if let Some(last) = self.last.filter(|_| !switched) {
-            let dt = m.time_s - last.time_s;
-            if dt > 0.0 {
-                let rate = (m.preceding_speed_mps - last.measured_preceding_speed_mps) / dt;
-                let w = (dt / RATE_TIME_CONSTANT_S).min(1.0);
-                self.preceding_accel_mps2 += w * (rate - self.preceding_accel_mps2);
-            }
+        if switched {
+            self.preceding_speeds.clear();
         }
+        while self
+            .preceding_speeds
+            .front()
+            .is_some_and(|&(t, _)| m.time_s - t > RATE_WINDOW_S)
+        {
+            self.preceding_speeds.pop_front();
+        }
+        self.preceding_speeds
+            .push_back((m.time_s, m.preceding_speed_mps));
         self.last = Some(Handed {
             time_s: m.time_s,
             gap_m: shaped.gap_m,
             preceding_speed_mps: shaped.preceding_speed_mps,
             speed_mps: m.speed_mps,
-            measured_preceding_speed_mps: m.preceding_speed_mps,
             offset_accel_mps2: offset.accel,
         });
         // The broadcast of the vehicle ahead moves with it; another's (the last one held while
@@ -146,5 +153,46 @@ impl Topology {
             leader: inbox.leader,
         };
         (shaped, inbox)
+    }
+}
+
+/// The slope at the last sample of the least-squares quadratic through `samples` (time, value);
+/// 0 with fewer than three.
+fn end_slope(samples: &VecDeque<(f64, f64)>) -> f64 {
+    let Some(&(t_end, _)) = samples.back() else {
+        return 0.0;
+    };
+    if samples.len() < 3 {
+        return 0.0;
+    }
+    let (mut a, mut b) = (Matrix3::zeros(), Vector3::zeros());
+    for &(t, v) in samples {
+        let p = Vector3::new(1.0, t - t_end, (t - t_end).powi(2));
+        a += p * p.transpose();
+        b += p * v;
+    }
+    a.lu().solve(&b).map_or(0.0, |c| c[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_end_slope_of_a_quadratic_is_exact() {
+        let samples: VecDeque<(f64, f64)> = (0..100)
+            .map(|k| {
+                let t = 12.9 + 0.001 * k as f64;
+                (t, 25.0 + 0.3 * (t - 13.0) - 2.0 * (t - 13.0).powi(2))
+            })
+            .collect();
+        let t_end = 12.9 + 0.099;
+        let want = 0.3 - 4.0 * (t_end - 13.0);
+        assert!(
+            (end_slope(&samples) - want).abs() < 1e-6,
+            "{}",
+            end_slope(&samples)
+        );
+        assert_eq!(end_slope(&samples.iter().take(2).copied().collect()), 0.0);
     }
 }
