@@ -160,8 +160,10 @@ impl Onboard {
         let command = if let Some(l) = link.filter(|l| !l.member) {
             self.topology.leave(l);
             self.idle = true;
+            // SUMO's driver drives it: it broadcasts its measured acceleration, as the leader does.
             Command {
                 status: CommandStatus::NotMember,
+                desired_accel_mps2: m.accel_mps2,
                 ..Command::in_world(m.seq)
             }
         } else if let Some(f) = self.faults.iter().find(|f| f.covers(m.seq)) {

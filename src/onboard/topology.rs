@@ -7,7 +7,8 @@
 //! extra gap plus a switch transient. At a switch the transient starts where the gap and the
 //! predecessor's speed the law sees stay continuous, and comes to rest along a quintic (bounded
 //! jerk) over the link's settle time. The observer and filters of every law only ever see those
-//! continuous signals, so they are kept as they are: nothing is reset.
+//! continuous signals, so they are kept as they are: nothing is reset. A broadcast whose source
+//! changes (another sender, or a live one after a held one) fades in from the last one handed.
 
 use crate::core::ramp::{settle_time_s, Motion, Quintic};
 use crate::core::{Inbox, Link, Measurement, V2v};
@@ -52,6 +53,12 @@ pub struct Topology {
     transient: Option<(Quintic, f64)>,
     /// The last predecessor broadcast held while the vehicle ahead was its sender.
     frozen: Option<V2v>,
+    /// The predecessor's and the leader's broadcasts as handed, across changes of their source.
+    predecessor: Handover,
+    leader: Handover,
+    /// The link's V2V senders (predecessor, leader), and the steps they last changed at.
+    roles: Option<(u32, u32)>,
+    roles_since: [u64; 2],
     /// The measured predecessor speed over the last `RATE_WINDOW_S` since the last switch:
     /// (time, s; speed, m/s).
     preceding_speeds: VecDeque<(f64, f64)>,
@@ -148,11 +155,84 @@ impl Topology {
         if link.v2v_ahead {
             self.frozen = inbox.predecessor.map(moved);
         }
+        // The senders' roles change with the link: a broadcast sent from that step on may mean
+        // another thing (a SUMO-driven car sends its measured acceleration, a member its
+        // command's), and arrives a step later.
+        let roles = Some((link.v2v_from, link.v2v_leader));
+        if self.roles != roles {
+            if self.roles.is_some() {
+                self.roles_since = [self.roles_since[1], m.seq];
+            }
+            self.roles = roles;
+        }
+        let [before, since] = self.roles_since;
+        let epoch = |v: &V2v| if v.seq >= since { since } else { before };
+        let (t, settle_s) = (m.time_s, link.settle_s);
+        let predecessor = self
+            .frozen
+            .map(|v| (v, (v.vehicle, link.v2v_ahead, epoch(&v))));
+        let leader = inbox.leader.map(|v| (v, (v.vehicle, true, epoch(&v))));
         let inbox = Inbox {
-            predecessor: self.frozen,
-            leader: inbox.leader,
+            predecessor: self.predecessor.hand(predecessor, t, settle_s),
+            leader: self.leader.hand(leader, t, settle_s),
         };
         (shaped, inbox)
+    }
+}
+
+/// One broadcast stream as a law is handed it. When its source changes (another sender, the
+/// held broadcast of the vehicle ahead giving way to a live one, or a sender whose role
+/// changed: a joiner taken over, a head split off or merged), the handed speed and
+/// accelerations move from the last handed to the new source's along a quintic over the settle
+/// time: a feedforward law would otherwise step its force by its gain times the difference.
+#[derive(Clone, Copy, Debug, Default)]
+struct Handover {
+    /// The source of the last handed broadcast.
+    source: Option<Source>,
+    last: Option<V2v>,
+    /// Handed minus new at the change (m/s, m/s^2, m/s^2), its fade from 1 to 0 and its start, s.
+    fade: Option<([f64; 3], Quintic, f64)>,
+}
+
+/// Where a handed broadcast comes from: (sender, live rather than held, the step from which
+/// the senders' roles it was sent under held).
+type Source = (u32, bool, u64);
+
+impl Handover {
+    fn hand(&mut self, new: Option<(V2v, Source)>, t: f64, settle_s: f64) -> Option<V2v> {
+        let (v, source) = new?;
+        let source = Some(source);
+        if let (Some(last), true) = (self.last, self.source.is_some() && self.source != source) {
+            let d = [
+                last.speed_mps - v.speed_mps,
+                last.accel_mps2 - v.accel_mps2,
+                last.desired_accel_mps2 - v.desired_accel_mps2,
+            ];
+            let one = Motion {
+                value: 1.0,
+                ..Motion::default()
+            };
+            self.fade = Some((d, Quintic::new(one, 0.0, settle_s.max(f64::EPSILON)), t));
+        }
+        self.source = source;
+        let w = match self.fade {
+            Some((d, q, t0)) if t - t0 < q.duration_s() => Some((d, q.at(t - t0).value)),
+            _ => {
+                self.fade = None;
+                None
+            }
+        };
+        let handed = match w {
+            Some((d, w)) => V2v {
+                speed_mps: v.speed_mps + w * d[0],
+                accel_mps2: v.accel_mps2 + w * d[1],
+                desired_accel_mps2: v.desired_accel_mps2 + w * d[2],
+                ..v
+            },
+            None => v,
+        };
+        self.last = Some(handed);
+        Some(handed)
     }
 }
 
@@ -177,6 +257,50 @@ fn end_slope(samples: &VecDeque<(f64, f64)>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn broadcast(vehicle: u32, accel_mps2: f64) -> V2v {
+        V2v {
+            vehicle,
+            seq: 0,
+            speed_mps: 25.0,
+            accel_mps2,
+            desired_accel_mps2: accel_mps2,
+        }
+    }
+
+    #[test]
+    fn a_new_source_fades_in_from_the_last_handed_broadcast() {
+        let mut h = Handover::default();
+        assert_eq!(
+            h.hand(Some((broadcast(2, 0.0), (2, true, 0))), 0.0, 4.0)
+                .unwrap()
+                .accel_mps2,
+            0.0
+        );
+        // The same sender, held then live again: a change of source.
+        let held = h
+            .hand(Some((broadcast(2, 0.0), (2, false, 0))), 1.0, 4.0)
+            .unwrap();
+        assert_eq!(held.accel_mps2, 0.0);
+        let first = h
+            .hand(Some((broadcast(2, 1.5), (2, true, 0))), 2.0, 4.0)
+            .unwrap();
+        assert!(first.accel_mps2.abs() < 1e-12, "{}", first.accel_mps2);
+        let mid = h
+            .hand(Some((broadcast(2, 1.5), (2, true, 0))), 4.0, 4.0)
+            .unwrap();
+        assert!((mid.accel_mps2 - 0.75).abs() < 1e-9, "{}", mid.accel_mps2);
+        let done = h
+            .hand(Some((broadcast(2, 1.5), (2, true, 0))), 6.0, 4.0)
+            .unwrap();
+        assert_eq!(done.accel_mps2, 1.5);
+        // Another sender.
+        let other = h
+            .hand(Some((broadcast(1, -1.0), (1, true, 0))), 7.0, 4.0)
+            .unwrap();
+        assert_eq!(other.accel_mps2, 1.5);
+        assert_eq!(other.vehicle, 1);
+    }
 
     #[test]
     fn the_end_slope_of_a_quadratic_is_exact() {

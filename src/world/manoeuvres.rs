@@ -17,8 +17,13 @@ const JOIN_POSITION_GAIN_PER_S: f64 = 0.5;
 /// How close to its place beside the slot a joiner must be, m, and at what relative speed, m/s.
 const JOIN_AT_M: f64 = 0.5;
 const JOIN_AT_MPS: f64 = 0.3;
-/// The most a speed command to SUMO's driver changes per second, m/s^2.
+/// A speed command to SUMO's driver moves at most this acceleration, m/s^2, changed at most
+/// at this jerk, m/s^3, towards the acceleration that closes the speed error in a time
+/// constant of `DRIVE_TIME_CONSTANT_S`. A head's V2V followers feed its acceleration forward:
+/// a step in it would step their force.
 const DRIVE_ACCEL_MPS2: f64 = 1.0;
+const DRIVE_JERK_MPS3: f64 = 2.0;
+const DRIVE_TIME_CONSTANT_S: f64 = 1.0;
 
 /// What the network shows at a step, in platoon order (the leader, then followers 1..=N).
 pub struct View<'a> {
@@ -30,9 +35,10 @@ pub struct View<'a> {
     pub target_speeds_mps: &'a [f64],
     /// Each platoon vehicle's lane index; None when it is not in the network.
     pub lanes: &'a [Option<u32>],
-    /// Each platoon vehicle's position along the route, m, and speed, m/s.
+    /// Each platoon vehicle's position along the route, m, speed, m/s, and acceleration, m/s^2.
     pub positions_m: &'a [f64],
     pub speeds_mps: &'a [f64],
+    pub accels_mps2: &'a [f64],
     /// Each cut-in car's lane index, in manoeuvre order (None: not in the network).
     pub cutters: &'a [Option<u32>],
     /// Whether the probed lane (`Conductor::probe`) has room beside every member.
@@ -139,8 +145,11 @@ pub struct Conductor {
     /// speed SUMO's driver keeps it at then, m/s (NaN: its speed when it began to lead).
     heads: Vec<bool>,
     cruise_mps: Vec<f64>,
-    /// The last speed command to SUMO's driver for follower i and when it was given, s.
-    commanded: Vec<Option<(f64, f64)>>,
+    /// The last speed command to SUMO's driver for follower i: its speed, m/s, acceleration,
+    /// m/s^2, and the time it is for, s.
+    commanded: Vec<Option<(f64, f64, f64)>>,
+    /// The time between observations, s.
+    period_s: f64,
     /// When follower i will have absorbed its last switch, s.
     settled_at_s: Vec<f64>,
     /// The platoon's SUMO ids: the leader, then followers.
@@ -154,7 +163,14 @@ pub struct Conductor {
 impl Conductor {
     /// The manoeuvres of a platoon whose vehicles are `ids` (the leader first) at front-to-front
     /// spacings `spacing_m` (follower i's at index i - 1).
-    pub fn new(manoeuvres: &[ManoeuvreSection], ids: Vec<String>, spacing_m: Vec<f64>) -> Self {
+    /// The conductor of `manoeuvres` for the vehicles `ids` (the leader, then followers), at
+    /// front-to-front spacings `spacing_m`, observed every `period_s`.
+    pub fn new(
+        manoeuvres: &[ManoeuvreSection],
+        ids: Vec<String>,
+        spacing_m: Vec<f64>,
+        period_s: f64,
+    ) -> Self {
         let n = ids.len() - 1;
         let mut links = vec![
             Link {
@@ -200,6 +216,7 @@ impl Conductor {
             heads,
             cruise_mps: vec![f64::NAN; n],
             commanded: vec![None; n],
+            period_s,
             ids,
             actions: Vec::new(),
             events: Vec::new(),
@@ -318,22 +335,24 @@ impl Conductor {
             if self.cruise_mps[i - 1].is_nan() {
                 self.cruise_mps[i - 1] = view.speeds_mps[i];
             }
-            self.drive(i, self.cruise_mps[i - 1], view.time_s);
+            self.drive(i, self.cruise_mps[i - 1], view);
         }
     }
 
-    /// Follower i to `speed_mps` under SUMO's driver, the command moving at most
-    /// `DRIVE_ACCEL_MPS2`.
-    fn drive(&mut self, i: usize, speed_mps: f64, t: f64) {
-        let v = match self.commanded[i - 1] {
-            Some((last, at)) => {
-                let most = DRIVE_ACCEL_MPS2 * (t - at);
-                last + (speed_mps - last).clamp(-most, most)
-            }
-            None => speed_mps,
-        }
-        .max(0.0);
-        self.commanded[i - 1] = Some((v, t));
+    /// Follower i towards `speed_mps` under SUMO's driver, the command's acceleration and jerk
+    /// bounded (`DRIVE_ACCEL_MPS2`, `DRIVE_JERK_MPS3`).
+    fn drive(&mut self, i: usize, speed_mps: f64, view: &View) {
+        // The command is for the next step; the first starts from where SUMO's driver has the car.
+        let t = view.time_s + self.period_s;
+        let (v, a, at) =
+            self.commanded[i - 1].unwrap_or((view.speeds_mps[i], view.accels_mps2[i], view.time_s));
+        let dt = t - at;
+        let want =
+            ((speed_mps - v) / DRIVE_TIME_CONSTANT_S).clamp(-DRIVE_ACCEL_MPS2, DRIVE_ACCEL_MPS2);
+        let a = a + (want - a).clamp(-DRIVE_JERK_MPS3 * dt, DRIVE_JERK_MPS3 * dt);
+        let v = v + a * dt;
+        let (v, a) = if v > 0.0 { (v, a) } else { (0.0, 0.0) };
+        self.commanded[i - 1] = Some((v, a, t));
         self.actions.push(Action::Drive {
             vehicle: i,
             speed_mps: v,
@@ -412,7 +431,7 @@ impl Conductor {
         } else {
             0.0
         };
-        self.drive(i, v_front + dv, view.time_s);
+        self.drive(i, v_front + dv, view);
         (off_m, view.speeds_mps[i] - v_front)
     }
 
@@ -652,7 +671,7 @@ impl Conductor {
                 self.links[i - 1].member = false;
                 self.heads[i - 1] = true;
                 self.cruise_mps[i - 1] = cruise_speed_mps.unwrap_or(view.speeds_mps[i]);
-                self.commanded[i - 1] = Some((view.speeds_mps[i], t));
+                self.commanded[i - 1] = Some((view.speeds_mps[i], view.accels_mps2[i], t));
                 self.enter(k, State::Completed, t, None);
             }
             (ManoeuvreSection::Merge { follower, .. }, State::Waiting) => {
@@ -808,6 +827,7 @@ mod tests {
         ahead: Vec<String>,
         gaps_m: Vec<f64>,
         speeds_mps: Vec<f64>,
+        accels_mps2: Vec<f64>,
         lanes: Vec<Option<u32>>,
         positions_m: Vec<f64>,
     }
@@ -819,6 +839,7 @@ mod tests {
                 ahead: ids[..n].to_vec(),
                 gaps_m: vec![16.0; n],
                 speeds_mps: vec![25.0; n + 1],
+                accels_mps2: vec![0.0; n + 1],
                 lanes: vec![Some(1); n + 1],
                 positions_m: (0..=n).map(|i| 100.0 - 20.0 * i as f64).collect(),
                 ids,
@@ -834,6 +855,7 @@ mod tests {
                 lanes: &self.lanes,
                 positions_m: &self.positions_m,
                 speeds_mps: &self.speeds_mps,
+                accels_mps2: &self.accels_mps2,
                 cutters: &[],
                 lane_clear: Some(true),
             });
@@ -842,7 +864,7 @@ mod tests {
 
     fn conductor(road: &Road, m: ManoeuvreSection) -> Conductor {
         let n = road.ids.len() - 1;
-        Conductor::new(&[m], road.ids.clone(), vec![20.0; n])
+        Conductor::new(&[m], road.ids.clone(), vec![20.0; n], 0.1)
     }
 
     #[test]
@@ -887,9 +909,10 @@ mod tests {
                 _ => None,
             })
             .collect();
-        // Toward 23 m/s from 25 m/s at the most 1 m/s^2.
+        // Toward 23 m/s from 25 m/s at rest, observed every 0.1 s: from the split at 2.0 s the
+        // command for 2.2 s has had 0.2 s at the most 2 m/s^3 (-0.2, then -0.4 m/s^2).
         assert_eq!(drives.len(), 1);
-        assert!((drives[0] - 24.9).abs() < 1e-9, "{drives:?}");
+        assert!((drives[0] - 24.94).abs() < 1e-9, "{drives:?}");
     }
 
     #[test]

@@ -257,7 +257,12 @@ impl SumoPlatoon {
             first_cc,
             conductor: (!s.file.manoeuvres.is_empty()).then(|| {
                 let spacing_m = s.followers.iter().map(|f| f.spacing_m).collect();
-                Conductor::new(&s.file.manoeuvres, ids_for_conductor, spacing_m)
+                Conductor::new(
+                    &s.file.manoeuvres,
+                    ids_for_conductor,
+                    spacing_m,
+                    s.control_period_s,
+                )
             }),
             foreign_speed_mps: vec![-1.0; n],
         }
@@ -608,6 +613,7 @@ impl SumoWorld {
             .map(|(&r, p0)| p0 + all[r].odometer_m)
             .collect();
         let speeds_mps: Vec<f64> = m.rows.iter().map(|&r| all[r].speed_mps).collect();
+        let accels_mps2: Vec<f64> = m.rows.iter().map(|&r| all[r].accel_mps2).collect();
         let target_speeds_mps: Vec<f64> = ahead
             .iter()
             .zip(&speeds)
@@ -626,6 +632,7 @@ impl SumoWorld {
             lanes: &lanes,
             positions_m: &positions_m,
             speeds_mps: &speeds_mps,
+            accels_mps2: &accels_mps2,
             cutters: &cutters,
             lane_clear,
         });
