@@ -82,6 +82,16 @@ impl Actuators {
         }))
     }
 
+    /// Follower i's actuator (index i - 1) as if it had been asked `force_n` all along: a car
+    /// whose law takes it over from SUMO's driver.
+    pub fn hold(&mut self, index: usize, force_n: f64) {
+        if let Some(a) = self.0.as_mut().and_then(|a| a.get_mut(index)) {
+            let f = force_n.clamp(-a.max_braking_n, a.max_traction_n);
+            a.line.iter_mut().for_each(|x| *x = f);
+            a.last_n = f;
+        }
+    }
+
     /// The forces the plants receive for this step's (screened) commands.
     pub fn apply(&mut self, commands: &[Command], out: &mut Vec<Applied>) {
         out.clear();
@@ -112,6 +122,11 @@ impl CommandPath {
             actuators: Actuators::new(s.realism.actuator.as_ref(), &masses, s.control_period_s),
             forces_n: Vec::with_capacity(masses.len()),
         }
+    }
+
+    /// Follower i's actuator (index i - 1) as if it had been asked `force_n` all along.
+    pub fn hold(&mut self, index: usize, force_n: f64) {
+        self.actuators.hold(index, force_n);
     }
 
     /// Screens `commands` (an implausible one is replaced by the held one) and returns the force
@@ -148,6 +163,29 @@ mod tests {
         rate_limit_n_per_s: None,
         delay_steps: 0,
     };
+
+    #[test]
+    fn a_held_actuator_delivers_the_held_force_until_the_line_has_passed() {
+        let spec = ActuatorSpec {
+            max_traction: ForceBound::Newtons(4000.0),
+            delay_steps: 2,
+            ..FREE
+        };
+        let mut a = Actuators::new(Some(&spec), &[1000.0], 0.1);
+        a.hold(0, 800.0);
+        let mut out = Vec::new();
+        let got: Vec<f64> = [100.0, 200.0, 300.0]
+            .iter()
+            .map(|&f| {
+                a.apply(&[Command::computed(0, f, 0.0, 0.0)], &mut out);
+                out[0].force_n
+            })
+            .collect();
+        assert_eq!(got, [800.0, 800.0, 100.0]);
+        a.hold(0, 9000.0);
+        a.apply(&[Command::computed(0, 0.0, 0.0, 0.0)], &mut out);
+        assert_eq!(out[0].force_n, 4000.0, "held within the traction limit");
+    }
 
     #[test]
     fn limits_by_force_by_acceleration_and_by_friction() {

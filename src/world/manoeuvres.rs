@@ -17,13 +17,28 @@ const JOIN_POSITION_GAIN_PER_S: f64 = 0.5;
 /// How close to its place beside the slot a joiner must be, m, and at what relative speed, m/s.
 const JOIN_AT_M: f64 = 0.5;
 const JOIN_AT_MPS: f64 = 0.3;
-/// A speed command to SUMO's driver moves at most this acceleration, m/s^2, changed at most
-/// at this jerk, m/s^3, towards the acceleration that closes the speed error in a time
-/// constant of `DRIVE_TIME_CONSTANT_S`. A head's V2V followers feed its acceleration forward:
-/// a step in it would step their force.
-const DRIVE_ACCEL_MPS2: f64 = 1.0;
-const DRIVE_JERK_MPS3: f64 = 2.0;
-const DRIVE_TIME_CONSTANT_S: f64 = 1.0;
+/// How a speed command to SUMO's driver moves: towards the target's acceleration plus what
+/// closes the speed error in `time_constant_s`, at most `accel_mps2`, changed at most at
+/// `jerk_mps3`.
+struct DriveLimits {
+    accel_mps2: f64,
+    jerk_mps3: f64,
+    time_constant_s: f64,
+}
+
+/// A head (a split-off or merging leader) drives gently: its V2V followers feed its
+/// acceleration forward, and a step in it would step their force.
+const HEAD_DRIVE: DriveLimits = DriveLimits {
+    accel_mps2: 1.0,
+    jerk_mps3: 2.0,
+    time_constant_s: 1.0,
+};
+/// A joiner keeps beside a platoon that may brake hard (behind a cut-in, at 4 m/s^2).
+const JOINER_DRIVE: DriveLimits = DriveLimits {
+    accel_mps2: 3.0,
+    jerk_mps3: 5.0,
+    time_constant_s: 0.5,
+};
 
 /// What the network shows at a step, in platoon order (the leader, then followers 1..=N).
 pub struct View<'a> {
@@ -335,21 +350,28 @@ impl Conductor {
             if self.cruise_mps[i - 1].is_nan() {
                 self.cruise_mps[i - 1] = view.speeds_mps[i];
             }
-            self.drive(i, self.cruise_mps[i - 1], view);
+            self.drive(i, (self.cruise_mps[i - 1], 0.0), view);
         }
     }
 
-    /// Follower i towards `speed_mps` under SUMO's driver, the command's acceleration and jerk
-    /// bounded (`DRIVE_ACCEL_MPS2`, `DRIVE_JERK_MPS3`).
-    fn drive(&mut self, i: usize, speed_mps: f64, view: &View) {
+    /// Follower i towards a target moving at `speed_mps` and `accel_mps2` under SUMO's driver,
+    /// the command's acceleration and jerk
+    /// bounded (`HEAD_DRIVE` for a head, else `JOINER_DRIVE`).
+    fn drive(&mut self, i: usize, (speed_mps, accel_mps2): (f64, f64), view: &View) {
+        let limits = if self.heads[i - 1] {
+            HEAD_DRIVE
+        } else {
+            JOINER_DRIVE
+        };
         // The command is for the next step; the first starts from where SUMO's driver has the car.
         let t = view.time_s + self.period_s;
         let (v, a, at) =
             self.commanded[i - 1].unwrap_or((view.speeds_mps[i], view.accels_mps2[i], view.time_s));
         let dt = t - at;
-        let want =
-            ((speed_mps - v) / DRIVE_TIME_CONSTANT_S).clamp(-DRIVE_ACCEL_MPS2, DRIVE_ACCEL_MPS2);
-        let a = a + (want - a).clamp(-DRIVE_JERK_MPS3 * dt, DRIVE_JERK_MPS3 * dt);
+        let most = limits.accel_mps2;
+        let want = (accel_mps2 + (speed_mps - v) / limits.time_constant_s).clamp(-most, most);
+        let jerk = limits.jerk_mps3 * dt;
+        let a = a + (want - a).clamp(-jerk, jerk);
         let v = v + a * dt;
         let (v, a) = if v > 0.0 { (v, a) } else { (0.0, 0.0) };
         self.commanded[i - 1] = Some((v, a, t));
@@ -431,7 +453,7 @@ impl Conductor {
         } else {
             0.0
         };
-        self.drive(i, v_front + dv, view);
+        self.drive(i, (v_front + dv, view.accels_mps2[front]), view);
         (off_m, view.speeds_mps[i] - v_front)
     }
 

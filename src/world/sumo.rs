@@ -636,10 +636,15 @@ impl SumoWorld {
             cutters: &cutters,
             lane_clear,
         });
-        // A joiner that is in: its plant starts where SUMO's driver left the car.
+        // A joiner that is in: its plant starts where SUMO's driver left the car, and its
+        // actuator's delay line holds the force that keeps the car's acceleration (eq. Model).
         for i in c.captured() {
             let r = &all[m.rows[i]];
-            m.plants.followers[i - 1].state = [positions_m[i], r.speed_mps, r.accel_mps2].into();
+            let plant = &mut m.plants.followers[i - 1];
+            plant.state = [positions_m[i], r.speed_mps, r.accel_mps2].into();
+            let hidden = plant.hidden(t);
+            m.commands
+                .hold(i - 1, -hidden.drift_mps3 / hidden.input_gain);
         }
         Ok(())
     }

@@ -1,7 +1,7 @@
 //! Every scenario under sumo_scenarios/ (and every law of its `[comparison.laws]`) has an envelope,
 //! and every backend that supports it runs it, writes the trace of the references
 //! (tests/it/byte_identity.rs) and holds that envelope. Adding a backend is one line
-//! in `BACKENDS`.
+//! in `BACKENDS`. A run with manoeuvres must also take every switch without a force bump.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -196,6 +196,9 @@ fn run_one(
     let before = reference(references, backend.verb, s, law);
     if let Some(d) = before.differs(run.status.code(), &dir) {
         return Err(format!("not the trace of before: {d}"));
+    }
+    if v.table.contains_key("manoeuvres") {
+        crate::manoeuvres::switches_without_a_bump(&dir)?;
     }
     let path = envelope::find_envelope(s, law, Some(backend.name)).expect("checked above");
     let env = Envelope::load(&path).unwrap();

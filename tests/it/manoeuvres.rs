@@ -255,6 +255,80 @@ fn joiner_statuses(dir: &Path, vehicle: &str) -> Vec<(f64, String)> {
         .collect()
 }
 
+/// How far a force step at a switch may exceed the law's own bound: a force that ramps steps a
+/// little more each step (up to 0.3% in the shipped runs); a bump was 100 to 5600 times it.
+const RAMP_SLACK: f64 = 1.05;
+
+/// One follower row of a trace: step, gap (m; None when nothing is ahead), force (N), status.
+type Row = (u64, Option<f64>, f64, String);
+
+/// The SUMO run in `dir` took every switch without a bump: at each step where a member's gap
+/// jumps by more than 1 m (a cut-in, a leave, a join ahead), and at each step where a vehicle
+/// became or stopped being a member (and the step after, when its broadcast arrives), every
+/// member that ran on its own law through the second before moved its force by no more than
+/// `RAMP_SLACK` times the largest step it made in that second. Returns how many steps it checked.
+pub fn switches_without_a_bump(dir: &Path) -> Result<usize, String> {
+    let mut r = csv::Reader::from_path(dir.join("trace.csv")).map_err(|e| e.to_string())?;
+    let head = r.headers().unwrap().clone();
+    let col = |name: &str| head.iter().position(|h| h == name).expect(name);
+    let (k, v, g, f, st) = (
+        col("step"),
+        col("vehicle"),
+        col("gap_m"),
+        col("force_n"),
+        col("command_status"),
+    );
+    let mut rows: std::collections::BTreeMap<u32, Vec<Row>> = Default::default();
+    for row in r.records() {
+        let row = row.map_err(|e| e.to_string())?;
+        let vehicle: u32 = row[v].parse().unwrap();
+        if vehicle != 0 {
+            rows.entry(vehicle).or_default().push((
+                row[k].parse().unwrap(),
+                row[g].parse().ok(),
+                row[f].parse().unwrap(),
+                row[st].to_string(),
+            ));
+        }
+    }
+    let member = |r: &Row| r.3 != "not_member";
+    let mut roles = std::collections::BTreeSet::new();
+    for rs in rows.values() {
+        for w in rs.windows(2) {
+            if member(&w[0]) != member(&w[1]) {
+                roles.extend([w[1].0, w[1].0 + 1]);
+            }
+        }
+    }
+    let (mut checked, mut bumps) = (0, Vec::new());
+    for (vehicle, rs) in &rows {
+        for j in 1001..rs.len() {
+            let (before, now) = (&rs[j - 1], &rs[j]);
+            let jump = matches!((before.1, now.1), (Some(a), Some(b)) if (b - a).abs() > 1.0);
+            if !(jump || roles.contains(&now.0)) || rs[j - 1001..=j].iter().any(|r| r.3 != "ok") {
+                continue;
+            }
+            let own = rs[j - 1001..j]
+                .windows(2)
+                .map(|w| (w[1].2 - w[0].2).abs())
+                .fold(0.0, f64::max);
+            let step = (now.2 - before.2).abs();
+            checked += 1;
+            if step > RAMP_SLACK * own {
+                bumps.push(format!(
+                    "follower {vehicle} at step {}: {step:.3} N against its own bound {own:.3} N",
+                    now.0
+                ));
+            }
+        }
+    }
+    if bumps.is_empty() {
+        Ok(checked)
+    } else {
+        Err(format!("{}: {}", dir.display(), bumps.join("; ")))
+    }
+}
+
 fn trace_bytes(dir: &Path) -> Vec<u8> {
     std::fs::read(dir.join("trace.csv")).expect("trace.csv")
 }
@@ -285,6 +359,11 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
     assert_eq!(local.status.code(), Some(1), "{}", show(&local));
     let check = platoon(&["check", &out("local")]);
     assert_eq!(check.status.code(), Some(0), "envelope: {}", show(&check));
+    let switches = switches_without_a_bump(&tmp.path().join("local")).unwrap();
+    assert!(
+        switches >= 3,
+        "{switches} switch steps: the cut-in and the leave make 3"
+    );
     let sum = summary(&tmp.path().join("local"));
     assert!(sum.collisions.is_empty(), "{:?}", sum.collisions);
     assert_eq!(sum.manoeuvres.len(), 3);
