@@ -761,8 +761,9 @@ class Bridge:
         if self._view is not None:
             self._view.follow(ids)
 
-    def paint(self, ids: Sequence[str], errors_m: Sequence[float]) -> None:
-        """GUI only: colours each follower in ``ids`` by its spacing error (:func:`gui.error_color`)."""
+    def paint(self, ids: Sequence[str], errors_m: Sequence[float | None]) -> None:
+        """GUI only: colours each follower in ``ids`` by its spacing error (:func:`gui.error_color`;
+        None: not a member)."""
         self._require_open()
         if self._view is not None:
             self._view.paint([v for v in ids if v not in self._gone],

@@ -8,7 +8,8 @@ over traci has neither problem; the values it returns are the same doubles, so a
 unchanged. Only ``--gui`` uses it.
 
 Palette (:func:`error_color`): a follower is green while ``|e| < 0.05 m``, then blends through
-yellow (``|e|`` = 0.525 m) to red at ``|e| >= 1 m``; the leader is blue.
+yellow (``|e|`` = 0.525 m) to red at ``|e| >= 1 m``; the leader is blue; a vehicle with no spacing
+error (``None``: not a member, SUMO's driver drives it) is orange.
 """
 
 from __future__ import annotations
@@ -23,13 +24,15 @@ from typing import NamedTuple
 from . import _api
 
 __all__ = ["GuiOptions", "View", "Replay", "error_color", "sumo_gui_binary", "start",
-           "GREEN", "YELLOW", "RED", "LEADER_COLOR", "GREEN_BELOW_M", "RED_FROM_M"]
+           "GREEN", "YELLOW", "RED", "LEADER_COLOR", "SUMO_DRIVEN_COLOR", "GREEN_BELOW_M", "RED_FROM_M"]
 
 Color = tuple[int, int, int, int]
 GREEN: Color = (0, 200, 0, 255)
 YELLOW: Color = (255, 220, 0, 255)
 RED: Color = (230, 0, 0, 255)
 LEADER_COLOR: Color = (40, 80, 255, 255)
+#: A platoon vehicle that SUMO's driver drives: a joiner, a leaver, a split-off or merging head.
+SUMO_DRIVEN_COLOR: Color = (255, 140, 0, 255)
 #: Below this |spacing error| a follower is green, m.
 GREEN_BELOW_M = 0.05
 #: From this |spacing error| on a follower is red, m.
@@ -52,8 +55,10 @@ class GuiOptions(NamedTuple):
     screenshot_time_s: float
 
 
-def error_color(error_m: float) -> Color:
-    """The palette colour of a follower with spacing error ``error_m`` (NaN: red)."""
+def error_color(error_m: float | None) -> Color:
+    """The palette colour of a follower with spacing error ``error_m`` (NaN: red; None: orange)."""
+    if error_m is None:
+        return SUMO_DRIVEN_COLOR
     e = abs(error_m)
     if not e < RED_FROM_M:  # NaN too
         return RED
@@ -113,7 +118,7 @@ class View:
         zoom = gui.getZoom(VIEW) * width_m / max(VIEW_MARGIN * span_m, 20.0)
         gui.setZoom(VIEW, zoom)
 
-    def paint(self, ids: Sequence[str], errors_m: Sequence[float]) -> None:
+    def paint(self, ids: Sequence[str], errors_m: Sequence[float | None]) -> None:
         """Colours each follower by its spacing error."""
         set_color = _api.sumo.vehicle.setColor
         for vid, e in zip(ids, errors_m):
@@ -201,7 +206,7 @@ class Replay:
         return last
 
     def frame(self, time_s: float, route_m: Sequence[float], speeds_mps: Sequence[float],
-              present: Sequence[bool], errors_m: Sequence[float]) -> None:
+              present: Sequence[bool], errors_m: Sequence[float | None]) -> None:
         """Shows one recorded step: vehicle i at ``route_m[i]`` (metres from the route's start,
         front bumper) with speed ``speeds_mps[i]``, follower i coloured by ``errors_m[i - 1]``;
         absent vehicles are removed."""

@@ -146,7 +146,7 @@ fn play(trace_path: &Path, scenario: &Scenario, player: &mut Replay) -> anyhow::
         f.speeds_mps[v] = row.speed_mps;
         f.present[v] = row.present;
         if v > 0 {
-            f.errors_m[v - 1] = row.spacing_error_m.unwrap_or(f64::NAN);
+            f.errors_m[v - 1] = row.spacing_error_m;
         }
     }
     frame.show(player)
@@ -168,7 +168,7 @@ impl Frame {
                 route_m: vec![0.0; followers + 1],
                 speeds_mps: vec![0.0; followers + 1],
                 present: vec![false; followers + 1],
-                errors_m: vec![f64::NAN; followers],
+                errors_m: vec![None; followers],
             },
         }
     }

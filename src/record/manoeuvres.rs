@@ -6,12 +6,12 @@ use serde::{Deserialize, Serialize};
 
 use super::trace::TraceRow;
 use crate::scenario::file::manoeuvre::ManoeuvreSection;
-use crate::world::WorldEvent;
+use crate::world::{ManoeuvreState, WorldEvent};
 
 /// A state a manoeuvre entered.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StateEntry {
-    pub state: String,
+    pub state: ManoeuvreState,
     pub step: u64,
     pub time_s: f64,
 }
@@ -39,6 +39,24 @@ pub struct ManoeuvreReport {
     /// Largest |spacing error| of any member while it ran, m, and least gap, m.
     pub max_abs_spacing_error_m: Option<f64>,
     pub least_gap_m: Option<f64>,
+}
+
+impl ManoeuvreReport {
+    fn enter(&mut self, state: ManoeuvreState, step: u64, time_s: f64, reason: &Option<String>) {
+        self.states.push(StateEntry {
+            state,
+            step,
+            time_s,
+        });
+        match state {
+            ManoeuvreState::Completed => {
+                self.completed = true;
+                self.time_to_complete_s = Some(time_s - self.states[0].time_s);
+            }
+            ManoeuvreState::Failed => self.failure = reason.clone(),
+            _ => {}
+        }
+    }
 }
 
 /// Builds the reports step by step.
@@ -70,38 +88,26 @@ impl ManoeuvreLog {
     /// Takes step k's manoeuvre events (at time t), then its rows for every manoeuvre running.
     pub fn push(&mut self, step: u64, time_s: f64, events: &[WorldEvent], rows: &[TraceRow]) {
         for e in events {
-            let WorldEvent::Manoeuvre {
-                index,
-                state,
-                reason,
-                ..
-            } = e
-            else {
-                continue;
-            };
-            let Some(r) = self.reports.get_mut(index - 1) else {
-                continue;
-            };
-            match state.as_str() {
-                "refused" => r.refused.push(Refusal {
-                    time_s,
-                    reason: reason.clone().unwrap_or_default(),
-                }),
-                s => {
-                    r.states.push(StateEntry {
-                        state: s.to_string(),
-                        step,
-                        time_s,
-                    });
-                    match s {
-                        "completed" => {
-                            r.completed = true;
-                            r.time_to_complete_s = Some(time_s - r.states[0].time_s);
-                        }
-                        "failed" => r.failure = reason.clone(),
-                        _ => {}
+            match e {
+                WorldEvent::ManoeuvreRefused { index, reason, .. } => {
+                    if let Some(r) = self.reports.get_mut(index - 1) {
+                        r.refused.push(Refusal {
+                            time_s,
+                            reason: reason.clone(),
+                        });
                     }
                 }
+                WorldEvent::Manoeuvre {
+                    index,
+                    state,
+                    reason,
+                    ..
+                } => {
+                    if let Some(r) = self.reports.get_mut(index - 1) {
+                        r.enter(*state, step, time_s, reason);
+                    }
+                }
+                _ => {}
             }
         }
         for r in &mut self.reports {
@@ -109,7 +115,7 @@ impl ManoeuvreLog {
             let just_ended = r
                 .states
                 .last()
-                .is_some_and(|s| s.step == step && (s.state == "completed" || s.state == "failed"));
+                .is_some_and(|s| s.step == step && s.state.is_final());
             if !(running || just_ended) {
                 continue;
             }

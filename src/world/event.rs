@@ -56,15 +56,73 @@ pub enum WorldEvent {
     Aborted {
         reason: String,
     },
-    /// Manoeuvre `index` (1-based, as in the file) entered `state`; `reason` says why it was
-    /// refused at this step or why it failed.
+    /// Manoeuvre `index` (1-based, as in the file) entered `state`; `reason` says why it failed.
     Manoeuvre {
         index: usize,
         manoeuvre: String,
-        state: String,
+        state: ManoeuvreState,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         reason: Option<String>,
     },
+    /// Manoeuvre `index` waited at this step, for `reason`.
+    ManoeuvreRefused {
+        index: usize,
+        manoeuvre: String,
+        reason: String,
+    },
+}
+
+/// A state of a manoeuvre's state machine (after plexe-pyapi's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ManoeuvreState {
+    Waiting,
+    Inserting,
+    CuttingIn,
+    InGap,
+    CuttingOut,
+    GoingToPosition,
+    CatchingUp,
+    WaitingForRoom,
+    ChangingLane,
+    OpeningGap,
+    Leaving,
+    ClosingUp,
+    Completed,
+    Failed,
+}
+
+impl ManoeuvreState {
+    /// Its name in summary.json.
+    pub fn name(self) -> &'static str {
+        match self {
+            ManoeuvreState::Waiting => "waiting",
+            ManoeuvreState::Inserting => "inserting",
+            ManoeuvreState::CuttingIn => "cutting_in",
+            ManoeuvreState::InGap => "in_gap",
+            ManoeuvreState::CuttingOut => "cutting_out",
+            ManoeuvreState::GoingToPosition => "going_to_position",
+            ManoeuvreState::CatchingUp => "catching_up",
+            ManoeuvreState::WaitingForRoom => "waiting_for_room",
+            ManoeuvreState::ChangingLane => "changing_lane",
+            ManoeuvreState::OpeningGap => "opening_gap",
+            ManoeuvreState::Leaving => "leaving",
+            ManoeuvreState::ClosingUp => "closing_up",
+            ManoeuvreState::Completed => "completed",
+            ManoeuvreState::Failed => "failed",
+        }
+    }
+
+    /// Completed or failed: nothing follows.
+    pub fn is_final(self) -> bool {
+        matches!(self, ManoeuvreState::Completed | ManoeuvreState::Failed)
+    }
+}
+
+impl std::fmt::Display for ManoeuvreState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl WorldEvent {
@@ -78,7 +136,9 @@ impl WorldEvent {
             | WorldEvent::Arrived { vehicle }
             | WorldEvent::Removed { vehicle } => vehicle.follower(),
             WorldEvent::LostPredecessor { follower, .. } => Some(*follower),
-            WorldEvent::Aborted { .. } | WorldEvent::Manoeuvre { .. } => None,
+            WorldEvent::Aborted { .. }
+            | WorldEvent::Manoeuvre { .. }
+            | WorldEvent::ManoeuvreRefused { .. } => None,
         }
     }
 }
@@ -110,6 +170,11 @@ impl std::fmt::Display for WorldEvent {
                     None => Ok(()),
                 }
             }
+            WorldEvent::ManoeuvreRefused {
+                index,
+                manoeuvre,
+                reason,
+            } => write!(f, "manoeuvres[{index}] ({manoeuvre}): refused ({reason})"),
         }
     }
 }

@@ -6,6 +6,7 @@
 use crate::core::ramp::{settle_time_s, Motion, Quintic};
 use crate::core::Link;
 use crate::scenario::file::manoeuvre::ManoeuvreSection;
+use crate::world::ManoeuvreState as State;
 use crate::world::WorldEvent;
 
 /// How long a follower absorbs a switch it was not told of (a car of the traffic), s.
@@ -90,45 +91,6 @@ pub enum Action {
 pub enum Target {
     Platoon(usize),
     Car(String),
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum State {
-    Waiting,
-    Inserting,
-    CuttingIn,
-    InGap,
-    CuttingOut,
-    GoingToPosition,
-    CatchingUp,
-    Probing,
-    Changing,
-    OpeningGap,
-    Leaving,
-    ClosingUp,
-    Completed,
-    Failed,
-}
-
-impl State {
-    fn name(self) -> &'static str {
-        match self {
-            State::Waiting => "waiting",
-            State::Inserting => "inserting",
-            State::CuttingIn => "cutting_in",
-            State::InGap => "in_gap",
-            State::CuttingOut => "cutting_out",
-            State::GoingToPosition => "going_to_position",
-            State::CatchingUp => "catching_up",
-            State::Probing => "waiting_for_room",
-            State::Changing => "changing_lane",
-            State::OpeningGap => "opening_gap",
-            State::Leaving => "leaving",
-            State::ClosingUp => "closing_up",
-            State::Completed => "completed",
-            State::Failed => "failed",
-        }
-    }
 }
 
 struct Plan {
@@ -254,14 +216,14 @@ impl Conductor {
     /// room beside, when a lane change waits for it.
     pub fn probe(&self) -> Option<(u32, Vec<usize>)> {
         self.plans.iter().find_map(|p| match (&p.spec, p.state) {
-            (ManoeuvreSection::LaneChange { lane, .. }, State::Probing) => {
+            (ManoeuvreSection::LaneChange { lane, .. }, State::WaitingForRoom) => {
                 let all = (0..self.ids.len()).filter(|&i| i == 0 || self.member(i));
                 Some((*lane, all.collect()))
             }
             (ManoeuvreSection::Leave { lane, follower, .. }, State::Leaving) => {
                 Some((*lane, vec![*follower]))
             }
-            (ManoeuvreSection::Join { follower, .. }, State::Changing) => {
+            (ManoeuvreSection::Join { follower, .. }, State::ChangingLane) => {
                 Some((p.lane, vec![*follower]))
             }
             _ => None,
@@ -407,7 +369,10 @@ impl Conductor {
                     },
                     State::OpeningGap,
                 ) => (*follower, *open_gap_m, *ramp_s),
-                (ManoeuvreSection::Join { ramp_s, .. }, State::OpeningGap | State::Changing) => {
+                (
+                    ManoeuvreSection::Join { ramp_s, .. },
+                    State::OpeningGap | State::ChangingLane,
+                ) => {
                     let Some(b) = p.behind else { continue };
                     (b, self.join_gap_m(&p.spec), *ramp_s)
                 }
@@ -486,7 +451,7 @@ impl Conductor {
         self.events.push(WorldEvent::Manoeuvre {
             index: k + 1,
             manoeuvre: p.spec.kind().to_string(),
-            state: state.name().to_string(),
+            state,
             reason,
         });
     }
@@ -498,18 +463,17 @@ impl Conductor {
             return;
         }
         p.refused_s = Some(t);
-        self.events.push(WorldEvent::Manoeuvre {
+        self.events.push(WorldEvent::ManoeuvreRefused {
             index: k + 1,
             manoeuvre: p.spec.kind().to_string(),
-            state: "refused".to_string(),
-            reason: Some(reason),
+            reason,
         });
     }
 
     fn advance(&mut self, k: usize, view: &View) {
         let t = view.time_s;
         let (state, entered) = (self.plans[k].state, self.plans[k].entered_s);
-        if matches!(state, State::Completed | State::Failed) {
+        if state.is_final() {
             return;
         }
         let spec = self.plans[k].spec.clone();
@@ -523,11 +487,7 @@ impl Conductor {
                 return;
             }
         } else if t - entered > spec.timeout_s() {
-            let why = format!(
-                "timeout: still {} after {} s",
-                state.name(),
-                spec.timeout_s()
-            );
+            let why = format!("timeout: still {state} after {} s", spec.timeout_s());
             return self.enter(k, State::Failed, t, Some(why));
         }
         let cutter = self
@@ -641,10 +601,10 @@ impl Conductor {
                 self.drive_joiner(k, view, true);
                 let open = self.plans[k].behind.is_none() || t - entered + 1e-9 >= *ramp_s;
                 if open {
-                    self.enter(k, State::Changing, t, None);
+                    self.enter(k, State::ChangingLane, t, None);
                 }
             }
-            (ManoeuvreSection::Join { follower, .. }, State::Changing) => {
+            (ManoeuvreSection::Join { follower, .. }, State::ChangingLane) => {
                 let lane = self.plans[k].lane;
                 let front = self.ids[self.in_line_ahead(*follower)].as_str();
                 if view.lanes[*follower] == Some(lane) && view.ahead[follower - 1] == front {
@@ -719,27 +679,29 @@ impl Conductor {
                 self.enter(k, State::Completed, t, None);
             }
             (ManoeuvreSection::LaneChange { .. }, State::Waiting) => {
-                self.enter(k, State::Probing, t, None)
+                self.enter(k, State::WaitingForRoom, t, None)
             }
-            (ManoeuvreSection::LaneChange { lane, .. }, State::Probing) => match view.lane_clear {
-                Some(true) => {
-                    for i in 0..self.ids.len() {
-                        if i == 0 || self.member(i) {
-                            self.actions.push(Action::ChangeLane {
-                                vehicle: Target::Platoon(i),
-                                lane: *lane,
-                            });
+            (ManoeuvreSection::LaneChange { lane, .. }, State::WaitingForRoom) => {
+                match view.lane_clear {
+                    Some(true) => {
+                        for i in 0..self.ids.len() {
+                            if i == 0 || self.member(i) {
+                                self.actions.push(Action::ChangeLane {
+                                    vehicle: Target::Platoon(i),
+                                    lane: *lane,
+                                });
+                            }
                         }
+                        self.enter(k, State::ChangingLane, t, None);
                     }
-                    self.enter(k, State::Changing, t, None);
+                    _ => self.refuse(
+                        k,
+                        t,
+                        format!("no gap on lane {lane} beside every member of the platoon"),
+                    ),
                 }
-                _ => self.refuse(
-                    k,
-                    t,
-                    format!("no gap on lane {lane} beside every member of the platoon"),
-                ),
-            },
-            (ManoeuvreSection::LaneChange { lane, .. }, State::Changing) => {
+            }
+            (ManoeuvreSection::LaneChange { lane, .. }, State::ChangingLane) => {
                 let all = (0..self.ids.len())
                     .filter(|&i| i == 0 || self.member(i))
                     .all(|i| view.lanes[i] == Some(*lane));

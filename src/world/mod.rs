@@ -16,7 +16,7 @@ pub mod sumo_check;
 pub mod sumo_gui;
 
 use crate::core::{Link, Measurement, V2v};
-pub use event::{EventRecord, VehicleRef, WorldEvent};
+pub use event::{EventRecord, ManoeuvreState, VehicleRef, WorldEvent};
 
 /// What is true of one vehicle at a sample (not what its controller sees).
 #[derive(Clone, Copy, Debug, PartialEq)]

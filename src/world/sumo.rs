@@ -22,7 +22,7 @@ use super::sumo_gui::{GuiOptions, PAINT_PERIOD_S};
 use super::{leader_broadcast, Observation, VehicleRef, VehicleTruth, World, WorldEvent};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::mailbox::Mailbox;
-use crate::core::{Command, Measurement, Missing, V2v};
+use crate::core::{Command, CommandStatus, Measurement, Missing, V2v};
 use crate::error::InputError;
 use crate::scenario::file::manoeuvre::ManoeuvreSection;
 use crate::scenario::file::AccelSensor;
@@ -713,10 +713,14 @@ impl SumoWorld {
         done
     }
 
-    /// In sumo-gui: colours every follower by the spacing error its command reports.
+    /// In sumo-gui: colours every follower by the spacing error its command reports (none for a
+    /// vehicle that is not a member).
     fn paint(&mut self, commands: &[Vec<Command>]) -> anyhow::Result<()> {
         for (m, c) in self.platoons.iter().zip(commands) {
-            let errors: Vec<f64> = c.iter().map(|c| c.spacing_error_m).collect();
+            let errors: Vec<Option<f64>> = c
+                .iter()
+                .map(|c| (c.status != CommandStatus::NotMember).then_some(c.spacing_error_m))
+                .collect();
             let args = (m.ids[1..].to_vec(), errors);
             Python::attach(|py| self.bridge.bind(py).call_method1("paint", args).map(|_| ()))
                 .context("SUMO bridge paint")?;

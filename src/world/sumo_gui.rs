@@ -44,7 +44,7 @@ pub struct FrameVehicles {
     pub route_m: Vec<f64>,
     pub speeds_mps: Vec<f64>,
     pub present: Vec<bool>,
-    pub errors_m: Vec<f64>,
+    pub errors_m: Vec<Option<f64>>,
 }
 
 /// A recorded run in sumo-gui (platoon_bridge.gui.Replay): frames in, nothing controlled.
@@ -93,7 +93,7 @@ impl Replay {
     }
 
     /// Shows one recorded step: each vehicle's distance along the route (front bumper), speed
-    /// and presence, and each follower's spacing error (NaN: none recorded).
+    /// and presence, and each follower's spacing error (none recorded: not a member).
     pub fn frame(&mut self, time_s: f64, vehicles: &FrameVehicles) -> anyhow::Result<()> {
         let v = vehicles;
         let args = (time_s, &v.route_m, &v.speeds_mps, &v.present, &v.errors_m);

@@ -577,6 +577,27 @@ fn commands(body: &str) -> Vec<String> {
     out
 }
 
+/// A one-line `for v in a b; do body; done` as one body per value, `$v` replaced; any other
+/// command as is (a loop over several lines is checked line by line, its variable in
+/// SHELL_VARIABLES).
+fn unroll(command: &str) -> Result<Vec<String>, String> {
+    let one_line = command.trim().strip_prefix("for ");
+    let Some(rest) = one_line.filter(|_| command.trim_end().ends_with("done")) else {
+        return Ok(vec![command.to_string()]);
+    };
+    let shape = || format!("{command:?}: a loop is `for v in a b; do command; done`");
+    let (head, body) = rest.split_once("; do ").ok_or_else(shape)?;
+    let body = body.strip_suffix("; done").ok_or_else(shape)?;
+    let (var, values) = head.split_once(" in ").ok_or_else(shape)?;
+    Ok(values
+        .split_whitespace()
+        .map(|v| {
+            body.replace(&format!("${{{var}}}"), v)
+                .replace(&format!("${var}"), v)
+        })
+        .collect())
+}
+
 /// Substitutes the example values of SHELL_VARIABLES; an unknown variable is an error.
 fn substitute(command: &str) -> Result<String, String> {
     let mut out = command.to_string();
@@ -707,7 +728,9 @@ fn every_command_parses() {
     for b in blocks.iter().filter(|b| b.lang == "sh") {
         for c in commands(&b.body) {
             platoon_commands += usize::from(c.contains("platoon "));
-            if let Err(e) = check_command(&c, &makefile) {
+            let checked =
+                unroll(&c).and_then(|cs| cs.iter().try_for_each(|c| check_command(c, &makefile)));
+            if let Err(e) = checked {
                 errors.push(format!("{}: {e}", b.at()));
             }
         }

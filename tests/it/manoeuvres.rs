@@ -6,6 +6,7 @@ use platoon::core::{Link, Measurement, Missing, V2v};
 use std::path::Path;
 
 use platoon::scenario::Scenario;
+use platoon::world::ManoeuvreState;
 
 use crate::common::{expect_bad_input, platoon, run_to, scenario, show, summary};
 
@@ -163,7 +164,7 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
     let join_again =
         "\n[[manoeuvres]]\nkind = \"join\"\nstart_s = 45.0\nfollower = 3\nfrom_lane = 2\n";
     let leave_first = "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 1.0\nfollower = 3\nlane = 0\n";
-    let cases: [(&str, &str, Edit, &[&str]); 10] = [
+    let cases: [(&str, &str, Edit, &[&str]); 13] = [
         (
             "join_position",
             "join.toml",
@@ -220,6 +221,24 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
             "cut_in.toml",
             Box::new(|t| t.replace("vehicle_id = \"cutter\"", "vehicle_id = \"f2\"")),
             &["manoeuvres[1].vehicle_id", "is vehicle 2 of this platoon"],
+        ),
+        (
+            "split_vehicle",
+            "split.toml",
+            Box::new(|t| t.replace("follower = 3", "follower = 9")),
+            &["manoeuvres[1].follower", "follower 9 does not exist"],
+        ),
+        (
+            "split_cruise",
+            "split.toml",
+            Box::new(|t| t.replace("cruise_speed_mps = 23.0", "cruise_speed_mps = -3.0")),
+            &["manoeuvres[1].cruise_speed_mps", "must not be negative"],
+        ),
+        (
+            "merge_approach",
+            "merge.toml",
+            Box::new(|t| t.replace("approach_mps = 3.0", "approach_mps = 0.0")),
+            &["manoeuvres[1].approach_mps", "must be positive"],
         ),
         (
             "leave_time",
@@ -374,14 +393,14 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
             m.index, m.kind, m.failure
         );
         let last = m.states.last().expect("states");
-        assert_eq!(last.state, "completed");
+        assert_eq!(last.state, ManoeuvreState::Completed);
     }
     let kinds: Vec<&str> = sum.manoeuvres.iter().map(|m| m.kind.as_str()).collect();
     assert_eq!(kinds, ["join", "cut_in", "leave"]);
     let joined_s = sum.manoeuvres[0]
         .states
         .iter()
-        .find(|s| s.state == "closing_up")
+        .find(|s| s.state == ManoeuvreState::ClosingUp)
         .expect("the join's closing_up state")
         .time_s;
     let statuses = joiner_statuses(&tmp.path().join("local"), "6");

@@ -184,31 +184,6 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         }
         None => 0.0,
     };
-    // A joiner drives on its own lane until it joins: SUMO checks it against that lane's cars.
-    let joiners: Vec<usize> = f.manoeuvres.iter().filter_map(|m| m.joiner()).collect();
-    let in_line: Vec<(usize, f64)> = (0..p.initial_position_m.len())
-        .filter(|i| !joiners.contains(i))
-        .map(|i| (i, p.initial_position_m[i]))
-        .collect();
-    for pair in in_line.windows(2) {
-        let ((i, a), (j, b)) = (pair[0], pair[1]);
-        if a - b - jitter_m <= p.vehicle_length_m {
-            c.fail(
-                "platoon.initial_position_m",
-                format!(
-                    "vehicles {i} and {j} overlap: {} m apart{} with vehicle_length_m = {}",
-                    a - b,
-                    if jitter_m > 0.0 {
-                        format!(", less platoon.random_initial.max_spacing_error_m = {jitter_m},")
-                    } else {
-                        String::new()
-                    },
-                    p.vehicle_length_m
-                ),
-            )?;
-        }
-    }
-
     let v = &f.vehicles;
     c.bounds("vehicles.mass_kg", v.mass_kg, true)?;
     c.bounds("vehicles.air_drag_kg_per_m", v.air_drag_kg_per_m, false)?;
@@ -300,6 +275,8 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
     check_laws(&c, f)?;
     check_gain_edits(&c, f)?;
     manoeuvre::check(&c, f)?;
+    // After the manoeuvres: they say which vehicles are joiners.
+    check_in_line(&c, f, jitter_m)?;
 
     let o = &f.objectives;
     c.positive("objectives.delta_m", o.delta_m)?;
@@ -371,6 +348,36 @@ fn check_gain_edits(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
         };
         check_law(c, f, &key, &edited)?;
         *law = edited;
+    }
+    Ok(())
+}
+
+/// The vehicles in line, in order and a car length apart; a joiner drives on its own lane
+/// until it joins, and SUMO checks it against that lane's cars.
+fn check_in_line(c: &Check, f: &ScenarioFile, jitter_m: f64) -> Result<(), InputError> {
+    let p = &f.platoon;
+    let joiners: Vec<usize> = f.manoeuvres.iter().filter_map(|m| m.joiner()).collect();
+    let in_line: Vec<(usize, f64)> = (0..p.initial_position_m.len())
+        .filter(|i| !joiners.contains(i))
+        .map(|i| (i, p.initial_position_m[i]))
+        .collect();
+    for pair in in_line.windows(2) {
+        let ((i, a), (j, b)) = (pair[0], pair[1]);
+        if a - b - jitter_m <= p.vehicle_length_m {
+            c.fail(
+                "platoon.initial_position_m",
+                format!(
+                    "vehicles {i} and {j} overlap: {} m apart{} with vehicle_length_m = {}",
+                    a - b,
+                    if jitter_m > 0.0 {
+                        format!(", less platoon.random_initial.max_spacing_error_m = {jitter_m},")
+                    } else {
+                        String::new()
+                    },
+                    p.vehicle_length_m
+                ),
+            )?;
+        }
     }
     Ok(())
 }

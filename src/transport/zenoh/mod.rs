@@ -355,7 +355,7 @@ impl ZenohArgs {
                 Err(usage(
                     "--zenoh-config",
                     format!(
-                        "a router on a network endpoint ({}) is secured by its configuration file: mTLS or a user/password dictionary, and access_control (see the README's deployment across hosts); or pass --insecure",
+                        "a router on a network endpoint ({}) is secured by its configuration file: mTLS or a user/password dictionary, and access_control (see docs/src/deployment.md); or pass --insecure",
                         network.map_or("", |e| e.as_str())
                     ),
                 ))
@@ -454,7 +454,9 @@ fn check_user_config(c: &zenoh::Config, path: &std::path::Path, role: Role) -> a
     if get("access_control/enabled") != "true" {
         return Err(refuse(
             "access_control/enabled",
-            &format!("the {who}'s configuration must enable access control (see the README's secured deployment)"),
+            &format!(
+                "the {who}'s configuration must enable access control (see docs/src/deployment.md)"
+            ),
         ));
     }
     let mtls = get("transport/link/tls/enable_mtls") == "true";
