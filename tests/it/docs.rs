@@ -591,20 +591,21 @@ fn unroll(command: &str) -> Result<Vec<String>, String> {
     let (var, values) = head.split_once(" in ").ok_or_else(shape)?;
     Ok(values
         .split_whitespace()
-        .map(|v| {
-            body.replace(&format!("${{{var}}}"), v)
-                .replace(&format!("${var}"), v)
-        })
+        .map(|v| replace_variable(body, var, v))
         .collect())
+}
+
+/// `text` with `${name}` and `$name` replaced by `value`.
+fn replace_variable(text: &str, name: &str, value: &str) -> String {
+    text.replace(&format!("${{{name}}}"), value)
+        .replace(&format!("${name}"), value)
 }
 
 /// Substitutes the example values of SHELL_VARIABLES; an unknown variable is an error.
 fn substitute(command: &str) -> Result<String, String> {
     let mut out = command.to_string();
     for (name, value) in SHELL_VARIABLES {
-        out = out
-            .replace(&format!("${{{name}}}"), value)
-            .replace(&format!("${name}"), value);
+        out = replace_variable(&out, name, value);
     }
     match out.find('$') {
         Some(k) if !out[k..].starts_with("$(") && !out[k..].starts_with("$((") => Err(format!(
