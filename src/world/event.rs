@@ -93,8 +93,8 @@ pub enum ManoeuvreState {
 }
 
 impl ManoeuvreState {
-    /// Its name in summary.json.
-    pub fn name(self) -> &'static str {
+    /// Its name in summary.json (as serde writes it).
+    fn name(self) -> &'static str {
         match self {
             ManoeuvreState::Waiting => "waiting",
             ManoeuvreState::Inserting => "inserting",
@@ -195,5 +195,33 @@ impl std::fmt::Display for EventRecord {
             "step {} (t = {:.3} s): {}",
             self.step, self.time_s, self.event
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ManoeuvreState as S;
+
+    #[test]
+    fn a_state_is_shown_by_its_summary_json_name() {
+        let all = [
+            S::Waiting,
+            S::Inserting,
+            S::CuttingIn,
+            S::InGap,
+            S::CuttingOut,
+            S::GoingToPosition,
+            S::CatchingUp,
+            S::WaitingForRoom,
+            S::ChangingLane,
+            S::OpeningGap,
+            S::Leaving,
+            S::ClosingUp,
+            S::Completed,
+            S::Failed,
+        ];
+        for s in all {
+            assert_eq!(serde_json::to_string(&s).unwrap(), format!("\"{s}\""));
+        }
     }
 }
