@@ -20,7 +20,7 @@ use crate::record::{plots, Recorder, Summary};
 use crate::scenario::tuning::GainEditRecord;
 use crate::scenario::Scenario;
 use crate::transport::Transport;
-use crate::world::{EventRecord, World};
+use crate::world::{EventRecord, Observation, World};
 
 /// How a run is carried out.
 #[derive(Clone, Debug)]
@@ -257,25 +257,32 @@ pub fn run_fleet(
             if finished {
                 break;
             }
-            for ((m, t), obs) in members.iter().zip(transports.iter_mut()).zip(observations) {
-                t.send(&obs.sensed).map_err(|e| named(m, e))?;
-            }
-            for (((m, t), obs), c) in members
-                .iter_mut()
+            for ((m, t), obs) in members
+                .iter()
                 .zip(transports.iter_mut())
                 .zip(observations)
+                .filter(moving)
+            {
+                t.send(&obs.sensed).map_err(|e| named(m, e))?;
+            }
+            for (((m, t), c), obs) in members
+                .iter_mut()
+                .zip(transports.iter_mut())
                 .zip(&mut commands)
+                .zip(observations)
+                .filter(moving)
             {
                 t.receive(&obs.sensed, c).map_err(|e| named(m, e))?;
                 m.radio.step(obs.step(), c)?;
             }
             // Applied before it is recorded: a law inside the world reports its command then.
             world.apply(&mut commands)?;
-            for (((m, obs), c), t) in members
+            for (((m, c), t), obs) in members
                 .iter_mut()
-                .zip(world.observations())
                 .zip(&commands)
                 .zip(transports.iter_mut())
+                .zip(world.observations())
+                .filter(moving)
             {
                 m.record(obs, c, &mut **t).map_err(|e| named(m, e))?;
             }
@@ -316,6 +323,11 @@ pub fn run_fleet(
         .collect()
 }
 
+/// For the loop's filters: a platoon that has not departed yet exchanges and records nothing.
+fn moving<T>((_, obs): &(T, &Observation)) -> bool {
+    !obs.waiting
+}
+
 impl<'a> Member<'a> {
     fn new(scenario: &'a Scenario, opts: &RunOptions, live: bool) -> anyhow::Result<Self> {
         let dir = opts.out_dir.as_ref().map(|d| platoon_dir(d, scenario));
@@ -351,7 +363,7 @@ impl<'a> Member<'a> {
 
     fn record(
         &mut self,
-        obs: &crate::world::Observation,
+        obs: &Observation,
         commands: &[crate::core::Command],
         transport: &mut dyn Transport,
     ) -> anyhow::Result<()> {
@@ -411,6 +423,10 @@ impl<'a> Member<'a> {
                 law: scenario.law_name.as_deref(),
                 backend,
                 transport: transport.name(),
+                departure: (scenario.depart_step > 0).then_some(summary::Departure {
+                    step: scenario.depart_step,
+                    time_s: scenario.depart_step as f64 * scenario.control_period_s,
+                }),
                 steps_planned: scenario.steps,
                 interrupted: ended.interrupted,
                 events: self.events,

@@ -45,7 +45,8 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
 
 ``add_platoons(platoons: Sequence[tuple[route_id, type_id, vehicles, cc_type_id, cc_ids]]) -> None``
     add_platoon for several platoons in the same ONE simulationStep, so that no platoon moves before
-    the last is inserted; the overlap checks run across them, lane by lane.
+    the last is inserted; the overlap checks run across them, lane by lane. :meth:`step` inserts
+    platoons that depart later the same way, in its own simulationStep.
 
 ``configure_cc(vehicle_id: str, law: str, params: Mapping[str, float], cruise_speed_mps: float, v2v_accel: str = "desired") -> None``
     Selects the CC law of a CC vehicle added by add_platoon (:func:`platoon_bridge.cc.configure`) and
@@ -58,13 +59,15 @@ cc_type_id: str | None = None, cc_ids: Iterable[str] = ()) -> None``
     arrival events of those extra steps are kept and returned by the next :meth:`step`. Its speed mode is
     left alone. It is watched like a platoon vehicle and appended to the watch list.
 
-``step(speeds_mps: Sequence[float], ids: Sequence[str], cc_feeds: Iterable[CcFeed] = ()) -> StepResult``
+``step(speeds_mps: Sequence[float], ids: Sequence[str], cc_feeds: Iterable[CcFeed] = (), platoons: Sequence[PlatoonSpec] = ()) -> StepResult``
     ``vehicle.setSpeed(ids[k], speeds_mps[k])`` for each k (the vehicles whose motion Rust integrates),
     ``ValueError`` on a length mismatch or a non-finite / negative speed (nothing is sent to SUMO then);
     ids of watched vehicles that already left the network are skipped (their row says present=False);
     each ``cc_feeds`` entry ``(vehicle_id, predecessor, leader)`` hands a CC vehicle its beacons, each a
     ``(speed_mps, accel_mps2, desired_accel_mps2, time_s)`` tuple or ``None`` to keep the last one
-    (:func:`platoon_bridge.cc.feed`); then ONE simulationStep, and each watched vehicle read with
+    (:func:`platoon_bridge.cc.feed`); ``platoons`` are checked and added as by :meth:`add_platoons`
+    (they stand at their depart positions after the step, and are watched from this step's rows on);
+    then ONE simulationStep, and each watched vehicle read with
     libsumo's getters (``Bridge(..., positions=False)`` leaves lane_pos_m, road_id, x_m and y_m 0 / "").
     Returns a :class:`StepResult` ``(time_s, rows, events, cc_accel_mps2)``; the Rust side reads every
     field by name, except a row's, which it reads by position (keep VehicleRow's field order):
@@ -444,6 +447,13 @@ class Bridge:
         """add_platoon for several platoons at once, in ONE simulationStep: none moves before the
         last is inserted. Vehicles are watched platoon by platoon, in the order given."""
         self._require_open()
+        parsed = self._insert(platoons)
+        self._sim_step_collect()
+        self._check_in(parsed)
+
+    def _insert(self, platoons: Sequence[PlatoonSpec]) -> list[_Depart]:
+        """Checks the platoons' vehicles (across them, lane by lane) and adds them with
+        depart="now": SUMO inserts them in the next simulationStep."""
         parsed: list[_Depart] = []
         for route_id, type_id, vehicles, cc_type_id, cc_ids in platoons:
             parsed.extend(self._parse_platoon(route_id, type_id, vehicles, cc_type_id, cc_ids,
@@ -478,15 +488,27 @@ class Bridge:
             for vid in added:
                 _try(veh.remove, vid)
             raise ValueError(f"add_platoon: SUMO rejected vehicle {p.vid}: {_sumo_reason(exc)}") from None
-        self._sim_step_collect()
+        return parsed
+
+    def _check_in(self, parsed: list[_Depart]) -> None:
+        """After the insertion step: every vehicle is in the network (else ValueError, and none is
+        left behind), holds its depart speed and is watched."""
+        veh = _api.sumo.vehicle
         present = set(veh.getIDList())
         missing = [p for p in parsed if p.vid not in present]
         if missing:
             pending = set(_api.sumo.simulation.getPendingVehicles())
+            ours = {p.vid for p in parsed}
             reasons = []
             for m in missing:
                 ahead = [p for p in parsed if (p.edge, p.lane) == (m.edge, m.lane) and p.pos > m.pos]
-                if ahead:
+                lane_id = f"{m.edge}_{m.lane}"
+                there = [v for v in _api.sumo.lane.getLastStepVehicleIDs(lane_id) if v not in ours
+                         and -m.min_gap <= veh.getLanePosition(v) - (m.pos - m.length)
+                         <= m.length + m.min_gap + veh.getLength(v)]
+                if there:
+                    ctx = f"the lane is occupied there by {', '.join(sorted(there))}"
+                elif ahead:
                     f = min(ahead, key=lambda p: p.pos)
                     decel = _api.sumo.vehicletype.getDecel(m.type_id)
                     ctx = (f"bumper gap {f.pos - f.length - m.pos:g} m to {f.vid} ({f.speed:g} m/s) is "
@@ -623,8 +645,9 @@ class Bridge:
         self._subscribe(vid, veh.getMinGap(vid))
 
     def step(self, speeds_mps: Sequence[float], ids: Sequence[str],
-             cc_feeds: Iterable[CcFeed] = ()) -> StepResult:
-        """Sets the speeds, feeds the CC vehicles, advances SUMO one step and reads the result."""
+             cc_feeds: Iterable[CcFeed] = (), platoons: Sequence[PlatoonSpec] = ()) -> StepResult:
+        """Sets the speeds, feeds the CC vehicles, inserts ``platoons`` (as add_platoons, in this
+        same step), advances SUMO one step and reads the result."""
         if self._closed:
             raise RuntimeError("platoon_bridge.Bridge is closed")
         if len(speeds_mps) != len(ids):
@@ -656,7 +679,10 @@ class Bridge:
                         cc.feed(vid, pred and cc.Broadcast(*pred), lead and cc.Broadcast(*lead))
             except _api.ERRORS as exc:
                 raise ValueError(f"step: feeding the CC model failed: {_sumo_reason(exc)}") from None
+        departing = self._insert(platoons) if platoons else None
         _api.sumo.simulationStep()
+        if departing is not None:
+            self._check_in(departing)
         out = self._collect()
         self.libsumo_s += _clock() - t0 - self._glue_s
         if self._view is not None:

@@ -9,6 +9,8 @@ use super::Summary;
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PlatoonLine {
     pub platoon: String,
+    /// When it entered the world, s.
+    pub depart_s: f64,
     pub followers: usize,
     /// Its summary's verdict: completed, no collision or teleport, delta and eps held.
     pub ok: bool,
@@ -55,6 +57,7 @@ impl PlatoonLine {
             .and_then(|w| w.max_abs_error_m);
         Self {
             platoon: platoon.to_string(),
+            depart_s: s.departure.map_or(0.0, |d| d.time_s),
             followers: s.followers.len(),
             ok: s.ok,
             envelope_held,
@@ -87,9 +90,10 @@ impl FleetSummary {
             transport: first.transport.clone(),
             platoons: lines.len(),
             followers: lines.iter().map(|l| l.followers).sum(),
+            // On the world's clock: a platoon's steps count from its departure.
             steps_recorded: summaries
                 .iter()
-                .map(|s| s.steps_recorded)
+                .map(|s| s.steps_recorded + s.departure.map_or(0, |d| d.step))
                 .min()
                 .unwrap_or(0),
             steps_planned: first.steps_planned,

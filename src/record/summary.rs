@@ -90,6 +90,10 @@ pub struct Summary {
     pub law: Option<String>,
     pub backend: String,
     pub transport: String,
+    /// When a fleet's platoon entered the world, if later than its start: its steps and times
+    /// (trace, windows, events) count from there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub departure: Option<Departure>,
     pub steps_recorded: u64,
     pub steps_planned: u64,
     pub completed: bool,
@@ -141,6 +145,13 @@ pub struct Summary {
 
 fn none_overflowed(v: &[u64]) -> bool {
     v.iter().all(|&n| n == 0)
+}
+
+/// A fleet platoon's entry into the world, on the world's clock.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Departure {
+    pub step: u64,
+    pub time_s: f64,
 }
 
 /// Pacing of a run at wall-clock speed (`--real-time`).
@@ -240,6 +251,7 @@ pub struct RunFacts<'a> {
     pub law: Option<&'a str>,
     pub backend: &'a str,
     pub transport: &'a str,
+    pub departure: Option<Departure>,
     pub steps_planned: u64,
     pub interrupted: bool,
     /// Every world event, in the order seen.
@@ -317,6 +329,7 @@ impl Summary {
             law: facts.law.map(String::from),
             backend: facts.backend.to_string(),
             transport: facts.transport.to_string(),
+            departure: facts.departure,
             steps_recorded: fig.steps,
             steps_planned: facts.steps_planned,
             completed,
@@ -465,6 +478,7 @@ mod tests {
             law: None,
             backend: "pure",
             transport: "local",
+            departure: None,
             steps_planned: 2,
             interrupted: false,
             events: vec![],

@@ -10,6 +10,10 @@
 //! name = "p00"
 //! run = { seed = 1 }
 //! sumo = { lane = 2, position_offset_m = 3500.0 }
+//! [[platoons]]
+//! name = "p01"
+//! depart_s = 30.0               # enters at 30 s; its own clock starts there
+//! run = { duration_s = 30.0 }   # and it ends with the world
 //! ```
 //!
 //! A scenario file without `[[platoons]]` is a fleet of one platoon, named by nothing: its SUMO
@@ -70,6 +74,7 @@ impl Fleet {
                 let mut s = p.with_comparison_law(name)?;
                 s.platoon = p.platoon.clone();
                 s.fleet = p.fleet.clone();
+                s.depart_step = p.depart_step;
                 Ok(s)
             })
             .collect::<Result<_, InputError>>()?;
@@ -150,6 +155,13 @@ impl Fleet {
                     format!("{p:?} is also {}'s name", other.file.name),
                 ));
             }
+            let depart_s = match entry.remove("depart_s") {
+                None => 0.0,
+                Some(v) => match v.as_float().or(v.as_integer().map(|i| i as f64)) {
+                    Some(x) if x.is_finite() && x >= 0.0 => x,
+                    _ => return Err(err(&format!("{at}.depart_s"), DEPART_RULE.into())),
+                },
+            };
             let mut merged = base.clone();
             merge(&mut merged, entry);
             merged.insert("name".into(), toml::Value::String(p.clone()));
@@ -161,6 +173,21 @@ impl Fleet {
                 };
                 err(&format!("{at} ({p}): {}", e.key), reason)
             })?;
+            s.depart_step = depart_step(depart_s, s.control_period_s).ok_or_else(|| {
+                err(
+                    &format!("{at}.depart_s"),
+                    format!(
+                        "{depart_s} s is not a whole number of control periods ({} s)",
+                        s.control_period_s
+                    ),
+                )
+            })?;
+            if s.depart_step > 0 && matches!(s.leader, LeaderSpec::Sumo { .. }) {
+                return Err(err(
+                    &format!("{at}.depart_s"),
+                    "a platoon led by a SUMO vehicle enters when its leader departs in the route file: depart_s is for a virtual or recorded leader".into(),
+                ));
+            }
             s.platoon = Some(p);
             s.fleet = Some(name.clone());
             platoons.push(s);
@@ -177,6 +204,13 @@ impl Fleet {
     /// What every platoon of one world must share: the clock and the SUMO network.
     fn check_shared(&self) -> Result<(), InputError> {
         let first = self.first();
+        if first.depart_step > 0 {
+            return Err(InputError::new(
+                &self.path,
+                "platoons[1].depart_s",
+                "the first platoon's clock is the world's, so it departs at 0 s: list a platoon that departs at 0 s first",
+            ));
+        }
         for (i, s) in self.platoons.iter().enumerate().skip(1) {
             let at = |key: &str| format!("platoons[{}] ({}): {key}", i + 1, s.file.name);
             let fail = |key: &str, what: String| {
@@ -196,14 +230,23 @@ impl Fleet {
                     ),
                 );
             }
-            if s.steps != first.steps {
-                return fail(
-                    "run.duration_s",
+            if s.depart_step + s.steps != first.steps {
+                let depart_s = s.depart_step as f64 * s.control_period_s;
+                let what = if s.depart_step == 0 {
                     format!(
                         "{} s differs from the first platoon's {} s",
                         b.duration_s, a.duration_s
-                    ),
-                );
+                    )
+                } else {
+                    format!(
+                        "departing at {depart_s} s for {} s, it would end at {} s, and the world ends with the first platoon at {} s (set its run.duration_s to {} s)",
+                        b.duration_s,
+                        depart_s + b.duration_s,
+                        a.duration_s,
+                        a.duration_s - depart_s
+                    )
+                };
+                return fail("run.duration_s", what);
             }
             let config = |s: &Scenario| s.file.sumo.as_ref().map(|x| s.dir().join(&x.config));
             if config(s) != config(first) {
@@ -227,6 +270,14 @@ impl Fleet {
         }
         Ok(())
     }
+}
+
+const DEPART_RULE: &str = "must be a number of seconds >= 0: when the platoon enters the world (its own steps and times count from there)";
+
+/// `depart_s` as a whole number of control periods, if it is one.
+fn depart_step(depart_s: f64, control_period_s: f64) -> Option<u64> {
+    let k = depart_s / control_period_s;
+    ((k - k.round()).abs() <= 1e-9 * k.max(1.0)).then_some(k.round() as u64)
 }
 
 const NAME_RULE: &str = "must be a non-empty name of letters, digits, '_' and '-' (it names the platoon's SUMO vehicles, Zenoh keys and output folder)";

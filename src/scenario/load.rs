@@ -96,6 +96,7 @@ impl Scenario {
             realism,
             platoon: None,
             fleet: None,
+            depart_step: 0,
             file,
         }
     }

@@ -73,6 +73,9 @@ pub struct Observation {
     pub applied: Vec<actuator::Applied>,
     /// True when the run cannot go on (e.g. the leader left the network).
     pub finished: bool,
+    /// True before the platoon's departure (`Scenario::depart_step`): it is not in the world yet,
+    /// nothing is measured, and it takes no commands. Its step and time count from its departure.
+    pub waiting: bool,
 }
 
 impl Observation {
@@ -88,6 +91,7 @@ impl Observation {
         self.truth.hidden.clear();
         self.applied.clear();
         self.events.clear();
+        self.waiting = false;
     }
 
     /// Step index k.

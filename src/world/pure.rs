@@ -13,6 +13,8 @@ pub struct PureWorld {
     platoons: Vec<PurePlatoon>,
     /// Platoon p's last sample at index p.
     obs: Vec<Observation>,
+    /// The world's step, which platoon p's is once it has departed.
+    step: u64,
 }
 
 /// One platoon on its line.
@@ -23,6 +25,9 @@ struct PurePlatoon {
     vehicle_length_m: f64,
     control_period_s: f64,
     leader_broadcasts: bool,
+    /// The world step it enters at.
+    depart_step: u64,
+    /// Its own step, counted from its departure.
     step: u64,
     /// Whether each follower overlapped its predecessor at the last sample (a collision is reported once).
     overlapping: Vec<bool>,
@@ -37,6 +42,7 @@ impl PureWorld {
                 .map(PurePlatoon::new)
                 .collect::<Result<_, _>>()?,
             obs: vec![Observation::default(); platoons.len()],
+            step: 0,
         })
     }
 }
@@ -75,6 +81,7 @@ impl PurePlatoon {
             vehicle_length_m: s.vehicle_length_m,
             control_period_s: s.control_period_s,
             leader_broadcasts: s.leader_broadcasts,
+            depart_step: s.depart_step,
             step: 0,
             overlapping: vec![false; s.follower_count()],
         })
@@ -136,7 +143,12 @@ impl PurePlatoon {
 impl World for PureWorld {
     fn observe(&mut self) -> anyhow::Result<()> {
         for (p, o) in self.platoons.iter_mut().zip(&mut self.obs) {
-            p.observe(o);
+            if self.step < p.depart_step {
+                o.reset(0, 0.0);
+                o.waiting = true;
+            } else {
+                p.observe(o);
+            }
         }
         Ok(())
     }
@@ -147,8 +159,11 @@ impl World for PureWorld {
 
     fn apply(&mut self, commands: &mut [Vec<Command>]) -> anyhow::Result<()> {
         for ((p, o), c) in self.platoons.iter_mut().zip(&mut self.obs).zip(commands) {
-            p.apply(c, o)?;
+            if !o.waiting {
+                p.apply(c, o)?;
+            }
         }
+        self.step += 1;
         Ok(())
     }
 

@@ -5,7 +5,7 @@
 //! modules that import pyo3.
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context};
 use pyo3::prelude::*;
@@ -159,6 +159,8 @@ pub struct SumoWorld {
     owner: HashMap<String, (usize, u32)>,
     control_period_s: f64,
     step: u64,
+    /// CC followers configured so far (SUMO reports their accelerations in this order).
+    cc_count: usize,
     /// What the last `apply` stepped to, for the next `observe`.
     pending: Option<StepResult>,
     /// Why the last `apply` could not step, for the next `observe`.
@@ -193,10 +195,19 @@ struct SumoPlatoon {
     leader_broadcasts: bool,
     /// Each CC follower's speed and acceleration at the previous sample (its next broadcast's).
     cc_previous: Vec<(f64, f64)>,
-    /// Each vehicle's row among the bridge's rows (SUMO leaders are watched first).
+    /// Each vehicle's row among the bridge's rows (SUMO leaders are watched first); empty
+    /// until it departs.
     rows: Vec<usize>,
-    /// Its first CC follower in the bridge's CC list.
+    /// Its first CC follower in the bridge's CC list, once it has departed.
     first_cc: usize,
+    /// The world step it enters at; before it, its vehicles are not in the network.
+    depart_step: u64,
+    /// Its vehicles for `Bridge.step`, until it departs (None for a platoon in from the start).
+    departure: Option<Py<PyAny>>,
+    /// Its scenario file, for errors.
+    path: PathBuf,
+    /// Its name in the fleet, for errors.
+    name: Option<String>,
     /// Its manoeuvres, when it has any.
     conductor: Option<Conductor>,
     /// Follower i's radar target's speed at index i - 1 when that is a car SUMO drives that is
@@ -214,7 +225,7 @@ pub struct TimeSplit {
 }
 
 impl SumoPlatoon {
-    fn new(s: &Scenario, first_cc: usize) -> Self {
+    fn new(s: &Scenario) -> Self {
         let n = s.follower_count();
         let plants = Plants::new(s);
         let ids: Vec<String> = std::iter::once(match &s.leader {
@@ -254,7 +265,11 @@ impl SumoPlatoon {
             accel_sensor,
             leader_broadcasts: s.leader_broadcasts,
             rows: Vec::new(),
-            first_cc,
+            first_cc: 0,
+            depart_step: s.depart_step,
+            departure: None,
+            path: s.path.clone(),
+            name: s.platoon.clone(),
             conductor: (!s.file.manoeuvres.is_empty()).then(|| {
                 let spacing_m = s.followers.iter().map(|f| f.spacing_m).collect();
                 Conductor::new(
@@ -335,6 +350,31 @@ impl SumoPlatoon {
         Ok(spec.into_pyobject(py)?.into_any())
     }
 
+    /// Once its vehicles are in the network: where its rows are among the `watched` ids, and
+    /// where its CC followers' accelerations start among the `cc_count` configured so far.
+    fn check_in(&mut self, watched: &[String], cc_count: &mut usize) -> anyhow::Result<()> {
+        self.rows = self
+            .ids
+            .iter()
+            .map(|id| watched.iter().position(|w| w == id))
+            .collect::<Option<_>>()
+            .context("SUMO bridge: a platoon vehicle is not watched")?;
+        self.first_cc = *cc_count;
+        *cc_count += self.cc.len();
+        Ok(())
+    }
+
+    /// Whether it is in the network at world step `step`.
+    fn departed(&self, step: u64) -> bool {
+        step >= self.depart_step
+    }
+
+    /// Its own step and time at world step `step` (it counts from its departure), s.
+    fn clock(&self, step: u64, control_period_s: f64) -> (u64, f64) {
+        let k = step - self.depart_step;
+        (k, k as f64 * control_period_s)
+    }
+
     fn check<'a>(&self, s: &'a Scenario, cfg: &'a Path) -> sumo_check::Check<'a> {
         sumo_check::Check {
             scenario: s,
@@ -345,12 +385,7 @@ impl SumoPlatoon {
     }
 
     /// Selects SUMO's CC law for each CC follower, once inserted.
-    fn configure_cc(
-        &self,
-        py: Python<'_>,
-        bridge: &Bound<'_, PyAny>,
-        s: &Scenario,
-    ) -> anyhow::Result<()> {
+    fn configure_cc(&self, py: Python<'_>, bridge: &Bound<'_, PyAny>) -> anyhow::Result<()> {
         for c in &self.cc {
             let params = PyDict::new(py);
             for (k, v) in &c.params {
@@ -367,7 +402,7 @@ impl SumoPlatoon {
                         c.v2v_accel.as_str(),
                     ),
                 )
-                .map_err(|e| bridge_error(py, e, &s.path, &c.key))?;
+                .map_err(|e| bridge_error(py, e, &self.path, &c.key))?;
         }
         Ok(())
     }
@@ -399,13 +434,7 @@ impl SumoWorld {
         }
         let sumo = first.file.sumo.as_ref().expect("checked above");
         let cfg = first.dir().join(&sumo.config);
-        let mut members = Vec::with_capacity(platoons.len());
-        let mut ccs = 0;
-        for s in platoons {
-            let m = SumoPlatoon::new(s, ccs);
-            ccs += m.cc.len();
-            members.push(m);
-        }
+        let mut members: Vec<SumoPlatoon> = platoons.iter().map(SumoPlatoon::new).collect();
         let mut owner = HashMap::new();
         for (p, m) in members.iter().enumerate() {
             for (i, id) in m.ids.iter().enumerate() {
@@ -435,7 +464,10 @@ impl SumoWorld {
                 }
             }
         }
-        let (bridge, watched) = Python::attach(|py| -> anyhow::Result<(Py<PyAny>, Vec<String>)> {
+        // The watched ids and, for each platoon that departs later, its vehicles.
+        type Later = (Vec<String>, Vec<Option<Py<PyAny>>>);
+        type SetUp = (Py<PyAny>, Vec<String>, Vec<Option<Py<PyAny>>>);
+        let (bridge, watched, departures) = Python::attach(|py| -> anyhow::Result<SetUp> {
             let module = import_bridge(py)?;
             let bridge = module
                 .getattr("Bridge")?
@@ -447,43 +479,52 @@ impl SumoWorld {
                     gui.map(GuiOptions::as_tuple),
                 ))
                 .map_err(|e| bridge_error(py, e, &cfg, "sumo.config"))?;
-            // Everything SUMO knows is checked before a vehicle is inserted, and every platoon is
-            // inserted in one step, so none moves before the last is in; on error SUMO is closed.
+            // Everything SUMO knows is checked before a vehicle is inserted, and every platoon in
+            // from the start is inserted in one step, so none moves before the last is in; a later
+            // one keeps its vehicles for the step it departs in. On error SUMO is closed.
             let named = |s: &Scenario, e: anyhow::Error| match &s.platoon {
                 Some(p) => e.context(format!("inserting platoon {p}")),
                 None => e,
             };
-            let set_up = || -> anyhow::Result<Vec<String>> {
-                let mut specs = Vec::with_capacity(members.len());
+            let set_up = || -> anyhow::Result<Later> {
+                let mut now = Vec::with_capacity(members.len());
+                let mut later = Vec::with_capacity(members.len());
                 for (m, s) in members.iter().zip(platoons) {
-                    specs.push(m.prepare(py, &bridge, s, &cfg).map_err(|e| named(s, e))?);
+                    let spec = m.prepare(py, &bridge, s, &cfg).map_err(|e| named(s, e))?;
+                    if m.depart_step == 0 {
+                        now.push(spec);
+                        later.push(None);
+                    } else {
+                        later.push(Some(spec.unbind()));
+                    }
                 }
                 bridge
-                    .call_method1("add_platoons", (specs,))
+                    .call_method1("add_platoons", (now,))
                     .map_err(|e| bridge_error(py, e, &first.path, "platoon.initial_position_m"))?;
                 for (m, s) in members.iter().zip(platoons) {
-                    m.configure_cc(py, &bridge, s).map_err(|e| named(s, e))?;
+                    if m.depart_step == 0 {
+                        m.configure_cc(py, &bridge).map_err(|e| named(s, e))?;
+                    }
                 }
                 if gui.is_some() {
                     bridge.call_method1("follow", (members[0].ids.clone(),))?;
                 }
-                Ok(bridge.getattr("watch")?.extract()?)
+                Ok((bridge.getattr("watch")?.extract()?, later))
             };
             match set_up() {
-                Ok(watched) => Ok((bridge.unbind(), watched)),
+                Ok((watched, later)) => Ok((bridge.unbind(), watched, later)),
                 Err(e) => {
                     let _ = bridge.call_method0("close");
                     Err(e)
                 }
             }
         })?;
-        for m in &mut members {
-            m.rows = m
-                .ids
-                .iter()
-                .map(|id| watched.iter().position(|w| w == id))
-                .collect::<Option<_>>()
-                .context("SUMO bridge: a platoon vehicle is not watched")?;
+        let mut cc_count = 0;
+        for (m, departure) in members.iter_mut().zip(departures) {
+            m.departure = departure;
+            if m.departure.is_none() {
+                m.check_in(&watched, &mut cc_count)?;
+            }
         }
         let driven: Vec<String> = members
             .iter()
@@ -498,6 +539,7 @@ impl SumoWorld {
             platoons: members,
             control_period_s: first.control_period_s,
             step: 0,
+            cc_count,
             pending: None,
             aborted: None,
             closed: false,
@@ -530,22 +572,42 @@ impl SumoWorld {
 
     /// Turns the bridge's rows and events into each platoon's observation of the current step.
     fn fill(&mut self, out: StepResult) -> anyhow::Result<()> {
-        let t = self.time();
+        let (step, dt) = (self.step, self.control_period_s);
         let StepResult {
             rows,
             events,
             cc_accel_mps2,
         } = out;
-        let watched: usize = self.platoons.iter().map(|m| m.ids.len()).sum();
+        let departed = |m: &&SumoPlatoon| m.departed(step);
+        let watched: usize = self
+            .platoons
+            .iter()
+            .filter(departed)
+            .map(|m| m.ids.len())
+            .sum();
         anyhow::ensure!(rows.len() == watched, "bridge returned {} rows", rows.len());
-        let ccs: usize = self.platoons.iter().map(|m| m.cc.len()).sum();
+        // A platoon that departed in this step had its CC followers configured after it.
+        let reported = |m: &&SumoPlatoon| m.depart_step == 0 || m.depart_step < step;
+        let ccs: usize = self
+            .platoons
+            .iter()
+            .filter(reported)
+            .map(|m| m.cc.len())
+            .sum();
         anyhow::ensure!(
             cc_accel_mps2.len() == ccs,
             "bridge returned {} CC accelerations for {ccs} CC followers",
             cc_accel_mps2.len(),
         );
-        for o in &mut self.obs {
-            o.reset(self.step, t);
+        for (m, o) in self.platoons.iter().zip(&mut self.obs) {
+            if m.departed(step) {
+                let (k, t) = m.clock(step, dt);
+                o.reset(k, t);
+            } else {
+                o.reset(0, 0.0);
+                o.waiting = true;
+                o.finished = false;
+            }
         }
         for c in events.collisions {
             let (p, refs) = self.attribute(&[c.collider, c.victim]);
@@ -567,11 +629,20 @@ impl SumoWorld {
             }
         }
         for p in 0..self.platoons.len() {
-            self.conduct(p, t, &rows)?;
+            if self.platoons[p].departed(step) {
+                let (_, t) = self.platoons[p].clock(step, dt);
+                self.conduct(p, t, &rows)?;
+            }
         }
         for (m, o) in self.platoons.iter_mut().zip(&mut self.obs) {
-            let own_cc = &cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
-            m.fill(self.step, t, &rows, own_cc, o);
+            if !m.departed(step) {
+                continue;
+            }
+            let own_cc = cc_accel_mps2
+                .get(m.first_cc..m.first_cc + m.cc.len())
+                .unwrap_or_default();
+            let (k, t) = m.clock(step, dt);
+            m.fill(k, t, &rows, own_cc, o);
         }
         Ok(())
     }
@@ -716,7 +787,11 @@ impl SumoWorld {
     /// In sumo-gui: colours every follower by the spacing error its command reports (none for a
     /// vehicle that is not a member).
     fn paint(&mut self, commands: &[Vec<Command>]) -> anyhow::Result<()> {
+        let step = self.step;
         for (m, c) in self.platoons.iter().zip(commands) {
+            if !m.departed(step) {
+                continue;
+            }
             let errors: Vec<Option<f64>> = c
                 .iter()
                 .map(|c| (c.status != CommandStatus::NotMember).then_some(c.spacing_error_m))
@@ -736,6 +811,52 @@ impl SumoWorld {
             libsumo_s,
             pyo3_and_glue_s: self.python_s - libsumo_s,
         })
+    }
+
+    /// One SUMO step, inserting the platoons that depart in it (they are in from the next
+    /// step on): their CC laws are selected and their rows found once they are in.
+    fn step_and_depart(
+        &mut self,
+        speeds: Vec<f64>,
+        ids: Vec<String>,
+        feeds: Vec<CcFeed>,
+    ) -> anyhow::Result<StepResult> {
+        let next = self.step + 1;
+        let departing: Vec<usize> = (0..self.platoons.len())
+            .filter(|&p| self.platoons[p].depart_step == next)
+            .collect();
+        if departing.is_empty() {
+            return self.call("step", (speeds, ids, feeds));
+        }
+        let specs: Vec<Py<PyAny>> = Python::attach(|py| {
+            departing
+                .iter()
+                .filter_map(|&p| self.platoons[p].departure.as_ref().map(|d| d.clone_ref(py)))
+                .collect()
+        });
+        let names: Vec<&str> = departing
+            .iter()
+            .map(|&p| self.platoons[p].name.as_deref().unwrap_or("?"))
+            .collect();
+        let at = next as f64 * self.control_period_s;
+        let context = format!("platoon {} departing at {at} s", names.join(", "));
+        let out = self
+            .call("step", (speeds, ids, feeds, specs))
+            .context(context.clone())?;
+        let watched: Vec<String> = Python::attach(|py| -> anyhow::Result<_> {
+            let bridge = self.bridge.bind(py);
+            for &p in &departing {
+                self.platoons[p].configure_cc(py, bridge)?;
+            }
+            Ok(bridge.getattr("watch")?.extract()?)
+        })
+        .context(context)?;
+        for &p in &departing {
+            let m = &mut self.platoons[p];
+            m.departure = None;
+            m.check_in(&watched, &mut self.cc_count)?;
+        }
+        Ok(out)
     }
 
     fn call<A: for<'py> pyo3::call::PyCallArgs<'py>>(
@@ -807,14 +928,15 @@ impl SumoPlatoon {
         }
         // A CC follower's controller acceleration of step k - 1 is known only now: its broadcast
         // carries the step-(k - 1) data, stamped k - 1, so receivers hold it from step k on.
-        for ((c, prev), u) in self.cc.iter().zip(&mut self.cc_previous).zip(cc_accel_mps2) {
+        // At its first step (k = 0) a platoon's CC accelerations are not reported yet: none is read.
+        for (j, (c, prev)) in self.cc.iter().zip(&mut self.cc_previous).enumerate() {
             if self.radio_on && step > 0 {
                 o.sensed.broadcasts.push(V2v {
                     vehicle: c.follower as u32,
                     seq: step - 1,
                     speed_mps: prev.0,
                     accel_mps2: prev.1,
-                    desired_accel_mps2: *u,
+                    desired_accel_mps2: cc_accel_mps2[j],
                 });
             }
             *prev = (row(c.follower).speed_mps, accel[c.follower]);
@@ -939,11 +1061,19 @@ impl World for SumoWorld {
     }
 
     fn apply(&mut self, commands: &mut [Vec<Command>]) -> anyhow::Result<()> {
-        let t = self.time();
         let step = self.step;
         let mut slot = 0;
         let mut feeds = Vec::new();
         for (p, (m, o)) in self.platoons.iter_mut().zip(&mut self.obs).enumerate() {
+            if !m.departed(step) {
+                // Not in the network yet: SUMO is given none of its speeds.
+                for _ in &m.driven_index {
+                    self.driven_speeds[slot] = -1.0;
+                    slot += 1;
+                }
+                continue;
+            }
+            let (k, t) = m.clock(step, self.control_period_s);
             let c = &mut commands[p];
             let forces = m.commands.forces(c, &mut o.applied);
             m.plants.advance(forces, t)?;
@@ -975,7 +1105,7 @@ impl World for SumoWorld {
                 self.driven_speeds[slot] = v;
                 slot += 1;
             }
-            m.cc_feeds(step, self.control_period_s, c, &o.sensed, &mut feeds);
+            m.cc_feeds(k, self.control_period_s, c, &o.sensed, &mut feeds);
         }
         self.act()?;
         // A vehicle handed to SUMO's driver (-1.0 above) is not set any more.
@@ -989,8 +1119,11 @@ impl World for SumoWorld {
         } else {
             (self.driven_speeds.clone(), self.driven.clone())
         };
-        let out = self.call("step", (speeds, ids, feeds))?;
+        let out = self.step_and_depart(speeds, ids, feeds)?;
         for (p, (m, o)) in self.platoons.iter().zip(&mut self.obs).enumerate() {
+            if !m.departed(step) {
+                continue;
+            }
             let own_cc = &out.cc_accel_mps2[m.first_cc..m.first_cc + m.cc.len()];
             for (c, u) in m.cc.iter().zip(own_cc) {
                 let meas = &o.truth.measurements[c.follower - 1];

@@ -72,6 +72,9 @@ pub struct Scenario {
     pub platoon: Option<String>,
     /// The fleet file's name, for a platoon of one.
     pub fleet: Option<String>,
+    /// The world step at which a fleet's platoon enters (`depart_s`); 0 for a lone platoon. Its
+    /// own steps, times and windows count from there.
+    pub depart_step: u64,
 }
 
 impl Scenario {
@@ -149,11 +152,14 @@ impl Scenario {
                 map.insert("recording_sha256".into(), sha256.clone().into());
             }
         }
-        let shaping = serde_json::json!({
+        let mut shaping = serde_json::json!({
             "program": env!("CARGO_PKG_VERSION"),
             "law": self.law_name,
             "scenario": file,
         });
+        if self.depart_step > 0 {
+            shaping["depart_step"] = self.depart_step.into();
+        }
         let digest = sha2::Sha256::digest(shaping.to_string().as_bytes());
         hex::encode(&digest[..8])
     }
