@@ -7,6 +7,7 @@ use clap::{Args, Subcommand, ValueEnum};
 
 use crate::envelope::{self, Envelope, Margin, Provenance, RunRecord};
 use crate::error::InputError;
+use crate::record::figures::Figures;
 
 /// How `platoon check` prints its report.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -280,6 +281,43 @@ fn worst_summary(runs: &[RunRecord]) -> crate::record::Summary {
     s
 }
 
+/// Every window has samples of the run: an envelope bounds what was measured. A fleet's
+/// platoon that departed later runs shorter, on its own clock.
+fn covers(
+    run: &RunRecord,
+    fig: &Figures,
+    windows: &[[f64; 2]],
+    settle: [f64; 2],
+) -> Result<(), InputError> {
+    for w in windows {
+        let sampled = (1..=fig.followers.len() as u32).any(|i| fig.on(i, Some(*w)).samples > 0);
+        if !sampled {
+            let s = &run.summary;
+            let departed = s
+                .departure
+                .map(|d| format!(", from its departure at {} s", d.time_s))
+                .unwrap_or_default();
+            let (key, fix) = if *w == settle {
+                (
+                    "objectives.settle_window_s",
+                    "give the first platoon a settle window",
+                )
+            } else {
+                ("--window", "give windows (--window FROM,TO)")
+            };
+            return Err(InputError::new(
+                &run.dir,
+                key,
+                format!(
+                    "[{}, {}] s has no sample of {}: it recorded {} steps{departed}; a fleet's envelope bounds every platoon on its own clock, so {fix} that every platoon covers",
+                    w[0], w[1], s.scenario, s.steps_recorded
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// `platoon envelope record`: writes an envelope from a complete run.
 pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
     let EnvelopeCommand::Record(args) = cmd;
@@ -329,10 +367,18 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
         })
         .collect::<Vec<_>>()
         .join(" ");
-    let asked: Vec<_> = windows.iter().map(|w| Some(*w)).collect();
+    // The settle window's eps rule is written too: every platoon must cover it as well.
+    let mut bounded = windows.clone();
+    if !bounded.contains(&run.summary.settle_window_s) {
+        bounded.push(run.summary.settle_window_s);
+    }
+    let asked: Vec<_> = bounded.iter().map(|w| Some(*w)).collect();
     let (_, mut fig) = run.read(&asked, None)?;
+    let settle = run.summary.settle_window_s;
+    covers(run, &fig, &bounded, settle)?;
     for other in &runs[1..] {
         let (_, more) = other.read(&asked, None)?;
+        covers(other, &more, &bounded, settle)?;
         fig.worst_with(&more)
             .map_err(|reason| InputError::new(&other.dir, "(run)", reason))?;
     }

@@ -326,6 +326,19 @@ mod tests {
     }
 
     #[test]
+    fn a_departure_is_a_whole_number_of_control_periods() {
+        assert_eq!(depart_step(0.0, 0.001), Some(0));
+        assert_eq!(depart_step(2.5, 0.001), Some(2500));
+        assert_eq!(
+            depart_step(0.3, 0.1),
+            Some(3),
+            "0.3 / 0.1 is 2.9999999999999996"
+        );
+        assert_eq!(depart_step(0.0005, 0.001), None);
+        assert_eq!(depart_step(1.0001, 0.01), None);
+    }
+
+    #[test]
     fn names_are_key_chunks_and_sumo_ids() {
         assert!(valid_name("p00"));
         assert!(valid_name("lane-2_a"));

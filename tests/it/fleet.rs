@@ -34,7 +34,8 @@ fn freeway(dir: &Path, platoons: usize, duration_s: f64) -> PathBuf {
     path
 }
 
-/// Platoon `name` of the fleet file at `fleet` as a lone scenario file: the base with its entry merged by hand.
+/// Platoon `name` of the fleet file at `fleet` as a lone scenario file: the base with its
+/// entry's tables merged by hand, key by key (its departure is the fleet's, not the scenario's).
 fn lone(fleet: &Path, name: &str) -> PathBuf {
     let dir = fleet.parent().unwrap();
     let f: toml::Table = std::fs::read_to_string(fleet).unwrap().parse().unwrap();
@@ -48,9 +49,15 @@ fn lone(fleet: &Path, name: &str) -> PathBuf {
         .unwrap()
         .parse()
         .unwrap();
-    t["run"]["seed"] = entry["run"]["seed"].clone();
-    t["sumo"]["lane"] = entry["sumo"]["lane"].clone();
-    t["sumo"]["position_offset_m"] = entry["sumo"]["position_offset_m"].clone();
+    for (table, keys) in entry.as_table().unwrap() {
+        let Some(keys) = keys.as_table() else {
+            continue;
+        };
+        for (k, v) in keys {
+            let base = t[table.as_str()].as_table_mut().unwrap();
+            base.insert(k.clone(), v.clone());
+        }
+    }
     t["name"] = name.into();
     let path = dir.join(format!("lone_{name}.toml"));
     std::fs::write(&path, toml::to_string(&t).unwrap()).unwrap();
@@ -124,10 +131,132 @@ fn each_platoon_of_a_fleet_runs_as_it_would_alone_in_sumo() {
     each_platoon_runs_as_it_would_alone("run", &["--transport", "local"]);
 }
 
+/// Sets platoon `name` of the fleet file at `fleet` to depart at `depart_s`, running until the
+/// world's end (`end_s`), with `objectives` (a TOML inline table) on its own clock.
+fn depart_later(fleet: &Path, name: &str, depart_s: f64, end_s: f64, objectives: &str) {
+    let mut f: toml::Table = std::fs::read_to_string(fleet).unwrap().parse().unwrap();
+    let entry = f["platoons"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|p| p["name"].as_str() == Some(name))
+        .unwrap();
+    let entry = entry.as_table_mut().unwrap();
+    entry.insert("depart_s".into(), depart_s.into());
+    entry["run"]
+        .as_table_mut()
+        .unwrap()
+        .insert("duration_s".into(), (end_s - depart_s).into());
+    let o: toml::Table = format!("o = {objectives}").parse().unwrap();
+    entry.insert("objectives".into(), o["o"].clone());
+    std::fs::write(fleet, toml::to_string(&f).unwrap()).unwrap();
+}
+
+/// SUMO's own record of when each vehicle departed (tripinfo-output), s.
+fn sumo_departures(tripinfo: &Path) -> Vec<(String, f64)> {
+    let text = std::fs::read_to_string(tripinfo).unwrap();
+    text.split("<tripinfo ")
+        .skip(1)
+        .map(|t| {
+            let attr = |a: &str| {
+                let at = t
+                    .find(&format!(" {a}=\""))
+                    .unwrap_or_else(|| panic!("{a}: {t}"));
+                let rest = &t[at + a.len() + 3..];
+                rest[..rest.find('"').unwrap()].to_string()
+            };
+            let id = t[t.find("id=\"").unwrap() + 4..].split('"').next().unwrap();
+            (id.to_string(), attr("depart").parse().unwrap())
+        })
+        .collect()
+}
+
+/// A platoon that departs at 1 s of a 2 s world: SUMO's tripinfo says its vehicles entered then
+/// (the other platoon's at 0 s), its trace is its lone run's byte for byte (its steps, times and
+/// windows count from its departure), and the summaries say when it departed.
+fn a_later_platoon_runs_as_it_would_alone(verb: &str, extra: &[&str]) {
+    let tmp = tempfile::tempdir().unwrap();
+    let fleet = freeway(tmp.path(), 2, 2.0);
+    depart_later(
+        &fleet,
+        "p01",
+        1.0,
+        2.0,
+        "{ settle_window_s = [0.0, 1.0], windows_s = [[0.0, 1.0]] }",
+    );
+    let alone = tmp.path().join("alone");
+    run(verb, &lone(&fleet, "p01"), &alone, extra);
+    let tripinfo = tmp.path().join("tripinfo.xml");
+    let mut f: toml::Table = std::fs::read_to_string(&fleet).unwrap().parse().unwrap();
+    let args = ["--tripinfo-output", tripinfo.to_str().unwrap()];
+    let args = [&args[..], &["--tripinfo-output.write-unfinished", "true"]].concat();
+    f["platoons"][0]["sumo"]
+        .as_table_mut()
+        .unwrap()
+        .insert("extra_args".into(), args.into());
+    std::fs::write(&fleet, toml::to_string(&f).unwrap()).unwrap();
+    let out = tmp.path().join("fleet");
+    run(verb, &fleet, &out, extra);
+    assert!(
+        trace(&out.join("p01")) == trace(&alone),
+        "{verb}: the later platoon's trace differs from its lone run"
+    );
+    let s = fleet_summary(&out);
+    assert_eq!(s["steps_recorded"], 2001, "{s}");
+    assert_eq!(s["per_platoon"][1]["depart_s"], 1.0, "{s}");
+    assert_eq!(s["ok"], true, "{s}");
+    let p = fleet_summary(&out.join("p01"));
+    assert_eq!(p["departure"]["step"], 1000, "{p}");
+    assert_eq!(p["steps_recorded"], 1001, "{p}");
+    assert!(fleet_summary(&out.join("p00")).get("departure").is_none());
+    // An envelope bounds every platoon on its own clock: a window past the later one's end is refused.
+    let o = platoon(&["envelope", "record", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let o = platoon(&[
+        "envelope",
+        "record",
+        out.to_str().unwrap(),
+        "--window",
+        "1.5,2",
+    ]);
+    expect_bad_input(
+        &o,
+        &[
+            "p01",
+            "--window",
+            "[1.5, 2] s has no sample",
+            "departure at 1 s",
+        ],
+    );
+    if verb == "run" {
+        let departed: Vec<_> = sumo_departures(&tripinfo)
+            .into_iter()
+            .filter(|(id, _)| id.starts_with("p0"))
+            .collect();
+        assert_eq!(departed.len(), 18, "{departed:?}");
+        for (id, t) in departed {
+            let due = if id.starts_with("p01.") { 1.0 } else { 0.0 };
+            assert_eq!(t, due, "SUMO says {id} departed at {t} s");
+        }
+    }
+}
+
+#[test]
+fn a_platoon_that_departs_later_runs_as_it_would_alone_in_the_pure_model() {
+    a_later_platoon_runs_as_it_would_alone("sim", &[]);
+}
+
+#[test]
+fn a_platoon_that_departs_later_enters_sumo_then_and_runs_as_it_would_alone() {
+    a_later_platoon_runs_as_it_would_alone("run", &["--transport", "local"]);
+}
+
+/// With a platoon that departs half-way, too.
 #[test]
 fn a_fleet_gives_the_same_traces_over_zenoh_as_in_process() {
     let tmp = tempfile::tempdir().unwrap();
     let fleet = freeway(tmp.path(), 4, 1.0);
+    depart_later(&fleet, "p03", 0.5, 1.0, "{ settle_window_s = [0.0, 0.5] }");
     let (local, zenoh) = (tmp.path().join("local"), tmp.path().join("zenoh"));
     run("run", &fleet, &local, &["--transport", "local"]);
     run("run", &fleet, &zenoh, &[]);
@@ -227,6 +356,31 @@ fn bad_fleet_files_are_refused_naming_the_platoon_and_key_before_anything_is_wri
         (
             "name = \"f\"\nscenario = \"platoon.toml\"\nplatoons = []\n".into(),
             vec!["platoons", "non-empty"],
+        ),
+        (two("", "depart_s = -1.0"), vec!["platoons[2].depart_s", ">= 0"]),
+        (two("", "depart_s = \"soon\""), vec!["platoons[2].depart_s", "number"]),
+        (
+            two("", "depart_s = 0.0005"),
+            vec!["platoons[2].depart_s", "whole number of control periods"],
+        ),
+        (
+            two("", "depart_s = 1.0"),
+            vec![
+                "platoons[2] (b): run.duration_s",
+                "ends with the first platoon at 2 s",
+                "run.duration_s to 1 s",
+            ],
+        ),
+        (
+            two("depart_s = 1.0\nrun = { duration_s = 1.0 }", ""),
+            vec!["platoons[1].depart_s", "departs at 0 s"],
+        ),
+        (
+            two(
+                "",
+                "depart_s = 1.0\nrun = { duration_s = 1.0 }\nleader = { kind = \"sumo\", vehicle_id = \"bg0\" }",
+            ),
+            vec!["platoons[2].depart_s", "SUMO vehicle"],
         ),
     ];
     for (body, names) in cases {
