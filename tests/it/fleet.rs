@@ -251,6 +251,38 @@ fn a_platoon_that_departs_later_enters_sumo_then_and_runs_as_it_would_alone() {
     a_later_platoon_runs_as_it_would_alone("run", &["--transport", "local"]);
 }
 
+/// Manoeuvres run on the platoon's own clock: a platoon that enters 10 s after the first, in
+/// SUMO with traffic, completes the same join, in the same time from its start_s.
+#[test]
+fn a_platoon_that_departs_later_completes_its_join() {
+    let tmp = tempfile::tempdir().unwrap();
+    for e in std::fs::read_dir(scenario("manoeuvres")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).unwrap();
+    }
+    let fleet = tmp.path().join("fleet_join.toml");
+    std::fs::write(
+        &fleet,
+        "name = \"fleet_join\"\nscenario = \"join.toml\"\n\
+         [[platoons]]\nname = \"a\"\nsumo = { position_offset_m = 300.0 }\n\
+         [[platoons]]\nname = \"b\"\ndepart_s = 10.0\nrun = { duration_s = 40.0 }\n\
+         objectives = { settle_window_s = [35.0, 40.0], windows_s = [[0.0, 40.0], [35.0, 40.0]] }\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    run("run", &fleet, &out, &["--transport", "local"]);
+    let join = |p: &str| {
+        let s = fleet_summary(&out.join(p));
+        assert_eq!(s["ok"], true, "{p}: {s}");
+        assert_eq!(s["collisions"].as_array().unwrap().len(), 0, "{p}: {s}");
+        let m = &s["manoeuvres"][0];
+        assert_eq!(m["completed"], true, "{p}: {m}");
+        m["time_to_complete_s"].as_f64().unwrap()
+    };
+    let (a, b) = (join("a"), join("b"));
+    assert!((a - b).abs() < 0.01, "join took {a} s in a, {b} s in b");
+}
+
 /// With a platoon that departs half-way, too.
 #[test]
 fn a_fleet_gives_the_same_traces_over_zenoh_as_in_process() {
