@@ -45,10 +45,8 @@ fn lone(fleet: &Path, name: &str) -> PathBuf {
         .iter()
         .find(|p| p["name"].as_str() == Some(name))
         .unwrap();
-    let mut t: toml::Table = std::fs::read_to_string(dir.join("platoon.toml"))
-        .unwrap()
-        .parse()
-        .unwrap();
+    let base = dir.join(f["scenario"].as_str().unwrap());
+    let mut t: toml::Table = std::fs::read_to_string(base).unwrap().parse().unwrap();
     for (table, keys) in entry.as_table().unwrap() {
         let Some(keys) = keys.as_table() else {
             continue;
@@ -281,6 +279,36 @@ fn a_platoon_that_departs_later_completes_its_join() {
     };
     let (a, b) = (join("a"), join("b"));
     assert!((a - b).abs() < 0.01, "join took {a} s in a, {b} s in b");
+}
+
+/// A platoon on SUMO's own CC model (Ploeg) that departs at 2 s, on the lane of another: its CC
+/// law is selected once it is in, and its trace is its lone run's.
+#[test]
+fn a_platoon_on_sumos_cc_model_that_departs_later_runs_as_it_would_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    for e in std::fs::read_dir(scenario("cc_crosscheck")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).unwrap();
+    }
+    let fleet = tmp.path().join("cc_fleet.toml");
+    std::fs::write(
+        &fleet,
+        "name = \"cc_fleet\"\nscenario = \"cc_crosscheck.toml\"\n\
+         [[platoons]]\nname = \"a\"\nsumo = { position_offset_m = 400.0 }\n\
+         run = { duration_s = 4.0 }\n\
+         objectives = { settle_window_s = [1.0, 2.0], windows_s = [[0.0, 2.0]] }\n\
+         [[platoons]]\nname = \"b\"\ndepart_s = 2.0\nrun = { duration_s = 2.0 }\n\
+         objectives = { settle_window_s = [1.0, 2.0], windows_s = [[0.0, 2.0]] }\n",
+    )
+    .unwrap();
+    let law = ["--law", "sumo_cc_ploeg", "--transport", "local"];
+    let (out, alone) = (tmp.path().join("out"), tmp.path().join("alone"));
+    run("run", &fleet, &out, &law);
+    run("run", &lone(&fleet, "b"), &alone, &law);
+    assert!(
+        trace(&out.join("b")) == trace(&alone),
+        "the later CC platoon's trace differs from its lone run"
+    );
 }
 
 /// With a platoon that departs half-way, too.
