@@ -364,6 +364,44 @@ fn freeway_many_holds_its_envelope_in_sumo() {
     }
 }
 
+/// The shipped departures: six platoons entering at one place, two every 10 s, each on its own
+/// clock, hold the envelope recorded from the pure model, in SUMO with traffic.
+#[test]
+fn freeway_departures_holds_its_envelope_in_sumo() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("departures");
+    let o = platoon(&[
+        "run",
+        scenario("freeway_many/freeway_departures.toml")
+            .to_str()
+            .unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--transport",
+        "local",
+        "--trace-every",
+        "1000",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let s = fleet_summary(&out);
+    assert_eq!(s["steps_recorded"], 35001, "{s}");
+    let lines = s["per_platoon"].as_array().unwrap();
+    let departs: Vec<f64> = lines
+        .iter()
+        .map(|l| l["depart_s"].as_f64().unwrap())
+        .collect();
+    assert_eq!(departs, [0.0, 0.0, 10.0, 10.0, 20.0, 20.0]);
+    for (l, depart_s) in lines.iter().zip(departs) {
+        assert_eq!(l["envelope_held"], true, "{l}");
+        assert_eq!(l["collisions"], 0, "{l}");
+        let p = fleet_summary(&out.join(l["platoon"].as_str().unwrap()));
+        let steps = 35001 - (depart_s * 1000.0) as u64;
+        assert_eq!(p["steps_recorded"], steps, "{p}");
+    }
+}
+
 /// Writes a fleet file over the freeway copy's base and returns its path.
 fn fleet_file(dir: &Path, body: &str) -> PathBuf {
     let path = dir.join("bad.toml");
