@@ -8,14 +8,27 @@ use std::path::{Path, PathBuf};
 
 use common::{expect_bad_input, platoon, scenario, show};
 
+/// Copies the files of sumo_scenarios/`folder` into `dir`.
+fn copy_folder(folder: &str, dir: &Path) {
+    for e in std::fs::read_dir(scenario(folder)).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
+    }
+}
+
+/// A fleet file `body` named `file` beside a copy of sumo_scenarios/`folder` in `dir`.
+fn fleet_beside(folder: &str, dir: &Path, file: &str, body: &str) -> PathBuf {
+    copy_folder(folder, dir);
+    let path = dir.join(file);
+    std::fs::write(&path, body).unwrap();
+    path
+}
+
 /// A copy of sumo_scenarios/freeway_many in `dir`, `duration_s` long (settle window: its last
 /// second, eps 2 m: the 1.5 m initial errors do not settle in a few seconds), with the fleet cut
 /// to its first `platoons` platoons in `fleet.toml`.
 fn freeway(dir: &Path, platoons: usize, duration_s: f64) -> PathBuf {
-    for e in std::fs::read_dir(scenario("freeway_many")).unwrap() {
-        let p = e.unwrap().path();
-        std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
-    }
+    copy_folder("freeway_many", dir);
     let base = dir.join("platoon.toml");
     let mut t: toml::Table = std::fs::read_to_string(&base).unwrap().parse().unwrap();
     t["run"]["duration_s"] = duration_s.into();
@@ -254,19 +267,15 @@ fn a_platoon_that_departs_later_enters_sumo_then_and_runs_as_it_would_alone() {
 #[test]
 fn a_platoon_that_departs_later_completes_its_join() {
     let tmp = tempfile::tempdir().unwrap();
-    for e in std::fs::read_dir(scenario("manoeuvres")).unwrap() {
-        let p = e.unwrap().path();
-        std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).unwrap();
-    }
-    let fleet = tmp.path().join("fleet_join.toml");
-    std::fs::write(
-        &fleet,
+    let fleet = fleet_beside(
+        "manoeuvres",
+        tmp.path(),
+        "fleet_join.toml",
         "name = \"fleet_join\"\nscenario = \"join.toml\"\n\
          [[platoons]]\nname = \"a\"\nsumo = { position_offset_m = 300.0 }\n\
          [[platoons]]\nname = \"b\"\ndepart_s = 10.0\nrun = { duration_s = 40.0 }\n\
          objectives = { settle_window_s = [35.0, 40.0], windows_s = [[0.0, 40.0], [35.0, 40.0]] }\n",
-    )
-    .unwrap();
+    );
     let out = tmp.path().join("out");
     run("run", &fleet, &out, &["--transport", "local"]);
     let join = |p: &str| {
@@ -286,21 +295,17 @@ fn a_platoon_that_departs_later_completes_its_join() {
 #[test]
 fn a_platoon_on_sumos_cc_model_that_departs_later_runs_as_it_would_alone() {
     let tmp = tempfile::tempdir().unwrap();
-    for e in std::fs::read_dir(scenario("cc_crosscheck")).unwrap() {
-        let p = e.unwrap().path();
-        std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).unwrap();
-    }
-    let fleet = tmp.path().join("cc_fleet.toml");
-    std::fs::write(
-        &fleet,
+    let fleet = fleet_beside(
+        "cc_crosscheck",
+        tmp.path(),
+        "cc_fleet.toml",
         "name = \"cc_fleet\"\nscenario = \"cc_crosscheck.toml\"\n\
          [[platoons]]\nname = \"a\"\nsumo = { position_offset_m = 400.0 }\n\
          run = { duration_s = 4.0 }\n\
          objectives = { settle_window_s = [1.0, 2.0], windows_s = [[0.0, 2.0]] }\n\
          [[platoons]]\nname = \"b\"\ndepart_s = 2.0\nrun = { duration_s = 2.0 }\n\
          objectives = { settle_window_s = [1.0, 2.0], windows_s = [[0.0, 2.0]] }\n",
-    )
-    .unwrap();
+    );
     let law = ["--law", "sumo_cc_ploeg", "--transport", "local"];
     let (out, alone) = (tmp.path().join("out"), tmp.path().join("alone"));
     run("run", &fleet, &out, &law);
@@ -329,15 +334,12 @@ fn a_fleet_gives_the_same_traces_over_zenoh_as_in_process() {
     }
 }
 
-/// The shipped fleet, whole: 64 platoons of 8 followers among background traffic, checked
-/// against freeway_many.envelope.toml platoon by platoon.
-#[test]
-fn freeway_many_holds_its_envelope_in_sumo() {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("freeway");
+/// Runs the shipped fleet `rel` in SUMO (full summaries, every 1000th step traced): every
+/// platoon holds the envelope beside it, without a collision. Returns the fleet's summary.
+fn shipped_fleet_holds_its_envelope(rel: &str, out: &Path) -> serde_json::Value {
     let o = platoon(&[
         "run",
-        scenario("freeway_many/freeway_many.toml").to_str().unwrap(),
+        scenario(rel).to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "--no-plots",
@@ -348,20 +350,31 @@ fn freeway_many_holds_its_envelope_in_sumo() {
         "1000",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", show(&o));
-    let s = fleet_summary(&out);
-    assert_eq!(
-        (s["platoons"].as_u64(), s["followers"].as_u64()),
-        (Some(64), Some(512))
-    );
-    assert_eq!(s["steps_recorded"], 15001, "{s}");
-    let lines = s["per_platoon"].as_array().unwrap();
-    assert_eq!(lines.len(), 64);
-    for l in lines {
+    let s = fleet_summary(out);
+    for l in s["per_platoon"].as_array().unwrap() {
         assert_eq!(l["envelope_held"], true, "{l}");
         assert_eq!(l["collisions"], 0, "{l}");
         let dir = out.join(l["platoon"].as_str().unwrap());
         assert!(dir.join("check.json").is_file() && dir.join("trace.csv").is_file());
     }
+    s
+}
+
+/// The shipped fleet, whole: 64 platoons of 8 followers among background traffic, checked
+/// against freeway_many.envelope.toml platoon by platoon.
+#[test]
+fn freeway_many_holds_its_envelope_in_sumo() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = shipped_fleet_holds_its_envelope(
+        "freeway_many/freeway_many.toml",
+        &tmp.path().join("freeway"),
+    );
+    assert_eq!(
+        (s["platoons"].as_u64(), s["followers"].as_u64()),
+        (Some(64), Some(512))
+    );
+    assert_eq!(s["steps_recorded"], 15001, "{s}");
+    assert_eq!(s["per_platoon"].as_array().unwrap().len(), 64);
 }
 
 /// The shipped departures: six platoons entering at one place, two every 10 s, each on its own
@@ -370,22 +383,7 @@ fn freeway_many_holds_its_envelope_in_sumo() {
 fn freeway_departures_holds_its_envelope_in_sumo() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("departures");
-    let o = platoon(&[
-        "run",
-        scenario("freeway_many/freeway_departures.toml")
-            .to_str()
-            .unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--no-plots",
-        "--quiet",
-        "--transport",
-        "local",
-        "--trace-every",
-        "1000",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
-    let s = fleet_summary(&out);
+    let s = shipped_fleet_holds_its_envelope("freeway_many/freeway_departures.toml", &out);
     assert_eq!(s["steps_recorded"], 35001, "{s}");
     let lines = s["per_platoon"].as_array().unwrap();
     let departs: Vec<f64> = lines
@@ -394,8 +392,6 @@ fn freeway_departures_holds_its_envelope_in_sumo() {
         .collect();
     assert_eq!(departs, [0.0, 0.0, 10.0, 10.0, 20.0, 20.0]);
     for (l, depart_s) in lines.iter().zip(departs) {
-        assert_eq!(l["envelope_held"], true, "{l}");
-        assert_eq!(l["collisions"], 0, "{l}");
         let p = fleet_summary(&out.join(l["platoon"].as_str().unwrap()));
         let steps = 35001 - (depart_s * 1000.0) as u64;
         assert_eq!(p["steps_recorded"], steps, "{p}");
