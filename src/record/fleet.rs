@@ -11,6 +11,8 @@ pub struct PlatoonLine {
     pub platoon: String,
     /// When it entered the world, s.
     pub depart_s: f64,
+    /// Its own steps (0 for a platoon whose run ended before it departed).
+    pub steps_recorded: u64,
     pub followers: usize,
     /// Its summary's verdict: completed, no collision or teleport, delta and eps held.
     pub ok: bool,
@@ -58,6 +60,7 @@ impl PlatoonLine {
         Self {
             platoon: platoon.to_string(),
             depart_s: s.departure.map_or(0.0, |d| d.time_s),
+            steps_recorded: s.steps_recorded,
             followers: s.followers.len(),
             ok: s.ok,
             envelope_held,
@@ -118,13 +121,18 @@ impl FleetSummary {
             "platoon", "followers", "max|e| m", "settle max|e|", "min gap m", "ok", "envelope"
         );
         for l in &self.per_platoon {
+            // A platoon that never departed has no figure to show.
+            let ran = |x: f64, digits: usize| match l.steps_recorded {
+                0 => "-".to_string(),
+                _ => format!("{x:.digits$}"),
+            };
             out += &format!(
-                "{:<12} {:>9} {:>10.4} {:>14} {:>10.3} {:>5} {:>9}\n",
+                "{:<12} {:>9} {:>10} {:>14} {:>10} {:>5} {:>9}\n",
                 l.platoon,
                 l.followers,
-                l.max_abs_error_m,
+                ran(l.max_abs_error_m, 4),
                 opt(l.settle_max_abs_error_m),
-                l.min_gap_m,
+                ran(l.min_gap_m, 3),
                 if l.ok { "yes" } else { "NO" },
                 match l.envelope_held {
                     Some(true) => "held",

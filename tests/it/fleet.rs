@@ -262,6 +262,35 @@ fn a_platoon_that_departs_later_enters_sumo_then_and_runs_as_it_would_alone() {
     a_later_platoon_runs_as_it_would_alone("run", &["--transport", "local"]);
 }
 
+/// A platoon whose place is still taken when it departs fails the run, naming the vehicles in
+/// the way; the platoons' summaries say why, and the one that never departed shows no figures.
+#[test]
+fn a_departure_onto_an_occupied_lane_fails_the_run_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fleet = freeway(tmp.path(), 2, 2.0);
+    depart_later(&fleet, "p01", 1.0, 2.0, "{ settle_window_s = [0.0, 1.0] }");
+    let mut f: toml::Table = std::fs::read_to_string(&fleet).unwrap().parse().unwrap();
+    f["platoons"][1]["sumo"]["lane"] = f["platoons"][0]["sumo"]["lane"].clone();
+    std::fs::write(&fleet, toml::to_string(&f).unwrap()).unwrap();
+    let out = tmp.path().join("out");
+    let o = launch("run", &fleet, &out, &["--transport", "local"]);
+    assert_eq!(o.status.code(), Some(1), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("platoon p01 departing at 1 s") && err.contains("occupied there by p00."),
+        "{err}"
+    );
+    let p = fleet_summary(&out.join("p01"));
+    assert_eq!(p["steps_recorded"], 0, "{p}");
+    assert!(p["failure"].as_str().unwrap().contains("occupied"), "{p}");
+    let row = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find(|l| l.starts_with("p01 "))
+        .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
+        .unwrap_or_default();
+    assert_eq!(row, "p01 8 - - - NO -", "{}", show(&o));
+}
+
 /// Manoeuvres run on the platoon's own clock: a platoon that enters 10 s after the first, in
 /// SUMO with traffic, completes the same join, in the same time from its start_s.
 #[test]
