@@ -276,9 +276,7 @@ fn worst_summary(runs: &[RunRecord]) -> crate::record::Summary {
         s.teleports.extend(o.teleports.iter().cloned());
         s.late_commands = s.late_commands.max(o.late_commands);
         s.rejected_messages = s.rejected_messages.max(o.rejected_messages);
-        // On the world's clock: a platoon that departed later counts its steps from there.
-        let world = o.steps_recorded + o.departure.map_or(0, |d| d.step);
-        s.steps_recorded = s.steps_recorded.min(world);
+        s.steps_recorded = s.steps_recorded.min(o.world_steps_recorded());
     }
     s
 }

@@ -93,10 +93,9 @@ impl FleetSummary {
             transport: first.transport.clone(),
             platoons: lines.len(),
             followers: lines.iter().map(|l| l.followers).sum(),
-            // On the world's clock: a platoon's steps count from its departure.
             steps_recorded: summaries
                 .iter()
-                .map(|s| s.steps_recorded + s.departure.map_or(0, |d| d.step))
+                .map(|s| s.world_steps_recorded())
                 .min()
                 .unwrap_or(0),
             steps_planned: first.steps_planned,

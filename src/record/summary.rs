@@ -278,6 +278,12 @@ pub struct RunFacts<'a> {
 }
 
 impl Summary {
+    /// Steps recorded on the world's clock: a fleet's platoon that departed later counts its
+    /// own steps from its departure.
+    pub fn world_steps_recorded(&self) -> u64 {
+        self.steps_recorded + self.departure.map_or(0, |d| d.step)
+    }
+
     /// The summary of a run's figures (on `windows(o)`) against the scenario's objectives.
     pub fn compute(fig: &Figures, o: &ObjectivesSection, facts: RunFacts) -> Self {
         let mut followers: Vec<FollowerFigures> = (1..=fig.followers.len() as u32)
