@@ -441,6 +441,7 @@ impl<'a> Member<'a> {
                 control_period_s: scenario.control_period_s,
                 v2v: self.radio.counts(),
                 real_time: ended.real_time,
+                lock_step: transport.waits(),
                 gain_edits: self.gain_edits,
                 gain_requests_overflowed: self.gain_requests_overflowed,
                 manoeuvres: self.manoeuvres.finish(),

@@ -97,8 +97,8 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
     );
     let report = node.serve(super::stop_flag())?;
     println!(
-        "run {}: {} commands sent, {} messages rejected",
-        report.run_status, report.commands_sent, report.rejected_messages
+        "run {}: {} commands sent, {} messages rejected ({} forged broadcasts)",
+        report.run_status, report.commands_sent, report.rejected_messages, report.forged_broadcasts
     );
     if let Some(reason) = &report.reason {
         eprintln!("platoon control: the bridge says: {reason}");

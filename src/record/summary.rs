@@ -134,6 +134,10 @@ pub struct Summary {
     /// How a `--real-time` run kept to the wall clock; absent otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub real_time: Option<RealTime>,
+    /// Where the Zenoh bridge's lock-step loop spent its time, the observers' share apart; absent
+    /// on the local transport.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lock_step: Option<crate::transport::LockStepWaits>,
     /// Every gain edit a controller handled, taken or refused, with its step.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub gain_edits: Vec<GainEditRecord>,
@@ -271,6 +275,7 @@ pub struct RunFacts<'a> {
     /// Follower i's V2V receptions at index i - 1.
     pub v2v: Vec<LinkCounts>,
     pub real_time: Option<RealTime>,
+    pub lock_step: Option<crate::transport::LockStepWaits>,
     pub gain_edits: Vec<GainEditRecord>,
     /// Follower i's gain requests refused for a full queue, at index i - 1.
     pub gain_requests_overflowed: Vec<u64>,
@@ -363,6 +368,7 @@ impl Summary {
             trace_every: facts.trace_every,
             realism,
             real_time: facts.real_time,
+            lock_step: facts.lock_step,
             manoeuvres: facts.manoeuvres,
             gain_edits: facts.gain_edits,
             gain_requests_overflowed: facts.gain_requests_overflowed,
@@ -499,6 +505,7 @@ mod tests {
             control_period_s: 1.0,
             v2v: vec![],
             real_time: None,
+            lock_step: None,
             gain_edits: Vec::new(),
             gain_requests_overflowed: Vec::new(),
             manoeuvres: vec![],

@@ -114,7 +114,15 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
     // And a takeover: a claim on follower 5, under the right fingerprint.
     let _claim = rogue
         .liveliness()
-        .declare_token(keys.claim(5, &s.fingerprint(), "rogue", "d0"))
+        .declare_token(keys.claim(
+            5,
+            &platoon::transport::zenoh::keys::Claim {
+                fingerprint: s.fingerprint(),
+                zid: "rogue".into(),
+                digest: "d0".into(),
+                broadcast_key: "k0".into(),
+            },
+        ))
         .wait();
     let _observer = rogue
         .liveliness()

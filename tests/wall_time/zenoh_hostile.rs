@@ -114,10 +114,12 @@ fn misbehave(python: &Path, ep: &str, cred: &Path, platoon: &str, how: &[&str]) 
     child
 }
 
-/// What a split run left: its trace, how long the test's observer saw it step, its processes.
+/// What a split run left: its trace, how long the test's observer saw it step, the bridge's own
+/// account of its lock-step loop (summary.json's `lock_step`), its processes.
 struct Split {
     trace: Vec<u8>,
     stepping: Duration,
+    lock_step: serde_json::Value,
     bridge: zenoh_support::Finished,
     controls: Vec<zenoh_support::Finished>,
 }
@@ -142,13 +144,16 @@ impl Split {
     }
 }
 
-/// A bridge and two `control` processes on loopback TCP, the test's observer, and whatever
-/// `attach` starts (it gets the endpoint and credential file; the bridge waits for `extra` more
-/// observers). `during` runs once the run steps, with the bridge's pid.
+/// A bridge and two `control` processes on loopback TCP (all under `law`'s comparison law when
+/// given), the test's observer, and whatever `attach` starts (it gets the endpoint and credential
+/// file; the bridge waits for `extra` more observers). `during` runs once the run steps, with the
+/// bridge's pid.
+#[allow(clippy::too_many_arguments)]
 fn split_run(
     s: &Path,
     out: &Path,
     platoon: &str,
+    law: Option<&str>,
     extra: usize,
     flags: &[&str],
     attach: &mut dyn FnMut(&str, &Path) -> Vec<Child>,
@@ -157,6 +162,7 @@ fn split_run(
     let (s, o) = (s.to_str().unwrap(), out.to_str().unwrap());
     let cred = out.with_extension("credentials.json");
     let wanted = (extra + 1).to_string();
+    let law: Vec<&str> = law.map(|l| vec!["--law", l]).unwrap_or_default();
     let mut bridge = spawn(
         &[
             &[
@@ -176,6 +182,7 @@ fn split_run(
                 "--no-plots",
                 "--quiet",
             ][..],
+            &law,
             flags,
         ]
         .concat(),
@@ -183,18 +190,24 @@ fn split_run(
     let pid = bridge.id();
     let (ep, stderr) = listening_on(&mut bridge, "tcp");
     let control = |vehicles: &str| {
-        spawn(&[
-            "control",
-            s,
-            "--connect",
-            &ep,
-            "--credentials",
-            cred.to_str().unwrap(),
-            "--vehicles",
-            vehicles,
-            "--startup-timeout-s",
-            "60",
-        ])
+        spawn(
+            &[
+                &[
+                    "control",
+                    s,
+                    "--connect",
+                    &ep,
+                    "--credentials",
+                    cred.to_str().unwrap(),
+                    "--vehicles",
+                    vehicles,
+                    "--startup-timeout-s",
+                    "60",
+                ][..],
+                &law,
+            ]
+            .concat(),
+        )
     };
     let (c1, c2) = (control("1,2,3,4"), control("5,6,7,8"));
     let (_session, _token, heard) = watch(&ep, &cred, platoon);
@@ -227,9 +240,14 @@ fn split_run(
             controls.iter().map(|c| c.stderr.clone()).collect::<Vec<_>>().join("\n")
         )
     };
+    let summary: serde_json::Value = std::fs::read(out.join("summary.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or_default();
     Split {
         trace: std::fs::read(out.join("trace.csv")).unwrap_or_default(),
         stepping: last - first,
+        lock_step: summary["lock_step"].clone(),
         bridge: b,
         controls,
     }
@@ -251,9 +269,10 @@ fn local_trace(s: &Path, out: &Path) -> Vec<u8> {
     std::fs::read(out.join("trace.csv")).unwrap()
 }
 
-/// Runs `s` without and with the misbehaving observers, and again without (the machine's noise on
-/// both sides); the trace bytes agree and the run with them steps within 20 % (plus 0.5 s) of
-/// the slower reference.
+/// Runs `s` without and with the misbehaving observers, and again without; the trace bytes agree,
+/// and with them the bridge's lock-step loop never blocked serving an observer (its own count of
+/// voluntary context switches in those sections, which CPU contention does not move). The
+/// wall times are printed as a report, not judged: on 2 cores they move with the load.
 fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> Vec<Child>) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let tmp = tempfile::tempdir().unwrap();
@@ -264,6 +283,7 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
             &s,
             &tmp.path().join(tag),
             name,
+            None,
             0,
             &[],
             &mut |_, _| vec![],
@@ -276,6 +296,7 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
         &s,
         &tmp.path().join("with"),
         name,
+        None,
         extra,
         &[],
         attach,
@@ -289,20 +310,42 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
             "{tag}: the trace differs from the local run's"
         );
     }
-    let slower = before.stepping.max(after.stepping);
     eprintln!(
         "{name}: stepping {:.3} s with the observers, {:.3} s and {:.3} s without",
         with.stepping.as_secs_f64(),
         before.stepping.as_secs_f64(),
         after.stepping.as_secs_f64()
     );
+    for (run, tag) in [(&before, "before"), (&with, "with"), (&after, "after")] {
+        eprintln!("{name}: {tag}: lock_step {}", run.lock_step);
+    }
+    never_blocked_on_observers(&with.lock_step, name);
+}
+
+/// The bridge's loop blocked in none of its observer sections (copies, matching, live frames), and
+/// it counted every step of the run.
+fn never_blocked_on_observers(lock_step: &serde_json::Value, name: &str) {
+    let figure = |k: &str| {
+        lock_step[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{name}: no lock_step.{k} in summary.json: {lock_step}"))
+    };
+    assert_eq!(figure("steps"), 15_001.0, "{name}: {lock_step}");
     assert!(
-        with.stepping <= slower.mul_f64(1.2) + Duration::from_millis(500),
-        "with the observers the run stepped {:?}, without {:?} and {:?}\n{}",
-        with.stepping,
-        before.stepping,
-        after.stepping,
-        with.bridge.stderr
+        figure("observer_sections") >= 2.0 * 15_001.0,
+        "{name}: {lock_step}"
+    );
+    // Blocking in a copy's put is only ever lock contention with Zenoh's own threads, rare
+    // whatever the machine's speed: a wait on an observer's link would block a section per
+    // step (a congested link) or for seconds (a Block put), as before issue 22.
+    assert!(
+        figure("observer_blocked_sections") * 1000.0 <= figure("observer_sections"),
+        "{name}: the lock-step loop blocked serving observers in more than 1 section in 1000: {lock_step}"
+    );
+    assert_eq!(
+        figure("wait_before_drop_us"),
+        0.0,
+        "{name}: Zenoh waits before it drops a copy: {lock_step}"
     );
 }
 
@@ -374,6 +417,7 @@ fn observers_that_come_and_go_every_few_hundred_steps_leave_no_trace_in_the_brid
         &s,
         &tmp.path().join("churn"),
         name,
+        None,
         0,
         // Paced: the churn is spread over the first half of the run's 20 s.
         &["--real-time"],
@@ -535,6 +579,7 @@ fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the
         &s,
         &tmp.path().join("forged"),
         name,
+        None,
         0,
         &[],
         &mut |ep, cred| {
@@ -587,6 +632,7 @@ fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the
         &s,
         &tmp.path().join("claimed"),
         name,
+        None,
         0,
         &[],
         &mut |ep, cred| {
@@ -620,4 +666,94 @@ fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the
             && err.contains(real),
         "not both of {real} and {zid}: {err}"
     );
+}
+
+/// The bridge's exit code and the controls' forged-broadcast counts of a split run.
+fn forged_counts(split: &Split) -> Vec<u64> {
+    split
+        .controls
+        .iter()
+        .map(|c| {
+            c.stdout
+                .split('(')
+                .nth(1)
+                .and_then(|r| r.split_whitespace().next()?.parse().ok())
+                .unwrap_or_else(|| panic!("not a control's last line: {}", c.stdout))
+        })
+        .collect()
+}
+
+#[test]
+fn a_forged_broadcast_changes_nothing_even_when_another_process_hears_it_first_and_last() {
+    let Some(py) = python() else { return };
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    // Ploeg reads its predecessor: follower 5 (in control 5-8) hears follower 4 (in control
+    // 1-4) through Zenoh. PATH CACC reads the leader too: every follower hears the bridge's.
+    for (law, forged, readers) in [("ploeg", 4, [0, 1]), ("path_cacc", 0, [4, 4])] {
+        let name = format!("zo_v2v_{law}");
+        let s = scenario(tmp.path(), "comparison/paper.toml", &name, 5.0);
+        let reference = {
+            let o = tmp.path().join(format!("{law}_local"));
+            let (s, o) = (s.to_str().unwrap(), o.to_str().unwrap());
+            let local = run(
+                &["sim", s, "--law", law, "--out", o, "--no-plots", "--quiet"],
+                LIMIT,
+            );
+            (
+                local.status.code(),
+                std::fs::read(tmp.path().join(format!("{law}_local/trace.csv"))).unwrap(),
+            )
+        };
+        let mut said = None;
+        let split = split_run(
+            &s,
+            &tmp.path().join(law),
+            &name,
+            Some(law),
+            0,
+            &[],
+            &mut |ep, cred| {
+                let (child, lines) = impostor(
+                    &py,
+                    ep,
+                    cred,
+                    &name,
+                    &["--forge-v2v-of", &forged.to_string()],
+                );
+                said = Some(lines);
+                vec![child]
+            },
+            &mut |_, _| {},
+        );
+        let said = said.unwrap().lock().unwrap().clone();
+        let sent: u64 = said
+            .split("forged_v2v=")
+            .nth(1)
+            .and_then(|r| r.split_whitespace().next()?.parse().ok())
+            .unwrap_or_else(|| panic!("impostor.py: {said}"));
+        assert!(
+            split.trace == reference.1,
+            "{law}: vehicle {forged}'s forged broadcasts changed the trace"
+        );
+        assert_eq!(
+            split.bridge.status.code(),
+            reference.0,
+            "{law}: {}",
+            split.bridge.stderr
+        );
+        for c in &split.controls {
+            assert!(c.status.success(), "{law}: {}", c.stderr);
+        }
+        // Each follower that hears vehicle `forged` through Zenoh drops every forgery that
+        // reached it: about two a step, for steps 0 to 5000.
+        let counts = forged_counts(&split);
+        for (count, readers) in counts.iter().zip(readers) {
+            assert!(
+                *count <= readers * sent && *count + readers * 20 >= readers * sent,
+                "{law}: {count} forgeries dropped by {readers} follower(s), {sent} sent: {counts:?}"
+            );
+        }
+        assert!(sent > 9000, "{law}: the impostor forged {sent} broadcasts");
+    }
 }

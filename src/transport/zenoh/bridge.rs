@@ -25,6 +25,8 @@ use zenoh::{Session, Wait};
 
 use super::copies::Copy;
 use super::keys::{self, Claim, Keys, Topic};
+use super::signing::Signer;
+use super::waits::Waits;
 use super::wire::{self, RunStatus};
 use super::{Opened, Role, ZenohArgs};
 use crate::core::{Command, CommandStatus};
@@ -116,6 +118,11 @@ pub struct ZenohBridge {
     buf: Vec<u8>,
     /// Answers gain requests for followers without a controller of ours.
     gains: super::gain_desk::GainDesk,
+    /// Where the lock-step loop spends its time, observers' share apart.
+    waits: Waits,
+    wait_before_drop_us: u64,
+    /// Signs the broadcasts sent on behalf of the leader and the followers driven in the world.
+    signer: Signer,
 }
 
 fn zerr(what: &str) -> impl FnOnce(zenoh::Error) -> anyhow::Error + '_ {
@@ -141,6 +148,7 @@ impl ZenohBridge {
     pub fn on(opened: Opened, args: &ZenohArgs, scenario: &Scenario) -> anyhow::Result<Self> {
         let keys = args.keys(scenario)?;
         let n = scenario.follower_count();
+        let wait_before_drop_us = opened.wait_before_drop_us;
         let session = opened.session;
         let declare = |k: String| {
             session
@@ -286,6 +294,9 @@ impl ZenohBridge {
             stats: TransportStats::default(),
             buf: Vec::with_capacity(256),
             gains,
+            waits: Waits::default(),
+            wait_before_drop_us,
+            signer: Signer::new(),
         })
     }
 
@@ -366,11 +377,13 @@ impl ZenohBridge {
     fn refresh_copies(&mut self) {
         let copies = self.measurement_copies.iter().chain(&self.command_copies);
         let broadcasts = self.broadcast_keys.iter().flatten().map(|(_, c)| c);
-        for c in copies.chain(broadcasts).chain([&self.status_copy]) {
-            if let Err(e) = c.refresh() {
-                eprintln!("zenoh bridge: {e:#}");
+        self.waits.observers(|| {
+            for c in copies.chain(broadcasts).chain([&self.status_copy]) {
+                if let Err(e) = c.refresh() {
+                    eprintln!("zenoh bridge: {e:#}");
+                }
             }
-        }
+        });
     }
 
     /// Rejects and counts a command for `vehicle` that is not on its claim's key.
@@ -483,13 +496,50 @@ impl ZenohBridge {
     }
 
     fn put(&self, key: &KeyExpr<'static>, payload: Vec<u8>, express: bool) -> anyhow::Result<()> {
+        self.put_with(key, payload, express, None)
+    }
+
+    fn put_with(
+        &self,
+        key: &KeyExpr<'static>,
+        payload: Vec<u8>,
+        express: bool,
+        attachment: Option<zenoh::bytes::ZBytes>,
+    ) -> anyhow::Result<()> {
         self.session
             .put(key, payload)
             .congestion_control(CongestionControl::Block)
             .priority(Priority::RealTime)
             .express(express)
+            .attachment(attachment)
             .wait()
             .map_err(|e| anyhow::anyhow!("publishing on {key}: {e}"))
+    }
+
+    /// Each vehicle's broadcasts' verifying key, for the "running" status: the claim's for a
+    /// hosted follower (one claim each by then), this bridge's for the rest; none with the radio off.
+    fn senders(&self) -> Vec<String> {
+        // The leader's radio is the bridge's whenever the platoon's is on.
+        if self.broadcast_keys[0].is_none() {
+            return Vec::new();
+        }
+        let own = self.signer.public_hex();
+        let claimed = |i: usize| {
+            self.claimants[i - 1]
+                .values()
+                .next()
+                .map(|c| c.broadcast_key.clone())
+                .unwrap_or_default()
+        };
+        (0..=self.hosted.len())
+            .map(|j| {
+                if j > 0 && self.hosted[j - 1] {
+                    claimed(j)
+                } else {
+                    own.clone()
+                }
+            })
+            .collect()
     }
 
     fn publish_status(&mut self, state: &str) -> anyhow::Result<()> {
@@ -507,10 +557,16 @@ impl ZenohBridge {
             steps_planned: self.steps_planned,
             followers: self.alive.len(),
             reason,
+            senders: if state == "running" {
+                self.senders()
+            } else {
+                Vec::new()
+            },
         };
         wire::encode(&status, &mut self.buf);
         self.put(&self.status_key, self.buf.clone(), true)?;
-        self.status_copy.put(&self.buf)
+        let (copy, buf) = (&self.status_copy, &self.buf);
+        self.waits.observers(|| copy.put(buf))
     }
 
     /// Whether `secret` is follower `vehicle`'s claimed one: its digest is the claim's.
@@ -620,10 +676,10 @@ impl Transport for ZenohBridge {
             self.handle_non_command(msg, seq)?;
         }
         for b in &sensed.broadcasts {
-            if let Some(Some((key, copy))) = self.broadcast_keys.get(b.vehicle as usize) {
+            if let Some(Some((key, _))) = self.broadcast_keys.get(b.vehicle as usize) {
                 wire::encode(b, &mut self.buf);
-                self.put(key, self.buf.clone(), false)?;
-                copy.put(&self.buf)?;
+                let signature = self.signer.sign(&self.buf);
+                self.put_with(key, self.buf.clone(), false, Some(signature))?;
             }
         }
         let last_hosted = self.hosted.iter().rposition(|&h| h);
@@ -638,13 +694,25 @@ impl Transport for ZenohBridge {
             self.put(key, self.buf.clone(), Some(i) == last_hosted)?;
         }
         // The copies after the step's batch has gone: observers never delay it.
-        for (i, m) in sensed.measurements.iter().enumerate() {
-            if self.hosted[i] && self.measurement_copies[i].wanted() {
-                wire::encode_step(m, sensed.links.get(i), &mut self.buf);
-                self.measurement_copies[i].put(&self.buf)?;
+        let (copies, broadcasts) = (&self.measurement_copies, &self.broadcast_keys);
+        let (hosted, buf) = (&self.hosted, &mut self.buf);
+        self.waits.observers(|| {
+            for b in &sensed.broadcasts {
+                if let Some(Some((_, copy))) = broadcasts.get(b.vehicle as usize) {
+                    if copy.wanted() {
+                        wire::encode(b, buf);
+                        copy.put(buf)?;
+                    }
+                }
             }
-        }
-        Ok(())
+            for (i, m) in sensed.measurements.iter().enumerate() {
+                if hosted[i] && copies[i].wanted() {
+                    wire::encode_step(m, sensed.links.get(i), buf);
+                    copies[i].put(buf)?;
+                }
+            }
+            Ok(())
+        })
     }
 
     fn receive(&mut self, sensed: &Sensed, commands: &mut Vec<Command>) -> anyhow::Result<()> {
@@ -652,8 +720,9 @@ impl Transport for ZenohBridge {
         let seq = sensed.step;
         self.got.iter_mut().for_each(|g| *g = None);
         let mut pending = self.hosted.iter().filter(|&&h| h).count();
-        let until = Instant::now() + self.deadline;
-        let spin_until = Instant::now() + SPIN;
+        let waiting = Instant::now();
+        let until = waiting + self.deadline;
+        let spin_until = waiting + SPIN;
         while pending > 0 {
             let Some(msg) = self.next_incoming(until, spin_until) else {
                 break;
@@ -687,6 +756,7 @@ impl Transport for ZenohBridge {
                 other => self.handle_non_command(other, seq)?,
             }
         }
+        self.waits.controllers(waiting.elapsed());
         commands.clear();
         for i in 0..n {
             if !self.hosted[i] {
@@ -719,12 +789,16 @@ impl Transport for ZenohBridge {
             commands.push(c);
         }
         self.gains.at_step(seq, commands);
-        for (i, c) in commands.iter().enumerate() {
-            if self.hosted[i] && self.command_copies[i].wanted() {
-                wire::encode(c, &mut self.buf);
-                self.command_copies[i].put(&self.buf)?;
+        let (copies, hosted, buf) = (&self.command_copies, &self.hosted, &mut self.buf);
+        self.waits.observers(|| {
+            for (i, c) in commands.iter().enumerate() {
+                if hosted[i] && copies[i].wanted() {
+                    wire::encode(c, buf);
+                    copies[i].put(buf)?;
+                }
             }
-        }
+            anyhow::Ok(())
+        })?;
         self.steps_run += 1;
         Ok(())
     }
@@ -735,6 +809,10 @@ impl Transport for ZenohBridge {
             rejected_messages: self.stats.rejected_messages + unknown,
             ..self.stats
         }
+    }
+
+    fn waits(&self) -> Option<crate::transport::LockStepWaits> {
+        Some(self.waits.report(self.steps_run, self.wait_before_drop_us))
     }
 
     fn name(&self) -> &'static str {
@@ -748,12 +826,15 @@ impl Transport for ZenohBridge {
     /// At low priority, dropped rather than queued when a watcher's link is full: the loop never waits.
     fn publish_live(&mut self, frame: &crate::record::live::LiveFrame) -> anyhow::Result<()> {
         wire::encode(frame, &mut self.buf);
-        self.session
-            .put(&self.live_key, self.buf.clone())
-            .congestion_control(CongestionControl::Drop)
-            .priority(Priority::DataLow)
-            .wait()
-            .map_err(|e| anyhow::anyhow!("publishing on {}: {e}", self.live_key))
+        let (session, key, buf) = (&self.session, &self.live_key, &self.buf);
+        self.waits.observers(|| {
+            session
+                .put(key, buf.clone())
+                .congestion_control(CongestionControl::Drop)
+                .priority(Priority::DataLow)
+                .wait()
+                .map_err(|e| anyhow::anyhow!("publishing on {key}: {e}"))
+        })
     }
 
     /// Publishes the final run status, then waits (at most 2 s) for the nodes to leave and at most

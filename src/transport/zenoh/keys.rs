@@ -49,6 +49,8 @@ pub struct Claim {
     pub fingerprint: String,
     pub zid: String,
     pub digest: String,
+    /// The verifying key of the session's V2V signatures, hex (`signing`).
+    pub broadcast_key: String,
 }
 
 /// The digest a claim token carries for the secret its commands carry (hex, 128 bits of SHA-256).
@@ -124,11 +126,18 @@ impl Keys {
         format!("{}/{LOCKSTEP}/status", self.prefix)
     }
 
-    /// The liveliness key by which session `zid` claims follower `vehicle` under scenario
-    /// `fingerprint`, with the digest of the secret its commands carry.
-    pub fn claim(&self, vehicle: usize, fingerprint: &str, zid: &str, digest: &str) -> String {
+    /// The liveliness key by which a session claims follower `vehicle`: `claim`'s scenario
+    /// fingerprint, session id, the digest of the secret its commands carry and the verifying key
+    /// of its broadcasts' signatures.
+    pub fn claim(&self, vehicle: usize, claim: &Claim) -> String {
+        let Claim {
+            fingerprint,
+            zid,
+            digest,
+            broadcast_key,
+        } = claim;
         format!(
-            "{}/{fingerprint}/{zid}/{digest}",
+            "{}/{fingerprint}/{zid}/{digest}/{broadcast_key}",
             self.vehicle(vehicle, Topic::Controller)
         )
     }
@@ -139,7 +148,7 @@ impl Keys {
     }
 
     /// The follower and claim of a claim key; the claim is `None` when the key under
-    /// `<i>/controller` is not `<fingerprint>/<zid>/<digest>`.
+    /// `<i>/controller` is not `<fingerprint>/<zid>/<digest>/<broadcast key>`.
     pub fn parse_claim(&self, key: &str) -> Option<(usize, Option<Claim>)> {
         let rest = key.strip_prefix(&self.prefix)?.strip_prefix('/')?;
         let (num, rest) = rest.split_once('/')?;
@@ -152,11 +161,12 @@ impl Keys {
         Some((
             vehicle,
             match parts[..] {
-                [fp, zid, digest] if [fp, zid, digest].iter().all(|p| !p.is_empty()) => {
+                [fp, zid, digest, key] if [fp, zid, digest, key].iter().all(|p| !p.is_empty()) => {
                     Some(Claim {
                         fingerprint: fp.into(),
                         zid: zid.into(),
                         digest: digest.into(),
+                        broadcast_key: key.into(),
                     })
                 }
                 _ => None,
@@ -251,20 +261,20 @@ mod tests {
             k.parse_vehicle("platoon/p2/3/command", Topic::Command),
             None
         );
-        assert_eq!(
-            k.parse_claim(&k.claim(3, "ab12", "z9", "d0")),
-            Some((
-                3,
-                Some(Claim {
-                    fingerprint: "ab12".into(),
-                    zid: "z9".into(),
-                    digest: "d0".into()
-                })
-            ))
-        );
+        let claim = Claim {
+            fingerprint: "ab12".into(),
+            zid: "z9".into(),
+            digest: "d0".into(),
+            broadcast_key: "k1".into(),
+        };
+        assert_eq!(k.parse_claim(&k.claim(3, &claim)), Some((3, Some(claim))));
         assert_eq!(k.parse_claim("platoon/p1/3/controller"), Some((3, None)));
         assert_eq!(
             k.parse_claim("platoon/p1/3/controller/ab12/z9"),
+            Some((3, None))
+        );
+        assert_eq!(
+            k.parse_claim("platoon/p1/3/controller/ab12/z9/d0"),
             Some((3, None))
         );
         assert_eq!(

@@ -12,6 +12,8 @@ pub mod gain_desk;
 pub mod keys;
 pub mod node;
 pub mod refusals;
+pub mod signing;
+mod waits;
 pub mod wire;
 
 use std::path::{Path, PathBuf};
@@ -128,6 +130,17 @@ pub struct Opened {
     pub session: zenoh::Session,
     /// The bridge's credential files, removed when dropped.
     pub issued: Option<credentials::Issued>,
+    /// How long the session waits before it drops a droppable message on a congested link, µs.
+    pub wait_before_drop_us: u64,
+}
+
+/// Zenoh's wait before dropping a copy, µs: 0 unless PLATOON_WAIT_BEFORE_DROP_US says (for the
+/// side-by-side measurement of what Zenoh's default of 1000 µs costs).
+fn wait_before_drop_default() -> u64 {
+    std::env::var("PLATOON_WAIT_BEFORE_DROP_US")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
 }
 
 fn secs(s: f64, what: &str) -> anyhow::Result<Duration> {
@@ -265,6 +278,26 @@ impl ZenohArgs {
         if c.get_json(QUEUE).ok() == zenoh::Config::default().get_json(QUEUE).ok() {
             set(&mut c, QUEUE, "16")?;
         }
+        // Only copies, live frames and gain replies are droppable. Zenoh waits this long before it
+        // drops one on a congested link, in the caller's thread: the lock-step loop's, or for what
+        // the hub forwards, the thread that reads the sender's link (its commands next). Not at all,
+        // unless a file sets it.
+        const WAIT_BEFORE_DROP: &str =
+            "transport/link/tx/queue/congestion_control/drop/wait_before_drop";
+        if c.get_json(WAIT_BEFORE_DROP).ok()
+            == zenoh::Config::default().get_json(WAIT_BEFORE_DROP).ok()
+        {
+            set(
+                &mut c,
+                WAIT_BEFORE_DROP,
+                &wait_before_drop_default().to_string(),
+            )?;
+        }
+        let wait_before_drop_us = c
+            .get_json(WAIT_BEFORE_DROP)
+            .ok()
+            .and_then(|j| j.trim().parse().ok())
+            .unwrap_or(0);
         let mode = match (&self.mode, role) {
             (_, Role::Router) => Some("router"),
             (Some(m), _) => Some(m.as_str()),
@@ -321,7 +354,11 @@ impl ZenohArgs {
                     .unwrap_or_default()
             )
         })?;
-        Ok(Opened { session, issued })
+        Ok(Opened {
+            session,
+            issued,
+            wait_before_drop_us,
+        })
     }
 
     /// Adds authentication and access control to `c`; the bridge's credential files come back.
@@ -522,12 +559,13 @@ pub fn spawn_in_process(
     let mut bridge_args = args.clone();
     bridge_args.listen.push(socket.clone());
     let opened = bridge_args.open(Role::Bridge, &bridge_args.keys(first)?)?;
-    let session = opened.session.clone();
+    let (session, opened_wait) = (opened.session.clone(), opened.wait_before_drop_us);
     let mut bridges = vec![ZenohBridge::on(opened, &bridge_args, first)?];
     for s in &platoons[1..] {
         let shared = Opened {
             session: session.clone(),
             issued: None,
+            wait_before_drop_us: opened_wait,
         };
         bridges.push(ZenohBridge::on(shared, &bridge_args, s)?);
     }

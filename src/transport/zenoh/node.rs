@@ -5,7 +5,8 @@
 //! (one control period of latency, as on every transport). Each follower then publishes its own
 //! broadcast on `platoon/<p>/@lockstep/<i>/v2v` (and its observers' copy) and its command, with
 //! its claim's secret attached; the node's last command of a step is sent express, which flushes
-//! the step's messages in one batch.
+//! the step's messages in one batch. A broadcast that another process reads is signed, and one
+//! heard from another process counts only under its sender's signature (`signing`).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -20,7 +21,8 @@ use zenoh::sample::{Locality, SampleKind};
 use zenoh::{Session, Wait};
 
 use super::copies::Copy;
-use super::keys::{self, Keys, Topic};
+use super::keys::{self, Claim, Keys, Topic};
+use super::signing::{self, Signer};
 use super::wire;
 use super::{Role, ZenohArgs};
 use crate::core::{Link, Measurement, V2v, V2vUse};
@@ -36,6 +38,8 @@ pub struct NodeReport {
     pub commands_sent: u64,
     /// Measurements or V2V messages that failed to decode or were out of order, never used.
     pub rejected_messages: u64,
+    /// Of those, broadcasts without their sender's signature (another process with the login?).
+    pub forged_broadcasts: u64,
     /// The run status that ended the node: "finished", "failed", "refused" or "stopped" (by the stop flag).
     pub run_status: String,
     /// The bridge's reason, when it gave one (a refused claim, say).
@@ -75,6 +79,9 @@ struct Slot {
     command_key: KeyExpr<'static>,
     /// Where this follower's own broadcast goes, and its observers' copy, when the platoon's radio is on.
     broadcast_key: Option<(KeyExpr<'static>, Copy)>,
+    /// Whether a follower of another process reads this follower's broadcast: then it goes
+    /// through Zenoh, signed.
+    read_elsewhere: bool,
     /// Where the answers to gain requests go (an observers' key: the operator reads it there).
     reply: Copy,
     measurement: Option<(Measurement, Option<Link>)>,
@@ -97,6 +104,14 @@ struct State {
     local_links: Vec<(u32, usize)>,
     /// Attached to every command: only this session knows it; its claims carry its digest.
     secret: zenoh::bytes::ZBytes,
+    /// Signs the broadcasts that go through Zenoh; its claims carry the verifying key.
+    signer: Signer,
+    /// Vehicle j's broadcasts' verifying key (index j), from the bridge's "running" status.
+    senders: Vec<Option<ed25519_dalek::VerifyingKey>>,
+    /// Per sender, the last broadcast and signature that verified: every slot that reads it
+    /// hears the same sample, and one check is enough.
+    verified: Vec<Option<(Vec<u8>, Vec<u8>)>>,
+    forged: u64,
 }
 
 impl State {
@@ -135,7 +150,11 @@ impl State {
         self.try_step(j);
     }
 
-    fn on_v2v(&mut self, j: usize, from: u32, key: &str, bytes: &[u8]) {
+    fn on_v2v(&mut self, j: usize, from: u32, key: &str, bytes: &[u8], signature: Option<&[u8]>) {
+        if let Err(why) = self.signed_by(from as usize, bytes, signature) {
+            self.forged += 1;
+            return self.reject(key, &why);
+        }
         let v = match wire::decode_v2v(bytes) {
             Ok(v) => v,
             Err(e) => return self.reject(key, &e),
@@ -147,6 +166,48 @@ impl State {
             );
         }
         self.hear(j, key, v);
+    }
+
+    /// Whether `bytes` carry vehicle `from`'s signature, under the key the bridge named for it.
+    fn signed_by(
+        &mut self,
+        from: usize,
+        bytes: &[u8],
+        signature: Option<&[u8]>,
+    ) -> Result<(), String> {
+        let Some(signature) = signature else {
+            return Err(
+                "an unsigned broadcast (another process with the controller login?)".into(),
+            );
+        };
+        if let Some(Some((b, s))) = self.verified.get(from) {
+            if b == bytes && s == signature {
+                return Ok(());
+            }
+        }
+        let Some(Some(key)) = self.senders.get(from) else {
+            return Err(format!(
+                "a broadcast before the bridge named vehicle {from}'s sender"
+            ));
+        };
+        if !signing::verifies(key, bytes, signature) {
+            return Err(format!("a broadcast without vehicle {from}'s sender's signature (another process with the controller login?)"));
+        }
+        if let Some(slot) = self.verified.get_mut(from) {
+            *slot = Some((bytes.to_vec(), signature.to_vec()));
+        }
+        Ok(())
+    }
+
+    /// Takes the senders' verifying keys from the bridge's "running" status.
+    fn on_status(&mut self, status: &wire::RunStatus) {
+        if status.state == "running" && !status.senders.is_empty() {
+            self.senders = status
+                .senders
+                .iter()
+                .map(|k| signing::verifying_key(k))
+                .collect();
+        }
     }
 
     fn hear(&mut self, j: usize, key: &str, v: V2v) {
@@ -205,9 +266,12 @@ impl State {
         if let Some((key, copy)) = &slot.broadcast_key {
             let b = V2v::of_follower(slot.vehicle, &m, &command);
             wire::encode(&b, &mut self.buf);
-            // Other processes through Zenoh; this node's own followers directly (a local put
-            // would call back into this locked state).
-            self.publish(key, false, Locality::Remote, None);
+            // Other processes through Zenoh, signed; this node's own followers directly (a local
+            // put would call back into this locked state).
+            if slot.read_elsewhere {
+                let signature = self.signer.sign(&self.buf);
+                self.publish(key, false, Locality::Remote, Some(signature));
+            }
             if let Err(e) = copy.put(&self.buf) {
                 eprintln!("zenoh controllers: {e:#}");
             }
@@ -348,8 +412,20 @@ impl ControllerNode {
         let zerr = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
         let mut all = crate::assemble::onboard(scenario);
         let radio_on = scenario.radio_on();
+        // In a platoon that changes, the nearest member ahead may be any vehicle ahead.
+        let changing = !scenario.file.manoeuvres.is_empty();
+        let read_elsewhere = |v: usize| {
+            all.iter().enumerate().any(|(k, o)| {
+                let u = k + 1;
+                !vehicles.contains(&u)
+                    && o.as_ref()
+                        .is_some_and(|o| senders(o.v2v_use(), u, changing).contains(&v))
+            })
+        };
+        let elsewhere: Vec<bool> = vehicles.iter().map(|&v| read_elsewhere(v)).collect();
+        let signer = Signer::new();
         let mut slots = Vec::with_capacity(vehicles.len());
-        for &v in vehicles {
+        for (&v, &read_elsewhere) in vehicles.iter().zip(&elsewhere) {
             let Some(onboard) = all[v - 1].take() else {
                 anyhow::bail!(
                     "follower {v}'s law runs inside SUMO (sumo_cc): there is no controller to host"
@@ -374,6 +450,7 @@ impl ControllerNode {
                 } else {
                     None
                 },
+                read_elsewhere,
                 reply: Copy::declare_always(&session, keys.gain_reply(v))?,
                 measurement: None,
                 heard: vec![Heard::default(); v],
@@ -381,8 +458,7 @@ impl ControllerNode {
             });
         }
         let uses: Vec<V2vUse> = slots.iter().map(|s| s.v2v).collect();
-        // In a platoon that changes, the nearest member ahead may be any vehicle ahead.
-        let changing = !scenario.file.manoeuvres.is_empty();
+        let broadcast_key = signer.public_hex();
         let state = Arc::new(Mutex::new(State {
             session: session.clone(),
             slots,
@@ -393,6 +469,10 @@ impl ControllerNode {
             buf: Vec::with_capacity(256),
             local_links: Vec::new(),
             secret: secret.clone().into_bytes().into(),
+            signer,
+            senders: Vec::new(),
+            verified: vec![None; n + 1],
+            forged: 0,
         }));
         let (tx, events) = mpsc::channel();
         let mut subscribers = Vec::new();
@@ -432,19 +512,26 @@ impl ControllerNode {
                         .callback(move |s| {
                             let mut st = st.lock().unwrap_or_else(|p| p.into_inner());
                             let (key, bytes) = (s.key_expr().as_str(), s.payload().to_bytes());
-                            st.on_v2v(j, from as u32, key, &bytes);
+                            let signature = s.attachment().map(|a| a.to_bytes());
+                            st.on_v2v(j, from as u32, key, &bytes, signature.as_deref());
                         })
                         .wait()
                         .map_err(zerr("subscribing to V2V"))?,
                 );
             }
         }
-        let t = tx.clone();
+        let (t, st) = (tx.clone(), state.clone());
         subscribers.push(
             session
                 .declare_subscriber(keys.lockstep_status())
                 .callback(move |s| {
                     let status = wire::decode_status(&s.payload().to_bytes());
+                    // Here, not in the serving loop: it comes before step 0's first broadcast.
+                    if let Ok(status) = &status {
+                        st.lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .on_status(status);
+                    }
                     let _ = t.send(Event::Status(status));
                 })
                 .wait()
@@ -467,7 +554,15 @@ impl ControllerNode {
             .map(|&v| {
                 session
                     .liveliness()
-                    .declare_token(keys.claim(v, &fingerprint, &zid, &keys::digest(&secret)))
+                    .declare_token(keys.claim(
+                        v,
+                        &Claim {
+                            fingerprint: fingerprint.clone(),
+                            zid: zid.clone(),
+                            digest: keys::digest(&secret),
+                            broadcast_key: broadcast_key.clone(),
+                        },
+                    ))
                     .wait()
                     .map_err(zerr("declaring a controller's liveliness"))
             })
@@ -535,6 +630,7 @@ impl ControllerNode {
                 vehicles: self.vehicles.clone(),
                 commands_sent: st.commands_sent,
                 rejected_messages: st.rejected,
+                forged_broadcasts: st.forged,
                 run_status,
                 reason,
                 zid: self.zid.clone(),

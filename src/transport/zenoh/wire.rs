@@ -23,6 +23,10 @@ pub struct RunStatus {
     /// Why the run was refused or failed, when the bridge knows.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// In the "running" status, with the radio on: vehicle j's broadcasts' verifying key (index
+    /// j, hex; see `signing`), its claim's for a hosted follower, the bridge's for the rest.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub senders: Vec<String>,
 }
 
 /// An operator's request on `platoon/<platoon>/<i>/gain`: follower i's gain to a new value.
