@@ -1,5 +1,5 @@
 //! Zenoh transport figures: lock-step round trip per step (p50, p99), the whole paper run over
-//! Zenoh, and steps per second for 8, 64 and 512 followers. Prints figures; asserts nothing.
+//! Zenoh, steps per second for 8, 64 and 512 followers, and a V2V signature's cost. Prints figures; asserts nothing.
 //!
 //! cargo bench --bench zenoh_roundtrip
 
@@ -152,4 +152,42 @@ fn main() {
             steps / local.as_secs_f64()
         );
     }
+
+    // 4. What a signed broadcast costs: one signature and one check of a broadcast's payload.
+    let signer = zt::signing::Signer::new();
+    let key = zt::signing::verifying_key(&signer.public_hex()).unwrap();
+    let mut payload = Vec::new();
+    zt::wire::encode(
+        &platoon::core::V2v {
+            vehicle: 4,
+            seq: 12_345,
+            speed_mps: 13.000137385346266,
+            accel_mps2: -0.0006669519986735819,
+            desired_accel_mps2: 0.00001276995635,
+        },
+        &mut payload,
+    );
+    let (mut signs, mut checks) = (Vec::new(), Vec::new());
+    for _ in 0..10_000 {
+        let t0 = Instant::now();
+        let signature = std::hint::black_box(signer.sign(&payload))
+            .to_bytes()
+            .to_vec();
+        signs.push(t0.elapsed());
+        let t0 = Instant::now();
+        assert!(std::hint::black_box(zt::signing::verifies(
+            &key, &payload, &signature
+        )));
+        checks.push(t0.elapsed());
+    }
+    signs.sort();
+    checks.sort();
+    println!(
+        "V2V signature of a {} B broadcast: sign p50 {:.1} us, verify p50 {:.1} us (p99 {:.1} and {:.1} us)",
+        payload.len(),
+        pct(&signs, 0.5),
+        pct(&checks, 0.5),
+        pct(&signs, 0.99),
+        pct(&checks, 0.99)
+    );
 }

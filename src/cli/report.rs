@@ -26,6 +26,9 @@ pub fn finish(
     if let Some(rt) = &summary.real_time {
         println!("{}", real_time_line(rt));
     }
+    if let Some(w) = &summary.lock_step {
+        println!("{}", lock_step_line(w));
+    }
     let mut code = if summary.ok { 0 } else { 1 };
     if !args.no_check {
         match envelope {
@@ -90,6 +93,19 @@ pub fn finish_fleet(
     }
     joined?;
     Ok(if fleet_summary.ok { 0 } else { 1 })
+}
+
+/// Where the Zenoh bridge's lock-step loop spent its time.
+pub fn lock_step_line(w: &crate::transport::LockStepWaits) -> String {
+    format!(
+        "lock step: {:.3} s waiting for controllers, {:.3} s serving observers ({:.3} s of it CPU); blocked in {} of {} observer sections ({:.3} ms)",
+        w.waiting_for_controllers_s,
+        w.observer_work_s,
+        w.observer_cpu_s,
+        w.observer_blocked_sections,
+        w.observer_sections,
+        w.observer_blocked_s * 1e3
+    )
 }
 
 /// How a `--real-time` run kept to the wall clock.

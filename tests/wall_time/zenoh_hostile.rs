@@ -127,6 +127,7 @@ struct Split {
 impl Split {
     /// Asserts that every process of the run exited 0.
     fn ok(self) -> Self {
+        eprintln!("lock_step {}", self.lock_step);
         for (c, what) in self.controls.iter().zip(["control 1-4", "control 5-8"]) {
             assert!(
                 c.status.success(),
@@ -273,7 +274,12 @@ fn local_trace(s: &Path, out: &Path) -> Vec<u8> {
 /// and with them the bridge's lock-step loop never blocked serving an observer (its own count of
 /// voluntary context switches in those sections, which CPU contention does not move). The
 /// wall times are printed as a report, not judged: on 2 cores they move with the load.
-fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> Vec<Child>) {
+fn unaffected(
+    name: &str,
+    extra: usize,
+    flags: &[&str],
+    attach: &mut dyn FnMut(&str, &Path) -> Vec<Child>,
+) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let tmp = tempfile::tempdir().unwrap();
     let s = paper(tmp.path(), name, 15.0);
@@ -285,7 +291,7 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
             name,
             None,
             0,
-            &[],
+            flags,
             &mut |_, _| vec![],
             &mut |_, _| {},
         )
@@ -298,7 +304,7 @@ fn unaffected(name: &str, extra: usize, attach: &mut dyn FnMut(&str, &Path) -> V
         name,
         None,
         extra,
-        &[],
+        flags,
         attach,
         &mut |_, _| {},
     )
@@ -353,7 +359,7 @@ fn never_blocked_on_observers(lock_step: &serde_json::Value, name: &str) {
 fn an_observer_whose_callback_blocks_longer_than_the_run_changes_nothing() {
     let Some(py) = python() else { return };
     let name = "zo_stalled";
-    unaffected(name, 1, &mut |ep, cred| {
+    unaffected(name, 1, &[], &mut |ep, cred| {
         vec![misbehave(&py, ep, cred, name, &["--stall-s", "600"])]
     });
 }
@@ -362,7 +368,10 @@ fn an_observer_whose_callback_blocks_longer_than_the_run_changes_nothing() {
 fn a_reader_at_a_tenth_of_the_rate_and_one_whose_socket_is_not_read_change_nothing() {
     let Some(py) = python() else { return };
     let name = "zo_slow";
-    unaffected(name, 2, &mut |ep, cred| {
+    // Paced, the 15 s run outlasts the SIGSTOPped observer's 10 s Zenoh lease: the bridge
+    // closes its link mid-run. (Zenoh's TCP linger made that close block its one worker for
+    // 10 s, and the run missed its deadlines; .cargo/config.toml sets it to 0.)
+    unaffected(name, 2, &["--real-time"], &mut |ep, cred| {
         let slow = misbehave(&py, ep, cred, name, &["--slow"]);
         // Its token must reach the bridge before SIGSTOP, or the run waits for it in vain.
         let frozen = misbehave(&py, ep, cred, name, &["--settle-s", "1"]);
@@ -481,7 +490,7 @@ fn a_dashboard_page_that_stops_reading_its_event_stream_changes_nothing() {
     }
     let name = "zo_dashboard";
     let mut page = None;
-    unaffected(name, 1, &mut |ep, cred| {
+    unaffected(name, 1, &[], &mut |ep, cred| {
         let mut dashboard = spawn(&[
             "dashboard",
             "--connect",
