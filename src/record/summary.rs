@@ -137,7 +137,7 @@ pub struct Summary {
     /// Where the Zenoh bridge's lock-step loop spent its time, the observers' share apart; absent
     /// on the local transport.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lock_step: Option<crate::transport::LockStepWaits>,
+    pub lock_step: Option<LockStepWaits>,
     /// Every gain edit a controller handled, taken or refused, with its step.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub gain_edits: Vec<GainEditRecord>,
@@ -156,6 +156,27 @@ fn none_overflowed(v: &[u64]) -> bool {
 pub struct Departure {
     pub step: u64,
     pub time_s: f64,
+}
+
+/// Where a bridge's lock-step loop spent its time over a run (wall clock, so the machine's load
+/// moves it), and how often serving the observers made it block, which the load does not.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LockStepWaits {
+    pub steps: u64,
+    /// From the step's last measurement put to its last command in (or the deadline).
+    pub waiting_for_controllers_s: f64,
+    /// Encoding and putting the observers' copies and live frames, and matching their
+    /// subscriptions; a step's copies count as a section only when an observer wants one.
+    pub observer_work_s: f64,
+    /// Of that, the thread's own CPU time (getrusage, µs resolution); the rest it was preempted or blocked.
+    pub observer_cpu_s: f64,
+    pub observer_sections: u64,
+    /// Observer sections in which the loop's thread blocked (a voluntary context switch), and their time.
+    pub observer_blocked_sections: u64,
+    pub observer_blocked_s: f64,
+    pub observer_longest_section_ms: f64,
+    /// How long Zenoh waits before it drops a copy on a congested link, µs (the session's setting).
+    pub wait_before_drop_us: u64,
 }
 
 /// Pacing of a run at wall-clock speed (`--real-time`).
@@ -275,7 +296,7 @@ pub struct RunFacts<'a> {
     /// Follower i's V2V receptions at index i - 1.
     pub v2v: Vec<LinkCounts>,
     pub real_time: Option<RealTime>,
-    pub lock_step: Option<crate::transport::LockStepWaits>,
+    pub lock_step: Option<LockStepWaits>,
     pub gain_edits: Vec<GainEditRecord>,
     /// Follower i's gain requests refused for a full queue, at index i - 1.
     pub gain_requests_overflowed: Vec<u64>,

@@ -6,6 +6,7 @@ pub mod local;
 pub mod zenoh;
 
 use crate::core::Command;
+pub use crate::record::summary::LockStepWaits;
 use crate::world::Sensed;
 
 /// Counters a transport keeps over a run.
@@ -17,26 +18,6 @@ pub struct TransportStats {
     pub rejected_messages: u64,
     /// Of those, commands not on their follower's claimed key (another session with the login).
     pub foreign_commands: u64,
-}
-
-/// Where a bridge's lock-step loop spent its time over a run (wall clock, so the machine's load
-/// moves it), and how often serving the observers made it block, which the load does not.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct LockStepWaits {
-    pub steps: u64,
-    /// From the step's last measurement put to its last command in (or the deadline).
-    pub waiting_for_controllers_s: f64,
-    /// Encoding and putting the observers' copies and live frames, and matching their subscriptions.
-    pub observer_work_s: f64,
-    /// Of that, the thread's own CPU time (getrusage, µs resolution); the rest it was preempted or blocked.
-    pub observer_cpu_s: f64,
-    pub observer_sections: u64,
-    /// Observer sections in which the loop's thread blocked (a voluntary context switch), and their time.
-    pub observer_blocked_sections: u64,
-    pub observer_blocked_s: f64,
-    pub observer_longest_section_ms: f64,
-    /// How long Zenoh waits before it drops a copy on a congested link, µs (the session's setting).
-    pub wait_before_drop_us: u64,
 }
 
 /// Lock-step exchange: step k's sensed data out, step k's commands (or their fallbacks) back.

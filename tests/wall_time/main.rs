@@ -1,5 +1,6 @@
-//! Tests that compare wall times: a run with a hostile client against the same run without it.
-//! They run in their own binary, after `tests/it/`, so that no other test shares the cores with them.
+//! Hostile clients of a run, in real processes: a run with one against the same run without it.
+//! Their verdicts rest on trace bytes and the bridge's own counts, never on wall times (printed as
+//! a report); they run in their own binary, after `tests/it/`, so that their report is quieter.
 
 #[path = "../it/zenoh_support/mod.rs"]
 mod zenoh_support;

@@ -1,10 +1,11 @@
 //! Hostile and broken clients of a run: stalled, slow, unread and churning observers, a dashboard
 //! page that stops reading, and an impostor with the controller login, beside a bridge and two
 //! `control` processes, all real processes on loopback TCP with the run's logins. Watching never
-//! changes a run: the same trace bytes as without the observers, and about the same stepping
-//! time as the test's own well-behaved observer sees it (first to last measurement). Only the
-//! claimed controller commands: an impostor's commands change nothing, and its claim fails the
-//! run by both names. Needs the venv: `bash python_bridge/setup_venv.sh`.
+//! changes a run: the same trace bytes as without the observers, and the bridge's lock-step loop
+//! never blocked serving them (its own count; the stepping times the test's observer sees are
+//! printed, not judged). Only the claimed controller commands: an impostor's commands change
+//! nothing, and its claim fails the run by both names. Only a vehicle's sender speaks for it on
+//! the radio: forged broadcasts change nothing. Needs the venv: `bash python_bridge/setup_venv.sh`.
 
 use crate::zenoh_support;
 

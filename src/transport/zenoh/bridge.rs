@@ -695,6 +695,10 @@ impl Transport for ZenohBridge {
         }
         // The copies after the step's batch has gone: observers never delay it.
         let (copies, broadcasts) = (&self.measurement_copies, &self.broadcast_keys);
+        let broadcast_copies = broadcasts.iter().flatten().map(|(_, c)| c);
+        if !copies.iter().chain(broadcast_copies).any(Copy::wanted) {
+            return Ok(());
+        }
         let (hosted, buf) = (&self.hosted, &mut self.buf);
         self.waits.observers(|| {
             for b in &sensed.broadcasts {
@@ -790,15 +794,17 @@ impl Transport for ZenohBridge {
         }
         self.gains.at_step(seq, commands);
         let (copies, hosted, buf) = (&self.command_copies, &self.hosted, &mut self.buf);
-        self.waits.observers(|| {
-            for (i, c) in commands.iter().enumerate() {
-                if hosted[i] && copies[i].wanted() {
-                    wire::encode(c, buf);
-                    copies[i].put(buf)?;
+        if copies.iter().any(Copy::wanted) {
+            self.waits.observers(|| {
+                for (i, c) in commands.iter().enumerate() {
+                    if hosted[i] && copies[i].wanted() {
+                        wire::encode(c, buf);
+                        copies[i].put(buf)?;
+                    }
                 }
-            }
-            anyhow::Ok(())
-        })?;
+                anyhow::Ok(())
+            })?;
+        }
         self.steps_run += 1;
         Ok(())
     }
