@@ -159,7 +159,7 @@ fn a_command_that_misses_the_deadline_holds_the_previous_force_and_is_recorded()
     let _token = silent
         .liveliness()
         .declare_token(format!(
-            "platoon/zt_late/8/controller/{}/silent/d0",
+            "platoon/zt_late/8/controller/{}/silent/d0/k0",
             s.fingerprint()
         ))
         .wait()
@@ -196,7 +196,7 @@ fn a_controller_that_keeps_missing_the_deadline_fails_the_run_by_name() {
     let _token = silent
         .liveliness()
         .declare_token(format!(
-            "platoon/zt_stuck/8/controller/{}/silent/d0",
+            "platoon/zt_stuck/8/controller/{}/silent/d0/k0",
             s.fingerprint()
         ))
         .wait()

@@ -129,7 +129,17 @@ fn same_trace_everywhere(base: &str, name: &str, link: Link, tables: &str) -> St
     assert!(summary.contains("\"late_commands\": 0"), "{summary}");
     assert!(summary.contains("\"rejected_messages\": 0"), "{summary}");
     let local_summary = std::fs::read_to_string(tmp.path().join("local/summary.json")).unwrap();
-    let realism = |s: &str| s[s.find("\"realism\"").unwrap_or(0)..].to_string();
+    // From the realism figures on, without the bridge's own timing (`lock_step`, Zenoh only).
+    let realism = |s: &str| {
+        let s = match s.find(",\n  \"lock_step\": {") {
+            Some(i) => {
+                let end = i + s[i..].find("\n  }").expect("lock_step's end") + 4;
+                format!("{}{}", &s[..i], &s[end..])
+            }
+            None => s.to_string(),
+        };
+        s[s.find("\"realism\"").unwrap_or(0)..].to_string()
+    };
     assert_eq!(
         realism(&local_summary),
         realism(&summary),

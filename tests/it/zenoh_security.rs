@@ -173,7 +173,7 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
     let _claim = attacker
         .liveliness()
         .declare_token(format!(
-            "{prefix}/3/controller/{}/attacker/d0",
+            "{prefix}/3/controller/{}/attacker/d0/k0",
             s.fingerprint()
         ))
         .wait();

@@ -434,7 +434,7 @@ impl ZenohBridge {
     fn on_claim(&mut self, key: &str, vehicle: usize, claim: Option<Claim>, alive: bool) {
         let n = self.alive.len();
         let Some(claim) = claim else {
-            return self.refuse(format!("a controller claims follower {vehicle} with the malformed token {key} (expected .../controller/<fingerprint>/<zenoh id>/<digest>)"));
+            return self.refuse(format!("a controller claims follower {vehicle} with the malformed token {key} (expected .../controller/<fingerprint>/<zenoh id>/<digest>/<verifying key>)"));
         };
         let zid = claim.zid.clone();
         if !(1..=n).contains(&vehicle) || !self.hosted[vehicle - 1] {
