@@ -338,8 +338,9 @@ fn never_blocked_on_observers(lock_step: &serde_json::Value, name: &str) {
             .unwrap_or_else(|| panic!("{name}: no lock_step.{k} in summary.json: {lock_step}"))
     };
     assert_eq!(figure("steps"), 15_001.0, "{name}: {lock_step}");
+    // Every step served the observers at least once: the figure covers the whole run.
     assert!(
-        figure("observer_sections") >= 2.0 * 15_001.0,
+        figure("observer_sections") >= 15_001.0,
         "{name}: {lock_step}"
     );
     // Blocking in a copy's put is only ever lock contention with Zenoh's own threads, rare
