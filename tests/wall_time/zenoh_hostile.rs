@@ -606,11 +606,7 @@ fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the
         forged.trace == reference,
         "the impostor's commands changed the trace"
     );
-    let answered: u64 = said
-        .split("answered=")
-        .nth(1)
-        .and_then(|r| r.split_whitespace().next()?.parse().ok())
-        .unwrap_or_else(|| panic!("impostor.py: {said}"));
+    let answered = said_count(&said, "answered");
     assert!(
         answered > 1000,
         "the impostor answered {answered} measurements"
@@ -679,7 +675,15 @@ fn an_impostor_with_the_controller_login_changes_nothing_and_its_claim_fails_the
     );
 }
 
-/// The bridge's exit code and the controls' forged-broadcast counts of a split run.
+/// The count impostor.py printed as `<what>=N`.
+fn said_count(said: &str, what: &str) -> u64 {
+    said.split(&format!("{what}="))
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next()?.parse().ok())
+        .unwrap_or_else(|| panic!("impostor.py said no {what}: {said}"))
+}
+
+/// The controls' forged-broadcast counts of a split run, from their last lines.
 fn forged_counts(split: &Split) -> Vec<u64> {
     split
         .controls
@@ -738,11 +742,7 @@ fn a_forged_broadcast_changes_nothing_even_when_another_process_hears_it_first_a
             &mut |_, _| {},
         );
         let said = said.unwrap().lock().unwrap().clone();
-        let sent: u64 = said
-            .split("forged_v2v=")
-            .nth(1)
-            .and_then(|r| r.split_whitespace().next()?.parse().ok())
-            .unwrap_or_else(|| panic!("impostor.py: {said}"));
+        let sent = said_count(&said, "forged_v2v");
         assert!(
             split.trace == reference.1,
             "{law}: vehicle {forged}'s forged broadcasts changed the trace"
