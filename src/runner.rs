@@ -335,9 +335,11 @@ impl<'a> Member<'a> {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
         let trace_path = dir.as_ref().map(|d| d.join("trace.csv"));
+        let recorded = crate::assemble::recorded(scenario);
+        let law_limits = recorded.iter().map(|f| f.law_limits).collect();
         let recorder = Recorder::create(
             trace_path.as_deref(),
-            crate::assemble::recorded(scenario),
+            recorded,
             scenario.control_period_s,
             opts.trace_every,
         )?;
@@ -346,7 +348,7 @@ impl<'a> Member<'a> {
         let windows = [summary::windows(o), opts.windows.clone()].concat();
         Ok(Self {
             scenario,
-            figures: Figures::new(n, &windows, o.transient_s),
+            figures: Figures::new(n, &windows, o.transient_s).with_law_limits(law_limits),
             series: (opts.plots && dir.is_some()).then(|| PlotSeries::new(n)),
             frames: (opts.animate && dir.is_some()).then(|| Frames::new(n, scenario.steps)),
             dir,

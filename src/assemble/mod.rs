@@ -75,6 +75,9 @@ pub fn recorded(s: &Scenario) -> Vec<FollowerRecord> {
                 },
                 |c| c.spacing(),
             ),
+            law_limits: controllers[i]
+                .as_ref()
+                .and_then(AnyController::force_limits),
         })
         .collect()
 }

@@ -17,7 +17,7 @@
 use super::dsc::DscGains;
 
 /// The law's own bounds on its force: the nominal car's traction and braking, N.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ForceLimits {
     pub max_traction_n: f64,
     pub max_braking_n: f64,

@@ -2,6 +2,7 @@
 //! stepped at period T.
 
 use super::acc::{Acc, AccParams};
+use super::anti_windup::ForceLimits;
 use super::degraded_cacc::{DegradedCacc, DegradedCaccParams};
 use super::dsc::DscGains;
 use super::eso::EsoGains;
@@ -151,6 +152,16 @@ pub enum AnyController {
     Linear(Linear),
     /// A desired-acceleration law (ACC, PATH CACC, Ploeg) above the lower-level force step.
     Accel(AccelLaw<UpperLaw>),
+}
+
+impl AnyController {
+    /// The law's own bounds on its force, if it limits it.
+    pub fn force_limits(&self) -> Option<ForceLimits> {
+        match self {
+            AnyController::EtEsoDsc(c) => c.limits,
+            AnyController::Linear(_) | AnyController::Accel(_) => None,
+        }
+    }
 }
 
 impl Controller for AnyController {

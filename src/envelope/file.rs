@@ -97,6 +97,34 @@ struct TriggersTable {
     min_saved_share: Option<PerFollower>,
 }
 
+/// `[[comfort]]`: bounds on what the law asks of the car, any of them (see `rule::COMFORT`).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ComfortTable {
+    window_s: Window,
+    followers: Option<Vec<u32>>,
+    max_rms_jerk_mps3: Option<PerFollower>,
+    max_abs_jerk_1s_mps3: Option<PerFollower>,
+    max_decel_2s_mps2: Option<PerFollower>,
+    max_on_law_limits_share: Option<PerFollower>,
+    max_on_actuator_limits_share: Option<PerFollower>,
+    max_force_reversals_per_s: Option<PerFollower>,
+}
+
+impl ComfortTable {
+    /// The stated bounds, in `rule::COMFORT` order.
+    fn bounds(&self) -> [&Option<PerFollower>; 6] {
+        [
+            &self.max_rms_jerk_mps3,
+            &self.max_abs_jerk_1s_mps3,
+            &self.max_decel_2s_mps2,
+            &self.max_on_law_limits_share,
+            &self.max_on_actuator_limits_share,
+            &self.max_force_reversals_per_s,
+        ]
+    }
+}
+
 /// `[[string_stability]]`: each listed follower against the one listed before it.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -127,6 +155,8 @@ struct EnvelopeFile {
     triggers: Vec<TriggersTable>,
     #[serde(default)]
     string_stability: Vec<StringStabilityTable>,
+    #[serde(default)]
+    comfort: Vec<ComfortTable>,
 }
 
 fn fixed(
@@ -172,6 +202,20 @@ impl EnvelopeFile {
                 (&rule::TRIGGERS, &t.max_count),
                 (&rule::SAVED_SHARE, &t.min_saved_share),
             ] {
+                if let Some(b) = b {
+                    out.push(fixed(q, k, t.window_s, &t.followers, b));
+                }
+            }
+        }
+        for (k, t) in self.comfort.iter().enumerate() {
+            if t.bounds().iter().all(|b| b.is_none()) {
+                return Err(InputError::new(
+                    path,
+                    format!("comfort[{}]", k + 1),
+                    "states no bound (max_rms_jerk_mps3, max_abs_jerk_1s_mps3, max_decel_2s_mps2, max_on_law_limits_share, max_on_actuator_limits_share or max_force_reversals_per_s)",
+                ));
+            }
+            for (q, b) in rule::COMFORT.iter().zip(t.bounds()) {
                 if let Some(b) = b {
                     out.push(fixed(q, k, t.window_s, &t.followers, b));
                 }

@@ -96,8 +96,9 @@ impl RunRecord {
         mut series: Option<&mut PlotSeries>,
     ) -> Result<(Trace, Figures), InputError> {
         let s = &self.summary;
-        // The transient only shapes inter-event times, which come from summary.json.
-        let mut fig = Figures::new(s.followers.len(), windows, 0.0);
+        let limits = s.followers.iter().map(|f| f.law_force_limits).collect();
+        let mut fig =
+            Figures::new(s.followers.len(), windows, s.transient_s).with_law_limits(limits);
         let trace = Trace::read(&self.dir.join("trace.csv"), s.trace_every, |r| {
             fig.push(r);
             if let Some(p) = series.as_deref_mut() {

@@ -53,7 +53,7 @@ impl Margin {
     /// The least slack on a quantity counted in `unit`.
     fn floor(&self, unit: Unit) -> f64 {
         match unit {
-            Unit::Metre => self.floor_m,
+            Unit::Metre | Unit::Rate => self.floor_m,
             Unit::Newton => self.floor_force_n,
             Unit::Count | Unit::Share => self.floor_count,
         }

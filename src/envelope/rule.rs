@@ -3,6 +3,7 @@
 //! in the envelope file and how the figures give it. Pure.
 
 use super::report::Sense;
+use crate::record::comfort::Comfort;
 use crate::record::figures::{Figures, Window};
 
 /// What a quantity is counted in: it picks the recording floor and how a bound is written.
@@ -12,6 +13,8 @@ pub enum Unit {
     Newton,
     Count,
     Share,
+    /// m/s^2, m/s^3 or 1/s: recorded with the metre's floor.
+    Rate,
 }
 
 /// A value and, when known, the time it was seen, s.
@@ -117,6 +120,114 @@ pub static SAVED_SHARE: Quantity = Quantity {
     needs_eso: true,
     read: saved_share,
 };
+
+fn comfort(f: &Figures, i: u32, w: Window) -> Comfort {
+    f.on(i, w).comfort.comfort()
+}
+
+fn rms_jerk(f: &Figures, i: u32, w: Window) -> Reading {
+    comfort(f, i, w).rms_jerk_mps3.map(|x| (x, None))
+}
+
+fn jerk_1s(f: &Figures, i: u32, w: Window) -> Reading {
+    comfort(f, i, w).max_abs_jerk_1s_mps3.map(|x| (x, None))
+}
+
+fn decel_2s(f: &Figures, i: u32, w: Window) -> Reading {
+    comfort(f, i, w).max_decel_2s_mps2.map(|x| (x, None))
+}
+
+/// A law without limits of its own is never on them.
+fn on_law_limits(f: &Figures, i: u32, w: Window) -> Reading {
+    let c = comfort(f, i, w);
+    c.on_law_limits_share
+        .or(c.rms_force_n.map(|_| 0.0))
+        .map(|x| (x, None))
+}
+
+/// A car without an actuator model is never on its limits.
+fn on_actuator_limits(f: &Figures, i: u32, w: Window) -> Reading {
+    let c = comfort(f, i, w);
+    c.on_actuator_limits_share
+        .or(c.rms_force_n.map(|_| 0.0))
+        .map(|x| (x, None))
+}
+
+fn reversals(f: &Figures, i: u32, w: Window) -> Reading {
+    comfort(f, i, w).force_reversals_per_s.map(|x| (x, None))
+}
+
+/// A `[[comfort]]` bound from above; on the whole run, after `objectives.transient_s`.
+const fn comfort_bound(
+    key: &'static str,
+    label: &'static str,
+    unit: Unit,
+    read: fn(&Figures, u32, Window) -> Reading,
+) -> Quantity {
+    Quantity {
+        table: "comfort",
+        key,
+        label,
+        unit,
+        sense: Sense::AtMost,
+        range: if matches!(unit, Unit::Share) {
+            [0.0, 1.0]
+        } else {
+            POSITIVE
+        },
+        needs_eso: false,
+        read,
+    }
+}
+
+/// RMS jerk <= max_rms_jerk_mps3.
+pub static RMS_JERK: Quantity =
+    comfort_bound("max_rms_jerk_mps3", "RMS jerk m/s^3", Unit::Rate, rms_jerk);
+/// ISO 15622's jerk over 1 s <= max_abs_jerk_1s_mps3.
+pub static JERK_1S: Quantity = comfort_bound(
+    "max_abs_jerk_1s_mps3",
+    "jerk over 1 s m/s^3",
+    Unit::Rate,
+    jerk_1s,
+);
+/// ISO 15622's deceleration over 2 s <= max_decel_2s_mps2.
+pub static DECEL_2S: Quantity = comfort_bound(
+    "max_decel_2s_mps2",
+    "decel over 2 s m/s^2",
+    Unit::Rate,
+    decel_2s,
+);
+/// Share of steps on the law's own force limits <= max_on_law_limits_share.
+pub static ON_LAW_LIMITS: Quantity = comfort_bound(
+    "max_on_law_limits_share",
+    "on law limits",
+    Unit::Share,
+    on_law_limits,
+);
+/// Share of steps on the actuator's limits <= max_on_actuator_limits_share.
+pub static ON_ACTUATOR_LIMITS: Quantity = comfort_bound(
+    "max_on_actuator_limits_share",
+    "on actuator limits",
+    Unit::Share,
+    on_actuator_limits,
+);
+/// Force sign reversals per s <= max_force_reversals_per_s.
+pub static FORCE_REVERSALS: Quantity = comfort_bound(
+    "max_force_reversals_per_s",
+    "force reversals 1/s",
+    Unit::Rate,
+    reversals,
+);
+
+/// Every `[[comfort]]` bound, in its table's key order.
+pub static COMFORT: [&Quantity; 6] = [
+    &RMS_JERK,
+    &JERK_1S,
+    &DECEL_2S,
+    &ON_LAW_LIMITS,
+    &ON_ACTUATOR_LIMITS,
+    &FORCE_REVERSALS,
+];
 
 /// peak|e_i| <= (1 + tolerance_ratio) peak|e_(i-1)| + tolerance_m.
 pub static STRING_STABILITY: Quantity = Quantity {

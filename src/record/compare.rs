@@ -9,6 +9,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
+use super::comfort::Comfort;
 use super::figures::Figures;
 use super::plots::{self, Curve, CurveChart};
 use super::series::{Decimated, PlotSeries};
@@ -120,6 +121,8 @@ pub struct Row {
     /// max over i = 2..N of ||e_i||_inf / ||e_{i-1}||_inf over the whole run.
     pub string_gain_linf: Option<f64>,
     pub v2v: V2vUse,
+    /// The worst follower's comfort and actuator figures after the transient.
+    pub comfort: Comfort,
     /// The run's manoeuvres (summary.json's), when it has any.
     pub manoeuvres: Vec<super::manoeuvres::ManoeuvreReport>,
 }
@@ -236,6 +239,10 @@ pub fn row(run: &LawRun, windows_s: &[[f64; 2]]) -> Row {
         string_gain_l2: string_gain(&l2),
         string_gain_linf: string_gain(&linf),
         v2v: run.v2v,
+        comfort: all
+            .clone()
+            .map(|i| fig.whole(i).comfort.comfort())
+            .fold(Comfort::default(), |a, b| a.worst_with(&b)),
         manoeuvres: run.summary.manoeuvres.clone(),
     }
 }
@@ -283,10 +290,11 @@ impl Table {
                 "control_energy_n2s",
                 "string_gain_l2",
                 "string_gain_linf",
-                "v2v",
             ]
             .map(String::from),
         );
+        h.extend(Comfort::COLUMNS.iter().map(|c| c.0.to_string()));
+        h.push("v2v".into());
         h
     }
 
@@ -306,8 +314,9 @@ impl Table {
             csv_number(Some(r.control_energy_n2s)),
             csv_number(r.string_gain_l2),
             csv_number(r.string_gain_linf),
-            v2v_label(r.v2v).into(),
         ]);
+        v.extend(r.comfort.values().map(csv_number));
+        v.push(v2v_label(r.v2v).into());
         v
     }
 
@@ -342,10 +351,11 @@ impl Table {
                 "energy (N²s)",
                 "gain L2",
                 "gain L∞",
-                "V2V",
             ]
             .map(String::from),
         );
+        head.extend(Comfort::COLUMNS.iter().map(|c| c.1.to_string()));
+        head.push("V2V".into());
         let mut out = format!("| {} |\n|", head.join(" | "));
         for i in 0..head.len() {
             out += if (5..head.len() - 1).contains(&i) {
@@ -416,8 +426,15 @@ impl Table {
             md_number(Some(r.control_energy_n2s), 3, true),
             md_number(r.string_gain_l2, 3, false),
             md_number(r.string_gain_linf, 3, false),
-            v2v_label(r.v2v).into(),
         ]);
+        v.extend(
+            r.comfort
+                .values()
+                .into_iter()
+                .zip(Comfort::COLUMNS)
+                .map(|(x, c)| md_number(x, c.2, false)),
+        );
+        v.push(v2v_label(r.v2v).into());
         v
     }
 
@@ -431,6 +448,10 @@ impl Table {
         let _ = writeln!(
             n,
             "energy: the sum over followers and control steps of u² T (N² s), u the traction force and T the control period."
+        );
+        let _ = writeln!(
+            n,
+            "comfort (after `objectives.transient_s`, the worst follower's): RMS jerk; ISO 15622's jerk averaged over 1 s and deceleration averaged over 2 s; the share of steps with the force on the law's own limits and on the actuator's; sign reversals of the force per s; RMS force. `-`: the law has no limits of its own, or the car no actuator model."
         );
         let _ = writeln!(
             n,

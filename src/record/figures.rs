@@ -6,7 +6,9 @@
 
 use std::collections::BTreeMap;
 
+use super::comfort::{ComfortTally, Sample};
 use super::trace::TraceRow;
+use crate::core::anti_windup::ForceLimits;
 use crate::core::controller::LawKind;
 use crate::core::{CommandStatus, Mode};
 
@@ -71,6 +73,8 @@ pub struct WindowFigures {
     pub triggers: u64,
     /// Samples on the window.
     pub samples: u64,
+    /// Jerk, force limits and reversals; on the whole run, only after the transient.
+    pub comfort: ComfortTally,
 }
 
 /// One follower's figures over the run.
@@ -171,6 +175,8 @@ pub struct Figures {
     pub leader: LeaderTally,
     /// Steps seen (rows of the leader).
     pub steps: u64,
+    /// Follower i's own force limits at index i - 1 (None: its law has none).
+    law_limits: Vec<Option<ForceLimits>>,
     /// Status names seen so far: serialised once, not per row.
     names: Vec<(CommandStatus, String)>,
 }
@@ -194,8 +200,16 @@ impl Figures {
             followers: vec![tally; n],
             leader: LeaderTally::default(),
             steps: 0,
+            law_limits: vec![None; n],
             names: Vec::new(),
         }
+    }
+
+    /// The same figures judging follower i's force against its law's limits at index i - 1.
+    pub fn with_law_limits(mut self, limits: Vec<Option<ForceLimits>>) -> Self {
+        self.law_limits = limits;
+        self.law_limits.resize(self.followers.len(), None);
+        self
     }
 
     /// Follower by follower and window by window, the worst of `self` and `other` (the same
@@ -224,6 +238,7 @@ impl Figures {
                         }
                     }
                 }
+                x.comfort.worst_with(&y.comfort);
                 x.triggers = x.triggers.max(y.triggers);
                 x.samples = x.samples.min(y.samples);
             }
@@ -290,10 +305,20 @@ impl Figures {
         let status = r.command_status.map(|c| self.name(c).to_string());
         let (t, fired) = (r.time_s, r.triggered.unwrap_or(false));
         let f = &mut self.followers[r.vehicle as usize - 1];
+        let limits = self.law_limits[r.vehicle as usize - 1].as_ref();
+        let sample = Sample {
+            time_s: t,
+            accel_mps2: r.accel_mps2,
+            force_n: u,
+            saturated: r.saturated,
+        };
         f.law = r.law;
         f.has_eso |= r.q_hat_mps3.is_some();
         for (w, fig) in self.windows.iter().zip(&mut f.windows) {
             if in_window(t, *w) {
+                if w.is_some() || t >= self.transient_s - EDGE_S {
+                    fig.comfort.push(sample, limits);
+                }
                 keep_max(&mut fig.peak_abs_error_m, e.abs(), t);
                 keep_max(&mut fig.peak_abs_force_n, u.abs(), t);
                 keep_min(&mut fig.min_gap_m, gap, t);
@@ -352,6 +377,11 @@ impl Figures {
         (samples > 0).then(|| 1.0 - n as f64 / samples as f64)
     }
 
+    /// Follower `i`'s (from 1) law's own force limits, if it has any.
+    pub fn law_limits(&self, i: u32) -> Option<ForceLimits> {
+        self.law_limits[i as usize - 1]
+    }
+
     /// The figures of follower `i` (from 1) on the whole run.
     pub fn whole(&self, i: u32) -> &WindowFigures {
         &self.followers[i as usize - 1].windows[0]
@@ -378,6 +408,7 @@ mod tests {
             min_gap_m: Some((3.0, 4.0)),
             triggers: 5,
             samples: 100,
+            ..WindowFigures::default()
         };
         b.followers[0].windows[0] = WindowFigures {
             peak_abs_error_m: Some((0.5, 1.0)),
@@ -385,6 +416,7 @@ mod tests {
             min_gap_m: Some((2.0, 5.0)),
             triggers: 7,
             samples: 100,
+            ..WindowFigures::default()
         };
         a.worst_with(&b).unwrap();
         let w = &a.followers[0].windows[0];

@@ -3,6 +3,7 @@
 
 pub mod across;
 pub mod animation;
+pub mod comfort;
 pub mod compare;
 pub mod figures;
 pub mod fleet;

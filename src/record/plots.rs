@@ -43,6 +43,64 @@ pub fn spacing_errors(series: &PlotSeries, path: &Path, title: &str) -> anyhow::
     root.present().map_err(err)
 }
 
+/// One panel of `actuation`: every follower's series of `of` against time.
+fn panel(
+    area: &style::Area,
+    series: &PlotSeries,
+    of: &[super::series::Decimated],
+    title: &str,
+    y_desc: &str,
+) -> anyhow::Result<()> {
+    let curves: Vec<Vec<(f64, f64)>> = of.iter().map(|d| d.points()).collect();
+    let (lo, hi) = range(curves.iter().flatten().map(|p| p.1));
+    let x = 0.0..series.end_time_s.max(1e-3);
+    let mut chart = style::chart(area, title, 70, x, lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(y_desc)
+        .draw()
+        .map_err(err)?;
+    for (i, pts) in curves.into_iter().enumerate() {
+        let line = colour(i).stroke_width(1);
+        chart
+            .draw_series(LineSeries::new(pts, line))
+            .map_err(err)?
+            .label(format!("{}", i + 1))
+            .legend(legend_line(line));
+    }
+    legend(&mut chart, SeriesLabelPosition::MiddleRight)
+}
+
+/// What each follower asks of its car, beside its spacing error: e_i, the applied force and the
+/// acceleration over time, one panel each (each bucket's extremes drawn, so chattering shows).
+pub fn actuation(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
+    let root = canvas(path, (SIZE.0, SIZE.1 * 2))?;
+    let areas = root.split_evenly((3, 1));
+    panel(
+        &areas[0],
+        series,
+        &series.spacing_error_m,
+        "spacing errors",
+        "e_i (m)",
+    )?;
+    panel(
+        &areas[1],
+        series,
+        &series.applied_force_n,
+        "applied force",
+        "force (N)",
+    )?;
+    panel(
+        &areas[2],
+        series,
+        &series.accel_mps2,
+        "acceleration",
+        "a_i (m/s^2)",
+    )?;
+    root.present().map_err(err)
+}
+
 /// True and estimated unmodelled dynamics q, q_hat for the two featured followers (Fig. 4).
 pub fn unmodelled(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
     let root = canvas(path, (SIZE.0, SIZE.1 * 3 / 2))?;
@@ -112,6 +170,7 @@ pub fn triggers(series: &PlotSeries, path: &Path) -> anyhow::Result<()> {
 /// All figures of a run into `dir`.
 pub fn write_all(series: &PlotSeries, dir: &Path, title: &str) -> anyhow::Result<()> {
     spacing_errors(series, &dir.join("spacing_errors.png"), title)?;
+    actuation(series, &dir.join("actuation.png"))?;
     if series.has_eso {
         unmodelled(series, &dir.join("unmodelled_dynamics.png"))?;
         triggers(series, &dir.join("triggers.png"))?;

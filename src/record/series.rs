@@ -91,11 +91,15 @@ impl Decimated {
     }
 }
 
-/// What the figures draw, per follower: e_i for all, q and q_hat for `featured`, u_1, triggers.
+/// What the figures draw, per follower: e_i, the commanded and applied force, the acceleration
+/// and the triggers for all, q and q_hat for `featured`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlotSeries {
     pub spacing_error_m: Vec<Decimated>,
     pub force_n: Vec<Decimated>,
+    /// The force the actuator gave the plant (the command's where there is no actuator model).
+    pub applied_force_n: Vec<Decimated>,
+    pub accel_mps2: Vec<Decimated>,
     /// 1 where the ESO triggered, 0 elsewhere; a bucket's largest point is its first trigger.
     pub triggered: Vec<Decimated>,
     /// The followers (from 1) whose q and q_hat are kept.
@@ -112,6 +116,8 @@ impl PlotSeries {
         Self {
             spacing_error_m: vec![Decimated::default(); n],
             force_n: vec![Decimated::default(); n],
+            applied_force_n: vec![Decimated::default(); n],
+            accel_mps2: vec![Decimated::default(); n],
             triggered: vec![Decimated::default(); n],
             featured: [1, n.clamp(1, 7)],
             q_mps3: Default::default(),
@@ -134,6 +140,8 @@ impl PlotSeries {
         self.end_time_s = self.end_time_s.max(t);
         self.spacing_error_m[i - 1].push(t, e);
         self.force_n[i - 1].push(t, u);
+        self.applied_force_n[i - 1].push(t, r.applied_force_n.unwrap_or(u));
+        self.accel_mps2[i - 1].push(t, r.accel_mps2);
         self.triggered[i - 1].push(t, f64::from(u8::from(r.triggered.unwrap_or(false))));
         self.has_eso |= r.q_hat_mps3.is_some();
         for (k, &f) in self.featured.iter().enumerate() {

@@ -4,7 +4,9 @@ use serde::{Deserialize, Serialize};
 
 use std::collections::BTreeMap;
 
+use super::comfort::Comfort;
 use super::figures::{max_nan, min_nan, Figures, RealismTally, Window};
+use crate::core::anti_windup::ForceLimits;
 use crate::core::controller::LawKind;
 use crate::onboard::radio::LinkCounts;
 use crate::scenario::file::ObjectivesSection;
@@ -54,6 +56,12 @@ pub struct FollowerFigures {
     /// The follower's V2V receptions, over the links its law reads.
     #[serde(default)]
     pub v2v: LinkCounts,
+    /// What the law asks of the car after the transient (the worst follower's, overall).
+    #[serde(default)]
+    pub comfort: Comfort,
+    /// The law's own bounds on its force, if it limits it (null overall).
+    #[serde(default)]
+    pub law_force_limits: Option<ForceLimits>,
 }
 
 /// What the leader did, from its samples: the largest |acceleration| and |jerk| (the jerk
@@ -101,6 +109,9 @@ pub struct Summary {
     pub delta_m: f64,
     pub eps_m: f64,
     pub settle_window_s: [f64; 2],
+    /// `[objectives] transient_s`: the comfort figures and inter-event times start there.
+    #[serde(default)]
+    pub transient_s: f64,
     pub delta_held: bool,
     pub eps_held_on_settle_window: bool,
     pub collisions: Vec<EventRecord>,
@@ -225,6 +236,8 @@ fn figures(vehicle: u32, fig: &Figures, o: &ObjectivesSection) -> FollowerFigure
         commands_by_status: f.commands_by_status.clone(),
         realism: f.realism,
         v2v: LinkCounts::default(),
+        comfort: whole.comfort.comfort(),
+        law_force_limits: fig.law_limits(vehicle),
     }
 }
 
@@ -241,6 +254,7 @@ fn worst(all: &[FollowerFigures]) -> FollowerFigures {
     let mut w = all[0].clone();
     w.vehicle = 0;
     w.law = None;
+    w.law_force_limits = None;
     for f in &all[1..] {
         w.max_abs_error_m = max_nan(w.max_abs_error_m, f.max_abs_error_m);
         for (a, b) in w.windows.iter_mut().zip(&f.windows) {
@@ -255,6 +269,7 @@ fn worst(all: &[FollowerFigures]) -> FollowerFigures {
         }
         w.realism.add(&f.realism);
         w.v2v.add(&f.v2v);
+        w.comfort = w.comfort.worst_with(&f.comfort);
         w.min_inter_event_s_after_transient = either(
             w.min_inter_event_s_after_transient,
             f.min_inter_event_s_after_transient,
@@ -369,6 +384,7 @@ impl Summary {
             delta_m: o.delta_m,
             eps_m: o.eps_m,
             settle_window_s: o.settle_window_s,
+            transient_s: o.transient_s,
             delta_held,
             eps_held_on_settle_window,
             ok: completed
@@ -400,6 +416,45 @@ impl Summary {
                 max_abs_jerk_mps3: fig.leader.peak_abs_jerk_mps3.map(|p| p.0),
             },
         }
+    }
+
+    /// What each law asks of its car after the transient, for the terminal.
+    fn comfort_table(&self) -> String {
+        let mut out = format!(
+            "comfort after {} s: {:<5}{:>11}{:>11}{:>11}{:>11}{:>10}{:>10}{:>12}{:>11}\n",
+            self.transient_s,
+            "",
+            "rms jerk",
+            "max jerk",
+            "jerk 1 s",
+            "decel 2 s",
+            "on law",
+            "on act.",
+            "reversals",
+            "rms u N"
+        );
+        let num = |x: Option<f64>, d: usize| x.map_or("-".into(), |x| format!("{x:.d$}"));
+        let pct = |x: Option<f64>| x.map_or("-".into(), |x| format!("{:.1}%", 100.0 * x));
+        for f in self.followers.iter().chain(std::iter::once(&self.overall)) {
+            let c = &f.comfort;
+            let name = match f.vehicle {
+                0 => "all".to_string(),
+                i => i.to_string(),
+            };
+            out += &format!(
+                "{:<24}{:>11}{:>11}{:>11}{:>11}{:>10}{:>10}{:>12}{:>11}\n",
+                name,
+                num(c.rms_jerk_mps3, 3),
+                num(c.peak_abs_jerk_mps3, 2),
+                num(c.max_abs_jerk_1s_mps3, 3),
+                num(c.max_decel_2s_mps2, 3),
+                pct(c.on_law_limits_share),
+                pct(c.on_actuator_limits_share),
+                num(c.force_reversals_per_s, 2),
+                num(c.rms_force_n, 1),
+            );
+        }
+        out + "  (jerk m/s^3, ISO 15622's jerk over 1 s and deceleration over 2 s m/s^2, reversals of the force's sign per s)\n"
     }
 
     /// A plain-text envelope table for the terminal.
@@ -444,6 +499,7 @@ impl Summary {
                 f.max_abs_force_n
             );
         }
+        out += &self.comfort_table();
         out += &format!(
             "steps: {}/{}{}; |e| <= delta = {} m throughout: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {}; teleports: {}\n",
             self.steps_recorded,
@@ -562,6 +618,8 @@ mod tests {
             commands_by_status: BTreeMap::new(),
             realism: RealismTally::default(),
             v2v: LinkCounts::default(),
+            comfort: Comfort::default(),
+            law_force_limits: None,
         };
         let text = serde_json::to_string(&f).unwrap();
         assert!(text.contains("\"max_abs_error_m\":null"), "{text}");

@@ -11,6 +11,7 @@ use anyhow::{anyhow, Context};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
+use crate::core::anti_windup::ForceLimits;
 use crate::core::controller::LawKind;
 use crate::core::{Command, CommandStatus, Mode, SpacingPolicy};
 use crate::error::InputError;
@@ -265,6 +266,8 @@ pub struct FollowerRecord {
     pub constant_gap_m: f64,
     /// The law's spacing policy: `spacing_error_m` is the true gap's error under it.
     pub spacing: SpacingPolicy,
+    /// The law's own bounds on its force, if it limits it.
+    pub law_limits: Option<ForceLimits>,
 }
 
 /// trace.csv's header line: TraceRow's fields in order (a test checks it against csv's).

@@ -9,6 +9,7 @@ use std::path::Path;
 use anyhow::Context;
 
 use super::{Grid, RunRow, Status};
+use crate::record::comfort::Comfort;
 
 /// The runs of one setting, each with all its followers, by run index.
 #[derive(Clone, Debug, PartialEq)]
@@ -89,18 +90,18 @@ pub fn percentile(sorted: &[f64], p_percent: u32) -> f64 {
     sorted[rank.clamp(1, n) - 1]
 }
 
-/// Worst, median and 95th percentile (nearest rank, see `percentile`) of a figure over runs.
+/// Worst, median and 95th percentile (nearest rank, see `percentile`) of a figure over runs, in its unit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Spread {
-    pub worst_m: f64,
-    pub median_m: f64,
-    pub p95_m: f64,
+    pub worst: f64,
+    pub median: f64,
+    pub p95: f64,
 }
 
 impl Spread {
-    /// The spread of `values_m`, NaN counting as +inf; None for no values.
-    pub fn of(values_m: impl IntoIterator<Item = f64>) -> Option<Self> {
-        let mut v: Vec<f64> = values_m
+    /// The spread of `values`, NaN counting as +inf; None for no values.
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Option<Self> {
+        let mut v: Vec<f64> = values
             .into_iter()
             .map(|x| if x.is_nan() { f64::INFINITY } else { x })
             .collect();
@@ -109,9 +110,9 @@ impl Spread {
         }
         v.sort_by(f64::total_cmp);
         Some(Self {
-            worst_m: v[v.len() - 1],
-            median_m: percentile(&v, 50),
-            p95_m: percentile(&v, 95),
+            worst: v[v.len() - 1],
+            median: percentile(&v, 50),
+            p95: percentile(&v, 95),
         })
     }
 }
@@ -147,6 +148,28 @@ pub struct Aggregate {
     pub min_gap_m: Option<f64>,
     /// Ties go to the lowest run index.
     pub worst: Option<WorstRun>,
+    /// The worst follower's comfort figures over the runs that have them, in `COMFORT` order.
+    pub comfort: [Option<Spread>; 4],
+}
+
+/// One comfort figure of a follower.
+pub type ComfortFigure = fn(&Comfort) -> Option<f64>;
+
+/// The comfort figures aggregated: their sweep.csv column and how a run's worst follower gives it.
+pub const COMFORT: [(&str, ComfortFigure); 4] = [
+    ("rms_jerk_mps3", |c| c.rms_jerk_mps3),
+    ("max_abs_jerk_1s_mps3", |c| c.max_abs_jerk_1s_mps3),
+    ("on_law_limits_share", |c| c.on_law_limits_share),
+    ("force_reversals_per_s", |c| c.force_reversals_per_s),
+];
+
+/// A run's worst follower's figure `of`; None when no follower has it. NaN is the worst.
+fn worst_follower(run: &RunRow, of: ComfortFigure) -> Option<f64> {
+    run.followers
+        .iter()
+        .filter_map(|f| of(&f.comfort))
+        .map(|x| if x.is_nan() { f64::INFINITY } else { x })
+        .reduce(f64::max)
 }
 
 impl Aggregate {
@@ -179,6 +202,8 @@ impl Aggregate {
             error_m: Spread::of(runs.iter().map(error_m)),
             min_gap_m,
             worst: worst_run(runs),
+            comfort: COMFORT
+                .map(|(_, of)| Spread::of(runs.iter().filter_map(|r| worst_follower(r, of)))),
         }
     }
 }
@@ -229,6 +254,9 @@ pub fn header(keys: &[String]) -> Vec<String> {
         ]
         .map(String::from),
     );
+    for (name, _) in COMFORT {
+        h.extend(["worst", "median", "p95"].map(|s| format!("{name}_{s}")));
+    }
     h
 }
 
@@ -242,9 +270,9 @@ impl Aggregate {
     pub fn record(&self) -> Vec<String> {
         let spread = |s: Option<Spread>| {
             [
-                number(s.map(|s| s.worst_m)),
-                number(s.map(|s| s.median_m)),
-                number(s.map(|s| s.p95_m)),
+                number(s.map(|s| s.worst)),
+                number(s.map(|s| s.median)),
+                number(s.map(|s| s.p95)),
             ]
         };
         let mut r = self.settings.clone();
@@ -264,6 +292,9 @@ impl Aggregate {
         r.push(number(self.min_gap_m));
         r.push(self.worst.map_or(String::new(), |w| w.run.to_string()));
         r.push(self.worst.map_or(String::new(), |w| w.seed.to_string()));
+        for s in self.comfort {
+            r.extend(spread(s));
+        }
         r
     }
 }
@@ -329,11 +360,14 @@ pub fn table(keys: &[String], aggs: &[Aggregate]) -> String {
     );
     names.extend(spread_cols.map(String::from));
     names.extend(spread_cols.map(String::from));
-    names.extend(["min gap m", "worst run"].map(String::from));
+    names.extend(["min gap m"].map(String::from));
+    names.extend(spread_cols.map(String::from));
+    names.extend(["on limits%", "worst run"].map(String::from));
     // Titles over the columns that follow them: (title, first column, number of columns).
     let groups = [
         ("settle max|e| m", n_keys + 7, 3),
         ("max|e| m", n_keys + 10, 3),
+        ("RMS jerk m/s^3", n_keys + 14, 3),
     ];
     let cells: Vec<Vec<String>> = aggs.iter().map(table_cells).collect();
     let mut widths: Vec<usize> = names.iter().map(String::len).collect();
@@ -379,7 +413,7 @@ pub fn table(keys: &[String], aggs: &[Aggregate]) -> String {
 fn table_cells(a: &Aggregate) -> Vec<String> {
     let percent = |s: Option<f64>| s.map_or(String::new(), |s| format!("{:.1}", 100.0 * s));
     let spread = |s: Option<Spread>| match s {
-        Some(s) => [short(s.worst_m), short(s.median_m), short(s.p95_m)],
+        Some(s) => [short(s.worst), short(s.median), short(s.p95)],
         None => Default::default(),
     };
     let mut c = a.settings.clone();
@@ -388,6 +422,8 @@ fn table_cells(a: &Aggregate) -> Vec<String> {
     c.extend(spread(a.settle_error_m));
     c.extend(spread(a.error_m));
     c.push(a.min_gap_m.map_or(String::new(), short));
+    c.extend(spread(a.comfort[0]));
+    c.push(percent(a.comfort[2].map(|s| s.worst)));
     c.push(
         a.worst
             .map_or(String::new(), |w| format!("#{} seed {}", w.run, w.seed)),
@@ -413,6 +449,7 @@ mod tests {
             triggers: Some(3),
             delta_held: error_m <= 1.0,
             eps_held: settle_m <= 0.1,
+            comfort: Default::default(),
             drawn: Default::default(),
         }
     }
@@ -450,7 +487,7 @@ mod tests {
         assert_eq!(percentile(&v[..10], 95), 10.0);
         assert_eq!(percentile(&[4.0], 50), 4.0);
         let s = Spread::of([3.0, 1.0, 2.0]).unwrap();
-        assert_eq!((s.worst_m, s.median_m, s.p95_m), (3.0, 2.0, 3.0));
+        assert_eq!((s.worst, s.median, s.p95), (3.0, 2.0, 3.0));
         assert_eq!(Spread::of([]), None);
     }
 
@@ -465,7 +502,7 @@ mod tests {
         let a = &aggregate(&grid(4), &rows)[0];
         let s = a.settle_error_m.unwrap();
         assert_eq!(
-            (s.worst_m, s.median_m, s.p95_m),
+            (s.worst, s.median, s.p95),
             (f64::INFINITY, 0.01 * 3.0, f64::INFINITY)
         );
         assert_eq!(a.worst.map(|w| (w.run, w.seed)), Some((1, 2)));
@@ -479,7 +516,7 @@ mod tests {
         rows[1].status = Status::Failed;
         let a = &aggregate(&grid(2), &rows)[0];
         assert_eq!(a.worst.map(|w| w.run), Some(1));
-        assert_eq!(a.settle_error_m.unwrap().worst_m, f64::INFINITY);
+        assert_eq!(a.settle_error_m.unwrap().worst, f64::INFINITY);
         assert_eq!(a.min_gap_m, Some(4.5));
     }
 
@@ -513,7 +550,7 @@ mod tests {
         assert_eq!((g[1].runs.len(), g[1].runs[0].followers.len()), (1, 2));
         assert_eq!(g[2].settings, ["500"]);
         let agg = Aggregate::of(&g[1]);
-        assert_eq!(agg.settle_error_m.unwrap().worst_m, 0.3);
+        assert_eq!(agg.settle_error_m.unwrap().worst, 0.3);
         assert_eq!(agg.eps_share, Some(0.0));
     }
 
@@ -523,6 +560,8 @@ mod tests {
         rows[1].followers[0].settle_max_abs_error_m = None;
         rows[1].followers[0].eps_held = false;
         rows[1].status = Status::Violated;
+        rows[0].followers[0].comfort.rms_jerk_mps3 = Some(1.25);
+        rows[1].followers[0].comfort.rms_jerk_mps3 = Some(0.5);
         let keys = vec!["controller.k3".to_string()];
         let aggs = aggregate(&grid(2), &rows);
         let dir = tempfile::tempdir().unwrap();
@@ -534,9 +573,9 @@ mod tests {
         assert!(lines[0].starts_with("controller.k3,runs,held,"));
         assert_eq!(
             lines[1],
-            "100,2,1,1,0,0,1,0.5,inf,0.05,inf,0.2,0.1,0.2,4.9,1,2"
+            "100,2,1,1,0,0,1,0.5,inf,0.05,inf,0.2,0.1,0.2,4.9,1,2,1.25,0.5,1.25,,,,,,,,,"
         );
-        assert_eq!(lines[2], "300,0,0,0,0,0,,,,,,,,,,,");
+        assert_eq!(lines[2], format!("300,0,0,0,0,0{}", ",".repeat(23)));
         let t = table(&keys, &aggs);
         let lines: Vec<&str> = t.lines().collect();
         assert_eq!(lines.len(), 4);

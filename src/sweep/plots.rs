@@ -118,16 +118,16 @@ impl Scale {
 #[derive(Clone, Debug, PartialEq)]
 struct BoxStats {
     q1_m: f64,
-    median_m: f64,
+    median: f64,
     q3_m: f64,
     low_m: f64,
     high_m: f64,
     outliers_m: Vec<f64>,
 }
 
-/// The box of the finite `values_m`; None when none is finite.
-fn box_stats(values_m: &[f64]) -> Option<BoxStats> {
-    let mut v: Vec<f64> = values_m.iter().copied().filter(|x| x.is_finite()).collect();
+/// The box of the finite `values`; None when none is finite.
+fn box_stats(values: &[f64]) -> Option<BoxStats> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return None;
     }
@@ -140,7 +140,7 @@ fn box_stats(values_m: &[f64]) -> Option<BoxStats> {
     let high_m = v.iter().copied().rev().find(|&x| inside(x)).unwrap_or(q3_m);
     Some(BoxStats {
         q1_m,
-        median_m: percentile(&v, 50),
+        median: percentile(&v, 50),
         q3_m,
         low_m,
         high_m,
@@ -243,7 +243,7 @@ fn draw_box<Y: Ranged<ValueType = f64>>(
     chart
         .draw_series([
             PathElement::new(
-                [(x - half, b.median_m), (x + half, b.median_m)],
+                [(x - half, b.median), (x + half, b.median)],
                 BLACK.stroke_width(3),
             ),
             line([(x, b.q3_m), (x, b.high_m)]),
@@ -292,7 +292,7 @@ fn settle_error_heatmap(
     let medians = || {
         cells
             .iter()
-            .filter_map(|c| c.agg.settle_error_m.map(|s| s.median_m))
+            .filter_map(|c| c.agg.settle_error_m.map(|s| s.median))
     };
     let decades = log_range(medians());
     let not_drawn = groups
@@ -325,7 +325,7 @@ fn settle_error_heatmap(
         .map_err(err)?;
     for c in &cells {
         let (x, y) = (c.column as f64, c.row as f64);
-        let median = c.agg.settle_error_m.map(|s| s.median_m);
+        let median = c.agg.settle_error_m.map(|s| s.median);
         let fill = cell_color(median, decades);
         chart
             .draw_series([Rectangle::new(
@@ -364,8 +364,8 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// The colour of a cell: viridis on log10 of the median over `decades`; grey for an infinite
 /// median (most runs failed), white for no runs.
-fn cell_color(median_m: Option<f64>, (lo, hi): (f64, f64)) -> RGBColor {
-    match median_m {
+fn cell_color(median: Option<f64>, (lo, hi): (f64, f64)) -> RGBColor {
+    match median {
         None => WHITE,
         Some(m) if !m.is_finite() => RGBColor(150, 150, 150),
         Some(m) if m <= 0.0 => ViridisRGB::get_color(0.0),
@@ -383,7 +383,7 @@ fn is_dark(c: RGBColor) -> bool {
 fn cell_text(agg: &Aggregate) -> [String; 2] {
     match (agg.settle_error_m, agg.eps_share) {
         (Some(s), Some(eps)) => [
-            format!("{} m", short(s.median_m)),
+            format!("{} m", short(s.median)),
             format!("eps {:.1}%", 100.0 * eps),
         ],
         _ => ["no runs".to_string(), String::new()],
@@ -421,11 +421,11 @@ fn colour_bar(area: &Area, (lo, hi): (f64, f64)) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The steps of the empirical CDF of `values_m` up to `x_end`: every run counts in the total,
+/// The steps of the empirical CDF of `values` up to `x_end`: every run counts in the total,
 /// but only finite values are drawn, so failed runs keep the curve below 1.
-fn cdf_steps(values_m: &[f64], x_end: f64) -> Vec<(f64, f64)> {
-    let n = values_m.len() as f64;
-    let mut finite: Vec<f64> = values_m.iter().copied().filter(|x| x.is_finite()).collect();
+fn cdf_steps(values: &[f64], x_end: f64) -> Vec<(f64, f64)> {
+    let n = values.len() as f64;
+    let mut finite: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     finite.sort_by(f64::total_cmp);
     let mut steps = Vec::with_capacity(2 * finite.len() + 1);
     for (k, &x) in finite.iter().enumerate() {
@@ -538,6 +538,7 @@ mod tests {
             triggers: Some(40),
             delta_held: 3.0 * settle_m <= 0.5,
             eps_held: settle_m <= 0.05,
+            comfort: Default::default(),
             drawn: Default::default(),
         }
     }
@@ -655,7 +656,7 @@ mod tests {
         let mut v: Vec<f64> = (1..=8).map(f64::from).collect();
         v.extend([100.0, f64::NAN, f64::INFINITY]);
         let b = box_stats(&v).unwrap();
-        assert_eq!((b.q1_m, b.median_m, b.q3_m), (3.0, 5.0, 7.0));
+        assert_eq!((b.q1_m, b.median, b.q3_m), (3.0, 5.0, 7.0));
         assert_eq!((b.low_m, b.high_m), (1.0, 8.0));
         assert_eq!(b.outliers_m, [100.0]);
         assert_eq!(box_stats(&[f64::NAN]), None);

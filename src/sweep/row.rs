@@ -1,6 +1,7 @@
 //! One run of a sweep as sweep.csv holds it: one line per follower, with the run's settings,
 //! seed, figures, objectives and status. Pure.
 
+use crate::record::comfort::Comfort;
 use crate::record::figures::{at_most, Figures};
 use crate::record::Summary;
 
@@ -50,6 +51,9 @@ pub struct FollowerRow {
     pub triggers: Option<u64>,
     pub delta_held: bool,
     pub eps_held: bool,
+    /// What the law asked of the car after the transient (no peak jerk).
+    #[serde(default)]
+    pub comfort: Comfort,
     /// What the seed drew for this follower.
     pub drawn: Drawn,
 }
@@ -236,6 +240,7 @@ fn ran_followers(scenario: &crate::scenario::Scenario, fig: &Figures) -> Vec<Fol
                 triggers: f.has_eso.then_some(whole.triggers),
                 delta_held: at_most(max_e, objectives.delta_m),
                 eps_held: at_most(settle, objectives.eps_m),
+                comfort: Comfort::from_values(whole.comfort.comfort().values()),
                 drawn: Drawn::of(scenario, i as usize),
             }
         })
@@ -258,6 +263,7 @@ fn failed_followers(scenario: &crate::scenario::Scenario) -> Vec<FollowerRow> {
             triggers: None,
             delta_held: false,
             eps_held: false,
+            comfort: Comfort::default(),
             drawn: Drawn::of(scenario, i as usize),
         })
         .collect()
@@ -294,6 +300,7 @@ pub fn header(keys: &[String], windows: &[[f64; 2]]) -> Vec<String> {
         ]
         .map(String::from),
     );
+    h.extend(Comfort::COLUMNS.map(|c| c.0.to_string()));
     h.extend(Drawn::COLUMNS.map(String::from));
     h.push("reason".into());
     h
@@ -326,6 +333,7 @@ impl RunRow {
                     f.delta_held.to_string(),
                     f.eps_held.to_string(),
                 ]);
+                r.extend(f.comfort.values().map(number));
                 r.extend(f.drawn.values().map(|x| x.to_string()));
                 r.push(self.reason.clone());
                 r
@@ -336,7 +344,8 @@ impl RunRow {
     /// Reads one follower's line back (`keys` axes, `windows` objectives windows) as a run
     /// holding that follower only.
     pub fn parse(record: &csv::StringRecord, keys: usize, windows: usize) -> Result<Self, String> {
-        let want = 2 + keys + 4 + windows + 6 + Drawn::COLUMNS.len() + 1;
+        let comfort = Comfort::COLUMNS.len();
+        let want = 2 + keys + 4 + windows + 6 + comfort + Drawn::COLUMNS.len() + 1;
         if record.len() != want {
             return Err(format!("has {} fields, expected {want}", record.len()));
         }
@@ -360,6 +369,7 @@ impl RunRow {
         let s = 2 + keys;
         let w = s + 4;
         let after = w + windows;
+        let drawn = after + 6 + comfort;
         let follower = FollowerRow {
             follower: int(s)? as u32,
             law: f(s + 1).to_string(),
@@ -375,11 +385,18 @@ impl RunRow {
             },
             delta_held: boolean(after + 4)?,
             eps_held: boolean(after + 5)?,
+            comfort: {
+                let mut v = [None; 7];
+                for (k, x) in v.iter_mut().enumerate() {
+                    *x = opt(after + 6 + k)?;
+                }
+                Comfort::from_values(v)
+            },
             drawn: {
                 let mut v = [0.0; 7];
                 for (k, x) in v.iter_mut().enumerate() {
-                    *x = opt(after + 6 + k)?
-                        .ok_or_else(|| format!("field {} is empty", after + 7 + k))?;
+                    *x = opt(drawn + k)?
+                        .ok_or_else(|| format!("field {} is empty", drawn + 1 + k))?;
                 }
                 Drawn::from_values(v)
             },
@@ -390,7 +407,7 @@ impl RunRow {
             settings: (2..s).map(|k| f(k).to_string()).collect(),
             status: Status::parse(f(s + 2))
                 .ok_or_else(|| format!("field {} `{}` is not a status", s + 3, f(s + 2)))?,
-            reason: f(after + 6 + Drawn::COLUMNS.len()).to_string(),
+            reason: f(drawn + Drawn::COLUMNS.len()).to_string(),
             followers: vec![follower],
         })
     }
@@ -418,6 +435,10 @@ mod tests {
                 triggers: Some(12),
                 delta_held: true,
                 eps_held: false,
+                comfort: Comfort {
+                    rms_jerk_mps3: Some(1.5),
+                    ..Comfort::default()
+                },
                 drawn: Drawn::default(),
             }],
         }
@@ -439,6 +460,7 @@ mod tests {
         assert_eq!(back.reason, r.reason);
         assert!(back.followers[0].settle_max_abs_error_m.unwrap().is_nan());
         assert_eq!(back.followers[0].window_max_abs_error_m, [None, Some(0.1)]);
+        assert_eq!(back.followers[0].comfort, r.followers[0].comfort);
         assert_eq!(
             header(&["k".into()], &[[0.0, 1.0], [1.0, 2.5]]).len(),
             rec.len()
