@@ -255,7 +255,7 @@ mod tests {
                 time_s: t,
                 accel_mps2,
                 force_n,
-                saturated: Some(k % 4 == 0),
+                saturated: Some(k.is_multiple_of(4)),
             };
             c.push(s, Some(&LIMITS));
         }
@@ -283,7 +283,14 @@ mod tests {
     fn a_bang_bang_force_is_on_its_limits_and_reverses_every_step() {
         let c = tally(1000, 1e-3, |t| {
             let k = (t * 1e3).round() as u64;
-            (0.0, if k % 2 == 0 { 6000.0 } else { -12000.0 })
+            (
+                0.0,
+                if k.is_multiple_of(2) {
+                    6000.0
+                } else {
+                    -12000.0
+                },
+            )
         });
         assert_eq!(c.on_law_limits_share, Some(1.0));
         assert!((c.force_reversals_per_s.unwrap() - 1000.0).abs() < 1e-6);

@@ -26,6 +26,9 @@ pub struct LiveFollower {
     pub v2v_age_s: Option<f64>,
     /// Every event-trigger instant since the last frame, s.
     pub trigger_times_s: Vec<f64>,
+    /// Sign changes of the force command since the last frame.
+    #[serde(default)]
+    pub force_reversals: u64,
     /// The live gains and their values in force (empty: the law takes no edits).
     pub gains: BTreeMap<String, f64>,
 }
@@ -46,12 +49,14 @@ pub struct LiveFrame {
 pub struct LiveFeed {
     every: u64,
     frame: LiveFrame,
+    /// Each follower's last nonzero force sign (0 before one).
+    signs: Vec<f64>,
 }
 
 impl LiveFeed {
     /// A feed of `followers` followers whose controllers run at `period_s`.
     pub fn new(period_s: f64, steps_planned: u64, followers: usize) -> Self {
-        let followers = (1..=followers as u32)
+        let followers: Vec<LiveFollower> = (1..=followers as u32)
             .map(|vehicle| LiveFollower {
                 vehicle,
                 law: None,
@@ -61,12 +66,14 @@ impl LiveFeed {
                 saturated: false,
                 v2v_age_s: None,
                 trigger_times_s: Vec::new(),
+                force_reversals: 0,
                 gains: BTreeMap::new(),
             })
             .collect();
         let every = ((FRAME_PERIOD_S / period_s).round() as u64).max(1);
         Self {
             every,
+            signs: vec![0.0; followers.len()],
             frame: LiveFrame {
                 step: 0,
                 time_s: 0.0,
@@ -82,7 +89,12 @@ impl LiveFeed {
         let first = rows.first()?;
         self.frame.step = first.step;
         self.frame.time_s = first.time_s;
-        for (f, r) in self.frame.followers.iter_mut().zip(&rows[1..]) {
+        let followers = self.frame.followers.iter_mut().zip(&mut self.signs);
+        for ((f, last_sign), r) in followers.zip(&rows[1..]) {
+            if let Some(u) = r.force_n.filter(|u| *u != 0.0) {
+                f.force_reversals += u64::from(*last_sign != 0.0 && u.signum() != *last_sign);
+                *last_sign = u.signum();
+            }
             f.law = r.law;
             f.spacing_error_m = r.spacing_error_m;
             f.force_n = r.force_n;
@@ -109,6 +121,7 @@ impl LiveFeed {
     pub fn sent(&mut self) {
         for f in &mut self.frame.followers {
             f.saturated = false;
+            f.force_reversals = 0;
             f.trigger_times_s.clear();
         }
     }

@@ -43,6 +43,15 @@ pub fn write_all(
     let path = dir.join("worst_error_cdf.png");
     worst_error_cdf(&path, &groups, &labels, delta_m)?;
     written.push(path);
+    if rows
+        .iter()
+        .flat_map(|r| &r.followers)
+        .any(|f| f.comfort.rms_jerk_mps3.is_some())
+    {
+        let path = dir.join("rms_jerk_cdf.png");
+        rms_jerk_cdf(&path, &groups, &labels)?;
+        written.push(path);
+    }
     Ok(written)
 }
 
@@ -450,22 +459,67 @@ fn worst_error_cdf(
         .iter()
         .map(|g| g.runs.iter().map(aggregate::error_m).collect())
         .collect();
+    let mark = (delta_m, format!("delta = {delta_m} m"));
+    let what = ("max|e|", "max|e| over the run, worst follower (m)");
+    cdf(path, &values, labels, what, mark)
+}
+
+/// ISO 15622's bound on the jerk averaged over 1 s, m/s^3: the reference line of `rms_jerk_cdf`.
+const ISO_JERK_MPS3: f64 = 2.5;
+
+/// rms_jerk_cdf.png: per setting, the share of runs whose worst follower's RMS jerk after the
+/// transient is at most x; a run without the figure (failed) counts but is not drawn.
+fn rms_jerk_cdf(path: &Path, groups: &[Group], labels: &[String]) -> anyhow::Result<()> {
+    let values: Vec<Vec<f64>> = groups
+        .iter()
+        .map(|g| {
+            g.runs
+                .iter()
+                .map(|r| {
+                    let worst = r.followers.iter().map(|f| f.comfort.rms_jerk_mps3);
+                    worst
+                        .map(|x| x.filter(|x| !x.is_nan()).unwrap_or(f64::INFINITY))
+                        .reduce(f64::max)
+                        .unwrap_or(f64::INFINITY)
+                })
+                .collect()
+        })
+        .collect();
+    let mark = (ISO_JERK_MPS3, "2.5 m/s^3 (ISO 15622, over 1 s)".into());
+    let what = (
+        "RMS jerk",
+        "RMS jerk after the transient, worst follower (m/s^3)",
+    );
+    cdf(path, &values, labels, what, mark)
+}
+
+/// The CDF figure of `values` per setting: `what` = (the figure's name, the x axis), with a
+/// vertical reference line `mark` = (x, label).
+fn cdf(
+    path: &Path,
+    values: &[Vec<f64>],
+    labels: &[String],
+    what: (&str, &str),
+    mark: (f64, String),
+) -> anyhow::Result<()> {
     let not_drawn = values.iter().flatten().filter(|x| !x.is_finite()).count();
     let mut caption = format!(
-        "CDF over seeds of the worst follower's max|e|{}",
+        "CDF over seeds of the worst follower's {}{}",
+        what.0,
         not_drawn_note(not_drawn)
     );
     if not_drawn > 0 {
         caption += " (curves stay below 1)";
     }
-    let scale = Scale::fit(values.iter().flatten().copied().chain([delta_m]));
+    let scale = Scale::fit(values.iter().flatten().copied().chain([mark.0]));
     let curves: Vec<Vec<(f64, f64)>> = values.iter().map(|v| cdf_steps(v, scale.high())).collect();
     let root = canvas(path, SIZE)?;
     let figure = CdfFigure {
         caption: &caption,
+        x_desc: what.1,
         labels,
         curves: &curves,
-        delta_m,
+        mark,
     };
     match scale {
         Scale::Linear(lo, hi) => figure.draw(&root, lo..hi),
@@ -476,9 +530,11 @@ fn worst_error_cdf(
 /// What the CDF figure draws, on either x scale.
 struct CdfFigure<'a> {
     caption: &'a str,
+    x_desc: &'a str,
     labels: &'a [String],
     curves: &'a [Vec<(f64, f64)>],
-    delta_m: f64,
+    /// A vertical reference line: its x and label.
+    mark: (f64, String),
 }
 
 impl CdfFigure<'_> {
@@ -491,7 +547,7 @@ impl CdfFigure<'_> {
         let mut chart = style::chart(root, self.caption, 70, x, 0.0..top)?;
         chart
             .configure_mesh()
-            .x_desc("max|e| over the run, worst follower (m)")
+            .x_desc(self.x_desc)
             .y_desc("share of runs")
             .draw()
             .map_err(err)?;
@@ -506,15 +562,15 @@ impl CdfFigure<'_> {
                 .label(label.as_str())
                 .legend(legend_line(line));
         }
-        let delta_style = BLACK.stroke_width(LINE_WIDTH);
+        let mark_style = BLACK.stroke_width(LINE_WIDTH);
         chart
             .draw_series(LineSeries::new(
-                [(self.delta_m, 0.0), (self.delta_m, top)],
-                delta_style,
+                [(self.mark.0, 0.0), (self.mark.0, top)],
+                mark_style,
             ))
             .map_err(err)?
-            .label(format!("delta = {} m", self.delta_m))
-            .legend(legend_line(delta_style));
+            .label(self.mark.1.as_str())
+            .legend(legend_line(mark_style));
         legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         root.present().map_err(err)
     }

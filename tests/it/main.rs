@@ -7,6 +7,7 @@ mod zenoh_support;
 
 mod animation;
 mod byte_identity;
+mod comfort;
 mod command_guard;
 mod compare;
 mod dashboard;

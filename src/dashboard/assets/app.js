@@ -16,7 +16,7 @@ const run = {
   vehicles: [],          // follower numbers in frame order
   t: [], err: [], force: [], age: [],
   trig: [],              // [time_s, follower index]
-  satFrames: [], trigCount: [],
+  satFrames: [], trigCount: [], revCount: [], t0: null,
   last: null, status: null, lastStep: -1,
 };
 const charts = {};
@@ -75,6 +75,8 @@ function reset(vehicles) {
   run.age = vehicles.map(() => []);
   run.satFrames = vehicles.map(() => 0);
   run.trigCount = vehicles.map(() => 0);
+  run.revCount = vehicles.map(() => 0);
+  run.t0 = null;
   charts.spacing = lineChart($("chart-spacing"), "Spacing error", "m", vehicles, { legend: true });
   charts.force = lineChart($("chart-force"), "Force (1st to 99th percentile)", "N", vehicles, { robust: true });
   charts.triggers = rasterChart($("chart-triggers"), vehicles);
@@ -109,6 +111,7 @@ function ingest(frame) {
   window.dashboard.frames++;
   if (frame.time_s === null) return;
   run.t.push(frame.time_s);
+  if (run.t0 === null) run.t0 = frame.time_s;
   const fresh = [];
   frame.followers.forEach((f, k) => {
     run.err[k].push(f.spacing_error_m);
@@ -117,6 +120,7 @@ function ingest(frame) {
     if (f.saturated) run.satFrames[k]++;
     for (const t of f.trigger_times_s || []) if (t !== null) fresh.push([t, k]);
     run.trigCount[k] += (f.trigger_times_s || []).length;
+    run.revCount[k] += f.force_reversals || 0;
   });
   fresh.sort((a, b) => a[0] - b[0]);
   run.trig.push(...fresh);
@@ -154,6 +158,12 @@ function showRun() {
   $("reason").textContent = s && s.reason ? s.reason : "";
 }
 
+// Sign reversals of the force command per second since the first frame.
+function reversalsPerS(k) {
+  const span = run.last && run.t0 !== null ? run.last.time_s - run.t0 : 0;
+  return span > 0 ? (run.revCount[k] / span).toFixed(1) : "–";
+}
+
 function showFollowers() {
   const f = run.last;
   if (!f) return;
@@ -161,7 +171,7 @@ function showFollowers() {
     "</td><td>" + fmt(x.spacing_error_m, 3) + "</td><td>" + fmt(x.force_n, 0) +
     "</td><td>" + fmt(x.applied_force_n, 0) + "</td><td" + (x.saturated ? ' class="sat"' : "") + ">" +
     (x.saturated ? "yes" : "no") + " (" + run.satFrames[k] + ")</td><td>" + fmt(x.v2v_age_s, 3) +
-    "</td><td>" + run.trigCount[k] + "</td></tr>");
+    "</td><td>" + run.trigCount[k] + "</td><td>" + reversalsPerS(k) + "</td></tr>");
   document.querySelector("#followers tbody").innerHTML = rows.join("");
 }
 
