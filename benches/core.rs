@@ -79,6 +79,37 @@ fn controller_step(c: &mut Criterion) {
             })
         });
     }
+    // The actuator-aware law at 50 ms reading through the on-board Kalman filter (sensors at their
+    // real rates): filter and law per step, against et_eso_dsc_aware_50ms.
+    let rated = scenario("real_car/variants/estimator_050ms.toml");
+    let mut ctrl = platoon::assemble::controllers(&rated)
+        .swap_remove(1)
+        .unwrap();
+    let mut est = platoon::assemble::estimator(&rated, 2).unwrap();
+    let (mut k, mut force_n) = (0u64, 0.0);
+    g.bench_function("et_eso_dsc_aware_50ms_kalman", |b| {
+        b.iter(|| {
+            k += 1;
+            let x = (k % 1000) as f64 * 1e-3;
+            let m = Measurement {
+                seq: k,
+                time_s: x,
+                speed_mps: 10.0 + 0.1 * x,
+                accel_mps2: 0.05 * x,
+                preceding_speed_mps: 10.0 + 0.1 * x,
+                gap_m: 4.0 + 0.01 * x,
+                missing: platoon::core::Missing::NONE,
+            };
+            let filtered = est.filter(black_box(&m), &m, force_n);
+            let inbox = Inbox {
+                predecessor: None,
+                leader: None,
+            };
+            let cmd = ctrl.step(black_box(&filtered), black_box(&inbox));
+            force_n = cmd.force_n;
+            black_box(cmd)
+        })
+    });
     g.finish();
 }
 

@@ -5,6 +5,7 @@
 use std::sync::Arc;
 
 use crate::core::{AnyController, Controller, V2vUse};
+use crate::onboard::estimator::Estimator;
 use crate::onboard::law;
 use crate::onboard::radio::{RadioMonitor, Reception};
 use crate::onboard::tuner::Tuner;
@@ -32,10 +33,29 @@ pub fn onboard(s: &Scenario) -> Vec<Option<Onboard>> {
             c.map(|c| {
                 let reception = reception(s, i + 1, c.v2v_use());
                 Onboard::new(c, reception, s.realism.faults[i].clone(), s.nominal)
+                    .with_estimator(estimator(s, i + 1))
                     .with_tuning(Tuner::new(shared.clone(), i + 1), s.scheduled_edits(i + 1))
             })
         })
         .collect()
+}
+
+/// Follower `i`'s `[estimator]`, fed its law's commands after the law's own input delay.
+pub fn estimator(s: &Scenario, i: usize) -> Option<Estimator> {
+    let spec = s.realism.estimator.as_ref()?;
+    let input_delay_steps = match &s.followers[i - 1].law {
+        ControllerSection::EtEsoDsc {
+            actuator: Some(a), ..
+        } => (a.input_delay_s / s.control_period_s).round() as usize,
+        _ => 0,
+    };
+    Some(Estimator::new(
+        spec,
+        &s.realism.sensors,
+        s.nominal,
+        s.control_period_s,
+        input_delay_steps,
+    ))
 }
 
 /// Follower `i`'s radio receiver for a law reading `v2v`.

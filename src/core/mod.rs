@@ -14,6 +14,7 @@ pub mod delay_line;
 pub mod discretisation;
 pub mod dsc;
 pub mod eso;
+pub mod estimator;
 pub mod et_eso_dsc;
 pub mod leader;
 pub mod linear;

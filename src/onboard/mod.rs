@@ -2,6 +2,7 @@
 //! missing sensor samples, the controller's scheduled faults and its gain edits. Every transport hosts followers
 //! through `Onboard`, so all of them see the same inputs at the same steps. No I/O here.
 
+pub mod estimator;
 pub mod fault;
 pub mod law;
 pub mod radio;
@@ -18,6 +19,7 @@ use crate::core::{
     V2vUse,
 };
 use crate::scenario::spec::realism::FaultWindow;
+use estimator::Estimator;
 use radio::{LinkCounts, Reception};
 use requests::GainRequests;
 pub use requests::MAX_PENDING_REQUESTS;
@@ -31,6 +33,8 @@ pub struct Onboard {
     fresh: AnyController,
     law: AnyController,
     hold: SampleHold,
+    /// The filter between the sensors and the law; None: the law reads the held samples.
+    estimator: Option<Estimator>,
     reception: Reception,
     faults: Vec<FaultWindow>,
     nominal: NominalVehicle,
@@ -64,6 +68,7 @@ impl Onboard {
             fresh: law.clone(),
             law,
             hold: SampleHold::new(),
+            estimator: None,
             reception,
             faults,
             nominal,
@@ -84,6 +89,12 @@ impl Onboard {
         scheduled.sort_by_key(|e| e.0);
         self.tuner = Some(tuner);
         self.scheduled = scheduled.into();
+        self
+    }
+
+    /// The same follower reading its sensors through `estimator`.
+    pub fn with_estimator(mut self, estimator: Option<Estimator>) -> Self {
+        self.estimator = estimator;
         self
     }
 
@@ -174,8 +185,16 @@ impl Onboard {
                 self.earlier_triggers += self.law.triggers();
                 self.law = self.fresh.clone();
                 self.hold = SampleHold::new();
+                if let Some(e) = &mut self.estimator {
+                    e.reset();
+                }
             }
-            match self.hold.fill(m) {
+            let issued_n = self.last.force_n;
+            let filled = self.hold.fill(m).map(|h| match &mut self.estimator {
+                Some(e) => e.filter(m, &h, issued_n),
+                None => h,
+            });
+            match filled {
                 Some(filled) => match link {
                     Some(l) => {
                         if std::mem::take(&mut self.idle) {

@@ -1,6 +1,6 @@
 //! The followers' on-board sensors between the exact measurement and the controller: per channel
-//! (gap, preceding speed, own speed, own acceleration) a delay, a bias, Gaussian noise,
-//! quantisation and dropouts. Each channel of each follower draws from its own seeded stream, in
+//! (gap, preceding speed, own speed, own acceleration) a sample period (the reading is held
+//! between samples), a delay (latency), a bias, Gaussian noise, quantisation and dropouts. Each channel of each follower draws from its own seeded stream, in
 //! simulated time. Exact sensors (the default) pass every number through untouched.
 
 use std::collections::VecDeque;
@@ -26,6 +26,8 @@ struct Channel {
     rng: ChaCha8Rng,
     /// The last `delay_steps + 1` exact values, oldest first.
     history: VecDeque<f64>,
+    /// The last sample's reading (None: dropped or none yet), held until the next sample.
+    held: Option<f64>,
 }
 
 impl Channel {
@@ -34,12 +36,14 @@ impl Channel {
             spec,
             rng: stream(seed, Stream::Sensor { follower, channel }),
             history: VecDeque::with_capacity(spec.delay_steps + 1),
+            held: None,
         }
     }
 
-    /// The reading for an exact value, or None (no sample). Draws happen every step whatever the
-    /// outcome, so one channel's draws never depend on another's or on a dropout.
-    fn read(&mut self, exact: f64) -> Option<f64> {
+    /// The reading at step `seq` for an exact value, or None (no sample). Draws happen every step
+    /// whatever the outcome, so one channel's draws never depend on another's, on a dropout or on
+    /// the sample period.
+    fn read(&mut self, seq: u64, exact: f64) -> Option<f64> {
         let s = self.spec;
         if s.is_exact() {
             return Some(exact);
@@ -55,7 +59,14 @@ impl Channel {
             0.0
         };
         let dropped = s.dropout_probability > 0.0 && self.rng.random_bool(s.dropout_probability);
-        if dropped || self.history.len() <= s.delay_steps {
+        if self.history.len() <= s.delay_steps {
+            return None;
+        }
+        if !s.delivers_at(seq) {
+            return self.held;
+        }
+        if dropped {
+            self.held = None;
             return None;
         }
         let mut x = self.history[0];
@@ -68,6 +79,7 @@ impl Channel {
         if s.quantum > 0.0 {
             x = (x / s.quantum).round() * s.quantum;
         }
+        self.held = Some(x);
         Some(x)
     }
 }
@@ -113,7 +125,7 @@ impl Sensors {
         {
             let mut missing = Missing::NONE;
             let read = |c: &mut Channel, x: f64, flag: &mut bool| {
-                c.read(x).unwrap_or_else(|| {
+                c.read(m.seq, x).unwrap_or_else(|| {
                     *flag = true;
                     0.0
                 })
@@ -218,6 +230,53 @@ mod tests {
         assert!(
             (60..140).contains(&dropped),
             "{dropped} of 200 dropped at p = 0.5"
+        );
+    }
+
+    #[test]
+    fn a_sample_is_held_until_the_next_and_arrives_after_its_latency() {
+        // A sample every 4 steps, 2 steps late: step k reads the gap of step 4 floor((k - 2)/4).
+        let spec = SensorSpec {
+            gap: ChannelSpec {
+                sample_period_steps: 4,
+                delay_steps: 2,
+                ..ChannelSpec::EXACT
+            },
+            ..SensorSpec::EXACT
+        };
+        let out = run(&spec, 12);
+        assert!(out[0].missing.gap && out[1].missing.gap);
+        let gaps: Vec<f64> = out[2..].iter().map(|m| m.gap_m).collect();
+        assert_eq!(gaps, [0.0, 0.0, 0.0, 0.0, 4.0, 4.0, 4.0, 4.0, 8.0, 8.0]);
+        assert!(out[2..].iter().all(|m| !m.missing.gap));
+        assert_eq!(out[7].speed_mps, 10.0);
+    }
+
+    #[test]
+    fn noise_is_held_with_its_sample_and_a_dropped_sample_stays_missing() {
+        let noisy = |period| SensorSpec {
+            speed: ChannelSpec {
+                noise_std: 0.5,
+                dropout_probability: 0.3,
+                sample_period_steps: period,
+                ..ChannelSpec::EXACT
+            },
+            ..SensorSpec::EXACT
+        };
+        let every = run(&noisy(1), 400);
+        let slow = run(&noisy(10), 400);
+        for (k, m) in slow.iter().enumerate() {
+            let sample = &every[k - k % 10];
+            // The same draws: the reading of the sample's step, held (missing if it was dropped).
+            assert_eq!(m.missing.speed, sample.missing.speed, "step {k}");
+            if !m.missing.speed {
+                assert_eq!(m.speed_mps, sample.speed_mps, "step {k}");
+            }
+        }
+        let dropped = slow.iter().step_by(10).filter(|m| m.missing.speed).count();
+        assert!(
+            (3..20).contains(&dropped),
+            "{dropped} of 40 samples dropped at p = 0.3"
         );
     }
 }

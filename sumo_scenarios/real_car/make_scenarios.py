@@ -61,3 +61,44 @@ seeds = "1..1000"
 """
 (HERE / "monte_carlo_050ms.toml").write_text(mc)
 print("wrote monte_carlo_050ms.toml")
+
+# The 50 ms car with its sensors at their real rates and latencies, and an on-board estimator.
+# In variants/, beside the shipped scenarios, until their envelopes and reference traces are
+# recorded. The sensors' noise stays noise.toml's; only the rates and latencies are new.
+RATED_SENSORS = """# noise.toml's noise at the sensors' real rates; each reading is held until the next sample
+# and arrives one cycle after it was taken.
+[sensors.gap]                # long-range radar, range accuracy +/-0.2 m; cycle time ~72 ms
+noise_std_m = 0.1            # (Continental ARS 408-21 datasheet), the object list one cycle late
+sample_period_s = 0.072
+delay_s = 0.072
+[sensors.preceding_speed]    # the same radar: speed accuracy +/-2 km/h, same cycle
+noise_std_mps = 0.28
+sample_period_s = 0.072
+delay_s = 0.072
+[sensors.speed]              # wheel-speed odometry: ABS/ESC wheel speeds on CAN at 100 Hz
+noise_std_mps = 0.05
+quantum_mps = 0.01
+sample_period_s = 0.01
+delay_s = 0.01
+[sensors.accel]              # MEMS accelerometer, 5 mg offset after calibration; the ESC's
+noise_std_mps2 = 0.026       # inertial sensor cluster on CAN at 100 Hz
+bias_mps2 = 0.05
+sample_period_s = 0.01
+delay_s = 0.01
+"""
+ESTIMATORS = {
+    # A Kalman filter per follower (docs: Realism, The on-board estimator): the predecessor's
+    # jerk bound ISO 15622's 2.5 m/s^3, the own car's the [vehicles.disturbance] bound.
+    "estimator": '[estimator]\nkind = "kalman"\n',
+    # The baseline: each channel through a 0.1 s first-order low-pass.
+    "low_pass": '[estimator]\nkind = "low_pass"\ntime_constant_s = 0.1\n',
+}
+SENSORS = TEMPLATE[TEMPLATE.index("# realism/noise.toml's sensors"):TEMPLATE.index("[radio]")]
+(HERE / "variants").mkdir(exist_ok=True)
+for name, table in ESTIMATORS.items():
+    text = TEMPLATE.replace("@TUNED@", TUNED).replace(SENSORS, RATED_SENSORS + "\n" + table + "\n")
+    text = text.replace("@MS@ms", f"050ms_{name}", 1).replace("@MS@", "050").replace("@DELAY_S@", "0.05")
+    text = text.replace('config = "../comparison/', 'config = "../../comparison/')
+    text = text.replace("realistic sensor noise,", "realistic sensor noise at real rates, an on-board estimator,", 1)
+    (HERE / "variants" / f"{name}_050ms.toml").write_text(text)
+    print(f"wrote variants/{name}_050ms.toml")

@@ -40,6 +40,8 @@ pub struct ScenarioFile {
     pub sensors: Option<realism::SensorsSection>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radio: Option<realism::RadioSection>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<realism::EstimatorSection>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<realism::FaultSection>,
     /// Gains that change during the run, at given steps (a live run's edits, replayed).

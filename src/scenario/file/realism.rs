@@ -34,6 +34,9 @@ macro_rules! channel_section {
             pub delay_s: f64,
             #[serde(default)]
             pub dropout_probability: f64,
+            /// A new sample every this long, held between samples [default: every control period].
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub sample_period_s: Option<f64>,
         }
 
         impl $name {
@@ -140,4 +143,29 @@ pub struct FaultSection {
     pub fallback: FallbackName,
     /// The deceleration of `fallback = "brake"`, m/s^2.
     pub brake_decel_mps2: Option<f64>,
+}
+
+/// Which filter hands the law its inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    Kalman,
+    LowPass,
+}
+
+/// `[estimator]`: a filter on board every follower between its sensors and its law.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSection {
+    pub kind: EstimatorKind,
+    /// `low_pass`: the first-order filter's time constant, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_constant_s: Option<f64>,
+    /// `kalman`: the predecessor's jerk bound, m/s^3 [default: 2.5, ISO 15622's ACC limit].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preceding_jerk_mps3: Option<f64>,
+    /// `kalman`: the own car's jerk the nominal model does not explain, m/s^3 [default: the
+    /// `[vehicles.disturbance]` bound, largest decay plus sine amplitude].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub own_jerk_mps3: Option<f64>,
 }

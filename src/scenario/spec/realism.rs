@@ -10,6 +10,8 @@ pub struct Realism {
     pub radio: Option<RadioSpec>,
     /// Follower i's fault windows at index i - 1, in time order.
     pub faults: Vec<Vec<FaultWindow>>,
+    /// The on-board filter between the sensors and the law; None: the law reads the sensors.
+    pub estimator: Option<EstimatorSpec>,
 }
 
 impl Realism {
@@ -19,6 +21,7 @@ impl Realism {
             && self.sensors == SensorSpec::EXACT
             && self.radio.is_none()
             && self.faults.iter().all(Vec::is_empty)
+            && self.estimator.is_none()
     }
 }
 
@@ -52,6 +55,8 @@ pub struct ChannelSpec {
     /// The reading is the value of this many control periods ago.
     pub delay_steps: usize,
     pub dropout_probability: f64,
+    /// A new sample is taken every this many control periods and held in between.
+    pub sample_period_steps: u64,
 }
 
 impl ChannelSpec {
@@ -62,11 +67,19 @@ impl ChannelSpec {
         quantum: 0.0,
         delay_steps: 0,
         dropout_probability: 0.0,
+        sample_period_steps: 1,
     };
 
     /// True for a perfect sensor.
     pub fn is_exact(&self) -> bool {
         *self == Self::EXACT
+    }
+
+    /// Whether a sample arrives at step `seq`: one is taken every `sample_period_steps` from
+    /// step 0 and arrives `delay_steps` later.
+    pub fn delivers_at(&self, seq: u64) -> bool {
+        let d = self.delay_steps as u64;
+        seq >= d && (seq - d).is_multiple_of(self.sample_period_steps)
     }
 }
 
@@ -142,4 +155,24 @@ pub struct FaultWindow {
     pub from_step: u64,
     pub until_step: Option<u64>,
     pub fallback: Fallback,
+}
+
+/// The on-board filter every follower runs between its sensors and its law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EstimatorSpec {
+    /// Each channel through a first-order low-pass of this time constant, s.
+    LowPass { time_constant_s: f64 },
+    /// A Kalman filter over the nominal vehicle model (`core::estimator`).
+    Kalman(KalmanSpec),
+}
+
+/// The Kalman filter's physical assumptions; its measurement noise comes from `SensorSpec`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KalmanSpec {
+    /// The predecessor's jerk bound, m/s^3.
+    pub preceding_jerk_mps3: f64,
+    /// The own car's jerk the nominal model does not explain, m/s^3.
+    pub own_jerk_mps3: f64,
+    /// The nominal inertial delay of the force-to-acceleration lag, s.
+    pub nominal_tau_s: f64,
 }

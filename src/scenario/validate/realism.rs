@@ -48,6 +48,7 @@ fn channel(
     c: &Check,
     name: &str,
     figures: [(&'static str, f64); 5],
+    sample_period_s: Option<f64>,
     run: &RunSection,
 ) -> Result<ChannelSpec, InputError> {
     let key = |k: &str| format!("sensors.{name}.{k}");
@@ -62,15 +63,35 @@ fn channel(
         quantum,
         delay_steps: delay_periods(c, &key("delay_s"), delay_s, run)?,
         dropout_probability: probability(c, &key("dropout_probability"), dropout)?,
+        sample_period_steps: match sample_period_s {
+            Some(p) => sample_period(c, &key("sample_period_s"), p, run)?,
+            None => 1,
+        },
     })
+}
+
+/// A sample period: a positive whole number of control periods, no longer than the run.
+fn sample_period(c: &Check, key: &str, p: f64, run: &RunSection) -> Result<u64, InputError> {
+    c.positive(key, p)?;
+    let n = delay_periods(c, key, p, run)?;
+    if n == 0 {
+        c.fail(key, "must be at least one control period")?;
+    }
+    Ok(n as u64)
 }
 
 fn sensors(c: &Check, s: &SensorsSection, run: &RunSection) -> Result<SensorSpec, InputError> {
     Ok(SensorSpec {
-        gap: channel(c, "gap", s.gap.figures(), run)?,
-        preceding_speed: channel(c, "preceding_speed", s.preceding_speed.figures(), run)?,
-        speed: channel(c, "speed", s.speed.figures(), run)?,
-        accel: channel(c, "accel", s.accel.figures(), run)?,
+        gap: channel(c, "gap", s.gap.figures(), s.gap.sample_period_s, run)?,
+        preceding_speed: channel(
+            c,
+            "preceding_speed",
+            s.preceding_speed.figures(),
+            s.preceding_speed.sample_period_s,
+            run,
+        )?,
+        speed: channel(c, "speed", s.speed.figures(), s.speed.sample_period_s, run)?,
+        accel: channel(c, "accel", s.accel.figures(), s.accel.sample_period_s, run)?,
     })
 }
 
@@ -197,6 +218,68 @@ fn faults(c: &Check, f: &ScenarioFile, dt: f64) -> Result<Vec<Vec<FaultWindow>>,
     Ok(out)
 }
 
+/// `[estimator]`: each kind takes only its own keys.
+fn estimator(
+    c: &Check,
+    e: &EstimatorSection,
+    f: &ScenarioFile,
+) -> Result<EstimatorSpec, InputError> {
+    let only = |present: bool, key: &str, kind: &str| {
+        if present {
+            c.fail(
+                &format!("estimator.{key}"),
+                format!("is only for kind = \"{kind}\""),
+            )?;
+        }
+        Ok(())
+    };
+    match e.kind {
+        EstimatorKind::LowPass => {
+            only(
+                e.preceding_jerk_mps3.is_some(),
+                "preceding_jerk_mps3",
+                "kalman",
+            )?;
+            only(e.own_jerk_mps3.is_some(), "own_jerk_mps3", "kalman")?;
+            let Some(t) = e.time_constant_s else {
+                return Err(c.error(
+                    "estimator.time_constant_s",
+                    "is required with kind = \"low_pass\"",
+                ));
+            };
+            c.positive("estimator.time_constant_s", t)?;
+            Ok(EstimatorSpec::LowPass { time_constant_s: t })
+        }
+        EstimatorKind::Kalman => {
+            only(e.time_constant_s.is_some(), "time_constant_s", "low_pass")?;
+            let v = &f.vehicles;
+            let d = &v.disturbance;
+            let preceding = e.preceding_jerk_mps3.unwrap_or(ISO_15622_JERK_MPS3);
+            c.positive("estimator.preceding_jerk_mps3", preceding)?;
+            let own = e.own_jerk_mps3.unwrap_or_else(|| match &v.given {
+                Some(g) => g
+                    .iter()
+                    .map(|g| g.decay_amplitude_mps3.abs() + g.sine_amplitude_mps3.abs())
+                    .fold(0.0, f64::max),
+                None => d.decay_amplitude_mps3[1].abs() + d.sine_amplitude_mps3[1].abs(),
+            });
+            c.positive("estimator.own_jerk_mps3", own)?;
+            let nominal_tau_s = match &v.given {
+                Some(g) => g.iter().map(|g| g.inertial_delay_s).sum::<f64>() / g.len() as f64,
+                None => 0.5 * (v.inertial_delay_s[0] + v.inertial_delay_s[1]),
+            };
+            Ok(EstimatorSpec::Kalman(KalmanSpec {
+                preceding_jerk_mps3: preceding,
+                own_jerk_mps3: own,
+                nominal_tau_s,
+            }))
+        }
+    }
+}
+
+/// ISO 15622's bound on an ACC's jerk, m/s^3: the predecessor's jerk the Kalman filter assumes.
+const ISO_15622_JERK_MPS3: f64 = 2.5;
+
 /// Validates the realism tables of `f` into their specifications.
 pub(in crate::scenario) fn check(c: &Check, f: &ScenarioFile) -> Result<Realism, InputError> {
     let dt = f.run.control_period_s;
@@ -212,6 +295,11 @@ pub(in crate::scenario) fn check(c: &Check, f: &ScenarioFile) -> Result<Realism,
         },
         radio: f.radio.as_ref().map(|r| radio(c, r, &f.run)).transpose()?,
         faults: faults(c, f, dt)?,
+        estimator: f
+            .estimator
+            .as_ref()
+            .map(|e| estimator(c, e, f))
+            .transpose()?,
     };
     let cc = (1..=f.platoon.followers).find(|&i| {
         matches!(
@@ -224,6 +312,7 @@ pub(in crate::scenario) fn check(c: &Check, f: &ScenarioFile) -> Result<Realism,
         (f.sensors.is_some(), "sensors"),
         (f.radio.is_some(), "radio"),
         (!f.faults.is_empty(), "faults"),
+        (f.estimator.is_some(), "estimator"),
     ]
     .into_iter()
     .find_map(|(present, name)| present.then_some(name));
