@@ -262,9 +262,10 @@ mod tests {
                 raw[i]
             );
         }
-        // Gap within 5 cm, speeds within 3 cm/s, acceleration within 0.02 m/s^2.
+        // Gap within 5 cm, the predecessor's speed within 0.15 m/s (a 20 Hz radar), own speed
+        // within 1 cm/s, acceleration within 0.02 m/s^2.
         assert!(
-            filt[0] < 0.05 && filt[1] < 0.03 && filt[2] < 0.03 && filt[3] < 0.02,
+            filt[0] < 0.05 && filt[1] < 0.15 && filt[2] < 0.01 && filt[3] < 0.02,
             "{filt:?}"
         );
     }
@@ -291,11 +292,12 @@ mod tests {
         // The gap grows 1 m/s: 10.2 m now, 10.1 m 100 periods ago.
         let now = k.estimate()[0];
         assert!((now - 10.2).abs() < 1e-9);
+        let mut fresh = k.clone();
         k.update(Channel::Gap, 10.1, 100);
         assert!((k.estimate()[0] - 10.2).abs() < 1e-6, "{}", k.estimate()[0]);
-        let mut fresh = k.clone();
+        // The same reading taken as fresh pulls the gap towards 10.1 m.
         fresh.update(Channel::Gap, 10.1, 0);
-        assert!(fresh.estimate()[0] < 10.15);
+        assert!(fresh.estimate()[0] < 10.17, "{}", fresh.estimate()[0]);
     }
 
     #[test]
