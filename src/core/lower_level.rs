@@ -79,7 +79,7 @@ pub fn sumo_first_order_lag_mps2(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::plant::{Disturbance, FollowerParams, State};
+    use crate::core::plant::{Disturbance, FollowerParams, RoadLoad, State};
 
     const CAR: NominalVehicle = NominalVehicle {
         mass_kg: 1500.0,
@@ -114,6 +114,7 @@ mod tests {
             mu: n.rolling_resistance,
             tau,
             sigma: Disturbance::NONE,
+            road: RoadLoad::NONE,
         }
     }
 

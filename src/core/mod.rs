@@ -15,6 +15,7 @@ pub mod discretisation;
 pub mod dsc;
 pub mod eso;
 pub mod et_eso_dsc;
+pub mod ideal_brake;
 pub mod leader;
 pub mod linear;
 pub mod lower_level;

@@ -33,6 +33,43 @@ impl Disturbance {
     }
 }
 
+/// A road load in force terms: the road's grade and the wind, constant over the run.
+///
+/// eq. Model's a-dot is tau F' = u - F of a drive force F = m a + c v^2 + m g mu. A resisting force
+/// F_d(v) adds m a = F - c v^2 - m g mu - F_d, so a-dot gains -F_d/(m tau) - F_d'/m: the force
+/// disturbance is sigma = -(F_d/(m tau) + F_d'/m). With grade angle theta, F_d = m g (sin theta +
+/// mu (cos theta - 1)) (constant); with a head wind w, the air force c v_r |v_r| on v_r = v + w
+/// replaces c v^2, and its rate 2 c |v_r| a replaces 2 c v a.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoadLoad {
+    /// sin theta of the road's grade angle, uphill positive.
+    pub grade_sine: f64,
+    /// w, the head wind along the road (tail wind negative), m/s.
+    pub head_wind_mps: f64,
+}
+
+impl RoadLoad {
+    /// A level road in still air.
+    pub const NONE: RoadLoad = RoadLoad {
+        grade_sine: 0.0,
+        head_wind_mps: 0.0,
+    };
+
+    /// sin theta of a grade in percent (rise over run, x 100).
+    pub fn grade_sine_of_percent(grade_percent: f64) -> f64 {
+        let r = grade_percent / 100.0;
+        r / (1.0 + r * r).sqrt()
+    }
+
+    /// F_d, the resisting force beyond eq. Model's on a car of mass m_kg, drag c and rolling
+    /// coefficient mu at speed v_mps, N.
+    pub fn force_n(&self, m_kg: f64, c: f64, mu: f64, v_mps: f64) -> f64 {
+        let s = self.grade_sine;
+        let vr = v_mps + self.head_wind_mps;
+        m_kg * G * (s + mu * ((1.0 - s * s).sqrt() - 1.0)) + c * (vr * vr.abs() - v_mps * v_mps)
+    }
+}
+
 /// The hidden true parameters of one follower (eq. Model).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FollowerParams {
@@ -46,6 +83,8 @@ pub struct FollowerParams {
     pub tau: f64,
     /// sigma_i(t).
     pub sigma: Disturbance,
+    /// The road load, a force disturbance beside sigma.
+    pub road: RoadLoad,
 }
 
 impl FollowerParams {
@@ -99,6 +138,17 @@ struct Coefficients {
     coupling: f64,
     /// b = 1/(m tau).
     b: f64,
+    /// The road load's terms, when there is one.
+    road: Option<RoadTerms>,
+}
+
+/// The road load's constant coefficients.
+#[derive(Clone, Copy, Debug)]
+struct RoadTerms {
+    /// g (sin theta + mu (cos theta - 1))/tau.
+    grade: f64,
+    /// w, m/s.
+    wind: f64,
 }
 
 impl Coefficients {
@@ -109,12 +159,30 @@ impl Coefficients {
             rolling: G * p.mu / p.tau,
             coupling: 2.0 * p.c / p.m,
             b: p.b(),
+            road: (p.road != RoadLoad::NONE).then(|| {
+                let s = p.road.grade_sine;
+                RoadTerms {
+                    grade: G * (s + p.mu * ((1.0 - s * s).sqrt() - 1.0)) / p.tau,
+                    wind: p.road.head_wind_mps,
+                }
+            }),
         }
     }
 
     fn drift(&self, x: &State, sigma: f64) -> f64 {
         let (v, a) = (x[1], x[2]);
-        -a * self.inv_tau - self.drag * v * v - self.rolling - self.coupling * v * a + sigma
+        let base =
+            -a * self.inv_tau - self.drag * v * v - self.rolling - self.coupling * v * a + sigma;
+        match self.road {
+            None => base,
+            // -F_d/(m tau) - F_d'/m, with the air's force and rate on v + w replacing v's.
+            Some(r) => {
+                let vr = v + r.wind;
+                base - r.grade
+                    - self.drag * (vr * vr.abs() - v * v)
+                    - self.coupling * (vr.abs() - v) * a
+            }
+        }
     }
 
     fn derivative(&self, x: &State, u: f64, sigma: f64) -> State {
@@ -161,6 +229,7 @@ mod tests {
                 l3: 0.7,
                 l4: 5.0,
             },
+            road: RoadLoad::NONE,
         }
     }
 
@@ -171,6 +240,42 @@ mod tests {
         let expected = -4.0 - 0.075 - 1.1772 - 0.00375 + 10.0;
         assert!((p.drift(&State::new(0.0, 10.0, 1.0), 0.0) - expected).abs() < 1e-12);
         assert!((p.b() - 1.0 / 400.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_road_load_is_its_force_over_m_tau_and_its_rate_over_m() {
+        // 4 % uphill, 10 m/s head wind, v = 20, a = 1: F_d = m g (s + mu (cos - 1)) + c (30^2 - 20^2),
+        // F_d' = 2 c (30 - 20) a; drift drops by F_d/(m tau) + F_d'/m.
+        let mut p = params();
+        let level = p.drift(&State::new(0.0, 20.0, 1.0), 0.0);
+        p.road = RoadLoad {
+            grade_sine: RoadLoad::grade_sine_of_percent(4.0),
+            head_wind_mps: 10.0,
+        };
+        let s = 0.04 / (1.0f64 + 0.0016).sqrt();
+        let f_d = 1600.0 * G * (s + 0.03 * ((1.0 - s * s).sqrt() - 1.0)) + 0.3 * (900.0 - 400.0);
+        assert!((p.road.force_n(1600.0, 0.3, 0.03, 20.0) - f_d).abs() < 1e-9);
+        let rate = 2.0 * 0.3 * 10.0 * 1.0;
+        let expected = level - f_d / (1600.0 * 0.25) - rate / 1600.0;
+        let got = p.drift(&State::new(0.0, 20.0, 1.0), 0.0);
+        assert!((got - expected).abs() < 1e-12, "{got} vs {expected}");
+        // About 0.63 kN of grade on 1600 kg, and 150 N of extra air.
+        assert!((f_d - 777.7).abs() < 1.0, "{f_d}");
+    }
+
+    #[test]
+    fn a_car_that_holds_its_speed_uphill_pushes_the_grade_force() {
+        // At steady v, a-dot = 0 = drift + b u: u = m g sin + c v^2 + m g mu cos.
+        let mut p = params();
+        p.sigma = Disturbance::NONE;
+        p.road = RoadLoad {
+            grade_sine: RoadLoad::grade_sine_of_percent(5.0),
+            head_wind_mps: 0.0,
+        };
+        let (v, s) = (25.0, RoadLoad::grade_sine_of_percent(5.0));
+        let u = p.m * G * s + p.c * v * v + p.m * G * p.mu * (1.0 - s * s).sqrt();
+        let x = State::new(0.0, v, 0.0);
+        assert!((p.drift(&x, 0.0) + p.b() * u).abs() < 1e-12);
     }
 
     #[test]

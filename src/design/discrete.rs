@@ -25,7 +25,7 @@ use crate::core::eso::EsoGains;
 use crate::core::et_eso_dsc::{ActuatorModel, EtEsoDsc};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::message::{Measurement, Missing};
-use crate::core::plant::{Disturbance, FollowerParams, State, G};
+use crate::core::plant::{Disturbance, FollowerParams, RoadLoad, State, G};
 
 /// The loop state (e, v, a, s, beta_1, beta_2, forces in flight).
 pub type LoopState = DVector<f64>;
@@ -257,6 +257,7 @@ pub fn corners(p: &ParameterBox) -> Vec<FollowerParams> {
             mu: p.rolling_resistance[(k >> 2) & 1],
             tau: p.inertial_delay_s[(k >> 3) & 1],
             sigma: Disturbance::NONE,
+            road: RoadLoad::NONE,
         })
         .collect()
 }
@@ -514,6 +515,7 @@ mod tests {
             mu: 0.02,
             tau: 0.2,
             sigma: Disturbance::NONE,
+            road: RoadLoad::NONE,
         }
     }
 

@@ -241,6 +241,7 @@ mod tests {
             event: WorldEvent::Collision {
                 collider: VehicleRef::Platoon(6),
                 victim: VehicleRef::Platoon(5),
+                avoidable_by_ideal_brake: None,
             },
         };
         let mut out = Vec::new();

@@ -10,5 +10,7 @@ use crate::scenario::{ControllerSection, Scenario};
 pub fn build(s: &Scenario, follower: usize, law: &ControllerSection) -> Option<AnyController> {
     let desired_gap_m = s.followers[follower - 1].spacing_m - s.vehicle_length_m;
     let t = s.control_period_s;
-    params(law, desired_gap_m, t).map(|p| AnyController::new(&p, desired_gap_m, s.nominal, t))
+    let mass_kg = s.followers[follower - 1].params.m;
+    params(law, mass_kg, desired_gap_m, t)
+        .map(|p| AnyController::new(&p, desired_gap_m, s.nominal, t))
 }

@@ -26,6 +26,8 @@ pub struct AcrossRow {
     pub min_gap_m: f64,
     /// Collision events in the summary.
     pub collisions: usize,
+    /// Of those, the ones an ideal brake avoids: the law's.
+    pub collisions_avoidable: usize,
     pub completed: bool,
     /// Beacons lost on the links the laws read; None without a realism table.
     pub v2v_lost: Option<u64>,
@@ -53,6 +55,7 @@ impl AcrossRow {
             settle_max_abs_error_m: settle,
             min_gap_m: s.overall.min_gap_m,
             collisions: s.collisions.len(),
+            collisions_avoidable: s.collisions_avoidable,
             completed: s.completed,
             v2v_lost: s.realism.as_ref().map(|r| r.v2v_lost),
             degraded_s: s.realism.as_ref().map(|r| r.degraded_s),
@@ -69,7 +72,7 @@ pub struct Across {
 }
 
 /// The column names of across.csv.
-pub const CSV_HEADER: [&str; 11] = [
+pub const CSV_HEADER: [&str; 12] = [
     "law",
     "scenario",
     "max_abs_error_m",
@@ -81,6 +84,7 @@ pub const CSV_HEADER: [&str; 11] = [
     "degraded_s",
     "saturated_steps",
     "updates_saved_share",
+    "collisions_avoidable",
 ];
 
 fn count(x: Option<u64>) -> String {
@@ -106,6 +110,7 @@ impl Across {
                 csv_number(r.degraded_s),
                 count(r.saturated_steps),
                 csv_number(r.updates_saved_share),
+                r.collisions_avoidable.to_string(),
             ])?;
         }
         w.flush()
@@ -115,14 +120,14 @@ impl Across {
     /// The Markdown table, followed by what its columns mean.
     pub fn markdown(&self) -> String {
         let mut out = String::from(
-            "| law | scenario | max\\|e\\| run (m) | max\\|e\\| settle (m) | min gap (m) | collisions | completed | V2V lost | degraded (s) | saturated steps | updates saved |\n\
-             |---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|\n",
+            "| law | scenario | max\\|e\\| run (m) | max\\|e\\| settle (m) | min gap (m) | collisions | completed | V2V lost | degraded (s) | saturated steps | updates saved | the law's collisions |\n\
+             |---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n",
         );
         let dash = |x: Option<u64>| x.map_or_else(|| "-".into(), |n| n.to_string());
         for r in &self.rows {
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.law,
                 r.scenario,
                 md_number(Some(r.max_abs_error_m), 4, false),
@@ -135,9 +140,10 @@ impl Across {
                 dash(r.saturated_steps),
                 r.updates_saved_share
                     .map_or_else(|| "-".into(), |x| format!("{:.2}%", 100.0 * x)),
+                r.collisions_avoidable,
             );
         }
-        out += "\nEach row is read from `<scenario>/<law>/summary.json`. max|e| is the worst follower's, over each law's own spacing error; settle is on `objectives.settle_window_s` (`-` when that window is not one of `objectives.windows_s`). V2V lost, degraded and saturated steps are summed over the followers (`-` for a scenario without a realism table). Updates saved is the share of time-triggered observer updates the event trigger saved, over all followers (`-` for laws without an event-triggered observer). NaN marks a non-finite series.\n";
+        out += "\nEach row is read from `<scenario>/<law>/summary.json`. max|e| is the worst follower's, over each law's own spacing error; settle is on `objectives.settle_window_s` (`-` when that window is not one of `objectives.windows_s`). V2V lost, degraded and saturated steps are summed over the followers (`-` for a scenario without a realism table). Updates saved is the share of time-triggered observer updates the event trigger saved, over all followers (`-` for laws without an event-triggered observer). The law's collisions are those an ideal brake (full braking from the start, through the car's actuator) avoids; only the pure model judges them. NaN marks a non-finite series.\n";
         out
     }
 
@@ -211,6 +217,7 @@ mod tests {
             settle_max_abs_error_m: None,
             min_gap_m: 1.0,
             collisions: 0,
+            collisions_avoidable: 0,
             completed: true,
             v2v_lost: None,
             degraded_s: None,

@@ -22,8 +22,8 @@ pub enum Failure {
     Incomplete,
     /// Ctrl-C stopped the run.
     Interrupted,
-    /// Collisions, with their number.
-    Collisions(usize),
+    /// Collisions: all, and those an ideal brake avoids (the law's).
+    Collisions { all: usize, avoidable: usize },
     /// Teleports, with their number.
     Teleports(usize),
     /// |e| <= delta throughout or |e| <= eps on the settle window did not hold.
@@ -41,7 +41,9 @@ impl std::fmt::Display for Failure {
         match self {
             Failure::Incomplete => write!(f, "incomplete"),
             Failure::Interrupted => write!(f, "interrupted"),
-            Failure::Collisions(n) => write!(f, "collisions ({n})"),
+            Failure::Collisions { all, avoidable } => {
+                write!(f, "collisions ({all}; {avoidable} the law's)")
+            }
             Failure::Teleports(n) => write!(f, "teleports ({n})"),
             Failure::Objectives => write!(f, "objectives"),
             Failure::Envelope => write!(f, "envelope"),
@@ -174,7 +176,10 @@ fn failures(s: &Summary, envelope: EnvelopeCheck, exit_code: i32) -> Vec<Failure
         f.push(Failure::Incomplete);
     }
     if !s.collisions.is_empty() {
-        f.push(Failure::Collisions(s.collisions.len()));
+        f.push(Failure::Collisions {
+            all: s.collisions.len(),
+            avoidable: s.collisions_avoidable,
+        });
     }
     if !s.teleports.is_empty() {
         f.push(Failure::Teleports(s.teleports.len()));

@@ -104,6 +104,9 @@ pub struct Summary {
     pub delta_held: bool,
     pub eps_held_on_settle_window: bool,
     pub collisions: Vec<EventRecord>,
+    /// Of the collisions, those an ideal brake avoids (`avoidable_by_ideal_brake`): the law's.
+    #[serde(default)]
+    pub collisions_avoidable: usize,
     pub teleports: Vec<EventRecord>,
     pub other_events: Vec<EventRecord>,
     pub late_commands: u64,
@@ -377,6 +380,18 @@ impl Summary {
                 && collisions.is_empty()
                 && teleports.is_empty()
                 && facts.manoeuvres.iter().all(|m| m.completed),
+            collisions_avoidable: collisions
+                .iter()
+                .filter(|e| {
+                    matches!(
+                        e.event,
+                        WorldEvent::Collision {
+                            avoidable_by_ideal_brake: Some(true),
+                            ..
+                        }
+                    )
+                })
+                .count(),
             collisions,
             teleports,
             other_events,
@@ -445,7 +460,7 @@ impl Summary {
             );
         }
         out += &format!(
-            "steps: {}/{}{}; |e| <= delta = {} m throughout: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {}; teleports: {}\n",
+            "steps: {}/{}{}; |e| <= delta = {} m throughout: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {} ({} the law's); teleports: {}\n",
             self.steps_recorded,
             self.steps_planned + 1,
             if self.interrupted { " (interrupted)" } else { "" },
@@ -456,6 +471,7 @@ impl Summary {
             self.settle_window_s[1],
             self.eps_held_on_settle_window,
             self.collisions.len(),
+            self.collisions_avoidable,
             self.teleports.len()
         );
         let num = |x: Option<f64>| x.map_or("-".into(), |x| format!("{x:.4}"));

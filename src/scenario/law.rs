@@ -14,9 +14,14 @@ use crate::core::ploeg::PloegParams;
 use crate::core::{Gain, LawParams, UpperParams, V2vUse};
 use crate::scenario::file::{self, CcModel, ControllerSection, ScenarioFile, V2vAccel};
 
-/// The core's parameters of `law` for a follower keeping `desired_gap_m` at control period `t`,
-/// s; None for a law that runs inside the world (sumo_cc).
-pub fn params(law: &ControllerSection, desired_gap_m: f64, t: f64) -> Option<LawParams> {
+/// The core's parameters of `law` for a follower of mass `car_mass_kg` keeping `desired_gap_m` at
+/// control period `t`, s; None for a law that runs inside the world (sumo_cc).
+pub fn params(
+    law: &ControllerSection,
+    car_mass_kg: f64,
+    desired_gap_m: f64,
+    t: f64,
+) -> Option<LawParams> {
     let upper = |params| LawParams::Accel {
         law: params,
         v2v_accel: v2v_accel(law),
@@ -55,7 +60,8 @@ pub fn params(law: &ControllerSection, desired_gap_m: f64, t: f64) -> Option<Law
                 t,
                 discretisation,
             },
-            actuator: actuator.map_or_else(ActuatorModel::default, |a| law_actuator(&a, t)),
+            actuator: actuator
+                .map_or_else(ActuatorModel::default, |a| law_actuator(&a, car_mass_kg, t)),
         },
         ControllerSection::Linear { kp, kv, ka, kd } => {
             LawParams::Linear(LinearGains { kp, kv, ka, kd })
@@ -96,12 +102,18 @@ pub fn params(law: &ControllerSection, desired_gap_m: f64, t: f64) -> Option<Law
     })
 }
 
-/// The law's actuator model from a validated `[controller.actuator]`.
-fn law_actuator(a: &file::LawActuatorSection, period_s: f64) -> ActuatorModel {
+/// The law's actuator model from a validated `[controller.actuator]`, per-car limits on a car of
+/// mass `car_mass_kg`.
+fn law_actuator(a: &file::LawActuatorSection, car_mass_kg: f64, period_s: f64) -> ActuatorModel {
+    let per_car = a
+        .max_traction_accel_mps2
+        .zip(a.max_braking_accel_mps2)
+        .map(|(t, b)| (t * car_mass_kg, b * car_mass_kg));
     ActuatorModel {
         limits: a
             .max_traction_n
             .zip(a.max_braking_n)
+            .or(per_car)
             .map(|(t, b)| ForceLimits {
                 max_traction_n: t,
                 max_braking_n: b,

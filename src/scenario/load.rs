@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::core::leader::{LeaderDrive, Sin2Pulse};
 use crate::core::lower_level::NominalVehicle;
-use crate::core::plant::{Disturbance, FollowerParams, State};
+use crate::core::plant::{Disturbance, FollowerParams, RoadLoad, State};
 use crate::error::InputError;
 use crate::scenario::file::{self, ControllerSection, GainEditSpec, LeaderSection, ScenarioFile};
 use crate::scenario::law::law_of;
@@ -214,6 +214,32 @@ fn initial_states(file: &ScenarioFile) -> Vec<State> {
 }
 
 fn draw_params(file: &ScenarioFile) -> Vec<FollowerParams> {
+    let mut params = draw_cars(file);
+    if let Some(r) = &file.vehicles.road_load {
+        for (i, p) in params.iter_mut().enumerate() {
+            p.road = draw_road_load(r, file.run.seed, i as u32 + 1);
+        }
+    }
+    params
+}
+
+/// Follower `follower`'s road load, from its own stream (the cars' draws are unchanged).
+fn draw_road_load(r: &file::RoadLoadBounds, seed: u64, follower: u32) -> RoadLoad {
+    let mut rng = streams::stream(seed, streams::Stream::RoadLoad { follower });
+    let mut draw = |b: [f64; 2]| {
+        if b[0] == b[1] {
+            b[0]
+        } else {
+            rng.random_range(b[0]..=b[1])
+        }
+    };
+    RoadLoad {
+        grade_sine: RoadLoad::grade_sine_of_percent(draw(r.grade_percent)),
+        head_wind_mps: draw(r.head_wind_mps),
+    }
+}
+
+fn draw_cars(file: &ScenarioFile) -> Vec<FollowerParams> {
     let v = &file.vehicles;
     if let Some(given) = &v.given {
         return given
@@ -229,6 +255,7 @@ fn draw_params(file: &ScenarioFile) -> Vec<FollowerParams> {
                     l3: g.sine_amplitude_mps3,
                     l4: g.sine_freq_rad_per_s,
                 },
+                road: RoadLoad::NONE,
             })
             .collect();
     }
@@ -253,6 +280,7 @@ fn draw_params(file: &ScenarioFile) -> Vec<FollowerParams> {
                 l3: draw(d.sine_amplitude_mps3),
                 l4: draw(d.sine_freq_rad_per_s),
             },
+            road: RoadLoad::NONE,
         })
         .collect()
 }
@@ -293,4 +321,73 @@ fn leader_spec(path: &Path, file: &ScenarioFile) -> Result<LeaderSpec, InputErro
             vehicle_id: vehicle_id.clone(),
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn real_car(seed: u64, road_load: bool) -> Scenario {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("sumo_scenarios/real_car/monte_carlo_050ms.toml");
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("seed = 2024\n") && text.contains("[vehicles.road_load]"));
+        text = text.replace("seed = 2024\n", &format!("seed = {seed}\n"));
+        if !road_load {
+            let (a, b) = (
+                text.find("[vehicles.road_load]").unwrap(),
+                text.find("[leader]").unwrap(),
+            );
+            text.replace_range(a..b, "");
+        }
+        Scenario::parse(&path, &text).unwrap()
+    }
+
+    #[test]
+    fn each_follower_draws_its_road_load_in_the_box_from_the_seed() {
+        let (lo, hi) = (
+            RoadLoad::grade_sine_of_percent(-4.0),
+            RoadLoad::grade_sine_of_percent(4.0),
+        );
+        let roads =
+            |s: &Scenario| -> Vec<RoadLoad> { s.followers.iter().map(|f| f.params.road).collect() };
+        let a = roads(&real_car(7, true));
+        assert!(a.iter().all(
+            |r| (lo..=hi).contains(&r.grade_sine) && (-10.0..=10.0).contains(&r.head_wind_mps)
+        ));
+        assert!(
+            a.windows(2).all(|w| w[0] != w[1]),
+            "each follower draws its own: {a:?}"
+        );
+        assert_eq!(a, roads(&real_car(7, true)), "the same seed draws the same");
+        assert_ne!(a, roads(&real_car(8, true)));
+        // Over many seeds the draws reach near both ends of the box.
+        let all: Vec<RoadLoad> = (1..40).flat_map(|s| roads(&real_car(s, true))).collect();
+        let extreme = |f: fn(&RoadLoad) -> f64| {
+            all.iter()
+                .map(f)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                    (l.min(x), h.max(x))
+                })
+        };
+        let (g, w) = (extreme(|r| r.grade_sine), extreme(|r| r.head_wind_mps));
+        assert!(g.0 < 0.9 * lo && g.1 > 0.9 * hi, "{g:?}");
+        assert!(w.0 < -9.0 && w.1 > 9.0, "{w:?}");
+    }
+
+    #[test]
+    fn the_road_load_leaves_every_other_draw_as_it_was() {
+        let (with, without) = (real_car(99, true), real_car(99, false));
+        for (a, b) in with.followers.iter().zip(&without.followers) {
+            assert_eq!(b.params.road, RoadLoad::NONE);
+            assert_eq!(
+                FollowerParams {
+                    road: RoadLoad::NONE,
+                    ..a.params
+                },
+                b.params
+            );
+            assert_eq!(a.initial, b.initial);
+        }
+    }
 }

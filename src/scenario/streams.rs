@@ -13,6 +13,8 @@ pub enum Stream {
     Radio { receiver: u32, sender: u32 },
     /// The random initial errors of follower `follower`.
     Initial { follower: u32 },
+    /// The road load of follower `follower`.
+    RoadLoad { follower: u32 },
 }
 
 impl Stream {
@@ -21,6 +23,7 @@ impl Stream {
             Stream::Sensor { follower, channel } => (1u64, follower, channel),
             Stream::Radio { receiver, sender } => (2, receiver, sender),
             Stream::Initial { follower } => (3, follower, 0),
+            Stream::RoadLoad { follower } => (4, follower, 0),
         };
         (kind << 56) | ((a as u64) << 24) | b as u64
     }

@@ -134,6 +134,8 @@ pub struct Aggregate {
     pub violated: usize,
     pub collided: usize,
     pub failed: usize,
+    /// Runs with a collision an ideal brake avoids: the law's.
+    pub collided_avoidable: usize,
     /// Share (0 to 1) of runs in which every follower held delta; None without runs.
     pub delta_share: Option<f64>,
     /// Share (0 to 1) of runs in which every follower held eps; None without runs.
@@ -173,6 +175,14 @@ impl Aggregate {
             violated: count(Status::Violated),
             collided: count(Status::Collided),
             failed: count(Status::Failed),
+            collided_avoidable: runs
+                .iter()
+                .filter(|r| {
+                    r.followers
+                        .iter()
+                        .any(|f| f.collisions.is_some_and(|c| c.avoidable > 0))
+                })
+                .count(),
             delta_share: share(RunRow::delta_held),
             eps_share: share(RunRow::eps_held),
             settle_error_m: Spread::of(runs.iter().map(settle_error_m)),
@@ -226,6 +236,7 @@ pub fn header(keys: &[String]) -> Vec<String> {
             "min_gap_m",
             "worst_run",
             "worst_seed",
+            "collided_avoidable",
         ]
         .map(String::from),
     );
@@ -264,6 +275,7 @@ impl Aggregate {
         r.push(number(self.min_gap_m));
         r.push(self.worst.map_or(String::new(), |w| w.run.to_string()));
         r.push(self.worst.map_or(String::new(), |w| w.seed.to_string()));
+        r.push(self.collided_avoidable.to_string());
         r
     }
 }
@@ -329,7 +341,7 @@ pub fn table(keys: &[String], aggs: &[Aggregate]) -> String {
     );
     names.extend(spread_cols.map(String::from));
     names.extend(spread_cols.map(String::from));
-    names.extend(["min gap m", "worst run"].map(String::from));
+    names.extend(["min gap m", "worst run", "law's coll."].map(String::from));
     // Titles over the columns that follow them: (title, first column, number of columns).
     let groups = [
         ("settle max|e| m", n_keys + 7, 3),
@@ -392,6 +404,7 @@ fn table_cells(a: &Aggregate) -> Vec<String> {
         a.worst
             .map_or(String::new(), |w| format!("#{} seed {}", w.run, w.seed)),
     );
+    c.push(a.collided_avoidable.to_string());
     c
 }
 
@@ -414,6 +427,7 @@ mod tests {
             delta_held: error_m <= 1.0,
             eps_held: settle_m <= 0.1,
             drawn: Default::default(),
+            collisions: None,
         }
     }
 

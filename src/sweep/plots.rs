@@ -539,6 +539,7 @@ mod tests {
             delta_held: 3.0 * settle_m <= 0.5,
             eps_held: settle_m <= 0.05,
             drawn: Default::default(),
+            collisions: None,
         }
     }
 

@@ -52,6 +52,35 @@ pub struct FollowerRow {
     pub eps_held: bool,
     /// What the seed drew for this follower.
     pub drawn: Drawn,
+    /// Its collisions into its predecessor, and of those the ones its ideal brake avoids (the
+    /// law's); None where the run left no summary.
+    #[serde(default)]
+    pub collisions: Option<Collisions>,
+}
+
+/// A follower's collisions as collider: all, and those an ideal brake avoids.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Collisions {
+    pub all: u32,
+    pub avoidable: u32,
+}
+
+impl Collisions {
+    /// Follower `i`'s, from a run's summary.
+    pub fn of(summary: &Summary, i: u32) -> Self {
+        let mine = summary.collisions.iter().filter_map(|e| match &e.event {
+            crate::world::WorldEvent::Collision {
+                collider,
+                avoidable_by_ideal_brake,
+                ..
+            } if collider.follower() == Some(i) => Some(*avoidable_by_ideal_brake == Some(true)),
+            _ => None,
+        });
+        mine.fold(Self::default(), |c, avoidable| Self {
+            all: c.all + 1,
+            avoidable: c.avoidable + avoidable as u32,
+        })
+    }
 }
 
 /// A follower's drawn parameters and initial errors, from the run's scenario.
@@ -149,7 +178,11 @@ impl RunRow {
         let (status, reason, followers) = match ended {
             Ended::Ran(summary, fig) => {
                 let (status, reason) = status_of(summary);
-                (status, reason, ran_followers(scenario, fig))
+                let mut followers = ran_followers(scenario, fig);
+                for f in &mut followers {
+                    f.collisions = Some(Collisions::of(summary, f.follower));
+                }
+                (status, reason, followers)
             }
             Ended::Failed(reason) => (Status::Failed, reason, failed_followers(scenario)),
         };
@@ -237,6 +270,7 @@ fn ran_followers(scenario: &crate::scenario::Scenario, fig: &Figures) -> Vec<Fol
                 delta_held: at_most(max_e, objectives.delta_m),
                 eps_held: at_most(settle, objectives.eps_m),
                 drawn: Drawn::of(scenario, i as usize),
+                collisions: None,
             }
         })
         .collect()
@@ -259,6 +293,7 @@ fn failed_followers(scenario: &crate::scenario::Scenario) -> Vec<FollowerRow> {
             delta_held: false,
             eps_held: false,
             drawn: Drawn::of(scenario, i as usize),
+            collisions: None,
         })
         .collect()
 }
@@ -296,6 +331,7 @@ pub fn header(keys: &[String], windows: &[[f64; 2]]) -> Vec<String> {
     );
     h.extend(Drawn::COLUMNS.map(String::from));
     h.push("reason".into());
+    h.extend(["collisions", "collisions_avoidable"].map(String::from));
     h
 }
 
@@ -328,6 +364,11 @@ impl RunRow {
                 ]);
                 r.extend(f.drawn.values().map(|x| x.to_string()));
                 r.push(self.reason.clone());
+                let c = f.collisions;
+                r.extend(
+                    [c.map(|c| c.all), c.map(|c| c.avoidable)]
+                        .map(|n| n.map_or(String::new(), |n| n.to_string())),
+                );
                 r
             })
             .collect()
@@ -336,7 +377,7 @@ impl RunRow {
     /// Reads one follower's line back (`keys` axes, `windows` objectives windows) as a run
     /// holding that follower only.
     pub fn parse(record: &csv::StringRecord, keys: usize, windows: usize) -> Result<Self, String> {
-        let want = 2 + keys + 4 + windows + 6 + Drawn::COLUMNS.len() + 1;
+        let want = 2 + keys + 4 + windows + 6 + Drawn::COLUMNS.len() + 3;
         if record.len() != want {
             return Err(format!("has {} fields, expected {want}", record.len()));
         }
@@ -383,6 +424,17 @@ impl RunRow {
                 }
                 Drawn::from_values(v)
             },
+            collisions: {
+                let k = after + 7 + Drawn::COLUMNS.len();
+                if f(k).is_empty() {
+                    None
+                } else {
+                    Some(Collisions {
+                        all: int(k)? as u32,
+                        avoidable: int(k + 1)? as u32,
+                    })
+                }
+            },
         };
         Ok(Self {
             run: int(0)?,
@@ -419,6 +471,10 @@ mod tests {
                 delta_held: true,
                 eps_held: false,
                 drawn: Drawn::default(),
+                collisions: Some(Collisions {
+                    all: 3,
+                    avoidable: 2,
+                }),
             }],
         }
     }
@@ -439,6 +495,7 @@ mod tests {
         assert_eq!(back.reason, r.reason);
         assert!(back.followers[0].settle_max_abs_error_m.unwrap().is_nan());
         assert_eq!(back.followers[0].window_max_abs_error_m, [None, Some(0.1)]);
+        assert_eq!(back.followers[0].collisions, r.followers[0].collisions);
         assert_eq!(
             header(&["k".into()], &[[0.0, 1.0], [1.0, 2.5]]).len(),
             rec.len()

@@ -105,6 +105,22 @@ impl Actuators {
     }
 }
 
+/// Each follower's full braking force: its actuator's braking limit (tyre friction included)
+/// within the plausibility guard's bound, N.
+pub fn full_braking_n(s: &Scenario) -> Vec<f64> {
+    s.followers
+        .iter()
+        .map(|f| {
+            let m = f.params.m;
+            let guard = m * s.max_accel_mps2;
+            s.realism.actuator.as_ref().map_or(guard, |a| {
+                let friction_n = a.tyre_friction.map_or(f64::INFINITY, |mu| mu * m * G);
+                a.max_braking.newtons(m).min(friction_n).min(guard)
+            })
+        })
+        .collect()
+}
+
 /// The path from command to plant in every world: the plausibility guard, then the actuators.
 #[derive(Clone, Debug)]
 pub struct CommandPath {

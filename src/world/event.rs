@@ -37,6 +37,11 @@ pub enum WorldEvent {
     Collision {
         collider: VehicleRef,
         victim: VehicleRef,
+        /// Whether the collider's ideal brake (full braking from the run's start, through its
+        /// actuator) kept clear of the victim up to this instant: then the collision is the
+        /// law's. Judged in the pure model only.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        avoidable_by_ideal_brake: Option<bool>,
     },
     Teleport {
         vehicle: VehicleRef,
@@ -129,9 +134,9 @@ impl WorldEvent {
     /// The platoon follower the event is about, if any (the collider of a collision).
     pub fn follower(&self) -> Option<u32> {
         match self {
-            WorldEvent::Collision { collider, victim } => {
-                collider.follower().or_else(|| victim.follower())
-            }
+            WorldEvent::Collision {
+                collider, victim, ..
+            } => collider.follower().or_else(|| victim.follower()),
             WorldEvent::Teleport { vehicle }
             | WorldEvent::Arrived { vehicle }
             | WorldEvent::Removed { vehicle } => vehicle.follower(),
@@ -146,8 +151,17 @@ impl WorldEvent {
 impl std::fmt::Display for WorldEvent {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            WorldEvent::Collision { collider, victim } => {
-                write!(f, "{collider} collided with {victim}")
+            WorldEvent::Collision {
+                collider,
+                victim,
+                avoidable_by_ideal_brake,
+            } => {
+                write!(f, "{collider} collided with {victim}")?;
+                match avoidable_by_ideal_brake {
+                    Some(true) => write!(f, " (an ideal brake avoids it: the law's)"),
+                    Some(false) => write!(f, " (unavoidable: an ideal brake collides too)"),
+                    None => Ok(()),
+                }
             }
             WorldEvent::Teleport { vehicle } => write!(f, "{vehicle} teleported"),
             WorldEvent::Arrived { vehicle } => write!(f, "{vehicle} arrived"),

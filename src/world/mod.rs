@@ -5,6 +5,7 @@
 pub mod actuator;
 pub mod event;
 pub mod guard;
+pub mod ideal_brake;
 pub mod in_world;
 pub mod manoeuvres;
 pub mod plants;

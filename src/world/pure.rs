@@ -1,6 +1,7 @@
 //! The pure-model world: the road is a straight line in Rust.
 
 use super::actuator::CommandPath;
+use super::ideal_brake::IdealBrakes;
 use super::plants::Plants;
 use super::sensors::Sensors;
 use super::{leader_broadcast, Observation, VehicleRef, VehicleTruth, World, WorldEvent};
@@ -31,6 +32,8 @@ struct PurePlatoon {
     step: u64,
     /// Whether each follower overlapped its predecessor at the last sample (a collision is reported once).
     overlapping: Vec<bool>,
+    /// Each follower's ideal brake, the floor its collisions are judged against.
+    floors: IdealBrakes,
 }
 
 impl PureWorld {
@@ -84,6 +87,7 @@ impl PurePlatoon {
             depart_step: s.depart_step,
             step: 0,
             overlapping: vec![false; s.follower_count()],
+            floors: IdealBrakes::new(s),
         })
     }
 
@@ -109,6 +113,9 @@ impl PurePlatoon {
         for (i, f) in self.plants.followers.iter().enumerate() {
             let (pre, own) = (o.truth.vehicles[i], o.truth.vehicles[i + 1]);
             let gap_m = pre.position_m - own.position_m - self.vehicle_length_m;
+            let floor_collided = self
+                .floors
+                .observe(i, pre.position_m - self.vehicle_length_m);
             o.truth.measurements.push(Measurement {
                 seq: self.step,
                 time_s: t,
@@ -123,6 +130,7 @@ impl PurePlatoon {
                 o.events.push(WorldEvent::Collision {
                     collider: VehicleRef::Platoon(i as u32 + 1),
                     victim: VehicleRef::Platoon(i as u32),
+                    avoidable_by_ideal_brake: Some(!floor_collided),
                 });
             }
             self.overlapping[i] = gap_m < 0.0;
@@ -135,6 +143,8 @@ impl PurePlatoon {
         let t = self.time();
         let forces = self.commands.forces(commands, &mut o.applied);
         self.plants.advance(forces, t)?;
+        let (h, n) = (self.plants.plant_step_s, self.plants.substeps);
+        self.floors.advance(t, h, n);
         self.step += 1;
         Ok(())
     }

@@ -612,9 +612,11 @@ impl SumoWorld {
         for c in events.collisions {
             let (p, refs) = self.attribute(&[c.collider, c.victim]);
             let [collider, victim]: [VehicleRef; 2] = refs.try_into().expect("two vehicles");
-            self.obs[p]
-                .events
-                .push(WorldEvent::Collision { collider, victim });
+            self.obs[p].events.push(WorldEvent::Collision {
+                collider,
+                victim,
+                avoidable_by_ideal_brake: None,
+            });
         }
         type Event = fn(VehicleRef) -> WorldEvent;
         let singles: [(Vec<String>, Event); 3] = [

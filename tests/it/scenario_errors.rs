@@ -458,9 +458,46 @@ fn an_acceleration_recording_whose_speed_goes_negative_names_the_row() {
 }
 
 #[test]
+fn a_bad_road_load_names_its_key() {
+    let car = "real_car/delay_050ms.toml";
+    let grade = "grade_percent = [-4.0, 4.0]";
+    let wind = "head_wind_mps = [-10.0, 10.0]";
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            grade,
+            "grade_percent = [4.0, -4.0]",
+            &["vehicles.road_load.grade_percent", "lower bound 4 exceeds"],
+        ),
+        (
+            grade,
+            "grade_percent = [-4.0, 45.0]",
+            &[
+                "vehicles.road_load.grade_percent",
+                "45",
+                "steeper than any public road",
+            ],
+        ),
+        (
+            wind,
+            "head_wind_mps = [-10.0, nan]",
+            &["vehicles.road_load.head_wind_mps", "finite"],
+        ),
+        (
+            wind,
+            "head_wind_mps = [-50.0, 10.0]",
+            &["vehicles.road_load.head_wind_mps", "hurricane"],
+        ),
+        (wind, "gust_mps = [0.0, 1.0]", &["unknown field `gust_mps`"]),
+    ];
+    for (from, to, expect) in cases {
+        check_rejected_in(car, from, to, &[], expect);
+    }
+}
+
+#[test]
 fn bad_actuator_aware_options_name_the_key() {
     let car = "real_car/delay_050ms.toml";
-    let own = "max_traction_n = 6000.0\nmax_braking_n = 12000.0\ninput_delay_s = 0.05";
+    let own = "max_traction_accel_mps2 = 4.0\nmax_braking_accel_mps2 = 8.0\ninput_delay_s = 0.05";
     let cases: &[(&str, &str, &[&str])] = &[
         (
             own,
@@ -505,7 +542,22 @@ fn bad_actuator_aware_options_name_the_key() {
             ],
         ),
         (
-            "actuator = { max_traction_n = 6000.0, max_braking_n = 12000.0, input_delay_s = 0.05 }",
+            own,
+            "max_traction_accel_mps2 = 4.0\ninput_delay_s = 0.05",
+            &["controller.actuator.max_braking_accel_mps2", "missing"],
+        ),
+        (
+            own,
+            "max_traction_accel_mps2 = 4.0\nmax_braking_accel_mps2 = 0.0\ninput_delay_s = 0.05",
+            &["controller.actuator.max_braking_accel_mps2", "must be positive"],
+        ),
+        (
+            own,
+            "max_traction_accel_mps2 = 4.0\nmax_braking_accel_mps2 = 8.0\nmax_braking_n = 12000.0\ninput_delay_s = 0.05",
+            &["controller.actuator.max_traction_accel_mps2", "not both"],
+        ),
+        (
+            "actuator = { max_traction_accel_mps2 = 4.0, max_braking_accel_mps2 = 8.0, input_delay_s = 0.05 }",
             "actuator = { max_braking_n = 12000.0, input_delay_s = 0.05 }",
             &[
                 "comparison.laws.et_eso_dsc_aware.actuator.max_traction_n",

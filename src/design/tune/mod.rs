@@ -652,6 +652,8 @@ pub fn snippet(s: &Scenario, gains: &[f64]) -> String {
         actuator: actuator.or(Some(LawActuatorSection {
             max_traction_n: None,
             max_braking_n: None,
+            max_traction_accel_mps2: None,
+            max_braking_accel_mps2: None,
             input_delay_s: 0.0,
             predictor: false,
         })),

@@ -114,6 +114,9 @@ pub struct VehicleSection {
     pub rolling_resistance: Bounds,
     pub inertial_delay_s: Bounds,
     pub disturbance: DisturbanceBounds,
+    /// A road load in force terms, drawn per follower beside `disturbance`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub road_load: Option<RoadLoadBounds>,
     pub given: Option<Vec<GivenVehicle>>,
     /// What the lower-level controllers believe of every vehicle [default: the middle of the bounds].
     pub nominal: Option<NominalSection>,
@@ -145,6 +148,24 @@ pub struct DisturbanceBounds {
     pub sine_amplitude_mps3: Bounds,
     pub sine_freq_rad_per_s: Bounds,
 }
+
+/// `[vehicles.road_load]`: bounds of each follower's road grade and head wind, drawn per seed
+/// (also for given vehicles: the road is not the car).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadLoadBounds {
+    /// Rise over run x 100, uphill positive [default: level].
+    #[serde(default)]
+    pub grade_percent: Bounds,
+    /// Wind along the road against the car, tail wind negative [default: still air], m/s.
+    #[serde(default)]
+    pub head_wind_mps: Bounds,
+}
+
+/// Steeper than any public road a platoon would drive (motorways are designed to 4-6 %), %.
+pub const MAX_GRADE_PERCENT: f64 = 30.0;
+/// Beaufort 12, hurricane force, m/s.
+pub const MAX_WIND_MPS: f64 = 33.0;
 
 /// One `[[vehicles.given]]` entry: a follower's parameters, not drawn.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -306,6 +327,11 @@ pub struct LawActuatorSection {
     /// The law limits its force to [-max_braking_n, max_traction_n], with anti-windup.
     pub max_traction_n: Option<f64>,
     pub max_braking_n: Option<f64>,
+    /// Or per car: these times each follower's mass, m/s^2 (not with the newton limits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_traction_accel_mps2: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_braking_accel_mps2: Option<f64>,
     /// The observer is fed the command of this long ago, a whole number of control periods, s.
     #[serde(default)]
     pub input_delay_s: f64,

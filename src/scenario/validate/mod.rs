@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use super::file::{
-    Bounds, CcModel, ControllerSection, LawActuatorSection, LeaderSection, RunSection,
-    ScenarioFile, V2vAccel,
+    Bounds, CcModel, ControllerSection, LawActuatorSection, LeaderSection, RoadLoadBounds,
+    RunSection, ScenarioFile, V2vAccel, MAX_GRADE_PERCENT, MAX_WIND_MPS,
 };
 use crate::core::discretisation::Discretisation;
 use crate::core::Gain;
@@ -210,6 +210,9 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         d.sine_freq_rad_per_s,
         false,
     )?;
+    if let Some(r) = &v.road_load {
+        check_road_load(&c, r)?;
+    }
     if let Some(given) = &v.given {
         c.len("vehicles.given", given.len(), p.followers)?;
         for g in given {
@@ -460,7 +463,40 @@ pub(super) fn check_broadcasts(
     Ok(())
 }
 
-/// `[controller.actuator]`: both limits or neither, each > 0; the delay a whole number of periods.
+/// `[vehicles.road_load]`: ordered ranges of plausible grades and winds.
+fn check_road_load(c: &Check, r: &RoadLoadBounds) -> Result<(), InputError> {
+    let ranges = [
+        (
+            "grade_percent",
+            r.grade_percent,
+            MAX_GRADE_PERCENT,
+            "%: steeper than any public road",
+        ),
+        (
+            "head_wind_mps",
+            r.head_wind_mps,
+            MAX_WIND_MPS,
+            "m/s: beyond hurricane force (Beaufort 12)",
+        ),
+    ];
+    for (name, b, max, why) in ranges {
+        let key = format!("vehicles.road_load.{name}");
+        c.all_finite(&key, &b)?;
+        if b[0] > b[1] {
+            c.fail(
+                &key,
+                format!("lower bound {} exceeds upper bound {}", b[0], b[1]),
+            )?;
+        }
+        if let Some(x) = b.iter().find(|x| x.abs() > max) {
+            c.fail(&key, format!("{x} is beyond +/-{max} {why}"))?;
+        }
+    }
+    Ok(())
+}
+
+/// `[controller.actuator]`: both limits or neither, in newtons or per car (m/s^2), each > 0; the
+/// delay a whole number of periods.
 fn check_law_actuator(
     c: &Check,
     f: &ScenarioFile,
@@ -468,6 +504,29 @@ fn check_law_actuator(
     a: &LawActuatorSection,
 ) -> Result<(), InputError> {
     let key = |k: &str| format!("{at}.{k}");
+    let newtons = a.max_traction_n.is_some() || a.max_braking_n.is_some();
+    let per_car = [
+        ("max_traction_accel_mps2", a.max_traction_accel_mps2),
+        ("max_braking_accel_mps2", a.max_braking_accel_mps2),
+    ];
+    if let Some((k, _)) = per_car.iter().find(|(_, x)| x.is_some()) {
+        if newtons {
+            c.fail(
+                &key(k),
+                "give the law's limits in newtons (max_traction_n, max_braking_n) or per car (max_traction_accel_mps2, max_braking_accel_mps2), not both",
+            )?;
+        }
+        for (k, x) in per_car {
+            match x {
+                Some(x) => c.positive(&key(k), x)?,
+                None => c.fail(
+                    &key(k),
+                    "missing: the law limits its force only with both max_traction_accel_mps2 and max_braking_accel_mps2",
+                )?,
+            }
+        }
+        return check_law_delay(c, f, at, a);
+    }
     match (a.max_traction_n, a.max_braking_n) {
         (Some(traction), Some(braking)) => {
             c.positive(&key("max_traction_n"), traction)?;
@@ -483,6 +542,17 @@ fn check_law_actuator(
             "missing: the law limits its force only with both max_traction_n and max_braking_n",
         )?,
     }
+    check_law_delay(c, f, at, a)
+}
+
+/// `[controller.actuator]`'s delay: a whole number of periods, and set when it predicts.
+fn check_law_delay(
+    c: &Check,
+    f: &ScenarioFile,
+    at: &str,
+    a: &LawActuatorSection,
+) -> Result<(), InputError> {
+    let key = |k: &str| format!("{at}.{k}");
     let d = delay_periods(c, &key("input_delay_s"), a.input_delay_s, &f.run)?;
     if a.predictor && d == 0 {
         c.fail(
