@@ -3,7 +3,8 @@
 
 The paper's manoeuvre and Table-1 states (sumo_scenarios/paper_straight/eps_0_1.toml) on a real
 car: 4 m/s^2 traction, 8 m/s^2 braking, tyre friction 0.9 ([actuator]), the sensor noise of
-sumo_scenarios/realism/noise.toml, and an input delay of 0, 20, 50, 100 or 200 ms.
+sumo_scenarios/realism/noise.toml, road grades of +/-4 % and winds of +/-10 m/s ([vehicles.road_load]) in place
+of Section 5's disturbance, each law told its own car's limits, and an input delay of 0, 20, 50, 100 or 200 ms.
 """
 from pathlib import Path
 
@@ -26,7 +27,7 @@ h1 = 2.0
 h2 = 8.0
 trigger_threshold_n = 50.0
 discretisation = "zero_order_hold"
-actuator = { max_traction_n = 6000.0, max_braking_n = 12000.0, input_delay_s = @DELAY_S@ }
+actuator = { max_traction_accel_mps2 = 4.0, max_braking_accel_mps2 = 8.0, input_delay_s = @DELAY_S@ }
 
 """
 TUNED_UP_TO_MS = 100
