@@ -259,8 +259,8 @@ mod tests {
         let expected = level - f_d / (1600.0 * 0.25) - rate / 1600.0;
         let got = p.drift(&State::new(0.0, 20.0, 1.0), 0.0);
         assert!((got - expected).abs() < 1e-12, "{got} vs {expected}");
-        // About 0.63 kN of grade on 1600 kg, and 150 N of extra air.
-        assert!((f_d - 777.7).abs() < 1.0, "{f_d}");
+        // 627.3 N of grade on 1600 kg, -0.38 N of rolling on the slope, 150 N of extra air.
+        assert!((f_d - 776.96).abs() < 0.01, "{f_d}");
     }
 
     #[test]
