@@ -16,6 +16,7 @@ pub mod dsc;
 pub mod eso;
 pub mod estimator;
 pub mod et_eso_dsc;
+pub mod ideal_brake;
 pub mod leader;
 pub mod linear;
 pub mod lower_level;

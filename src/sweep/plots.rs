@@ -596,6 +596,7 @@ mod tests {
             eps_held: settle_m <= 0.05,
             comfort: Default::default(),
             drawn: Default::default(),
+            collisions: None,
         }
     }
 

@@ -56,6 +56,35 @@ pub struct FollowerRow {
     pub comfort: Comfort,
     /// What the seed drew for this follower.
     pub drawn: Drawn,
+    /// Its collisions into its predecessor, and of those the ones its ideal brake avoids (the
+    /// law's); None where the run left no summary.
+    #[serde(default)]
+    pub collisions: Option<Collisions>,
+}
+
+/// A follower's collisions as collider: all, and those an ideal brake avoids.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Collisions {
+    pub all: u32,
+    pub avoidable: u32,
+}
+
+impl Collisions {
+    /// Follower `i`'s, from a run's summary.
+    pub fn of(summary: &Summary, i: u32) -> Self {
+        let mine = summary.collisions.iter().filter_map(|e| match &e.event {
+            crate::world::WorldEvent::Collision {
+                collider,
+                avoidable_by_ideal_brake,
+                ..
+            } if collider.follower() == Some(i) => Some(*avoidable_by_ideal_brake == Some(true)),
+            _ => None,
+        });
+        mine.fold(Self::default(), |c, avoidable| Self {
+            all: c.all + 1,
+            avoidable: c.avoidable + avoidable as u32,
+        })
+    }
 }
 
 /// A follower's drawn parameters and initial errors, from the run's scenario.
@@ -153,7 +182,11 @@ impl RunRow {
         let (status, reason, followers) = match ended {
             Ended::Ran(summary, fig) => {
                 let (status, reason) = status_of(summary);
-                (status, reason, ran_followers(scenario, fig))
+                let mut followers = ran_followers(scenario, fig);
+                for f in &mut followers {
+                    f.collisions = Some(Collisions::of(summary, f.follower));
+                }
+                (status, reason, followers)
             }
             Ended::Failed(reason) => (Status::Failed, reason, failed_followers(scenario)),
         };
@@ -242,6 +275,7 @@ fn ran_followers(scenario: &crate::scenario::Scenario, fig: &Figures) -> Vec<Fol
                 eps_held: at_most(settle, objectives.eps_m),
                 comfort: Comfort::from_values(whole.comfort.comfort().values()),
                 drawn: Drawn::of(scenario, i as usize),
+                collisions: None,
             }
         })
         .collect()
@@ -265,6 +299,7 @@ fn failed_followers(scenario: &crate::scenario::Scenario) -> Vec<FollowerRow> {
             eps_held: false,
             comfort: Comfort::default(),
             drawn: Drawn::of(scenario, i as usize),
+            collisions: None,
         })
         .collect()
 }
@@ -303,6 +338,7 @@ pub fn header(keys: &[String], windows: &[[f64; 2]]) -> Vec<String> {
     h.extend(Comfort::COLUMNS.map(|c| c.0.to_string()));
     h.extend(Drawn::COLUMNS.map(String::from));
     h.push("reason".into());
+    h.extend(["collisions", "collisions_avoidable"].map(String::from));
     h
 }
 
@@ -336,6 +372,11 @@ impl RunRow {
                 r.extend(f.comfort.values().map(number));
                 r.extend(f.drawn.values().map(|x| x.to_string()));
                 r.push(self.reason.clone());
+                let c = f.collisions;
+                r.extend(
+                    [c.map(|c| c.all), c.map(|c| c.avoidable)]
+                        .map(|n| n.map_or(String::new(), |n| n.to_string())),
+                );
                 r
             })
             .collect()
@@ -345,7 +386,7 @@ impl RunRow {
     /// holding that follower only.
     pub fn parse(record: &csv::StringRecord, keys: usize, windows: usize) -> Result<Self, String> {
         let comfort = Comfort::COLUMNS.len();
-        let want = 2 + keys + 4 + windows + 6 + comfort + Drawn::COLUMNS.len() + 1;
+        let want = 2 + keys + 4 + windows + 6 + comfort + Drawn::COLUMNS.len() + 3;
         if record.len() != want {
             return Err(format!("has {} fields, expected {want}", record.len()));
         }
@@ -400,6 +441,17 @@ impl RunRow {
                 }
                 Drawn::from_values(v)
             },
+            collisions: {
+                let k = drawn + Drawn::COLUMNS.len() + 1;
+                if f(k).is_empty() {
+                    None
+                } else {
+                    Some(Collisions {
+                        all: int(k)? as u32,
+                        avoidable: int(k + 1)? as u32,
+                    })
+                }
+            },
         };
         Ok(Self {
             run: int(0)?,
@@ -440,6 +492,10 @@ mod tests {
                     ..Comfort::default()
                 },
                 drawn: Drawn::default(),
+                collisions: Some(Collisions {
+                    all: 3,
+                    avoidable: 2,
+                }),
             }],
         }
     }
@@ -461,6 +517,7 @@ mod tests {
         assert!(back.followers[0].settle_max_abs_error_m.unwrap().is_nan());
         assert_eq!(back.followers[0].window_max_abs_error_m, [None, Some(0.1)]);
         assert_eq!(back.followers[0].comfort, r.followers[0].comfort);
+        assert_eq!(back.followers[0].collisions, r.followers[0].collisions);
         assert_eq!(
             header(&["k".into()], &[[0.0, 1.0], [1.0, 2.5]]).len(),
             rec.len()

@@ -102,3 +102,38 @@ for name, table in ESTIMATORS.items():
     text = text.replace("realistic sensor noise,", "realistic sensor noise at real rates, an on-board estimator,", 1)
     (HERE / "variants" / f"{name}_050ms.toml").write_text(text)
     print(f"wrote variants/{name}_050ms.toml")
+
+# The 50 ms car with a disturbance it can meet: road grades of +/-4 % and winds of +/-10 m/s
+# ([vehicles.road_load]) in place of Section 5's box (up to 16 kN on these cars, more than they
+# brake), each law told its own car's limits. In variants/ until the shipped files move to it
+# (their envelopes and reference traces then need recording again).
+SECTION_5 = TEMPLATE[TEMPLATE.index("[vehicles.disturbance]"):TEMPLATE.index("[leader]")]
+ROAD_LOAD = """[vehicles.disturbance]       # none of Section 5's: up to 16 kN on these cars, more than they brake
+decay_amplitude_mps3 = [0.0, 0.0]
+decay_rate_per_s = [0.0, 0.0]
+sine_amplitude_mps3 = [0.0, 0.0]
+sine_freq_rad_per_s = [0.0, 0.0]
+
+[vehicles.road_load]         # a disturbance a car meets, drawn per follower and seed
+grade_percent = [-4.0, 4.0]  # motorway design grades: 3-6 % (AASHTO 2018), 4-6 % (RAA 2008)
+head_wind_mps = [-10.0, 10.0]  # up to Beaufort 5, head or tail
+
+"""
+
+
+def road_load(text):
+    """`text` with the road load in place of Section 5's box and each car's own limits."""
+    text = text.replace(SECTION_5, ROAD_LOAD)
+    text = text.replace("max_traction_n = 6000.0", "max_traction_accel_mps2 = 4.0")
+    text = text.replace("max_braking_n = 12000.0", "max_braking_accel_mps2 = 8.0")
+    text = text.replace('config = "../comparison/', 'config = "../../comparison/')
+    return text.replace("realistic sensor noise,", "road grade and wind, each car's own limits, realistic sensor noise,", 1)
+
+
+text = road_load(TEMPLATE.replace("@TUNED@", TUNED))
+text = text.replace("@MS@ms", "050ms_road_load", 1).replace("@MS@", "050").replace("@DELAY_S@", "0.05")
+(HERE / "variants" / "road_load_050ms.toml").write_text(text)
+print("wrote variants/road_load_050ms.toml")
+text = road_load(mc).replace("050ms_monte_carlo", "050ms_monte_carlo_road_load", 1)
+(HERE / "variants" / "road_load_monte_carlo_050ms.toml").write_text(text)
+print("wrote variants/road_load_monte_carlo_050ms.toml")
