@@ -20,10 +20,17 @@ pub struct DesignArgs {
     /// Print the report as JSON (one object per condition, with the bounds behind them)
     #[arg(long, conflicts_with = "tune")]
     pub json: bool,
+    /// Time constant of the first-order low-pass the noise amplification is also reported through, s
+    #[arg(long, default_value_t = crate::design::DEFAULT_LOW_PASS_S, value_parser = positive_seconds)]
+    pub noise_low_pass_s: f64,
     /// Search the gains k1, k2, k3, kappa1, kappa2, l for the scenario (Nelder-Mead): maximise
     /// the worst corner's delay margin while delta and eps hold at every corner and Monte Carlo draw
     #[arg(long)]
     pub tune: bool,
+    /// --tune: what is searched: the six gains (Nelder-Mead), or the bandwidths (a grid refined
+    /// by Nelder-Mead, rejecting unstable and on-limit candidates, comfort in the cost)
+    #[arg(long, requires = "tune", value_enum, default_value_t = Search::Gains)]
+    pub search: Search,
     /// --tune: output directory for tune.toml, tune.json and journal.jsonl [default: runs/tune_<scenario name>]
     #[arg(long, requires = "tune")]
     pub out: Option<PathBuf>,
@@ -50,13 +57,25 @@ pub struct DesignArgs {
     pub quiet: bool,
 }
 
+/// What `--tune` searches.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Search {
+    /// k1, k2, k3, kappa1, kappa2, l
+    Gains,
+    /// observer, surface and filter bandwidths
+    Bandwidths,
+}
+
 /// Evaluates and prints the design report.
 pub fn design(args: &DesignArgs) -> anyhow::Result<i32> {
     if args.tune {
         return tune(args);
     }
     let scenario = Scenario::load(&args.scenario)?;
-    let input = DesignInput::from_scenario(&scenario)?;
+    let input = DesignInput {
+        low_pass_time_constant_s: args.noise_low_pass_s,
+        ..DesignInput::from_scenario(&scenario)?
+    };
     let report = evaluate(&input);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -64,6 +83,13 @@ pub fn design(args: &DesignArgs) -> anyhow::Result<i32> {
         print!("{}", text(&args.scenario, &input, &report));
     }
     Ok(if report.all_hold() { 0 } else { 1 })
+}
+
+fn positive_seconds(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("must be a positive number of seconds, got {v}")),
+    }
 }
 
 /// A number to 6 significant digits, fixed or scientific by size.
@@ -210,6 +236,7 @@ pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
          the largest stable T is the figure to read.",
         input.cruise_speed_mps, input.plant_step_s
     );
+    s.push_str(&margins_and_noise(&r.discrete));
     let _ = writeln!(s, "\nReadings of the paper (typos and open choices):");
     for line in &r.readings {
         let _ = writeln!(s, "  - {line}");
@@ -231,6 +258,62 @@ pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
             failed.join("; ")
         )
     };
+    s
+}
+
+/// Per follower with distinct gains, the worst corner's phase margin and noise amplification.
+fn margins_and_noise(d: &crate::design::discrete::DiscreteReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\nPhase margin (loop broken at the plant input, at the scenario's delays) and noise\n\
+         amplification (RMS force from white sensor noise of std {:?} per sample, through the\n\
+         linearised loop; raw, and through a first-order low-pass of {} s on every channel),\n\
+         worst corner:",
+        d.noise_std, d.low_pass_time_constant_s
+    );
+    let mut followers: Vec<usize> = d.corners.iter().map(|c| c.follower).collect();
+    followers.dedup();
+    let channels = |n: &crate::design::response::NoiseAmplification| {
+        n.per_channel_n
+            .iter()
+            .map(|(c, x)| format!("{c} {}", num(*x)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for i in followers {
+        let of = || d.corners.iter().filter(move |c| c.follower == i);
+        let pm = of()
+            .filter_map(|c| c.phase_margin.degrees.map(|p| (p, c)))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let pm = pm.map_or("no gain crossover".to_string(), |(p, c)| {
+            format!(
+                "{} deg at {} rad/s (m = {} kg, tau = {} s)",
+                num(p),
+                num(c.phase_margin.crossover_rad_per_s.unwrap_or(f64::NAN)),
+                c.mass_kg,
+                c.inertial_delay_s
+            )
+        });
+        let worst = |f: fn(
+            &crate::design::discrete::CornerRadius,
+        ) -> &crate::design::response::NoiseAmplification| {
+            of().map(f)
+                .max_by(|a, b| a.total_n.total_cmp(&b.total_n))
+                .cloned()
+        };
+        let _ = writeln!(s, "  follower {i}: phase margin {pm}");
+        if let (Some(raw), Some(lp)) = (worst(|c| &c.noise_raw), worst(|c| &c.noise_low_pass)) {
+            let _ = writeln!(
+                s,
+                "    noise RMS force raw {} N ({}); low-pass {} N ({})",
+                num(raw.total_n),
+                channels(&raw),
+                num(lp.total_n),
+                channels(&lp)
+            );
+        }
+    }
     s
 }
 
@@ -277,6 +360,9 @@ fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
         std::path::Path::new("runs").join(format!("tune_{}", scenario.file.name))
     });
     super::out::check_dir(&out, "--out")?;
+    if args.search == Search::Bandwidths {
+        return tune_bandwidths(args, scenario, &out);
+    }
     let jobs = args.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         |n| n as usize,
@@ -461,4 +547,42 @@ fn tune_text(o: &tune::Outcome) -> String {
         }
     );
     s
+}
+
+/// `platoon design --tune --search bandwidths`.
+fn tune_bandwidths(
+    args: &DesignArgs,
+    scenario: Scenario,
+    out: &std::path::Path,
+) -> anyhow::Result<i32> {
+    use tune::bandwidth::{table, write, BandwidthTuner};
+    let work = out.join("work");
+    let tuner = BandwidthTuner::new(&args.scenario, scenario, work, super::stop_flag());
+    let o = tuner.run(args.max_iters)?;
+    write(out, &o)?;
+    let all: Vec<usize> = (0..o.candidates.len()).collect();
+    println!(
+        "platoon design --tune --search bandwidths {}: {} candidates\n{}",
+        args.scenario.display(),
+        o.candidates.len(),
+        table(&o, &all)
+    );
+    println!(
+        "frontier (RMS jerk, on-limit share, settle max|e|: none beats these on all three):\n{}",
+        table(&o, &o.frontier)
+    );
+    match o.best_accepted {
+        Some(k) => println!("best accepted:\n{}", table(&o, &[k])),
+        None => println!(
+            "no candidate is stable with the delay, off the force limits (<= {} %) and within delta and eps; best by cost:\n{}",
+            100.0 * tune::bandwidth::MAX_ON_LIMIT,
+            table(&o, &[o.best])
+        ),
+    }
+    println!(
+        "wrote {} and {}",
+        out.join("bandwidth_tune.json").display(),
+        out.join("frontier.csv").display()
+    );
+    Ok(if o.best_accepted.is_some() { 0 } else { 1 })
 }

@@ -7,6 +7,7 @@
 
 pub mod acc;
 pub mod anti_windup;
+pub mod bandwidth;
 pub mod bounds;
 pub mod controller;
 pub mod degraded_cacc;

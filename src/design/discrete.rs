@@ -18,6 +18,9 @@
 use nalgebra::{DMatrix, DVector, Schur};
 use serde::Serialize;
 
+use super::response::{
+    noise_amplification, phase_margin, Linear, NoiseAmplification, PhaseMargin, Prefilter,
+};
 use super::{Condition, DesignInput, FollowerCase, ParameterBox};
 use crate::core::delay_line::DelayLine;
 use crate::core::dsc::DscGains;
@@ -29,6 +32,15 @@ use crate::core::plant::{Disturbance, FollowerParams, State, G};
 
 /// The loop state (e, v, a, s, beta_1, beta_2, forces in flight).
 pub type LoopState = DVector<f64>;
+
+/// What enters one step besides the state: sensor errors, and the loop broken at the plant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LoopInput {
+    /// Added to the sensed (gap, preceding speed, speed, accel): m, m/s, m/s, m/s^2.
+    pub noise: [f64; 4],
+    /// The force the plant feels instead of the loop's own, N (the loop broken there).
+    pub plant_force: Option<f64>,
+}
 /// The one-step Jacobian.
 pub type LoopMatrix = DMatrix<f64>;
 
@@ -134,13 +146,18 @@ impl SampledLoop {
     }
 
     fn measurement(&self, x: &LoopState) -> Measurement {
+        self.sensed(x, &[0.0; 4])
+    }
+
+    /// The measurement of `x` plus `n` = (gap, preceding speed, speed, accel) added by the sensors.
+    fn sensed(&self, x: &LoopState, n: &[f64; 4]) -> Measurement {
         Measurement {
             seq: 1,
             time_s: 0.0,
-            speed_mps: x[1],
-            accel_mps2: x[2],
-            preceding_speed_mps: self.speed_mps,
-            gap_m: DESIRED_GAP_M + x[0],
+            speed_mps: x[1] + n[2],
+            accel_mps2: x[2] + n[3],
+            preceding_speed_mps: self.speed_mps + n[1],
+            gap_m: DESIRED_GAP_M + x[0] + n[0],
             missing: Missing::NONE,
         }
     }
@@ -169,13 +186,24 @@ impl SampledLoop {
 
     /// x_{k+1} = F(x_k): one control step, then the plant over T under the force issued d_plant ago.
     pub fn step(&self, params: &FollowerParams, x: &LoopState) -> LoopState {
+        self.step_with(params, x, &LoopInput::default()).0
+    }
+
+    /// One step under `input`; also the force issued and the force that would reach the plant.
+    pub fn step_with(
+        &self,
+        params: &FollowerParams,
+        x: &LoopState,
+        input: &LoopInput,
+    ) -> (LoopState, f64, f64) {
         let mut c = self.controller(x);
-        let u = c.step(&self.measurement(x)).force_n;
+        let u = c.step(&self.sensed(x, &input.noise)).force_n;
         let d = self.in_flight();
-        let force = match self.plant_delay_periods {
+        let closed = match self.plant_delay_periods {
             0 => u,
             dp => x[CORE_STATES + d - dp],
         };
+        let force = input.plant_force.unwrap_or(closed);
         let n = (self.period_s / self.plant_step_s - 1e-9).ceil().max(1.0) as u32;
         let h = self.period_s / n as f64;
         let plant = params.integrate(&State::new(0.0, x[1], x[2]), force, 0.0, h, n);
@@ -192,7 +220,7 @@ impl SampledLoop {
             }
             next[CORE_STATES + d - 1] = u;
         }
-        next
+        (next, u, closed)
     }
 
     /// The equilibrium at cruise speed v* for the vehicle `params`.
@@ -262,7 +290,7 @@ pub fn corners(p: &ParameterBox) -> Vec<FollowerParams> {
 }
 
 /// The spectral radius at one corner of the box, and its delay margin.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CornerRadius {
     pub follower: usize,
     pub mass_kg: f64,
@@ -273,6 +301,11 @@ pub struct CornerRadius {
     pub spectral_radius: f64,
     /// The largest plant input delay that keeps this corner stable; None when the law's own delay does not.
     pub delay_margin: Option<DelayMargin>,
+    /// At the scenario's delays, the loop broken at the plant input.
+    pub phase_margin: PhaseMargin,
+    /// The RMS force the scenario's white sensor noise causes: raw, and through the low-pass.
+    pub noise_raw: NoiseAmplification,
+    pub noise_low_pass: NoiseAmplification,
 }
 
 /// The largest stable plant input delay, searched upwards from the law's own d_law.
@@ -368,6 +401,10 @@ pub struct DiscreteReport {
     /// The largest T, by bisection, at which the worst corner stays below 1 (per distinct gains),
     /// the delays held in periods.
     pub largest_stable_period_s: Option<f64>,
+    /// The sensor noise std per sample, in `response::CHANNELS` order.
+    pub noise_std: [f64; 4],
+    /// The time constant of the first-order low-pass of `noise_low_pass`, s.
+    pub low_pass_time_constant_s: f64,
 }
 
 /// The discrete loop of each follower with distinct gains, at every corner of the box.
@@ -382,14 +419,22 @@ pub fn analyse(input: &DesignInput) -> DiscreteReport {
         }
         seen.push((f.eso, f.dsc, f.actuator));
         let lp = SampledLoop::of(input, f);
-        out.extend(box_corners.iter().map(|p| CornerRadius {
-            follower: f.index,
-            mass_kg: p.m,
-            air_drag_kg_per_m: p.c,
-            rolling_resistance: p.mu,
-            inertial_delay_s: p.tau,
-            spectral_radius: lp.radius(p),
-            delay_margin: delay_margin(&lp, p),
+        let low_pass = Prefilter::low_pass(input.low_pass_time_constant_s, input.control_period_s);
+        let filters = [0, 1, 2, 3].map(|_| Some(low_pass.clone()));
+        out.extend(box_corners.iter().map(|p| {
+            let lin = Linear::of(&lp, p);
+            CornerRadius {
+                follower: f.index,
+                mass_kg: p.m,
+                air_drag_kg_per_m: p.c,
+                rolling_resistance: p.mu,
+                inertial_delay_s: p.tau,
+                spectral_radius: lp.radius(p),
+                delay_margin: delay_margin(&lp, p),
+                phase_margin: phase_margin(&lin),
+                noise_raw: noise_amplification(&lin, &input.noise_std, &Default::default()),
+                noise_low_pass: noise_amplification(&lin, &input.noise_std, &filters),
+            }
         }));
         let t = largest_stable_period(&lp, &box_corners, input.control_period_s);
         largest = match (largest, t) {
@@ -403,6 +448,8 @@ pub fn analyse(input: &DesignInput) -> DiscreteReport {
         plant_delay_s: input.plant_delay_periods as f64 * input.control_period_s,
         corners: out,
         largest_stable_period_s: largest,
+        noise_std: input.noise_std,
+        low_pass_time_constant_s: input.low_pass_time_constant_s,
     }
 }
 

@@ -10,6 +10,7 @@
 pub mod bounds;
 pub mod discrete;
 pub mod lemma;
+pub mod response;
 pub mod theorem;
 pub mod tune;
 
@@ -116,7 +117,14 @@ pub struct DesignInput {
     pub plant_delay_periods: usize,
     /// The speed the discrete loop is linearised at: the leader's v_0(0), m/s.
     pub cruise_speed_mps: f64,
+    /// `[sensors.<channel>] noise_std_*` of (gap, preceding speed, speed, accel), white per sample.
+    pub noise_std: [f64; 4],
+    /// The first-order low-pass the noise amplification is also reported through, s.
+    pub low_pass_time_constant_s: f64,
 }
+
+/// `low_pass_time_constant_s` unless the command line says otherwise, s.
+pub const DEFAULT_LOW_PASS_S: f64 = 0.05;
 
 impl DesignInput {
     /// The design data of a scenario whose every follower runs `et_eso_dsc` behind a virtual leader.
@@ -207,6 +215,11 @@ impl DesignInput {
             plant_step_s: s.file.run.plant_step_s,
             plant_delay_periods: s.realism.actuator.as_ref().map_or(0, |a| a.delay_steps),
             cruise_speed_mps: s.leader_initial[1],
+            noise_std: {
+                let n = &s.realism.sensors;
+                [n.gap, n.preceding_speed, n.speed, n.accel].map(|c| c.noise_std)
+            },
+            low_pass_time_constant_s: DEFAULT_LOW_PASS_S,
         })
     }
 }

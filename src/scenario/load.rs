@@ -35,10 +35,27 @@ impl Scenario {
 
     /// Validates scenario text as if read from `path`.
     pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
-        if let Ok(t) = text.parse::<toml::Table>() {
+        let mut resolved = None;
+        if let Ok(mut t) = text.parse::<toml::Table>() {
             validate::check_v2v_accel(path, &t)?;
+            if validate::bandwidths::resolve(path, &mut t)? {
+                resolved = Some(t);
+            }
         }
-        let file: ScenarioFile = toml::from_str(text).map_err(|e| {
+        let file: ScenarioFile = match resolved {
+            Some(t) => t.try_into().map_err(|e: toml::de::Error| {
+                InputError::new(path, "(document)", e.message().trim())
+            })?,
+            None => Self::read(path, text)?,
+        };
+        validate::check(path, &file)?;
+        let realism = validate::realism::check(&validate::Check::new(path), &file)?;
+        let leader = leader_spec(path, &file)?;
+        Ok(Self::build(path, file, realism, leader))
+    }
+
+    fn read(path: &Path, text: &str) -> Result<ScenarioFile, InputError> {
+        toml::from_str(text).map_err(|e| {
             if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("platoons")) {
                 return InputError::new(
                     path,
@@ -47,11 +64,7 @@ impl Scenario {
                 );
             }
             InputError::from_toml(path, text, &e)
-        })?;
-        validate::check(path, &file)?;
-        let realism = validate::realism::check(&validate::Check::new(path), &file)?;
-        let leader = leader_spec(path, &file)?;
-        Ok(Self::build(path, file, realism, leader))
+        })
     }
 
     fn build(path: &Path, file: ScenarioFile, realism: Realism, leader: LeaderSpec) -> Self {

@@ -670,3 +670,64 @@ fn every_command_with_an_out_refuses_an_existing_file() {
         "{err}"
     );
 }
+
+#[test]
+fn bandwidths_beside_a_gain_name_the_law_and_the_gain() {
+    check_rejected(
+        "[controller]\n",
+        "[controller]\nbandwidths = { observer_rad_per_s = 1200.0, surface_rad_per_s = 1.0 }\n",
+        &["controller.bandwidths", "controller.k1", "not both"],
+    );
+}
+
+#[test]
+fn a_bad_bandwidth_names_its_key() {
+    check_rejected(
+        "k1 = 0.8\nk2 = 1.5\nk3 = 300.0\nkappa1 = 0.05\nkappa2 = 0.01\nl = 1200.0\n",
+        "bandwidths = { observer_rad_per_s = 0.0, surface_rad_per_s = 1.0 }\n",
+        &["controller.bandwidths.observer_rad_per_s", "positive"],
+    );
+}
+
+#[test]
+fn a_law_by_bandwidths_runs_as_its_gains() {
+    // The same law by bandwidths and by the gains they give: the same trace, byte for byte.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scenario("paper_straight/eps_0_1.toml")).unwrap();
+    let gains = "k1 = 0.8\nk2 = 1.5\nk3 = 300.0\nkappa1 = 0.05\nkappa2 = 0.01\nl = 1200.0\n";
+    let by_bw = "bandwidths = { observer_rad_per_s = 1200.0, surface_rad_per_s = 2.0, filter_rad_per_s = 40.0 }\n";
+    let by_gains = "k1 = 2.0\nk2 = 2.0\nk3 = 2.0\nkappa1 = 0.025\nkappa2 = 0.025\nl = 1200.0\n";
+    let mut traces = Vec::new();
+    for (name, law) in [("bw", by_bw), ("gains", by_gains)] {
+        let file = dir.path().join(format!("{name}.toml"));
+        let varied = text.replacen(gains, law, 1);
+        std::fs::write(&file, varied).unwrap();
+        let out_dir = dir.path().join(name);
+        let out = platoon(&[
+            "sim",
+            file.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", show(&out));
+        let trace = walk_trace(&out_dir);
+        traces.push(std::fs::read(trace).unwrap());
+    }
+    assert!(traces[0] == traces[1], "the traces differ");
+}
+
+/// The trace.csv under `dir`.
+fn walk_trace(dir: &std::path::Path) -> std::path::PathBuf {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            let t = p.join("trace.csv");
+            if t.exists() {
+                return t;
+            }
+        } else if p.ends_with("trace.csv") {
+            return p;
+        }
+    }
+    panic!("no trace.csv under {}", dir.display());
+}

@@ -20,6 +20,7 @@
 //! `--corner-disturbance drawn` leaves it to the corner run's seed. The draws sample the whole box.
 //! A candidate outside the ranges is clamped onto them and pays its ln-distance outside.
 
+pub mod bandwidth;
 pub mod journal;
 
 use std::path::{Path, PathBuf};

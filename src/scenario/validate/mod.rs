@@ -11,6 +11,7 @@ use crate::core::Gain;
 use crate::error::InputError;
 use crate::scenario::law;
 
+pub(super) mod bandwidths;
 mod manoeuvre;
 pub(super) mod realism;
 
