@@ -257,11 +257,10 @@ fn augmented(
 ) -> (DMatrix<f64>, DMatrix<f64>, RowDVector<f64>, RowDVector<f64>) {
     let acl = lin.closed();
     let n = acl.nrows();
-    let sizes: Vec<usize> = filters
+    let total = n + filters
         .iter()
         .map(|f| f.as_ref().map_or(0, |f| f.a.nrows()))
-        .collect();
-    let total = n + sizes.iter().sum::<usize>();
+        .sum::<usize>();
     let mut a = DMatrix::zeros(total, total);
     let mut b = DMatrix::zeros(total, 4);
     let mut c = RowDVector::zeros(total);
@@ -269,15 +268,15 @@ fn augmented(
     a.view_mut((0, 0), (n, n)).copy_from(&acl);
     c.columns_mut(0, n).copy_from(&lin.c_u);
     let mut at = n;
-    for j in 0..4 {
+    for (j, f) in filters.iter().enumerate() {
         let bn = lin.b_n.column(j).into_owned();
         let du = lin.d_u[j];
-        let Some(f) = &filters[j] else {
+        let Some(f) = f else {
             b.view_mut((0, j), (n, 1)).copy_from(&bn);
             d[j] = du;
             continue;
         };
-        let nf = sizes[j];
+        let nf = f.a.nrows();
         let mut cm = RowDVector::zeros(n);
         if let Some(k) = measured_state(j) {
             cm[k] = 1.0;

@@ -8,8 +8,8 @@
 //! the steps after `[objectives] transient_s`. Cost of a simulated candidate:
 //!   J = max_i RMS jerk_i / JERK_REF + on-limit share / MAX_ON_LIMIT
 //!       + max(0, S/eps - 1) + max(0, E/delta - 1) + 10 [collided or failed],
-//! S the settle-window max|e|, E the run's max|e| (worst follower). Every candidate is a row of
-//! the frontier table.
+//! S the settle-window max|e|, E the run's max|e| (worst follower); an unstable candidate costs
+//! 1e7 + (rho - 1), more than any simulated one. Every candidate is a row of the table.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -35,6 +35,8 @@ pub const MAX_ON_LIMIT: f64 = 0.02;
 pub const JERK_REF: f64 = 2.5;
 /// |command - limit| below this counts as on the limit, N.
 pub const ON_LIMIT_N: f64 = 1.0;
+/// The cost of an unstable candidate, plus its radius' excess: above every simulated one's.
+const UNSTABLE_COST: f64 = 1e7;
 const GRID_OBSERVER: [f64; 5] = [20.0, 50.0, 120.0, 300.0, 800.0];
 const GRID_SURFACE: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
 
@@ -208,7 +210,7 @@ impl BandwidthTuner {
             settle_max_abs_error_m: None,
             status: None,
             verdict: Verdict::Unstable,
-            cost: 100.0 + (rho - 1.0).clamp(0.0, 1e3),
+            cost: UNSTABLE_COST + (rho - 1.0).clamp(0.0, 1e3),
         };
         if rho.is_nan() || rho >= 1.0 {
             return Ok(self.keep(c));
@@ -384,11 +386,11 @@ impl CostFunction for Problem<'_> {
 
     fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
         let [o, c, f] = [x[0], x[1], x[2]].map(|v| v.clamp(-5.0, 12.0).exp());
-        Ok(self.tuner.evaluate(Bandwidths {
+        self.tuner.evaluate(Bandwidths {
             omega_o: o,
             omega_c: c,
             omega_f: f,
-        })?)
+        })
     }
 }
 
@@ -475,7 +477,7 @@ mod tests {
             c[0].rms_jerk_mps3.is_none(),
             "an unstable candidate was simulated"
         );
-        assert!(cost >= 100.0);
+        assert!(cost >= UNSTABLE_COST);
         let o = outcome("s".into(), c);
         assert_eq!(o.best_accepted, None);
         assert!(o.frontier.is_empty());
