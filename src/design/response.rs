@@ -383,6 +383,7 @@ mod tests {
             mu: 0.02,
             tau: 0.2,
             sigma: crate::core::plant::Disturbance::NONE,
+            road: crate::core::plant::RoadLoad::NONE,
         };
         (SampledLoop::new(eso, PAPER_GAINS, 1e-3, 1e-4, 10.0), car)
     }

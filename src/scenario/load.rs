@@ -342,7 +342,7 @@ mod tests {
 
     fn real_car(seed: u64, road_load: bool) -> Scenario {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("sumo_scenarios/real_car/monte_carlo_050ms.toml");
+            .join("sumo_scenarios/real_car/variants/road_load_monte_carlo_050ms.toml");
         let mut text = std::fs::read_to_string(&path).unwrap();
         assert!(text.contains("seed = 2024\n") && text.contains("[vehicles.road_load]"));
         text = text.replace("seed = 2024\n", &format!("seed = {seed}\n"));

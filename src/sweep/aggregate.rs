@@ -589,14 +589,17 @@ mod tests {
             lines[1],
             "100,2,1,1,0,0,1,0.5,inf,0.05,inf,0.2,0.1,0.2,4.9,1,2,0,1.25,0.5,1.25,,,,,,,,,"
         );
-        assert_eq!(lines[2], format!("300,0,0,0,0,0{}", ",".repeat(23)));
+        assert_eq!(
+            lines[2],
+            format!("300,0,0,0,0,0{},0{}", ",".repeat(11), ",".repeat(12))
+        );
         let t = table(&keys, &aggs);
         let lines: Vec<&str> = t.lines().collect();
         assert_eq!(lines.len(), 4);
         assert!(lines[0].contains("settle max|e| m"));
         assert!(lines[1].starts_with("k3   runs"), "{t}");
         assert!(
-            lines[2].contains("inf") && lines[2].ends_with("#1 seed 2"),
+            lines[2].contains("inf") && lines[2].contains("#1 seed 2") && lines[2].ends_with(" 0"),
             "{t}"
         );
         assert!(lines[3].starts_with("300     0"), "{t}");
