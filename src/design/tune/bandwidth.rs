@@ -24,7 +24,6 @@ use crate::core::bandwidth::{Bandwidths, DEFAULT_FILTER_RATIO};
 use crate::design::discrete::{corners, SampledLoop};
 use crate::design::response::{phase_margin, Linear};
 use crate::design::DesignInput;
-use crate::record::trace::Trace;
 use crate::scenario::file::ControllerSection;
 use crate::scenario::Scenario;
 use crate::sweep::{Point, RunRow, Status};
@@ -33,59 +32,10 @@ use crate::sweep::{Point, RunRow, Status};
 pub const MAX_ON_LIMIT: f64 = 0.02;
 /// ISO 15622's jerk limit, the cost's unit of RMS jerk, m/s^3.
 pub const JERK_REF: f64 = 2.5;
-/// |command - limit| below this counts as on the limit, N.
-pub const ON_LIMIT_N: f64 = 1.0;
 /// The cost of an unstable candidate, plus its radius' excess: above every simulated one's.
 const UNSTABLE_COST: f64 = 1e7;
 const GRID_OBSERVER: [f64; 5] = [20.0, 50.0, 120.0, 300.0, 800.0];
 const GRID_SURFACE: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
-
-/// One follower's comfort after the transient. A minimal stand-in for the `comfort` figures of
-/// record/figures.rs (being added on main); swap it for those when they land.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct Comfort {
-    /// RMS of (a_k - a_{k-1})/T over the steps after the transient, m/s^3.
-    pub rms_jerk_mps3: f64,
-    /// Share of those steps with |force command - a law limit| < ON_LIMIT_N.
-    pub on_limit_share: f64,
-}
-
-/// Each follower's comfort from rows of (follower index from 1, time, true accel, command).
-pub fn comfort(
-    rows: impl Iterator<Item = (usize, f64, f64, f64)>,
-    followers: usize,
-    transient_s: f64,
-    period_s: f64,
-    limits: Option<(f64, f64)>,
-) -> Vec<Comfort> {
-    let mut last = vec![None::<f64>; followers];
-    let mut sums = vec![(0.0, 0u64, 0u64, 0u64); followers];
-    for (i, t, a, u) in rows {
-        let k = i - 1;
-        if t + 1e-9 >= transient_s {
-            if let Some(prev) = last[k] {
-                let j = (a - prev) / period_s;
-                sums[k].0 += j * j;
-                sums[k].1 += 1;
-            }
-            let on = limits
-                .is_some_and(|(hi, lo)| (u - hi).abs() < ON_LIMIT_N || (u + lo).abs() < ON_LIMIT_N);
-            sums[k].2 += u64::from(on);
-            sums[k].3 += 1;
-        }
-        last[k] = Some(a);
-    }
-    sums.iter()
-        .map(|&(sq, n, on, steps)| Comfort {
-            rms_jerk_mps3: if n > 0 { (sq / n as f64).sqrt() } else { 0.0 },
-            on_limit_share: if steps > 0 {
-                on as f64 / steps as f64
-            } else {
-                0.0
-            },
-        })
-        .collect()
-}
 
 /// Why a candidate was not accepted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -216,9 +166,21 @@ impl BandwidthTuner {
             return Ok(self.keep(c));
         }
         c.phase_margin_deg = phase_margin(&Linear::of(&lp, &worst)).degrees;
-        let (row, comfort) = self.simulate(&s)?;
-        let jerk = comfort.iter().map(|c| c.rms_jerk_mps3).fold(0.0, f64::max);
-        let on = comfort.iter().map(|c| c.on_limit_share).fold(0.0, f64::max);
+        let row = self.simulate(&s)?;
+        // The run's comfort figures (record::comfort); a follower without a figure is the worst.
+        let worst = |of: fn(&crate::record::comfort::Comfort) -> Option<f64>| {
+            row.followers
+                .iter()
+                .map(|f| {
+                    of(&f.comfort)
+                        .filter(|x| !x.is_nan())
+                        .unwrap_or(f64::INFINITY)
+                })
+                .fold(0.0, f64::max)
+        };
+        let jerk = worst(|c| c.rms_jerk_mps3);
+        // A law without limits of its own is never on them.
+        let on = worst(|c| c.on_law_limits_share.or(c.rms_force_n.map(|_| 0.0)));
         let o = &s.file.objectives;
         let (e, settle) = (row.worst_error_m(), row.worst_settle_error_m());
         let excess = |x: f64| {
@@ -255,8 +217,8 @@ impl BandwidthTuner {
         cost
     }
 
-    /// One pure run of `s` with its trace in `work`: its row and each follower's comfort.
-    fn simulate(&self, s: &Scenario) -> anyhow::Result<(RunRow, Vec<Comfort>)> {
+    /// One pure run of `s` with its trace in `work`: its row, with each follower's comfort.
+    fn simulate(&self, s: &Scenario) -> anyhow::Result<RunRow> {
         let _ = std::fs::remove_dir_all(&self.work);
         std::fs::create_dir_all(&self.work)
             .with_context(|| format!("creating {}", self.work.display()))?;
@@ -278,31 +240,7 @@ impl BandwidthTuner {
             s,
             crate::sweep::row::Ended::Ran(&result.summary, &result.figures),
         );
-        let limits = match s.file.controller {
-            ControllerSection::EtEsoDsc {
-                actuator: Some(a), ..
-            } => a
-                .max_traction_n
-                .zip(a.max_braking_n)
-                .or(a.max_traction_n.map(|t| (t, f64::INFINITY)))
-                .or(a.max_braking_n.map(|b| (f64::INFINITY, b))),
-            _ => None,
-        };
-        let trace = crate::runner::platoon_dir(&self.work, s).join("trace.csv");
-        let mut rows = Vec::new();
-        Trace::read(&trace, 1, |r| {
-            if let (true, Some(u)) = (r.vehicle > 0 && r.present, r.force_n) {
-                rows.push((r.vehicle as usize, r.time_s, r.accel_mps2, u));
-            }
-        })?;
-        let comfort = comfort(
-            rows.into_iter(),
-            s.followers.len(),
-            s.file.objectives.transient_s,
-            s.control_period_s,
-            limits,
-        );
-        Ok((row, comfort))
+        Ok(row)
     }
 
     /// The grid, then `max_iters` Nelder-Mead iterations from its best point.
@@ -439,21 +377,6 @@ pub fn write(out: &Path, o: &BandwidthOutcome) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn comfort_by_hand() {
-        // T = 0.1 s, transient 0.15 s: accel 0, 0, 1, 1 at t = 0 .. 0.3: jerks after t = 0.15
-        // are 10 (t = 0.2) and 0 (t = 0.3): RMS sqrt(50). One of the two steps on the 500 N limit.
-        let rows = [
-            (1, 0.0, 0.0, 0.0),
-            (1, 0.1, 0.0, 0.0),
-            (1, 0.2, 1.0, 499.5),
-            (1, 0.3, 1.0, 100.0),
-        ];
-        let c = comfort(rows.into_iter(), 1, 0.15, 0.1, Some((500.0, 800.0)));
-        assert!((c[0].rms_jerk_mps3 - 50f64.sqrt()).abs() < 1e-9, "{c:?}");
-        assert!((c[0].on_limit_share - 0.5).abs() < 1e-12, "{c:?}");
-    }
 
     #[test]
     fn an_unstable_candidate_is_rejected_without_a_run() {
