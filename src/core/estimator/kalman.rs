@@ -111,16 +111,8 @@ impl Kalman {
         next[VP] += x[AP] * dt;
         next[V] += x[A] * dt;
         next[A] += alpha * (a_u - x[A]);
-        let mut f = Matrix6::identity();
-        f[(D, VP)] = dt;
-        f[(D, V)] = -dt;
-        f[(D, AP)] = 0.5 * dt * dt;
-        f[(D, A)] = -0.5 * dt * dt;
-        f[(VP, AP)] = dt;
-        f[(V, A)] = dt;
-        f[(A, A)] = 1.0 - alpha;
-        f[(A, V)] = -alpha * 2.0 * n.air_drag_kg_per_m * x[V] / n.mass_kg;
-        self.p = f * self.p * f.transpose();
+        let f_av = -alpha * 2.0 * n.air_drag_kg_per_m * x[V] / n.mass_kg;
+        self.p = propagate(&self.p, dt, alpha, f_av);
         for i in 0..6 {
             self.p[(i, i)] += self.q[i];
         }
@@ -175,6 +167,24 @@ impl Kalman {
         let i = [D, VP, V, A][c as usize];
         self.p[(i, i)]
     }
+}
+
+/// F P F^T for the prediction's transition F: the identity but for the gap's rows in dt (the
+/// relative speed and acceleration), the speeds' in dt (their accelerations), and the own
+/// acceleration's lag (1 - alpha) and drag coupling `f_av`. F's rows are applied to P, then
+/// (P symmetric) to the transpose of the result: about 60 products in place of 432.
+fn propagate(p: &Matrix6, dt: f64, alpha: f64, f_av: f64) -> Matrix6 {
+    let rows = |m: &Matrix6| {
+        let mut out = *m;
+        for j in 0..6 {
+            out[(D, j)] += dt * (m[(VP, j)] - m[(V, j)]) + 0.5 * dt * dt * (m[(AP, j)] - m[(A, j)]);
+            out[(VP, j)] += dt * m[(AP, j)];
+            out[(V, j)] += dt * m[(A, j)];
+            out[(A, j)] = (1.0 - alpha) * m[(A, j)] + f_av * m[(V, j)];
+        }
+        out
+    };
+    rows(&rows(p).transpose())
 }
 
 #[cfg(test)]
@@ -313,5 +323,26 @@ mod tests {
         assert_eq!(k.estimate()[3], 0.0);
         k.predict(1750.0);
         assert!(k.estimate()[3] > 0.0);
+    }
+    #[test]
+    fn the_sparse_propagation_is_f_p_f_transposed() {
+        let (dt, alpha, f_av) = (1e-3, 2.5e-3, -1e-6);
+        let mut f = Matrix6::identity();
+        f[(D, VP)] = dt;
+        f[(D, V)] = -dt;
+        f[(D, AP)] = 0.5 * dt * dt;
+        f[(D, A)] = -0.5 * dt * dt;
+        f[(VP, AP)] = dt;
+        f[(V, A)] = dt;
+        f[(A, A)] = 1.0 - alpha;
+        f[(A, V)] = f_av;
+        let m = Matrix6::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 + 0.1 * (i + j) as f64);
+        let p = m * m.transpose();
+        let dense = f * p * f.transpose();
+        let sparse = propagate(&p, dt, alpha, f_av);
+        assert!(
+            (dense - sparse).abs().max() < 1e-12 * dense.abs().max(),
+            "{dense} {sparse}"
+        );
     }
 }
