@@ -52,6 +52,16 @@ fn table(dir: &Path) -> String {
 }
 
 /// The sweep.csv lines (without the header), as (run, follower, status, reason).
+/// The index of sweep.csv's column `name`.
+fn column(dir: &Path, name: &str) -> usize {
+    let mut r = csv::Reader::from_path(dir.join("sweep.csv")).unwrap();
+    let header = r.headers().unwrap().clone();
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("sweep.csv has no column {name}: {header:?}"))
+}
+
 fn lines(dir: &Path) -> Vec<csv::StringRecord> {
     csv::Reader::from_path(dir.join("sweep.csv"))
         .unwrap()
@@ -264,7 +274,8 @@ fn a_failing_run_is_a_row_with_its_reason_and_the_sweep_goes_on() {
     ));
     let rows = lines(&dir);
     assert_eq!(rows.len(), 4 * 8);
-    let status = |run: usize| (&rows[run * 8][5], &rows[run * 8][24]);
+    let (status_at, reason_at) = (column(&dir, "status"), column(&dir, "reason"));
+    let status = |run: usize| (&rows[run * 8][status_at], &rows[run * 8][reason_at]);
     for run in [0, 1] {
         let (s, reason) = status(run);
         assert_eq!(s, "failed");
