@@ -262,7 +262,7 @@ pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
 }
 
 /// Per follower with distinct gains, the worst corner's phase margin and noise amplification.
-fn margins_and_noise(d: &crate::design::discrete::DiscreteReport) -> String {
+fn margins_and_noise(d: &crate::design::corners::DiscreteReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -296,7 +296,7 @@ fn margins_and_noise(d: &crate::design::discrete::DiscreteReport) -> String {
             )
         });
         let worst = |f: fn(
-            &crate::design::discrete::CornerRadius,
+            &crate::design::corners::CornerRadius,
         ) -> &crate::design::response::NoiseAmplification| {
             of().map(f)
                 .max_by(|a, b| a.total_n.total_cmp(&b.total_n))

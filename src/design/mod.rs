@@ -8,6 +8,7 @@
 //! [`Report::readings`].
 
 pub mod bounds;
+pub mod corners;
 pub mod discrete;
 pub mod lemma;
 pub mod response;
@@ -256,7 +257,7 @@ pub struct Report {
     pub bounds: Vec<Bounds>,
     pub leader: LeaderRange,
     /// The discrete loop at every corner of the parameter box.
-    pub discrete: discrete::DiscreteReport,
+    pub discrete: corners::DiscreteReport,
     /// Where the paper was read past a typo or an open choice.
     pub readings: Vec<&'static str>,
 }
@@ -273,7 +274,7 @@ pub fn evaluate(input: &DesignInput) -> Report {
     let bounds = bounds::per_follower(input);
     let mut conditions = lemma::conditions(input, &bounds);
     conditions.extend(theorem::conditions(input, &bounds));
-    let discrete = discrete::analyse(input);
+    let discrete = corners::analyse(input);
     conditions.extend(discrete.conditions());
     Report {
         conditions,

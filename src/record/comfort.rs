@@ -56,7 +56,8 @@ pub struct Comfort {
 /// The larger of two figures; NaN sticks, a missing one gives way.
 fn worse(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     match (a, b) {
-        (Some(x), Some(y)) => Some(super::figures::max_nan(x, y)),
+        (Some(x), Some(y)) if x.is_nan() || y.is_nan() => Some(f64::NAN),
+        (Some(x), Some(y)) => Some(x.max(y)),
         (x, y) => x.or(y),
     }
 }

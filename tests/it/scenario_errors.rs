@@ -468,7 +468,7 @@ fn an_acceleration_recording_whose_speed_goes_negative_names_the_row() {
 
 #[test]
 fn a_bad_road_load_names_its_key() {
-    let car = "real_car/delay_050ms.toml";
+    let car = "real_car/variants/road_load_050ms.toml";
     let grade = "grade_percent = [-4.0, 4.0]";
     let wind = "head_wind_mps = [-10.0, 10.0]";
     let cases: &[(&str, &str, &[&str])] = &[
@@ -505,7 +505,7 @@ fn a_bad_road_load_names_its_key() {
 
 #[test]
 fn bad_actuator_aware_options_name_the_key() {
-    let car = "real_car/delay_050ms.toml";
+    let car = "real_car/variants/road_load_050ms.toml";
     let own = "max_traction_accel_mps2 = 4.0\nmax_braking_accel_mps2 = 8.0\ninput_delay_s = 0.05";
     let cases: &[(&str, &str, &[&str])] = &[
         (
