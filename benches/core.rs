@@ -11,6 +11,20 @@ use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::world::pure::PureWorld;
 
+/// The k-th step's measurement of the controller benches: a slowly growing drive.
+fn measurement(k: u64) -> Measurement {
+    let x = (k % 1000) as f64 * 1e-3;
+    Measurement {
+        seq: k,
+        time_s: x,
+        speed_mps: 10.0 + 0.1 * x,
+        accel_mps2: 0.05 * x,
+        preceding_speed_mps: 10.0 + 0.1 * x,
+        gap_m: 4.0 + 0.01 * x,
+        missing: platoon::core::Missing::NONE,
+    }
+}
+
 fn scenario(rel: &str) -> Scenario {
     Scenario::load(
         &Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -54,16 +68,7 @@ fn controller_step(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| {
                 k += 1;
-                let x = (k % 1000) as f64 * 1e-3;
-                let m = Measurement {
-                    seq: k,
-                    time_s: x,
-                    speed_mps: 10.0 + 0.1 * x,
-                    accel_mps2: 0.05 * x,
-                    preceding_speed_mps: 10.0 + 0.1 * x,
-                    gap_m: 4.0 + 0.01 * x,
-                    missing: platoon::core::Missing::NONE,
-                };
+                let m = measurement(k);
                 let pre = V2v {
                     vehicle: 0,
                     seq: k - 1,
@@ -90,16 +95,7 @@ fn controller_step(c: &mut Criterion) {
     g.bench_function("et_eso_dsc_aware_50ms_kalman", |b| {
         b.iter(|| {
             k += 1;
-            let x = (k % 1000) as f64 * 1e-3;
-            let m = Measurement {
-                seq: k,
-                time_s: x,
-                speed_mps: 10.0 + 0.1 * x,
-                accel_mps2: 0.05 * x,
-                preceding_speed_mps: 10.0 + 0.1 * x,
-                gap_m: 4.0 + 0.01 * x,
-                missing: platoon::core::Missing::NONE,
-            };
+            let m = measurement(k);
             let filtered = est.filter(black_box(&m), &m, force_n);
             let inbox = Inbox {
                 predecessor: None,
