@@ -440,6 +440,7 @@ impl<'a> Member<'a> {
                 scenario_fingerprint: scenario.fingerprint(),
                 trace_every: opts.trace_every.max(1),
                 realism_on: !scenario.realism.is_ideal(),
+                supervisor_on: scenario.realism.supervisor.is_some(),
                 control_period_s: scenario.control_period_s,
                 v2v: self.radio.counts(),
                 real_time: ended.real_time,

@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use crate::core::supervisor::Supervisor;
 use crate::core::{AnyController, Controller, V2vUse};
 use crate::onboard::estimator::Estimator;
 use crate::onboard::law;
@@ -34,6 +35,11 @@ pub fn onboard(s: &Scenario) -> Vec<Option<Onboard>> {
                 let reception = reception(s, i + 1, c.v2v_use());
                 Onboard::new(c, reception, s.realism.faults[i].clone(), s.nominal)
                     .with_estimator(estimator(s, i + 1))
+                    .with_supervisor(
+                        s.realism
+                            .supervisor
+                            .map(|p| Supervisor::new(p, s.control_period_s)),
+                    )
                     .with_tuning(Tuner::new(shared.clone(), i + 1), s.scheduled_edits(i + 1))
             })
         })

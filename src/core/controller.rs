@@ -155,6 +155,33 @@ pub enum AnyController {
 }
 
 impl AnyController {
+    /// One control period under the safety supervisor's force ceiling `ceiling_n`, N, which the
+    /// law's state takes in: the ET-ESO's observer and anti-windup are fed the supervised force
+    /// and Ploeg's integrator carries the supervised acceleration (`nominal` converts it). With
+    /// None, `step`.
+    pub fn step_within(
+        &mut self,
+        m: &Measurement,
+        inbox: &Inbox,
+        ceiling_n: Option<f64>,
+        nominal: &NominalVehicle,
+    ) -> Command {
+        if let AnyController::EtEsoDsc(c) = self {
+            return c.step_within(m, ceiling_n);
+        }
+        let command = self.step(m, inbox);
+        match ceiling_n.filter(|&c| c < command.force_n) {
+            Some(c) => {
+                let a = nominal.accel_equivalent_mps2(c, m.speed_mps);
+                if let AnyController::Accel(l) = self {
+                    l.law.carry_accel(a);
+                }
+                command.supervised(c, a)
+            }
+            None => command,
+        }
+    }
+
     /// The law's own bounds on its force, if it limits it.
     pub fn force_limits(&self) -> Option<ForceLimits> {
         match self {

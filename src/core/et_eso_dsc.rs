@@ -68,6 +68,13 @@ impl EtEsoDsc {
 
     /// One control period. A non-finite input or result leaves the state untouched and holds the last force.
     pub fn step(&mut self, m: &Measurement) -> Command {
+        self.step_within(m, None)
+    }
+
+    /// One control period under the safety supervisor's force ceiling `ceiling_n`, N (None: none).
+    /// The observer, the delay line and the anti-windup see the supervised force, as they see the
+    /// limited one.
+    pub fn step_within(&mut self, m: &Measurement, ceiling_n: Option<f64>) -> Command {
         let (mut eso, mut dsc, mut xi) = (self.eso, self.dsc, self.compensator);
         let e = m.gap_m - self.desired_gap_m; // eq. be_i
         let a = m.accel_mps2;
@@ -81,10 +88,14 @@ impl EtEsoDsc {
             q_hat,
             [xi.xi0, xi.xi1],
         );
-        let u = self.limits.map_or(free, |l| l.clamp(free));
+        let clamp = |f: f64| self.limits.map_or(f, |l| l.clamp(f));
+        let limited = clamp(free);
+        let supervised = ceiling_n.filter(|&c| c < limited);
+        // The supervisor may ask for more braking than the law's own limit: the car has it.
+        let u = supervised.unwrap_or(limited);
         let triggered = eso.sample_input(self.line.acting(u));
         eso.advance(a);
-        if self.limits.is_some() {
+        if self.limits.is_some() || supervised.is_some() || xi != Compensator::default() {
             xi.advance(&dsc.gains, u - free);
         }
         let a_des = self.vehicle.accel_equivalent_mps2(u, m.speed_mps);
@@ -101,8 +112,9 @@ impl EtEsoDsc {
         self.last = Command {
             unmodelled_estimate_mps3: Some(q_hat),
             triggered,
-            ..Command::computed(m.seq, u, a_des, e)
-        };
+            ..Command::computed(m.seq, limited, a_des, e)
+        }
+        .supervised(u, a_des);
         self.last
     }
 

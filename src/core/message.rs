@@ -262,6 +262,9 @@ pub struct Command {
     /// Live gain requests refused since the previous command because the queue was full.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub gain_requests_overflowed: u32,
+    /// The law's force before the safety supervisor lowered it, N; None: the supervisor let it be.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supervised_from_n: Option<f64>,
 }
 
 fn is_zero(n: &u32) -> bool {
@@ -282,6 +285,8 @@ pub enum Mode {
     FallbackCoast,
     /// Controller down: braking at a stated deceleration.
     FallbackBrake,
+    /// The safety supervisor lowered the law's command (`core::supervisor`).
+    Supervised,
 }
 
 impl Mode {
@@ -293,11 +298,33 @@ impl Mode {
             Mode::FallbackHold => "fallback_hold",
             Mode::FallbackCoast => "fallback_coast",
             Mode::FallbackBrake => "fallback_brake",
+            Mode::Supervised => "supervised",
         }
     }
 }
 
 impl Command {
+    /// The same command lowered by the safety supervisor to `force_n`, asking for
+    /// `desired_accel_mps2`; unchanged when it asks for no more.
+    pub fn supervised(self, force_n: f64, desired_accel_mps2: f64) -> Self {
+        if force_n >= self.force_n {
+            return self;
+        }
+        self.replaced(force_n, desired_accel_mps2)
+    }
+
+    /// The same command replaced by the safety supervisor with `force_n`, asking for
+    /// `desired_accel_mps2`.
+    pub fn replaced(self, force_n: f64, desired_accel_mps2: f64) -> Self {
+        Self {
+            force_n,
+            desired_accel_mps2,
+            mode: Some(Mode::Supervised),
+            supervised_from_n: Some(self.force_n),
+            ..self
+        }
+    }
+
     /// The command held from `previous` at step `seq`, with status `status`.
     pub fn held(previous: &Command, seq: u64, spacing_error_m: f64, status: CommandStatus) -> Self {
         Self {
@@ -309,6 +336,7 @@ impl Command {
             mode: None,
             gain_edit: None,
             gain_requests_overflowed: 0,
+            supervised_from_n: None,
             ..*previous
         }
     }
@@ -327,6 +355,7 @@ impl Command {
             predecessor_v2v_seq: None,
             gain_edit: None,
             gain_requests_overflowed: 0,
+            supervised_from_n: None,
         }
     }
 
@@ -352,5 +381,6 @@ impl Command {
         predecessor_v2v_seq: None,
         gain_edit: None,
         gain_requests_overflowed: 0,
+        supervised_from_n: None,
     };
 }

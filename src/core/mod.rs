@@ -30,6 +30,7 @@ pub mod predictor;
 pub mod ramp;
 pub mod sample_hold;
 pub mod spacing;
+pub mod supervisor;
 pub mod tuning;
 pub mod upper_level;
 

@@ -49,6 +49,16 @@ impl UpperLaw {
         }
     }
 
+    /// After the supervisor lowered the command: an integrating law (Ploeg, degraded CACC)
+    /// carries on from the acceleration `accel_mps2` that acts, not from its own.
+    pub fn carry_accel(&mut self, accel_mps2: f64) {
+        match self {
+            UpperLaw::Ploeg(l) => l.desired_accel_mps2 = accel_mps2,
+            UpperLaw::DegradedCacc(l) => l.ploeg.desired_accel_mps2 = accel_mps2,
+            UpperLaw::Acc(_) | UpperLaw::PathCacc(_) => {}
+        }
+    }
+
     /// The law's mode, for laws that have one.
     fn mode(&self) -> Option<Mode> {
         match self {

@@ -1,5 +1,6 @@
 //! What runs on board a follower around its controller: the radio receiver, the sample hold for
-//! missing sensor samples, the controller's scheduled faults and its gain edits. Every transport hosts followers
+//! missing sensor samples, the estimator, the safety supervisor, the controller's scheduled
+//! faults and its gain edits. Every transport hosts followers
 //! through `Onboard`, so all of them see the same inputs at the same steps. No I/O here.
 
 pub mod estimator;
@@ -12,6 +13,7 @@ pub mod tuner;
 
 use crate::core::lower_level::NominalVehicle;
 use crate::core::sample_hold::SampleHold;
+use crate::core::supervisor::Supervisor;
 use std::collections::VecDeque;
 
 use crate::core::{
@@ -35,6 +37,8 @@ pub struct Onboard {
     hold: SampleHold,
     /// The filter between the sensors and the law; None: the law reads the held samples.
     estimator: Option<Estimator>,
+    /// The safety supervisor; None: the law's command goes out as it is.
+    supervisor: Option<Supervisor>,
     reception: Reception,
     faults: Vec<FaultWindow>,
     nominal: NominalVehicle,
@@ -69,6 +73,7 @@ impl Onboard {
             law,
             hold: SampleHold::new(),
             estimator: None,
+            supervisor: None,
             reception,
             faults,
             nominal,
@@ -96,6 +101,19 @@ impl Onboard {
     pub fn with_estimator(mut self, estimator: Option<Estimator>) -> Self {
         self.estimator = estimator;
         self
+    }
+
+    /// The same follower with the safety supervisor `supervisor` between its law and its car.
+    pub fn with_supervisor(mut self, supervisor: Option<Supervisor>) -> Self {
+        self.supervisor = supervisor;
+        self
+    }
+
+    /// The supervisor's force ceiling at the on-board reading `m`, N.
+    fn ceiling_n(&mut self, m: &Measurement) -> Option<f64> {
+        let s = self.supervisor.as_mut()?;
+        let a = s.ceiling_mps2(m.speed_mps, m.accel_mps2, m.preceding_speed_mps, m.gap_m);
+        Some(self.nominal.force_n(a, m.speed_mps))
     }
 
     /// Queues a live request to follower `vehicle` for a coming step boundary; Err(reason) when
@@ -195,19 +213,40 @@ impl Onboard {
                 None => h,
             });
             match filled {
-                Some(filled) => match link {
-                    Some(l) => {
-                        if std::mem::take(&mut self.idle) {
-                            let gap_m = filled.gap_m - l.extra_gap.value;
-                            let error_m = self.law.spacing().error_m(gap_m, filled.speed_mps);
-                            self.topology.take_over(&filled, l, error_m);
-                            self.law.take_over(filled.accel_mps2);
+                Some(filled) => {
+                    // The supervisor reads the car's own sensing, not the law's shaped inputs.
+                    let ceiling_n = self.ceiling_n(&filled);
+                    let nominal = self.nominal;
+                    let command = match link {
+                        Some(l) => {
+                            if std::mem::take(&mut self.idle) {
+                                let gap_m = filled.gap_m - l.extra_gap.value;
+                                let error_m = self.law.spacing().error_m(gap_m, filled.speed_mps);
+                                self.topology.take_over(&filled, l, error_m);
+                                self.law.take_over(filled.accel_mps2);
+                            }
+                            let (shaped, inbox) = self.topology.shape(&filled, l, inbox);
+                            self.law.step_within(&shaped, &inbox, ceiling_n, &nominal)
                         }
-                        let (shaped, inbox) = self.topology.shape(&filled, l, inbox);
-                        self.law.step(&shaped, &inbox)
+                        None => self.law.step_within(&filled, &inbox, ceiling_n, &nominal),
+                    };
+                    // A held command was not the law's to supervise: it is lowered here.
+                    let command = match ceiling_n.filter(|_| command.status != CommandStatus::Ok) {
+                        Some(c) => command
+                            .supervised(c, nominal.accel_equivalent_mps2(c, filled.speed_mps)),
+                        None => command,
+                    };
+                    // A braked car comes to a standstill and its brake holds it there; eq.
+                    // Model would drive it backwards, through its lag.
+                    let stopping = self.supervisor.as_ref().is_some_and(|s| {
+                        filled.speed_mps + filled.accel_mps2.min(0.0) * s.params.lag_s <= 0.0
+                    });
+                    if stopping && command.desired_accel_mps2 < 0.0 {
+                        command.replaced(nominal.force_n(0.0, filled.speed_mps), 0.0)
+                    } else {
+                        command
                     }
-                    None => self.law.step(&filled, &inbox),
-                },
+                }
                 None => Command::held(
                     &self.last,
                     m.seq,
@@ -216,6 +255,9 @@ impl Onboard {
                 ),
             }
         };
+        if let Some(s) = &mut self.supervisor {
+            s.issued(command.desired_accel_mps2);
+        }
         self.last = Command {
             predecessor_v2v_seq: held_seq,
             gain_edit,

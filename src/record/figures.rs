@@ -7,6 +7,7 @@
 use std::collections::BTreeMap;
 
 use super::comfort::{ComfortTally, Sample};
+use super::supervisor::InterventionTally;
 use super::trace::TraceRow;
 use crate::core::anti_windup::ForceLimits;
 use crate::core::controller::LawKind;
@@ -75,6 +76,8 @@ pub struct WindowFigures {
     pub samples: u64,
     /// Jerk, force limits and reversals; on the whole run, only after the transient.
     pub comfort: ComfortTally,
+    /// The safety supervisor's interventions.
+    pub supervisor: InterventionTally,
 }
 
 /// One follower's figures over the run.
@@ -239,6 +242,7 @@ impl Figures {
                     }
                 }
                 x.comfort.worst_with(&y.comfort);
+                x.supervisor.worst_with(&y.supervisor);
                 x.triggers = x.triggers.max(y.triggers);
                 x.samples = x.samples.min(y.samples);
             }
@@ -319,6 +323,7 @@ impl Figures {
                 if w.is_some() || t >= self.transient_s - EDGE_S {
                     fig.comfort.push(sample, limits);
                 }
+                fig.supervisor.push(r);
                 keep_max(&mut fig.peak_abs_error_m, e.abs(), t);
                 keep_max(&mut fig.peak_abs_force_n, u.abs(), t);
                 keep_min(&mut fig.min_gap_m, gap, t);

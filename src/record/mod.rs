@@ -14,6 +14,7 @@ pub mod plots;
 pub mod series;
 pub mod style;
 pub mod summary;
+pub mod supervisor;
 pub mod trace;
 
 pub use summary::Summary;

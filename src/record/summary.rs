@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 
 use super::comfort::Comfort;
 use super::figures::{max_nan, min_nan, Figures, RealismTally, Window};
+use super::supervisor::Interventions;
 use crate::core::anti_windup::ForceLimits;
 use crate::core::controller::LawKind;
 use crate::onboard::radio::LinkCounts;
@@ -62,6 +63,9 @@ pub struct FollowerFigures {
     /// The law's own bounds on its force, if it limits it (null overall).
     #[serde(default)]
     pub law_force_limits: Option<ForceLimits>,
+    /// What the safety supervisor did to its commands; absent without `[supervisor]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supervisor: Option<Interventions>,
 }
 
 /// What the leader did, from its samples: the largest |acceleration| and |jerk| (the jerk
@@ -241,6 +245,7 @@ fn figures(vehicle: u32, fig: &Figures, o: &ObjectivesSection) -> FollowerFigure
         v2v: LinkCounts::default(),
         comfort: whole.comfort.comfort(),
         law_force_limits: fig.law_limits(vehicle),
+        supervisor: None,
     }
 }
 
@@ -273,6 +278,7 @@ fn worst(all: &[FollowerFigures]) -> FollowerFigures {
         w.realism.add(&f.realism);
         w.v2v.add(&f.v2v);
         w.comfort = w.comfort.worst_with(&f.comfort);
+        w.supervisor = w.supervisor.zip(f.supervisor).map(|(a, b)| a.add(&b));
         w.min_inter_event_s_after_transient = either(
             w.min_inter_event_s_after_transient,
             f.min_inter_event_s_after_transient,
@@ -310,6 +316,8 @@ pub struct RunFacts<'a> {
     pub trace_every: u64,
     /// Whether the scenario has a realism table.
     pub realism_on: bool,
+    /// Whether the followers run under the safety supervisor.
+    pub supervisor_on: bool,
     pub control_period_s: f64,
     /// Follower i's V2V receptions at index i - 1.
     pub v2v: Vec<LinkCounts>,
@@ -335,6 +343,11 @@ impl Summary {
             .collect();
         for (f, v2v) in followers.iter_mut().zip(&facts.v2v) {
             f.v2v = *v2v;
+        }
+        if facts.supervisor_on {
+            for f in &mut followers {
+                f.supervisor = Some(fig.whole(f.vehicle).supervisor.interventions());
+            }
         }
         let overall = worst(&followers);
         let realism = facts.realism_on.then(|| {
@@ -433,6 +446,26 @@ impl Summary {
         }
     }
 
+    /// What the safety supervisor did to each follower's commands, for the terminal.
+    fn supervisor_table(&self) -> String {
+        let mut out = format!(
+            "supervisor:{:<14}{:>14}{:>14}{:>12}{:>18}\n",
+            "", "interventions", "intervened s", "longest s", "largest change N"
+        );
+        for f in self.followers.iter().chain(std::iter::once(&self.overall)) {
+            let Some(i) = f.supervisor else { continue };
+            let name = match f.vehicle {
+                0 => "all".to_string(),
+                v => v.to_string(),
+            };
+            out += &format!(
+                "{:<25}{:>14}{:>14.3}{:>12.3}{:>18.1}\n",
+                name, i.interventions, i.intervened_s, i.longest_s, i.largest_change_n
+            );
+        }
+        out
+    }
+
     /// What each law asks of its car after the transient, for the terminal.
     fn comfort_table(&self) -> String {
         let mut out = format!(
@@ -515,6 +548,9 @@ impl Summary {
             );
         }
         out += &self.comfort_table();
+        if self.overall.supervisor.is_some() {
+            out += &self.supervisor_table();
+        }
         out += &format!(
             "steps: {}/{}{}; |e| <= delta = {} m throughout: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {} ({} the law's); teleports: {}\n",
             self.steps_recorded,
@@ -595,6 +631,7 @@ mod tests {
             scenario_fingerprint: String::new(),
             trace_every: 1,
             realism_on: false,
+            supervisor_on: false,
             control_period_s: 1.0,
             v2v: vec![],
             real_time: None,
@@ -636,6 +673,7 @@ mod tests {
             v2v: LinkCounts::default(),
             comfort: Comfort::default(),
             law_force_limits: None,
+            supervisor: None,
         };
         let text = serde_json::to_string(&f).unwrap();
         assert!(text.contains("\"max_abs_error_m\":null"), "{text}");

@@ -58,6 +58,9 @@ pub struct TraceRow {
     pub v2v_age_s: Option<f64>,
     /// The law's mode, or the fallback while the controller is down.
     pub mode: Option<Mode>,
+    /// The law's force the safety supervisor replaced, N (summary figures only: not a column).
+    #[serde(skip)]
+    pub supervised_from_n: Option<f64>,
 }
 
 impl TraceRow {
@@ -89,6 +92,7 @@ impl TraceRow {
         saturated: None,
         v2v_age_s: None,
         mode: None,
+        supervised_from_n: None,
     };
 }
 
@@ -584,6 +588,7 @@ impl Recorder {
                     .predecessor_v2v_seq
                     .map(|sent| obs.step().saturating_sub(sent) as f64 * self.control_period_s);
                 r.mode = c.mode;
+                r.supervised_from_n = c.supervised_from_n;
             }
         }
         self.written = false;
@@ -734,6 +739,7 @@ mod tests {
             saturated: Some(false),
             v2v_age_s: Some(0.001),
             mode: Some(Mode::FallbackBrake),
+            supervised_from_n: None,
         };
         let mut rows = vec![TraceRow::BLANK, full.clone()];
         let laws = [
@@ -757,6 +763,7 @@ mod tests {
             Mode::Degraded,
             Mode::FallbackHold,
             Mode::FallbackCoast,
+            Mode::Supervised,
         ];
         for (i, law) in laws.into_iter().enumerate() {
             rows.push(TraceRow {
@@ -838,6 +845,7 @@ mod tests {
             saturated: Some(false),
             v2v_age_s: Some(long),
             mode: Some(Mode::FallbackCoast),
+            supervised_from_n: None,
         };
         let mut w = csv::WriterBuilder::new()
             .has_headers(false)

@@ -250,7 +250,7 @@ proptest! {
         for (x, y) in [(back.time_s, t), (back.speed_mps, v), (back.accel_mps2, a), (back.preceding_speed_mps, vp), (back.gap_m, gap)] {
             prop_assert_eq!(x.to_bits(), y.to_bits());
         }
-        let c = Command { seq, force_n: u, desired_accel_mps2: a, spacing_error_m: gap, unmodelled_estimate_mps3: q, triggered: trig, status: CommandStatus::Ok, mode: Some(Mode::Degraded), predecessor_v2v_seq: held, gain_edit: Some(platoon::core::GainEdit { gain: platoon::core::Gain::K3, value: u, accepted: trig }), gain_requests_overflowed: seq as u32 };
+        let c = Command { seq, force_n: u, desired_accel_mps2: a, spacing_error_m: gap, unmodelled_estimate_mps3: q, triggered: trig, status: CommandStatus::Ok, mode: Some(Mode::Degraded), predecessor_v2v_seq: held, gain_edit: Some(platoon::core::GainEdit { gain: platoon::core::Gain::K3, value: u, accepted: trig }), gain_requests_overflowed: seq as u32, supervised_from_n: q };
         wire::encode(&c, &mut buf);
         let back = wire::decode_command(&buf).unwrap();
         prop_assert_eq!(back.force_n.to_bits(), u.to_bits());
@@ -259,6 +259,7 @@ proptest! {
         prop_assert_eq!(back.unmodelled_estimate_mps3.map(f64::to_bits), q.map(f64::to_bits));
         prop_assert_eq!((back.seq, back.triggered, back.status), (seq, trig, CommandStatus::Ok));
         prop_assert_eq!((back.mode, back.predecessor_v2v_seq), (Some(Mode::Degraded), held));
+        prop_assert_eq!(back.supervised_from_n.map(f64::to_bits), q.map(f64::to_bits));
         prop_assert_eq!(back.gain_edit.map(|e| (e.gain, e.value.to_bits(), e.accepted)), Some((platoon::core::Gain::K3, u.to_bits(), trig)));
         prop_assert_eq!(back.gain_requests_overflowed, seq as u32);
         let w = V2v { vehicle: 3, seq, speed_mps: v, accel_mps2: a, desired_accel_mps2: u };

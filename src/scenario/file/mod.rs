@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 pub mod manoeuvre;
 pub mod realism;
+pub mod supervisor;
 
 use crate::core::discretisation::Discretisation;
 pub use crate::core::message::V2vAccel;
@@ -42,6 +43,9 @@ pub struct ScenarioFile {
     pub radio: Option<realism::RadioSection>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator: Option<realism::EstimatorSection>,
+    /// The safety supervisor between every follower's law and its car.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supervisor: Option<supervisor::SupervisorSection>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<realism::FaultSection>,
     /// Gains that change during the run, at given steps (a live run's edits, replayed).

@@ -12,6 +12,8 @@ pub struct Realism {
     pub faults: Vec<Vec<FaultWindow>>,
     /// The on-board filter between the sensors and the law; None: the law reads the sensors.
     pub estimator: Option<EstimatorSpec>,
+    /// The safety supervisor between the law and the car; None: the law's command acts.
+    pub supervisor: Option<crate::core::supervisor::SupervisorParams>,
 }
 
 impl Realism {
@@ -22,6 +24,7 @@ impl Realism {
             && self.radio.is_none()
             && self.faults.iter().all(Vec::is_empty)
             && self.estimator.is_none()
+            && self.supervisor.is_none()
     }
 }
 

@@ -14,6 +14,7 @@ use crate::scenario::law;
 pub(super) mod bandwidths;
 mod manoeuvre;
 pub(super) mod realism;
+mod supervisor;
 
 pub(super) struct Check<'a> {
     path: &'a Path,

@@ -283,16 +283,23 @@ const ISO_15622_JERK_MPS3: f64 = 2.5;
 /// Validates the realism tables of `f` into their specifications.
 pub(in crate::scenario) fn check(c: &Check, f: &ScenarioFile) -> Result<Realism, InputError> {
     let dt = f.run.control_period_s;
+    let actuator = f
+        .actuator
+        .as_ref()
+        .map(|a| actuator(c, a, &f.run))
+        .transpose()?;
+    let sensors = match &f.sensors {
+        Some(s) => sensors(c, s, &f.run)?,
+        None => SensorSpec::EXACT,
+    };
     let realism = Realism {
-        actuator: f
-            .actuator
+        supervisor: f
+            .supervisor
             .as_ref()
-            .map(|a| actuator(c, a, &f.run))
+            .map(|s| super::supervisor::check(c, s, f, actuator.as_ref(), &sensors))
             .transpose()?,
-        sensors: match &f.sensors {
-            Some(s) => sensors(c, s, &f.run)?,
-            None => SensorSpec::EXACT,
-        },
+        actuator,
+        sensors,
         radio: f.radio.as_ref().map(|r| radio(c, r, &f.run)).transpose()?,
         faults: faults(c, f, dt)?,
         estimator: f
@@ -313,13 +320,14 @@ pub(in crate::scenario) fn check(c: &Check, f: &ScenarioFile) -> Result<Realism,
         (f.radio.is_some(), "radio"),
         (!f.faults.is_empty(), "faults"),
         (f.estimator.is_some(), "estimator"),
+        (f.supervisor.is_some(), "supervisor"),
     ]
     .into_iter()
     .find_map(|(present, name)| present.then_some(name));
     if let (Some(i), Some(table)) = (cc, table) {
         c.fail(
             table,
-            format!("follower {i} runs sumo_cc, SUMO's own model, which the [actuator], [sensors], [radio] and [[faults]] tables cannot reach: use them with the project's laws"),
+            format!("follower {i} runs sumo_cc, SUMO's own model, which the [actuator], [sensors], [radio], [[faults]], [estimator] and [supervisor] tables cannot reach: use them with the project's laws"),
         )?;
     }
     Ok(realism)

@@ -119,6 +119,8 @@ struct CommandWire {
     gain_edit: Option<GainEdit>,
     #[serde(default)]
     gain_requests_overflowed: u32,
+    #[serde(default)]
+    supervised_from_n: Option<f64>,
 }
 
 fn nan(x: Option<f64>) -> f64 {
@@ -179,6 +181,7 @@ pub fn decode_command(bytes: &[u8]) -> Result<Command, String> {
         predecessor_v2v_seq: w.predecessor_v2v_seq,
         gain_edit: w.gain_edit,
         gain_requests_overflowed: w.gain_requests_overflowed,
+        supervised_from_n: w.supervised_from_n,
     };
     if !c.force_n.is_finite() {
         return Err(format!("force_n {} is not finite", c.force_n));
