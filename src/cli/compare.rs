@@ -49,6 +49,9 @@ pub struct CompareArgs {
     /// Do not show a progress bar, even on a terminal
     #[arg(long)]
     pub quiet: bool,
+    /// Run every law under the safety supervisor (`platoon sim --supervisor`)
+    #[arg(long)]
+    pub supervisor: bool,
 }
 
 /// Where the laws run.
@@ -76,6 +79,8 @@ struct Plan {
     backend: Backend,
     out: PathBuf,
     laws: Vec<(String, ControllerSection)>,
+    /// Every law under the safety supervisor (`--supervisor`).
+    supervisor: bool,
     /// The scenario's file stem when several scenarios are compared, else None.
     stem: Option<String>,
 }
@@ -199,6 +204,9 @@ fn plan(
         }
         laws.push((name.clone(), law));
     }
+    if args.supervisor {
+        scenario.supervised()?;
+    }
     let has_sumo = scenario.file.sumo.is_some();
     let backend = args.backend.unwrap_or(if has_sumo {
         Backend::Sumo
@@ -228,6 +236,7 @@ fn plan(
         backend,
         out,
         laws,
+        supervisor: args.supervisor,
         stem: across.map(|(_, stem)| stem.to_string()),
     })
 }
@@ -281,6 +290,7 @@ fn run_law(plan: &Plan, exe: &Path, name: &str) -> anyhow::Result<i32> {
         .args(["--law", name, "--out"])
         .arg(&dir)
         .args(["--no-plots", "--quiet"])
+        .args(plan.supervisor.then_some("--supervisor"))
         .stdin(Stdio::null())
         .output()
         .with_context(|| format!("{}: starting {}", plan.who(name), exe.display()))?;

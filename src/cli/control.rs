@@ -16,6 +16,9 @@ pub struct ControlArgs {
     /// The recorded gain edits the bridge replays (`platoon run --gain-edits`)
     #[arg(long, value_name = "RUN")]
     pub gain_edits: Option<PathBuf>,
+    /// The safety supervisor under every law, as the bridge's `--supervisor`
+    #[arg(long)]
+    pub supervisor: bool,
     /// Followers to control, e.g. 1,2,5 [default: every follower]
     #[arg(long, value_delimiter = ',', value_name = "LIST")]
     pub vehicles: Vec<usize>,
@@ -29,6 +32,7 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
         &args.scenario,
         args.law.as_deref(),
         args.gain_edits.as_deref(),
+        args.supervisor,
     )?;
     if fleet.is_named() {
         return Err(InputError::new(

@@ -44,7 +44,7 @@ pub fn dashboard(args: &DashboardArgs) -> anyhow::Result<i32> {
     let platoon = match (&args.platoon, &args.scenario) {
         (Some(p), _) => p.clone(),
         (None, Some(path)) => {
-            let fleet = super::load_fleet(path, None, None)?;
+            let fleet = super::load_fleet(path, None, None, false)?;
             if fleet.is_named() {
                 return Err(InputError::new(
                     path,

@@ -41,6 +41,10 @@ pub struct RunArgs {
     /// Replay the gain edits a run's controllers took (its directory or summary.json), each at its step
     #[arg(long, value_name = "RUN")]
     pub gain_edits: Option<PathBuf>,
+    /// Put the safety supervisor under every follower's law: an empty `[supervisor]` (its
+    /// defaults) when the scenario has none
+    #[arg(long)]
+    pub supervisor: bool,
     /// Output directory for trace.csv, summary.json and the PNG figures [default: runs/<scenario name>]
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -81,15 +85,20 @@ pub struct RunArgs {
 }
 
 /// Loads a scenario or fleet file, under the comparison law `law` when one is named, with the
-/// gain edits a run recorded (`gain_edits`: its directory or summary.json) replayed.
+/// gain edits a run recorded (`gain_edits`: its directory or summary.json) replayed, under the
+/// safety supervisor when `supervisor`.
 pub fn load_fleet(
     path: &std::path::Path,
     law: Option<&str>,
     gain_edits: Option<&std::path::Path>,
+    supervisor: bool,
 ) -> anyhow::Result<crate::scenario::Fleet> {
     let mut f = crate::scenario::Fleet::load(path)?;
     if let Some(name) = law {
         f = f.with_comparison_law(name)?;
+    }
+    if supervisor {
+        f = f.supervised()?;
     }
     if let Some(source) = gain_edits {
         if f.is_named() {

@@ -9,6 +9,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
         &args.scenario,
         args.law.as_deref(),
         args.gain_edits.as_deref(),
+        args.supervisor,
     )?;
     let gui = args.gui.options(&args.scenario)?;
     let envelope = super::preflight::check(args, &fleet, "sumo")?;

@@ -33,6 +33,7 @@ pub fn sim(args: &RunArgs) -> anyhow::Result<i32> {
         &args.scenario,
         args.law.as_deref(),
         args.gain_edits.as_deref(),
+        args.supervisor,
     )?;
     args.gui
         .refuse(&args.scenario, "needs SUMO: use `platoon run`")?;

@@ -125,6 +125,16 @@ impl ComfortTable {
     }
 }
 
+/// `[[supervisor]]`: bounds on the safety supervisor's interventions, either or both.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SupervisorTable {
+    window_s: Window,
+    followers: Option<Vec<u32>>,
+    max_interventions: Option<PerFollower>,
+    max_intervened_s: Option<PerFollower>,
+}
+
 /// `[[string_stability]]`: each listed follower against the one listed before it.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -157,6 +167,8 @@ struct EnvelopeFile {
     string_stability: Vec<StringStabilityTable>,
     #[serde(default)]
     comfort: Vec<ComfortTable>,
+    #[serde(default)]
+    supervisor: Vec<SupervisorTable>,
 }
 
 fn fixed(
@@ -216,6 +228,23 @@ impl EnvelopeFile {
                 ));
             }
             for (q, b) in rule::COMFORT.iter().zip(t.bounds()) {
+                if let Some(b) = b {
+                    out.push(fixed(q, k, t.window_s, &t.followers, b));
+                }
+            }
+        }
+        for (k, t) in self.supervisor.iter().enumerate() {
+            if t.max_interventions.is_none() && t.max_intervened_s.is_none() {
+                return Err(InputError::new(
+                    path,
+                    format!("supervisor[{}]", k + 1),
+                    "states neither max_interventions nor max_intervened_s",
+                ));
+            }
+            for (q, b) in [
+                (&rule::INTERVENTIONS, &t.max_interventions),
+                (&rule::INTERVENED, &t.max_intervened_s),
+            ] {
                 if let Some(b) = b {
                     out.push(fixed(q, k, t.window_s, &t.followers, b));
                 }

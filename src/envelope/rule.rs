@@ -13,7 +13,7 @@ pub enum Unit {
     Newton,
     Count,
     Share,
-    /// m/s^2, m/s^3 or 1/s: recorded with the metre's floor.
+    /// m/s^2, m/s^3, 1/s or s: recorded with the metre's floor.
     Rate,
 }
 
@@ -228,6 +228,40 @@ pub static COMFORT: [&Quantity; 6] = [
     &ON_ACTUATOR_LIMITS,
     &FORCE_REVERSALS,
 ];
+
+fn interventions(f: &Figures, i: u32, w: Window) -> Reading {
+    let t = &f.on(i, w).supervisor;
+    Some((t.interventions().interventions as f64, None))
+}
+
+fn intervened(f: &Figures, i: u32, w: Window) -> Reading {
+    let t = &f.on(i, w).supervisor;
+    Some((t.interventions().intervened_s, None))
+}
+
+/// Safety-supervisor episodes <= max_interventions.
+pub static INTERVENTIONS: Quantity = Quantity {
+    table: "supervisor",
+    key: "max_interventions",
+    label: "interventions",
+    unit: Unit::Count,
+    sense: Sense::AtMost,
+    range: POSITIVE,
+    needs_eso: false,
+    read: interventions,
+};
+
+/// Time under the safety supervisor <= max_intervened_s.
+pub static INTERVENED: Quantity = Quantity {
+    table: "supervisor",
+    key: "max_intervened_s",
+    label: "intervened s",
+    unit: Unit::Rate,
+    sense: Sense::AtMost,
+    range: POSITIVE,
+    needs_eso: false,
+    read: intervened,
+};
 
 /// peak|e_i| <= (1 + tolerance_ratio) peak|e_(i-1)| + tolerance_m.
 pub static STRING_STABILITY: Quantity = Quantity {

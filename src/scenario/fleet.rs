@@ -81,6 +81,16 @@ impl Fleet {
         Ok(Self { platoons, ..self })
     }
 
+    /// Every platoon under the safety supervisor: its `[supervisor]`, or the defaults.
+    pub fn supervised(self) -> Result<Self, InputError> {
+        let platoons = self
+            .platoons
+            .iter()
+            .map(Scenario::supervised)
+            .collect::<Result<_, InputError>>()?;
+        Ok(Self { platoons, ..self })
+    }
+
     /// The platoon scenario a fleet's run options and checks are taken from: the first.
     pub fn first(&self) -> &Scenario {
         &self.platoons[0]

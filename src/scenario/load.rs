@@ -124,6 +124,28 @@ impl Scenario {
         Ok(Self::build(&self.path, file, realism, self.leader.clone()))
     }
 
+    /// The same scenario under the safety supervisor: its `[supervisor]`, or an empty one.
+    pub fn supervised(&self) -> Result<Scenario, InputError> {
+        if self.file.supervisor.is_some() {
+            return Ok(self.clone());
+        }
+        let mut file = self.file.clone();
+        file.supervisor = Some(Default::default());
+        let realism = validate::realism::check(&validate::Check::new(&self.path), &file)
+            .map_err(|e| InputError {
+                reason: format!("{} (--supervisor adds [supervisor] with its defaults)", e.reason),
+                ..e
+            })?;
+        let mut s = Self::build(&self.path, file, realism, self.leader.clone());
+        (s.law_name, s.platoon, s.fleet, s.depart_step) = (
+            self.law_name.clone(),
+            self.platoon.clone(),
+            self.fleet.clone(),
+            self.depart_step,
+        );
+        Ok(s)
+    }
+
     /// The same scenario with `edits` (recorded in `source`) added to its `[[gain_edits]]`, validated again.
     pub fn with_gain_edits(
         &self,
