@@ -131,10 +131,15 @@ impl Scenario {
         }
         let mut file = self.file.clone();
         file.supervisor = Some(Default::default());
-        let realism = validate::realism::check(&validate::Check::new(&self.path), &file)
-            .map_err(|e| InputError {
-                reason: format!("{} (--supervisor adds [supervisor] with its defaults)", e.reason),
-                ..e
+        let realism =
+            validate::realism::check(&validate::Check::new(&self.path), &file).map_err(|e| {
+                InputError {
+                    reason: format!(
+                        "{} (--supervisor adds [supervisor] with its defaults)",
+                        e.reason
+                    ),
+                    ..e
+                }
             })?;
         let mut s = Self::build(&self.path, file, realism, self.leader.clone());
         (s.law_name, s.platoon, s.fleet, s.depart_step) = (

@@ -29,6 +29,7 @@ mod realism;
 mod records;
 mod scenario_errors;
 mod sumo_backend;
+mod supervisor;
 mod sweep;
 mod tune;
 mod zenoh_in_process;
