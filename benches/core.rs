@@ -106,6 +106,38 @@ fn controller_step(c: &mut Criterion) {
             black_box(cmd)
         })
     });
+    // The safety supervisor alone (its ceiling and deficit estimate), and the aware law at 50 ms
+    // under it, against et_eso_dsc_aware_50ms.
+    let supervised = car.supervised().unwrap();
+    let params = supervised.realism.supervisor.unwrap();
+    let mut guard = platoon::core::supervisor::Supervisor::new(params, car.control_period_s);
+    let mut k = 0u64;
+    g.bench_function("supervisor", |b| {
+        b.iter(|| {
+            k += 1;
+            let m = measurement(k);
+            let a = guard.ceiling_mps2(m.speed_mps, m.accel_mps2, m.preceding_speed_mps, m.gap_m);
+            guard.issued(black_box(a.min(0.1)));
+            black_box(a)
+        })
+    });
+    let mut ctrl = platoon::assemble::controllers(&supervised)
+        .swap_remove(1)
+        .unwrap();
+    let mut guard = platoon::core::supervisor::Supervisor::new(params, car.control_period_s);
+    let nominal = car.nominal;
+    let mut k = 0u64;
+    g.bench_function("et_eso_dsc_aware_50ms_supervised", |b| {
+        b.iter(|| {
+            k += 1;
+            let m = measurement(k);
+            let a = guard.ceiling_mps2(m.speed_mps, m.accel_mps2, m.preceding_speed_mps, m.gap_m);
+            let ceiling_n = nominal.force_n(a, m.speed_mps);
+            let cmd = ctrl.step_within(&m, &Inbox::default(), Some(ceiling_n), &nominal);
+            guard.issued(cmd.desired_accel_mps2);
+            black_box(cmd)
+        })
+    });
     g.finish();
 }
 

@@ -20,7 +20,7 @@
 //! The braking b is what the car can count on now: `braking_mps2` less its deficit, the
 //! acceleration the car shows beyond its nominal model's response to the commands that act
 //! (mass, road and the disturbance sigma; at most b - `MIN_BRAKING_MPS2`), low-passed over
-//! `DEFICIT_TIME_CONSTANT_S` from a prior. The ceiling on the command is the one on the car's acceleration
+//! `DEFICIT_TIME_CONSTANT_S` from a prior (by default the worst the car's design box allows). The ceiling on the command is the one on the car's acceleration
 //! less that deficit: the car adds it to whatever it is told.
 
 use super::delay_line::DelayLine;

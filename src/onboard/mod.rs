@@ -237,14 +237,17 @@ impl Onboard {
                         None => command,
                     };
                     // A braked car comes to a standstill and its brake holds it there; eq.
-                    // Model would drive it backwards, through its lag.
-                    let stopping = self.supervisor.as_ref().is_some_and(|s| {
-                        filled.speed_mps + filled.accel_mps2.min(0.0) * s.params.lag_s <= 0.0
+                    // Model would drive it backwards, through its lag: the supervisor asks for
+                    // the acceleration that brings it back to rest.
+                    let hold = self.supervisor.as_ref().and_then(|s| {
+                        let lag_s = s.params.lag_s;
+                        let v = filled.speed_mps;
+                        (v + filled.accel_mps2.min(0.0) * lag_s <= 0.0)
+                            .then(|| (-v / lag_s).max(0.0))
                     });
-                    if stopping && command.desired_accel_mps2 < 0.0 {
-                        command.replaced(nominal.force_n(0.0, filled.speed_mps), 0.0)
-                    } else {
-                        command
+                    match hold.filter(|&a| command.desired_accel_mps2 < a) {
+                        Some(a) => command.replaced(nominal.force_n(a, filled.speed_mps), a),
+                        None => command,
                     }
                 }
                 None => Command::held(

@@ -127,6 +127,9 @@ pub struct Row {
     pub comfort: Comfort,
     /// The run's manoeuvres (summary.json's), when it has any.
     pub manoeuvres: Vec<super::manoeuvres::ManoeuvreReport>,
+    pub collisions: usize,
+    /// The safety supervisor's interventions over every follower; None without one.
+    pub supervisor: Option<super::supervisor::Interventions>,
 }
 
 impl Row {
@@ -249,6 +252,8 @@ pub fn row(run: &LawRun, windows_s: &[[f64; 2]]) -> Row {
             .map(|i| fig.whole(i).comfort.comfort())
             .fold(Comfort::default(), |a, b| a.worst_with(&b)),
         manoeuvres: run.summary.manoeuvres.clone(),
+        collisions: run.summary.collisions.len(),
+        supervisor: run.summary.overall.supervisor,
     }
 }
 
@@ -300,6 +305,7 @@ impl Table {
         );
         h.extend(Comfort::COLUMNS.iter().map(|c| c.0.to_string()));
         h.push("v2v".into());
+        h.extend(["collisions", "interventions", "intervened_s"].map(String::from));
         h
     }
 
@@ -322,6 +328,12 @@ impl Table {
         ]);
         v.extend(r.comfort.values().map(csv_number));
         v.push(v2v_label(r.v2v).into());
+        v.push(r.collisions.to_string());
+        v.push(
+            r.supervisor
+                .map_or(String::new(), |i| i.interventions.to_string()),
+        );
+        v.push(csv_number(r.supervisor.map(|i| i.intervened_s)));
         v
     }
 
@@ -361,9 +373,11 @@ impl Table {
         );
         head.extend(Comfort::COLUMNS.iter().map(|c| c.1.to_string()));
         head.push("V2V".into());
+        let v2v = head.len() - 1;
+        head.extend(["collisions", "interventions", "intervened (s)"].map(String::from));
         let mut out = format!("| {} |\n|", head.join(" | "));
         for i in 0..head.len() {
-            out += if (5..head.len() - 1).contains(&i) {
+            out += if (5..head.len()).contains(&i) && i != v2v {
                 "---:|"
             } else {
                 "---|"
@@ -440,6 +454,12 @@ impl Table {
                 .map(|(x, c)| md_number(x, c.2, false)),
         );
         v.push(v2v_label(r.v2v).into());
+        v.push(r.collisions.to_string());
+        v.push(
+            r.supervisor
+                .map_or("-".into(), |i| i.interventions.to_string()),
+        );
+        v.push(md_number(r.supervisor.map(|i| i.intervened_s), 3, false));
         v
     }
 

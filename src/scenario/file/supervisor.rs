@@ -19,8 +19,8 @@ pub struct SupervisorSection {
     /// period (one control period for an exact sensor)].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reaction_s: Option<f64>,
-    /// The braking deficit assumed until the car has shown its own, m/s^2 [default: 0; the worst
-    /// of `[vehicles.disturbance]` at 0 s is the largest inertial delay x sigma(0)].
+    /// The braking deficit assumed until the car has shown its own, m/s^2 [default: the most
+    /// `[vehicles.disturbance]` can add at 0 s, the largest inertial delay x sigma(0)].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub deficit_prior_mps2: Option<f64>,
     /// The gap left at a standstill, m [default: 1].

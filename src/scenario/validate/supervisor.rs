@@ -45,7 +45,9 @@ pub(super) fn check(
         Some(g) => g.iter().map(|g| g.inertial_delay_s).sum::<f64>() / g.len() as f64,
         None => 0.5 * (v.inertial_delay_s[0] + v.inertial_delay_s[1]),
     };
-    let deficit_prior_mps2 = s.deficit_prior_mps2.unwrap_or(0.0);
+    let deficit_prior_mps2 = s
+        .deficit_prior_mps2
+        .unwrap_or_else(|| default_deficit_prior_mps2(f));
     c.non_negative("supervisor.deficit_prior_mps2", deficit_prior_mps2)?;
     Ok(SupervisorParams {
         braking_mps2,
@@ -94,4 +96,23 @@ fn default_reaction_s(f: &ScenarioFile, actuator: Option<&ActuatorSpec>, s: &Sen
         .fold(0.0, f64::max);
     let delay_s = actuator.map_or(0.0, |a| a.delay_steps as f64 * dt);
     delay_s + lag_s + sensing_s
+}
+
+/// The largest acceleration `[vehicles.disturbance]` can add at 0 s: tau sigma(0), the largest
+/// inertial delay times the largest decaying and sine amplitudes, m/s^2.
+fn default_deficit_prior_mps2(f: &ScenarioFile) -> f64 {
+    let v = &f.vehicles;
+    match &v.given {
+        Some(g) => g
+            .iter()
+            .map(|g| {
+                g.inertial_delay_s * (g.decay_amplitude_mps3.abs() + g.sine_amplitude_mps3.abs())
+            })
+            .fold(0.0, f64::max),
+        None => {
+            let d = &v.disturbance;
+            v.inertial_delay_s[1]
+                * (d.decay_amplitude_mps3[1].abs() + d.sine_amplitude_mps3[1].abs())
+        }
+    }
 }
