@@ -28,7 +28,7 @@ use super::delay_line::DelayLine;
 /// The least braking the supervisor counts on, however large the deficit, m/s^2.
 pub const MIN_BRAKING_MPS2: f64 = 0.5;
 /// The time constant of the braking deficit's low-pass, s.
-pub const DEFICIT_TIME_CONSTANT_S: f64 = 0.3;
+pub const DEFICIT_TIME_CONSTANT_S: f64 = 0.05;
 
 /// The supervisor's assumptions about the car and the vehicle ahead.
 #[derive(Clone, Copy, Debug, PartialEq)]
