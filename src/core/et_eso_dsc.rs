@@ -214,6 +214,36 @@ mod tests {
     }
 
     #[test]
+    fn the_observer_and_the_anti_windup_take_the_supervised_force() {
+        let mut c = law(ActuatorModel {
+            limits: Some(LIMITS),
+            ..ActuatorModel::default()
+        });
+        // 1.5 m too far: the law asks for its 6 kN, the supervisor allows -2 kN.
+        let first = c.step_within(&measurement(0, 5.5), Some(-2000.0));
+        assert_eq!(first.force_n, -2000.0);
+        assert_eq!(first.supervised_from_n, Some(6000.0));
+        assert_eq!(first.mode, Some(crate::core::Mode::Supervised));
+        assert_eq!(
+            c.eso.gamma, -2000.0,
+            "the observer must see the supervised force"
+        );
+        assert!(c.compensator.xi2 < 0.0, "{:?}", c.compensator);
+        // Beyond the law's own braking limit: the car has it, the law passes it on.
+        let deep = c.step_within(&measurement(1, 5.5), Some(-20000.0));
+        assert_eq!(deep.force_n, -20000.0);
+        // A ceiling above the law's command changes nothing.
+        let mut free = law(ActuatorModel::default());
+        let mut loose = law(ActuatorModel::default());
+        for k in 0..200 {
+            let m = measurement(k, 4.0 - 0.001 * k as f64);
+            let (a, b) = (free.step(&m), loose.step_within(&m, Some(1e12)));
+            assert_eq!(a.force_n.to_bits(), b.force_n.to_bits());
+            assert_eq!(b.supervised_from_n, None);
+        }
+    }
+
+    #[test]
     fn without_options_the_law_is_the_paper_law_bit_for_bit() {
         // xi stays 0 when nothing limits: with limits far out of reach, the commands are identical.
         let wide = ForceLimits {
