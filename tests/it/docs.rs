@@ -901,15 +901,20 @@ fn toml_blocks_parse_and_pass_the_validators() {
         };
         let dir = tmp.path().join(format!("block{n}"));
         std::fs::create_dir_all(&dir).unwrap();
+        // `[[supervisor]]` is an envelope's rule table, `[supervisor]` a scenario's.
         let is_envelope = [
             "envelope",
             "safety",
             "spacing_error",
             "gap",
             "control_effort",
+            "triggers",
+            "string_stability",
+            "comfort",
         ]
         .iter()
-        .any(|k| fragment.contains_key(*k));
+        .any(|k| fragment.contains_key(*k))
+            || fragment.get("supervisor").is_some_and(|t| t.is_array());
         if is_envelope {
             let file = dir.join("doc_example.envelope.toml");
             std::fs::write(&file, &b.body).unwrap();
