@@ -151,6 +151,14 @@ impl Supervisor {
         }
     }
 
+    /// A braked car comes to a standstill and its brake holds it there; eq. Model would drive it
+    /// backwards, through its lag. Once it would stop within its lag, the least acceleration,
+    /// m/s^2, that brings it back to rest; None before.
+    pub fn standstill_mps2(&self, speed_mps: f64, accel_mps2: f64) -> Option<f64> {
+        let lag_s = self.params.lag_s;
+        (speed_mps + accel_mps2.min(0.0) * lag_s <= 0.0).then(|| (-speed_mps / lag_s).max(0.0))
+    }
+
     /// The command issued at this step, as a nominal acceleration, m/s^2: the model moves on
     /// under the one that acts (issued d periods ago) through the nominal lag.
     pub fn issued(&mut self, accel_mps2: f64) {

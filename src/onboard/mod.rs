@@ -116,6 +116,32 @@ impl Onboard {
         Some(self.nominal.force_n(a, m.speed_mps))
     }
 
+    /// The supervisor's last word on the law's `command` at the on-board reading `m`: a held
+    /// command, which the law did not supervise, is lowered to `ceiling_n`; a car coming to rest
+    /// is held there (`Supervisor::standstill_mps2`).
+    fn finish_supervised(
+        &self,
+        command: Command,
+        ceiling_n: Option<f64>,
+        m: &Measurement,
+    ) -> Command {
+        let Some(s) = &self.supervisor else {
+            return command;
+        };
+        let v = m.speed_mps;
+        let command = match ceiling_n.filter(|_| command.status != CommandStatus::Ok) {
+            Some(c) => command.supervised(c, self.nominal.accel_equivalent_mps2(c, v)),
+            None => command,
+        };
+        match s
+            .standstill_mps2(v, m.accel_mps2)
+            .filter(|&a| command.desired_accel_mps2 < a)
+        {
+            Some(a) => command.replaced(self.nominal.force_n(a, v), a),
+            None => command,
+        }
+    }
+
     /// Queues a live request to follower `vehicle` for a coming step boundary; Err(reason) when
     /// the queue is full (counted in the next command's `gain_requests_overflowed`).
     pub fn request(&mut self, vehicle: usize, gain: Gain, value: f64) -> Result<(), String> {
@@ -230,25 +256,7 @@ impl Onboard {
                         }
                         None => self.law.step_within(&filled, &inbox, ceiling_n, &nominal),
                     };
-                    // A held command was not the law's to supervise: it is lowered here.
-                    let command = match ceiling_n.filter(|_| command.status != CommandStatus::Ok) {
-                        Some(c) => command
-                            .supervised(c, nominal.accel_equivalent_mps2(c, filled.speed_mps)),
-                        None => command,
-                    };
-                    // A braked car comes to a standstill and its brake holds it there; eq.
-                    // Model would drive it backwards, through its lag: the supervisor asks for
-                    // the acceleration that brings it back to rest.
-                    let hold = self.supervisor.as_ref().and_then(|s| {
-                        let lag_s = s.params.lag_s;
-                        let v = filled.speed_mps;
-                        (v + filled.accel_mps2.min(0.0) * lag_s <= 0.0)
-                            .then(|| (-v / lag_s).max(0.0))
-                    });
-                    match hold.filter(|&a| command.desired_accel_mps2 < a) {
-                        Some(a) => command.replaced(nominal.force_n(a, filled.speed_mps), a),
-                        None => command,
-                    }
+                    self.finish_supervised(command, ceiling_n, &filled)
                 }
                 None => Command::held(
                     &self.last,
