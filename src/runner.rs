@@ -359,7 +359,7 @@ impl<'a> Member<'a> {
             gain_edits: Vec::new(),
             gain_requests_overflowed: vec![0; n],
             live: live.then(|| LiveFeed::new(scenario.control_period_s, scenario.steps, n)),
-            manoeuvres: ManoeuvreLog::new(&scenario.file.manoeuvres),
+            manoeuvres: ManoeuvreLog::new(&scenario.file.manoeuvres, n),
         })
     }
 
@@ -372,6 +372,8 @@ impl<'a> Member<'a> {
         let rows = self.recorder.record(obs, commands)?;
         self.manoeuvres
             .push(obs.step(), obs.time_s(), &obs.events, rows);
+        let log = &self.manoeuvres;
+        self.figures.exempt_from_delta(|i| log.exempt(i));
         for r in rows {
             self.figures.push(r);
             if let Some(s) = &mut self.series {
@@ -429,7 +431,7 @@ impl<'a> Member<'a> {
                     step: scenario.depart_step,
                     time_s: scenario.depart_step as f64 * scenario.control_period_s,
                 }),
-                steps_planned: scenario.steps,
+                steps_planned: scenario.steps + 1,
                 interrupted: ended.interrupted,
                 events: self.events,
                 late_commands: stats.late_commands,

@@ -75,7 +75,7 @@ fn safety(env: &Envelope, summary: &Summary) -> Vec<Outcome> {
     }
     let s = &env.safety;
     if s.require_complete {
-        let planned = (summary.steps_planned + 1) as f64;
+        let planned = summary.steps_planned as f64;
         let recorded = summary.steps_recorded as f64;
         let why = if summary.interrupted {
             "the run was interrupted".to_string()

@@ -347,8 +347,7 @@ pub fn record(
     if !summary.completed {
         return Err(format!(
             "the run recorded {} of {} steps: record an envelope from a complete run",
-            summary.steps_recorded,
-            summary.steps_planned + 1
+            summary.steps_recorded, summary.steps_planned
         ));
     }
     let n = fig.followers.len();

@@ -88,6 +88,8 @@ pub struct FollowerTally {
     pub has_eso: bool,
     /// In the order of `Figures::windows`.
     pub windows: Vec<WindowFigures>,
+    /// The largest |e| where it is judged against δ: outside the manoeuvres that move its gap.
+    pub judged_peak_abs_error_m: Option<Extreme>,
     /// Sum of e^2 over every sample, m^2.
     pub sum_sq_error_m2: f64,
     /// Sum of u^2 over every sample, N^2.
@@ -182,6 +184,8 @@ pub struct Figures {
     law_limits: Vec<Option<ForceLimits>>,
     /// Status names seen so far: serialised once, not per row.
     names: Vec<(CommandStatus, String)>,
+    /// Follower i (index i - 1) is not judged against δ this step (`exempt_from_delta`).
+    exempt: Vec<bool>,
 }
 
 impl Figures {
@@ -205,6 +209,7 @@ impl Figures {
             steps: 0,
             law_limits: vec![None; n],
             names: Vec::new(),
+            exempt: vec![false; n],
         }
     }
 
@@ -213,6 +218,13 @@ impl Figures {
         self.law_limits = limits;
         self.law_limits.resize(self.followers.len(), None);
         self
+    }
+
+    /// Marks, until the next call, which followers (from 1) a manoeuvre exempts from δ.
+    pub fn exempt_from_delta(&mut self, exempt: impl Fn(u32) -> bool) {
+        for (i, x) in self.exempt.iter_mut().enumerate() {
+            *x = exempt(i as u32 + 1);
+        }
     }
 
     /// Follower by follower and window by window, the worst of `self` and `other` (the same
@@ -245,6 +257,9 @@ impl Figures {
                 x.supervisor.worst_with(&y.supervisor);
                 x.triggers = x.triggers.max(y.triggers);
                 x.samples = x.samples.min(y.samples);
+            }
+            if let Some((v, t)) = b.judged_peak_abs_error_m {
+                keep_max(&mut a.judged_peak_abs_error_m, v, t);
             }
             a.has_eso |= b.has_eso;
             let either = |x: Option<f64>, y: Option<f64>, f: fn(f64, f64) -> f64| match (x, y) {
@@ -308,8 +323,12 @@ impl Figures {
         }
         let status = r.command_status.map(|c| self.name(c).to_string());
         let (t, fired) = (r.time_s, r.triggered.unwrap_or(false));
-        let f = &mut self.followers[r.vehicle as usize - 1];
-        let limits = self.law_limits[r.vehicle as usize - 1].as_ref();
+        let k = r.vehicle as usize - 1;
+        let f = &mut self.followers[k];
+        let limits = self.law_limits[k].as_ref();
+        if !self.exempt[k] {
+            keep_max(&mut f.judged_peak_abs_error_m, e.abs(), t);
+        }
         let sample = Sample {
             time_s: t,
             accel_mps2: r.accel_mps2,

@@ -146,7 +146,7 @@ impl FleetSummary {
             self.platoons,
             self.followers,
             self.steps_recorded,
-            self.steps_planned + 1,
+            self.steps_planned,
             self.max_abs_error_m,
             self.worst_platoon,
             opt(self.settle_max_abs_error_m),

@@ -39,6 +39,9 @@ pub struct ManoeuvreReport {
     /// Largest |spacing error| of any member while it ran, m, and least gap, m.
     pub max_abs_spacing_error_m: Option<f64>,
     pub least_gap_m: Option<f64>,
+    /// The followers on which |e| <= δ is not judged while it runs (`ManoeuvreSection::delta_exempt`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub delta_exempt_followers: Vec<usize>,
 }
 
 impl ManoeuvreReport {
@@ -57,16 +60,31 @@ impl ManoeuvreReport {
             _ => {}
         }
     }
+
+    /// Started and not yet completed or failed.
+    fn running(&self) -> bool {
+        !self.states.is_empty() && !self.completed && self.failure.is_none()
+    }
+
+    /// When it ran, s: from its first state to its last, or to `end_s` if it never ended.
+    pub fn span_s(&self, end_s: f64) -> Option<[f64; 2]> {
+        let first = self.states.first()?;
+        let last = self.states.last().filter(|s| s.state.is_final());
+        Some([first.time_s, last.map_or(end_s, |s| s.time_s)])
+    }
 }
 
 /// Builds the reports step by step.
 pub struct ManoeuvreLog {
     reports: Vec<ManoeuvreReport>,
+    /// Follower i (index i - 1) is exempt from δ this step.
+    exempt: Vec<bool>,
 }
 
 impl ManoeuvreLog {
-    pub fn new(manoeuvres: &[ManoeuvreSection]) -> Self {
+    pub fn new(manoeuvres: &[ManoeuvreSection], followers: usize) -> Self {
         Self {
+            exempt: vec![false; followers],
             reports: manoeuvres
                 .iter()
                 .enumerate()
@@ -80,6 +98,7 @@ impl ManoeuvreLog {
                     refused: Vec::new(),
                     max_abs_spacing_error_m: None,
                     least_gap_m: None,
+                    delta_exempt_followers: m.delta_exempt(followers),
                 })
                 .collect(),
         }
@@ -110,8 +129,16 @@ impl ManoeuvreLog {
                 _ => {}
             }
         }
+        self.exempt.fill(false);
+        for r in self.reports.iter().filter(|r| r.running()) {
+            for &i in &r.delta_exempt_followers {
+                if let Some(x) = self.exempt.get_mut(i - 1) {
+                    *x = true;
+                }
+            }
+        }
         for r in &mut self.reports {
-            let running = !r.states.is_empty() && !r.completed && r.failure.is_none();
+            let running = r.running();
             let just_ended = r
                 .states
                 .last()
@@ -130,6 +157,11 @@ impl ManoeuvreLog {
                 }
             }
         }
+    }
+
+    /// Whether |e| <= δ is not judged on follower `i` this step: a manoeuvre that moves its gap runs.
+    pub fn exempt(&self, i: u32) -> bool {
+        self.exempt.get(i as usize - 1).copied().unwrap_or(false)
     }
 
     /// The reports; a manoeuvre still running or never started says so.

@@ -30,12 +30,18 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
 /// One follower's figures (or the overall worst, with `vehicle` = 0).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FollowerFigures {
-    pub vehicle: u32,
+    /// The follower's number; absent for the platoon's overall figures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<u32>,
     /// The follower's law (null for the overall figures).
     pub law: Option<LawKind>,
     /// Over the law's own spacing error.
     #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_error_m: f64,
+    /// max|e| where |e| <= δ is judged: outside the manoeuvres that move this follower's gap
+    /// (`delta_exempt`); max_abs_error_m without manoeuvres.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub judged_max_abs_error_m: f64,
     pub windows: Vec<WindowFigure>,
     #[serde(deserialize_with = "nan_if_null")]
     pub min_gap_m: f64,
@@ -106,6 +112,7 @@ pub struct Summary {
     /// (trace, windows, events) count from there.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub departure: Option<Departure>,
+    /// Steps recorded and planned, each counting step 0: a run of `steps` steps plans steps + 1.
     pub steps_recorded: u64,
     pub steps_planned: u64,
     pub completed: bool,
@@ -133,8 +140,14 @@ pub struct Summary {
     pub overall: FollowerFigures,
     #[serde(default)]
     pub leader: LeaderFigures,
-    /// No collision, no teleport, run completed, delta and eps held.
+    /// Where |e| <= δ is not judged: a manoeuvre's followers while it runs.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub delta_exempt: Vec<DeltaExemption>,
+    /// No collision, no teleport, run completed, every manoeuvre completed, delta and eps held.
     pub ok: bool,
+    /// Why `ok` is false, one line per criterion that failed; empty when ok.
+    #[serde(default)]
+    pub reasons: Vec<String>,
     /// Why the run failed (its error); null when it ran to its end or was interrupted.
     pub failure: Option<String>,
     /// SHA-256 of trace.csv's bytes, hex; null when trace.csv could not be finished.
@@ -167,6 +180,16 @@ pub struct Summary {
 
 fn none_overflowed(v: &[u64]) -> bool {
     v.iter().all(|&n| n == 0)
+}
+
+/// A follower on which |e| <= δ is not judged over a manoeuvre's span: the manoeuvre moves its gap.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DeltaExemption {
+    pub follower: usize,
+    /// The manoeuvre, as in summary.json's `manoeuvres[].index`.
+    pub manoeuvre: usize,
+    pub from_s: f64,
+    pub to_s: f64,
 }
 
 /// A fleet platoon's entry into the world, on the world's clock.
@@ -222,9 +245,10 @@ fn figures(vehicle: u32, fig: &Figures, o: &ObjectivesSection) -> FollowerFigure
     let f = &fig.followers[vehicle as usize - 1];
     let whole = fig.whole(vehicle);
     FollowerFigures {
-        vehicle,
+        vehicle: Some(vehicle),
         law: f.law,
         max_abs_error_m: whole.peak_abs_error_m.map_or(0.0, |p| p.0),
+        judged_max_abs_error_m: f.judged_peak_abs_error_m.map_or(0.0, |p| p.0),
         windows: o
             .windows_s
             .iter()
@@ -249,6 +273,36 @@ fn figures(vehicle: u32, fig: &Figures, o: &ObjectivesSection) -> FollowerFigure
     }
 }
 
+/// Each manoeuvre's δ-exempt followers over the time it ran (to `end_s` if it never ended).
+fn exemptions(
+    manoeuvres: &[super::manoeuvres::ManoeuvreReport],
+    end_s: f64,
+) -> Vec<DeltaExemption> {
+    let mut out = Vec::new();
+    for m in manoeuvres {
+        let Some([from_s, to_s]) = m.span_s(end_s) else {
+            continue;
+        };
+        out.extend(
+            m.delta_exempt_followers
+                .iter()
+                .map(|&follower| DeltaExemption {
+                    follower,
+                    manoeuvre: m.index,
+                    from_s,
+                    to_s,
+                }),
+        );
+    }
+    out
+}
+
+/// A table line's name: the follower's number, or `all` for the platoon's overall figures.
+fn line_name(f: &FollowerFigures) -> String {
+    f.vehicle
+        .map_or_else(|| "all".to_string(), |i| i.to_string())
+}
+
 /// `x` and `y` combined by `f`, or whichever is present.
 fn either(x: Option<f64>, y: Option<f64>, f: fn(f64, f64) -> f64) -> Option<f64> {
     match (x, y) {
@@ -260,11 +314,12 @@ fn either(x: Option<f64>, y: Option<f64>, f: fn(f64, f64) -> f64) -> Option<f64>
 /// The worst of every follower's figures; a NaN follower makes the overall figure NaN.
 fn worst(all: &[FollowerFigures]) -> FollowerFigures {
     let mut w = all[0].clone();
-    w.vehicle = 0;
+    w.vehicle = None;
     w.law = None;
     w.law_force_limits = None;
     for f in &all[1..] {
         w.max_abs_error_m = max_nan(w.max_abs_error_m, f.max_abs_error_m);
+        w.judged_max_abs_error_m = max_nan(w.judged_max_abs_error_m, f.judged_max_abs_error_m);
         for (a, b) in w.windows.iter_mut().zip(&f.windows) {
             a.max_abs_error_m = either(a.max_abs_error_m, b.max_abs_error_m, max_nan);
         }
@@ -301,6 +356,7 @@ pub struct RunFacts<'a> {
     pub backend: &'a str,
     pub transport: &'a str,
     pub departure: Option<Departure>,
+    /// Steps the run plans, step 0 counted (steps + 1), as `steps_recorded` counts them.
     pub steps_planned: u64,
     pub interrupted: bool,
     /// Every world event, in the order seen.
@@ -346,7 +402,8 @@ impl Summary {
         }
         if facts.supervisor_on {
             for f in &mut followers {
-                f.supervisor = Some(fig.whole(f.vehicle).supervisor.interventions());
+                let i = f.vehicle.expect("a follower's figures");
+                f.supervisor = Some(fig.whole(i).supervisor.interventions());
             }
         }
         let overall = worst(&followers);
@@ -367,7 +424,9 @@ impl Summary {
             }
         });
         // NaN compares false: a NaN figure holds no bound.
-        let delta_held = overall.max_abs_error_m <= o.delta_m;
+        let delta_held = overall.judged_max_abs_error_m <= o.delta_m;
+        let end_s = fig.end_time_s().unwrap_or(0.0);
+        let delta_exempt = exemptions(&facts.manoeuvres, end_s);
         // With manoeuvres, a vehicle that is not a member over the window has no error there.
         let exempt = !facts.manoeuvres.is_empty();
         let eps_held_on_settle_window = (1..=fig.followers.len() as u32).all(|i| {
@@ -376,7 +435,7 @@ impl Summary {
                 None => exempt,
             }
         });
-        let completed = facts.failure.is_none() && fig.steps == facts.steps_planned + 1;
+        let completed = facts.failure.is_none() && fig.steps == facts.steps_planned;
         let (mut collisions, mut teleports, mut other_events) =
             (Vec::new(), Vec::new(), Vec::new());
         for e in facts.events {
@@ -386,7 +445,7 @@ impl Summary {
                 _ => other_events.push(e),
             }
         }
-        Self {
+        let mut summary = Self {
             scenario: facts.scenario.to_string(),
             fleet: facts.fleet.map(String::from),
             law: facts.law.map(String::from),
@@ -403,12 +462,9 @@ impl Summary {
             transient_s: o.transient_s,
             delta_held,
             eps_held_on_settle_window,
-            ok: completed
-                && delta_held
-                && eps_held_on_settle_window
-                && collisions.is_empty()
-                && teleports.is_empty()
-                && facts.manoeuvres.iter().all(|m| m.completed),
+            delta_exempt,
+            ok: false,
+            reasons: Vec::new(),
             collisions_avoidable: collisions
                 .iter()
                 .filter(|e| {
@@ -443,7 +499,70 @@ impl Summary {
                 max_abs_accel_mps2: fig.leader.peak_abs_accel_mps2.map(|p| p.0),
                 max_abs_jerk_mps3: fig.leader.peak_abs_jerk_mps3.map(|p| p.0),
             },
+        };
+        summary.reasons = summary.why_not_ok();
+        summary.ok = summary.reasons.is_empty();
+        summary
+    }
+
+    /// Each criterion of `ok` that failed, with what failed it.
+    fn why_not_ok(&self) -> Vec<String> {
+        let mut why = Vec::new();
+        if let Some(f) = &self.failure {
+            why.push(format!("the run failed: {f}"));
+        } else if self.interrupted {
+            why.push("the run was interrupted".to_string());
+        } else if !self.completed {
+            why.push(format!(
+                "{} of {} steps recorded",
+                self.steps_recorded, self.steps_planned
+            ));
         }
+        if !self.delta_held {
+            let over = self.followers.iter().filter(|f| {
+                f.judged_max_abs_error_m.is_nan() || f.judged_max_abs_error_m > self.delta_m
+            });
+            let list: Vec<String> = over
+                .map(|f| {
+                    let i = f.vehicle.unwrap_or(0);
+                    format!("follower {i} {:.4} m", f.judged_max_abs_error_m)
+                })
+                .collect();
+            let apart = if self.delta_exempt.is_empty() {
+                ""
+            } else {
+                " outside the manoeuvres"
+            };
+            why.push(format!(
+                "|e| > delta = {} m{apart}: {}",
+                self.delta_m,
+                list.join(", ")
+            ));
+        }
+        if !self.eps_held_on_settle_window {
+            why.push(format!(
+                "|e| > eps = {} m on [{}, {}] s",
+                self.eps_m, self.settle_window_s[0], self.settle_window_s[1]
+            ));
+        }
+        for (what, events) in [
+            ("collision", &self.collisions),
+            ("teleport", &self.teleports),
+        ] {
+            if let Some(first) = events.first() {
+                why.push(format!(
+                    "{} {what}(s), the first at {} s: {}",
+                    events.len(),
+                    first.time_s,
+                    first.event
+                ));
+            }
+        }
+        for m in self.manoeuvres.iter().filter(|m| !m.completed) {
+            let f = m.failure.as_deref().unwrap_or("it did not complete");
+            why.push(format!("manoeuvres[{}] ({}) failed: {f}", m.index, m.kind));
+        }
+        why
     }
 
     /// What the safety supervisor did to each follower's commands, for the terminal.
@@ -454,10 +573,7 @@ impl Summary {
         );
         for f in self.followers.iter().chain(std::iter::once(&self.overall)) {
             let Some(i) = f.supervisor else { continue };
-            let name = match f.vehicle {
-                0 => "all".to_string(),
-                v => v.to_string(),
-            };
+            let name = line_name(f);
             out += &format!(
                 "{:<25}{:>14}{:>14.3}{:>12.3}{:>18.1}\n",
                 name, i.interventions, i.intervened_s, i.longest_s, i.largest_change_n
@@ -485,10 +601,7 @@ impl Summary {
         let pct = |x: Option<f64>| x.map_or("-".into(), |x| format!("{:.1}%", 100.0 * x));
         for f in self.followers.iter().chain(std::iter::once(&self.overall)) {
             let c = &f.comfort;
-            let name = match f.vehicle {
-                0 => "all".to_string(),
-                i => i.to_string(),
-            };
+            let name = line_name(f);
             out += &format!(
                 "{:<24}{:>11}{:>11}{:>11}{:>11}{:>10}{:>10}{:>12}{:>11}\n",
                 name,
@@ -523,11 +636,7 @@ impl Summary {
             "max|u| N"
         );
         for f in self.followers.iter().chain(std::iter::once(&self.overall)) {
-            let name = if f.vehicle == 0 {
-                "all".to_string()
-            } else {
-                f.vehicle.to_string()
-            };
+            let name = line_name(f);
             out += &format!(
                 "{:<9} {:<11}{:>10.4} {}{:>9.3} {:>9} {:>8} {:>12.4e}\n",
                 name,
@@ -551,12 +660,14 @@ impl Summary {
         if self.overall.supervisor.is_some() {
             out += &self.supervisor_table();
         }
+        out += &self.manoeuvre_lines();
         out += &format!(
-            "steps: {}/{}{}; |e| <= delta = {} m throughout: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {} ({} the law's); teleports: {}\n",
+            "steps: {}/{}{}; |e| <= delta = {} m {}: {}; |e| <= eps = {} m on [{}, {}] s: {}; collisions: {} ({} the law's); teleports: {}\n",
             self.steps_recorded,
-            self.steps_planned + 1,
+            self.steps_planned,
             if self.interrupted { " (interrupted)" } else { "" },
             self.delta_m,
+            if self.delta_exempt.is_empty() { "throughout" } else { "outside the manoeuvres above" },
             self.delta_held,
             self.eps_m,
             self.settle_window_s[0],
@@ -572,6 +683,33 @@ impl Summary {
             num(self.leader.max_abs_accel_mps2),
             num(self.leader.max_abs_jerk_mps3)
         );
+        for r in &self.reasons {
+            out += &format!("not ok: {r}\n");
+        }
+        out
+    }
+
+    /// Each manoeuvre's outcome, time and the followers δ is not judged on while it ran.
+    fn manoeuvre_lines(&self) -> String {
+        let mut out = String::new();
+        for m in &self.manoeuvres {
+            let outcome = match (&m.failure, m.time_to_complete_s) {
+                (Some(f), _) => format!("FAILED: {f}"),
+                (None, Some(t)) => format!("completed in {t:.2} s"),
+                (None, None) => "completed".to_string(),
+            };
+            let exempt: Vec<String> = self
+                .delta_exempt
+                .iter()
+                .filter(|x| x.manoeuvre == m.index)
+                .map(|x| format!("{} on [{:.3}, {:.3}] s", x.follower, x.from_s, x.to_s))
+                .collect();
+            let apart = match exempt.is_empty() {
+                true => String::new(),
+                false => format!("; delta not judged on follower {}", exempt.join(", ")),
+            };
+            out += &format!("manoeuvre {} {}: {outcome}{apart}\n", m.index, m.kind);
+        }
         out
     }
 }
@@ -583,6 +721,11 @@ mod tests {
 
     /// Two followers over 0..=2 s: follower 1 has |e| = 0.05 m, follower 2 `e2` at t = 1 s.
     fn two_followers(e2: f64) -> (Figures, ObjectivesSection) {
+        two_followers_exempt(e2, false)
+    }
+
+    /// As `two_followers`, follower 2 exempt from δ at t = 1 s when `exempt`.
+    fn two_followers_exempt(e2: f64, exempt: bool) -> (Figures, ObjectivesSection) {
         let o = ObjectivesSection {
             delta_m: 1.0,
             eps_m: 0.1,
@@ -604,6 +747,7 @@ mod tests {
                 desired_accel_mps2: Some(0.0),
                 ..TraceRow::BLANK
             };
+            fig.exempt_from_delta(|i| exempt && i == 2 && step == 1);
             fig.push(&at(0, 0.0));
             fig.push(&at(1, 0.05));
             fig.push(&at(2, if step == 1 { e2 } else { 0.05 }));
@@ -613,6 +757,10 @@ mod tests {
 
     fn summary(e2: f64) -> Summary {
         let (fig, o) = two_followers(e2);
+        compute(&fig, &o)
+    }
+
+    fn compute(fig: &Figures, o: &ObjectivesSection) -> Summary {
         let facts = RunFacts {
             scenario: "s",
             fleet: None,
@@ -620,7 +768,7 @@ mod tests {
             backend: "pure",
             transport: "local",
             departure: None,
-            steps_planned: 2,
+            steps_planned: 3,
             interrupted: false,
             events: vec![],
             late_commands: 0,
@@ -640,7 +788,35 @@ mod tests {
             gain_requests_overflowed: Vec::new(),
             manoeuvres: vec![],
         };
-        Summary::compute(&fig, &o, facts)
+        Summary::compute(fig, o, facts)
+    }
+
+    #[test]
+    fn an_exempt_sample_is_reported_but_not_judged_against_delta() {
+        let (fig, o) = two_followers_exempt(3.0, true);
+        let s = compute(&fig, &o);
+        assert_eq!(s.followers[1].max_abs_error_m, 3.0);
+        assert_eq!(s.followers[1].judged_max_abs_error_m, 0.05);
+        // ε is judged on the settle window [1, 2] s whatever a manoeuvre does.
+        assert!(s.delta_held);
+        assert_eq!(s.reasons, ["|e| > eps = 0.1 m on [1, 2] s"]);
+        let judged = summary(3.0);
+        assert!(!judged.delta_held && !judged.ok);
+        assert_eq!(judged.reasons, ["|e| > delta = 1 m: follower 2 3.0000 m"]);
+    }
+
+    #[test]
+    fn planned_and_recorded_steps_are_counted_alike_and_overall_is_no_vehicle() {
+        let s = summary(0.05);
+        assert_eq!((s.steps_planned, s.steps_recorded), (3, 3));
+        assert!(s.completed);
+        let text = serde_json::to_value(&s).unwrap();
+        assert!(
+            text["overall"].get("vehicle").is_none(),
+            "{}",
+            text["overall"]
+        );
+        assert_eq!(text["followers"][0]["vehicle"], 1);
     }
 
     #[test]
@@ -658,9 +834,10 @@ mod tests {
     #[test]
     fn a_nan_figure_reads_back_as_nan() {
         let f = FollowerFigures {
-            vehicle: 1,
+            vehicle: Some(1),
             law: None,
             max_abs_error_m: f64::NAN,
+            judged_max_abs_error_m: f64::NAN,
             windows: vec![],
             min_gap_m: 1.0,
             max_abs_force_n: 2.0,

@@ -65,7 +65,8 @@ fn the_paper_law_on_noisy_sensors_sits_on_its_limits_and_ploeg_does_not() {
     for f in &s.followers {
         let limits = f.law_force_limits.expect("the aware law limits its force");
         let want = [limits.max_braking_n, limits.max_traction_n];
-        let (rms, flips, on) = from_trace(&aware, f.vehicle, s.transient_s, want);
+        let (rms, flips, on) =
+            from_trace(&aware, f.vehicle.expect("a follower"), s.transient_s, want);
         let c = &f.comfort;
         assert!((c.rms_jerk_mps3.unwrap() - rms).abs() < 1e-9 * rms.max(1.0));
         assert!((c.force_reversals_per_s.unwrap() - flips).abs() < 1e-9 * flips.max(1.0));
@@ -74,7 +75,7 @@ fn the_paper_law_on_noisy_sensors_sits_on_its_limits_and_ploeg_does_not() {
         assert!(
             on > 0.5 && flips > 50.0,
             "follower {}: {on} {flips}",
-            f.vehicle
+            f.vehicle.expect("a follower")
         );
     }
     let p = summary(&ploeg);

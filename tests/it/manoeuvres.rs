@@ -374,8 +374,8 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
         "--quiet",
         "--no-check",
     ]);
-    // Exit 1: the cut-in breaks |e| <= delta against the nominal reference, by design.
-    assert_eq!(local.status.code(), Some(1), "{}", show(&local));
+    // Exit 0: δ is not judged on the followers whose gap a manoeuvre moves while it runs.
+    assert_eq!(local.status.code(), Some(0), "{}", show(&local));
     let check = platoon(&["check", &out("local")]);
     assert_eq!(check.status.code(), Some(0), "envelope: {}", show(&check));
     let switches = switches_without_a_bump(&tmp.path().join("local")).unwrap();
@@ -397,6 +397,21 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
     }
     let kinds: Vec<&str> = sum.manoeuvres.iter().map(|m| m.kind.as_str()).collect();
     assert_eq!(kinds, ["join", "cut_in", "leave"]);
+    assert!(
+        sum.ok && sum.delta_held && sum.reasons.is_empty(),
+        "{:?}",
+        sum.reasons
+    );
+    let exempt: Vec<(usize, usize)> = sum
+        .delta_exempt
+        .iter()
+        .map(|x| (x.manoeuvre, x.follower))
+        .collect();
+    assert_eq!(exempt, [(1, 6), (2, 2), (3, 4), (3, 5)]);
+    // The cut-in breaks δ on follower 2 while it runs, and the judged error leaves it out.
+    let f2 = &sum.followers[1];
+    assert!(f2.max_abs_error_m > sum.delta_m, "{}", f2.max_abs_error_m);
+    assert!(f2.judged_max_abs_error_m <= sum.delta_m);
     let joined_s = sum.manoeuvres[0]
         .states
         .iter()
@@ -427,7 +442,7 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
         "--quiet",
         "--no-check",
     ]);
-    assert_eq!(zenoh.status.code(), Some(1), "{}", show(&zenoh));
+    assert_eq!(zenoh.status.code(), Some(0), "{}", show(&zenoh));
 
     let ep = endpoint();
     let limit = std::time::Duration::from_secs(300);
@@ -464,7 +479,7 @@ fn chained_manoeuvres_complete_and_give_one_trace_on_every_transport() {
         let c = finish(c, limit, "control");
         assert!(c.status.success(), "control: {}", c.stderr);
     }
-    assert_eq!(b.status.code(), Some(1), "bridge: {}", b.stderr);
+    assert_eq!(b.status.code(), Some(0), "bridge: {}", b.stderr);
     let reference = trace_bytes(&tmp.path().join("local"));
     for d in ["zenoh", "procs"] {
         assert!(

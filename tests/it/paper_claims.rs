@@ -76,7 +76,7 @@ fn eso_triggers_on_far_fewer_steps_than_time_triggered() {
             assert!(
                 triggers * 3 < s.steps_recorded,
                 "{name} follower {}: {triggers} triggers in {} steps",
-                f.vehicle,
+                f.vehicle.expect("a follower"),
                 s.steps_recorded
             );
         }
@@ -107,7 +107,7 @@ fn inter_event_times_respect_the_bound_of_lemma_1() {
         assert!(
             gap >= bound,
             "follower {}: inter-event time {gap} s below Lemma 1's bound {bound} s",
-            f.vehicle
+            f.vehicle.expect("a follower")
         );
     }
 }

@@ -467,7 +467,7 @@ fn the_paper_figures_are_those_of_the_whole_trace_computation() {
             min_inter_event_s: f.min_inter_event_s_after_transient,
             samples: 15_001,
         };
-        assert_eq!(&streamed, w, "follower {}", f.vehicle);
+        assert_eq!(&streamed, w, "follower {}", f.vehicle.expect("a follower"));
         assert_eq!(f.commands_by_status.get("ok"), Some(&15_001));
     }
     let saved: f64 = whole

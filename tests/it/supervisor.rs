@@ -59,14 +59,19 @@ fn the_supervisor_counts_what_it_did_and_an_envelope_bounds_it() {
     assert!(s_off.overall.supervisor.is_none());
     for f in &s_off.followers {
         assert_eq!(f.supervisor, None);
-        assert_eq!(recount(&off, f.vehicle), (0, 0));
+        assert_eq!(recount(&off, f.vehicle.expect("a follower")), (0, 0));
     }
     let dt = 1e-3;
     let mut total = 0;
     for f in &s_on.followers {
         let i = f.supervisor.expect("every follower is supervised");
-        let (episodes, rows) = recount(&on, f.vehicle);
-        assert_eq!(i.interventions, episodes, "follower {}", f.vehicle);
+        let (episodes, rows) = recount(&on, f.vehicle.expect("a follower"));
+        assert_eq!(
+            i.interventions,
+            episodes,
+            "follower {}",
+            f.vehicle.expect("a follower")
+        );
         assert!(
             (i.intervened_s - rows as f64 * dt).abs() < 1e-9,
             "{i:?} {rows}"

@@ -168,6 +168,24 @@ impl ManoeuvreSection {
         }
     }
 
+    /// The followers whose gap it moves by design while it runs, of `followers` in line: |e| <= δ
+    /// is not judged on them from its first state to its last. A cut-in's and a merge's
+    /// follower, a split's new head; a join's joiner and a leave's leaver, with the member behind.
+    pub fn delta_exempt(&self, followers: usize) -> Vec<usize> {
+        let behind = |k: usize| (k < followers).then_some(k + 1);
+        match self {
+            Self::CutIn { follower, .. }
+            | Self::Merge { follower, .. }
+            | Self::Split { follower, .. } => vec![*follower],
+            Self::Join { follower, .. } | Self::Leave { follower, .. } => {
+                std::iter::once(*follower)
+                    .chain(behind(*follower))
+                    .collect()
+            }
+            Self::LaneChange { .. } => Vec::new(),
+        }
+    }
+
     /// The follower that joins in it, if it is a join.
     pub fn joiner(&self) -> Option<usize> {
         match self {
