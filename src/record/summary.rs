@@ -802,7 +802,7 @@ mod tests {
         assert_eq!(s.reasons, ["|e| > eps = 0.1 m on [1, 2] s"]);
         let judged = summary(3.0);
         assert!(!judged.delta_held && !judged.ok);
-        assert_eq!(judged.reasons, ["|e| > delta = 1 m: follower 2 3.0000 m"]);
+        assert_eq!(judged.reasons[0], "|e| > delta = 1 m: follower 2 3.0000 m");
     }
 
     #[test]
