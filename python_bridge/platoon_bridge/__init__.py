@@ -212,10 +212,14 @@ class VTypeFacts(NamedTuple):
 
 
 class SumoFacts(NamedTuple):
-    """What the loaded files define: route ids and vTypes."""
+    """What the loaded files define: route ids, vTypes, the network's edges (no internal ones),
+    and the ids of the flows and of the vehicles and trips in the route files."""
 
     routes: list[str]
     vtypes: list[VTypeFacts]
+    edges: list[str]
+    flows: list[str]
+    vehicles: list[str]
 
 
 class RouteStart(NamedTuple):
@@ -594,7 +598,18 @@ class Bridge:
             found = cc.vtype_element(tid)
             vtypes.append(VTypeFacts(tid, vt.getLength(tid), vt.getMinGap(tid),
                                      found[0] if found else ""))
-        return SumoFacts(list(_api.sumo.route.getIDList()), vtypes)
+        edges = [e for e in _api.sumo.edge.getIDList() if not e.startswith(":")]
+        return SumoFacts(list(_api.sumo.route.getIDList()), vtypes, edges,
+                         cc.declared_ids(("flow",)), cc.declared_ids(("vehicle", "trip")))
+
+    def reaches(self, route_id: str, edge: str, type_id: str) -> bool:
+        """Whether a car of ``type_id`` on some edge of ``route_id`` can drive on to ``edge``."""
+        self._require_open()
+        find = _api.sumo.simulation.findRoute
+        for e in _api.sumo.route.getEdges(route_id):
+            if e == edge or find(e, edge, vType=type_id).edges:
+                return True
+        return False
 
     def route_start(self, route_id: str) -> RouteStart:
         """The first edge of ``route_id`` and its lane lengths."""

@@ -140,12 +140,12 @@ def _get(vehicle_id: str, key: str) -> str:
     return value
 
 
-def vtype_element(type_id: str) -> tuple[str, ET.Element] | None:
-    """The file and ``<vType>`` element that define ``type_id`` among the loaded route/additional
-    files, or ``None`` (e.g. SUMO's built-in DEFAULT_VEHTYPE)."""
+def loaded_roots() -> list[tuple[str, ET.Element]]:
+    """Each loaded route and additional file that parses, with its root element."""
     cfg: str = _api.sumo.simulation.getOption("configuration-file")
     bases: list[str] = [os.path.dirname(os.path.abspath(cfg))] if cfg else []
     bases.append(os.getcwd())
+    roots = []
     for opt in ("route-files", "additional-files"):
         for name in (s.strip() for s in _api.sumo.simulation.getOption(opt).split(",")):
             if not name:
@@ -157,12 +157,26 @@ def vtype_element(type_id: str) -> tuple[str, ET.Element] | None:
             else:
                 continue
             try:
-                for elem in ET.parse(path).getroot().iter("vType"):
-                    if elem.get("id") == type_id:
-                        return path, elem
+                roots.append((path, ET.parse(path).getroot()))
             except (ET.ParseError, OSError):
                 continue
+    return roots
+
+
+def vtype_element(type_id: str) -> tuple[str, ET.Element] | None:
+    """The file and ``<vType>`` element that define ``type_id`` among the loaded route/additional
+    files, or ``None`` (e.g. SUMO's built-in DEFAULT_VEHTYPE)."""
+    for path, root in loaded_roots():
+        for elem in root.iter("vType"):
+            if elem.get("id") == type_id:
+                return path, elem
     return None
+
+
+def declared_ids(tags: tuple[str, ...]) -> list[str]:
+    """The ids of every element of ``tags`` (e.g. ``flow``) in the loaded route/additional files."""
+    return [elem.get("id", "") for _, root in loaded_roots()
+            for tag in tags for elem in root.iter(tag)]
 
 
 def vtype_cf_attribute(vehicle_id: str, attribute: str) -> str | None:

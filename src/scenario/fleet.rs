@@ -21,6 +21,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::validate::whole_periods;
 use super::{LeaderSpec, Scenario};
 use crate::error::InputError;
 
@@ -183,7 +184,7 @@ impl Fleet {
                 };
                 err(&format!("{at} ({p}): {}", e.key), reason)
             })?;
-            s.depart_step = depart_step(depart_s, s.control_period_s).ok_or_else(|| {
+            s.depart_step = whole_periods(depart_s, s.control_period_s).ok_or_else(|| {
                 err(
                     &format!("{at}.depart_s"),
                     format!(
@@ -284,12 +285,6 @@ impl Fleet {
 
 const DEPART_RULE: &str = "must be a number of seconds >= 0: when the platoon enters the world (its own steps and times count from there)";
 
-/// `depart_s` as a whole number of control periods, if it is one.
-fn depart_step(depart_s: f64, control_period_s: f64) -> Option<u64> {
-    let k = depart_s / control_period_s;
-    ((k - k.round()).abs() <= 1e-9 * k.max(1.0)).then_some(k.round() as u64)
-}
-
 const NAME_RULE: &str = "must be a non-empty name of letters, digits, '_' and '-' (it names the platoon's SUMO vehicles, Zenoh keys and output folder)";
 
 fn valid_name(s: &str) -> bool {
@@ -337,15 +332,15 @@ mod tests {
 
     #[test]
     fn a_departure_is_a_whole_number_of_control_periods() {
-        assert_eq!(depart_step(0.0, 0.001), Some(0));
-        assert_eq!(depart_step(2.5, 0.001), Some(2500));
+        assert_eq!(whole_periods(0.0, 0.001), Some(0));
+        assert_eq!(whole_periods(2.5, 0.001), Some(2500));
         assert_eq!(
-            depart_step(0.3, 0.1),
+            whole_periods(0.3, 0.1),
             Some(3),
             "0.3 / 0.1 is 2.9999999999999996"
         );
-        assert_eq!(depart_step(0.0005, 0.001), None);
-        assert_eq!(depart_step(1.0001, 0.01), None);
+        assert_eq!(whole_periods(0.0005, 0.001), None);
+        assert_eq!(whole_periods(1.0001, 0.01), None);
     }
 
     #[test]

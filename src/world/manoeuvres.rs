@@ -15,8 +15,8 @@ const UNPLANNED_SETTLE_S: f64 = 8.0;
 const REFUSAL_EVERY_S: f64 = 1.0;
 /// A joiner's speed command per metre it is off its place beside the slot, 1/s.
 const JOIN_POSITION_GAIN_PER_S: f64 = 0.5;
-/// How close to its place beside the slot a joiner must be, m, and at what relative speed, m/s.
-const JOIN_AT_M: f64 = 0.5;
+/// How close to its place a joiner or a merging leader must be, m, and at what relative speed, m/s.
+use crate::scenario::file::manoeuvre::AT_PLACE_M as JOIN_AT_M;
 const JOIN_AT_MPS: f64 = 0.3;
 /// How a speed command to SUMO's driver moves: towards the target's acceleration plus what
 /// closes the speed error in `time_constant_s`, at most `accel_mps2`, changed at most at

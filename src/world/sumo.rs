@@ -134,6 +134,18 @@ fn loaded(f: &Bound<'_, PyAny>) -> anyhow::Result<sumo_check::Loaded> {
     Ok(sumo_check::Loaded {
         routes: f.getattr("routes")?.extract()?,
         vtypes: vtypes.map(|t| vtype(&t?)).collect::<anyhow::Result<_>>()?,
+        edges: f.getattr("edges")?.extract()?,
+        flows: f.getattr("flows")?.extract()?,
+        vehicles: f.getattr("vehicles")?.extract()?,
+        reachable_exits: Vec::new(),
+    })
+}
+
+/// The edges the scenario's leaves exit to.
+fn exit_edges(s: &Scenario) -> impl Iterator<Item = String> + '_ {
+    s.file.manoeuvres.iter().filter_map(|m| match m {
+        ManoeuvreSection::Leave { exit_edge, .. } => exit_edge.clone(),
+        _ => None,
     })
 }
 
@@ -295,11 +307,18 @@ impl SumoPlatoon {
         let sumo = s.file.sumo.as_ref().expect("checked by SumoWorld::new");
         let fail = |e: PyErr, key: &str| bridge_error(py, e, &s.path, key);
         let check = self.check(s, cfg);
-        let loaded = loaded(&bridge.call_method0("facts")?)?;
-        let car = check.loaded(&loaded)?;
+        let mut loaded = loaded(&bridge.call_method0("facts")?)?;
+        let car = check.loaded(&loaded)?.clone();
+        let exits: Vec<String> = exit_edges(s).filter(|e| loaded.edges.contains(e)).collect();
+        for edge in exits {
+            let reaches = bridge.call_method1("reaches", (&sumo.route, &edge, &car.id))?;
+            if reaches.extract()? {
+                loaded.reachable_exits.push(edge);
+            }
+        }
         let start = bridge.call_method1("route_start", (&sumo.route,))?;
         let start = route_start(&start)?;
-        check.start(&start, car)?;
+        check.start(&start, &car)?;
         check.manoeuvres(&start, &loaded)?;
         // A joiner drives on its own lane until it joins.
         let lane = |i: usize| {

@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use crate::error::InputError;
+use crate::scenario::file::manoeuvre::ManoeuvreSection;
 use crate::scenario::file::SumoSection;
 use crate::scenario::Scenario;
 
@@ -33,10 +34,18 @@ impl VType {
 }
 
 /// What the loaded SUMO files define.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Loaded {
     pub routes: Vec<String>,
     pub vtypes: Vec<VType>,
+    /// The network's edges, internal ones left out.
+    pub edges: Vec<String>,
+    /// Flow ids: a flow names its vehicles `<id>.0`, `<id>.1`, ...
+    pub flows: Vec<String>,
+    /// Ids of the vehicles and trips in the route files.
+    pub vehicles: Vec<String>,
+    /// The edges a leave's `exit_edge` names that a platoon car can reach from its route.
+    pub reachable_exits: Vec<String>,
 }
 
 /// A route's first edge and its lanes' lengths.
@@ -126,18 +135,21 @@ impl Check<'_> {
                     ),
                 ));
             }
-            if let M::Join { from_lane, .. } = m {
-                if from_lane.abs_diff(self.sumo.lane) != 1 {
-                    return Err(self.fail(
-                        &at("from_lane"),
-                        format!(
-                            "lane {from_lane} is not beside the platoon's lane {} (sumo.lane): a joiner changes into the gap from the next lane",
-                            self.sumo.lane
-                        ),
-                    ));
-                }
+            self.lane_meant(k, m)?;
+            if let M::Leave {
+                exit_edge: Some(edge),
+                ..
+            } = m
+            {
+                self.exit_edge(&at("exit_edge"), edge, l)?;
             }
-            if let M::CutIn { vehicle_type, .. } = m {
+            if let M::CutIn {
+                vehicle_type,
+                vehicle_id,
+                ..
+            } = m
+            {
+                self.new_vehicle_id(&at("vehicle_id"), vehicle_id, l)?;
                 if !l.vtypes.iter().any(|t| &t.id == vehicle_type) {
                     let ids: Vec<String> = l.vtypes.iter().map(|t| t.id.clone()).collect();
                     return Err(self.fail(
@@ -150,6 +162,91 @@ impl Check<'_> {
                     ));
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// The platoon's lane when manoeuvre k starts: `sumo.lane`, or the last lane change before.
+    fn platoon_lane_at(&self, k: usize) -> (u32, String) {
+        use crate::scenario::file::manoeuvre::ManoeuvreSection as M;
+        let all = &self.scenario.file.manoeuvres;
+        let t = all[k].start_s();
+        let changes = all.iter().enumerate().filter_map(|(j, m)| match m {
+            M::LaneChange { lane, start_s, .. } if *start_s < t => Some((*start_s, j, *lane)),
+            _ => None,
+        });
+        match changes.max_by(|a, b| a.0.total_cmp(&b.0)) {
+            Some((_, j, lane)) => (lane, format!("after manoeuvres[{}]", j + 1)),
+            None => (self.sumo.lane, "sumo.lane".to_string()),
+        }
+    }
+
+    /// A manoeuvre's lane means something: a joiner and a cut-in car come from the lane beside
+    /// the platoon's; a leave and a lane change go to a lane that is not the platoon's.
+    fn lane_meant(&self, k: usize, m: &ManoeuvreSection) -> Result<(), InputError> {
+        use crate::scenario::file::manoeuvre::ManoeuvreSection as M;
+        let (own, source) = self.platoon_lane_at(k);
+        let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
+        match m {
+            M::Join { from_lane, .. } | M::CutIn { from_lane, .. } if from_lane.abs_diff(own) != 1 => {
+                Err(self.fail(
+                    &at("from_lane"),
+                    format!(
+                        "lane {from_lane} is not beside the platoon's lane {own} ({source}): a {} changes into the gap from the next lane",
+                        if m.joiner().is_some() { "joiner" } else { "cut-in car" }
+                    ),
+                ))
+            }
+            M::Leave { lane, .. } | M::LaneChange { lane, .. } if *lane == own => Err(self.fail(
+                &at("lane"),
+                format!("lane {lane} is the platoon's own lane ({source}): name another"),
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// A leave's exit edge is in the network and a car on the platoon's route can reach it.
+    fn exit_edge(&self, key: &str, edge: &str, l: &Loaded) -> Result<(), InputError> {
+        if !l.edges.iter().any(|e| e == edge) {
+            return Err(self.fail(
+                key,
+                format!(
+                    "no edge {edge:?} in the network of {} (it has {})",
+                    self.config.display(),
+                    list(&l.edges)
+                ),
+            ));
+        }
+        if !l.reachable_exits.iter().any(|e| e == edge) {
+            return Err(self.fail(
+                key,
+                format!(
+                    "edge {edge:?} cannot be reached from any edge of route {:?} by a {:?} car",
+                    self.sumo.route, self.sumo.vehicle_type
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A cut-in car's id is no vehicle's or trip's of the route files, and no flow will give it.
+    fn new_vehicle_id(&self, key: &str, id: &str, l: &Loaded) -> Result<(), InputError> {
+        if l.vehicles.iter().any(|v| v == id) {
+            return Err(self.fail(
+                key,
+                format!("{id:?} is a vehicle of the route files: name a new car"),
+            ));
+        }
+        let by_flow = l.flows.iter().find(|f| {
+            id.strip_prefix(f.as_str())
+                .and_then(|rest| rest.strip_prefix('.'))
+                .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+        });
+        if let Some(f) = by_flow {
+            return Err(self.fail(
+                key,
+                format!("flow {f:?} names its vehicles {f}.0, {f}.1, ...: {id:?} may be one of them; name a car no flow names"),
+            ));
         }
         Ok(())
     }
@@ -218,14 +315,20 @@ impl Check<'_> {
     }
 }
 
+/// Ids for a message, at most `LIST_AT_MOST` of them.
 fn list(ids: &[String]) -> String {
+    const LIST_AT_MOST: usize = 20;
     if ids.is_empty() {
-        "none".into()
-    } else {
-        ids.iter()
-            .map(|i| format!("{i:?}"))
-            .collect::<Vec<_>>()
-            .join(", ")
+        return "none".into();
+    }
+    let shown: Vec<String> = ids
+        .iter()
+        .take(LIST_AT_MOST)
+        .map(|i| format!("{i:?}"))
+        .collect();
+    match ids.len() - shown.len() {
+        0 => shown.join(", "),
+        more => format!("{}, and {more} more", shown.join(", ")),
     }
 }
 
@@ -251,7 +354,46 @@ mod tests {
         Loaded {
             routes: vec!["platoon_route".into()],
             vtypes: types,
+            ..Loaded::default()
         }
+    }
+
+    #[test]
+    fn a_cut_in_id_that_a_flow_or_a_vehicle_of_the_route_files_may_use_is_refused() {
+        let mut l = loaded(vec![]);
+        l.flows = vec!["bg_through".into()];
+        l.vehicles = vec!["v0".into()];
+        let key = "manoeuvres[1].vehicle_id";
+        let e = run(sumo_section(), false, |c| {
+            c.new_vehicle_id(key, "bg_through.5", &l)
+        });
+        let e = e.unwrap_err();
+        assert_eq!(e.key, key);
+        assert!(e.reason.contains("flow \"bg_through\""), "{e}");
+        assert!(run(sumo_section(), false, |c| c.new_vehicle_id(key, "v0", &l)).is_err());
+        for free in [
+            "bg_through",
+            "bg_through.",
+            "bg_through.x",
+            "bg_through_5",
+            "cutter",
+        ] {
+            let ok = run(sumo_section(), false, |c| c.new_vehicle_id(key, free, &l));
+            assert!(ok.is_ok(), "{free}");
+        }
+    }
+
+    #[test]
+    fn an_exit_edge_must_be_in_the_network_and_reachable() {
+        let mut l = loaded(vec![]);
+        l.edges = vec!["main".into(), "off".into(), "island".into()];
+        l.reachable_exits = vec!["off".into()];
+        let key = "manoeuvres[1].exit_edge";
+        assert!(run(sumo_section(), false, |c| c.exit_edge(key, "off", &l)).is_ok());
+        let e = run(sumo_section(), false, |c| c.exit_edge(key, "nowhere", &l)).unwrap_err();
+        assert!(e.reason.contains("no edge \"nowhere\""), "{e}");
+        let e = run(sumo_section(), false, |c| c.exit_edge(key, "island", &l)).unwrap_err();
+        assert!(e.reason.contains("cannot be reached"), "{e}");
     }
 
     fn run<T>(sumo: SumoSection, uses_cc: bool, f: impl Fn(&Check) -> T) -> T {

@@ -164,7 +164,7 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
     let join_again =
         "\n[[manoeuvres]]\nkind = \"join\"\nstart_s = 45.0\nfollower = 3\nfrom_lane = 2\n";
     let leave_first = "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 1.0\nfollower = 3\nlane = 0\n";
-    let cases: [(&str, &str, Edit, &[&str]); 13] = [
+    let cases: [(&str, &str, Edit, &[&str]); 23] = [
         (
             "join_position",
             "join.toml",
@@ -245,6 +245,71 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
             "cut_in.toml",
             Box::new(|t| t.replace("leave_s = 16.0", "leave_s = 5.0")),
             &["manoeuvres[1].leave_s", "not after start_s"],
+        ),
+        (
+            "exit_edge",
+            "leave.toml",
+            Box::new(|t| t.replace("exit_edge = \"off\"", "exit_edge = \"nowhere\"")),
+            &["manoeuvres[1].exit_edge", "no edge \"nowhere\""],
+        ),
+        (
+            "exit_unreachable",
+            "leave.toml",
+            Box::new(|t| t.replace("exit_edge = \"off\"", "exit_edge = \"on\"")),
+            &["manoeuvres[1].exit_edge", "cannot be reached"],
+        ),
+        (
+            "flow_id",
+            "cut_in.toml",
+            Box::new(|t| t.replace("vehicle_id = \"cutter\"", "vehicle_id = \"bg_through.5\"")),
+            &["manoeuvres[1].vehicle_id", "flow \"bg_through\""],
+        ),
+        (
+            "cut_in_own_lane",
+            "cut_in.toml",
+            Box::new(|t| t.replace("from_lane = 2", "from_lane = 1")),
+            &["manoeuvres[1].from_lane", "not beside the platoon's lane 1"],
+        ),
+        (
+            "leave_own_lane",
+            "leave.toml",
+            Box::new(|t| t.replace("lane = 0", "lane = 1")),
+            &["manoeuvres[1].lane", "the platoon's own lane"],
+        ),
+        (
+            "lane_change_own_lane",
+            "lane_change.toml",
+            Box::new(|t| t.replace("lane = 2", "lane = 1")),
+            &["manoeuvres[1].lane", "the platoon's own lane"],
+        ),
+        (
+            "merge_no_rear_group",
+            "merge.toml",
+            Box::new(|t| t.replace("110.0, 50.0, 30.0, 10.0", "110.0, 90.0, 70.0, 50.0")),
+            &["manoeuvres[1].follower", "behind its place"],
+        ),
+        (
+            "leave_after_end",
+            "cut_in.toml",
+            Box::new(|t| t.replace("leave_s = 16.0", "leave_s = 61.0")),
+            &["manoeuvres[1].leave_s", "not before the run's end"],
+        ),
+        (
+            "start_between_periods",
+            "cut_in.toml",
+            Box::new(|t| t.replace("start_s = 10.0", "start_s = 10.0005")),
+            &["manoeuvres[1].start_s", "whole number of control periods"],
+        ),
+        (
+            "settle_after_end",
+            "cut_in.toml",
+            Box::new(|t| {
+                t.replace(
+                    "settle_window_s = [55.0, 60.0]",
+                    "settle_window_s = [55.0, 65.0]",
+                )
+            }),
+            &["objectives.settle_window_s", "not in the run"],
         ),
     ];
     let tmp = tempfile::tempdir().unwrap();

@@ -101,6 +101,9 @@ pub enum ManoeuvreSection {
     },
 }
 
+/// How close to its place a joiner or a merging leader must come before its law takes it over, m.
+pub const AT_PLACE_M: f64 = 0.5;
+
 fn default_settle_s() -> f64 {
     8.0
 }

@@ -1,10 +1,10 @@
 //! `[[manoeuvres]]`: who, when and where, checked before anything runs. What only the network
 //! knows (a lane's existence, a free vehicle id, a vType) is checked when SUMO has loaded it.
 
-use super::Check;
+use super::{periods, Check};
 use crate::core::controller::LawKind;
 use crate::error::InputError;
-use crate::scenario::file::manoeuvre::ManoeuvreSection;
+use crate::scenario::file::manoeuvre::{ManoeuvreSection, AT_PLACE_M};
 use crate::scenario::file::ScenarioFile;
 use crate::scenario::law::{law_kind, law_of};
 
@@ -16,8 +16,8 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
         if f.sumo.is_none() {
             c.fail(&at("kind"), "a manoeuvre needs SUMO: add a [sumo] section")?;
         }
-        c.non_negative(&at("start_s"), m.start_s())?;
-        if m.start_s() > f.run.duration_s {
+        periods(c, &at("start_s"), m.start_s(), f.run.control_period_s)?;
+        if m.start_s() >= f.run.duration_s {
             c.fail(
                 &at("start_s"),
                 format!(
@@ -65,11 +65,20 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
                 }
                 c.positive(&at("settle_s"), *settle_s)?;
                 if let Some(l) = leave_s {
-                    c.finite(&at("leave_s"), *l)?;
+                    periods(c, &at("leave_s"), *l, f.run.control_period_s)?;
                     if l <= start_s {
                         c.fail(
                             &at("leave_s"),
                             format!("{l} s is not after start_s = {start_s} s"),
+                        )?;
+                    }
+                    if *l >= f.run.duration_s {
+                        c.fail(
+                            &at("leave_s"),
+                            format!(
+                                "{l} s is not before the run's end (run.duration_s = {})",
+                                f.run.duration_s
+                            ),
                         )?;
                     }
                 }
@@ -111,6 +120,7 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
                 c.positive(&at("approach_mps"), *approach_mps)?;
                 c.positive(&at("settle_s"), *settle_s)?;
                 newcomer(c, f, k, *follower)?;
+                rear_group(c, f, k, *follower)?;
             }
             ManoeuvreSection::LaneChange { .. } => {}
             ManoeuvreSection::Leave {
@@ -140,6 +150,25 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
         }
     }
     overlaps(c, f)
+}
+
+/// Manoeuvre k's merging `follower` starts behind its place: else there is nothing to merge.
+fn rear_group(c: &Check, f: &ScenarioFile, k: usize, follower: usize) -> Result<(), InputError> {
+    let x = &f.platoon.initial_position_m;
+    let (Some(ahead), Some(own)) = (x.get(follower - 1), x.get(follower)) else {
+        return Ok(()); // the positions' own check names them
+    };
+    let behind_place_m = ahead - own - f.platoon.spacing_m;
+    if behind_place_m < AT_PLACE_M {
+        c.fail(
+            &format!("manoeuvres[{}].follower", k + 1),
+            format!(
+                "follower {follower} starts {behind_place_m} m behind its place (platoon.initial_position_m, spacing_m = {}): a merge brings a group that starts further back than {AT_PLACE_M} m",
+                f.platoon.spacing_m
+            ),
+        )?;
+    }
+    Ok(())
 }
 
 /// Manoeuvre k's `follower` is no member until it completes: no other manoeuvre may bring it

@@ -98,6 +98,26 @@ impl<'a> Check<'a> {
         }
         Ok(())
     }
+
+    /// A window that lies in the run, [0, `run_s`] s: figures on time the run never has hold nothing.
+    pub(super) fn window_in_run(
+        &self,
+        key: &str,
+        w: [f64; 2],
+        run_s: f64,
+    ) -> Result<(), InputError> {
+        self.window(key, w)?;
+        if w[0] < 0.0 || w[1] > run_s * (1.0 + 1e-12) {
+            return self.fail(
+                key,
+                format!(
+                    "window [{}, {}] s is not in the run, [0, {run_s}] s (run.duration_s)",
+                    w[0], w[1]
+                ),
+            );
+        }
+        Ok(())
+    }
 }
 
 /// `v2v_accel` in every law table, checked on the raw TOML so that a bad value names its key.
@@ -286,11 +306,13 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
     let o = &f.objectives;
     c.positive("objectives.delta_m", o.delta_m)?;
     c.positive("objectives.eps_m", o.eps_m)?;
-    c.window("objectives.settle_window_s", o.settle_window_s)?;
+    let run_s = f.run.duration_s;
+    c.window_in_run("objectives.settle_window_s", o.settle_window_s, run_s)?;
     for w in &o.windows_s {
-        c.window("objectives.windows_s", *w)?;
+        c.window_in_run("objectives.windows_s", *w, run_s)?;
     }
     c.non_negative("objectives.transient_s", o.transient_s)?;
+    within_run(&c, "objectives.transient_s", o.transient_s, run_s)?;
 
     if let Some(s) = &f.sumo {
         c.finite("sumo.position_offset_m", s.position_offset_m)?;
@@ -756,19 +778,24 @@ fn max_input_gain(f: &ScenarioFile) -> f64 {
     }
 }
 
-/// A duration as a whole number of control periods, or an error naming `key`.
+/// `x` s as a whole number of `dt` s periods, if it is one (to 1e-9 relative): the one rule for
+/// every time the run acts at, a delay, a start, a departure.
+pub(crate) fn whole_periods(x: f64, dt: f64) -> Option<u64> {
+    let n = (x / dt).round();
+    ((n * dt - x).abs() <= 1e-9 * dt.max(x)).then_some(n as u64)
+}
+
+/// A duration or an instant as a whole number of control periods, or an error naming `key`.
 pub(super) fn periods(c: &Check, key: &str, x: f64, dt: f64) -> Result<u64, InputError> {
     c.non_negative(key, x)?;
-    let n = (x / dt).round();
-    if (n * dt - x).abs() > 1e-9 * dt.max(x) {
-        return Err(c.error(
+    whole_periods(x, dt).ok_or_else(|| {
+        c.error(
             key,
             format!(
                 "must be a whole number of control periods (run.control_period_s = {dt}), got {x}"
             ),
-        ));
-    }
-    Ok(n as u64)
+        )
+    })
 }
 
 /// A delay as a whole number of control periods, no longer than the run.
