@@ -47,9 +47,28 @@ pub fn fit(env: &Envelope, n: usize, duration_s: f64) -> Result<(), InputError> 
     Ok(())
 }
 
+/// Refuses an envelope whose `scenario_fingerprint` is not the run's.
+fn same_run(env: &Envelope, summary: &Summary, run_dir: &Path) -> Result<(), InputError> {
+    let Some(want) = &env.header.scenario_fingerprint else {
+        return Ok(());
+    };
+    let got = &summary.scenario_fingerprint;
+    if want == got {
+        return Ok(());
+    }
+    Err(InputError::new(
+        &env.path,
+        "envelope.scenario_fingerprint",
+        format!(
+            "is {want}, but {} has {got}: this copy was made for another run than the one in the folder; pass the scenario's envelope with --envelope",
+            run_dir.join("summary.json").display()
+        ),
+    ))
+}
+
 /// A run-level count against its bound.
 fn run_count(rule: &str, what: &str, sense: Sense, limit: f64, value: f64) -> Outcome {
-    Outcome::new(rule, what, None, None, sense, limit).with(Some(value), None)
+    Outcome::new(rule, what, None, None, sense, Some(limit)).with(Some(value), None)
 }
 
 fn no_events(out: &mut Vec<Outcome>, rule: &str, what: &str, events: &[EventRecord]) {
@@ -58,9 +77,16 @@ fn no_events(out: &mut Vec<Outcome>, rule: &str, what: &str, events: &[EventReco
     }
     for e in events {
         out.push(
-            Outcome::new(rule, what, e.event.follower(), None, Sense::AtMost, 0.0)
-                .with(Some(1.0), Some(e.time_s))
-                .detail(e.event.to_string()),
+            Outcome::new(
+                rule,
+                what,
+                e.event.follower(),
+                None,
+                Sense::AtMost,
+                Some(0.0),
+            )
+            .with(Some(1.0), Some(e.time_s))
+            .detail(e.event.to_string()),
         );
     }
 }
@@ -156,17 +182,20 @@ fn outcomes(r: &Rule, fig: &Figures, out: &mut Vec<Outcome>) {
                 } else {
                     ""
                 };
-                (b.get(j), why.to_string())
+                (Some(b.get(j)), why.to_string())
             }
             Limit::Preceding { .. } if j == 0 => continue,
             Limit::Preceding {
                 tolerance_m,
                 tolerance_ratio,
             } => {
-                let before = read[j - 1].map(|(x, _)| x);
-                let limit = before.map_or(f64::NAN, |x| (1.0 + tolerance_ratio) * x + tolerance_m);
-                let peak = before.map_or("-".to_string(), |x| format!("{x:.4} m"));
-                (limit, format!("vs follower {}: peak {peak}", sel[j - 1]))
+                // No finite peak before: no bound to hold, which fails.
+                let before = read[j - 1].map(|(x, _)| x).filter(|x| x.is_finite());
+                let limit = before.map(|x| (1.0 + tolerance_ratio) * x + tolerance_m);
+                let peak = before.map_or("no finite peak, so no bound".to_string(), |x| {
+                    format!("peak {x:.4} m")
+                });
+                (limit, format!("vs follower {}: {peak}", sel[j - 1]))
             }
         };
         let (worst, at) = read[j].unzip();
@@ -188,6 +217,7 @@ pub fn evaluate(
 ) -> Result<Report, InputError> {
     // Windows are not checked against the run here: one the run did not reach is a violation.
     fit(env, fig.followers.len(), f64::INFINITY)?;
+    same_run(env, summary, run_dir)?;
     let h = &env.header;
     let mut notes = Vec::new();
     let fleet = summary.fleet.as_ref();

@@ -19,6 +19,9 @@ pub struct Header {
     pub backend: Option<String>,
     /// Platoon size; when given, a run with another number of followers is bad input.
     pub followers: Option<usize>,
+    /// The `scenario_fingerprint` of the run it was checked against (set in a run folder's
+    /// copy); when given, a run with another fingerprint is bad input.
+    pub scenario_fingerprint: Option<String>,
     #[serde(default)]
     pub description: String,
 }

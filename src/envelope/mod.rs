@@ -196,20 +196,27 @@ pub fn check_after_run(
 ) -> anyhow::Result<Report> {
     let report = evaluate(envelope, figures, summary, run_dir)?;
     let copy = run_dir.join(RUN_DIR_ENVELOPE);
-    let origin = std::fs::canonicalize(&envelope.path).unwrap_or(envelope.path.clone());
-    std::fs::write(
-        &copy,
-        format!(
-            "# Copied from {} by the end-of-run check.\n{}",
-            origin.display(),
-            envelope.text
-        ),
-    )
-    .with_context(|| format!("writing {}", copy.display()))?;
+    let text = run_copy(envelope, &summary.scenario_fingerprint)?;
+    std::fs::write(&copy, text).with_context(|| format!("writing {}", copy.display()))?;
     let json = run_dir.join("check.json");
     std::fs::write(&json, report.json() + "\n")
         .with_context(|| format!("writing {}", json.display()))?;
     Ok(report)
+}
+
+/// The run folder's copy of `envelope`: a comment naming the original, then its text with
+/// `[envelope] scenario_fingerprint` set to the run's, so that no other run passes for it.
+fn run_copy(envelope: &Envelope, fingerprint: &str) -> anyhow::Result<String> {
+    let mut doc: toml_edit::DocumentMut = envelope
+        .text
+        .parse()
+        .with_context(|| format!("re-reading {}", envelope.path.display()))?;
+    doc["envelope"]["scenario_fingerprint"] = toml_edit::value(fingerprint);
+    let origin = std::fs::canonicalize(&envelope.path).unwrap_or(envelope.path.clone());
+    Ok(format!(
+        "# Copied from {} by the end-of-run check, for the run with scenario_fingerprint {fingerprint}.\n{doc}",
+        origin.display()
+    ))
 }
 
 /// Runs a scenario in the pure-model backend into `out_dir` (no figures) and checks it against
@@ -248,4 +255,27 @@ pub fn envelope_path_for(scenario_path: &Path, law: Option<&str>) -> PathBuf {
         .map_or("scenario".into(), |s| s.to_string_lossy());
     let law = law.map(|l| format!(".{l}")).unwrap_or_default();
     scenario_path.with_file_name(format!("{stem}{law}.envelope.toml"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_folder_copy_carries_the_run_fingerprint() {
+        for text in [
+            "[[gap]]\nmin_m = 1.0\n",
+            "[envelope]\nfollowers = 2\n[[gap]]\nmin_m = 1.0\n",
+        ] {
+            let env = Envelope::parse(Path::new("e.toml"), text).unwrap();
+            let copy = run_copy(&env, "abc").unwrap();
+            let back = Envelope::parse(Path::new("copy.toml"), &copy).unwrap();
+            assert_eq!(
+                back.header.scenario_fingerprint.as_deref(),
+                Some("abc"),
+                "{copy}"
+            );
+            assert_eq!(back.rules.len(), 1);
+        }
+    }
 }

@@ -37,7 +37,9 @@ pub struct Outcome {
     /// The closed time window, s; None is the whole run.
     pub window_s: Option<[f64; 2]>,
     pub sense: Sense,
-    pub limit: f64,
+    /// The bound; None when it has nothing to stand on (string stability behind a follower
+    /// without a finite peak on the window), which fails.
+    pub limit: Option<f64>,
     /// The worst value on the window; None when there was nothing to measure (which fails).
     pub worst: Option<f64>,
     /// When the worst value occurred, s.
@@ -56,7 +58,7 @@ impl Outcome {
         follower: Option<u32>,
         window_s: Option<[f64; 2]>,
         sense: Sense,
-        limit: f64,
+        limit: Option<f64>,
     ) -> Self {
         Self {
             rule: rule.to_string(),
@@ -77,15 +79,17 @@ impl Outcome {
     pub(crate) fn with(mut self, worst: Option<f64>, at_time_s: Option<f64>) -> Self {
         self.worst = worst;
         self.at_time_s = at_time_s;
-        self.excess = worst.map(|w| match self.sense {
-            Sense::AtMost => w - self.limit,
-            Sense::AtLeast => self.limit - w,
+        self.excess = worst.zip(self.limit).map(|(w, l)| match self.sense {
+            Sense::AtMost => w - l,
+            Sense::AtLeast => l - w,
         });
-        // NaN compares false, so a NaN sample or limit fails.
-        self.held = worst.is_some_and(|w| match self.sense {
-            Sense::AtMost => w <= self.limit,
-            Sense::AtLeast => w >= self.limit,
-        });
+        // NaN compares false, so a NaN sample fails; so does a missing limit.
+        self.held = worst
+            .zip(self.limit)
+            .is_some_and(|(w, l)| match self.sense {
+                Sense::AtMost => w <= l,
+                Sense::AtLeast => w >= l,
+            });
         if worst.is_none() && self.detail.is_empty() {
             self.detail = "no samples on the window".to_string();
         }
@@ -106,6 +110,11 @@ impl Outcome {
         })
     }
 
+    /// The bound for people: "-" where there is none.
+    pub fn limit_label(&self) -> String {
+        self.limit.map_or("-".to_string(), num)
+    }
+
     /// "follower 3", or "run".
     pub fn follower_label(&self) -> String {
         self.follower
@@ -124,7 +133,7 @@ impl Outcome {
             if self.held { "within" } else { "violates" },
             self.sense.symbol(),
         );
-        s += &num(self.limit);
+        s += &self.limit_label();
         if let Some(t) = self.at_time_s {
             let _ = write!(s, " at t = {t:.3} s");
         }
@@ -209,7 +218,7 @@ impl Report {
                     o.follower.map_or("run".to_string(), |i| i.to_string()),
                     o.window_s
                         .map_or("whole run".to_string(), |w| format!("[{}, {}]", w[0], w[1])),
-                    format!("{} {} {}", o.quantity, o.sense.symbol(), num(o.limit)),
+                    format!("{} {} {}", o.quantity, o.sense.symbol(), o.limit_label()),
                     o.worst.map_or("-".to_string(), num),
                     o.at_time_s.map_or("-".to_string(), |t| format!("{t:.3}")),
                     o.excess
@@ -326,7 +335,7 @@ mod tests {
             Some(1),
             None,
             Sense::AtMost,
-            1.0,
+            Some(1.0),
         );
         let report = Report {
             envelope: PathBuf::from("e.toml"),
@@ -355,12 +364,16 @@ mod tests {
 
     #[test]
     fn outcomes_decide_with_nan_failing() {
-        let o = Outcome::new("r", "|e| m", Some(1), None, Sense::AtMost, 1.0);
+        let o = Outcome::new("r", "|e| m", Some(1), None, Sense::AtMost, Some(1.0));
         assert!(o.clone().with(Some(1.0), None).held);
         assert!(!o.clone().with(Some(1.5), None).held);
         assert!(!o.clone().with(Some(f64::NAN), None).held);
         assert!(!o.with(None, None).held);
-        let g = Outcome::new("r", "gap m", Some(1), None, Sense::AtLeast, 1.0);
+        let g = Outcome::new("r", "gap m", Some(1), None, Sense::AtLeast, Some(1.0));
         assert_eq!(g.with(Some(0.25), Some(3.0)).excess, Some(0.75));
+        let none = Outcome::new("r", "peak |e| m", Some(2), None, Sense::AtMost, None);
+        let none = none.with(Some(0.1), None);
+        assert!(!none.held && none.excess.is_none());
+        assert!(!none.sentence().contains("NaN"), "{}", none.sentence());
     }
 }
