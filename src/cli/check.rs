@@ -356,17 +356,7 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
     } else {
         args.windows.clone()
     };
-    let command = std::iter::once("platoon".to_string())
-        .chain(std::env::args().skip(1))
-        .map(|a| {
-            if a.contains(char::is_whitespace) {
-                format!("{a:?}")
-            } else {
-                a
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ");
+    let command = super::command_line();
     // The settle window's eps rule is written too: every platoon must cover it as well.
     let mut bounded = windows.clone();
     if !bounded.contains(&run.summary.settle_window_s) {

@@ -275,15 +275,6 @@ fn kind_label(law: &ControllerSection) -> String {
 /// Runs one law as a child process; Ok(exit code) when it ran to a summary (0 held, 1 failed).
 fn run_law(plan: &Plan, exe: &Path, name: &str) -> anyhow::Result<i32> {
     let dir = plan.law_dir(name);
-    // A stale summary or check from an earlier compare must not pass for this run's.
-    for stale in ["summary.json", "check.json"] {
-        match std::fs::remove_file(dir.join(stale)) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(e).with_context(|| format!("removing {}", dir.join(stale).display()))
-            }
-            _ => {}
-        }
-    }
     let out = Command::new(exe)
         .arg(plan.backend.verb())
         .arg(&plan.scenario.path)
@@ -507,9 +498,12 @@ fn write_across(plans: &[Plan], across: &Across, out: &Path) -> anyhow::Result<(
 /// tables are still written).
 pub fn compare(args: &CompareArgs) -> anyhow::Result<i32> {
     let plans = plans(args)?;
-    for plan in &plans {
-        super::out::check_dir(&plan.out, "--out")?;
-    }
+    let root = match plans.as_slice() {
+        [one] => one.out.clone(),
+        _ => across_out(args),
+    };
+    super::out::check_out(&root, "--out")?;
+    super::out::prepare(&root)?;
     for plan in &plans {
         std::fs::create_dir_all(&plan.out)
             .with_context(|| format!("creating {}", plan.out.display()))?;

@@ -159,6 +159,21 @@ pub enum Command {
     ZenohAcl(acl::AclArgs),
 }
 
+/// This process's command line, as a shell would read it back (words with spaces quoted).
+pub fn command_line() -> String {
+    std::iter::once("platoon".to_string())
+        .chain(std::env::args().skip(1))
+        .map(|a| {
+            if a.contains(char::is_whitespace) {
+                format!("{a:?}")
+            } else {
+                a
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Installs the Ctrl-C handler once; the runner polls the flag every step.
 pub fn stop_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));

@@ -1,5 +1,7 @@
-//! Checks an output path (`--out`) before anything runs: a directory we can write, or can create,
-//! on a real filesystem. Leaves nothing behind: what the probe creates, it removes.
+//! Output folders (`--out`). Before anything runs, `check_out` refuses a folder we cannot write,
+//! or one holding files no platoon command wrote; it leaves nothing behind. After every check,
+//! `prepare` makes the folder this run's alone: it removes what an earlier run left (every file,
+//! whatever command wrote it) and marks the folder with [`MARKER`].
 
 use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
@@ -111,6 +113,79 @@ pub fn check_dir(dir: &Path, flag: &str) -> Result<(), InputError> {
     result
 }
 
+/// The file that marks a folder as a platoon command's output; it holds the command line.
+pub const MARKER: &str = ".platoon-out";
+
+/// What `dir` holds besides [`MARKER`]; nothing when it is missing; and whether it is marked.
+fn contents(dir: &Path) -> std::io::Result<(Vec<PathBuf>, bool)> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == ErrorKind::NotFound => return Ok((Vec::new(), false)),
+        Err(e) => return Err(e),
+    };
+    let mut held = Vec::new();
+    let mut marked = false;
+    for e in entries {
+        let e = e?;
+        if e.file_name() == MARKER {
+            marked = true;
+        } else {
+            held.push(e.path());
+        }
+    }
+    held.sort();
+    Ok((held, marked))
+}
+
+/// Why `dir` cannot be replaced: it holds files and no [`MARKER`].
+fn foreign(dir: &Path, held: &[PathBuf]) -> String {
+    let names: Vec<String> = held
+        .iter()
+        .take(3)
+        .filter_map(|p| p.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .collect();
+    let more = if held.len() > 3 { ", ..." } else { "" };
+    format!(
+        "holds files no platoon command wrote ({}{more}; no {MARKER}): pass a new or empty folder, or empty {} yourself",
+        names.join(", "),
+        dir.display()
+    )
+}
+
+/// Refuses `dir` as the output folder of `flag` unless [`check_dir`] passes and it is missing,
+/// empty or an earlier platoon output (marked), which [`prepare`] will replace.
+pub fn check_out(dir: &Path, flag: &str) -> Result<(), InputError> {
+    check_dir(dir, flag)?;
+    let (held, marked) = contents(dir).map_err(|e| refuse(flag, dir, reason(&e)))?;
+    if marked || held.is_empty() {
+        return Ok(());
+    }
+    Err(refuse(flag, dir, foreign(dir, &held)))
+}
+
+/// Makes `dir` this run's folder: removes everything an earlier run left in it (a folder
+/// [`check_out`] passed), creates it and writes [`MARKER`]. Call after the last check, before
+/// the first write.
+pub fn prepare(dir: &Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let (held, marked) = contents(dir).with_context(|| format!("reading {}", dir.display()))?;
+    anyhow::ensure!(marked || held.is_empty(), "{}", foreign(dir, &held));
+    for p in &held {
+        let is_dir = std::fs::symlink_metadata(p).is_ok_and(|m| m.is_dir());
+        let removed = if is_dir {
+            std::fs::remove_dir_all(p)
+        } else {
+            std::fs::remove_file(p)
+        };
+        removed.with_context(|| format!("removing {} of an earlier run", p.display()))?;
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let marker = dir.join(MARKER);
+    std::fs::write(&marker, super::command_line() + "\n")
+        .with_context(|| format!("writing {}", marker.display()))
+}
+
 /// Refuses `file` as the output file of `flag` unless its directory passes [`check_dir`] and
 /// the file itself is not a directory.
 pub fn check_file(file: &Path, flag: &str) -> Result<(), InputError> {
@@ -134,6 +209,29 @@ mod tests {
         let out = tmp.path().join("a/b/c");
         check_dir(&out, "--out").unwrap();
         assert!(!tmp.path().join("a").exists());
+    }
+
+    #[test]
+    fn an_earlier_run_is_replaced_and_foreign_files_are_refused() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("run");
+        prepare(&out).unwrap();
+        std::fs::write(out.join("check.json"), "{}").unwrap();
+        std::fs::create_dir(out.join("sub")).unwrap();
+        check_out(&out, "--out").unwrap();
+        prepare(&out).unwrap();
+        let (held, marked) = contents(&out).unwrap();
+        assert!(marked && held.is_empty(), "{held:?}");
+        let mine = tmp.path().join("mine");
+        std::fs::create_dir(&mine).unwrap();
+        std::fs::write(mine.join("notes.txt"), "x").unwrap();
+        let e = check_out(&mine, "--out").unwrap_err();
+        assert!(
+            e.reason.contains("notes.txt") && e.reason.contains(MARKER),
+            "{e}"
+        );
+        assert!(prepare(&mine).is_err());
+        assert!(mine.join("notes.txt").exists());
     }
 
     #[test]

@@ -127,7 +127,7 @@ pub fn envelope_fits(
 pub fn check(args: &RunArgs, fleet: &Fleet, backend: &str) -> Result<Option<Envelope>, InputError> {
     fleet_flags(args, fleet)?;
     let out = out_dir(args, fleet);
-    super::out::check_dir(&out, "--out")?;
+    super::out::check_out(&out, "--out")?;
     trace_fits(args, fleet, &out)?;
     envelope_fits(args, fleet, backend)
 }

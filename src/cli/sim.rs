@@ -68,6 +68,8 @@ pub fn execute(
             fleet.platoons.iter().map(unstarted).collect()
         }
     };
+    let dir = super::preflight::out_dir(args, fleet);
+    super::out::prepare(&dir)?;
     let mut transports: Vec<&mut dyn Transport> =
         selected.iter_mut().map(SelectedTransport::as_dyn).collect();
     let results = runner::run_fleet(&fleet.platoons, world, &mut transports, &opts);
@@ -75,7 +77,6 @@ pub fn execute(
     let joined: anyhow::Result<Vec<()>> =
         selected.into_iter().map(SelectedTransport::join).collect();
     let mut results = results?;
-    let dir = super::preflight::out_dir(args, fleet);
     if fleet.is_named() {
         return super::report::finish_fleet(args, fleet, envelope, &dir, results, joined);
     }

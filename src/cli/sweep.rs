@@ -107,7 +107,7 @@ pub fn sweep(cmd: &SweepCommand) -> anyhow::Result<i32> {
         trace_every: a.trace_every.or(a.traces.then_some(1)),
     };
     let plan = sweep::Plan::new(&req)?;
-    super::out::check_dir(&plan.dir, "--out")?;
+    super::out::check_out(&plan.dir, "--out")?;
     let jobs = a.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         |n| n as usize,
@@ -130,6 +130,10 @@ pub fn sweep(cmd: &SweepCommand) -> anyhow::Result<i32> {
         a.backend.as_str(),
         plan.dir.display()
     );
+    // The same sweep resumes; anything else in the folder is replaced.
+    if !plan.manifest.claim(&plan.dir).unwrap_or(false) {
+        super::out::prepare(&plan.dir)?;
+    }
     let stop = super::stop_flag();
     let progress = !a.quiet && std::io::stderr().is_terminal();
     let outcome = sweep::run(&plan, jobs, stop, progress)?;
@@ -149,8 +153,9 @@ pub fn sweep(cmd: &SweepCommand) -> anyhow::Result<i32> {
 }
 
 fn merge(m: &MergeArgs) -> anyhow::Result<i32> {
-    super::out::check_dir(&m.out, "--out")?;
+    super::out::check_out(&m.out, "--out")?;
     let (manifest, rows) = sweep::merge::merge(&m.dirs)?;
+    super::out::prepare(&m.out)?;
     sweep::merge::write(&m.out, &manifest, &rows)?;
     sweep::report(&m.out, &manifest, &rows, !m.no_plots)?;
     println!(
