@@ -37,11 +37,16 @@ pub struct DesignArgs {
     /// --tune: seed of the corner runs, the Monte Carlo draws and the initial simplex [default: the scenario's run.seed]
     #[arg(long, requires = "tune")]
     pub seed: Option<u64>,
-    /// --tune: Nelder-Mead iterations
-    #[arg(long, requires = "tune", default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..))]
+    /// --tune: Nelder-Mead iterations, 1 to 1000 (six gains converge or stall within a few
+    /// hundred; each iteration costs about 2 candidates, at most 8)
+    #[arg(long, requires = "tune", default_value_t = 40,
+          value_parser = clap::value_parser!(u64).range(1..=tune::MAX_ITERS))]
     pub max_iters: u64,
-    /// --tune: Monte Carlo draws of the scenario's parameter box per candidate, besides the 16 corners
-    #[arg(long, requires = "tune", default_value_t = 4)]
+    /// --tune: Monte Carlo draws of the scenario's parameter box per candidate, besides the 16
+    /// corners, 0 to 10000 (each draw is one more run per candidate; 10000 draws see a
+    /// 1-in-10000 failure); iterations x draws is bounded too, since every run's figures are kept
+    #[arg(long, requires = "tune", default_value_t = 4,
+          value_parser = clap::value_parser!(u64).range(..=tune::MAX_MC_DRAWS))]
     pub mc_draws: u64,
     /// --tune: the disturbance of the corner runs: at the box's worst end, or drawn by the seed
     #[arg(long, requires = "tune", value_enum, default_value_t = tune::CornerDisturbance::Worst)]
@@ -49,8 +54,10 @@ pub struct DesignArgs {
     /// --tune: replay the journal in --out and continue the search
     #[arg(long, requires = "tune")]
     pub resume: bool,
-    /// --tune: simulations at once [default: every core]
-    #[arg(long, requires = "tune", value_parser = clap::value_parser!(u64).range(1..))]
+    /// --tune: simulations at once, 1 to 256 (each holds one pure run of a few MB; more than
+    /// the cores gains nothing) [default: every core]
+    #[arg(long, requires = "tune",
+          value_parser = clap::value_parser!(u64).range(1..=tune::MAX_JOBS))]
     pub jobs: Option<u64>,
     /// --tune: no progress display, even on a terminal
     #[arg(long, requires = "tune")]
@@ -352,21 +359,30 @@ fn condition(c: &Condition, last: Option<&Condition>, n: usize) -> String {
     s
 }
 
-/// `platoon design --tune`.
+/// `platoon design --tune`: every check, the estimate, then the search into a prepared --out.
 fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
     use std::io::IsTerminal;
-    let (_, scenario) = tune::check_scenario(&args.scenario)?;
+    let (text, scenario) = tune::check_scenario(&args.scenario)?;
     let out = args.out.clone().unwrap_or_else(|| {
         std::path::Path::new("runs").join(format!("tune_{}", scenario.file.name))
     });
-    super::out::check_dir(&out, "--out")?;
+    super::out::check_out(&out, "--out")?;
+    let journal = out.join(tune::journal::FILE);
+    if args.resume && !journal.is_file() {
+        let why = format!("no journal to resume: {} does not exist", journal.display());
+        return Err(crate::InputError::new(&journal, "--resume", why).into());
+    }
+    let seed = args.seed.unwrap_or(scenario.file.run.seed);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = args.jobs.map_or(cores, |n| n as usize);
+    let estimate = estimate(args, &text, seed, jobs.min(cores))?;
+    eprintln!("platoon: design --tune: {}", estimate.line());
+    if !args.resume {
+        super::out::prepare(&out)?;
+    }
     if args.search == Search::Bandwidths {
         return tune_bandwidths(args, scenario, &out);
     }
-    let jobs = args.jobs.map_or_else(
-        || std::thread::available_parallelism().map_or(1, |n| n.get()),
-        |n| n as usize,
-    );
     let req = tune::Request {
         scenario: args.scenario.clone(),
         out: out.clone(),
@@ -409,6 +425,45 @@ fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
         out.join(tune::journal::FILE).display()
     );
     Ok(if outcome.best.feasible { 0 } else { 1 })
+}
+
+/// The search's cost from one measured run: its evaluations, and the runs each makes on
+/// `threads`; refused (exit 2) when it would hold more than `tune::MAX_RUNS` runs.
+fn estimate(
+    args: &DesignArgs,
+    text: &str,
+    seed: u64,
+    threads: usize,
+) -> anyhow::Result<tune::Estimate> {
+    // The bandwidth search runs its grid first, one run a candidate, then Nelder-Mead.
+    let (dims, grid, runs_each, threads) = match args.search {
+        Search::Gains => (6, 0, tune::CORNERS + args.mc_draws, threads as u64),
+        Search::Bandwidths => (3, tune::bandwidth::GRID_POINTS, 1, 1),
+    };
+    let probe = |run_s| {
+        let e = tune::Estimate::nelder_mead(dims, args.max_iters, runs_each, threads, run_s);
+        tune::Estimate {
+            evaluations: e.evaluations + grid,
+            most_evaluations: e.most_evaluations + grid,
+            ..e
+        }
+    };
+    let most = probe(0.0).most_runs();
+    if most > tune::MAX_RUNS {
+        return Err(crate::InputError::new(
+            std::path::Path::new("(command line)"),
+            "--max-iters, --mc-draws",
+            format!(
+                "{} iterations x ({} corners + {} draws) can make {most} runs, more than the {} a search holds (every run's figures stay in memory and in the journal): lower --max-iters or --mc-draws",
+                args.max_iters,
+                tune::CORNERS,
+                args.mc_draws,
+                tune::MAX_RUNS
+            ),
+        )
+        .into());
+    }
+    Ok(probe(tune::probe_run_s(&args.scenario, text, seed)?))
 }
 
 /// tune.toml: a comment with the verdict, then the `[controller]` snippet.

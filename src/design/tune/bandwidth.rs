@@ -37,6 +37,9 @@ const UNSTABLE_COST: f64 = 1e7;
 const GRID_OBSERVER: [f64; 5] = [20.0, 50.0, 120.0, 300.0, 800.0];
 const GRID_SURFACE: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
 
+/// The candidates of the grid, before Nelder-Mead.
+pub const GRID_POINTS: u64 = (GRID_OBSERVER.len() * GRID_SURFACE.len()) as u64;
+
 /// Why a candidate was not accepted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]

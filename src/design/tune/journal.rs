@@ -66,7 +66,6 @@ impl Writer {
 /// Opens `<dir>/journal.jsonl`: a new one (replacing an old one) or, with `resume`, the old one
 /// read back; its header must match `header`.
 pub fn open(dir: &Path, header: &Header, resume: bool) -> anyhow::Result<(Writer, Cache)> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join(FILE);
     let mut cache = Cache::new();
     if resume {
@@ -106,6 +105,7 @@ pub fn open(dir: &Path, header: &Header, resume: bool) -> anyhow::Result<(Writer
         text.extend(entries);
         crate::design::tune::write_atomic(&path, text.as_bytes())?;
     } else {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let text = serde_json::to_string(header)? + "\n";
         crate::design::tune::write_atomic(&path, text.as_bytes())?;
     }

@@ -89,6 +89,109 @@ const MAX_EXCESS: f64 = 1e4;
 /// The initial simplex's step from the scenario's gains, ln units (about a factor 2).
 const SIMPLEX_STEP: f64 = 0.7;
 
+/// The corner runs of a candidate: the 2^4 corners of (m, c, mu, tau).
+pub const CORNERS: u64 = 16;
+
+/// The most Monte Carlo draws per candidate: 10 000 draws see a 1-in-10 000 failure of the box,
+/// and cost about 10 000 runs per candidate.
+pub const MAX_MC_DRAWS: u64 = 10_000;
+
+/// The most Nelder-Mead iterations: six gains converge (or stall) in a few hundred.
+pub const MAX_ITERS: u64 = 1_000;
+
+/// The most simulations at once: each is one pure run of a few MB; threads beyond the cores
+/// only share them.
+pub const MAX_JOBS: u64 = 256;
+
+/// The most runs a search may hold (at most evaluations times runs each): every run's figures
+/// stay in memory and in the journal, a few hundred bytes each, so about 3 GB at the most.
+pub const MAX_RUNS: u64 = 10_000_000;
+
+/// What a search costs, worked out before it starts: its candidate evaluations, the runs of
+/// each, and how long one run takes (measured by [`probe_run_s`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// Candidate evaluations a search of this length typically makes.
+    pub evaluations: u64,
+    /// The most it can make.
+    pub most_evaluations: u64,
+    /// Runs per evaluation (corners and draws).
+    pub runs_each: u64,
+    /// Runs at once.
+    pub threads: u64,
+    /// Wall time of one run, s.
+    pub run_s: f64,
+}
+
+impl Estimate {
+    /// A Nelder-Mead search over `dims` parameters: dims + 1 evaluations for the simplex, then
+    /// per iteration a reflection and, about every other time, an expansion or a contraction
+    /// (about 2), at most 2 + dims (a shrink re-evaluates every vertex but the best).
+    pub fn nelder_mead(dims: u64, iters: u64, runs_each: u64, threads: u64, run_s: f64) -> Self {
+        Self {
+            evaluations: dims + 1 + 2 * iters,
+            most_evaluations: dims + 1 + (2 + dims) * iters,
+            runs_each,
+            threads: threads.clamp(1, runs_each.max(1)),
+            run_s,
+        }
+    }
+
+    /// The most runs the search can make.
+    pub fn most_runs(&self) -> u64 {
+        self.most_evaluations.saturating_mul(self.runs_each)
+    }
+
+    /// The typical wall time, s: each evaluation's runs in rounds of `threads`.
+    pub fn seconds(&self) -> f64 {
+        let rounds = self.runs_each.div_ceil(self.threads);
+        (self.evaluations * rounds) as f64 * self.run_s
+    }
+
+    /// "about N candidate evaluations (at most M) x R runs ≈ T min (one run X s, K at once)".
+    pub fn line(&self) -> String {
+        format!(
+            "about {} candidate evaluations (at most {}) x {} runs each ≈ {:.1} min (one run {:.3} s, measured; {} at once)",
+            self.evaluations,
+            self.most_evaluations,
+            self.runs_each,
+            self.seconds() / 60.0,
+            self.run_s,
+            self.threads
+        )
+    }
+}
+
+/// The wall time of one pure run of the scenario as written (no trace), s: the probe behind
+/// [`Estimate::run_s`].
+pub fn probe_run_s(path: &Path, text: &str, seed: u64) -> anyhow::Result<f64> {
+    let job = job(
+        path,
+        text,
+        Grid {
+            seeds: vec![seed],
+            axes: Vec::new(),
+        },
+    );
+    let started = std::time::Instant::now();
+    let row = crate::sweep::execute::run_point(&job, &job.grid.point(0), Arc::default())?;
+    anyhow::ensure!(row.is_some(), "the probe run was interrupted");
+    Ok(started.elapsed().as_secs_f64())
+}
+
+/// A pure-model job of the scenario `text` (read from `path`) over `grid`, without traces.
+fn job(path: &Path, text: &str, grid: Grid) -> Job {
+    Job {
+        scenario_path: path.to_path_buf(),
+        scenario_text: text.to_string(),
+        law: None,
+        grid,
+        backend: Backend::Pure,
+        traces: None,
+        trace_every: 1,
+    }
+}
+
 /// What the command line asks of a tune.
 #[derive(Clone, Debug)]
 pub struct Request {
@@ -198,12 +301,14 @@ pub struct Outcome {
     pub eps_m: f64,
 }
 
-/// Checks the scenario: et_eso_dsc for every follower from `[controller]`, a virtual leader.
+/// Checks the scenario: et_eso_dsc for every follower from `[controller]`, a virtual leader,
+/// and a pure-model world (the search's runs; no manoeuvre that needs SUMO).
 pub fn check_scenario(path: &Path) -> Result<(String, Scenario), InputError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?;
     let s = Scenario::parse(path, &text)?;
     DesignInput::from_scenario(&s)?;
+    crate::world::pure::PureWorld::new(std::slice::from_ref(&s))?;
     if !s.file.controller_override.is_empty() {
         return Err(InputError::new(
             path,
@@ -367,15 +472,7 @@ impl Tuner {
     }
 
     fn job(&self, grid: Grid) -> Job {
-        Job {
-            scenario_path: self.path.clone(),
-            scenario_text: self.text.clone(),
-            law: None,
-            grid,
-            backend: Backend::Pure,
-            traces: None,
-            trace_every: 1,
-        }
+        job(&self.path, &self.text, grid)
     }
 
     /// The corner grid and the draw grid of `gains`.
@@ -720,6 +817,15 @@ mod tests {
             let v: toml_edit::Value = value(x).parse().unwrap();
             assert_eq!(v.as_float(), Some(x), "{}", value(x));
         }
+    }
+
+    #[test]
+    fn the_estimate_counts_nelder_mead_evaluations_in_rounds_of_threads() {
+        let e = Estimate::nelder_mead(6, 40, CORNERS + 4, 2, 0.1);
+        assert_eq!((e.evaluations, e.most_evaluations), (87, 327));
+        assert_eq!(e.most_runs(), 327 * 20);
+        assert!((e.seconds() - 87.0 * 10.0 * 0.1).abs() < 1e-9);
+        assert_eq!(Estimate::nelder_mead(3, 1, 1, 8, 1.0).threads, 1);
     }
 
     #[test]
