@@ -22,6 +22,7 @@ mod hosts_netns;
 mod laws_in_sumo;
 mod manoeuvres;
 mod modules;
+mod out_folders;
 mod paper_claims;
 mod properties;
 mod python_examples;

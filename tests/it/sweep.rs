@@ -204,16 +204,11 @@ fn a_sweep_resumes_after_a_torn_write_and_skips_what_is_done() {
     assert_eq!(table(&dir), complete);
     let third = sweep(PAPER, &dir, &grid);
     assert!(String::from_utf8_lossy(&third.stdout).contains("(0 now)"));
-    // The same directory with another grid is refused.
+    // Another grid in the same folder replaces the sweep there (one run per folder).
     let other = sweep(PAPER, &dir, &["--seeds", "1..5"]);
-    assert_eq!(other.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&other.stderr).contains("sweep.json: grid"));
-    // A table whose sweep.json is gone is kept, not overwritten.
-    std::fs::remove_file(dir.join("sweep.json")).unwrap();
-    let orphan = sweep(PAPER, &dir, &grid);
-    assert_eq!(orphan.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&orphan.stderr).contains("exists without sweep.json"));
-    assert_eq!(table(&dir), complete);
+    ok(&other);
+    let said = String::from_utf8_lossy(&other.stdout);
+    assert!(said.contains("5 of 5 runs done (5 now)"), "{said}");
 }
 
 #[test]
