@@ -164,12 +164,20 @@ pub fn peak_error_m(fig: &Figures, i: u32) -> Option<f64> {
     fig.whole(i).peak_abs_error_m.map(|p| p.0)
 }
 
-/// max over consecutive followers of norm_i / norm_{i-1}; None below two followers.
+/// The least norm of e_(i-1) a string-stability gain divides by, m (m·√s for L2): below it the
+/// ratio is one of integration and sensor noise (1e-4 m over 3e-5 m reads 3), not of a response.
+pub const STRING_GAIN_FLOOR_M: f64 = 0.01;
+
+/// max over consecutive followers of norm_i / norm_{i-1}, over the pairs whose norm_{i-1} is at
+/// least `STRING_GAIN_FLOOR_M`; None when no pair is (or below two followers).
 fn string_gain(norms: &[Option<f64>]) -> Option<f64> {
+    let above = |x: f64| x.is_nan() || x >= STRING_GAIN_FLOOR_M;
     max_nan(
         norms
             .windows(2)
-            .map(|w| w[1].unwrap_or(f64::NAN) / w[0].unwrap_or(f64::NAN)),
+            .map(|w| (w[0].unwrap_or(f64::NAN), w[1].unwrap_or(f64::NAN)))
+            .filter(|&(before, _)| above(before))
+            .map(|(before, after)| after / before),
     )
 }
 
@@ -480,7 +488,7 @@ impl Table {
         );
         let _ = writeln!(
             n,
-            "gain L2 / L∞: max over i = 2..N of ‖e_i‖ / ‖e_(i-1)‖ over the whole run, with ‖e‖₂ = sqrt(Σ e² T) and ‖e‖∞ = max|e|; below 1, errors shrink down the platoon."
+            "gain L2 / L∞: max over i = 2..N of ‖e_i‖ / ‖e_(i-1)‖ over the whole run, with ‖e‖₂ = sqrt(Σ e² T) and ‖e‖∞ = max|e|, over the pairs whose ‖e_(i-1)‖ is at least 0.01 m (m·√s for L2; - when none is); below 1, errors shrink down the platoon."
         );
         let _ = writeln!(
             n,
@@ -610,6 +618,12 @@ mod tests {
     fn string_gains_are_the_worst_ratio_of_consecutive_norms() {
         assert_eq!(string_gain(&[Some(2.0), Some(1.0), Some(1.5)]), Some(1.5));
         assert_eq!(string_gain(&[Some(2.0)]), None);
+        // Below the floor a ratio is noise: 1e-4 m over 3e-5 m is no gain of 3.
+        assert_eq!(string_gain(&[Some(3e-5), Some(1e-4)]), None);
+        assert_eq!(
+            string_gain(&[Some(3e-5), Some(0.02), Some(0.03)]),
+            Some(1.5)
+        );
     }
 
     #[test]

@@ -761,6 +761,14 @@ mod tests {
     }
 
     fn compute(fig: &Figures, o: &ObjectivesSection) -> Summary {
+        compute_with(fig, o, vec![])
+    }
+
+    fn compute_with(
+        fig: &Figures,
+        o: &ObjectivesSection,
+        manoeuvres: Vec<super::super::manoeuvres::ManoeuvreReport>,
+    ) -> Summary {
         let facts = RunFacts {
             scenario: "s",
             fleet: None,
@@ -786,7 +794,7 @@ mod tests {
             lock_step: None,
             gain_edits: Vec::new(),
             gain_requests_overflowed: Vec::new(),
-            manoeuvres: vec![],
+            manoeuvres,
         };
         Summary::compute(fig, o, facts)
     }
@@ -803,6 +811,49 @@ mod tests {
         let judged = summary(3.0);
         assert!(!judged.delta_held && !judged.ok);
         assert_eq!(judged.reasons[0], "|e| > delta = 1 m: follower 2 3.0000 m");
+    }
+
+    #[test]
+    fn a_failed_manoeuvre_fails_the_run_with_its_reason_and_ends_its_exemption() {
+        use crate::record::manoeuvres::{ManoeuvreReport, StateEntry};
+        use crate::world::ManoeuvreState;
+        let (fig, o) = two_followers(0.05);
+        let at = |state, step: u64| StateEntry {
+            state,
+            step,
+            time_s: step as f64,
+        };
+        let join = ManoeuvreReport {
+            index: 1,
+            kind: "join".into(),
+            states: vec![
+                at(ManoeuvreState::GoingToPosition, 0),
+                at(ManoeuvreState::Failed, 1),
+            ],
+            completed: false,
+            time_to_complete_s: None,
+            failure: Some("timeout: still going_to_position after 1 s".into()),
+            refused: vec![],
+            max_abs_spacing_error_m: None,
+            least_gap_m: None,
+            delta_exempt_followers: vec![2],
+        };
+        let s = compute_with(&fig, &o, vec![join]);
+        assert!(!s.ok && s.delta_held);
+        assert_eq!(
+            s.reasons,
+            ["manoeuvres[1] (join) failed: timeout: still going_to_position after 1 s"]
+        );
+        let x = s.delta_exempt[0];
+        assert_eq!(
+            (x.follower, x.manoeuvre, x.from_s, x.to_s),
+            (2, 1, 0.0, 1.0)
+        );
+        assert!(
+            s.table().contains("manoeuvre 1 join: FAILED: timeout"),
+            "{}",
+            s.table()
+        );
     }
 
     #[test]

@@ -66,8 +66,10 @@ fn assert_rows_match_summaries(out: &Path, rows: &[HashMap<String, String>], law
             assert_eq!(cell.parse::<f64>().ok(), w.max_abs_error_m, "window {w:?}");
         }
         let peaks: Vec<f64> = s.followers.iter().map(|f| f.max_abs_error_m).collect();
+        let floor = platoon::record::compare::STRING_GAIN_FLOOR_M;
         let gain = peaks
             .windows(2)
+            .filter(|p| p[0] >= floor)
             .map(|p| p[1] / p[0])
             .fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(number(row, "string_gain_linf"), gain);

@@ -164,7 +164,7 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
     let join_again =
         "\n[[manoeuvres]]\nkind = \"join\"\nstart_s = 45.0\nfollower = 3\nfrom_lane = 2\n";
     let leave_first = "\n[[manoeuvres]]\nkind = \"leave\"\nstart_s = 1.0\nfollower = 3\nlane = 0\n";
-    let cases: [(&str, &str, Edit, &[&str]); 23] = [
+    let cases: [(&str, &str, Edit, &[&str]); 24] = [
         (
             "join_position",
             "join.toml",
@@ -299,6 +299,15 @@ fn bad_manoeuvres_exit_2_naming_index_and_key_with_nothing_written() {
             "cut_in.toml",
             Box::new(|t| t.replace("start_s = 10.0", "start_s = 10.0005")),
             &["manoeuvres[1].start_s", "whole number of control periods"],
+        ),
+        (
+            "split_too_late",
+            "split.toml",
+            Box::new(|t| t.replace("start_s = 8.0", "start_s = 37.0")),
+            &[
+                "manoeuvres[1].start_s",
+                "cannot complete before the run's end",
+            ],
         ),
         (
             "settle_after_end",

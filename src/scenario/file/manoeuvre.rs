@@ -205,6 +205,35 @@ impl ManoeuvreSection {
         }
     }
 
+    /// The earliest time it can complete, s: its start, a cut-in's leave, plus the ramps and
+    /// settling times it waits out whatever the traffic.
+    pub fn earliest_end_s(&self) -> f64 {
+        match self {
+            Self::CutIn {
+                leave_s: Some(l), ..
+            } => *l,
+            Self::CutIn {
+                start_s, settle_s, ..
+            }
+            | Self::Merge {
+                start_s, settle_s, ..
+            } => start_s + settle_s,
+            Self::Join {
+                start_s,
+                ramp_s,
+                settle_s,
+                ..
+            } => start_s + ramp_s + settle_s,
+            Self::Split {
+                start_s, ramp_s, ..
+            }
+            | Self::Leave {
+                start_s, ramp_s, ..
+            } => start_s + ramp_s,
+            Self::LaneChange { start_s, .. } => *start_s,
+        }
+    }
+
     /// The latest time it may still be running, s, for the overlap check: a cut-in's leave
     /// time (or start) and a leave's or a join's ramp, plus one timeout (a join's approach,
     /// ramp, lane change and closing up each have one).

@@ -149,6 +149,18 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
             )?;
         }
     }
+    for (k, m) in f.manoeuvres.iter().enumerate() {
+        let end_s = m.earliest_end_s();
+        if end_s > f.run.duration_s {
+            c.fail(
+                &format!("manoeuvres[{}].start_s", k + 1),
+                format!(
+                    "it cannot complete before the run's end: with its ramp, settling and leave times it ends at {end_s} s at the earliest, after run.duration_s = {}",
+                    f.run.duration_s
+                ),
+            )?;
+        }
+    }
     overlaps(c, f)
 }
 
