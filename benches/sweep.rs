@@ -39,6 +39,7 @@ fn main() {
         shard: Shard::WHOLE,
         out: Some(out.path().to_path_buf()),
         trace_every: None,
+        trace_format: Default::default(),
     };
     let plan = Plan::new(&req).unwrap();
     let rss_before = peak_rss_mb();

@@ -16,7 +16,7 @@ use crate::record::live::LiveFeed;
 use crate::record::manoeuvres::ManoeuvreLog;
 use crate::record::series::PlotSeries;
 use crate::record::summary::{self, RealTime, RunFacts};
-use crate::record::{plots, Recorder, Summary};
+use crate::record::{plots, Recorder, Summary, TraceFormat};
 use crate::scenario::tuning::GainEditRecord;
 use crate::scenario::Scenario;
 use crate::transport::Transport;
@@ -29,6 +29,8 @@ pub struct RunOptions {
     pub out_dir: Option<PathBuf>,
     /// trace.csv holds every `trace_every`-th step and the last; the summary is over every step.
     pub trace_every: u64,
+    /// Which trace files go into `out_dir`.
+    pub trace_format: TraceFormat,
     /// Set by Ctrl-C: the loop stops after the current step and everything recorded is kept.
     pub stop: Arc<AtomicBool>,
     pub progress: bool,
@@ -47,6 +49,7 @@ impl RunOptions {
         Self {
             out_dir: None,
             trace_every: 1,
+            trace_format: TraceFormat::Csv,
             stop,
             progress: false,
             plots: false,
@@ -334,11 +337,11 @@ impl<'a> Member<'a> {
         if let Some(dir) = &dir {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
-        let trace_path = dir.as_ref().map(|d| d.join("trace.csv"));
         let recorded = crate::assemble::recorded(scenario);
         let law_limits = recorded.iter().map(|f| f.law_limits).collect();
         let recorder = Recorder::create(
-            trace_path.as_deref(),
+            dir.as_deref(),
+            opts.trace_format,
             recorded,
             scenario.control_period_s,
             opts.trace_every,
@@ -409,6 +412,7 @@ impl<'a> Member<'a> {
     ) -> anyhow::Result<RunResult> {
         let scenario = self.scenario;
         let digest = self.recorder.finish();
+        let digests = digest.as_ref().cloned().unwrap_or_default();
         let failure = match (&ended.failure, &digest) {
             (Some(f), _) => Some(f.clone()),
             (None, Err(e)) => Some(format!("{e:#}")),
@@ -436,7 +440,8 @@ impl<'a> Member<'a> {
                 rejected_messages: stats.rejected_messages,
                 foreign_commands: stats.foreign_commands,
                 failure,
-                trace_sha256: digest.as_ref().ok().cloned().flatten(),
+                trace_sha256: digests.csv,
+                trace_parquet_sha256: digests.parquet,
                 scenario_fingerprint: scenario.fingerprint(),
                 trace_every: opts.trace_every.max(1),
                 realism_on: !scenario.realism.is_ideal(),

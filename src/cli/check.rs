@@ -21,7 +21,7 @@ pub enum Format {
 /// `platoon check <run-dir>`.
 #[derive(Args, Debug, Clone)]
 pub struct CheckArgs {
-    /// Run directory (holding trace.csv and summary.json)
+    /// Run directory (holding trace.csv or trace.parquet, and summary.json)
     pub run_dir: PathBuf,
     /// Envelope file [default: the run dir's envelope.toml, else the envelope next to the
     /// scenario of the same name under ./sumo_scenarios/]
@@ -52,7 +52,7 @@ pub enum EnvelopeCommand {
 /// `platoon envelope record <run-dir>`.
 #[derive(Args, Debug, Clone)]
 pub struct RecordArgs {
-    /// Run directory (holding trace.csv and summary.json) of a complete run
+    /// Run directory (holding trace.csv or trace.parquet, and summary.json) of a complete run
     pub run_dir: PathBuf,
     /// Relative margin: bound = measured + max(margin * |measured|, floor)
     #[arg(long, default_value_t = 0.2)]

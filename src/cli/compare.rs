@@ -21,6 +21,7 @@ use crate::record::across::{Across, AcrossRow};
 use crate::record::compare::{self, EnvelopeCheck, LawRun, NamedRun, Table};
 use crate::record::figures::{Figures, Window};
 use crate::record::series::PlotSeries;
+use crate::record::TraceFormat;
 use crate::scenario::{self, CcModel, ControllerSection, Scenario};
 use crate::world::pure::PureWorld;
 
@@ -52,6 +53,14 @@ pub struct CompareArgs {
     /// Run every law under the safety supervisor (`platoon sim --supervisor`)
     #[arg(long)]
     pub supervisor: bool,
+    /// Write only every K-th step to each law's trace (step 0 and the last step always);
+    /// summary.json's figures are over every step, the table's and plots' read back from the
+    /// traces over those steps
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub trace_every: u64,
+    /// Which trace files each law's run writes: trace.csv, trace.parquet or both
+    #[arg(long, value_enum, value_name = "FORMAT", default_value_t = TraceFormat::Csv)]
+    pub trace_format: TraceFormat,
 }
 
 /// Where the laws run.
@@ -81,6 +90,9 @@ struct Plan {
     laws: Vec<(String, ControllerSection)>,
     /// Every law under the safety supervisor (`--supervisor`).
     supervisor: bool,
+    /// Each law's `--trace-every` and `--trace-format`.
+    trace_every: u64,
+    trace_format: TraceFormat,
     /// The scenario's file stem when several scenarios are compared, else None.
     stem: Option<String>,
 }
@@ -237,6 +249,8 @@ fn plan(
         out,
         laws,
         supervisor: args.supervisor,
+        trace_every: args.trace_every,
+        trace_format: args.trace_format,
         stem: across.map(|(_, stem)| stem.to_string()),
     })
 }
@@ -291,6 +305,7 @@ fn run_law(plan: &Plan, exe: &Path, name: &str) -> anyhow::Result<i32> {
         .arg(&dir)
         .args(["--no-plots", "--quiet"])
         .args(plan.supervisor.then_some("--supervisor"))
+        .args(trace_flags(plan))
         .stdin(Stdio::null())
         .output()
         .with_context(|| format!("{}: starting {}", plan.who(name), exe.display()))?;
@@ -310,6 +325,19 @@ fn run_law(plan: &Plan, exe: &Path, name: &str) -> anyhow::Result<i32> {
             out.status
         )),
     }
+}
+
+/// A law's run's trace flags: none at their defaults, so that its command stays the plain one.
+fn trace_flags(plan: &Plan) -> Vec<String> {
+    let mut flags = Vec::new();
+    if plan.trace_every > 1 {
+        flags.extend(["--trace-every".to_string(), plan.trace_every.to_string()]);
+    }
+    if plan.trace_format != TraceFormat::Csv {
+        let name = plan.trace_format.as_str();
+        flags.extend(["--trace-format".to_string(), name.to_string()]);
+    }
+    flags
 }
 
 /// The progress bar over `runs` runs of `unit` (laws, or runs across scenarios), hidden unless
@@ -450,7 +478,8 @@ fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<LawRecord>)
             envelope: envelope_check(&rec.run.dir)
                 .map_err(|e| anyhow!("{}: {e:#}", plan.who(name)))?,
             exit_code: *code,
-            control_period_s: plan.scenario.control_period_s,
+            // The trace's sample period: the figures read back are over its steps.
+            control_period_s: plan.scenario.control_period_s * rec.run.summary.trace_every as f64,
             figures: &rec.figures,
             summary: &rec.run.summary,
         };

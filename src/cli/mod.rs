@@ -22,6 +22,8 @@ use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 
+use crate::record::TraceFormat;
+
 /// Platoon control with an event-triggered ESO, in a pure model or in SUMO.
 #[derive(Parser, Debug)]
 #[command(name = "platoon", version, about, long_about = None)]
@@ -67,11 +69,15 @@ pub struct RunArgs {
     /// Do not host the controllers: wait for `platoon control` processes (implies --transport zenoh)
     #[arg(long)]
     pub external_controllers: bool,
-    /// Write only every K-th step to trace.csv (step 0 and the last step always); the summary
+    /// Write only every K-th step to the trace (step 0 and the last step always); the summary
     /// is still computed from every step
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub trace_every: u64,
-    /// Refuse a run whose trace.csv could exceed this many GB (1 GB = 1e9 bytes)
+    /// Which trace files to write: trace.csv, trace.parquet (zstd-compressed, the same columns)
+    /// or both
+    #[arg(long, value_enum, value_name = "FORMAT", default_value_t = TraceFormat::Csv)]
+    pub trace_format: TraceFormat,
+    /// Refuse a run whose trace files could exceed this many GB (1 GB = 1e9 bytes)
     #[arg(long, value_name = "GB", default_value_t = preflight::DEFAULT_MAX_TRACE_GB)]
     pub max_trace_gb: f64,
     /// Pace the run at wall-clock speed (for controllers on real hardware) and report the
@@ -133,7 +139,7 @@ pub enum Command {
     Run(RunArgs),
     /// Run SUMO and the plants only, and wait for `platoon control` processes over Zenoh
     Bridge(RunArgs),
-    /// Replay a finished SUMO run in sumo-gui from its trace.csv (no controllers run)
+    /// Replay a finished SUMO run in sumo-gui from its trace (no controllers run)
     Replay(replay::ReplayArgs),
     /// Check a run directory against a spacing-error envelope (exit 0 held, 1 violated, 2 bad input)
     Check(check::CheckArgs),

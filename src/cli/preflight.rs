@@ -6,21 +6,23 @@ use std::path::Path;
 use super::RunArgs;
 use crate::envelope::{self, Envelope};
 use crate::record::trace::MAX_ROW_BYTES;
+use crate::record::TraceFormat;
 use crate::scenario::Fleet;
 use crate::InputError;
 
 /// The default of --max-trace-gb.
 pub const DEFAULT_MAX_TRACE_GB: f64 = 20.0;
 
-/// An upper bound on the trace.csv files' bytes: per platoon a header, and followers+1 rows of
-/// at most MAX_ROW_BYTES for step 0, every `every`-th step and the last (a fleet's platoons
-/// share their steps).
-pub fn trace_bytes_bound(fleet: &Fleet, every: u64) -> u64 {
+/// An upper bound on the trace files' bytes: per platoon and file a header, and followers+1
+/// rows of at most MAX_ROW_BYTES for step 0, every `every`-th step and the last (a fleet's
+/// platoons share their steps), for each of `files` trace files.
+pub fn trace_bytes_bound(fleet: &Fleet, every: u64, files: u64) -> u64 {
     let steps = fleet.first().steps / every.max(1) + 2;
     rows_per_step(fleet)
         .saturating_mul(steps)
         .saturating_mul(MAX_ROW_BYTES)
         .saturating_add(512 * fleet.platoons.len() as u64)
+        .saturating_mul(files)
 }
 
 /// Trace rows a recorded step writes: each platoon's leader and followers.
@@ -45,7 +47,8 @@ pub fn trace_fits(args: &RunArgs, fleet: &Fleet, out_dir: &Path) -> Result<(), I
             format!("must be a positive number of GB, got {}", args.max_trace_gb),
         ));
     }
-    let bound = trace_bytes_bound(fleet, every);
+    let files = args.trace_format.files();
+    let bound = trace_bytes_bound(fleet, every, files);
     let limit = (args.max_trace_gb * 1e9) as u64;
     let free = free_bytes(out_dir);
     let (cap, what) = match free {
@@ -61,21 +64,26 @@ pub fn trace_fits(args: &RunArgs, fleet: &Fleet, out_dir: &Path) -> Result<(), I
     if bound <= cap {
         return Ok(());
     }
-    let needed = least_every(fleet, cap);
+    let needed = least_every(fleet, cap, files);
     let hint = match needed {
         Some(k) => format!("record every K-th step with --trace-every {k} or more, "),
         None => String::new(),
     };
     let first = fleet.first();
-    let files = match fleet.platoons.len() {
-        1 => "trace.csv".to_string(),
-        n => format!("trace.csv over {n} platoons"),
+    let names = match args.trace_format {
+        TraceFormat::Csv => "trace.csv",
+        TraceFormat::Parquet => "trace.parquet",
+        TraceFormat::Both => "trace.csv and trace.parquet",
+    };
+    let names = match fleet.platoons.len() {
+        1 => names.to_string(),
+        n => format!("{names} over {n} platoons"),
     };
     Err(InputError::new(
         &fleet.path,
         "run.duration_s",
         format!(
-            "{} s of {} steps with {} rows a step{} would write up to {:.3} GB of {files} ({MAX_ROW_BYTES} bytes a row at most), more than {what}: {hint}shorten the run, or raise --max-trace-gb",
+            "{} s of {} steps with {} rows a step{} would write up to {:.3} GB of {names} ({MAX_ROW_BYTES} bytes a row at most), more than {what}: {hint}shorten the run, or raise --max-trace-gb",
             first.file.run.duration_s,
             first.steps + 1,
             rows_per_step(fleet),
@@ -85,15 +93,16 @@ pub fn trace_fits(args: &RunArgs, fleet: &Fleet, out_dir: &Path) -> Result<(), I
     ))
 }
 
-/// The least K for which `trace_bytes_bound(fleet, K)` fits in `cap`, if any does.
-fn least_every(fleet: &Fleet, cap: u64) -> Option<u64> {
+/// The least K for which `trace_bytes_bound(fleet, K, files)` fits in `cap`, if any does.
+fn least_every(fleet: &Fleet, cap: u64, files: u64) -> Option<u64> {
     let per_step = rows_per_step(fleet) * MAX_ROW_BYTES;
-    let steps_cap = cap.saturating_sub(512 * fleet.platoons.len() as u64) / per_step;
+    let cap_per_file = cap / files.max(1);
+    let steps_cap = cap_per_file.saturating_sub(512 * fleet.platoons.len() as u64) / per_step;
     if steps_cap < 3 {
         return None;
     }
     let k = fleet.first().steps.div_ceil(steps_cap - 2).max(1);
-    (k..k + 3).find(|&k| trace_bytes_bound(fleet, k) <= cap)
+    (k..k + 3).find(|&k| trace_bytes_bound(fleet, k, files) <= cap)
 }
 
 fn gb(bytes: u64) -> f64 {

@@ -1,5 +1,6 @@
-//! `platoon replay`: a finished SUMO run shown again in sumo-gui from its trace.csv. No controller
-//! runs: each recorded step places the vehicles and colours the followers by their spacing error.
+//! `platoon replay`: a finished SUMO run shown again in sumo-gui from its trace (trace.csv, or
+//! trace.parquet for a run that wrote only that). No controller runs: each recorded step places
+//! the vehicles and colours the followers by their spacing error.
 
 use std::path::{Path, PathBuf};
 
@@ -8,14 +9,14 @@ use clap::Args;
 use super::gui::{self, Screenshot};
 use crate::envelope::RunRecord;
 use crate::error::InputError;
-use crate::record::TraceRow;
+use crate::record::trace;
 use crate::scenario::Scenario;
 use crate::world::sumo_gui::{FrameVehicles, Replay};
 
 /// `platoon replay <run-dir>`.
 #[derive(Args, Debug, Clone)]
 pub struct ReplayArgs {
-    /// Run directory of a `platoon run` (holding trace.csv and summary.json)
+    /// Run directory of a `platoon run` (holding trace.csv or trace.parquet, and summary.json)
     pub run_dir: PathBuf,
     /// Scenario file the run was made from [default: the scenario of the run's name under
     /// ./sumo_scenarios/]; refused unless summary.json's scenario_fingerprint matches it
@@ -53,7 +54,7 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<i32> {
         )
         .into());
     }
-    let trace_path = args.run_dir.join("trace.csv");
+    let (trace_path, _) = run.trace_file();
     if !trace_path.is_file() {
         return Err(InputError::new(
             &trace_path,
@@ -107,7 +108,7 @@ fn scenario_of(args: &ReplayArgs, run: &RunRecord) -> Result<Scenario, InputErro
     Ok(scenario)
 }
 
-/// Streams trace.csv step by step into the player.
+/// Streams the trace (trace.csv or trace.parquet) step by step into the player.
 fn play(trace_path: &Path, scenario: &Scenario, player: &mut Replay) -> anyhow::Result<()> {
     let offset_m = scenario
         .file
@@ -116,17 +117,7 @@ fn play(trace_path: &Path, scenario: &Scenario, player: &mut Replay) -> anyhow::
         .map_or(0.0, |s| s.position_offset_m);
     let n = scenario.follower_count();
     let mut frame = Frame::new(n);
-    let mut reader = csv::Reader::from_path(trace_path)
-        .map_err(|e| InputError::new(trace_path, "(file)", format!("cannot read: {e}")))?;
-    for row in reader.deserialize::<TraceRow>() {
-        let row = row.map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
-            InputError::new(
-                trace_path,
-                format!("line {line}"),
-                format!("malformed: {e}"),
-            )
-        })?;
+    trace::for_each_row(trace_path, |_, row| -> anyhow::Result<()> {
         let v = row.vehicle as usize;
         if v > n {
             return Err(InputError::new(
@@ -148,7 +139,8 @@ fn play(trace_path: &Path, scenario: &Scenario, player: &mut Replay) -> anyhow::
         if v > 0 {
             f.errors_m[v - 1] = row.spacing_error_m;
         }
-    }
+        Ok(())
+    })?;
     frame.show(player)
 }
 

@@ -18,6 +18,7 @@ pub fn options(args: &RunArgs, fleet: &Fleet, envelope: Option<&Envelope>) -> Ru
     RunOptions {
         out_dir: Some(super::preflight::out_dir(args, fleet)),
         trace_every: args.trace_every,
+        trace_format: args.trace_format,
         stop: super::stop_flag(),
         progress: !args.quiet && std::io::stderr().is_terminal(),
         plots: !args.no_plots,

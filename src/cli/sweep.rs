@@ -49,12 +49,15 @@ pub struct SweepArgs {
     /// Output directory [default: runs/sweep_<scenario>[_<law>][_shard_i_of_n]]
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Also write every run's trace.csv and summary.json under <out>/runs/<run>/
+    /// Also write every run's trace (trace.csv, see --trace-format) and summary.json under <out>/runs/<run>/
     #[arg(long)]
     pub traces: bool,
     /// With traces, write only every K-th step (implies --traces)
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     pub trace_every: Option<u64>,
+    /// With traces, which files: trace.csv, trace.parquet or both (implies --traces) [default: csv]
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    pub trace_format: Option<crate::record::TraceFormat>,
     /// Do not draw the PNG figures
     #[arg(long)]
     pub no_plots: bool,
@@ -104,7 +107,10 @@ pub fn sweep(cmd: &SweepCommand) -> anyhow::Result<i32> {
         backend: a.backend,
         shard,
         out: a.out.clone(),
-        trace_every: a.trace_every.or(a.traces.then_some(1)),
+        trace_every: a
+            .trace_every
+            .or((a.traces || a.trace_format.is_some()).then_some(1)),
+        trace_format: a.trace_format.unwrap_or_default(),
     };
     let plan = sweep::Plan::new(&req)?;
     super::out::check_dir(&plan.dir, "--out")?;

@@ -4,9 +4,9 @@
 //! from above or below) and its table of quantities; `file` reads the TOML file into rules and
 //! validates it; `check` evaluates rules against a run's figures and `record` writes new rules
 //! from a measured run; all are pure. `report` renders the outcome (table, JSON, JUnit). This
-//! module is the I/O edge: it reads run directories (streaming trace.csv) and envelope files, and
-//! runs a scenario for a test. It never changes a run's files except to leave
-//! `envelope.toml` and `check.json` in a run directory it checked after the run.
+//! module is the I/O edge: it reads run directories (streaming trace.csv or trace.parquet) and
+//! envelope files, and runs a scenario for a test. It never changes a run's files except to
+//! leave `envelope.toml` and `check.json` in a run directory it checked after the run.
 //!
 //! A user's own test runs a scenario in the pure-model backend and asserts its envelope:
 //!
@@ -48,6 +48,7 @@ pub use rule::{Limit, PerFollower, Quantity, Rule};
 use crate::error::InputError;
 use crate::record::figures::{Figures, Window};
 use crate::record::series::PlotSeries;
+use crate::record::trace::{CSV_FILE, PARQUET_FILE};
 use crate::record::{Summary, Trace};
 use crate::runner::{self, RunOptions};
 use crate::scenario::Scenario;
@@ -88,8 +89,19 @@ impl RunRecord {
         })
     }
 
-    /// Streams trace.csv into figures on `windows` (and into `series`), and checks that it is the
-    /// trace summary.json was written for: the same followers and steps, and its SHA-256.
+    /// The run's trace file and the digest summary.json gives it: trace.csv, or trace.parquet
+    /// for a run that wrote only that (`--trace-format parquet`).
+    pub fn trace_file(&self) -> (PathBuf, Option<&str>) {
+        let s = &self.summary;
+        match (&s.trace_sha256, &s.trace_parquet_sha256) {
+            (None, Some(d)) => (self.dir.join(PARQUET_FILE), Some(d)),
+            (d, _) => (self.dir.join(CSV_FILE), d.as_deref()),
+        }
+    }
+
+    /// Streams the trace (`trace_file`) into figures on `windows` (and into `series`), and
+    /// checks that it is the trace summary.json was written for: the same followers and steps,
+    /// and its SHA-256.
     pub fn read(
         &self,
         windows: &[Window],
@@ -99,7 +111,9 @@ impl RunRecord {
         let limits = s.followers.iter().map(|f| f.law_force_limits).collect();
         let mut fig =
             Figures::new(s.followers.len(), windows, s.transient_s).with_law_limits(limits);
-        let trace = Trace::read(&self.dir.join("trace.csv"), s.trace_every, |r| {
+        let (path, digest) = self.trace_file();
+        let name = path.file_name().map_or("".into(), |n| n.to_string_lossy());
+        let trace = Trace::read(&path, s.trace_every, |r| {
             fig.push(r);
             if let Some(p) = series.as_deref_mut() {
                 p.push(r);
@@ -112,28 +126,33 @@ impl RunRecord {
                 &summary_path,
                 "steps_recorded",
                 format!(
-                    "does not match trace.csv: summary has {} followers and {} steps, the trace {} and {last}",
+                    "does not match {name}: summary has {} followers and {} steps, the trace {} and {last}",
                     s.followers.len(),
                     s.steps_recorded,
                     trace.followers
                 ),
             ));
         }
-        match &s.trace_sha256 {
-            Some(d) if *d == trace.sha256 => Ok((trace, fig)),
+        let key = if name == PARQUET_FILE {
+            "trace_parquet_sha256"
+        } else {
+            "trace_sha256"
+        };
+        match digest {
+            Some(d) if d == trace.sha256 => Ok((trace, fig)),
             Some(d) => Err(InputError::new(
                 &summary_path,
-                "trace_sha256",
+                key,
                 format!(
-                    "is {d}, but trace.csv beside it has SHA-256 {}: this summary belongs to another trace",
+                    "is {d}, but {name} beside it has SHA-256 {}: this summary belongs to another trace",
                     trace.sha256
                 ),
             )),
             None => Err(InputError::new(
                 &summary_path,
-                "trace_sha256",
+                key,
                 format!(
-                    "is null: the run could not finish trace.csv ({})",
+                    "is null: the run could not finish {name} ({})",
                     s.failure.as_deref().unwrap_or("no failure recorded")
                 ),
             )),

@@ -10,6 +10,7 @@ pub mod fleet;
 pub mod gains;
 pub mod live;
 pub mod manoeuvres;
+pub mod parquet;
 pub mod plots;
 pub mod series;
 pub mod style;
@@ -18,4 +19,4 @@ pub mod supervisor;
 pub mod trace;
 
 pub use summary::Summary;
-pub use trace::{Recorder, Trace, TraceRow};
+pub use trace::{Recorder, Trace, TraceDigests, TraceFormat, TraceRow};

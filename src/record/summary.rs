@@ -137,8 +137,13 @@ pub struct Summary {
     pub ok: bool,
     /// Why the run failed (its error); null when it ran to its end or was interrupted.
     pub failure: Option<String>,
-    /// SHA-256 of trace.csv's bytes, hex; null when trace.csv could not be finished.
+    /// SHA-256 of trace.csv's bytes, hex; null when trace.csv could not be finished or was
+    /// not written (`--trace-format parquet`).
     pub trace_sha256: Option<String>,
+    /// SHA-256 of trace.parquet's bytes, hex; absent when it was not written (or could not be
+    /// finished).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trace_parquet_sha256: Option<String>,
     /// `Scenario::fingerprint` of the scenario (under its comparison law) that made the run.
     pub scenario_fingerprint: String,
     /// trace.csv holds every `trace_every`-th step and the last; the figures are over every step.
@@ -310,8 +315,9 @@ pub struct RunFacts<'a> {
     pub foreign_commands: u64,
     /// Why the run failed (its error), None when it ran to its end or was interrupted.
     pub failure: Option<String>,
-    /// SHA-256 of trace.csv, hex; None when trace.csv could not be finished.
+    /// SHA-256 of each trace file, hex; None for one not written or not finished.
     pub trace_sha256: Option<String>,
+    pub trace_parquet_sha256: Option<String>,
     pub scenario_fingerprint: String,
     pub trace_every: u64,
     /// Whether the scenario has a realism table.
@@ -429,6 +435,7 @@ impl Summary {
             foreign_commands: facts.foreign_commands,
             failure: facts.failure,
             trace_sha256: facts.trace_sha256,
+            trace_parquet_sha256: facts.trace_parquet_sha256,
             scenario_fingerprint: facts.scenario_fingerprint,
             trace_every: facts.trace_every,
             realism,
@@ -628,6 +635,7 @@ mod tests {
             foreign_commands: 0,
             failure: None,
             trace_sha256: None,
+            trace_parquet_sha256: None,
             scenario_fingerprint: String::new(),
             trace_every: 1,
             realism_on: false,

@@ -1,9 +1,10 @@
 //! trace.csv: one row per vehicle per step, with the measurement as sent and the command as applied.
-//! Written as the run goes (every K-th step and the last) and streamed back; never held whole.
+//! Written as the run goes (every K-th step and the last), beside or instead of trace.parquet
+//! (record/parquet.rs), and streamed back; never held whole.
 
 use std::fs::File;
 use std::io::{Read, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
@@ -187,20 +188,15 @@ impl Trace {
         Self::read(path, 1, |_| {})
     }
 
-    /// Streams trace.csv row by row into `on_row`, checking that it holds whole steps 0,
-    /// `every`, 2 `every`, ... (and the last step recorded); a malformed or truncated file is an
-    /// input error. An empty file is a trace of no steps.
+    /// Streams a trace (trace.csv, or trace.parquet by its extension) row by row into `on_row`,
+    /// checking that it holds whole steps 0, `every`, 2 `every`, ... (and the last step
+    /// recorded); a malformed or truncated file is an input error. An empty file is a trace of
+    /// no steps.
     pub fn read(
         path: &Path,
         every: u64,
         mut on_row: impl FnMut(&TraceRow),
     ) -> Result<Self, InputError> {
-        let file = File::open(path)
-            .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?;
-        let mut hashing = HashingReader {
-            inner: file,
-            hasher: Sha256::new(),
-        };
         let mut order = Order {
             every: every.max(1),
             vehicles: None,
@@ -209,37 +205,19 @@ impl Trace {
             steps: 0,
             off_grid: false,
         };
-        {
-            let mut reader = csv::Reader::from_reader(&mut hashing);
-            let mut row = csv::StringRecord::new();
-            let headers = reader
-                .headers()
-                .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?
-                .clone();
-            let mut line = 1;
-            loop {
-                line += 1;
-                let more = reader.read_record(&mut row).map_err(|e| {
-                    InputError::new(path, format!("row {line}"), format!("malformed: {e}"))
-                })?;
-                if !more {
-                    break;
-                }
-                let r: TraceRow = row.deserialize(Some(&headers)).map_err(|e| {
-                    InputError::new(path, format!("row {line}"), format!("malformed: {e}"))
-                })?;
-                let numbers = [r.time_s, r.position_m, r.speed_mps, r.accel_mps2];
-                if numbers.iter().any(|x| !x.is_finite()) {
-                    return Err(InputError::new(
-                        path,
-                        format!("row {line}"),
-                        "non-finite value",
-                    ));
-                }
-                order.next(path, line, &r)?;
-                on_row(&r);
+        let sha256 = for_each_row(path, |line, r| {
+            let numbers = [r.time_s, r.position_m, r.speed_mps, r.accel_mps2];
+            if numbers.iter().any(|x| !x.is_finite()) {
+                return Err(InputError::new(
+                    path,
+                    format!("row {line}"),
+                    "non-finite value",
+                ));
             }
-        }
+            order.next(path, line, r)?;
+            on_row(r);
+            Ok(())
+        })?;
         let vehicles = order.vehicles.unwrap_or(order.next_vehicle);
         if order.step.is_some() && order.next_vehicle != vehicles {
             return Err(InputError::new(
@@ -255,9 +233,58 @@ impl Trace {
             followers: vehicles.saturating_sub(1) as usize,
             steps: order.steps,
             last_step: order.step,
-            sha256: hex::encode(hashing.hasher.finalize()),
+            sha256,
         })
     }
+}
+
+/// Streams a trace's rows into `on_row`, each with its row number (trace.csv's line); returns
+/// the SHA-256 of the file's bytes, hex. trace.parquet is read by its extension.
+pub fn for_each_row<E: From<InputError>>(
+    path: &Path,
+    on_row: impl FnMut(usize, &TraceRow) -> Result<(), E>,
+) -> Result<String, E> {
+    if path.extension().is_some_and(|e| e == "parquet") {
+        super::parquet::for_each_row(path, on_row)?;
+        return Ok(super::parquet::file_sha256(path)?);
+    }
+    csv_rows(path, on_row)
+}
+
+/// trace.csv's rows, hashed as they are read.
+fn csv_rows<E: From<InputError>>(
+    path: &Path,
+    mut on_row: impl FnMut(usize, &TraceRow) -> Result<(), E>,
+) -> Result<String, E> {
+    let file = File::open(path)
+        .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?;
+    let mut hashing = HashingReader {
+        inner: file,
+        hasher: Sha256::new(),
+    };
+    {
+        let mut reader = csv::Reader::from_reader(&mut hashing);
+        let mut row = csv::StringRecord::new();
+        let headers = reader
+            .headers()
+            .map_err(|e| InputError::new(path, "(file)", format!("cannot read: {e}")))?
+            .clone();
+        let mut line = 1;
+        loop {
+            line += 1;
+            let more = reader.read_record(&mut row).map_err(|e| {
+                InputError::new(path, format!("row {line}"), format!("malformed: {e}"))
+            })?;
+            if !more {
+                break;
+            }
+            let r: TraceRow = row.deserialize(Some(&headers)).map_err(|e| {
+                InputError::new(path, format!("row {line}"), format!("malformed: {e}"))
+            })?;
+            on_row(line, &r)?;
+        }
+    }
+    Ok(hex::encode(hashing.hasher.finalize()))
 }
 
 /// What the recorder needs to know of each follower beyond its measurement and command.
@@ -363,56 +390,150 @@ fn push_row(out: &mut Vec<u8>, r: &TraceRow) {
     out.push(b'\n');
 }
 
-/// Steps of rows handed to the writer thread at a time.
-const BATCH_STEPS: usize = 128;
+/// Which trace files a run writes.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TraceFormat {
+    /// trace.csv
+    #[default]
+    Csv,
+    /// trace.parquet (zstd-compressed), no trace.csv
+    Parquet,
+    /// trace.csv and trace.parquet
+    Both,
+}
+
+impl TraceFormat {
+    pub fn csv(self) -> bool {
+        self != TraceFormat::Parquet
+    }
+
+    pub fn parquet(self) -> bool {
+        self != TraceFormat::Csv
+    }
+
+    /// The name --trace-format takes.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TraceFormat::Csv => "csv",
+            TraceFormat::Parquet => "parquet",
+            TraceFormat::Both => "both",
+        }
+    }
+
+    /// How many trace files a run writes.
+    pub fn files(self) -> u64 {
+        u64::from(self.csv()) + u64::from(self.parquet())
+    }
+}
+
+/// The trace file names in a run directory.
+pub const CSV_FILE: &str = "trace.csv";
+pub const PARQUET_FILE: &str = "trace.parquet";
+
+/// The SHA-256 of each trace file written, hex.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TraceDigests {
+    pub csv: Option<String>,
+    pub parquet: Option<String>,
+}
+
+/// One trace file's encoder, on the writer thread: it is handed the rows batch by batch.
+pub(super) trait Encoder: Send {
+    /// Encodes and writes `rows`.
+    fn rows(&mut self, rows: &[TraceRow]) -> anyhow::Result<()>;
+    /// Completes the file and returns the SHA-256 of its bytes, hex.
+    fn finish(self: Box<Self>) -> anyhow::Result<String>;
+}
+
 /// Bytes formatted before they are hashed and written.
 const CHUNK_BYTES: usize = 1 << 20;
 
-/// trace.csv's writer thread: it formats the rows it is sent, hashes and writes the bytes, and
-/// returns the digest once the sender hangs up (or the first I/O error).
+/// trace.csv: formats rows, then hashes and writes the bytes a chunk at a time.
+struct CsvEncoder {
+    path: PathBuf,
+    file: File,
+    hasher: Sha256,
+    buf: Vec<u8>,
+    header: bool,
+}
+
+impl CsvEncoder {
+    fn create(path: &Path) -> anyhow::Result<Self> {
+        let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            file,
+            hasher: Sha256::new(),
+            buf: Vec::with_capacity(CHUNK_BYTES + 64 * 1024),
+            header: true,
+        })
+    }
+
+    fn write(&mut self) -> anyhow::Result<()> {
+        self.hasher.update(&self.buf[..]);
+        self.file
+            .write_all(&self.buf)
+            .with_context(|| format!("writing {}", self.path.display()))?;
+        self.buf.clear();
+        Ok(())
+    }
+}
+
+impl Encoder for CsvEncoder {
+    fn rows(&mut self, rows: &[TraceRow]) -> anyhow::Result<()> {
+        if std::mem::take(&mut self.header) && !rows.is_empty() {
+            self.buf.extend_from_slice(HEADER.as_bytes());
+        }
+        for r in rows {
+            push_row(&mut self.buf, r);
+            if self.buf.len() >= CHUNK_BYTES {
+                self.write()?;
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(mut self: Box<Self>) -> anyhow::Result<String> {
+        self.write()?;
+        self.file
+            .sync_all()
+            .with_context(|| format!("writing {}", self.path.display()))?;
+        Ok(hex::encode(self.hasher.finalize()))
+    }
+}
+
+/// Steps of rows handed to the writer thread at a time.
+const BATCH_STEPS: usize = 128;
+
+/// The trace writer thread: it hands the rows it is sent to every encoder, and returns their
+/// digests once the sender hangs up (or the first error, which names the file).
 struct Sink {
     tx: Option<SyncSender<Vec<TraceRow>>>,
     /// Emptied batches coming back, for reuse.
     back: Receiver<Vec<TraceRow>>,
-    thread: Option<JoinHandle<std::io::Result<String>>>,
+    thread: Option<JoinHandle<anyhow::Result<Vec<String>>>>,
     batch: Vec<TraceRow>,
     batch_rows: usize,
 }
 
 impl Sink {
-    fn spawn(mut file: File, batch_rows: usize) -> anyhow::Result<Self> {
+    fn spawn(mut encoders: Vec<Box<dyn Encoder>>, batch_rows: usize) -> anyhow::Result<Self> {
         let (tx, rx) = mpsc::sync_channel::<Vec<TraceRow>>(4);
         let (back_tx, back) = mpsc::channel();
         let thread = std::thread::Builder::new()
-            .name("trace.csv".into())
-            .spawn(move || -> std::io::Result<String> {
-                let mut hasher = Sha256::new();
-                let mut buf = Vec::with_capacity(CHUNK_BYTES + 64 * 1024);
-                let mut write = |buf: &mut Vec<u8>| -> std::io::Result<()> {
-                    hasher.update(&buf[..]);
-                    file.write_all(buf)?;
-                    buf.clear();
-                    Ok(())
-                };
-                let mut header = true;
+            .name("trace writer".into())
+            .spawn(move || -> anyhow::Result<Vec<String>> {
                 for mut batch in rx {
-                    if std::mem::take(&mut header) && !batch.is_empty() {
-                        buf.extend_from_slice(HEADER.as_bytes());
-                    }
-                    for r in &batch {
-                        push_row(&mut buf, r);
-                        if buf.len() >= CHUNK_BYTES {
-                            write(&mut buf)?;
-                        }
+                    for e in &mut encoders {
+                        e.rows(&batch)?;
                     }
                     batch.clear();
                     let _ = back_tx.send(batch);
                 }
-                write(&mut buf)?;
-                file.sync_all()?;
-                Ok(hex::encode(hasher.finalize()))
+                encoders.into_iter().map(|e| e.finish()).collect()
             })
-            .context("starting the trace.csv writer")?;
+            .context("starting the trace writer")?;
         Ok(Self {
             tx: Some(tx),
             back,
@@ -422,12 +543,12 @@ impl Sink {
         })
     }
 
-    /// The thread's I/O error, once it has stopped early.
+    /// The thread's error, once it has stopped early.
     fn failed(&mut self) -> anyhow::Error {
         self.tx = None;
         match self.thread.take().map(JoinHandle::join) {
-            Some(Ok(Err(e))) => anyhow::Error::new(e).context("writing trace.csv"),
-            _ => anyhow!("writing trace.csv: the writer thread stopped"),
+            Some(Ok(Err(e))) => e,
+            _ => anyhow!("writing the trace: the writer thread stopped"),
         }
     }
 
@@ -451,22 +572,21 @@ impl Sink {
         Ok(())
     }
 
-    /// Sends what is left, waits for the thread and returns the digest.
-    fn finish(&mut self) -> anyhow::Result<String> {
+    /// Sends what is left, waits for the thread and returns the digests, in encoder order.
+    fn finish(&mut self) -> anyhow::Result<Vec<String>> {
         if !self.batch.is_empty() {
             self.send()?;
         }
         self.tx = None;
         match self.thread.take().map(JoinHandle::join) {
-            Some(Ok(Ok(digest))) => Ok(digest),
-            Some(Ok(Err(e))) => Err(anyhow::Error::new(e).context("writing trace.csv")),
-            _ => Err(anyhow!("writing trace.csv: the writer thread stopped")),
+            Some(Ok(result)) => result,
+            _ => Err(anyhow!("writing the trace: the writer thread stopped")),
         }
     }
 }
 
 impl Drop for Sink {
-    /// A recorder dropped without `finish` still leaves what it was sent in the file.
+    /// A recorder dropped without `finish` still leaves what it was sent in the files.
     fn drop(&mut self) {
         if !self.batch.is_empty() {
             let _ = self.send();
@@ -478,53 +598,84 @@ impl Drop for Sink {
     }
 }
 
-/// Writes trace.csv as the run goes, every `every`-th step and the last, hashing what it writes;
-/// it keeps only the current step's rows. Formatting, hashing and writing happen on a thread of
-/// their own; a write error fails the run (at a later step or at `finish`). Without a file it
-/// only builds each step's rows.
+/// Writes the trace files as the run goes, every `every`-th step and the last, hashing what it
+/// writes; it keeps only the current step's rows. Formatting, hashing and writing happen on a
+/// thread of their own; a write error fails the run (at a later step or at `finish`). Without
+/// a folder it only builds each step's rows.
 pub struct Recorder {
     sink: Option<Sink>,
+    format: TraceFormat,
     followers: Vec<FollowerRecord>,
     control_period_s: f64,
     every: u64,
-    /// The current step's rows, and whether they are in the file.
+    /// The current step's rows, and whether they are in the files.
     rows: Vec<TraceRow>,
     written: bool,
-    /// The digest, once `finish` has run.
-    digest: Option<String>,
+    /// The digests, once `finish` has run.
+    digests: Option<TraceDigests>,
 }
 
 /// An upper bound on the bytes of one trace.csv row: 18 floats of at most 24 characters (the
 /// shortest round-trip form), a u64 step, a u32 vehicle, the longest law, status and mode
-/// names, three booleans and 25 commas and a newline.
+/// names, three booleans and 25 commas and a newline. It bounds a trace.parquet row too
+/// (at most 8 bytes a number and the same names, before compression).
 pub const MAX_ROW_BYTES: u64 = 18 * 24 + 20 + 10 + 24 + 32 + 24 + 3 * 5 + 26;
 
+/// Removes a trace file an earlier run left in the folder, so that the folder holds only this
+/// run's traces.
+fn remove_stale(path: &Path) -> anyhow::Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e).with_context(|| format!("removing the earlier {}", path.display()))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The encoders of `format`'s files in `dir`, trace.csv first.
+fn encoders(dir: &Path, format: TraceFormat) -> anyhow::Result<Vec<Box<dyn Encoder>>> {
+    let (csv, parquet) = (dir.join(CSV_FILE), dir.join(PARQUET_FILE));
+    let mut out: Vec<Box<dyn Encoder>> = Vec::new();
+    if format.csv() {
+        out.push(Box::new(CsvEncoder::create(&csv)?));
+    } else {
+        remove_stale(&csv)?;
+    }
+    if format.parquet() {
+        out.push(Box::new(super::parquet::ParquetEncoder::create(&parquet)?));
+    } else {
+        remove_stale(&parquet)?;
+    }
+    Ok(out)
+}
+
 impl Recorder {
-    /// Creates `path` (when given) for the given followers, in follower order, recording every
-    /// `every`-th step.
+    /// Creates the trace files of `format` in `dir` (when given) for the given followers, in
+    /// follower order, recording every `every`-th step.
     pub fn create(
-        path: Option<&Path>,
+        dir: Option<&Path>,
+        format: TraceFormat,
         followers: Vec<FollowerRecord>,
         control_period_s: f64,
         every: u64,
     ) -> anyhow::Result<Self> {
-        let sink = match path {
-            Some(path) => {
-                let file =
-                    File::create(path).with_context(|| format!("creating {}", path.display()))?;
-                Some(Sink::spawn(file, BATCH_STEPS * (followers.len() + 1))?)
-            }
+        let sink = match dir {
+            Some(dir) => Some(Sink::spawn(
+                encoders(dir, format)?,
+                BATCH_STEPS * (followers.len() + 1),
+            )?),
             None => None,
         };
         let blank = TraceRow::BLANK;
         Ok(Self {
             sink,
+            format,
             rows: vec![blank; followers.len() + 1],
             followers,
             control_period_s,
             every: every.max(1),
             written: true,
-            digest: None,
+            digests: None,
         })
     }
 
@@ -606,18 +757,26 @@ impl Recorder {
         Ok(())
     }
 
-    /// Writes the last step if it is not in the file yet, flushes trace.csv to disk and returns
-    /// the SHA-256 of its bytes, hex; None without a file.
-    pub fn finish(&mut self) -> anyhow::Result<Option<String>> {
+    /// Writes the last step if it is not in the files yet, flushes them to disk (trace.parquet
+    /// renamed into place) and returns the SHA-256 of their bytes, hex; none without a folder.
+    pub fn finish(&mut self) -> anyhow::Result<TraceDigests> {
         if !self.written {
             self.write_step()?;
         }
-        if self.digest.is_none() {
+        if self.digests.is_none() {
+            let mut digests = TraceDigests::default();
             if let Some(sink) = &mut self.sink {
-                self.digest = Some(sink.finish()?);
+                let mut each = sink.finish()?.into_iter();
+                if self.format.csv() {
+                    digests.csv = each.next();
+                }
+                if self.format.parquet() {
+                    digests.parquet = each.next();
+                }
             }
+            self.digests = Some(digests);
         }
-        Ok(self.digest.clone())
+        Ok(self.digests.clone().unwrap_or_default())
     }
 }
 
@@ -710,8 +869,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rows_are_the_bytes_csv_wrote() {
+    /// Rows with every column filled or empty, every law, status and mode, and awkward floats.
+    fn varied_rows() -> Vec<TraceRow> {
         let full = TraceRow {
             step: 12,
             time_s: 0.012,
@@ -775,6 +934,12 @@ mod tests {
                 ..full.clone()
             });
         }
+        rows
+    }
+
+    #[test]
+    fn rows_are_the_bytes_csv_wrote() {
+        let rows = varied_rows();
         let mut ours = HEADER.as_bytes().to_vec();
         for r in &rows {
             push_row(&mut ours, r);
@@ -788,8 +953,9 @@ mod tests {
     #[test]
     fn the_recorder_writes_what_csv_wrote_and_hashes_it() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("trace.csv");
-        let mut rec = Recorder::create(Some(&path), vec![], 0.001, 1).unwrap();
+        let path = dir.path().join(CSV_FILE);
+        let mut rec =
+            Recorder::create(Some(dir.path()), TraceFormat::Csv, vec![], 0.001, 1).unwrap();
         let mut rows = Vec::new();
         for k in 0..1000u64 {
             let r = TraceRow {
@@ -803,16 +969,88 @@ mod tests {
             rec.write_step().unwrap();
             rows.push(r);
         }
-        let digest = rec.finish().unwrap().unwrap();
+        let digest = rec.finish().unwrap().csv.unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(bytes, csv_bytes(&rows));
         assert_eq!(digest, hex::encode(Sha256::digest(&bytes)));
-        assert_eq!(rec.finish().unwrap(), Some(digest));
+        assert_eq!(rec.finish().unwrap().csv, Some(digest));
         // No rows, no header: an empty file, as before.
-        let empty = dir.path().join("empty.csv");
-        let mut rec = Recorder::create(Some(&empty), vec![], 0.001, 1).unwrap();
+        let empty = tempfile::tempdir().unwrap();
+        let mut rec =
+            Recorder::create(Some(empty.path()), TraceFormat::Csv, vec![], 0.001, 1).unwrap();
         rec.finish().unwrap();
-        assert!(std::fs::read(&empty).unwrap().is_empty());
+        assert!(std::fs::read(empty.path().join(CSV_FILE))
+            .unwrap()
+            .is_empty());
+    }
+
+    /// `format`'s files of `rows` in `dir`, written as the recorder's thread writes them.
+    fn write_files(dir: &Path, format: TraceFormat, rows: &[TraceRow]) -> Vec<String> {
+        let mut digests = Vec::new();
+        for mut e in encoders(dir, format).unwrap() {
+            e.rows(&rows[..3]).unwrap();
+            e.rows(&rows[3..]).unwrap();
+            digests.push(e.finish().unwrap());
+        }
+        digests
+    }
+
+    /// A trace file's rows read back, as text (NaN equals NaN, -0 differs from 0).
+    fn read_back(path: &Path) -> (Vec<String>, String) {
+        let mut rows = Vec::new();
+        let digest = for_each_row(path, |_, r| {
+            rows.push(format!("{r:?}"));
+            Ok::<_, InputError>(())
+        })
+        .unwrap();
+        (rows, digest)
+    }
+
+    #[test]
+    fn trace_parquet_holds_the_rows_of_trace_csv_and_the_same_rows_give_the_same_bytes() {
+        assert_eq!(
+            format!("{}\n", super::super::parquet::column_names()),
+            HEADER
+        );
+        let rows = varied_rows();
+        let want: Vec<String> = rows.iter().map(|r| format!("{r:?}")).collect();
+        let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let digests = write_files(a.path(), TraceFormat::Both, &rows);
+        let (csv, csv_digest) = read_back(&a.path().join(CSV_FILE));
+        let (parquet, parquet_digest) = read_back(&a.path().join(PARQUET_FILE));
+        assert_eq!(digests, [csv_digest, parquet_digest.clone()]);
+        assert_eq!(parquet, want);
+        assert_eq!(csv, want);
+        write_files(b.path(), TraceFormat::Parquet, &rows);
+        let bytes = |d: &Path| std::fs::read(d.join(PARQUET_FILE)).unwrap();
+        assert_eq!(bytes(a.path()), bytes(b.path()));
+        // Only the finished files: no temporary file left, and no trace.csv where none was asked.
+        let names = |d: &Path| -> Vec<String> {
+            let mut n: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            n.sort();
+            n
+        };
+        assert_eq!(names(a.path()), [CSV_FILE, PARQUET_FILE]);
+        assert_eq!(names(b.path()), [PARQUET_FILE]);
+        // A writer that never finishes leaves no trace.parquet.
+        let c = tempfile::tempdir().unwrap();
+        let mut e = encoders(c.path(), TraceFormat::Parquet).unwrap();
+        e[0].rows(&rows).unwrap();
+        drop(e);
+        assert!(names(c.path()).is_empty(), "{:?}", names(c.path()));
+    }
+
+    #[test]
+    fn a_file_that_is_not_a_trace_parquet_is_refused_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(PARQUET_FILE);
+        std::fs::write(&path, "step,time_s\n0,0\n").unwrap();
+        let e = Trace::read(&path, 1, |_| {}).unwrap_err();
+        assert!(e.to_string().contains("trace.parquet"), "{e}");
+        assert!(e.reason.contains("malformed Parquet"), "{e}");
     }
 
     #[test]

@@ -48,9 +48,11 @@ pub struct Job {
     pub law: Option<String>,
     pub grid: Grid,
     pub backend: Backend,
-    /// Write each run's trace.csv and summary.json under `<dir>/<run>/`.
+    /// Write each run's trace and summary.json under `<dir>/<run>/`.
     pub traces: Option<PathBuf>,
     pub trace_every: u64,
+    #[serde(default)]
+    pub trace_format: crate::record::TraceFormat,
 }
 
 impl Job {
@@ -76,6 +78,7 @@ pub fn run_point(
     let opts = RunOptions {
         out_dir: job.traces.as_ref().map(|d| d.join(point.run.to_string())),
         trace_every: job.trace_every,
+        trace_format: job.trace_format,
         ..RunOptions::in_memory(stop)
     };
     let mut transport = LocalTransport::new(crate::assemble::onboard(&scenario));

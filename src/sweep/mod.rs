@@ -40,6 +40,8 @@ pub struct Request {
     pub out: Option<PathBuf>,
     /// Write each run's trace, every K-th step.
     pub trace_every: Option<u64>,
+    /// Which trace files, with traces.
+    pub trace_format: crate::record::TraceFormat,
 }
 
 /// A sweep ready to run: every point's scenario checked.
@@ -78,6 +80,7 @@ impl Plan {
             backend: req.backend,
             traces: None,
             trace_every: req.trace_every.unwrap_or(1),
+            trace_format: req.trace_format,
         };
         for settings in grid.settings() {
             let point = Point {

@@ -23,6 +23,7 @@ mod laws_in_sumo;
 mod manoeuvres;
 mod modules;
 mod paper_claims;
+mod parquet;
 mod properties;
 mod python_examples;
 mod realism;

@@ -28,6 +28,7 @@ const RUN_HERE: &[&str] = &[
     "cc_reference.py",
     "cc_probe.py",
     "getters_vs_subscriptions.py",
+    "read_trace.py",
 ];
 /// A hung example fails instead of blocking the suite; no test asserts how fast one is.
 const LIMIT: Duration = Duration::from_secs(300);
@@ -77,6 +78,8 @@ fn run_python(python: &Path, args: &[&str], cwd: &Path, what: &str) -> Ran {
         .current_dir(cwd)
         .env_remove("PYTHONPATH")
         .env("PYTHONDONTWRITEBYTECODE", "1")
+        // The binary under test, for examples that make a run (read_trace.py).
+        .env("PLATOON_BIN", env!("CARGO_BIN_EXE_platoon"))
         .stdin(Stdio::null())
         .stdout(File::create(&out).expect("stdout file"))
         .stderr(File::create(&err).expect("stderr file"))
@@ -146,6 +149,11 @@ fn cc_reference_matches_sumos_cc_model() {
 #[test]
 fn cc_probe_findings_hold() {
     example("cc_probe.py");
+}
+
+#[test]
+fn read_trace_reads_trace_parquet_with_pandas_and_polars() {
+    example("read_trace.py");
 }
 
 #[test]

@@ -16,14 +16,7 @@ const ENVELOPE: &str = "sumo_scenarios/paper_straight/eps_0_1.envelope.toml";
 
 /// A copy of the paper scenario in `dir` as `<stem>.toml`, with whole lines replaced.
 fn paper_copy(dir: &Path, stem: &str, replace: &[(&str, &str)]) -> PathBuf {
-    let mut text = std::fs::read_to_string(root().join(PAPER)).unwrap();
-    for (from, to) in replace {
-        assert!(text.contains(from), "fixture lacks {from:?}");
-        text = text.replacen(from, to, 1);
-    }
-    let path = dir.join(format!("{stem}.toml"));
-    std::fs::write(&path, text).unwrap();
-    path
+    common::edited_copy(&root().join(PAPER), dir, stem, replace)
 }
 
 fn s(p: &Path) -> &str {

@@ -375,6 +375,7 @@ impl Tuner {
             backend: Backend::Pure,
             traces: None,
             trace_every: 1,
+            trace_format: Default::default(),
         }
     }
 

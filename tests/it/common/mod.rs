@@ -70,3 +70,25 @@ pub fn expect_bad_input(out: &Output, names: &[&str]) {
         assert!(err.contains(n), "message lacks {n:?}: {err}");
     }
 }
+
+/// A copy of the scenario `src` in `dir` as `<stem>.toml`, with whole lines replaced.
+pub fn edited_copy(src: &Path, dir: &Path, stem: &str, replace: &[(&str, &str)]) -> PathBuf {
+    let mut text = std::fs::read_to_string(src).unwrap();
+    for (from, to) in replace {
+        assert!(text.contains(from), "fixture lacks {from:?}");
+        text = text.replacen(from, to, 1);
+    }
+    let path = dir.join(format!("{stem}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Every record batch of a trace.parquet, read with the parquet crate's own Arrow reader.
+pub fn parquet_batches(path: &Path) -> Vec<arrow_array::RecordBatch> {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .and_then(|b| b.build())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .map(|b| b.expect("a record batch"))
+        .collect()
+}
