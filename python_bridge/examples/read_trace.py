@@ -33,12 +33,14 @@ def short_run(tmp: Path) -> Path:
     scenario.write_text(text)
     binary = os.environ.get("PLATOON_BIN", str(REPO / "target" / "release" / "platoon"))
     run = tmp / "run"
-    subprocess.run(
+    done = subprocess.run(
         [binary, "sim", str(scenario), "--out", str(run), "--trace-format", "both",
          "--no-plots", "--quiet"],
-        check=True,
         stdout=subprocess.DEVNULL,
     )
+    # Exit 1: the run ended but missed the scenario's 15 s objectives, as 2 s must.
+    if done.returncode not in (0, 1) or not (run / "trace.parquet").is_file():
+        raise RuntimeError(f"{binary} sim exited {done.returncode} without a trace.parquet")
     return run
 
 

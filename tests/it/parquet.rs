@@ -174,18 +174,22 @@ fn a_run_with_only_trace_parquet_is_read_back_as_its_trace_csv_twin_is() {
         rules.join("\n")
     };
     let (from_csv, from_parquet) = (record(&csv), record(&parquet));
-    assert!(from_csv.contains("max_abs_error_m"), "{from_csv}");
+    assert!(from_csv.contains("[[spacing_error]]"), "{from_csv}");
     assert_eq!(from_parquet, from_csv);
-    // A trace.parquet that is not the summary's is refused, naming both.
+    // Another seed's trace.parquet, of the same shape, is refused: it is not the summary's.
+    let reseeded = edited_copy(&sc, dir.path(), "reseeded", &[("seed = 2024", "seed = 7")]);
     let other = dir.path().join("other");
-    sim(
-        &sc,
-        &other,
-        &["--trace-format", "parquet", "--trace-every", "2"],
-    );
+    sim(&reseeded, &other, &["--trace-format", "parquet"]);
     std::fs::copy(other.join("trace.parquet"), parquet.join("trace.parquet")).unwrap();
     let o = platoon(&["envelope", "record", parquet.to_str().unwrap()]);
-    common::expect_bad_input(&o, &["summary.json", "trace.parquet"]);
+    common::expect_bad_input(
+        &o,
+        &[
+            "summary.json",
+            "trace_parquet_sha256",
+            "trace.parquet beside it",
+        ],
+    );
 }
 
 /// Steps in a trace.parquet, in order, one per row.
@@ -314,4 +318,34 @@ fn pandas_and_polars_read_trace_parquet_as_trace_csv_holds_it() {
     assert_eq!(leaders, 2001, "one leader row a step");
     assert_eq!(got["pandas"], want, "{}", show(&o));
     assert_eq!(got["polars"], want, "{}", show(&o));
+}
+
+#[test]
+fn a_trace_parquet_that_cannot_be_written_fails_the_run_naming_it_and_leaves_no_partial_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = short_paper(dir.path());
+    let run = dir.path().join("run");
+    // A folder where the finished file must go: the rename onto it fails.
+    std::fs::create_dir_all(run.join("trace.parquet/in_the_way")).unwrap();
+    let o = platoon(&[
+        "sim",
+        sc.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--no-plots",
+        "--quiet",
+        "--trace-format",
+        "parquet",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(run.join("trace.parquet").to_str().unwrap()),
+        "{err}"
+    );
+    let s = summary(&run);
+    assert!(!s.ok && s.trace_parquet_sha256.is_none(), "{:?}", s.failure);
+    assert!(s.failure.unwrap().contains("trace.parquet"));
+    assert_eq!(traces_in(&run), ["trace.parquet"], "no temporary file left");
+    assert!(run.join("trace.parquet").is_dir());
 }
