@@ -56,7 +56,10 @@ const COLUMNS: [(&str, Column); 26] = {
             "law",
             Name(
                 |r| r.law.map(|l| l.as_str()),
-                |r, s| Ok(r.law = Some(parse_name(s)?)),
+                |r, s| {
+                    r.law = Some(parse_name(s)?);
+                    Ok(())
+                },
             ),
         ),
         ("present", Bool(|r| r.present, |r, x| r.present = x)),
@@ -97,7 +100,10 @@ const COLUMNS: [(&str, Column); 26] = {
             "command_status",
             Name(
                 |r| r.command_status.map(|c| c.as_str()),
-                |r, s| Ok(r.command_status = Some(parse_name(s)?)),
+                |r, s| {
+                    r.command_status = Some(parse_name(s)?);
+                    Ok(())
+                },
             ),
         ),
         (
@@ -132,7 +138,10 @@ const COLUMNS: [(&str, Column); 26] = {
             "mode",
             Name(
                 |r| r.mode.map(|m| m.as_str()),
-                |r, s| Ok(r.mode = Some(parse_name(s)?)),
+                |r, s| {
+                    r.mode = Some(parse_name(s)?);
+                    Ok(())
+                },
             ),
         ),
     ]

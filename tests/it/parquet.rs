@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use arrow_array::{Array, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
 use sha2::{Digest, Sha256};
 
-use common::{edited_copy, parquet_batches, platoon, root, scenario, show, summary};
+use common::{edited_copy, parquet_batches, platoon, scenario, show, summary, venv_python};
 
 /// Scenario `rel` (the paper's 15 s, 8 followers) cut to 2 s, 2001 steps of 9 vehicles, with
 /// objectives it holds, in `dir`.
@@ -255,21 +255,6 @@ fn compare_passes_trace_every_and_trace_format_to_each_laws_run() {
             row["law"]
         );
     }
-}
-
-/// The venv's python, or None when it is missing and PLATOON_REQUIRE_PYTHON is unset.
-fn venv_python() -> Option<PathBuf> {
-    let python = root().join(".venv/bin/python");
-    if python.exists() {
-        return Some(python);
-    }
-    assert!(
-        std::env::var_os("PLATOON_REQUIRE_PYTHON").is_none(),
-        "{} missing: run `make venv`",
-        python.display()
-    );
-    eprintln!("skipped: {} missing (run `make venv`)", python.display());
-    None
 }
 
 /// Reads trace.parquet with pandas and with polars and prints, for each, the rows, the columns

@@ -12,11 +12,11 @@ use crate::common;
 
 use std::collections::BTreeSet;
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use common::root;
+use common::{root, venv_python};
 
 /// Examples run elsewhere, with the test that runs them.
 const RUN_ELSEWHERE: &[(&str, &str)] = &[("watch_platoon.py", "tests/it/zenoh_python.rs")];
@@ -32,21 +32,6 @@ const RUN_HERE: &[&str] = &[
 ];
 /// A hung example fails instead of blocking the suite; no test asserts how fast one is.
 const LIMIT: Duration = Duration::from_secs(300);
-
-/// The venv's python, or None when it is missing and PLATOON_REQUIRE_PYTHON is unset.
-fn venv_python() -> Option<PathBuf> {
-    let python = root().join(".venv/bin/python");
-    if python.exists() {
-        return Some(python);
-    }
-    assert!(
-        std::env::var_os("PLATOON_REQUIRE_PYTHON").is_none(),
-        "{} missing: run `make venv` (bash python_bridge/setup_venv.sh)",
-        python.display()
-    );
-    eprintln!("skipped: {} missing (run `make venv`)", python.display());
-    None
-}
 
 /// What a finished child printed.
 struct Ran {

@@ -92,3 +92,18 @@ pub fn parquet_batches(path: &Path) -> Vec<arrow_array::RecordBatch> {
         .map(|b| b.expect("a record batch"))
         .collect()
 }
+
+/// The venv's python, or None when it is missing and PLATOON_REQUIRE_PYTHON is unset.
+pub fn venv_python() -> Option<PathBuf> {
+    let python = root().join(".venv/bin/python");
+    if python.exists() {
+        return Some(python);
+    }
+    assert!(
+        std::env::var_os("PLATOON_REQUIRE_PYTHON").is_none(),
+        "{} missing: run `make venv` (bash python_bridge/setup_venv.sh)",
+        python.display()
+    );
+    eprintln!("skipped: {} missing (run `make venv`)", python.display());
+    None
+}
