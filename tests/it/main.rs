@@ -24,6 +24,7 @@ mod manoeuvres;
 mod modules;
 mod out_folders;
 mod paper_claims;
+mod parquet;
 mod properties;
 mod python_examples;
 mod realism;

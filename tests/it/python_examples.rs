@@ -12,11 +12,11 @@ use crate::common;
 
 use std::collections::BTreeSet;
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use common::root;
+use common::{root, venv_python};
 
 /// Examples run elsewhere, with the test that runs them.
 const RUN_ELSEWHERE: &[(&str, &str)] = &[("watch_platoon.py", "tests/it/zenoh_python.rs")];
@@ -28,24 +28,10 @@ const RUN_HERE: &[&str] = &[
     "cc_reference.py",
     "cc_probe.py",
     "getters_vs_subscriptions.py",
+    "read_trace.py",
 ];
 /// A hung example fails instead of blocking the suite; no test asserts how fast one is.
 const LIMIT: Duration = Duration::from_secs(300);
-
-/// The venv's python, or None when it is missing and PLATOON_REQUIRE_PYTHON is unset.
-fn venv_python() -> Option<PathBuf> {
-    let python = root().join(".venv/bin/python");
-    if python.exists() {
-        return Some(python);
-    }
-    assert!(
-        std::env::var_os("PLATOON_REQUIRE_PYTHON").is_none(),
-        "{} missing: run `make venv` (bash python_bridge/setup_venv.sh)",
-        python.display()
-    );
-    eprintln!("skipped: {} missing (run `make venv`)", python.display());
-    None
-}
 
 /// What a finished child printed.
 struct Ran {
@@ -77,6 +63,8 @@ fn run_python(python: &Path, args: &[&str], cwd: &Path, what: &str) -> Ran {
         .current_dir(cwd)
         .env_remove("PYTHONPATH")
         .env("PYTHONDONTWRITEBYTECODE", "1")
+        // The binary under test, for examples that make a run (read_trace.py).
+        .env("PLATOON_BIN", env!("CARGO_BIN_EXE_platoon"))
         .stdin(Stdio::null())
         .stdout(File::create(&out).expect("stdout file"))
         .stderr(File::create(&err).expect("stderr file"))
@@ -146,6 +134,11 @@ fn cc_reference_matches_sumos_cc_model() {
 #[test]
 fn cc_probe_findings_hold() {
     example("cc_probe.py");
+}
+
+#[test]
+fn read_trace_reads_trace_parquet_with_pandas_and_polars() {
+    example("read_trace.py");
 }
 
 #[test]

@@ -189,6 +189,7 @@ fn job(path: &Path, text: &str, grid: Grid) -> Job {
         backend: Backend::Pure,
         traces: None,
         trace_every: 1,
+        trace_format: Default::default(),
     }
 }
 

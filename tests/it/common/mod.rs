@@ -70,3 +70,40 @@ pub fn expect_bad_input(out: &Output, names: &[&str]) {
         assert!(err.contains(n), "message lacks {n:?}: {err}");
     }
 }
+
+/// A copy of the scenario `src` in `dir` as `<stem>.toml`, with whole lines replaced.
+pub fn edited_copy(src: &Path, dir: &Path, stem: &str, replace: &[(&str, &str)]) -> PathBuf {
+    let mut text = std::fs::read_to_string(src).unwrap();
+    for (from, to) in replace {
+        assert!(text.contains(from), "fixture lacks {from:?}");
+        text = text.replacen(from, to, 1);
+    }
+    let path = dir.join(format!("{stem}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Every record batch of a trace.parquet, read with the parquet crate's own Arrow reader.
+pub fn parquet_batches(path: &Path) -> Vec<arrow_array::RecordBatch> {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .and_then(|b| b.build())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .map(|b| b.expect("a record batch"))
+        .collect()
+}
+
+/// The venv's python, or None when it is missing and PLATOON_REQUIRE_PYTHON is unset.
+pub fn venv_python() -> Option<PathBuf> {
+    let python = root().join(".venv/bin/python");
+    if python.exists() {
+        return Some(python);
+    }
+    assert!(
+        std::env::var_os("PLATOON_REQUIRE_PYTHON").is_none(),
+        "{} missing: run `make venv` (bash python_bridge/setup_venv.sh)",
+        python.display()
+    );
+    eprintln!("skipped: {} missing (run `make venv`)", python.display());
+    None
+}
