@@ -21,11 +21,7 @@ fn paper(dir: &Path, duration_s: f64) -> PathBuf {
     let path = dir.join("eps_0_1.toml");
     let text = std::fs::read_to_string(&path).unwrap();
     assert!(text.contains("duration_s = 15.0"), "fixture changed");
-    let text = text.replacen(
-        "duration_s = 15.0",
-        &format!("duration_s = {duration_s:?}"),
-        1,
-    );
+    let text = crate::common::cut_to(&text, duration_s);
     std::fs::write(&path, text).unwrap();
     path
 }

@@ -91,9 +91,11 @@ fn tight_bound(dir: &Path) -> std::path::PathBuf {
     }
     let file = dir.join("tight.toml");
     let text = std::fs::read_to_string(dir.join("eps_0_1.toml")).unwrap();
-    let text = text
-        .replacen("duration_s = 15.0", "duration_s = 2.0", 1)
-        .replacen("[vehicles]", "[vehicles]\nmax_accel_mps2 = 300.0", 1);
+    let text = crate::common::cut_to(&text, 2.0).replacen(
+        "[vehicles]",
+        "[vehicles]\nmax_accel_mps2 = 300.0",
+        1,
+    );
     std::fs::write(&file, text).unwrap();
     file
 }

@@ -32,7 +32,8 @@ fn freeway(dir: &Path, platoons: usize, duration_s: f64) -> PathBuf {
     let base = dir.join("platoon.toml");
     let mut t: toml::Table = std::fs::read_to_string(&base).unwrap().parse().unwrap();
     t["run"]["duration_s"] = duration_s.into();
-    let settle = toml::Value::Array(vec![(duration_s - 1.0).into(), duration_s.into()]);
+    let from_s = (duration_s - 1.0).max(0.0);
+    let settle = toml::Value::Array(vec![from_s.into(), duration_s.into()]);
     t["objectives"]["settle_window_s"] = settle.clone();
     t["objectives"]["windows_s"] = toml::Value::Array(vec![settle]);
     t["objectives"]["eps_m"] = 2.0.into();
@@ -268,7 +269,8 @@ fn a_platoon_that_departs_later_enters_sumo_then_and_runs_as_it_would_alone() {
 fn a_departure_onto_an_occupied_lane_fails_the_run_by_name() {
     let tmp = tempfile::tempdir().unwrap();
     let fleet = freeway(tmp.path(), 2, 2.0);
-    depart_later(&fleet, "p01", 1.0, 2.0, "{ settle_window_s = [0.0, 1.0] }");
+    let objectives = "{ settle_window_s = [0.0, 1.0], windows_s = [] }";
+    depart_later(&fleet, "p01", 1.0, 2.0, objectives);
     let mut f: toml::Table = std::fs::read_to_string(&fleet).unwrap().parse().unwrap();
     f["platoons"][1]["sumo"]["lane"] = f["platoons"][0]["sumo"]["lane"].clone();
     std::fs::write(&fleet, toml::to_string(&f).unwrap()).unwrap();
@@ -350,7 +352,8 @@ fn a_platoon_on_sumos_cc_model_that_departs_later_runs_as_it_would_alone() {
 fn a_fleet_gives_the_same_traces_over_zenoh_as_in_process() {
     let tmp = tempfile::tempdir().unwrap();
     let fleet = freeway(tmp.path(), 4, 1.0);
-    depart_later(&fleet, "p03", 0.5, 1.0, "{ settle_window_s = [0.0, 0.5] }");
+    let objectives = "{ settle_window_s = [0.0, 0.5], windows_s = [] }";
+    depart_later(&fleet, "p03", 0.5, 1.0, objectives);
     let (local, zenoh) = (tmp.path().join("local"), tmp.path().join("zenoh"));
     run("run", &fleet, &local, &["--transport", "local"]);
     run("run", &fleet, &zenoh, &[]);
@@ -457,8 +460,18 @@ fn bad_fleet_files_are_refused_naming_the_platoon_and_key_before_anything_is_wri
             vec!["platoons[2] (b): run.control_period_s", "shares one world"],
         ),
         (
-            two("", "run = { duration_s = 1.0 }"),
+            two(
+                "",
+                "run = { duration_s = 1.0 }\nobjectives = { settle_window_s = [0.0, 1.0], windows_s = [] }",
+            ),
             vec!["platoons[2] (b): run.duration_s"],
+        ),
+        (
+            two("", "run = { duration_s = 1.0 }"),
+            vec![
+                "platoons[2] (b): objectives.settle_window_s",
+                "is not in the run, [0, 1] s",
+            ],
         ),
         (
             two("", "").replace("name = \"b\"", "name = \"b/c\""),
@@ -495,13 +508,16 @@ fn bad_fleet_files_are_refused_naming_the_platoon_and_key_before_anything_is_wri
             ],
         ),
         (
-            two("depart_s = 1.0\nrun = { duration_s = 1.0 }", ""),
+            two(
+                "depart_s = 1.0\nrun = { duration_s = 1.0 }\nobjectives = { settle_window_s = [0.0, 1.0], windows_s = [] }",
+                "",
+            ),
             vec!["platoons[1].depart_s", "departs at 0 s"],
         ),
         (
             two(
                 "",
-                "depart_s = 1.0\nrun = { duration_s = 1.0 }\nleader = { kind = \"sumo\", vehicle_id = \"bg0\" }",
+                "depart_s = 1.0\nrun = { duration_s = 1.0 }\nobjectives = { settle_window_s = [0.0, 1.0], windows_s = [] }\nleader = { kind = \"sumo\", vehicle_id = \"bg0\" }",
             ),
             vec!["platoons[2].depart_s", "SUMO vehicle"],
         ),

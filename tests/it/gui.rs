@@ -26,6 +26,10 @@ fn short_scenario(dir: &Path) -> PathBuf {
             "settle_window_s = [12.0, 15.0]",
             "settle_window_s = [0.5, 1.0]",
         ),
+        (
+            "windows_s = [[0.0, 15.0], [4.0, 6.0], [6.0, 12.0], [12.0, 15.0]]",
+            "windows_s = [[0.0, 1.0]]",
+        ),
     ];
     let mut text = text;
     for (from, to) in edits {

@@ -15,6 +15,10 @@ const PAPER: &str = "sumo_scenarios/paper_straight/eps_0_1.toml";
 const ENVELOPE: &str = "sumo_scenarios/paper_straight/eps_0_1.envelope.toml";
 
 /// A copy of the paper scenario in `dir` as `<stem>.toml`, with whole lines replaced.
+/// The paper scenario's objective windows, which a copy cut shorter must bring into its run.
+const WINDOWS: &str = "windows_s = [[0.0, 15.0], [4.0, 6.0], [6.0, 12.0], [12.0, 15.0]]";
+const SETTLE: &str = "settle_window_s = [12.0, 15.0]";
+
 fn paper_copy(dir: &Path, stem: &str, replace: &[(&str, &str)]) -> PathBuf {
     common::edited_copy(&root().join(PAPER), dir, stem, replace)
 }
@@ -213,18 +217,16 @@ fn a_decimated_trace_keeps_every_steps_figures_and_check_says_what_it_checked() 
 #[test]
 fn a_summary_beside_another_runs_trace_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let a = paper_copy(
-        dir.path(),
-        "a",
-        &[("duration_s = 15.0", "duration_s = 2.0")],
-    );
+    let two_s = [
+        ("duration_s = 15.0", "duration_s = 2.0"),
+        (SETTLE, "settle_window_s = [1.0, 2.0]"),
+        (WINDOWS, "windows_s = []"),
+    ];
+    let a = paper_copy(dir.path(), "a", &two_s);
     let b = paper_copy(
         dir.path(),
         "b",
-        &[
-            ("duration_s = 15.0", "duration_s = 2.0"),
-            ("seed = 2024", "seed = 7"),
-        ],
+        &[two_s.as_slice(), &[("seed = 2024", "seed = 7")]].concat(),
     );
     let (ra, rb) = (dir.path().join("ra"), dir.path().join("rb"));
     for (sc, out) in [(&a, &ra), (&b, &rb)] {
@@ -314,7 +316,11 @@ fn an_envelope_that_cannot_fit_the_run_is_refused_before_the_run() {
     let sc = paper_copy(
         dir.path(),
         "short",
-        &[("duration_s = 15.0", "duration_s = 10.0")],
+        &[
+            ("duration_s = 15.0", "duration_s = 10.0"),
+            (SETTLE, "settle_window_s = [8.0, 10.0]"),
+            (WINDOWS, "windows_s = [[0.0, 10.0]]"),
+        ],
     );
     let env = dir.path().join("short.envelope.toml");
     std::fs::copy(root().join(ENVELOPE), &env).unwrap();

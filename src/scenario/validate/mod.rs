@@ -312,7 +312,6 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         c.window_in_run("objectives.windows_s", *w, run_s)?;
     }
     c.non_negative("objectives.transient_s", o.transient_s)?;
-    within_run(&c, "objectives.transient_s", o.transient_s, run_s)?;
 
     if let Some(s) = &f.sumo {
         c.finite("sumo.position_offset_m", s.position_offset_m)?;

@@ -107,3 +107,27 @@ pub fn venv_python() -> Option<PathBuf> {
     eprintln!("skipped: {} missing (run `make venv`)", python.display());
     None
 }
+
+/// A scenario's text cut to `duration_s`: its `[run]` duration, and its objectives inside the
+/// shorter run (a scenario refuses windows outside its run): the settle window the whole run, no
+/// other window.
+pub fn cut_to(text: &str, duration_s: f64) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut run_cut = false;
+    for line in text.lines() {
+        let l = if !run_cut && line.starts_with("duration_s = ") {
+            run_cut = true;
+            format!("duration_s = {duration_s:?}")
+        } else if line.starts_with("settle_window_s = ") {
+            format!("settle_window_s = [0.0, {duration_s:?}]")
+        } else if line.starts_with("windows_s = ") {
+            "windows_s = []".to_string()
+        } else {
+            line.to_string()
+        };
+        out.push_str(&l);
+        out.push('\n');
+    }
+    assert!(run_cut, "the scenario has no duration_s");
+    out
+}
