@@ -529,6 +529,7 @@ fn a_recorded_leader_drives_a_section_of_the_hwfet_in_sumo() {
         "duration_s = 100.0",
     );
     edit(dir.path(), "hwfet.toml", "[718.0, 723.0]", "[95.0, 100.0]");
+    edit(dir.path(), "hwfet.toml", "[[0.0, 723.0]]", "[[0.0, 100.0]]");
     let out_dir = tempfile::tempdir().unwrap();
     let out = run_local(&dir.path().join("hwfet.toml"), out_dir.path());
     assert!(out.status.success(), "{}", show(&out));
