@@ -208,11 +208,10 @@ fn each_platoon_of_a_fleet_gets_its_own_gif() {
 #[test]
 fn a_gif_that_cannot_be_written_fails_the_run_naming_the_file() {
     let tmp = tempfile::tempdir().unwrap();
-    let sc = paper(tmp.path(), 0.05);
+    let sc = paper(tmp.path(), 2.0);
     let out = tmp.path().join("out");
-    // A directory where the GIF goes.
-    std::fs::create_dir_all(out.join(FILE)).unwrap();
-    let o = platoon(&[
+    // A directory where the GIF goes, put there while the run is on (it lasts 2 s of wall time).
+    let args = [
         "sim",
         sc.to_str().unwrap(),
         "--out",
@@ -220,7 +219,9 @@ fn a_gif_that_cannot_be_written_fails_the_run_naming_the_file() {
         "--quiet",
         "--no-check",
         "--animate",
-    ]);
+        "--real-time",
+    ];
+    let o = crate::common::run_with_folder_in_the_way(&args, &out, FILE);
     assert!(!o.status.success(), "{}", show(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(

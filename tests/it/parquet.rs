@@ -310,9 +310,9 @@ fn a_trace_parquet_that_cannot_be_written_fails_the_run_naming_it_and_leaves_no_
     let dir = tempfile::tempdir().unwrap();
     let sc = short_paper(dir.path());
     let run = dir.path().join("run");
-    // A folder where the finished file must go: the rename onto it fails.
-    std::fs::create_dir_all(run.join("trace.parquet/in_the_way")).unwrap();
-    let o = platoon(&[
+    // A folder where the finished file must go, put there while the run is on (2 s of wall
+    // time): the rename onto it fails.
+    let args = [
         "sim",
         sc.to_str().unwrap(),
         "--out",
@@ -321,7 +321,9 @@ fn a_trace_parquet_that_cannot_be_written_fails_the_run_naming_it_and_leaves_no_
         "--quiet",
         "--trace-format",
         "parquet",
-    ]);
+        "--real-time",
+    ];
+    let o = crate::common::run_with_folder_in_the_way(&args, &run, "trace.parquet");
     assert_eq!(o.status.code(), Some(1), "{}", show(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(

@@ -131,3 +131,28 @@ pub fn cut_to(text: &str, duration_s: f64) -> String {
     assert!(run_cut, "the scenario has no duration_s");
     out
 }
+
+/// Runs `platoon <args>` (a `--real-time` run into `out`, so it lasts its simulated time) and,
+/// once the run has claimed `out` (its `.platoon-out` marker is there, the folder emptied), puts
+/// a folder at `out/<in_the_way>`: an end-of-run write there must then fail.
+pub fn run_with_folder_in_the_way(args: &[&str], out: &Path, in_the_way: &str) -> Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(args)
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn platoon");
+    let marker = out.join(".platoon-out");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !marker.exists() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run never claimed {}",
+            out.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::fs::create_dir_all(out.join(in_the_way).join("in_the_way")).unwrap();
+    child.wait_with_output().expect("wait for platoon")
+}
