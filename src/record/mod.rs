@@ -12,6 +12,7 @@ pub mod live;
 pub mod manoeuvres;
 pub mod parquet;
 pub mod plots;
+pub mod row;
 pub mod series;
 pub mod style;
 pub mod summary;

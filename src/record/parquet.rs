@@ -20,7 +20,7 @@ use parquet::schema::types::ColumnPath;
 use serde::de::DeserializeOwned;
 use sha2::{Digest, Sha256};
 
-use super::trace::{Encoder, TraceRow};
+use super::row::{Encoder, TraceRow};
 use crate::error::InputError;
 
 type Get<T> = fn(&TraceRow) -> T;
