@@ -29,7 +29,11 @@ PAPER = REPO / "sumo_scenarios" / "paper_straight" / "eps_0_1.toml"
 def short_run(tmp: Path) -> Path:
     """A 2 s pure run of the paper scenario with both trace files, in `tmp`."""
     scenario = tmp / "short.toml"
-    text = PAPER.read_text().replace("duration_s = 15.0", "duration_s = 2.0", 1)
+    # The run and its objective windows cut to 2 s (a window outside the run is refused).
+    text = (PAPER.read_text().replace("duration_s = 15.0", "duration_s = 2.0", 1)
+            .replace("settle_window_s = [12.0, 15.0]", "settle_window_s = [1.0, 2.0]")
+            .replace("windows_s = [[0.0, 15.0], [4.0, 6.0], [6.0, 12.0], [12.0, 15.0]]",
+                     "windows_s = [[0.0, 2.0]]"))
     scenario.write_text(text)
     binary = os.environ.get("PLATOON_BIN", str(REPO / "target" / "release" / "platoon"))
     run = tmp / "run"
@@ -38,7 +42,7 @@ def short_run(tmp: Path) -> Path:
          "--no-plots", "--quiet"],
         stdout=subprocess.DEVNULL,
     )
-    # Exit 1: the run ended but missed the scenario's 15 s objectives, as 2 s must.
+    # Exit 1: the run ended but missed its objectives, as 2 s may.
     if done.returncode not in (0, 1) or not (run / "trace.parquet").is_file():
         raise RuntimeError(f"{binary} sim exited {done.returncode} without a trace.parquet")
     return run
