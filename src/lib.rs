@@ -1,6 +1,7 @@
 //! Event-triggered ESO platoon control (Liu, Li and Gu) coupled to SUMO, with Zenoh transport.
 //!
-//! Layout: `core` is the pure control and vehicle-model core (no I/O); `world` holds the
+//! Layout: `core` is the pure control and vehicle-model core (no I/O); `manoeuvre` holds the
+//! platoon's manoeuvres, one module per kind (pure state machines); `world` holds the
 //! simulation backends with their sensors and actuators; `onboard` is what runs around each
 //! follower's controller (radio receiver, sample hold, faults); `transport` carries measurements and commands; `record` writes traces,
 //! summaries and figures; `runner` is the one loop joining them; `scenario` reads the input files;
@@ -13,6 +14,7 @@ pub mod dashboard;
 pub mod design;
 pub mod envelope;
 pub mod error;
+pub mod manoeuvre;
 pub mod onboard;
 pub mod record;
 pub mod runner;

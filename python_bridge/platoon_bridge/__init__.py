@@ -130,7 +130,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any, Literal, NamedTuple, NotRequired, TypedDict
 
 
-from . import _api, cc, gui
+from . import _api, actions, cc, gui
 
 __all__ = ["Bridge", "VehicleRow", "Collision", "StepEvents", "StepResult", "Beacon", "CcFeed",
            "DepartSpec", "PlatoonSpec", "VTypeFacts", "SumoFacts", "RouteStart"]
@@ -705,21 +705,28 @@ class Bridge:
         return out
 
     # ------------------------------------------------------------------ manoeuvres
-    def manoeuvre_view(self, ids: Sequence[str], ahead: Sequence[str], cutters: Sequence[str],
+    def manoeuvre_view(self, ids: Sequence[str], ahead: Sequence[str | None], cutters: Sequence[str],
                        probe: tuple[int, Sequence[str]] | None
-                       ) -> tuple[list[int], list[float], list[int], bool | None]:
-        """What a platoon's manoeuvres read after a step: each platoon vehicle's lane index (-1:
+                       ) -> tuple[list[int | None], list[float | None], list[int | None], bool | None]:
+        """What a platoon's manoeuvres read after a step: each platoon vehicle's lane index (None:
         not in the network), the speed of each radar target in ``ahead`` that is not watched
-        (-1.0 for a watched one or none), each cut-in car's lane index, and whether the probe's
+        (None for a watched one, or none), each cut-in car's lane index, and whether the probe's
         lane has room beside each of its vehicles (None when not asked)."""
         self._require_open()
         veh = _api.sumo.vehicle
         present = set(veh.getIDList())
-        lane_of = veh.getLaneIndex
-        lanes = [lane_of(v) if v in present else -1 for v in ids]
-        speeds = [veh.getSpeed(a) if a and a not in self._watch_set and a in present else -1.0
-                  for a in ahead]
-        cutter_lanes = [lane_of(c) if c in present else -1 for c in cutters]
+
+        def lane_of(v: str) -> int | None:
+            if v not in present:
+                return None
+            lane: int = veh.getLaneIndex(v)
+            return lane if lane >= 0 else None
+
+        lanes = [lane_of(v) for v in ids]
+        speeds: list[float | None] = [
+            veh.getSpeed(a) if a and a not in self._watch_set and a in present else None
+            for a in ahead]
+        cutter_lanes = [lane_of(c) for c in cutters]
         clear = None
         if probe is not None:
             lane, who = probe
@@ -742,42 +749,51 @@ class Bridge:
                     return False
         return True
 
-    def act(self, actions: Sequence[tuple[Any, ...]]) -> None:
-        """Carries out a platoon's manoeuvre actions before the next step:
-        ("insert", car, vtype, lane, ahead_id, behind_id), ("change_lane", vid, lane),
-        ("release", vid, exit_edge or ""), ("drive", vid, speed) (SUMO's driver, safely and in
-        lane, at that speed: a joiner) and ("capture", vid) (a joiner that is in: setSpeed only)."""
+    def act(self, todo: Sequence[actions.Action]) -> None:
+        """Carries out a platoon's manoeuvre actions before the next step, each by its class
+        (:mod:`platoon_bridge.actions`, the table ``_ACTS``)."""
         self._require_open()
-        veh = _api.sumo.vehicle
-        for a in actions:
+        for a in todo:
+            handler = _ACTS.get(type(a))
+            if handler is None:
+                raise ValueError(f"act: unknown action {a!r}")
             try:
-                if a[0] == "insert":
-                    self._insert_beside(*a[1:])
-                elif a[0] == "change_lane":
-                    veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_NONE)
-                    veh.changeLane(a[1], int(a[2]), LANE_CHANGE_HOLD_S)
-                elif a[0] == "release":
-                    self._released.add(a[1])
-                    veh.setSpeed(a[1], -1.0)
-                    veh.setSpeedMode(a[1], SPEED_MODE_DEFAULT)
-                    veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_DEFAULT)
-                    if a[2]:
-                        veh.changeTarget(a[1], a[2])
-                elif a[0] == "drive":
-                    veh.setSpeedMode(a[1], SPEED_MODE_DEFAULT)
-                    veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_NONE)
-                    veh.setSpeed(a[1], float(a[2]))
-                elif a[0] == "capture":
-                    veh.setSpeedMode(a[1], SPEED_MODE_ALL_CHECKS_OFF)
-                    veh.setLaneChangeMode(a[1], LANE_CHANGE_MODE_NONE)
-                else:
-                    raise ValueError(f"act: unknown action {a[0]!r}")
+                handler(self, a)
             except _api.ERRORS as exc:
-                raise ValueError(f"act: {a[0]} {a[1]!r} failed: {_sumo_reason(exc)}") from None
+                raise ValueError(f"act: {type(a).__name__} {a[0]!r} failed: "
+                                 f"{_sumo_reason(exc)}") from None
 
-    def _insert_beside(self, car: str, vtype: str, lane: int, ahead: str, behind: str) -> None:
+    def _change_lane(self, a: actions.ChangeLane) -> None:
+        veh = _api.sumo.vehicle
+        veh.setLaneChangeMode(a.vehicle, LANE_CHANGE_MODE_NONE)
+        veh.changeLane(a.vehicle, int(a.lane), LANE_CHANGE_HOLD_S)
+
+    def _release(self, a: actions.Release) -> None:
+        veh = _api.sumo.vehicle
+        self._released.add(a.vehicle)
+        veh.setSpeed(a.vehicle, -1.0)
+        veh.setSpeedMode(a.vehicle, SPEED_MODE_DEFAULT)
+        veh.setLaneChangeMode(a.vehicle, LANE_CHANGE_MODE_DEFAULT)
+        if a.exit_edge:
+            veh.changeTarget(a.vehicle, a.exit_edge)
+
+    def _drive(self, a: actions.Drive) -> None:
+        """SUMO's driver, safely and in lane, at that speed: a joiner, the leader of a part."""
+        veh = _api.sumo.vehicle
+        veh.setSpeedMode(a.vehicle, SPEED_MODE_DEFAULT)
+        veh.setLaneChangeMode(a.vehicle, LANE_CHANGE_MODE_NONE)
+        veh.setSpeed(a.vehicle, float(a.speed_mps))
+
+    def _capture(self, a: actions.Capture) -> None:
+        """A joiner that is in: setSpeed only."""
+        veh = _api.sumo.vehicle
+        veh.setSpeedMode(a.vehicle, SPEED_MODE_ALL_CHECKS_OFF)
+        veh.setLaneChangeMode(a.vehicle, LANE_CHANGE_MODE_NONE)
+
+    def _insert_beside(self, a: actions.Insert) -> None:
         """Adds ``car`` on ``lane`` of ``behind``'s edge, centred in the gap between ``behind``
         and ``ahead``, at ``behind``'s speed, on the rest of ``behind``'s route."""
+        car, vtype, lane, ahead, behind = a
         veh = _api.sumo.vehicle
         if car in veh.getIDList() or car in self._watch_set:
             raise ValueError(f"insert: vehicle id {car!r} is already in the network")
@@ -917,6 +933,17 @@ class Bridge:
             self.close()
         except Exception:  # noqa: BLE001
             pass
+
+
+#: How :meth:`Bridge.act` carries out each kind of :mod:`platoon_bridge.actions` (every one of
+#: ``actions.KINDS``: a test checks both sides name the same kinds).
+_ACTS: dict[type[actions.Action], Callable[[Bridge, Any], None]] = {
+    actions.Insert: Bridge._insert_beside,
+    actions.ChangeLane: Bridge._change_lane,
+    actions.Release: Bridge._release,
+    actions.Drive: Bridge._drive,
+    actions.Capture: Bridge._capture,
+}
 
 
 def _try(fn: Callable[..., Any], *args: Any) -> None:

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::trace::TraceRow;
-use crate::scenario::file::manoeuvre::ManoeuvreSection;
+use crate::manoeuvre::ManoeuvreSection;
 use crate::world::{ManoeuvreState, WorldEvent};
 
 /// A state a manoeuvre entered.

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::manoeuvre::ManoeuvreState;
+
 /// A vehicle an event names: one of the platoon's (0 is the leader) or other traffic.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -75,59 +77,6 @@ pub enum WorldEvent {
         manoeuvre: String,
         reason: String,
     },
-}
-
-/// A state of a manoeuvre's state machine (after plexe-pyapi's).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ManoeuvreState {
-    Waiting,
-    Inserting,
-    CuttingIn,
-    InGap,
-    CuttingOut,
-    GoingToPosition,
-    CatchingUp,
-    WaitingForRoom,
-    ChangingLane,
-    OpeningGap,
-    Leaving,
-    ClosingUp,
-    Completed,
-    Failed,
-}
-
-impl ManoeuvreState {
-    /// Its name in summary.json (as serde writes it).
-    fn name(self) -> &'static str {
-        match self {
-            ManoeuvreState::Waiting => "waiting",
-            ManoeuvreState::Inserting => "inserting",
-            ManoeuvreState::CuttingIn => "cutting_in",
-            ManoeuvreState::InGap => "in_gap",
-            ManoeuvreState::CuttingOut => "cutting_out",
-            ManoeuvreState::GoingToPosition => "going_to_position",
-            ManoeuvreState::CatchingUp => "catching_up",
-            ManoeuvreState::WaitingForRoom => "waiting_for_room",
-            ManoeuvreState::ChangingLane => "changing_lane",
-            ManoeuvreState::OpeningGap => "opening_gap",
-            ManoeuvreState::Leaving => "leaving",
-            ManoeuvreState::ClosingUp => "closing_up",
-            ManoeuvreState::Completed => "completed",
-            ManoeuvreState::Failed => "failed",
-        }
-    }
-
-    /// Completed or failed: nothing follows.
-    pub fn is_final(self) -> bool {
-        matches!(self, ManoeuvreState::Completed | ManoeuvreState::Failed)
-    }
-}
-
-impl std::fmt::Display for ManoeuvreState {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
 }
 
 impl WorldEvent {
@@ -209,33 +158,5 @@ impl std::fmt::Display for EventRecord {
             "step {} (t = {:.3} s): {}",
             self.step, self.time_s, self.event
         )
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::ManoeuvreState as S;
-
-    #[test]
-    fn a_state_is_shown_by_its_summary_json_name() {
-        let all = [
-            S::Waiting,
-            S::Inserting,
-            S::CuttingIn,
-            S::InGap,
-            S::CuttingOut,
-            S::GoingToPosition,
-            S::CatchingUp,
-            S::WaitingForRoom,
-            S::ChangingLane,
-            S::OpeningGap,
-            S::Leaving,
-            S::ClosingUp,
-            S::Completed,
-            S::Failed,
-        ];
-        for s in all {
-            assert_eq!(serde_json::to_string(&s).unwrap(), format!("\"{s}\""));
-        }
     }
 }

@@ -17,7 +17,8 @@ pub mod sumo_check;
 pub mod sumo_gui;
 
 use crate::core::{Link, Measurement, V2v};
-pub use event::{EventRecord, ManoeuvreState, VehicleRef, WorldEvent};
+pub use crate::manoeuvre::ManoeuvreState;
+pub use event::{EventRecord, VehicleRef, WorldEvent};
 
 /// What is true of one vehicle at a sample (not what its controller sees).
 #[derive(Clone, Copy, Debug, PartialEq)]

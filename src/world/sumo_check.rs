@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use crate::error::InputError;
-use crate::scenario::file::manoeuvre::ManoeuvreSection;
+use crate::manoeuvre::spec::{Car, LaneMeant, LaneUse};
 use crate::scenario::file::SumoSection;
 use crate::scenario::Scenario;
 
@@ -111,22 +111,18 @@ impl Check<'_> {
         self.length(leader, "the leader (leader.vehicle_id)")
     }
 
-    /// The lane exists on the route's first edge, and every depart position (initial position plus
-    /// offset) lies on it with the whole vehicle.
-    /// Each manoeuvre's lanes exist where the route starts, and a cut-in's vType is loaded.
+    /// Each manoeuvre's lane exists where the route starts and means something, a leave's exit
+    /// edge is reachable, and a cut-in's car is new to the network with a loaded vType.
     pub fn manoeuvres(&self, r: &RouteStart, l: &Loaded) -> Result<(), InputError> {
-        use crate::scenario::file::manoeuvre::ManoeuvreSection as M;
         let lanes = r.lane_lengths_m.len();
         for (k, m) in self.scenario.file.manoeuvres.iter().enumerate() {
             let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
-            let (key, lane) = match m {
-                M::CutIn { from_lane, .. } | M::Join { from_lane, .. } => ("from_lane", *from_lane),
-                M::LaneChange { lane, .. } | M::Leave { lane, .. } => ("lane", *lane),
-                M::Split { .. } | M::Merge { .. } => continue,
-            };
+            let needs = m.spec().network();
+            let Some(used) = needs.lane else { continue };
+            let lane = used.lane;
             if lane as usize >= lanes {
                 return Err(self.fail(
-                    &at(key),
+                    &at(used.key),
                     format!(
                         "lane {lane} does not exist: edge {:?}, where route {:?} starts, has {lanes} lane(s), indices 0..={}",
                         r.edge,
@@ -135,45 +131,43 @@ impl Check<'_> {
                     ),
                 ));
             }
-            self.lane_meant(k, m)?;
-            if let M::Leave {
-                exit_edge: Some(edge),
-                ..
-            } = m
-            {
+            self.lane_meant(k, used)?;
+            if let Some(edge) = needs.exit_edge {
                 self.exit_edge(&at("exit_edge"), edge, l)?;
             }
-            if let M::CutIn {
-                vehicle_type,
-                vehicle_id,
-                ..
-            } = m
-            {
-                self.new_vehicle_id(&at("vehicle_id"), vehicle_id, l)?;
-                if !l.vtypes.iter().any(|t| &t.id == vehicle_type) {
-                    let ids: Vec<String> = l.vtypes.iter().map(|t| t.id.clone()).collect();
-                    return Err(self.fail(
-                        &at("vehicle_type"),
-                        format!(
-                            "no vType {vehicle_type:?} in the SUMO files of {} (it has {})",
-                            self.config.display(),
-                            list(&ids)
-                        ),
-                    ));
-                }
+            if let Some(car) = needs.car {
+                self.new_car(k, car, l)?;
             }
         }
         Ok(())
     }
 
+    /// Manoeuvre k's car is new to the network, and its vType is loaded.
+    fn new_car(&self, k: usize, car: Car, l: &Loaded) -> Result<(), InputError> {
+        let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
+        self.new_vehicle_id(&at("vehicle_id"), car.id, l)?;
+        if l.vtypes.iter().any(|t| t.id == car.vehicle_type) {
+            return Ok(());
+        }
+        let ids: Vec<String> = l.vtypes.iter().map(|t| t.id.clone()).collect();
+        Err(self.fail(
+            &at("vehicle_type"),
+            format!(
+                "no vType {:?} in the SUMO files of {} (it has {})",
+                car.vehicle_type,
+                self.config.display(),
+                list(&ids)
+            ),
+        ))
+    }
+
     /// The platoon's lane when manoeuvre k starts: `sumo.lane`, or the last lane change before.
     fn platoon_lane_at(&self, k: usize) -> (u32, String) {
-        use crate::scenario::file::manoeuvre::ManoeuvreSection as M;
         let all = &self.scenario.file.manoeuvres;
         let t = all[k].start_s();
-        let changes = all.iter().enumerate().filter_map(|(j, m)| match m {
-            M::LaneChange { lane, start_s, .. } if *start_s < t => Some((*start_s, j, *lane)),
-            _ => None,
+        let changes = all.iter().enumerate().filter_map(|(j, m)| {
+            let lane = m.spec().network().moves_platoon_to?;
+            (m.start_s() < t).then_some((m.start_s(), j, lane))
         });
         match changes.max_by(|a, b| a.0.total_cmp(&b.0)) {
             Some((_, j, lane)) => (lane, format!("after manoeuvres[{}]", j + 1)),
@@ -183,25 +177,22 @@ impl Check<'_> {
 
     /// A manoeuvre's lane means something: a joiner and a cut-in car come from the lane beside
     /// the platoon's; a leave and a lane change go to a lane that is not the platoon's.
-    fn lane_meant(&self, k: usize, m: &ManoeuvreSection) -> Result<(), InputError> {
-        use crate::scenario::file::manoeuvre::ManoeuvreSection as M;
+    fn lane_meant(&self, k: usize, used: LaneUse) -> Result<(), InputError> {
         let (own, source) = self.platoon_lane_at(k);
-        let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
-        match m {
-            M::Join { from_lane, .. } | M::CutIn { from_lane, .. } if from_lane.abs_diff(own) != 1 => {
-                Err(self.fail(
-                    &at("from_lane"),
-                    format!(
-                        "lane {from_lane} is not beside the platoon's lane {own} ({source}): a {} changes into the gap from the next lane",
-                        if m.joiner().is_some() { "joiner" } else { "cut-in car" }
-                    ),
-                ))
-            }
-            M::Leave { lane, .. } | M::LaneChange { lane, .. } if *lane == own => Err(self.fail(
-                &at("lane"),
+        let key = format!("manoeuvres[{}].{}", k + 1, used.key);
+        let lane = used.lane;
+        match used.meant {
+            LaneMeant::Beside(who) if lane.abs_diff(own) != 1 => Err(self.fail(
+                &key,
+                format!(
+                    "lane {lane} is not beside the platoon's lane {own} ({source}): a {who} changes into the gap from the next lane"
+                ),
+            )),
+            LaneMeant::Away if lane == own => Err(self.fail(
+                &key,
                 format!("lane {lane} is the platoon's own lane ({source}): name another"),
             )),
-            _ => Ok(()),
+            LaneMeant::Beside(_) | LaneMeant::Away => Ok(()),
         }
     }
 
@@ -251,6 +242,8 @@ impl Check<'_> {
         Ok(())
     }
 
+    /// The lane exists on the route's first edge, and every depart position (initial position plus
+    /// offset) lies on it with the whole vehicle.
     pub fn start(&self, r: &RouteStart, car: &VType) -> Result<(), InputError> {
         let s = self.sumo;
         let Some(&lane_m) = r.lane_lengths_m.get(s.lane as usize) else {

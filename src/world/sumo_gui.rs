@@ -1,5 +1,5 @@
 //! sumo-gui: how a `--gui` run looks (its options, handed to the SUMO world) and the replay of a
-//! recorded trace in it (python_bridge/platoon_bridge/gui.py). Beside sumo.rs, the only module
+//! recorded trace in it (python_bridge/platoon_bridge/gui.py). Beside sumo/, the only module
 //! that imports pyo3; it moves vehicles only in a replay, never in a run.
 
 use std::path::PathBuf;

@@ -15,6 +15,7 @@ use crate::common::root;
 const LAYERS: &[&[&str]] = &[
     &["error"],
     &["core"],
+    &["manoeuvre"],
     &["scenario"],
     &["onboard", "world"],
     &["record"],

@@ -1,141 +1,50 @@
-//! `[[manoeuvres]]`: who, when and where, checked before anything runs. What only the network
-//! knows (a lane's existence, a free vehicle id, a vType) is checked when SUMO has loaded it.
+//! `[[manoeuvres]]`: who, when and where, checked before anything runs: the keys every kind has
+//! here, each kind's own keys by its module (`Spec::validate`), then no two on one vehicle at
+//! once. What only the network knows (a lane's existence, a free vehicle id, a vType) is checked
+//! when SUMO has loaded it.
 
 use super::{periods, Check};
 use crate::core::controller::LawKind;
 use crate::error::InputError;
-use crate::scenario::file::manoeuvre::{ManoeuvreSection, AT_PLACE_M};
+use crate::manoeuvre::spec::{Checker, Keys, Spec};
 use crate::scenario::file::ScenarioFile;
 use crate::scenario::law::{law_kind, law_of};
 
+impl Checker for Check<'_> {
+    fn fail(&self, key: &str, reason: String) -> Result<(), InputError> {
+        Check::fail(self, key, reason)
+    }
+
+    fn positive(&self, key: &str, x: f64) -> Result<(), InputError> {
+        Check::positive(self, key, x)
+    }
+
+    fn non_negative(&self, key: &str, x: f64) -> Result<(), InputError> {
+        Check::non_negative(self, key, x)
+    }
+
+    fn periods(&self, key: &str, x: f64, period_s: f64) -> Result<(), InputError> {
+        periods(self, key, x, period_s).map(|_| ())
+    }
+}
+
 /// Every manoeuvre's keys, then no two on one vehicle at once.
 pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
-    let n = f.platoon.followers;
-    for (k, m) in f.manoeuvres.iter().enumerate() {
-        let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
-        if f.sumo.is_none() {
-            c.fail(&at("kind"), "a manoeuvre needs SUMO: add a [sumo] section")?;
-        }
-        periods(c, &at("start_s"), m.start_s(), f.run.control_period_s)?;
-        if m.start_s() >= f.run.duration_s {
-            c.fail(
-                &at("start_s"),
-                format!(
-                    "{} s is after the run's end (run.duration_s = {})",
-                    m.start_s(),
-                    f.run.duration_s
-                ),
-            )?;
-        }
-        c.positive(&at("timeout_s"), m.timeout_s())?;
-        if let Some(i) = m.follower() {
-            if !(1..=n).contains(&i) {
-                c.fail(
-                    &at("follower"),
-                    format!("follower {i} does not exist: the platoon has followers 1..={n}"),
-                )?;
-            }
-        }
-        match m {
-            ManoeuvreSection::CutIn {
-                vehicle_id,
-                vehicle_type,
-                leave_s,
-                settle_s,
-                start_s,
-                ..
-            } => {
-                if vehicle_id.is_empty() {
-                    c.fail(&at("vehicle_id"), "must name the car that cuts in")?;
-                }
-                let same = f.manoeuvres[..k].iter().position(|o| {
-                    matches!(o, ManoeuvreSection::CutIn { vehicle_id: v, .. } if v == vehicle_id)
-                });
-                if let Some(j) = same {
-                    c.fail(
-                        &at("vehicle_id"),
-                        format!(
-                            "{vehicle_id:?} is manoeuvres[{}]'s car too: name a new one",
-                            j + 1
-                        ),
-                    )?;
-                }
-                if vehicle_type.is_empty() {
-                    c.fail(&at("vehicle_type"), "must name a vType of the route file")?;
-                }
-                c.positive(&at("settle_s"), *settle_s)?;
-                if let Some(l) = leave_s {
-                    periods(c, &at("leave_s"), *l, f.run.control_period_s)?;
-                    if l <= start_s {
-                        c.fail(
-                            &at("leave_s"),
-                            format!("{l} s is not after start_s = {start_s} s"),
-                        )?;
-                    }
-                    if *l >= f.run.duration_s {
-                        c.fail(
-                            &at("leave_s"),
-                            format!(
-                                "{l} s is not before the run's end (run.duration_s = {})",
-                                f.run.duration_s
-                            ),
-                        )?;
-                    }
-                }
-            }
-            ManoeuvreSection::Join {
-                approach_mps,
-                open_gap_m,
-                ramp_s,
-                settle_s,
-                follower,
-                ..
-            } => {
-                c.positive(&at("approach_mps"), *approach_mps)?;
-                if let Some(g) = open_gap_m {
-                    c.non_negative(&at("open_gap_m"), *g)?;
-                }
-                c.positive(&at("ramp_s"), *ramp_s)?;
-                c.positive(&at("settle_s"), *settle_s)?;
-                newcomer(c, f, k, *follower)?;
-            }
-            ManoeuvreSection::Split {
-                open_gap_m,
-                ramp_s,
-                cruise_speed_mps,
-                ..
-            } => {
-                c.non_negative(&at("open_gap_m"), *open_gap_m)?;
-                c.positive(&at("ramp_s"), *ramp_s)?;
-                if let Some(v) = cruise_speed_mps {
-                    c.non_negative(&at("cruise_speed_mps"), *v)?;
-                }
-            }
-            ManoeuvreSection::Merge {
-                approach_mps,
-                settle_s,
-                follower,
-                ..
-            } => {
-                c.positive(&at("approach_mps"), *approach_mps)?;
-                c.positive(&at("settle_s"), *settle_s)?;
-                newcomer(c, f, k, *follower)?;
-                rear_group(c, f, k, *follower)?;
-            }
-            ManoeuvreSection::LaneChange { .. } => {}
-            ManoeuvreSection::Leave {
-                open_gap_m,
-                ramp_s,
-                settle_s,
-                ..
-            } => {
-                c.non_negative(&at("open_gap_m"), *open_gap_m)?;
-                c.positive(&at("ramp_s"), *ramp_s)?;
-                c.positive(&at("settle_s"), *settle_s)?;
-            }
-        }
+    let all: Vec<&dyn Spec> = f.manoeuvres.iter().map(|m| m.spec()).collect();
+    for k in 0..all.len() {
+        let keys = Keys {
+            checker: c,
+            index: k,
+            all: &all,
+            duration_s: f.run.duration_s,
+            control_period_s: f.run.control_period_s,
+            spacing_m: f.platoon.spacing_m,
+            initial_position_m: &f.platoon.initial_position_m,
+        };
+        common(&keys, f)?;
+        all[k].validate(&keys)?;
     }
-    for i in 1..=n {
+    for i in 1..=f.platoon.followers {
         if f.manoeuvres.is_empty() {
             break;
         }
@@ -149,7 +58,7 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
             )?;
         }
     }
-    for (k, m) in f.manoeuvres.iter().enumerate() {
+    for (k, m) in all.iter().enumerate() {
         let end_s = m.earliest_end_s();
         if end_s > f.run.duration_s {
             c.fail(
@@ -161,61 +70,42 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
             )?;
         }
     }
-    overlaps(c, f)
+    overlaps(c, &all)
 }
 
-/// Manoeuvre k's merging `follower` starts behind its place: else there is nothing to merge.
-fn rear_group(c: &Check, f: &ScenarioFile, k: usize, follower: usize) -> Result<(), InputError> {
-    let x = &f.platoon.initial_position_m;
-    let (Some(ahead), Some(own)) = (x.get(follower - 1), x.get(follower)) else {
-        return Ok(()); // the positions' own check names them
-    };
-    let behind_place_m = ahead - own - f.platoon.spacing_m;
-    if behind_place_m < AT_PLACE_M {
+/// The keys every kind has: it runs in SUMO, starts on a control period inside the run, has a
+/// timeout, and names a follower of the platoon.
+fn common(c: &Keys, f: &ScenarioFile) -> Result<(), InputError> {
+    let m = c.all[c.index];
+    let n = f.platoon.followers;
+    if f.sumo.is_none() {
+        c.fail("kind", "a manoeuvre needs SUMO: add a [sumo] section")?;
+    }
+    c.periods("start_s", m.start_s())?;
+    if m.start_s() >= f.run.duration_s {
         c.fail(
-            &format!("manoeuvres[{}].follower", k + 1),
+            "start_s",
             format!(
-                "follower {follower} starts {behind_place_m} m behind its place (platoon.initial_position_m, spacing_m = {}): a merge brings a group that starts further back than {AT_PLACE_M} m",
-                f.platoon.spacing_m
+                "{} s is after the run's end (run.duration_s = {})",
+                m.start_s(),
+                f.run.duration_s
             ),
         )?;
     }
-    Ok(())
-}
-
-/// Manoeuvre k's `follower` is no member until it completes: no other manoeuvre may bring it
-/// in too, or concern it before.
-fn newcomer(c: &Check, f: &ScenarioFile, k: usize, follower: usize) -> Result<(), InputError> {
-    let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
-    let m = &f.manoeuvres[k];
-    let twice = f.manoeuvres[..k]
-        .iter()
-        .position(|o| o.newcomer() == Some(follower));
-    if let Some(j) = twice {
-        let why = format!(
-            "follower {follower} comes in with manoeuvres[{}] already",
-            j + 1
-        );
-        c.fail(&at("follower"), why)?;
-    }
-    let before = f.manoeuvres.iter().position(|o| {
-        o.newcomer().is_none() && o.follower() == Some(follower) && o.start_s() < m.start_s()
-    });
-    if let Some(j) = before {
-        let why = format!(
-            "follower {follower} is not a member before its {}, but manoeuvres[{}] concerns it at {} s",
-            m.kind(),
-            j + 1,
-            f.manoeuvres[j].start_s()
-        );
-        c.fail(&at("start_s"), why)?;
+    c.positive("timeout_s", m.timeout_s())?;
+    if let Some(i) = m.follower() {
+        if !(1..=n).contains(&i) {
+            c.fail(
+                "follower",
+                format!("follower {i} does not exist: the platoon has followers 1..={n}"),
+            )?;
+        }
     }
     Ok(())
 }
 
 /// Two manoeuvres on one vehicle whose time spans meet (a lane change concerns every vehicle).
-fn overlaps(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
-    let ms = &f.manoeuvres;
+fn overlaps(c: &Check, ms: &[&dyn Spec]) -> Result<(), InputError> {
     for (b, mb) in ms.iter().enumerate() {
         for (a, ma) in ms.iter().enumerate().take(b) {
             let shared = match (ma.follower(), mb.follower()) {

@@ -382,7 +382,11 @@ fn check_gain_edits(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
 /// until it joins, and SUMO checks it against that lane's cars.
 fn check_in_line(c: &Check, f: &ScenarioFile, jitter_m: f64) -> Result<(), InputError> {
     let p = &f.platoon;
-    let joiners: Vec<usize> = f.manoeuvres.iter().filter_map(|m| m.joiner()).collect();
+    let joiners: Vec<usize> = f
+        .manoeuvres
+        .iter()
+        .filter_map(|m| m.spec().network().departs_on.map(|(i, _)| i))
+        .collect();
     let in_line: Vec<(usize, f64)> = (0..p.initial_position_m.len())
         .filter(|i| !joiners.contains(i))
         .map(|i| (i, p.initial_position_m[i]))
