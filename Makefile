@@ -6,15 +6,22 @@ BIN := target/release/platoon
 SCENARIO := sumo_scenarios/paper_straight/eps_0_1.toml
 OUT := runs/paper_straight_eps_0_1
 
-.PHONY: run test venv system build bench lint docs
+.PHONY: run test venv system build build-tests ready ready-tests bench lint docs
 # Debian packages the display and browser tests need: Xvfb (sumo-gui) and Chromium (the dashboard).
 SYSTEM_PACKAGES := xvfb chromium fonts-dejavu-core
 
-run: venv build
+run: ready
 	$(BIN) run $(SCENARIO) --out $(OUT)
 
-test: system venv build
+test: ready-tests
 	PLATOON_REQUIRE_PYTHON=1 cargo test --release
+
+# The venv and the packages come over the network while cargo uses the cores: side by side.
+ready:
+	@$(MAKE) --no-print-directory -j2 venv build
+
+ready-tests:
+	@$(MAKE) --no-print-directory -j3 system venv build-tests
 
 
 venv:
@@ -32,6 +39,10 @@ system:
 
 build:
 	cargo build --release
+
+# Everything `cargo test --release` runs, the binary included.
+build-tests:
+	cargo test --release --no-run
 
 bench: venv build
 	cargo bench
