@@ -1,10 +1,11 @@
 //! Traces byte for byte against references written by the binary of a commit before issue 23's
 //! restructuring (tests/it/references/traces.txt, by make.sh there). This test runs the pure
-//! lines, locally and over Zenoh; envelope_scenarios checks the SUMO lines on the runs it makes.
+//! lines, locally and over Zenoh, once for this test and envelope_scenarios' pure one, whose
+//! envelopes it checks on the same runs; envelope_scenarios checks the SUMO lines on the runs it makes.
 //! Split processes are checked against local runs by zenoh_processes.
 
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 use sha2::{Digest, Sha256};
 
@@ -114,7 +115,52 @@ fn digest(dir: &Path) -> String {
     hex::encode(h.finalize())
 }
 
-fn check(r: &Reference, tmp: &Path) -> Option<String> {
+/// A run's scenario (from the root) and law, and whether it held its envelope.
+pub type EnvelopeVerdict = ((String, Option<String>), Result<(), String>);
+
+/// Every pure reference line run once: the traces that differ, and for each flagless run that the
+/// pure backend's envelope test takes, its scenario (from the root), law and envelope verdict.
+pub struct PureRuns {
+    differ: Vec<String>,
+    runs: usize,
+    pub envelopes: Vec<EnvelopeVerdict>,
+}
+
+/// The pure runs, made once for this test and envelope_scenarios' pure one.
+pub fn pure_runs() -> &'static PureRuns {
+    static RUNS: OnceLock<PureRuns> = OnceLock::new();
+    RUNS.get_or_init(run_pure)
+}
+
+fn run_pure() -> PureRuns {
+    let all = references();
+    let pure: Vec<&Reference> = all.iter().filter(|r| r.mode == "sim").collect();
+    let tmp = tempfile::tempdir().unwrap();
+    let next = Mutex::new(pure.iter());
+    let (differ, envelopes) = (Mutex::new(Vec::new()), Mutex::new(Vec::new()));
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| loop {
+                let Some(r) = next.lock().unwrap().next() else {
+                    break;
+                };
+                let (wrong, envelope) = check(r, tmp.path());
+                differ.lock().unwrap().extend(wrong);
+                envelopes.lock().unwrap().extend(envelope);
+            });
+        }
+    });
+    PureRuns {
+        differ: differ.into_inner().unwrap(),
+        runs: pure.len(),
+        envelopes: envelopes.into_inner().unwrap(),
+    }
+}
+
+/// Runs reference `r` under `tmp`: how its trace differs, and its envelope's verdict when it is
+/// a flagless run of a variant the pure backend's envelope test takes. Its folder is removed.
+fn check(r: &Reference, tmp: &Path) -> (Option<String>, Option<EnvelopeVerdict>) {
     let out = tmp.join(r.args().join("_").replace(['/', ' '], "_"));
     let mut args = r.args();
     args.extend(
@@ -128,12 +174,18 @@ fn check(r: &Reference, tmp: &Path) -> Option<String> {
         .map(String::from),
     );
     let o = platoon(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    r.differs(o.status.code(), &out).map(|d| {
+    let wrong = r.differs(o.status.code(), &out).map(|d| {
         format!(
             "{d}\n{}",
             show(&o).lines().take(12).collect::<Vec<_>>().join("\n")
         )
-    })
+    });
+    let envelope = (r.flags.is_empty())
+        .then(|| crate::envelope_scenarios::pure_envelope(&r.scenario, r.law.as_deref(), &out))
+        .flatten()
+        .map(|verdict| ((r.scenario.clone(), r.law.clone()), verdict));
+    let _ = std::fs::remove_dir_all(&out);
+    (wrong, envelope)
 }
 
 #[test]
@@ -142,28 +194,12 @@ fn every_pure_run_traces_as_before_locally_and_over_zenoh() {
     let pure: Vec<&Reference> = all.iter().filter(|r| r.mode == "sim").collect();
     assert!(pure.len() > 100, "only {} pure references", pure.len());
     assert!(pure.iter().any(|r| r.flags == ["--transport", "zenoh"]));
-    let tmp = tempfile::tempdir().unwrap();
-    let next = Mutex::new(pure.iter());
-    let wrong = Mutex::new(Vec::new());
-    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| loop {
-                let Some(r) = next.lock().unwrap().next() else {
-                    break;
-                };
-                if let Some(w) = check(r, tmp.path()) {
-                    wrong.lock().unwrap().push(w);
-                }
-            });
-        }
-    });
-    let wrong = wrong.into_inner().unwrap();
+    let runs = pure_runs();
     assert!(
-        wrong.is_empty(),
+        runs.differ.is_empty(),
         "{} of {} runs differ:\n{}",
-        wrong.len(),
-        pure.len(),
-        wrong.join("\n\n")
+        runs.differ.len(),
+        runs.runs,
+        runs.differ.join("\n\n")
     );
 }

@@ -2,6 +2,8 @@
 //! and every backend that supports it runs it, writes the trace of the references
 //! (tests/it/byte_identity.rs) and holds that envelope. Adding a backend is one line
 //! in `BACKENDS`. A run with manoeuvres must also take every switch without a force bump.
+//! No run is made twice: the pure runs are byte_identity's, and a comparison law that repeats
+//! the file's own law is judged on its run (`same_run_as_own`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -164,23 +166,52 @@ fn every_scenario_has_a_valid_envelope() {
     }
 }
 
-/// Runs variant `v` on `backend` into `out`: its trace must be the reference's, and its run must
-/// hold its envelope.
-fn run_one(
-    backend: &Backend,
-    v: &Variant,
-    references: &[Reference],
-    out: &Path,
-) -> Result<(), String> {
-    let (s, law) = (&v.path, v.law.as_deref());
-    let stem = s.file_stem().unwrap().to_str().unwrap();
-    let dir = out.join(format!("{stem}.{}", law.unwrap_or("own")));
+/// Whether `--law` on variant `v` makes the scenario of the file's own law but for its name: its
+/// comparison law equals `[controller]` and no follower overrides it (`Scenario::with_law`). Such a
+/// variant is judged on the run of the file's own law, against its own reference and envelope.
+fn same_run_as_own(v: &Variant) -> bool {
+    let Some(name) = &v.law else {
+        return false;
+    };
+    let law = v
+        .table
+        .get("comparison")
+        .and_then(|c| c.get("laws"))
+        .and_then(|l| l.get(name));
+    !v.table.contains_key("controller_override")
+        && law.is_some()
+        && law == v.table.get("controller")
+}
+
+/// The variants one run serves: each file's own law with the comparison laws that repeat it
+/// (`same_run_as_own`), and every other variant alone. The run is made under the first.
+fn runs<'v>(variants: &'v [Variant]) -> Vec<Vec<&'v Variant>> {
+    let mut runs: Vec<Vec<&Variant>> = variants
+        .iter()
+        .filter(|v| v.law.is_none())
+        .map(|v| vec![v])
+        .collect();
+    for v in variants.iter().filter(|v| v.law.is_some()) {
+        match runs
+            .iter_mut()
+            .find(|r| same_run_as_own(v) && r[0].path == v.path)
+        {
+            Some(run) => run.push(v),
+            None => runs.push(vec![v]),
+        }
+    }
+    runs
+}
+
+/// Runs variant `v` on `backend` into `dir`; its exit code.
+fn run(backend: &Backend, v: &Variant, dir: &Path) -> Result<Option<i32>, String> {
+    let s = &v.path;
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_platoon"));
     cmd.args([backend.verb, s.to_str().unwrap(), "--out"])
-        .arg(&dir)
+        .arg(dir)
         .args(["--no-plots", "--quiet", "--no-check"])
         .current_dir(root());
-    if let Some(law) = law {
+    if let Some(law) = &v.law {
         cmd.args(["--law", law]);
     }
     let run = cmd.output().unwrap();
@@ -193,21 +224,24 @@ fn run_one(
             String::from_utf8_lossy(&run.stderr)
         ));
     }
-    let before = reference(references, backend.verb, s, law);
-    if let Some(d) = before.differs(run.status.code(), &dir) {
-        return Err(format!("not the trace of before: {d}"));
-    }
+    Ok(run.status.code())
+}
+
+/// Checks that the run in `dir` of variant `v` on `backend` holds `v`'s envelope (and, with
+/// manoeuvres, takes every switch without a force bump).
+fn holds_its_envelope(backend: &Backend, v: &Variant, dir: &Path) -> Result<(), String> {
+    let law = v.law.as_deref();
     if v.table.contains_key("manoeuvres") {
-        crate::manoeuvres::switches_without_a_bump(&dir)?;
+        crate::manoeuvres::switches_without_a_bump(dir)?;
     }
-    let path = envelope::find_envelope(s, law, Some(backend.name)).expect("checked above");
+    let path = envelope::find_envelope(&v.path, law, Some(backend.name)).expect("checked above");
     let env = Envelope::load(&path).unwrap();
-    let report = envelope::check_run(&env, &dir).map_err(|e| e.to_string())?;
+    let report = envelope::check_run(&env, dir).map_err(|e| e.to_string())?;
     assert_eq!(report.backend, backend.name);
     if !report.passed() {
         return Err(format!(
             "{} (law {law:?}) on {} left {}:\n{}",
-            s.display(),
+            v.path.display(),
             backend.name,
             path.display(),
             report.table()
@@ -216,10 +250,67 @@ fn run_one(
     Ok(())
 }
 
-/// Every variant `backend` supports, on every core.
+/// Makes one run for the variants `run` serves, and checks each against its reference and its
+/// envelope; the run's folder is removed afterwards. The errors found.
+fn run_and_judge(
+    backend: &Backend,
+    run: &[&Variant],
+    references: &[Reference],
+    out: &Path,
+) -> Vec<String> {
+    let head = run[0];
+    let stem = head.path.file_stem().unwrap().to_str().unwrap();
+    let dir = out.join(format!("{stem}.{}", head.law.as_deref().unwrap_or("own")));
+    let exit = match self::run(backend, head, &dir) {
+        Ok(exit) => exit,
+        Err(e) => return vec![e],
+    };
+    let mut failed = Vec::new();
+    for v in run {
+        let before = reference(references, backend.verb, &v.path, v.law.as_deref());
+        if let Some(d) = before.differs(exit, &dir) {
+            failed.push(format!("not the trace of before: {d}"));
+        } else if let Err(e) = holds_its_envelope(backend, v, &dir) {
+            failed.push(e);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    failed
+}
+
+/// Every variant `backend` supports, on every core, one run for the variants that repeat one.
 fn run_and_check(backend: &Backend) {
     let out = tempfile::tempdir().unwrap();
     let references = references();
+    let supported = supported(backend);
+    let runs = runs(&supported);
+    let next = Mutex::new(runs.iter());
+    let failed = Mutex::new(Vec::new());
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let Some(run) = next.lock().unwrap().next() else {
+                    break;
+                };
+                let errors = run_and_judge(backend, run, &references, out.path());
+                failed.lock().unwrap().extend(errors);
+            });
+        }
+    });
+    let failed = failed.into_inner().unwrap();
+    assert!(
+        failed.is_empty(),
+        "{} of {} variants failed in {} runs:\n{}",
+        failed.len(),
+        supported.len(),
+        runs.len(),
+        failed.join("\n\n")
+    );
+}
+
+/// Every variant `backend` supports; there is at least one.
+fn supported(backend: &Backend) -> Vec<Variant> {
     let supported: Vec<Variant> = variants()
         .into_iter()
         .filter(|v| (backend.supports)(v))
@@ -229,34 +320,79 @@ fn run_and_check(backend: &Backend) {
         "backend {} supports no scenario",
         backend.name
     );
-    let next = Mutex::new(supported.iter());
-    let failed = Mutex::new(Vec::new());
-    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| loop {
-                let Some(v) = next.lock().unwrap().next() else {
-                    break;
-                };
-                if let Err(e) = run_one(backend, v, &references, out.path()) {
-                    failed.lock().unwrap().push(e);
-                }
-            });
+    supported
+}
+
+#[test]
+fn a_comparison_law_equal_to_the_own_law_shares_its_run_and_no_other_does() {
+    let all = variants();
+    let shared: Vec<String> = runs(&all)
+        .iter()
+        .flat_map(|r| r.iter().skip(1))
+        .map(|v| format!("{} {}", v.path.display(), v.law.as_deref().unwrap()))
+        .collect();
+    // The delay scenarios name their own law among their comparison laws.
+    assert!(
+        shared
+            .iter()
+            .any(|s| s.ends_with("delay_100ms.toml et_eso_dsc_aware")),
+        "{shared:?}"
+    );
+    // Their other comparison laws differ from it and run on their own.
+    assert!(!shared
+        .iter()
+        .any(|s| s.contains("delay_100ms.toml ") && !s.ends_with(" et_eso_dsc_aware")));
+    // A file with overrides never shares: --law drops them.
+    for run in runs(&all) {
+        if run.len() > 1 {
+            assert!(!run[0].table.contains_key("controller_override"));
         }
-    });
-    let failed = failed.into_inner().unwrap();
+    }
+}
+
+/// The pure runs are byte_identity's: it checks each one's envelope on the run it makes.
+#[test]
+fn scenarios_hold_their_envelopes_on_the_pure_backend() {
+    let supported = supported(&BACKENDS[0]);
+    let held = &crate::byte_identity::pure_runs().envelopes;
+    let mut failed = Vec::new();
+    for v in &supported {
+        let key = (relative(&v.path), v.law.clone());
+        match held.iter().find(|(k, _)| *k == key) {
+            Some((_, Ok(()))) => {}
+            Some((_, Err(e))) => failed.push(e.clone()),
+            None => failed.push(format!("{key:?}: no pure run of it was checked")),
+        }
+    }
     assert!(
         failed.is_empty(),
-        "{} of {} runs failed:\n{}",
+        "{} of {} variants failed:\n{}",
         failed.len(),
         supported.len(),
         failed.join("\n\n")
     );
 }
 
-#[test]
-fn scenarios_hold_their_envelopes_on_the_pure_backend() {
-    run_and_check(&BACKENDS[0]);
+/// `p` from the repository root, as the references name it.
+fn relative(p: &Path) -> String {
+    p.strip_prefix(root())
+        .unwrap_or(p)
+        .to_str()
+        .unwrap()
+        .to_string()
+}
+
+/// The pure backend's check of the flagless run of `scenario` (from the root) under `law` in
+/// `dir`: None when the pure backend does not take that variant.
+pub fn pure_envelope(scenario: &str, law: Option<&str>, dir: &Path) -> Option<Result<(), String>> {
+    let path = root().join(scenario);
+    let v = Variant {
+        table: table(&path),
+        path,
+        law: law.map(String::from),
+    };
+    let backend = &BACKENDS[0];
+    (backend.supports)(&v).then(|| holds_its_envelope(backend, &v, dir))
 }
 
 #[test]
