@@ -321,57 +321,13 @@ fn covers(
 /// `platoon envelope record`: writes an envelope from a complete run.
 pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
     let EnvelopeCommand::Record(args) = cmd;
-    for (name, x) in [
-        ("--margin", args.margin),
-        ("--floor-m", args.floor_m),
-        ("--floor-force-n", args.floor_force_n),
-        ("--floor-count", args.floor_count),
-    ] {
-        if !x.is_finite() || x < 0.0 {
-            return Err(InputError::new(
-                Path::new("(command line)"),
-                name,
-                format!("must be a finite non-negative number, got {x}"),
-            )
-            .into());
-        }
-    }
+    check_margins(args)?;
     if let Some(out) = &args.out {
         super::out::check_file(out, "--out")?;
     }
     let runs = fleet_runs(&args.run_dir)?;
-    let run = &runs[0];
-    let windows = if args.windows.is_empty() {
-        let mut w: Vec<[f64; 2]> = run
-            .summary
-            .overall
-            .windows
-            .iter()
-            .map(|w| [w.from_s, w.to_s])
-            .collect();
-        if !w.contains(&run.summary.settle_window_s) {
-            w.push(run.summary.settle_window_s);
-        }
-        w
-    } else {
-        args.windows.clone()
-    };
-    let command = super::command_line();
-    // The settle window's eps rule is written too: every platoon must cover it as well.
-    let mut bounded = windows.clone();
-    if !bounded.contains(&run.summary.settle_window_s) {
-        bounded.push(run.summary.settle_window_s);
-    }
-    let asked: Vec<_> = bounded.iter().map(|w| Some(*w)).collect();
-    let (_, mut fig) = run.read(&asked, None)?;
-    let settle = run.summary.settle_window_s;
-    covers(run, &fig, &bounded, settle)?;
-    for other in &runs[1..] {
-        let (_, more) = other.read(&asked, None)?;
-        covers(other, &more, &bounded, settle)?;
-        fig.worst_with(&more)
-            .map_err(|reason| InputError::new(&other.dir, "(run)", reason))?;
-    }
+    let windows = record_windows(args, &runs[0]);
+    let fig = worst_figures(&runs, &windows)?;
     let summary = worst_summary(&runs);
     let text = envelope::record(
         &fig,
@@ -384,32 +340,14 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
             floor_count: args.floor_count,
         },
         &Provenance {
-            command,
+            command: super::command_line(),
             date: utc_now(),
             run_dir: args.run_dir.display().to_string(),
             scenario_file: scenario_by_name(&summary.scenario).map(|p| p.display().to_string()),
         },
     )
     .map_err(|reason| InputError::new(&args.run_dir, "(run)", reason))?;
-    // What we write must read back and hold for the run it came from.
-    let origin = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("(recorded envelope)"));
-    let env = Envelope::parse(&origin, &text).map_err(|e| {
-        anyhow::anyhow!("internal error: the recorded envelope does not parse: {e}")
-    })?;
-    let mut checks = 0;
-    for run in &runs {
-        let report = envelope::check_run(&env, &run.dir)?;
-        anyhow::ensure!(
-            report.passed(),
-            "internal error: {} does not hold its own recorded envelope:\n{}",
-            run.dir.display(),
-            report.table()
-        );
-        checks += report.outcomes.len();
-    }
+    let checks = holds_for_its_runs(args, &runs, &text)?;
     match &args.out {
         Some(path) => {
             write_file(path, &text)?;
@@ -427,6 +365,87 @@ pub fn envelope(cmd: &EnvelopeCommand) -> anyhow::Result<i32> {
         None => print!("{text}"),
     }
     Ok(0)
+}
+
+/// The margins and floors are finite and non-negative.
+fn check_margins(args: &RecordArgs) -> Result<(), InputError> {
+    for (name, x) in [
+        ("--margin", args.margin),
+        ("--floor-m", args.floor_m),
+        ("--floor-force-n", args.floor_force_n),
+        ("--floor-count", args.floor_count),
+    ] {
+        if !x.is_finite() || x < 0.0 {
+            return Err(InputError::new(
+                Path::new("(command line)"),
+                name,
+                format!("must be a finite non-negative number, got {x}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The windows to bound: `--window`s, or the run's objective windows and its settle window.
+fn record_windows(args: &RecordArgs, run: &RunRecord) -> Vec<[f64; 2]> {
+    if !args.windows.is_empty() {
+        return args.windows.clone();
+    }
+    let mut w: Vec<[f64; 2]> = run
+        .summary
+        .overall
+        .windows
+        .iter()
+        .map(|w| [w.from_s, w.to_s])
+        .collect();
+    if !w.contains(&run.summary.settle_window_s) {
+        w.push(run.summary.settle_window_s);
+    }
+    w
+}
+
+/// The worst figures of every platoon's run on `windows` and the settle window, which each must
+/// cover (its eps rule is written too).
+fn worst_figures(runs: &[RunRecord], windows: &[[f64; 2]]) -> anyhow::Result<Figures> {
+    let run = &runs[0];
+    let settle = run.summary.settle_window_s;
+    let mut bounded = windows.to_vec();
+    if !bounded.contains(&settle) {
+        bounded.push(settle);
+    }
+    let asked: Vec<_> = bounded.iter().map(|w| Some(*w)).collect();
+    let (_, mut fig) = run.read(&asked, None)?;
+    covers(run, &fig, &bounded, settle)?;
+    for other in &runs[1..] {
+        let (_, more) = other.read(&asked, None)?;
+        covers(other, &more, &bounded, settle)?;
+        fig.worst_with(&more)
+            .map_err(|reason| InputError::new(&other.dir, "(run)", reason))?;
+    }
+    Ok(fig)
+}
+
+/// What we write must read back and hold for the runs it came from; the number of checks.
+fn holds_for_its_runs(args: &RecordArgs, runs: &[RunRecord], text: &str) -> anyhow::Result<usize> {
+    let origin = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("(recorded envelope)"));
+    let env = Envelope::parse(&origin, text).map_err(|e| {
+        anyhow::anyhow!("internal error: the recorded envelope does not parse: {e}")
+    })?;
+    let mut checks = 0;
+    for run in runs {
+        let report = envelope::check_run(&env, &run.dir)?;
+        anyhow::ensure!(
+            report.passed(),
+            "internal error: {} does not hold its own recorded envelope:\n{}",
+            run.dir.display(),
+            report.table()
+        );
+        checks += report.outcomes.len();
+    }
+    Ok(checks)
 }
 
 #[cfg(test)]

@@ -371,7 +371,31 @@ pub fn record(
     w.table("envelope", head);
     w.table("safety", safety(summary, margin));
 
-    // Windows: the whole run first (unless a requested window covers it), then the requested ones.
+    let ws = windows_to_bound(fig, windows, t0);
+    objectives(&mut w, fig, summary);
+    w.note("Measured |e_i| per follower, plus the margin.");
+    for &win in &ws {
+        let (r, comment) = measured(&rule::SPACING_ERROR, fig, sampled(fig, win), win, margin)?;
+        w.rules(&[r], &comment);
+    }
+    w.note("Measured least gap per follower, minus the margin.");
+    let (r, comment) = measured(&rule::GAP, fig, sampled(fig, None), None, margin)?;
+    w.rules(&[r], &comment);
+    w.note("Measured max |u| per follower, plus the margin.");
+    for &win in &ws {
+        let (r, comment) = measured(&rule::CONTROL_EFFORT, fig, sampled(fig, win), win, margin)?;
+        w.rules(&[r], &comment);
+    }
+    triggers(&mut w, fig, margin)?;
+    if n >= 2 {
+        string_stability(&mut w, fig, &ws, t0, margin);
+    }
+    Ok(w.finish())
+}
+
+/// The windows to bound: the whole run first (unless a requested window covers it), then the
+/// requested ones; `t0` is the run's first sample, s.
+fn windows_to_bound(fig: &Figures, windows: &[[f64; 2]], t0: f64) -> Vec<Window> {
     let t_end = fig.end_time_s().unwrap_or(f64::NEG_INFINITY);
     let covered = windows.iter().any(|w| w[0] <= t0 && w[1] >= t_end);
     let mut ws: Vec<Window> = if covered { vec![] } else { vec![None] };
@@ -380,19 +404,25 @@ pub fn record(
             ws.push(Some(*x));
         }
     }
+    ws
+}
 
-    // A vehicle that is not a member over a window (after it left) has no samples there: the
-    // window's rules list the followers that have them.
-    let sampled = |win: Window| -> Option<Vec<u32>> {
-        // The settle window is figured only when it is one of the run's windows.
-        if !fig.windows.contains(&win) {
-            return None;
-        }
-        let with: Vec<u32> = (1..=n as u32)
-            .filter(|&i| (rule::SPACING_ERROR.read)(fig, i, win).is_some())
-            .collect();
-        (with.len() != n && !with.is_empty()).then_some(with)
-    };
+/// The followers with samples on `win` when only some have them (a vehicle that is not a member
+/// over a window, after it left, has none there); None when all or none do, or when `win` is not
+/// one of the run's windows (the settle window is figured only then).
+fn sampled(fig: &Figures, win: Window) -> Option<Vec<u32>> {
+    if !fig.windows.contains(&win) {
+        return None;
+    }
+    let n = fig.followers.len();
+    let with: Vec<u32> = (1..=n as u32)
+        .filter(|&i| (rule::SPACING_ERROR.read)(fig, i, win).is_some())
+        .collect();
+    (with.len() != n && !with.is_empty()).then_some(with)
+}
+
+/// The paper's objectives δ throughout and ε on the settle window, as rules when the run held them.
+fn objectives(w: &mut Writer, fig: &Figures, summary: &Summary) {
     w.note("The paper's objectives from the scenario (summary.json), when the run held them.");
     let settle = summary.settle_window_s;
     for (held, win, bound, what) in [
@@ -412,7 +442,7 @@ pub fn record(
         let limit = Limit::Fixed(PerFollower::All(bound));
         if held {
             let mut r = rule(&rule::SPACING_ERROR, win, limit);
-            r.followers = sampled(win);
+            r.followers = sampled(fig, win);
             w.rules(&[r], &what);
         } else {
             let on = win.map_or("throughout".to_string(), |s| {
@@ -424,49 +454,35 @@ pub fn record(
             ));
         }
     }
+}
 
-    w.note("Measured |e_i| per follower, plus the margin.");
-    for &win in &ws {
-        let (r, comment) = measured(&rule::SPACING_ERROR, fig, sampled(win), win, margin)?;
+/// String stability, peak|e_i| <= peak|e_(i-1)| + tolerance, on each window of `ws` after the
+/// initial errors (starting later than `t0` + `EDGE_S`).
+fn string_stability(w: &mut Writer, fig: &Figures, ws: &[Window], t0: f64, margin: &Margin) {
+    let n = fig.followers.len() as u32;
+    w.note("String stability: peak|e_i| <= peak|e_(i-1)| + tolerance_m on each window after the");
+    w.note("initial errors; the tolerance is the largest measured growth plus the margin.");
+    for win in ws.iter().flatten().filter(|x| x[0] > t0 + EDGE_S) {
+        let listed = sampled(fig, Some(*win));
+        let peaks: Vec<f64> = listed
+            .clone()
+            .unwrap_or_else(|| (1..=n).collect())
+            .into_iter()
+            .map(|i| (rule::STRING_STABILITY.read)(fig, i, Some(*win)).map_or(0.0, |v| v.0))
+            .collect();
+        let growth = peaks
+            .windows(2)
+            .map(|p| p[1] - p[0])
+            .fold(f64::NEG_INFINITY, max_nan);
+        let limit = Limit::Preceding {
+            tolerance_m: margin.bound(growth.max(0.0), Unit::Metre, Sense::AtMost),
+            tolerance_ratio: 0.0,
+        };
+        let comment = format!("largest measured growth {} m", shown(growth, Unit::Metre));
+        let mut r = rule(&rule::STRING_STABILITY, Some(*win), limit);
+        r.followers = listed;
         w.rules(&[r], &comment);
     }
-    w.note("Measured least gap per follower, minus the margin.");
-    let (r, comment) = measured(&rule::GAP, fig, sampled(None), None, margin)?;
-    w.rules(&[r], &comment);
-    w.note("Measured max |u| per follower, plus the margin.");
-    for &win in &ws {
-        let (r, comment) = measured(&rule::CONTROL_EFFORT, fig, sampled(win), win, margin)?;
-        w.rules(&[r], &comment);
-    }
-    triggers(&mut w, fig, margin)?;
-    if n >= 2 {
-        w.note(
-            "String stability: peak|e_i| <= peak|e_(i-1)| + tolerance_m on each window after the",
-        );
-        w.note("initial errors; the tolerance is the largest measured growth plus the margin.");
-        for win in ws.iter().flatten().filter(|x| x[0] > t0 + EDGE_S) {
-            let listed = sampled(Some(*win));
-            let peaks: Vec<f64> = listed
-                .clone()
-                .unwrap_or_else(|| (1..=n as u32).collect())
-                .into_iter()
-                .map(|i| (rule::STRING_STABILITY.read)(fig, i, Some(*win)).map_or(0.0, |v| v.0))
-                .collect();
-            let growth = peaks
-                .windows(2)
-                .map(|p| p[1] - p[0])
-                .fold(f64::NEG_INFINITY, max_nan);
-            let limit = Limit::Preceding {
-                tolerance_m: margin.bound(growth.max(0.0), Unit::Metre, Sense::AtMost),
-                tolerance_ratio: 0.0,
-            };
-            let comment = format!("largest measured growth {} m", shown(growth, Unit::Metre));
-            let mut r = rule(&rule::STRING_STABILITY, Some(*win), limit);
-            r.followers = listed;
-            w.rules(&[r], &comment);
-        }
-    }
-    Ok(w.finish())
 }
 
 /// `[[triggers]]` over the whole run for the followers with an event-triggered ESO: the count

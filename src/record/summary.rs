@@ -302,6 +302,48 @@ fn exemptions(
     out
 }
 
+/// The realism counts of the worst follower's figures; times from steps of `control_period_s`.
+fn realism(overall: &FollowerFigures, control_period_s: f64) -> RealismSummary {
+    let (r, v, dt) = (&overall.realism, &overall.v2v, control_period_s);
+    RealismSummary {
+        saturated_steps: r.saturated,
+        missing_sensor_samples: r.missing_gap
+            + r.missing_preceding_speed
+            + r.missing_speed
+            + r.missing_accel,
+        degraded_s: r.degraded as f64 * dt,
+        controller_down_s: r.controller_down as f64 * dt,
+        v2v_beacons: v.beacons,
+        v2v_lost: v.lost,
+        v2v_late: v.late,
+        v2v_delivered: v.delivered,
+    }
+}
+
+/// The world's events split into collisions, teleports and the others, each in order.
+fn by_kind(events: Vec<EventRecord>) -> (Vec<EventRecord>, Vec<EventRecord>, Vec<EventRecord>) {
+    let (mut collisions, mut teleports, mut others) = (Vec::new(), Vec::new(), Vec::new());
+    for e in events {
+        match e.event {
+            WorldEvent::Collision { .. } => collisions.push(e),
+            WorldEvent::Teleport { .. } => teleports.push(e),
+            _ => others.push(e),
+        }
+    }
+    (collisions, teleports, others)
+}
+
+/// Whether collision `e` is one the ideal brake would have avoided.
+fn avoidable(e: &EventRecord) -> bool {
+    matches!(
+        e.event,
+        WorldEvent::Collision {
+            avoidable_by_ideal_brake: Some(true),
+            ..
+        }
+    )
+}
+
 /// A table line's name: the follower's number, or `all` for the platoon's overall figures.
 fn line_name(f: &FollowerFigures) -> String {
     f.vehicle
@@ -413,22 +455,9 @@ impl Summary {
             }
         }
         let overall = worst(&followers);
-        let realism = facts.realism_on.then(|| {
-            let (r, v, dt) = (&overall.realism, &overall.v2v, facts.control_period_s);
-            RealismSummary {
-                saturated_steps: r.saturated,
-                missing_sensor_samples: r.missing_gap
-                    + r.missing_preceding_speed
-                    + r.missing_speed
-                    + r.missing_accel,
-                degraded_s: r.degraded as f64 * dt,
-                controller_down_s: r.controller_down as f64 * dt,
-                v2v_beacons: v.beacons,
-                v2v_lost: v.lost,
-                v2v_late: v.late,
-                v2v_delivered: v.delivered,
-            }
-        });
+        let realism = facts
+            .realism_on
+            .then(|| realism(&overall, facts.control_period_s));
         // NaN compares false: a NaN figure holds no bound.
         let delta_held = overall.judged_max_abs_error_m <= o.delta_m;
         let end_s = fig.end_time_s().unwrap_or(0.0);
@@ -442,15 +471,7 @@ impl Summary {
             }
         });
         let completed = facts.failure.is_none() && fig.steps == facts.steps_planned;
-        let (mut collisions, mut teleports, mut other_events) =
-            (Vec::new(), Vec::new(), Vec::new());
-        for e in facts.events {
-            match e.event {
-                WorldEvent::Collision { .. } => collisions.push(e),
-                WorldEvent::Teleport { .. } => teleports.push(e),
-                _ => other_events.push(e),
-            }
-        }
+        let (collisions, teleports, other_events) = by_kind(facts.events);
         let mut summary = Self {
             scenario: facts.scenario.to_string(),
             fleet: facts.fleet.map(String::from),
@@ -471,18 +492,7 @@ impl Summary {
             delta_exempt,
             ok: false,
             reasons: Vec::new(),
-            collisions_avoidable: collisions
-                .iter()
-                .filter(|e| {
-                    matches!(
-                        e.event,
-                        WorldEvent::Collision {
-                            avoidable_by_ideal_brake: Some(true),
-                            ..
-                        }
-                    )
-                })
-                .count(),
+            collisions_avoidable: collisions.iter().filter(|e| avoidable(e)).count(),
             collisions,
             teleports,
             other_events,

@@ -60,10 +60,61 @@ pub(super) fn load(
         )
     })?;
     let bad = |key: String, reason: String| InputError::new(&csv_path, key, reason);
+    let (column, speed_factor, rows) = read_rows(&bytes, &bad)?;
+    check_no_gap(&rows, &bad)?;
+    let times: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
+    let xs: Vec<f64> = rows.iter().map(|r| r.value).collect();
+    let (start, end) = window(path, f, &times, start_s)?;
+    let p = &f.platoon;
+    let (v0, a0) = (p.initial_speed_mps[0], p.initial_accel_mps2[0]);
+    let profile = match speed_factor {
+        Some(_) => SpeedProfile::pchip(times, xs),
+        None => {
+            let raw = SpeedProfile::from_accel(times, xs, 0.0);
+            let shift = v0 - raw.speed(start);
+            let profile = raw.shifted(shift);
+            check_speed_stays_positive(&profile, &rows, start, end)
+                .map_err(|(r, v)| bad(format!("row {} (line {}), {column}", r.row, r.line), format!("the speed, integrated from [platoon] initial_speed_mps[0] = {v0} m/s at {start} s, falls to {v:.4} m/s by this row")))?;
+            profile
+        }
+    };
+    let (v_rec, a_rec) = (profile.speed(start), profile.accel(start));
+    for (key, given, rec, unit) in [
+        ("platoon.initial_speed_mps[0]", v0, v_rec, "m/s"),
+        ("platoon.initial_accel_mps2[0]", a0, a_rec, "m/s^2"),
+    ] {
+        if (given - rec).abs() > INITIAL_TOLERANCE {
+            return Err(InputError::new(
+                path,
+                key,
+                format!(
+                    "is {given} {unit}, but the recorded leader starts as {} has it at {start} s, at {rec:.4} {unit}: give that, within {INITIAL_TOLERANCE}",
+                    csv_path.display()
+                ),
+            ));
+        }
+    }
+    use sha2::Digest;
+    Ok(Recorded {
+        drive: LeaderDrive::Recorded {
+            profile: Arc::new(profile),
+            start_s: start,
+        },
+        file: csv_path,
+        sha256: hex::encode(sha2::Sha256::digest(&bytes)),
+    })
+}
+
+/// The recording's value column, the factor to m/s of a speed column (None: an acceleration)
+/// and its rows, each a finite number, with time increasing and no negative speed.
+fn read_rows(
+    bytes: &[u8],
+    bad: &dyn Fn(String, String) -> InputError,
+) -> Result<(&'static str, Option<f64>, Vec<Row>), InputError> {
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
-        .from_reader(&bytes[..]);
+        .from_reader(bytes);
     let header = reader
         .headers()
         .map_err(|e| bad("header".into(), e.to_string()))?
@@ -85,7 +136,6 @@ pub(super) fn load(
         return Err(bad("header".into(), wanted));
     };
     let value_col = find(column).expect("found above");
-
     let mut rows: Vec<Row> = Vec::new();
     for (i, record) in reader.records().enumerate() {
         let record = record.map_err(|e| bad(format!("row {}", i + 1), e.to_string()))?;
@@ -126,21 +176,38 @@ pub(super) fn load(
             format!("needs at least two data rows; found {}", rows.len()),
         ));
     }
+    Ok((column, speed_factor, rows))
+}
+
+/// No time step of the recording more than `MAX_STEP_OVER_MEDIAN` times its median.
+fn check_no_gap(
+    rows: &[Row],
+    bad: &dyn Fn(String, String) -> InputError,
+) -> Result<(), InputError> {
     let steps: Vec<f64> = rows.windows(2).map(|w| w[1].time_s - w[0].time_s).collect();
     let largest = MAX_STEP_OVER_MEDIAN * median(&mut steps.clone());
-    if let Some(k) = steps.iter().position(|&h| h > largest) {
-        let r = &rows[k + 1];
-        return Err(bad(
-            format!("row {} (line {}), time_s", r.row, r.line),
-            format!(
-                "a gap: {} s since the previous row, more than {MAX_STEP_OVER_MEDIAN} times the median step ({largest} s)",
-                steps[k]
-            ),
-        ));
+    match steps.iter().position(|&h| h > largest) {
+        Some(k) => {
+            let r = &rows[k + 1];
+            Err(bad(
+                format!("row {} (line {}), time_s", r.row, r.line),
+                format!(
+                    "a gap: {} s since the previous row, more than {MAX_STEP_OVER_MEDIAN} times the median step ({largest} s)",
+                    steps[k]
+                ),
+            ))
+        }
+        None => Ok(()),
     }
+}
 
-    let times: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
-    let xs: Vec<f64> = rows.iter().map(|r| r.value).collect();
+/// The run's start and end on the recording's clock, s: inside its first and last rows.
+fn window(
+    path: &Path,
+    f: &ScenarioFile,
+    times: &[f64],
+    start_s: Option<f64>,
+) -> Result<(f64, f64), InputError> {
     let (first, last) = (times[0], times[times.len() - 1]);
     let start = start_s.unwrap_or(first);
     if !(first..=last).contains(&start) {
@@ -161,44 +228,7 @@ pub(super) fn load(
             ),
         ));
     }
-    let p = &f.platoon;
-    let (v0, a0) = (p.initial_speed_mps[0], p.initial_accel_mps2[0]);
-    let profile = match speed_factor {
-        Some(_) => SpeedProfile::pchip(times, xs),
-        None => {
-            let raw = SpeedProfile::from_accel(times, xs, 0.0);
-            let shift = v0 - raw.speed(start);
-            let profile = raw.shifted(shift);
-            check_speed_stays_positive(&profile, &rows, start, end)
-                .map_err(|(r, v)| bad(format!("row {} (line {}), {ACCEL}", r.row, r.line), format!("the speed, integrated from [platoon] initial_speed_mps[0] = {v0} m/s at {start} s, falls to {v:.4} m/s by this row")))?;
-            profile
-        }
-    };
-    let (v_rec, a_rec) = (profile.speed(start), profile.accel(start));
-    for (key, given, rec, unit) in [
-        ("platoon.initial_speed_mps[0]", v0, v_rec, "m/s"),
-        ("platoon.initial_accel_mps2[0]", a0, a_rec, "m/s^2"),
-    ] {
-        if (given - rec).abs() > INITIAL_TOLERANCE {
-            return Err(InputError::new(
-                path,
-                key,
-                format!(
-                    "is {given} {unit}, but the recorded leader starts as {} has it at {start} s, at {rec:.4} {unit}: give that, within {INITIAL_TOLERANCE}",
-                    csv_path.display()
-                ),
-            ));
-        }
-    }
-    use sha2::Digest;
-    Ok(Recorded {
-        drive: LeaderDrive::Recorded {
-            profile: Arc::new(profile),
-            start_s: start,
-        },
-        file: csv_path,
-        sha256: hex::encode(sha2::Sha256::digest(&bytes)),
-    })
+    Ok((start, end))
 }
 
 fn median(x: &mut [f64]) -> f64 {
