@@ -117,30 +117,7 @@ impl Fleet {
             Some(toml::Value::String(s)) if valid_name(s) => s.clone(),
             _ => return Err(err("name", NAME_RULE.into())),
         };
-        let base_rel = match table.get("scenario") {
-            Some(toml::Value::String(s)) => s.clone(),
-            _ => return Err(err(
-                "scenario",
-                "missing: the base scenario file every platoon starts from, relative to this file"
-                    .into(),
-            )),
-        };
-        let base_path = path.parent().unwrap_or(Path::new(".")).join(&base_rel);
-        let base_text = std::fs::read_to_string(&base_path).map_err(|e| {
-            err(
-                "scenario",
-                format!("cannot read {}: {e}", base_path.display()),
-            )
-        })?;
-        let base: toml::Table = base_text
-            .parse()
-            .map_err(|e| InputError::from_toml(&base_path, &base_text, &e))?;
-        if base.contains_key("platoons") {
-            return Err(err(
-                "scenario",
-                format!("{base_rel} is a fleet file itself"),
-            ));
-        }
+        let (base_path, base) = base_table(path, &table)?;
         let entries = match table.remove("platoons") {
             Some(toml::Value::Array(a)) if !a.is_empty() => a,
             _ => {
@@ -153,53 +130,10 @@ impl Fleet {
         let mut platoons: Vec<Scenario> = Vec::with_capacity(entries.len());
         for (i, entry) in entries.into_iter().enumerate() {
             let at = format!("platoons[{}]", i + 1);
-            let toml::Value::Table(mut entry) = entry else {
+            let toml::Value::Table(entry) = entry else {
                 return Err(err(&at, "must be a table".into()));
             };
-            let p = match entry.remove("name") {
-                Some(toml::Value::String(s)) if valid_name(&s) => s,
-                _ => return Err(err(&format!("{at}.name"), NAME_RULE.into())),
-            };
-            if let Some(other) = platoons.iter().find(|s| s.platoon.as_deref() == Some(&p)) {
-                return Err(err(
-                    &format!("{at}.name"),
-                    format!("{p:?} is also {}'s name", other.file.name),
-                ));
-            }
-            let depart_s = match entry.remove("depart_s") {
-                None => 0.0,
-                Some(v) => match v.as_float().or(v.as_integer().map(|i| i as f64)) {
-                    Some(x) if x.is_finite() && x >= 0.0 => x,
-                    _ => return Err(err(&format!("{at}.depart_s"), DEPART_RULE.into())),
-                },
-            };
-            let mut merged = base.clone();
-            merge(&mut merged, entry);
-            merged.insert("name".into(), toml::Value::String(p.clone()));
-            let text = toml::to_string(&merged).expect("a TOML table serialises");
-            let mut s = Scenario::parse(&base_path, &text).map_err(|e| {
-                let reason = match e.reason.split_once(": ") {
-                    Some((line, rest)) if line.starts_with("line ") => rest.to_string(),
-                    _ => e.reason.clone(),
-                };
-                err(&format!("{at} ({p}): {}", e.key), reason)
-            })?;
-            s.depart_step = whole_periods(depart_s, s.control_period_s).ok_or_else(|| {
-                err(
-                    &format!("{at}.depart_s"),
-                    format!(
-                        "{depart_s} s is not a whole number of control periods ({} s)",
-                        s.control_period_s
-                    ),
-                )
-            })?;
-            if s.depart_step > 0 && matches!(s.leader, LeaderSpec::Sumo { .. }) {
-                return Err(err(
-                    &format!("{at}.depart_s"),
-                    "a platoon led by a SUMO vehicle enters when its leader departs in the route file: depart_s is for a virtual or recorded leader".into(),
-                ));
-            }
-            s.platoon = Some(p);
+            let mut s = platoon(path, &at, entry, (&base_path, &base), &platoons)?;
             s.fleet = Some(name.clone());
             platoons.push(s);
         }
@@ -306,6 +240,94 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
             }
         }
     }
+}
+
+/// The fleet's base scenario: its path and table, read and parsed, and not a fleet itself.
+fn base_table(path: &Path, table: &toml::Table) -> Result<(PathBuf, toml::Table), InputError> {
+    let err = |key: &str, reason: String| InputError::new(path, key, reason);
+    let base_rel =
+        match table.get("scenario") {
+            Some(toml::Value::String(s)) => s.clone(),
+            _ => return Err(err(
+                "scenario",
+                "missing: the base scenario file every platoon starts from, relative to this file"
+                    .into(),
+            )),
+        };
+    let base_path = path.parent().unwrap_or(Path::new(".")).join(&base_rel);
+    let base_text = std::fs::read_to_string(&base_path).map_err(|e| {
+        err(
+            "scenario",
+            format!("cannot read {}: {e}", base_path.display()),
+        )
+    })?;
+    let base: toml::Table = base_text
+        .parse()
+        .map_err(|e| InputError::from_toml(&base_path, &base_text, &e))?;
+    if base.contains_key("platoons") {
+        return Err(err(
+            "scenario",
+            format!("{base_rel} is a fleet file itself"),
+        ));
+    }
+    Ok((base_path, base))
+}
+
+/// Platoon entry `at` of the fleet file at `path`: the base scenario with the entry's tables
+/// merged in, named and given its departure; its name must differ from every one of `before`.
+fn platoon(
+    path: &Path,
+    at: &str,
+    mut entry: toml::Table,
+    (base_path, base): (&Path, &toml::Table),
+    before: &[Scenario],
+) -> Result<Scenario, InputError> {
+    let err = |key: &str, reason: String| InputError::new(path, key, reason);
+    let p = match entry.remove("name") {
+        Some(toml::Value::String(s)) if valid_name(&s) => s,
+        _ => return Err(err(&format!("{at}.name"), NAME_RULE.into())),
+    };
+    if let Some(other) = before.iter().find(|s| s.platoon.as_deref() == Some(&p)) {
+        return Err(err(
+            &format!("{at}.name"),
+            format!("{p:?} is also {}'s name", other.file.name),
+        ));
+    }
+    let depart_s = match entry.remove("depart_s") {
+        None => 0.0,
+        Some(v) => match v.as_float().or(v.as_integer().map(|i| i as f64)) {
+            Some(x) if x.is_finite() && x >= 0.0 => x,
+            _ => return Err(err(&format!("{at}.depart_s"), DEPART_RULE.into())),
+        },
+    };
+    let mut merged = base.clone();
+    merge(&mut merged, entry);
+    merged.insert("name".into(), toml::Value::String(p.clone()));
+    let text = toml::to_string(&merged).expect("a TOML table serialises");
+    let mut s = Scenario::parse(base_path, &text).map_err(|e| {
+        let reason = match e.reason.split_once(": ") {
+            Some((line, rest)) if line.starts_with("line ") => rest.to_string(),
+            _ => e.reason.clone(),
+        };
+        err(&format!("{at} ({p}): {}", e.key), reason)
+    })?;
+    s.depart_step = whole_periods(depart_s, s.control_period_s).ok_or_else(|| {
+        err(
+            &format!("{at}.depart_s"),
+            format!(
+                "{depart_s} s is not a whole number of control periods ({} s)",
+                s.control_period_s
+            ),
+        )
+    })?;
+    if s.depart_step > 0 && matches!(s.leader, LeaderSpec::Sumo { .. }) {
+        return Err(err(
+            &format!("{at}.depart_s"),
+            "a platoon led by a SUMO vehicle enters when its leader departs in the route file: depart_s is for a virtual or recorded leader".into(),
+        ));
+    }
+    s.platoon = Some(p);
+    Ok(s)
 }
 
 #[cfg(test)]
