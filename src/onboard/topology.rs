@@ -90,24 +90,45 @@ impl Topology {
 
     /// What the law is handed at this step for measurement `m` and held broadcasts `inbox`.
     pub fn shape(&mut self, m: &Measurement, link: &Link, inbox: Inbox) -> (Measurement, Inbox) {
-        let extra = link.extra_gap;
         let switched = link.switches != self.switches;
         if switched {
             self.switches = link.switches;
-            if let Some(last) = self.last {
-                // Value and rate continue the handed gap and speed; the acceleration keeps the
-                // handed speed's rate (the new target's own is not known yet: taken as 0). The
-                // offset's part of that rate is known exactly: only the measured part is filtered.
-                let a = end_slope(&self.preceding_speeds) - last.offset_accel_mps2;
-                let start = Motion {
-                    value: m.gap_m - extra.value - last.gap_at(m.time_s),
-                    rate: m.preceding_speed_mps - extra.rate - last.preceding_speed_at(m.time_s, a),
-                    accel: -extra.accel - a,
-                };
-                let settle = Quintic::new(start, 0.0, settle_time_s(start, link.settle_s));
-                self.transient = Some((settle, m.time_s));
-            }
+            self.start_transient(m, link);
         }
+        let offset = self.offset(m, link.extra_gap);
+        let shaped = Measurement {
+            gap_m: m.gap_m - offset.value,
+            preceding_speed_mps: m.preceding_speed_mps - offset.rate,
+            ..*m
+        };
+        self.remember(m, &shaped, offset.accel, switched);
+        let inbox = self.hand_inbox(m, link, inbox, offset);
+        (shaped, inbox)
+    }
+
+    /// At a switch of the vehicle ahead: the transient that takes the handed gap and speed from
+    /// where they were to the new target's. Value and rate continue the handed gap and speed;
+    /// the acceleration keeps the handed speed's rate (the new target's own is not known yet:
+    /// taken as 0). The offset's part of that rate is known exactly: only the measured part is
+    /// filtered.
+    fn start_transient(&mut self, m: &Measurement, link: &Link) {
+        let Some(last) = self.last else {
+            return;
+        };
+        let extra = link.extra_gap;
+        let a = end_slope(&self.preceding_speeds) - last.offset_accel_mps2;
+        let start = Motion {
+            value: m.gap_m - extra.value - last.gap_at(m.time_s),
+            rate: m.preceding_speed_mps - extra.rate - last.preceding_speed_at(m.time_s, a),
+            accel: -extra.accel - a,
+        };
+        let settle = Quintic::new(start, 0.0, settle_time_s(start, link.settle_s));
+        self.transient = Some((settle, m.time_s));
+    }
+
+    /// What is taken off the measured gap (value), preceding speed (rate) and the broadcasts'
+    /// accelerations (accel) at `m`: the link's extra gap and any transient still running.
+    fn offset(&mut self, m: &Measurement, extra: Motion) -> Motion {
         let transient = match self.transient {
             Some((q, t0)) if m.time_s - t0 < q.duration_s() => q.at(m.time_s - t0),
             _ => {
@@ -115,16 +136,22 @@ impl Topology {
                 Motion::default()
             }
         };
-        let offset = Motion {
+        Motion {
             value: extra.value + transient.value,
             rate: extra.rate + transient.rate,
             accel: extra.accel + transient.accel,
-        };
-        let shaped = Measurement {
-            gap_m: m.gap_m - offset.value,
-            preceding_speed_mps: m.preceding_speed_mps - offset.rate,
-            ..*m
-        };
+        }
+    }
+
+    /// Keeps the measured preceding speeds of the last `RATE_WINDOW_S` (since the switch) and
+    /// what was handed at `m`.
+    fn remember(
+        &mut self,
+        m: &Measurement,
+        shaped: &Measurement,
+        offset_accel: f64,
+        switched: bool,
+    ) {
         if switched {
             self.preceding_speeds.clear();
         }
@@ -142,10 +169,14 @@ impl Topology {
             gap_m: shaped.gap_m,
             preceding_speed_mps: shaped.preceding_speed_mps,
             speed_mps: m.speed_mps,
-            offset_accel_mps2: offset.accel,
+            offset_accel_mps2: offset_accel,
         });
-        // The broadcast of the vehicle ahead moves with it; another's (the last one held while
-        // the vehicle ahead was its sender) is handed as it was, ageing as under radio loss.
+    }
+
+    /// The broadcasts handed at `m`. The one of the vehicle ahead moves with it by `offset`;
+    /// another's (the last one held while the vehicle ahead was its sender) is handed as it was,
+    /// ageing as under radio loss.
+    fn hand_inbox(&mut self, m: &Measurement, link: &Link, inbox: Inbox, offset: Motion) -> Inbox {
         let moved = |v: V2v| V2v {
             speed_mps: v.speed_mps - offset.rate,
             accel_mps2: v.accel_mps2 - offset.accel,
@@ -172,11 +203,10 @@ impl Topology {
             .frozen
             .map(|v| (v, (v.vehicle, link.v2v_ahead, epoch(&v))));
         let leader = inbox.leader.map(|v| (v, (v.vehicle, true, epoch(&v))));
-        let inbox = Inbox {
+        Inbox {
             predecessor: self.predecessor.hand(predecessor, t, settle_s),
             leader: self.leader.hand(leader, t, settle_s),
-        };
-        (shaped, inbox)
+        }
     }
 }
 
