@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use crate::scenario::Scenario;
 use crate::transport::zenoh::{ControllerNode, ZenohArgs};
 use crate::InputError;
 
@@ -51,43 +52,7 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
         )
         .into());
     }
-    let n = scenario.follower_count();
-    let hosted = crate::assemble::controllers(scenario);
-    let vehicles: Vec<usize> = if args.vehicles.is_empty() {
-        (1..=n).filter(|i| hosted[i - 1].is_some()).collect()
-    } else {
-        args.vehicles.clone()
-    };
-    if let Some(v) = vehicles.iter().find(|v| !(1..=n).contains(*v)) {
-        return Err(InputError::new(
-            &args.scenario,
-            "--vehicles",
-            format!("{v} is not a follower: this scenario has followers 1..={n}"),
-        )
-        .into());
-    }
-    if let Some(v) = vehicles
-        .iter()
-        .enumerate()
-        .find_map(|(k, v)| vehicles[..k].contains(v).then_some(v))
-    {
-        return Err(InputError::new(
-            &args.scenario,
-            "--vehicles",
-            format!("follower {v} is listed twice"),
-        )
-        .into());
-    }
-    if let Some(v) = vehicles.iter().find(|&&v| hosted[v - 1].is_none()) {
-        return Err(InputError::new(
-            &args.scenario,
-            "--vehicles",
-            format!(
-                "follower {v}'s law is sumo_cc: SUMO drives it, there is no controller to host"
-            ),
-        )
-        .into());
-    }
+    let vehicles = hosted_vehicles(args, scenario)?;
     let node = ControllerNode::open(&args.zenoh, scenario, &vehicles)?;
     eprintln!(
         "platoon control: serving follower(s) {} of platoon '{}' as Zenoh session {}",
@@ -112,4 +77,44 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
         "failed" => 1,
         _ => 0,
     })
+}
+
+/// The followers `--vehicles` lists (every one with a controller, when it lists none): each a
+/// follower of `scenario`, listed once, with a law a controller runs (not SUMO's).
+fn hosted_vehicles(args: &ControlArgs, scenario: &Scenario) -> Result<Vec<usize>, InputError> {
+    let n = scenario.follower_count();
+    let hosted = crate::assemble::controllers(scenario);
+    let vehicles: Vec<usize> = if args.vehicles.is_empty() {
+        (1..=n).filter(|i| hosted[i - 1].is_some()).collect()
+    } else {
+        args.vehicles.clone()
+    };
+    if let Some(v) = vehicles.iter().find(|v| !(1..=n).contains(*v)) {
+        return Err(InputError::new(
+            &args.scenario,
+            "--vehicles",
+            format!("{v} is not a follower: this scenario has followers 1..={n}"),
+        ));
+    }
+    if let Some(v) = vehicles
+        .iter()
+        .enumerate()
+        .find_map(|(k, v)| vehicles[..k].contains(v).then_some(v))
+    {
+        return Err(InputError::new(
+            &args.scenario,
+            "--vehicles",
+            format!("follower {v} is listed twice"),
+        ));
+    }
+    if let Some(v) = vehicles.iter().find(|&&v| hosted[v - 1].is_none()) {
+        return Err(InputError::new(
+            &args.scenario,
+            "--vehicles",
+            format!(
+                "follower {v}'s law is sumo_cc: SUMO drives it, there is no controller to host"
+            ),
+        ));
+    }
+    Ok(vehicles)
 }
