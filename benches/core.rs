@@ -43,9 +43,10 @@ fn controller_step(c: &mut Criterion) {
     let cmp = scenario("comparison/paper.toml");
     let car = scenario("real_car/delay_050ms.toml");
     let mut law = car.file.controller;
-    if let platoon::scenario::ControllerSection::EtEsoDsc {
-        actuator: Some(a), ..
-    } = &mut law
+    if let platoon::core::LawSpec::EtEsoDsc(platoon::core::law::et_eso_dsc::EtEsoDscSpec {
+        actuator: Some(a),
+        ..
+    }) = &mut law
     {
         a.predictor = true;
     }

@@ -2,18 +2,15 @@
 //! parts: each follower's law, its on-board stack and radio receiver, the radio's replay for the
 //! recorder, and what the recorder needs of each follower. The one place that builds them.
 
-use std::sync::Arc;
-
 use crate::core::supervisor::Supervisor;
-use crate::core::{AnyController, Controller, V2vUse};
+use crate::core::{AnyController, Controller, LawName, V2vUse};
 use crate::onboard::estimator::Estimator;
 use crate::onboard::law;
 use crate::onboard::radio::{RadioMonitor, Reception};
 use crate::onboard::tuner::Tuner;
 use crate::onboard::Onboard;
 use crate::record::trace::FollowerRecord;
-use crate::scenario::law::law_kind;
-use crate::scenario::{ControllerSection, Scenario};
+use crate::scenario::Scenario;
 use crate::world::in_world::cc_followers;
 
 /// One fresh controller per follower; None for a follower whose law runs inside the world (sumo_cc).
@@ -26,7 +23,6 @@ pub fn controllers(s: &Scenario) -> Vec<Option<AnyController>> {
 /// Every follower as its transport hosts it: the controller with its radio receiver, fault
 /// schedule and gain edits; None for a follower whose law runs inside the world (sumo_cc).
 pub fn onboard(s: &Scenario) -> Vec<Option<Onboard>> {
-    let shared = Arc::new(s.clone());
     controllers(s)
         .into_iter()
         .enumerate()
@@ -40,7 +36,7 @@ pub fn onboard(s: &Scenario) -> Vec<Option<Onboard>> {
                             .supervisor
                             .map(|p| Supervisor::new(p, s.control_period_s)),
                     )
-                    .with_tuning(Tuner::new(shared.clone(), i + 1), s.scheduled_edits(i + 1))
+                    .with_tuning(Tuner::new(s, i + 1), s.scheduled_edits(i + 1))
             })
         })
         .collect()
@@ -49,12 +45,8 @@ pub fn onboard(s: &Scenario) -> Vec<Option<Onboard>> {
 /// Follower `i`'s `[estimator]`, fed its law's commands after the law's own input delay.
 pub fn estimator(s: &Scenario, i: usize) -> Option<Estimator> {
     let spec = s.realism.estimator.as_ref()?;
-    let input_delay_steps = match &s.followers[i - 1].law {
-        ControllerSection::EtEsoDsc {
-            actuator: Some(a), ..
-        } => (a.input_delay_s / s.control_period_s).round() as usize,
-        _ => 0,
-    };
+    let input_delay_s = s.followers[i - 1].law.law().input_delay_s();
+    let input_delay_steps = (input_delay_s / s.control_period_s).round() as usize;
     Some(Estimator::new(
         spec,
         &s.realism.sensors,
@@ -87,11 +79,8 @@ pub fn recorded(s: &Scenario) -> Vec<FollowerRecord> {
         .iter()
         .enumerate()
         .map(|(i, f)| FollowerRecord {
-            law: law_kind(&f.law),
-            b_hat: match f.law {
-                ControllerSection::EtEsoDsc { b_hat, .. } => Some(b_hat),
-                _ => None,
-            },
+            law: LawName::of(&f.law),
+            b_hat: f.law.law().b_hat(),
             constant_gap_m: f.spacing_m - s.vehicle_length_m,
             spacing: controllers[i].as_ref().map_or_else(
                 || {

@@ -15,6 +15,8 @@ use std::time::Duration;
 use anyhow::{anyhow, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::core::law::sumo_cc::{CcModel, SumoCcSpec};
+use crate::core::LawSpec;
 use crate::envelope::RunRecord;
 use crate::error::InputError;
 use crate::record::across::{Across, AcrossRow};
@@ -22,7 +24,7 @@ use crate::record::compare::{self, EnvelopeCheck, LawRun, NamedRun, Table};
 use crate::record::figures::{Figures, Window};
 use crate::record::series::PlotSeries;
 use crate::record::TraceFormat;
-use crate::scenario::{self, CcModel, ControllerSection, Scenario};
+use crate::scenario::Scenario;
 use crate::world::pure::PureWorld;
 
 /// Flags of `platoon compare`.
@@ -87,7 +89,7 @@ struct Plan {
     scenario: Scenario,
     backend: Backend,
     out: PathBuf,
-    laws: Vec<(String, ControllerSection)>,
+    laws: Vec<(String, LawSpec)>,
     /// Every law under the safety supervisor (`--supervisor`).
     supervisor: bool,
     /// Each law's `--trace-every` and `--trace-format`.
@@ -194,7 +196,7 @@ fn plan(
     across: Option<(&Path, &str)>,
 ) -> Result<Plan, InputError> {
     let scenario = Scenario::load(path)?;
-    let mut laws: Vec<(String, ControllerSection)> = Vec::new();
+    let mut laws: Vec<(String, LawSpec)> = Vec::new();
     for name in &args.laws {
         let law = scenario.comparison_law(name)?;
         if laws.iter().any(|(n, _)| n == name) {
@@ -256,9 +258,9 @@ fn plan(
 }
 
 /// Every law can run in the pure model: no sumo_cc, and the world builds.
-fn check_pure(s: &Scenario, laws: &[(String, ControllerSection)]) -> Result<(), InputError> {
+fn check_pure(s: &Scenario, laws: &[(String, LawSpec)]) -> Result<(), InputError> {
     for (name, law) in laws {
-        if matches!(law, ControllerSection::SumoCc { .. }) {
+        if law.in_world() {
             return Err(InputError::new(
                 &s.path,
                 format!("comparison.laws.{name}.kind"),
@@ -271,10 +273,10 @@ fn check_pure(s: &Scenario, laws: &[(String, ControllerSection)]) -> Result<(), 
 }
 
 /// The law's kind for the table, with SUMO's model for sumo_cc.
-fn kind_label(law: &ControllerSection) -> String {
-    let kind = scenario::law::law_kind(law).as_str();
+fn kind_label(law: &LawSpec) -> String {
+    let kind = law.name();
     match law {
-        ControllerSection::SumoCc { model, .. } => {
+        LawSpec::SumoCc(SumoCcSpec { model, .. }) => {
             let model = match model {
                 CcModel::Acc => "acc",
                 CcModel::PathCacc => "path_cacc",
@@ -282,7 +284,12 @@ fn kind_label(law: &ControllerSection) -> String {
             };
             format!("{kind} ({model})")
         }
-        _ => kind.to_string(),
+        LawSpec::EtEsoDsc(_)
+        | LawSpec::Linear(_)
+        | LawSpec::Acc(_)
+        | LawSpec::PathCacc(_)
+        | LawSpec::Ploeg(_)
+        | LawSpec::DegradedCacc(_) => kind.to_string(),
     }
 }
 
@@ -465,7 +472,7 @@ fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<LawRecord>)
         let run = LawRun {
             name,
             kind: kind_label(law),
-            v2v: scenario::law::v2v_use(law),
+            v2v: law.law().v2v_use(),
             envelope: envelope_check(&rec.run.dir)
                 .map_err(|e| anyhow!("{}: {e:#}", plan.who(name)))?,
             exit_code: *code,

@@ -21,13 +21,15 @@ pub const SUMO_LAMBDA_PER_S: f64 = 0.1;
 pub const SUMO_STANDSTILL_GAP_M: f64 = 2.0;
 
 /// Gains of the constant-time-gap ACC.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AccParams {
     /// h, the time gap, s.
     pub time_gap_s: f64,
     /// lambda (`accLambda`), 1/s.
     pub lambda_per_s: f64,
-    /// s0, the gap kept at standstill, m.
+    /// s0, the gap kept at standstill, m [default: 2].
+    #[serde(default = "crate::core::law::interface::default_standstill_m")]
     pub standstill_gap_m: f64,
 }
 

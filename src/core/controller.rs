@@ -1,17 +1,11 @@
 //! One interface for every controller: a measurement and the V2V data it holds in, a command out,
 //! stepped at period T.
 
-use super::acc::{Acc, AccParams};
 use super::anti_windup::ForceLimits;
-use super::degraded_cacc::{DegradedCacc, DegradedCaccParams};
-use super::dsc::DscGains;
-use super::eso::EsoGains;
-use super::et_eso_dsc::{ActuatorModel, EtEsoDsc};
-use super::linear::{Linear, LinearGains};
+use super::et_eso_dsc::EtEsoDsc;
+use super::linear::Linear;
 use super::lower_level::NominalVehicle;
-use super::message::{Command, Inbox, Measurement, V2vAccel, V2vUse};
-use super::path_cacc::{PathCacc, PathCaccParams};
-use super::ploeg::{Ploeg, PloegParams};
+use super::message::{Command, Inbox, Measurement, V2vUse};
 use super::spacing::SpacingPolicy;
 use super::upper_level::{AccelLaw, UpperLaw};
 
@@ -25,58 +19,7 @@ pub trait Controller {
     fn triggers(&self) -> u64;
 }
 
-/// The name of a law, as scenarios and traces write it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LawKind {
-    EtEsoDsc,
-    Linear,
-    Acc,
-    PathCacc,
-    Ploeg,
-    DegradedCacc,
-    /// SUMO's own CC car-following model (Plexe's controllers), driving the vehicle inside SUMO.
-    SumoCc,
-}
-
-impl LawKind {
-    /// The name used in scenario files, traces and tables.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            LawKind::EtEsoDsc => "et_eso_dsc",
-            LawKind::Linear => "linear",
-            LawKind::Acc => "acc",
-            LawKind::PathCacc => "path_cacc",
-            LawKind::Ploeg => "ploeg",
-            LawKind::DegradedCacc => "degraded_cacc",
-            LawKind::SumoCc => "sumo_cc",
-        }
-    }
-}
-
 impl AnyController {
-    /// A fresh controller of `params`, keeping `desired_gap_m` behind its predecessor (constant
-    /// spacing laws), for `nominal` and control period `t`, s.
-    pub fn new(params: &LawParams, desired_gap_m: f64, nominal: NominalVehicle, t: f64) -> Self {
-        match *params {
-            LawParams::EtEsoDsc { eso, dsc, actuator } => {
-                AnyController::EtEsoDsc(EtEsoDsc::new(eso, dsc, desired_gap_m, nominal, actuator))
-            }
-            LawParams::Linear(gains) => {
-                AnyController::Linear(Linear::new(gains, desired_gap_m, nominal))
-            }
-            LawParams::Accel { law, v2v_accel } => {
-                let upper = match law {
-                    UpperParams::Acc(p) => UpperLaw::Acc(Acc::new(p)),
-                    UpperParams::PathCacc(p) => UpperLaw::PathCacc(PathCacc::new(p)),
-                    UpperParams::Ploeg(p) => UpperLaw::Ploeg(Ploeg::new(p)),
-                    UpperParams::DegradedCacc(p) => UpperLaw::DegradedCacc(DegradedCacc::new(p)),
-                };
-                AnyController::Accel(AccelLaw::new(upper, nominal, t).with_v2v_accel(v2v_accel))
-            }
-        }
-    }
-
     /// The law's spacing policy.
     pub fn spacing(&self) -> SpacingPolicy {
         match self {
@@ -113,36 +56,13 @@ impl AnyController {
                 c.gains = t.gains;
                 true
             }
-            _ => false,
+            // Laws that differ, or a law without live gains.
+            (
+                AnyController::EtEsoDsc(_) | AnyController::Linear(_) | AnyController::Accel(_),
+                _,
+            ) => false,
         }
     }
-}
-
-/// A law's parameters, as a validated scenario describes it; `AnyController::new` builds it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum LawParams {
-    /// eqs. ESO, ET1-ET2, alpha_1i, alpha_2i and u_i, with the law's own actuator model.
-    EtEsoDsc {
-        eso: EsoGains,
-        dsc: DscGains,
-        actuator: ActuatorModel,
-    },
-    Linear(LinearGains),
-    /// A desired-acceleration law above the lower-level force step, and the broadcast
-    /// acceleration it feeds forward.
-    Accel {
-        law: UpperParams,
-        v2v_accel: V2vAccel,
-    },
-}
-
-/// The parameters of a desired-acceleration law.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum UpperParams {
-    Acc(AccParams),
-    PathCacc(PathCaccParams),
-    Ploeg(PloegParams),
-    DegradedCacc(DegradedCaccParams),
 }
 
 /// The controllers a scenario can name, dispatched without allocation.

@@ -5,7 +5,8 @@ use super::lower_level::NominalVehicle;
 use super::message::{Command, CommandStatus, Inbox, Measurement};
 
 /// Gains of eq. su_i.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LinearGains {
     pub kp: f64,
     pub kv: f64,

@@ -18,6 +18,7 @@ pub mod eso;
 pub mod estimator;
 pub mod et_eso_dsc;
 pub mod ideal_brake;
+pub mod law;
 pub mod leader;
 pub mod linear;
 pub mod lower_level;
@@ -34,7 +35,8 @@ pub mod supervisor;
 pub mod tuning;
 pub mod upper_level;
 
-pub use controller::{AnyController, Controller, LawParams, UpperParams};
+pub use controller::{AnyController, Controller};
+pub use law::{Law, LawName, LawSpec};
 pub use message::{
     Command, CommandStatus, Inbox, Link, Measurement, Missing, Mode, V2v, V2vAccel, V2vUse,
 };

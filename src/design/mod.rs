@@ -22,8 +22,8 @@ use crate::core::eso::EsoGains;
 use crate::core::et_eso_dsc::ActuatorModel;
 use crate::core::plant::State;
 use crate::core::AnyController;
+use crate::core::LawName;
 use crate::error::InputError;
-use crate::scenario::law::law_kind;
 use crate::scenario::{LeaderSpec, Scenario};
 
 pub use bounds::{Bounds, ParameterBox};
@@ -152,7 +152,7 @@ impl DesignInput {
                     format!("{}.kind", s.law_key(i)),
                     format!(
                         "follower {i} runs {:?}: the paper's conditions are for et_eso_dsc only",
-                        law_kind(&f.law)
+                        LawName::of(&f.law)
                     ),
                 ));
             };

@@ -10,7 +10,7 @@ use super::comfort::{ComfortTally, Sample};
 use super::supervisor::InterventionTally;
 use super::trace::TraceRow;
 use crate::core::anti_windup::ForceLimits;
-use crate::core::controller::LawKind;
+use crate::core::law::LawName;
 use crate::core::{CommandStatus, Mode};
 
 /// Time tolerance at window edges, s.
@@ -83,7 +83,7 @@ pub struct WindowFigures {
 /// One follower's figures over the run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FollowerTally {
-    pub law: Option<LawKind>,
+    pub law: Option<LawName>,
     /// True once a sample carried an ESO estimate (the law has an event-triggered observer).
     pub has_eso: bool,
     /// In the order of `Figures::windows`.
@@ -458,7 +458,7 @@ mod tests {
             step,
             time_s: step as f64,
             vehicle,
-            law: Some(LawKind::EtEsoDsc),
+            law: Some(LawName::parse("et_eso_dsc").unwrap()),
             present: true,
             position_m: 0.0,
             speed_mps: 0.0,

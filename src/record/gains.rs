@@ -1,13 +1,11 @@
 //! The recording side of a platoon's gains: each follower's law after the edits its controller
 //! reported, so the gains in force and the reason of a refusal are known where the run is recorded.
 
-use std::sync::Arc;
-
 use crate::core::{Command, Gain};
 use crate::onboard::requests::in_world_reason;
 use crate::onboard::tuner::Tuner;
 use crate::scenario::tuning::GainEditRecord;
-use crate::scenario::{ControllerSection, Scenario};
+use crate::scenario::Scenario;
 
 /// The recording side of a platoon's gains: each follower's law after the edits its controller
 /// reported, so the gains in force and the reason of a refusal are known where the run is recorded.
@@ -21,18 +19,17 @@ pub struct GainBook {
 impl GainBook {
     /// The gains of `scenario` as built, for followers whose controllers take edits.
     pub fn new(scenario: &Scenario) -> Self {
-        let shared = Arc::new(scenario.clone());
         Self {
             tuners: (1..=scenario.follower_count())
                 .map(|i| {
                     let law = &scenario.followers[i - 1].law;
-                    (!law.tunable_gains().is_empty()).then(|| Tuner::new(shared.clone(), i))
+                    (!law.tunable_gains().is_empty()).then(|| Tuner::new(scenario, i))
                 })
                 .collect(),
             in_world: scenario
                 .followers
                 .iter()
-                .map(|f| matches!(f.law, ControllerSection::SumoCc { .. }))
+                .map(|f| f.law.in_world())
                 .collect(),
         }
     }

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::trace::TraceRow;
-use crate::core::controller::LawKind;
+use crate::core::law::LawName;
 use crate::record::gains::GainBook;
 
 /// Simulated time between two frames, s.
@@ -17,7 +17,7 @@ pub const FRAME_PERIOD_S: f64 = 0.02;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LiveFollower {
     pub vehicle: u32,
-    pub law: Option<LawKind>,
+    pub law: Option<LawName>,
     pub spacing_error_m: Option<f64>,
     pub force_n: Option<f64>,
     pub applied_force_n: Option<f64>,

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::controller::LawKind;
+use crate::core::law::LawName;
 use crate::core::{CommandStatus, Mode};
 
 /// One CSV row. Follower-only columns are empty for the leader.
@@ -15,7 +15,7 @@ pub struct TraceRow {
     /// 0 is the leader, i is follower i.
     pub vehicle: u32,
     /// The follower's law.
-    pub law: Option<LawKind>,
+    pub law: Option<LawName>,
     pub present: bool,
     pub position_m: f64,
     pub speed_mps: f64,

@@ -8,7 +8,7 @@ use super::comfort::Comfort;
 use super::figures::{max_nan, min_nan, Figures, RealismTally, Window};
 use super::supervisor::Interventions;
 use crate::core::anti_windup::ForceLimits;
-use crate::core::controller::LawKind;
+use crate::core::law::LawName;
 use crate::onboard::radio::LinkCounts;
 use crate::scenario::file::ObjectivesSection;
 use crate::scenario::tuning::GainEditRecord;
@@ -34,7 +34,7 @@ pub struct FollowerFigures {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vehicle: Option<u32>,
     /// The follower's law (null for the overall figures).
-    pub law: Option<LawKind>,
+    pub law: Option<LawName>,
     /// Over the law's own spacing error.
     #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_error_m: f64,
@@ -647,7 +647,7 @@ impl Summary {
             out += &format!(
                 "{:<9} {:<11}{:>10.4} {}{:>9.3} {:>9} {:>8} {:>12.4e}\n",
                 name,
-                f.law.map_or("", LawKind::as_str),
+                f.law.map_or("", LawName::as_str),
                 f.max_abs_error_m,
                 f.windows
                     .iter()

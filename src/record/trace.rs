@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::core::anti_windup::ForceLimits;
-use crate::core::controller::LawKind;
+use crate::core::law::LawName;
 use crate::core::{Command, CommandStatus, Mode, SpacingPolicy};
 use crate::error::InputError;
 use crate::world::Observation;
@@ -214,7 +214,7 @@ fn csv_rows<E: From<InputError>>(
 /// What the recorder needs to know of each follower beyond its measurement and command.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FollowerRecord {
-    pub law: LawKind,
+    pub law: LawName,
     /// The law's b_hat, when it has an ESO: the recorder then reports q = drift + (b - b_hat) u.
     pub b_hat: Option<f64>,
     /// r_i minus the predecessor's length, m: the reference of the constant-spacing error.
@@ -271,7 +271,7 @@ fn push_row(out: &mut Vec<u8>, r: &TraceRow) {
     out.push(b',');
     out.extend_from_slice(int.format(r.vehicle).as_bytes());
     out.push(b',');
-    push_str(out, r.law.map(LawKind::as_str));
+    push_str(out, r.law.map(LawName::as_str));
     out.push(b',');
     push_str(out, Some(bool_text(r.present)));
     for x in [r.position_m, r.speed_mps, r.accel_mps2] {
@@ -791,7 +791,7 @@ mod tests {
             step: 12,
             time_s: 0.012,
             vehicle: 3,
-            law: Some(LawKind::PathCacc),
+            law: Some(LawName::parse("path_cacc").unwrap()),
             present: false,
             position_m: 1e-7,
             speed_mps: 1e17,
@@ -818,12 +818,12 @@ mod tests {
         };
         let mut rows = vec![TraceRow::BLANK, full.clone()];
         let laws = [
-            LawKind::EtEsoDsc,
-            LawKind::Linear,
-            LawKind::Acc,
-            LawKind::Ploeg,
-            LawKind::DegradedCacc,
-            LawKind::SumoCc,
+            LawName::parse("et_eso_dsc").unwrap(),
+            LawName::parse("linear").unwrap(),
+            LawName::parse("acc").unwrap(),
+            LawName::parse("ploeg").unwrap(),
+            LawName::parse("degraded_cacc").unwrap(),
+            LawName::parse("sumo_cc").unwrap(),
         ];
         let statuses = [
             CommandStatus::Ok,
@@ -976,7 +976,7 @@ mod tests {
             step: u64::MAX,
             time_s: long,
             vehicle: u32::MAX,
-            law: Some(LawKind::EtEsoDsc),
+            law: Some(LawName::parse("et_eso_dsc").unwrap()),
             present: false,
             position_m: long,
             speed_mps: long,

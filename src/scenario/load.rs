@@ -8,8 +8,9 @@ use rand_chacha::ChaCha8Rng;
 use crate::core::leader::{LeaderDrive, Sin2Pulse};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::plant::{Disturbance, FollowerParams, RoadLoad, State};
+use crate::core::LawSpec;
 use crate::error::InputError;
-use crate::scenario::file::{self, ControllerSection, GainEditSpec, LeaderSection, ScenarioFile};
+use crate::scenario::file::{self, GainEditSpec, LeaderSection, ScenarioFile};
 use crate::scenario::law::law_of;
 use crate::scenario::spec::realism::Realism;
 use crate::scenario::spec::{FollowerSpec, LeaderSpec, Scenario};
@@ -115,7 +116,7 @@ impl Scenario {
     }
 
     /// The same scenario with `law` as every follower's law (no overrides), validated again.
-    pub fn with_law(&self, law: ControllerSection) -> Result<Scenario, InputError> {
+    pub fn with_law(&self, law: LawSpec) -> Result<Scenario, InputError> {
         let mut file = self.file.clone();
         file.controller = law;
         file.controller_override.clear();

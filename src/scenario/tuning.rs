@@ -6,45 +6,49 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::file::{ControllerSection, GainEditSpec};
-use super::law::{law_kind, law_table};
+use super::file::GainEditSpec;
+use super::law::law_table;
 use super::spec::Scenario;
-use super::validate::{check_law, Check};
-use crate::core::Gain;
+use super::validate::law_context;
+use crate::core::law::LawContext;
+use crate::core::{Gain, LawSpec};
 use crate::error::InputError;
 
-/// `law` (follower `follower`'s law, 1-based) with `gain` at `value`, if the validator passes it:
-/// Err names the bound it breaks, or that the law has no such live gain.
+/// What an edit of follower `follower`'s (1-based) law is checked against.
+pub fn edit_context(s: &Scenario, follower: usize) -> LawContext {
+    law_context(&s.file, &law_table(&s.file, follower))
+}
+
+/// `law` (follower `follower`'s law, 1-based, of the scenario file `path`) with `gain` at
+/// `value`, if its bounds in `at` pass it: Err names the bound it breaks, or that the law has no
+/// such live gain.
 pub fn check_edit(
-    s: &Scenario,
+    path: &Path,
+    at: &LawContext,
     follower: usize,
-    law: &ControllerSection,
+    law: &LawSpec,
     gain: Gain,
     value: f64,
-) -> Result<ControllerSection, String> {
+) -> Result<LawSpec, String> {
     let edited = law.with_gain(gain, value).ok_or_else(|| {
         let gains = law.tunable_gains();
         let names: Vec<&str> = gains.iter().map(|(g, _)| g.as_str()).collect();
         match names.is_empty() {
             true => format!(
                 "follower {follower}'s law {} cannot be retuned live (et_eso_dsc and linear can)",
-                law_kind(law).as_str()
+                law.name()
             ),
             false => format!(
                 "follower {follower}'s law {} has no gain {gain} (its gains: {})",
-                law_kind(law).as_str(),
+                law.name(),
                 names.join(", ")
             ),
         }
     })?;
-    check_law(
-        &Check::new(&s.path),
-        &s.file,
-        &law_table(&s.file, follower),
-        &edited,
-    )
-    .map_err(|e| e.to_string())?;
-    Ok(edited)
+    match edited.law().validate(at) {
+        Ok(()) => Ok(edited),
+        Err(r) => Err(InputError::new(path, &r.key, r.reason).to_string()),
+    }
 }
 
 /// A gain edit as the run records it: in summary.json's `gain_edits`, replayed by `--gain-edits`.

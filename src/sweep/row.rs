@@ -288,7 +288,7 @@ fn failed_followers(scenario: &crate::scenario::Scenario) -> Vec<FollowerRow> {
         .zip(&scenario.followers)
         .map(|(i, f)| FollowerRow {
             follower: i,
-            law: crate::scenario::law::law_kind(&f.law).as_str().to_string(),
+            law: f.law.name().to_string(),
             max_abs_error_m: None,
             window_max_abs_error_m: vec![None; windows],
             settle_max_abs_error_m: None,

@@ -2,7 +2,7 @@
 //! is not finite or beyond its follower's physical bound is never applied. No I/O here.
 
 use crate::core::{Command, CommandStatus};
-use crate::scenario::{ControllerSection, Scenario};
+use crate::scenario::Scenario;
 
 /// Screens each step's commands and remembers what was applied.
 #[derive(Clone, Debug)]
@@ -21,7 +21,7 @@ impl CommandGuard {
             .followers
             .iter()
             .map(|f| {
-                let in_world = matches!(f.law, ControllerSection::SumoCc { .. });
+                let in_world = f.law.in_world();
                 (!in_world).then_some(f.params.m * s.max_accel_mps2)
             })
             .collect();

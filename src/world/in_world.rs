@@ -1,9 +1,11 @@
 //! Followers whose law runs inside the world: SUMO's own CC car-following model (Plexe's
 //! controllers). What they are configured with and the V2V they are fed; no I/O here.
 
+use crate::core::law::sumo_cc::{CcModel, SumoCcSpec};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::{Command, Measurement, SpacingPolicy, V2vAccel, V2vUse};
-use crate::scenario::{CcModel, ControllerSection, Scenario};
+use crate::core::{Law, LawSpec};
+use crate::scenario::Scenario;
 
 /// SUMO's hard-coded standstill gap of its ACC and Ploeg controllers, m.
 pub const CC_STANDSTILL_M: f64 = 2.0;
@@ -50,17 +52,19 @@ impl CcFollower {
 pub fn cc_followers(s: &Scenario) -> Vec<CcFollower> {
     let mut out = Vec::new();
     for (i, f) in s.followers.iter().enumerate() {
-        let ControllerSection::SumoCc {
-            model,
-            time_gap_s,
-            lambda_per_s,
-            c1,
-            xi,
-            omega_n_rad_per_s,
-            kp,
-            kd,
-            v2v_accel,
-        } = f.law
+        let LawSpec::SumoCc(
+            cc @ SumoCcSpec {
+                model,
+                time_gap_s,
+                lambda_per_s,
+                c1,
+                xi,
+                omega_n_rad_per_s,
+                kp,
+                kd,
+                v2v_accel,
+            },
+        ) = f.law
         else {
             continue;
         };
@@ -102,7 +106,7 @@ pub fn cc_followers(s: &Scenario) -> Vec<CcFollower> {
         out.push(CcFollower {
             follower: i + 1,
             model,
-            v2v: crate::scenario::law::v2v_use(&f.law),
+            v2v: cc.v2v_use(),
             spacing,
             key: s.law_key(i + 1),
             params,

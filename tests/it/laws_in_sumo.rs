@@ -72,9 +72,7 @@ fn cross_check(law: &str) -> HashMap<(u64, u32), TraceRow> {
         .fold(0.0, f64::max);
     assert!(largest > 1.0, "{law}: the largest |e| is only {largest} m");
     let laws: Vec<_> = b.values().filter_map(|r| r.law).collect();
-    assert!(laws
-        .iter()
-        .all(|l| *l == platoon::core::controller::LawKind::SumoCc));
+    assert!(laws.iter().all(|l| l.as_str() == "sumo_cc"));
     b
 }
 

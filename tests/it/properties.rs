@@ -22,9 +22,7 @@ fn every_law() -> Vec<(String, AnyController)> {
         .unwrap()
         .laws
         .iter()
-        .filter(|(_, law)| {
-            platoon::scenario::law::law_kind(law) != platoon::core::controller::LawKind::SumoCc
-        })
+        .filter(|(_, law)| !law.in_world())
         .map(|(name, law)| {
             (
                 name.clone(),

@@ -21,10 +21,11 @@ use argmin::solver::neldermead::NelderMead;
 use serde::Serialize;
 
 use crate::core::bandwidth::{Bandwidths, DEFAULT_FILTER_RATIO};
+use crate::core::law::et_eso_dsc::EtEsoDscSpec;
+use crate::core::LawSpec;
 use crate::design::discrete::{corners, SampledLoop};
 use crate::design::response::{phase_margin, Linear};
 use crate::design::DesignInput;
-use crate::scenario::file::ControllerSection;
 use crate::scenario::Scenario;
 use crate::sweep::{Point, RunRow, Status};
 
@@ -109,33 +110,20 @@ impl BandwidthTuner {
     }
 
     /// The scenario's law with the gains of `bw`.
-    fn law(&self, bw: &Bandwidths) -> ControllerSection {
+    fn law(&self, bw: &Bandwidths) -> LawSpec {
         let g = bw.gains();
-        match self.scenario.file.controller {
-            ControllerSection::EtEsoDsc {
-                b_hat,
-                h1,
-                h2,
-                trigger_threshold_n,
-                discretisation,
-                actuator,
-                ..
-            } => ControllerSection::EtEsoDsc {
-                k1: g.k1,
-                k2: g.k2,
-                k3: g.k3,
-                kappa1: g.kappa1,
-                kappa2: g.kappa2,
-                l: g.l,
-                b_hat,
-                h1,
-                h2,
-                trigger_threshold_n,
-                discretisation,
-                actuator,
-            },
-            _ => unreachable!("checked by check_scenario"),
-        }
+        let LawSpec::EtEsoDsc(law) = self.scenario.file.controller else {
+            unreachable!("checked by check_scenario")
+        };
+        LawSpec::EtEsoDsc(EtEsoDscSpec {
+            k1: g.k1,
+            k2: g.k2,
+            k3: g.k3,
+            kappa1: g.kappa1,
+            kappa2: g.kappa2,
+            l: g.l,
+            ..law
+        })
     }
 
     /// Evaluates `bw`, appends it to the candidates and returns its cost.

@@ -36,8 +36,9 @@ use serde::{Deserialize, Serialize};
 
 use super::discrete::{corners, delay_margin, SampledLoop};
 use super::DesignInput;
+use crate::core::law::et_eso_dsc::{EtEsoDscSpec, LawActuatorSpec};
+use crate::core::LawSpec;
 use crate::error::InputError;
-use crate::scenario::file::{ControllerSection, LawActuatorSection};
 use crate::scenario::Scenario;
 use crate::sweep::{Axis, Backend, Grid, Job, Point, RunRow, Status};
 
@@ -724,31 +725,17 @@ fn worst_margin(m: &[Option<f64>]) -> Option<f64> {
 
 /// `[controller]` and `[controller.actuator]` of `s` with `gains` set.
 pub fn snippet(s: &Scenario, gains: &[f64]) -> String {
-    let ControllerSection::EtEsoDsc {
-        h1,
-        h2,
-        b_hat,
-        trigger_threshold_n,
-        discretisation,
-        actuator,
-        ..
-    } = s.file.controller
-    else {
+    let LawSpec::EtEsoDsc(law) = s.file.controller else {
         unreachable!("checked by check_scenario")
     };
-    let section = ControllerSection::EtEsoDsc {
+    let section = LawSpec::EtEsoDsc(EtEsoDscSpec {
         k1: gains[0],
         k2: gains[1],
         k3: gains[2],
         kappa1: gains[3],
         kappa2: gains[4],
         l: gains[5],
-        b_hat,
-        h1,
-        h2,
-        trigger_threshold_n,
-        discretisation,
-        actuator: actuator.or(Some(LawActuatorSection {
+        actuator: law.actuator.or(Some(LawActuatorSpec {
             max_traction_n: None,
             max_braking_n: None,
             max_traction_accel_mps2: None,
@@ -756,10 +743,11 @@ pub fn snippet(s: &Scenario, gains: &[f64]) -> String {
             input_delay_s: 0.0,
             predictor: false,
         })),
-    };
+        ..law
+    });
     #[derive(Serialize)]
     struct Doc {
-        controller: ControllerSection,
+        controller: LawSpec,
     }
     toml::to_string(&Doc {
         controller: section,

@@ -6,7 +6,7 @@ pub mod manoeuvre;
 pub mod realism;
 pub mod supervisor;
 
-use crate::core::discretisation::Discretisation;
+use crate::core::law::LawSpec;
 pub use crate::core::message::V2vAccel;
 use crate::core::Gain;
 
@@ -25,7 +25,7 @@ pub struct ScenarioFile {
     pub vehicles: VehicleSection,
     pub leader: LeaderSection,
     /// The default law of every follower.
-    pub controller: ControllerSection,
+    pub controller: LawSpec,
     /// Followers that run another law than the default.
     #[serde(default)]
     pub controller_override: Vec<ControllerOverride>,
@@ -240,146 +240,19 @@ pub struct Manoeuvre {
     pub peak_accel_mps2: f64,
 }
 
-/// `[controller]`: the law and its gains, with the paper's (or the law's source's) symbols.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
-pub enum ControllerSection {
-    /// The event-triggered ESO with dynamic-surface control (Section 3).
-    EtEsoDsc {
-        k1: f64,
-        k2: f64,
-        k3: f64,
-        kappa1: f64,
-        kappa2: f64,
-        l: f64,
-        b_hat: f64,
-        h1: f64,
-        h2: f64,
-        #[serde(default = "default_trigger_threshold")]
-        trigger_threshold_n: f64,
-        /// How the observer and the surface filters move over a control period.
-        #[serde(default, skip_serializing_if = "is_default")]
-        discretisation: Discretisation,
-        /// `[controller.actuator]`: what the law knows of its car's actuator.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        actuator: Option<LawActuatorSection>,
-    },
-    /// The linear comparison law, eq. su_i (needs V2V).
-    Linear { kp: f64, kv: f64, ka: f64, kd: f64 },
-    /// Rajamani's ACC with a constant time gap, on-board sensors only.
-    Acc {
-        time_gap_s: f64,
-        lambda_per_s: f64,
-        #[serde(default = "default_standstill")]
-        standstill_gap_m: f64,
-    },
-    /// PATH CACC (Rajamani), constant spacing; predecessor's and leader's broadcasts.
-    PathCacc {
-        c1: f64,
-        xi: f64,
-        omega_n_rad_per_s: f64,
-        /// Which broadcast acceleration is fed forward [default: desired].
-        #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
-        v2v_accel: V2vAccel,
-    },
-    /// Ploeg et al. 2011 CACC with a time gap; the predecessor's broadcast acceleration.
-    Ploeg {
-        time_gap_s: f64,
-        kp: f64,
-        kd: f64,
-        #[serde(default = "default_standstill")]
-        standstill_gap_m: f64,
-        /// Which broadcast acceleration is fed forward [default: desired].
-        #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
-        v2v_accel: V2vAccel,
-    },
-    /// Degraded CACC (Ploeg et al. 2015): Ploeg's CACC while the predecessor's broadcast is
-    /// fresh, the predecessor's acceleration estimated from radar when it is not.
-    DegradedCacc {
-        time_gap_s: f64,
-        kp: f64,
-        kd: f64,
-        #[serde(default = "default_standstill")]
-        standstill_gap_m: f64,
-        /// A broadcast older than this is stale, s.
-        v2v_timeout_s: f64,
-        /// Low-pass time constant of the radar acceleration estimate, s.
-        estimator_time_constant_s: f64,
-        /// Which broadcast acceleration is fed forward [default: desired].
-        #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
-        v2v_accel: V2vAccel,
-    },
-    /// SUMO's own CC car-following model drives the vehicle (SUMO backend only).
-    SumoCc {
-        model: CcModel,
-        time_gap_s: Option<f64>,
-        lambda_per_s: Option<f64>,
-        c1: Option<f64>,
-        xi: Option<f64>,
-        omega_n_rad_per_s: Option<f64>,
-        kp: Option<f64>,
-        kd: Option<f64>,
-        /// `ccca`: 1 for desired, 0 for measured (PATH CACC and Ploeg).
-        #[serde(default, skip_serializing_if = "V2vAccel::is_desired")]
-        v2v_accel: V2vAccel,
-    },
-}
-
-/// `[controller.actuator]` of `et_eso_dsc`: the nominal car's limits and input delay, as the law
-/// on the car knows them (the true car is `[actuator]`).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct LawActuatorSection {
-    /// The law limits its force to [-max_braking_n, max_traction_n], with anti-windup.
-    pub max_traction_n: Option<f64>,
-    pub max_braking_n: Option<f64>,
-    /// Or per car: these times each follower's mass, m/s^2 (not with the newton limits).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_traction_accel_mps2: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_braking_accel_mps2: Option<f64>,
-    /// The observer is fed the command of this long ago, a whole number of control periods, s.
-    #[serde(default)]
-    pub input_delay_s: f64,
-    /// The surface controller acts on the state predicted input_delay_s ahead.
-    #[serde(default)]
-    pub predictor: bool,
-}
-
-fn is_default<T: Default + PartialEq>(x: &T) -> bool {
-    *x == T::default()
-}
-
-/// Which of SUMO's CC controllers a `sumo_cc` law selects.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CcModel {
-    Acc,
-    PathCacc,
-    Ploeg,
-}
-
 /// One `[[controller_override]]`: followers that run `law` instead of the default.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerOverride {
     pub followers: Vec<usize>,
-    pub law: ControllerSection,
+    pub law: LawSpec,
 }
 
 /// `[comparison]`: named laws for `platoon compare`.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ComparisonSection {
-    pub laws: std::collections::BTreeMap<String, ControllerSection>,
-}
-
-fn default_standstill() -> f64 {
-    2.0
-}
-
-fn default_trigger_threshold() -> f64 {
-    50.0
+    pub laws: std::collections::BTreeMap<String, LawSpec>,
 }
 
 /// `[objectives]`: the paper's delta and eps and the summary windows.

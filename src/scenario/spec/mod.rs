@@ -8,10 +8,11 @@ use std::path::{Path, PathBuf};
 use crate::core::leader::Sin2Pulse;
 use crate::core::lower_level::NominalVehicle;
 use crate::core::plant::{FollowerParams, State};
+use crate::core::LawSpec;
 use crate::core::{Gain, V2vUse};
 use crate::error::InputError;
-use crate::scenario::file::{ControllerSection, ScenarioFile};
-use crate::scenario::law::{law_table, v2v_use};
+use crate::scenario::file::ScenarioFile;
+use crate::scenario::law::law_table;
 use realism::Realism;
 
 /// One follower as the world sees it: hidden parameters and initial state.
@@ -22,7 +23,7 @@ pub struct FollowerSpec {
     /// r_i, front-to-front, m.
     pub spacing_m: f64,
     /// The follower's law: the default or its override.
-    pub law: ControllerSection,
+    pub law: LawSpec,
 }
 
 /// How the leader moves.
@@ -94,7 +95,7 @@ impl Scenario {
     }
 
     /// The law named `name` in `[comparison.laws]`.
-    pub fn comparison_law(&self, name: &str) -> Result<ControllerSection, InputError> {
+    pub fn comparison_law(&self, name: &str) -> Result<LawSpec, InputError> {
         let laws = self.file.comparison.as_ref().map(|c| &c.laws);
         laws.and_then(|l| l.get(name)).copied().ok_or_else(|| {
             let known = laws.map_or_else(
@@ -126,15 +127,12 @@ impl Scenario {
     pub fn radio_on(&self) -> bool {
         self.followers
             .iter()
-            .any(|f| v2v_use(&f.law) != V2vUse::None)
+            .any(|f| f.law.law().v2v_use() != V2vUse::None)
     }
 
     /// The scenario key of the first law that only SUMO can run (`sumo_cc`), if any.
     pub fn sumo_only_law(&self) -> Option<String> {
-        let i = self
-            .followers
-            .iter()
-            .position(|f| matches!(f.law, ControllerSection::SumoCc { .. }))?;
+        let i = self.followers.iter().position(|f| f.law.in_world())?;
         Some(format!("{}.kind", self.law_key(i + 1)))
     }
 

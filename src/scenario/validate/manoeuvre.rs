@@ -2,11 +2,10 @@
 //! knows (a lane's existence, a free vehicle id, a vType) is checked when SUMO has loaded it.
 
 use super::{periods, Check};
-use crate::core::controller::LawKind;
 use crate::error::InputError;
 use crate::scenario::file::manoeuvre::{ManoeuvreSection, AT_PLACE_M};
 use crate::scenario::file::ScenarioFile;
-use crate::scenario::law::{law_kind, law_of};
+use crate::scenario::law::law_of;
 
 /// Every manoeuvre's keys, then no two on one vehicle at once.
 pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
@@ -139,7 +138,7 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
         if f.manoeuvres.is_empty() {
             break;
         }
-        if law_kind(&law_of(f, i)) == LawKind::SumoCc {
+        if law_of(f, i).in_world() {
             c.fail(
                 "manoeuvres",
                 format!(

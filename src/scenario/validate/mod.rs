@@ -3,11 +3,12 @@
 use std::path::Path;
 
 use super::file::{
-    Bounds, CcModel, ControllerSection, LawActuatorSection, LeaderSection, RoadLoadBounds,
-    RunSection, ScenarioFile, V2vAccel, MAX_GRADE_PERCENT, MAX_WIND_MPS,
+    Bounds, LeaderSection, RoadLoadBounds, RunSection, ScenarioFile, V2vAccel, MAX_GRADE_PERCENT,
+    MAX_WIND_MPS,
 };
-use crate::core::discretisation::Discretisation;
-use crate::core::Gain;
+use crate::core::bounds;
+use crate::core::law::LawContext;
+use crate::core::LawSpec;
 use crate::error::InputError;
 use crate::scenario::law;
 
@@ -33,30 +34,21 @@ impl<'a> Check<'a> {
         InputError::new(self.path, key, reason)
     }
 
+    /// `r` from a check of the core's `bounds`, refused under `key`.
+    pub(super) fn at(&self, key: &str, r: Result<(), String>) -> Result<(), InputError> {
+        r.map_err(|reason| self.error(key, reason))
+    }
+
     pub(super) fn finite(&self, key: &str, x: f64) -> Result<(), InputError> {
-        if x.is_finite() {
-            Ok(())
-        } else {
-            self.fail(key, format!("must be a finite number, got {x}"))
-        }
+        self.at(key, bounds::finite(x))
     }
 
     pub(super) fn positive(&self, key: &str, x: f64) -> Result<(), InputError> {
-        self.finite(key, x)?;
-        if x > 0.0 {
-            Ok(())
-        } else {
-            self.fail(key, format!("must be positive, got {x}"))
-        }
+        self.at(key, bounds::positive(x))
     }
 
     pub(super) fn non_negative(&self, key: &str, x: f64) -> Result<(), InputError> {
-        self.finite(key, x)?;
-        if x >= 0.0 {
-            Ok(())
-        } else {
-            self.fail(key, format!("must not be negative, got {x}"))
-        }
+        self.at(key, bounds::non_negative(x))
     }
 
     fn bounds(&self, key: &str, b: Bounds, positive: bool) -> Result<(), InputError> {
@@ -329,7 +321,7 @@ fn check_gain_edits(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
     let n = f.platoon.followers;
     let mut order: Vec<usize> = (0..f.gain_edits.len()).collect();
     order.sort_by_key(|&k| (f.gain_edits[k].follower, f.gain_edits[k].step));
-    let mut laws: Vec<ControllerSection> = (0..=n).map(|i| law::law_of(f, i.max(1))).collect();
+    let mut laws: Vec<LawSpec> = (0..=n).map(|i| law::law_of(f, i.max(1))).collect();
     let mut last: Option<(usize, u64, usize)> = None;
     for k in order {
         let e = &f.gain_edits[k];
@@ -367,7 +359,7 @@ fn check_gain_edits(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
                 format!(
                     "follower {}'s law {} has no live gain {}",
                     e.follower,
-                    law::law_kind(law).as_str(),
+                    law.name(),
                     e.gain
                 ),
             );
@@ -449,7 +441,7 @@ fn check_laws(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
     for i in 1..=n {
         check_broadcasts(c, f, i, &law::law_of(f, i))?;
     }
-    let is_cc = |l: &ControllerSection| matches!(l, ControllerSection::SumoCc { .. });
+    let is_cc = |l: &LawSpec| l.in_world();
     let any_cc = is_cc(&f.controller)
         || f.controller_override.iter().any(|o| is_cc(&o.law))
         || f.comparison.iter().any(|cmp| cmp.laws.values().any(is_cc));
@@ -470,16 +462,16 @@ pub(super) fn check_broadcasts(
     c: &Check,
     f: &ScenarioFile,
     follower: usize,
-    law: &ControllerSection,
+    law: &LawSpec,
 ) -> Result<(), InputError> {
-    let v2v = law::v2v_use(law);
+    let v2v = law.law().v2v_use();
     let needs_leader = v2v.leader() || (follower == 1 && v2v.predecessor());
     if needs_leader && !f.leader.broadcasts() {
         c.fail(
             "leader.broadcasts",
             format!(
                 "follower {follower}'s law {} reads the leader's V2V broadcast, but the leader does not broadcast: set broadcasts = true in [leader]",
-                law::law_kind(law).as_str()
+                law.name()
             ),
         )?;
     }
@@ -519,251 +511,27 @@ fn check_road_load(c: &Check, r: &RoadLoadBounds) -> Result<(), InputError> {
 }
 
 /// `[controller.actuator]`: both limits or neither, in newtons or per car (m/s^2), each > 0; the
-/// delay a whole number of periods.
-fn check_law_actuator(
-    c: &Check,
-    f: &ScenarioFile,
-    at: &str,
-    a: &LawActuatorSection,
-) -> Result<(), InputError> {
-    let key = |k: &str| format!("{at}.{k}");
-    let newtons = a.max_traction_n.is_some() || a.max_braking_n.is_some();
-    let per_car = [
-        ("max_traction_accel_mps2", a.max_traction_accel_mps2),
-        ("max_braking_accel_mps2", a.max_braking_accel_mps2),
-    ];
-    if let Some((k, _)) = per_car.iter().find(|(_, x)| x.is_some()) {
-        if newtons {
-            c.fail(
-                &key(k),
-                "give the law's limits in newtons (max_traction_n, max_braking_n) or per car (max_traction_accel_mps2, max_braking_accel_mps2), not both",
-            )?;
-        }
-        for (k, x) in per_car {
-            match x {
-                Some(x) => c.positive(&key(k), x)?,
-                None => c.fail(
-                    &key(k),
-                    "missing: the law limits its force only with both max_traction_accel_mps2 and max_braking_accel_mps2",
-                )?,
-            }
-        }
-        return check_law_delay(c, f, at, a);
-    }
-    match (a.max_traction_n, a.max_braking_n) {
-        (Some(traction), Some(braking)) => {
-            c.positive(&key("max_traction_n"), traction)?;
-            c.positive(&key("max_braking_n"), braking)?;
-        }
-        (None, None) => {}
-        (Some(_), None) => c.fail(
-            &key("max_braking_n"),
-            "missing: the law limits its force only with both max_traction_n and max_braking_n",
-        )?,
-        (None, Some(_)) => c.fail(
-            &key("max_traction_n"),
-            "missing: the law limits its force only with both max_traction_n and max_braking_n",
-        )?,
-    }
-    check_law_delay(c, f, at, a)
-}
-
-/// `[controller.actuator]`'s delay: a whole number of periods, and set when it predicts.
-fn check_law_delay(
-    c: &Check,
-    f: &ScenarioFile,
-    at: &str,
-    a: &LawActuatorSection,
-) -> Result<(), InputError> {
-    let key = |k: &str| format!("{at}.{k}");
-    let d = delay_periods(c, &key("input_delay_s"), a.input_delay_s, &f.run)?;
-    if a.predictor && d == 0 {
-        c.fail(
-            &key("predictor"),
-            "predicts the state input_delay_s ahead, but input_delay_s is 0: set a delay or drop the predictor",
-        )?;
-    }
-    Ok(())
-}
-
-/// Gains must be finite and in range, and the control period fine enough for forward Euler of the stiff loop.
+/// The law's own bounds (`Law::validate`), in table `at` of the scenario `f`.
 pub(super) fn check_law(
     c: &Check,
     f: &ScenarioFile,
     at: &str,
-    law: &ControllerSection,
+    law: &LawSpec,
 ) -> Result<(), InputError> {
-    let t = f.run.control_period_s;
-    let key = |k: &str| format!("{at}.{k}");
-    let param = |r: Result<(), (&'static str, String)>| match r {
-        Ok(()) => Ok(()),
-        Err((k, reason)) => c.fail(&key(k), reason),
-    };
-    match *law {
-        ControllerSection::EtEsoDsc {
-            k3,
-            kappa1,
-            kappa2,
-            l,
-            b_hat,
-            discretisation,
-            actuator,
-            ..
-        } => {
-            for (g, x) in law.tunable_gains() {
-                match g {
-                    Gain::TriggerThresholdN => c.non_negative(&key(g.as_str()), x)?,
-                    _ => c.positive(&key(g.as_str()), x)?,
-                }
-            }
-            if let Some(a) = actuator {
-                check_law_actuator(c, f, &key("actuator"), &a)?;
-            }
-            let b_max = max_input_gain(f);
-            let margin = l * t * b_max / b_hat;
-            let euler = discretisation == Discretisation::ForwardEuler;
-            if euler && margin >= 2.0 {
-                c.fail(
-                    "run.control_period_s",
-                    format!(
-                        "too coarse for the ESO gains of {at}: l*T*b_max/b_hat = {margin:.3} must be < 2 \
-                         (l = {l}, T = {t} s, b_max = {b_max:.3e}, b_hat = {b_hat}); use a smaller period \
-                         or discretisation = \"zero_order_hold\""
-                    ),
-                )?;
-            }
-            for (k, kappa) in [("kappa1", kappa1), ("kappa2", kappa2)] {
-                if euler && t / kappa >= 2.0 {
-                    c.fail(
-                        "run.control_period_s",
-                        format!("too coarse for {} = {kappa} s: T/kappa must be < 2 under forward Euler", key(k)),
-                    )?;
-                }
-            }
-            if k3 * t >= 2.0 {
-                c.fail(
-                    "run.control_period_s",
-                    format!("too coarse for {} = {k3}: k3*T must be < 2", key("k3")),
-                )?;
-            }
-        }
-        ControllerSection::Linear { kp, kv, ka, kd } => {
-            for (k, x) in [("kp", kp), ("kv", kv), ("ka", ka), ("kd", kd)] {
-                c.finite(&key(k), x)?;
-            }
-        }
-        ControllerSection::Acc {
-            time_gap_s,
-            lambda_per_s,
-            standstill_gap_m,
-        } => param(
-            crate::core::acc::AccParams {
-                time_gap_s,
-                lambda_per_s,
-                standstill_gap_m,
-            }
-            .validate(),
-        )?,
-        ControllerSection::PathCacc {
-            c1,
-            xi,
-            omega_n_rad_per_s,
-            ..
-        } => param(
-            crate::core::path_cacc::PathCaccParams {
-                c1,
-                xi,
-                omega_n_rad_per_s,
-                desired_gap_m: f.platoon.spacing_m - f.platoon.vehicle_length_m,
-            }
-            .validate(),
-        )?,
-        ControllerSection::Ploeg { .. } => {
-            param(law::ploeg_params(law).expect("a Ploeg law").validate())?
-        }
-        ControllerSection::DegradedCacc {
-            v2v_timeout_s,
-            estimator_time_constant_s,
-            ..
-        } => {
-            param(law::ploeg_params(law).expect("a Ploeg law").validate())?;
-            let dt = f.run.control_period_s;
-            c.non_negative(
-                &format!("{at}.estimator_time_constant_s"),
-                estimator_time_constant_s,
-            )?;
-            c.positive(&format!("{at}.v2v_timeout_s"), v2v_timeout_s)?;
-            if (v2v_timeout_s / dt).round() < 1.0 {
-                c.fail(
-                    &format!("{at}.v2v_timeout_s"),
-                    format!("must be at least one control period ({dt} s), got {v2v_timeout_s}"),
-                )?;
-            }
-        }
-        ControllerSection::SumoCc { model, .. } => check_sumo_cc(c, at, model, law)?,
-    }
-    Ok(())
+    law.law()
+        .validate(&law_context(f, at))
+        .map_err(|r| c.error(&r.key, r.reason))
 }
 
-/// A `sumo_cc` law: exactly the keys its model takes, each valid.
-fn check_sumo_cc(
-    c: &Check,
-    at: &str,
-    model: CcModel,
-    law: &ControllerSection,
-) -> Result<(), InputError> {
-    let ControllerSection::SumoCc {
-        time_gap_s,
-        lambda_per_s,
-        c1,
-        xi,
-        omega_n_rad_per_s,
-        kp,
-        kd,
-        v2v_accel,
-        ..
-    } = *law
-    else {
-        return Ok(());
-    };
-    if model == CcModel::Acc && !v2v_accel.is_desired() {
-        c.fail(
-            &format!("{at}.v2v_accel"),
-            "unknown for model Acc: SUMO's ACC reads no V2V acceleration",
-        )?;
+/// What the laws of `f` are checked against, for the law in table `at`.
+pub(crate) fn law_context(f: &ScenarioFile, at: &str) -> LawContext {
+    LawContext {
+        table: at.to_string(),
+        control_period_s: f.run.control_period_s,
+        run_duration_s: f.run.duration_s,
+        max_input_gain: max_input_gain(f),
+        desired_gap_m: f.platoon.spacing_m - f.platoon.vehicle_length_m,
     }
-    let all = [
-        ("time_gap_s", time_gap_s),
-        ("lambda_per_s", lambda_per_s),
-        ("c1", c1),
-        ("xi", xi),
-        ("omega_n_rad_per_s", omega_n_rad_per_s),
-        ("kp", kp),
-        ("kd", kd),
-    ];
-    let wanted: &[&str] = match model {
-        CcModel::Acc => &["time_gap_s", "lambda_per_s"],
-        CcModel::PathCacc => &["c1", "xi", "omega_n_rad_per_s"],
-        CcModel::Ploeg => &["time_gap_s", "kp", "kd"],
-    };
-    for (k, v) in all {
-        match (wanted.contains(&k), v) {
-            (true, None) => c.fail(
-                &format!("{at}.{k}"),
-                format!("missing: model {model:?} needs it"),
-            )?,
-            (false, Some(_)) => c.fail(
-                &format!("{at}.{k}"),
-                format!(
-                    "unknown for model {model:?}: it takes {}",
-                    wanted.join(", ")
-                ),
-            )?,
-            (true, Some(x)) => c.positive(&format!("{at}.{k}"), x)?,
-            (false, None) => {}
-        }
-    }
-    Ok(())
 }
 
 /// The largest true b = 1/(m tau) the scenario can produce.
@@ -777,24 +545,11 @@ fn max_input_gain(f: &ScenarioFile) -> f64 {
     }
 }
 
-/// `x` s as a whole number of `dt` s periods, if it is one (to 1e-9 relative): the one rule for
-/// every time the run acts at, a delay, a start, a departure.
-pub(crate) fn whole_periods(x: f64, dt: f64) -> Option<u64> {
-    let n = (x / dt).round();
-    ((n * dt - x).abs() <= 1e-9 * dt.max(x)).then_some(n as u64)
-}
+pub(crate) use crate::core::bounds::whole_periods;
 
 /// A duration or an instant as a whole number of control periods, or an error naming `key`.
 pub(super) fn periods(c: &Check, key: &str, x: f64, dt: f64) -> Result<u64, InputError> {
-    c.non_negative(key, x)?;
-    whole_periods(x, dt).ok_or_else(|| {
-        c.error(
-            key,
-            format!(
-                "must be a whole number of control periods (run.control_period_s = {dt}), got {x}"
-            ),
-        )
-    })
+    bounds::periods(x, dt).map_err(|reason| c.error(key, reason))
 }
 
 /// A delay as a whole number of control periods, no longer than the run.
@@ -811,11 +566,5 @@ pub(super) fn delay_periods(
 
 /// A delay longer than the run holds memory for nothing: refused.
 pub(super) fn within_run(c: &Check, key: &str, x: f64, duration_s: f64) -> Result<(), InputError> {
-    if x > duration_s {
-        c.fail(
-            key,
-            format!("must not exceed the run (run.duration_s = {duration_s}), got {x}"),
-        )?;
-    }
-    Ok(())
+    c.at(key, bounds::within_run(x, duration_s))
 }

@@ -3,7 +3,7 @@
 use super::{delay_periods, periods, within_run, Check};
 use crate::error::InputError;
 use crate::scenario::file::realism::*;
-use crate::scenario::file::{ControllerSection, RunSection, ScenarioFile};
+use crate::scenario::file::{RunSection, ScenarioFile};
 use crate::scenario::spec::realism::*;
 
 fn probability(c: &Check, key: &str, p: f64) -> Result<f64, InputError> {
@@ -308,12 +308,7 @@ pub(in crate::scenario) fn check(c: &Check, f: &ScenarioFile) -> Result<Realism,
             .map(|e| estimator(c, e, f))
             .transpose()?,
     };
-    let cc = (1..=f.platoon.followers).find(|&i| {
-        matches!(
-            crate::scenario::law::law_of(f, i),
-            ControllerSection::SumoCc { .. }
-        )
-    });
+    let cc = (1..=f.platoon.followers).find(|&i| crate::scenario::law::law_of(f, i).in_world());
     let table = [
         (f.actuator.is_some(), "actuator"),
         (f.sensors.is_some(), "sensors"),

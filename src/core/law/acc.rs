@@ -1,0 +1,26 @@
+//! Rajamani's ACC as a scenario names it (`kind = "acc"`): on-board sensors only.
+
+use super::interface::{above_force_step, Law, LawContext, OnCar, Refused};
+use crate::core::acc::{Acc, AccParams};
+use crate::core::controller::AnyController;
+use crate::core::message::{V2vAccel, V2vUse};
+use crate::core::upper_level::UpperLaw;
+
+impl Law for AccParams {
+    fn name(&self) -> &'static str {
+        "acc"
+    }
+
+    fn v2v_use(&self) -> V2vUse {
+        V2vUse::None
+    }
+
+    fn validate(&self, at: &LawContext) -> Result<(), Refused> {
+        at.own(AccParams::validate(self))
+    }
+
+    fn controller(&self, car: &OnCar) -> Option<AnyController> {
+        let law = UpperLaw::Acc(Acc::new(*self));
+        Some(above_force_step(law, car, V2vAccel::Desired))
+    }
+}
