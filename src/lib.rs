@@ -8,7 +8,7 @@
 
 pub mod assemble;
 pub mod cli;
-pub mod core;
+pub use platoon_core as core;
 pub mod dashboard;
 pub mod design;
 pub mod envelope;

@@ -29,7 +29,7 @@ pub struct AccParams {
     /// lambda (`accLambda`), 1/s.
     pub lambda_per_s: f64,
     /// s0, the gap kept at standstill, m [default: 2].
-    #[serde(default = "crate::core::law::interface::default_standstill_m")]
+    #[serde(default = "crate::law::interface::default_standstill_m")]
     pub standstill_gap_m: f64,
 }
 

@@ -56,7 +56,7 @@ impl Compensator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::dsc::PAPER_GAINS;
+    use crate::dsc::PAPER_GAINS;
 
     const GAINS: DscGains = PAPER_GAINS;
 

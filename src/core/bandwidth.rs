@@ -59,9 +59,9 @@ impl Bandwidths {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::discretisation::Discretisation;
-    use crate::core::dsc::{Dsc, DscGains, PAPER_GAINS};
-    use crate::core::eso::{EsoGains, EtEso};
+    use crate::discretisation::Discretisation;
+    use crate::dsc::{Dsc, DscGains, PAPER_GAINS};
+    use crate::eso::{EsoGains, EtEso};
 
     const BW: Bandwidths = Bandwidths {
         omega_o: 400.0,

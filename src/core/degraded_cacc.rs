@@ -107,7 +107,7 @@ impl DegradedCacc {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::message::{Missing, V2v};
+    use crate::message::{Missing, V2v};
 
     fn law() -> DegradedCacc {
         DegradedCacc::new(DegradedCaccParams {

@@ -123,9 +123,8 @@ fn shares(g: &DscGains) -> [f64; 2] {
     [share(g.kappa1), share(g.kappa2)]
 }
 
-/// The eps = 0.1 gains of Section 5 at T = 1 ms, for unit tests.
-#[cfg(test)]
-pub(crate) const PAPER_GAINS: DscGains = DscGains {
+/// The eps = 0.1 gains of Section 5 at T = 1 ms (the unit tests' here and in design).
+pub const PAPER_GAINS: DscGains = DscGains {
     k1: 0.8,
     k2: 1.5,
     k3: 300.0,

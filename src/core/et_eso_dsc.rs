@@ -143,9 +143,9 @@ impl EtEsoDsc {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::discretisation::Discretisation;
-    use crate::core::dsc::PAPER_GAINS;
-    use crate::core::message::Missing;
+    use crate::discretisation::Discretisation;
+    use crate::dsc::PAPER_GAINS;
+    use crate::message::Missing;
 
     const ESO: EsoGains = EsoGains {
         l: 1200.0,
@@ -223,7 +223,7 @@ mod tests {
         let first = c.step_within(&measurement(0, 5.5), Some(-2000.0));
         assert_eq!(first.force_n, -2000.0);
         assert_eq!(first.supervised_from_n, Some(6000.0));
-        assert_eq!(first.mode, Some(crate::core::Mode::Supervised));
+        assert_eq!(first.mode, Some(crate::Mode::Supervised));
         assert_eq!(
             c.eso.gamma, -2000.0,
             "the observer must see the supervised force"

@@ -61,7 +61,7 @@ impl IdealBrake {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::plant::{Disturbance, RoadLoad};
+    use crate::plant::{Disturbance, RoadLoad};
 
     fn car() -> FollowerParams {
         FollowerParams {

@@ -1,6 +1,6 @@
 //! The virtual leader's input u_0(t) (eq. Model0): sin^2 manoeuvres or a recorded drive.
 
-use crate::core::plant::{integrate, leader_derivative, State};
+use crate::plant::{integrate, leader_derivative, State};
 
 /// One manoeuvre: a_des(t) = A sin^2(pi (t - t_s)/D) on [t_s, t_s + D), 0 outside.
 #[derive(Clone, Copy, Debug, PartialEq)]

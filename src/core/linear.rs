@@ -57,7 +57,7 @@ impl Linear {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::message::V2v;
+    use crate::message::V2v;
 
     #[test]
     fn law_by_hand_and_missing_v2v_holds() {
@@ -80,7 +80,7 @@ mod tests {
             accel_mps2: 0.5,
             preceding_speed_mps: 10.5,
             gap_m: 5.0,
-            missing: crate::core::Missing::NONE,
+            missing: crate::Missing::NONE,
         };
         let pre = V2v {
             vehicle: 0,

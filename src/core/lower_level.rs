@@ -1,6 +1,6 @@
 //! The lower-level step: desired acceleration to traction force for our nonlinear plant.
 //!
-//! Plant (eq. Model, [`crate::core::plant`]):
+//! Plant (eq. Model, [`crate::plant`]):
 //! a' = -a/tau - c v^2/(m tau) - g mu/tau - 2 c v a/m + sigma(t) + u/(m tau),
 //! whose steady state under a force u is a = u/m - c v^2/m - g mu. Inverting it with
 //! NOMINAL parameters, as a real low-level controller must, gives u = m a_des + c v^2 + m g mu.
@@ -79,7 +79,7 @@ pub fn sumo_first_order_lag_mps2(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::plant::{Disturbance, FollowerParams, RoadLoad, State};
+    use crate::plant::{Disturbance, FollowerParams, RoadLoad, State};
 
     const CAR: NominalVehicle = NominalVehicle {
         mass_kg: 1500.0,

@@ -175,7 +175,7 @@ impl AccelLaw<UpperLaw> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::message::{Missing, V2v};
+    use crate::message::{Missing, V2v};
 
     #[test]
     fn path_cacc_feeds_forward_the_acceleration_v2v_accel_names() {
@@ -204,7 +204,7 @@ mod tests {
             air_drag_kg_per_m: 0.0,
             rolling_resistance: 0.0,
         };
-        let law = UpperLaw::PathCacc(PathCacc::new(crate::core::path_cacc::PathCaccParams {
+        let law = UpperLaw::PathCacc(PathCacc::new(crate::path_cacc::PathCaccParams {
             desired_gap_m: 8.0,
             ..Default::default()
         }));

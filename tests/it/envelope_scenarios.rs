@@ -185,7 +185,7 @@ fn same_run_as_own(v: &Variant) -> bool {
 
 /// The variants one run serves: each file's own law with the comparison laws that repeat it
 /// (`same_run_as_own`), and every other variant alone. The run is made under the first.
-fn runs<'v>(variants: &'v [Variant]) -> Vec<Vec<&'v Variant>> {
+fn runs(variants: &[Variant]) -> Vec<Vec<&Variant>> {
     let mut runs: Vec<Vec<&Variant>> = variants
         .iter()
         .filter(|v| v.law.is_none())

@@ -72,16 +72,18 @@ fn flatten(tree: &syn::UseTree, prefix: &mut Vec<String>, out: &mut Vec<(Vec<Str
     }
 }
 
-/// `crate::`, `super::` and `self::` paths as absolute module paths; a first segment naming a
-/// child module of `me` is relative to it; anything else is another crate (None).
+/// `crate::`, `super::` and `self::` paths as absolute module paths (a crate's own under the
+/// module path `krate` its root stands for); a first segment naming a child module of `me` is
+/// relative to it; anything else is another crate (None).
 fn absolute(
+    krate: &[String],
     me: &[String],
     path: &[String],
     children: &BTreeSet<Vec<String>>,
 ) -> Option<Vec<String>> {
     let (first, rest) = path.split_first()?;
     match first.as_str() {
-        "crate" => Some(rest.to_vec()),
+        "crate" => Some([krate, rest].concat()),
         "self" => Some([me, rest].concat()),
         "super" => {
             let mut base = me.to_vec();
@@ -117,13 +119,15 @@ impl<'ast> Visit<'ast> for InlinePaths {
     fn visit_item_use(&mut self, _: &'ast syn::ItemUse) {}
 }
 
-fn module_path(src: &Path, file: &Path) -> Vec<String> {
+fn module_path(krate: &[String], src: &Path, file: &Path) -> Vec<String> {
     let rel = file.strip_prefix(src).unwrap().with_extension("");
-    let mut parts: Vec<String> = rel
+    let mut parts: Vec<String> = krate
         .iter()
-        .map(|s| s.to_string_lossy().into_owned())
+        .cloned()
+        .chain(rel.iter().map(|s| s.to_string_lossy().into_owned()))
         .collect();
-    if matches!(parts.last().map(String::as_str), Some("mod" | "lib")) {
+    if matches!(parts.last().map(String::as_str), Some("mod" | "lib")) && parts.len() > krate.len()
+    {
         parts.pop();
     }
     parts
@@ -140,15 +144,36 @@ fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
     }
 }
 
+/// The modules of the platoon crate (src/) and of the core crate it names `core` (src/core/,
+/// whose root is its mod.rs): one graph, in which the core is the module `core`.
 fn read_modules() -> BTreeMap<Vec<String>, Module> {
     let src = root().join("src");
+    let core = src.join("core");
+    let mut modules = read_crate(&[], &src, &[src.join("main.rs")], &core);
+    modules.extend(read_crate(
+        &["core".to_string()],
+        &core,
+        &[],
+        &src.join("none"),
+    ));
+    modules
+}
+
+/// The modules of the crate whose root folder is `src`, as module paths under `krate`, without
+/// the files `skip` and the folder `other` (another crate).
+fn read_crate(
+    krate: &[String],
+    src: &Path,
+    skip: &[std::path::PathBuf],
+    other: &Path,
+) -> BTreeMap<Vec<String>, Module> {
     let mut files = Vec::new();
-    rust_files(&src, &mut files);
-    files.retain(|f| f != &src.join("main.rs"));
-    let paths: BTreeSet<Vec<String>> = files.iter().map(|f| module_path(&src, f)).collect();
+    rust_files(src, &mut files);
+    files.retain(|f| !skip.contains(f) && !f.starts_with(other));
+    let paths: BTreeSet<Vec<String>> = files.iter().map(|f| module_path(krate, src, f)).collect();
     let mut modules = BTreeMap::new();
     for f in &files {
-        let me = module_path(&src, f);
+        let me = module_path(krate, src, f);
         let text = std::fs::read_to_string(f).unwrap();
         let ast = syn::parse_file(&text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         let mut m = Module {
@@ -188,7 +213,7 @@ fn read_modules() -> BTreeMap<Vec<String>, Module> {
                 flatten(&u.tree, &mut Vec::new(), &mut named);
                 let public = !matches!(u.vis, syn::Visibility::Inherited);
                 for (path, name) in named {
-                    let Some(abs) = absolute(&me, &path, &paths) else {
+                    let Some(abs) = absolute(krate, &me, &path, &paths) else {
                         continue;
                     };
                     if public {
@@ -202,8 +227,12 @@ fn read_modules() -> BTreeMap<Vec<String>, Module> {
             }
             inline.visit_item(item);
         }
-        m.imports
-            .extend(inline.0.iter().filter_map(|p| absolute(&me, p, &paths)));
+        m.imports.extend(
+            inline
+                .0
+                .iter()
+                .filter_map(|p| absolute(krate, &me, p, &paths)),
+        );
         modules.insert(me, m);
     }
     modules
@@ -332,4 +361,27 @@ fn the_check_sees_a_cycle_and_an_upward_import() {
     assert!(uses(&["scenario", "load"], "core"));
     assert!(uses(&["assemble"], "onboard") && uses(&["assemble"], "scenario"));
     assert!(layer("cli") > layer("scenario") && layer("onboard") == layer("world"));
+}
+
+/// The pure core is a crate of its own whose dependencies are the maths and serde: it builds,
+/// and runs on a vehicle's computer, without Python, Zenoh or any I/O crate.
+#[test]
+fn the_core_crate_depends_on_nothing_but_maths_and_serde() {
+    let text = std::fs::read_to_string(root().join("src/core/Cargo.toml")).unwrap();
+    let manifest: toml::Table = toml::from_str(&text).unwrap();
+    let deps: Vec<&String> = manifest["dependencies"]
+        .as_table()
+        .unwrap()
+        .keys()
+        .collect();
+    assert!(!deps.is_empty());
+    for d in &deps {
+        assert!(
+            ["nalgebra", "serde"].contains(&d.as_str()),
+            "src/core/Cargo.toml depends on {d}"
+        );
+    }
+    let main: toml::Table =
+        toml::from_str(&std::fs::read_to_string(root().join("Cargo.toml")).unwrap()).unwrap();
+    assert!(main["dependencies"].get("platoon-core").is_some());
 }

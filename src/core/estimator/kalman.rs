@@ -18,8 +18,8 @@ use std::collections::VecDeque;
 use nalgebra::{SMatrix, SVector};
 
 use super::Channel;
-use crate::core::delay_line::DelayLine;
-use crate::core::lower_level::NominalVehicle;
+use crate::delay_line::DelayLine;
+use crate::lower_level::NominalVehicle;
 
 type Vector6 = SVector<f64, 6>;
 type Matrix6 = SMatrix<f64, 6, 6>;
@@ -190,7 +190,7 @@ fn propagate(p: &Matrix6, dt: f64, alpha: f64, f_av: f64) -> Matrix6 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::estimator::reading_variance;
+    use crate::estimator::reading_variance;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, StandardNormal};

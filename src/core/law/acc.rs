@@ -1,10 +1,10 @@
 //! Rajamani's ACC as a scenario names it (`kind = "acc"`): on-board sensors only.
 
 use super::interface::{above_force_step, Law, LawContext, OnCar, Refused};
-use crate::core::acc::{Acc, AccParams};
-use crate::core::controller::AnyController;
-use crate::core::message::{V2vAccel, V2vUse};
-use crate::core::upper_level::UpperLaw;
+use crate::acc::{Acc, AccParams};
+use crate::controller::AnyController;
+use crate::message::{V2vAccel, V2vUse};
+use crate::upper_level::UpperLaw;
 
 impl Law for AccParams {
     fn name(&self) -> &'static str {

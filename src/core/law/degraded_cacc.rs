@@ -5,11 +5,11 @@ use serde::{Deserialize, Serialize};
 
 use super::interface::{above_force_step, default_standstill_m, Law, LawContext, OnCar, Refused};
 use super::ploeg::PloegSpec;
-use crate::core::bounds::{non_negative, positive};
-use crate::core::controller::AnyController;
-use crate::core::degraded_cacc::{DegradedCacc, DegradedCaccParams};
-use crate::core::message::{V2vAccel, V2vUse};
-use crate::core::upper_level::UpperLaw;
+use crate::bounds::{non_negative, positive};
+use crate::controller::AnyController;
+use crate::degraded_cacc::{DegradedCacc, DegradedCaccParams};
+use crate::message::{V2vAccel, V2vUse};
+use crate::upper_level::UpperLaw;
 
 /// Degraded CACC's table: Ploeg's gains, the broadcast timeout and the radar estimator.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]

@@ -4,15 +4,15 @@
 use serde::{Deserialize, Serialize};
 
 use super::interface::{Law, LawContext, OnCar, Refused};
-use crate::core::anti_windup::ForceLimits;
-use crate::core::bounds::{non_negative, periods, positive, within_run};
-use crate::core::controller::AnyController;
-use crate::core::discretisation::Discretisation;
-use crate::core::dsc::DscGains;
-use crate::core::eso::EsoGains;
-use crate::core::et_eso_dsc::{ActuatorModel, EtEsoDsc};
-use crate::core::message::V2vUse;
-use crate::core::tuning::Gain;
+use crate::anti_windup::ForceLimits;
+use crate::bounds::{non_negative, periods, positive, within_run};
+use crate::controller::AnyController;
+use crate::discretisation::Discretisation;
+use crate::dsc::DscGains;
+use crate::eso::EsoGains;
+use crate::et_eso_dsc::{ActuatorModel, EtEsoDsc};
+use crate::message::V2vUse;
+use crate::tuning::Gain;
 
 /// The paper's law's table, with the paper's symbols.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]

@@ -1,12 +1,12 @@
 //! What every law gives (`Law`) and what it is given: the bounds it is checked against
 //! (`LawContext`) and the car it is built for (`OnCar`). Pure.
 
-use crate::core::bounds::Refusal;
-use crate::core::controller::AnyController;
-use crate::core::lower_level::NominalVehicle;
-use crate::core::message::{V2vAccel, V2vUse};
-use crate::core::tuning::Gain;
-use crate::core::upper_level::{AccelLaw, UpperLaw};
+use crate::bounds::Refusal;
+use crate::controller::AnyController;
+use crate::lower_level::NominalVehicle;
+use crate::message::{V2vAccel, V2vUse};
+use crate::tuning::Gain;
+use crate::upper_level::{AccelLaw, UpperLaw};
 
 /// One law as a scenario names it: its parameters and what they mean.
 pub trait Law {

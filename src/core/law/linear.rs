@@ -1,11 +1,11 @@
 //! The paper's linear comparison law as a scenario names it (`kind = "linear"`, eq. su_i).
 
 use super::interface::{Law, LawContext, OnCar, Refused};
-use crate::core::bounds::finite;
-use crate::core::controller::AnyController;
-use crate::core::linear::{Linear, LinearGains};
-use crate::core::message::V2vUse;
-use crate::core::tuning::Gain;
+use crate::bounds::finite;
+use crate::controller::AnyController;
+use crate::linear::{Linear, LinearGains};
+use crate::message::V2vUse;
+use crate::tuning::Gain;
 
 impl Law for LinearGains {
     fn name(&self) -> &'static str {

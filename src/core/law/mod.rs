@@ -7,8 +7,8 @@
 //! A law that leaves out a required item of `Law` does not compile:
 //!
 //! ```compile_fail
-//! use platoon::core::law::Law;
-//! use platoon::core::V2vUse;
+//! use platoon_core::law::Law;
+//! use platoon_core::V2vUse;
 //! struct Half;
 //! impl Law for Half {
 //!     fn name(&self) -> &'static str { "half" }
@@ -19,7 +19,7 @@
 //! Nor does a match over the laws that forgets one:
 //!
 //! ```compile_fail
-//! use platoon::core::law::LawSpec;
+//! use platoon_core::law::LawSpec;
 //! fn in_world(l: &LawSpec) -> bool {
 //!     match l {
 //!         LawSpec::EtEsoDsc(_) | LawSpec::Linear(_) | LawSpec::Acc(_) => false,

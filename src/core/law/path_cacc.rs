@@ -4,10 +4,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::interface::{above_force_step, Law, LawContext, OnCar, Refused};
-use crate::core::controller::AnyController;
-use crate::core::message::{V2vAccel, V2vUse};
-use crate::core::path_cacc::{PathCacc, PathCaccParams};
-use crate::core::upper_level::UpperLaw;
+use crate::controller::AnyController;
+use crate::message::{V2vAccel, V2vUse};
+use crate::path_cacc::{PathCacc, PathCaccParams};
+use crate::upper_level::UpperLaw;
 
 /// PATH CACC's table: its gains; the gap it keeps is the platoon's.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]

@@ -4,10 +4,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::interface::{above_force_step, default_standstill_m, Law, LawContext, OnCar, Refused};
-use crate::core::controller::AnyController;
-use crate::core::message::{V2vAccel, V2vUse};
-use crate::core::ploeg::{Ploeg, PloegParams};
-use crate::core::upper_level::UpperLaw;
+use crate::controller::AnyController;
+use crate::message::{V2vAccel, V2vUse};
+use crate::ploeg::{Ploeg, PloegParams};
+use crate::upper_level::UpperLaw;
 
 /// Ploeg's table: the gains of `PloegParams` and the acceleration fed forward.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]

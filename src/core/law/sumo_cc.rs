@@ -4,9 +4,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::interface::{Law, LawContext, OnCar, Refused};
-use crate::core::bounds::positive;
-use crate::core::controller::AnyController;
-use crate::core::message::{V2vAccel, V2vUse};
+use crate::bounds::positive;
+use crate::controller::AnyController;
+use crate::message::{V2vAccel, V2vUse};
 
 /// Which of SUMO's CC controllers a `sumo_cc` law selects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
