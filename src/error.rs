@@ -1,10 +1,10 @@
 //! Input errors: each names the file, the key and the reason, and maps to exit code 2.
 
-use std::fmt;
 use std::path::{Path, PathBuf};
 
 /// Bad user input (scenario, envelope, trace or command-line value).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}: {key}: {reason}", .file.display())]
 pub struct InputError {
     pub file: PathBuf,
     pub key: String,
@@ -42,11 +42,3 @@ impl InputError {
         Self::new(file, key, format!("{line}{}", err.message().trim()))
     }
 }
-
-impl fmt::Display for InputError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}: {}", self.file.display(), self.key, self.reason)
-    }
-}
-
-impl std::error::Error for InputError {}
