@@ -20,9 +20,18 @@ use crate::transport::local::LocalTransport;
 
 /// Where a sweep's runs happen.
 #[derive(
-    clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize,
+    clap::ValueEnum,
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    strum::IntoStaticStr,
 )]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
 pub enum Backend {
     /// The pure model, in this process
     Pure,
@@ -31,11 +40,9 @@ pub enum Backend {
 }
 
 impl Backend {
+    /// The backend's serde name, as the sweep's files spell it.
     pub fn as_str(self) -> &'static str {
-        match self {
-            Backend::Pure => "pure",
-            Backend::Sumo => "sumo",
-        }
+        self.into()
     }
 }
 
@@ -228,4 +235,17 @@ pub fn worker(
 /// Where traces of a sweep in `dir` go.
 pub fn traces_dir(dir: &Path) -> PathBuf {
     dir.join("runs")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_backend_is_spelled_as_serde_spells_it() {
+        for b in [Backend::Pure, Backend::Sumo] {
+            let json = serde_json::to_string(&b).unwrap();
+            assert_eq!(json, format!("\"{}\"", b.as_str()));
+        }
+    }
 }

@@ -1,13 +1,20 @@
 //! One run of a sweep as sweep.csv holds it: one line per follower, with the run's settings,
 //! seed, figures, objectives and status. Pure.
 
+use serde::de::value::StrDeserializer;
+use serde::de::IntoDeserializer;
+use serde::Deserialize;
+
 use crate::record::comfort::Comfort;
 use crate::record::figures::{at_most, Figures};
 use crate::record::Summary;
 
 /// How a run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, strum::IntoStaticStr,
+)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
 pub enum Status {
     /// Ran to its end; every follower held delta and eps; no collision.
     Held,
@@ -20,19 +27,15 @@ pub enum Status {
 }
 
 impl Status {
+    /// The status's serde name, as sweep.csv spells it.
     pub fn as_str(self) -> &'static str {
-        match self {
-            Status::Held => "held",
-            Status::Violated => "violated",
-            Status::Collided => "collided",
-            Status::Failed => "failed",
-        }
+        self.into()
     }
 
+    /// The status a serde name spells.
     fn parse(s: &str) -> Option<Self> {
-        [Self::Held, Self::Violated, Self::Collided, Self::Failed]
-            .into_iter()
-            .find(|x| x.as_str() == s)
+        let name: StrDeserializer<'_, serde::de::value::Error> = s.into_deserializer();
+        Self::deserialize(name).ok()
     }
 }
 
@@ -468,6 +471,21 @@ impl RunRow {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_status_is_spelled_as_serde_spells_it_and_read_back() {
+        for s in [
+            Status::Held,
+            Status::Violated,
+            Status::Collided,
+            Status::Failed,
+        ] {
+            let json = serde_json::to_string(&s).unwrap();
+            assert_eq!(json, format!("\"{}\"", s.as_str()));
+            assert_eq!(Status::parse(s.as_str()), Some(s));
+        }
+        assert_eq!(Status::parse("Held"), None);
+    }
 
     fn row() -> RunRow {
         RunRow {
