@@ -84,89 +84,13 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
     for (n, (who, grant)) in subjects.iter().enumerate() {
         let id = format!("subject-{n}");
         subject_list.push(subject(&id, who));
-        let mut granted = vec!["read".to_string(), "forwarded".to_string()];
-        let mut add = |name: &str, keys: Vec<String>, messages: &[&str]| {
-            let name = format!("{id}-{name}");
-            rules.push(rule(&name, keys, messages, "ingress"));
-            granted.push(name);
+        let mut policy = Policy {
+            id: &id,
+            rules: &mut rules,
+            granted: vec!["read".to_string(), "forwarded".to_string()],
         };
-        let controller = match grant {
-            Grant::Controller(followers) => Some(followers.as_ref()),
-            Grant::Router => Some(None),
-            Grant::Observer | Grant::Operator | Grant::Bridge => None,
-        };
-        if matches!(grant, Grant::Operator | Grant::Router) {
-            add("edit", vec![keys.every_gain()], &["put"]);
-        }
-        match grant {
-            Grant::Router => add("lockstep-read", vec![keys.lockstep_space()], &READ),
-            Grant::Bridge => {
-                add(
-                    "publish",
-                    vec![
-                        keys.every_lockstep(Topic::Measurement),
-                        keys.every_lockstep(Topic::V2v),
-                        keys.lockstep_status(),
-                        keys.every(Topic::Measurement),
-                        keys.every(Topic::Command),
-                        keys.every(Topic::V2v),
-                        keys.status(),
-                        keys.live(),
-                        keys.every_gain_reply(),
-                    ],
-                    &["put"],
-                );
-                // Commands, and the gain requests no controller of ours takes (sumo_cc followers).
-                add(
-                    "lockstep-read",
-                    vec![keys.every_lockstep(Topic::Command), keys.every_gain()],
-                    &READ,
-                );
-                add("token", vec![keys.bridge()], &["liveliness_token"]);
-            }
-            _ => {}
-        }
-        if let Some(followers) = controller {
-            let per = |f: &dyn Fn(usize) -> String, every: String| match followers {
-                None => vec![every],
-                Some(v) => v.iter().map(|&i| f(i)).collect::<Vec<_>>(),
-            };
-            let mut out = per(
-                &|i| keys.lockstep(i, Topic::Command),
-                keys.every_lockstep(Topic::Command),
-            );
-            out.extend(per(
-                &|i| keys.lockstep(i, Topic::V2v),
-                keys.every_lockstep(Topic::V2v),
-            ));
-            out.extend(per(
-                &|i| keys.vehicle(i, Topic::V2v),
-                keys.every(Topic::V2v),
-            ));
-            out.extend(per(&|i| keys.gain_reply(i), keys.every_gain_reply()));
-            add("publish", out, &["put"]);
-            if grant != &Grant::Router {
-                let mut read = per(
-                    &|i| keys.lockstep(i, Topic::Measurement),
-                    keys.every_lockstep(Topic::Measurement),
-                );
-                read.extend(per(&|i| keys.gain(i), keys.every_gain()));
-                read.extend([keys.every_lockstep(Topic::V2v), keys.lockstep_status()]);
-                add("lockstep-read", read, &READ);
-            }
-            let claims = per(
-                &|i| format!("{}/**", keys.vehicle(i, Topic::Controller)),
-                format!("{}/**", keys.every(Topic::Controller)),
-            );
-            add("claim", claims, &["liveliness_token"]);
-        }
-        if matches!(grant, Grant::Observer | Grant::Operator | Grant::Router) {
-            granted.push("observer-token".into());
-        }
-        if !matches!(grant, Grant::Observer | Grant::Operator) {
-            granted.push("forwarded-lockstep".into());
-        }
-        policies.push(json!({"rules": granted, "subjects": [id]}));
+        policy.grant(keys, grant);
+        policies.push(json!({"rules": policy.granted, "subjects": [id]}));
     }
     json!({
         "enabled": true,
@@ -175,6 +99,109 @@ pub fn access_control(keys: &Keys, subjects: &[(Identity, Grant)]) -> Value {
         "subjects": subject_list,
         "policies": policies,
     })
+}
+
+/// One subject's policy as it is drawn up: each rule it is granted joins the section's rules.
+struct Policy<'a> {
+    id: &'a str,
+    rules: &'a mut Vec<Value>,
+    /// The rules' ids, the shared ones included.
+    granted: Vec<String>,
+}
+
+impl Policy<'_> {
+    /// Grants the subject `messages` on `keys`, as its own rule `name`.
+    fn add(&mut self, name: &str, keys: Vec<String>, messages: &[&str]) {
+        let name = format!("{}-{name}", self.id);
+        self.rules.push(rule(&name, keys, messages, "ingress"));
+        self.granted.push(name);
+    }
+
+    /// What `grant` allows on platoon `keys`.
+    fn grant(&mut self, keys: &Keys, grant: &Grant) {
+        if matches!(grant, Grant::Operator | Grant::Router) {
+            self.add("edit", vec![keys.every_gain()], &["put"]);
+        }
+        match grant {
+            Grant::Router => self.add("lockstep-read", vec![keys.lockstep_space()], &READ),
+            Grant::Bridge => self.bridge(keys),
+            _ => {}
+        }
+        match grant {
+            Grant::Controller(followers) => self.controller(keys, followers.as_deref(), true),
+            Grant::Router => self.controller(keys, None, false),
+            _ => {}
+        }
+        if matches!(grant, Grant::Observer | Grant::Operator | Grant::Router) {
+            self.granted.push("observer-token".into());
+        }
+        if !matches!(grant, Grant::Observer | Grant::Operator) {
+            self.granted.push("forwarded-lockstep".into());
+        }
+    }
+
+    /// The bridge's: it publishes the measurements, V2V, status and copies, and reads commands.
+    fn bridge(&mut self, keys: &Keys) {
+        self.add(
+            "publish",
+            vec![
+                keys.every_lockstep(Topic::Measurement),
+                keys.every_lockstep(Topic::V2v),
+                keys.lockstep_status(),
+                keys.every(Topic::Measurement),
+                keys.every(Topic::Command),
+                keys.every(Topic::V2v),
+                keys.status(),
+                keys.live(),
+                keys.every_gain_reply(),
+            ],
+            &["put"],
+        );
+        // Commands, and the gain requests no controller of ours takes (sumo_cc followers).
+        self.add(
+            "lockstep-read",
+            vec![keys.every_lockstep(Topic::Command), keys.every_gain()],
+            &READ,
+        );
+        self.add("token", vec![keys.bridge()], &["liveliness_token"]);
+    }
+
+    /// A controller's for `followers` (None: any), or a router's: what a controller publishes and
+    /// claims, and, when `reads`, what it subscribes to.
+    fn controller(&mut self, keys: &Keys, followers: Option<&[usize]>, reads: bool) {
+        let per = |f: &dyn Fn(usize) -> String, every: String| match followers {
+            None => vec![every],
+            Some(v) => v.iter().map(|&i| f(i)).collect::<Vec<_>>(),
+        };
+        let mut out = per(
+            &|i| keys.lockstep(i, Topic::Command),
+            keys.every_lockstep(Topic::Command),
+        );
+        out.extend(per(
+            &|i| keys.lockstep(i, Topic::V2v),
+            keys.every_lockstep(Topic::V2v),
+        ));
+        out.extend(per(
+            &|i| keys.vehicle(i, Topic::V2v),
+            keys.every(Topic::V2v),
+        ));
+        out.extend(per(&|i| keys.gain_reply(i), keys.every_gain_reply()));
+        self.add("publish", out, &["put"]);
+        if reads {
+            let mut read = per(
+                &|i| keys.lockstep(i, Topic::Measurement),
+                keys.every_lockstep(Topic::Measurement),
+            );
+            read.extend(per(&|i| keys.gain(i), keys.every_gain()));
+            read.extend([keys.every_lockstep(Topic::V2v), keys.lockstep_status()]);
+            self.add("lockstep-read", read, &READ);
+        }
+        let claims = per(
+            &|i| format!("{}/**", keys.vehicle(i, Topic::Controller)),
+            format!("{}/**", keys.every(Topic::Controller)),
+        );
+        self.add("claim", claims, &["liveliness_token"]);
+    }
 }
 
 #[cfg(test)]
