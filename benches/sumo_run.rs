@@ -11,7 +11,7 @@ use platoon::runner::{self, RunOptions};
 use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::{spawn_in_process, ZenohArgs};
-use platoon::transport::{Transport, TransportStats};
+use platoon::transport::{RunState, Transport, TransportStats};
 use platoon::world::sumo::SumoWorld;
 use platoon::world::Sensed;
 
@@ -40,7 +40,7 @@ impl Transport for Timed<'_> {
     fn name(&self) -> &'static str {
         self.inner.name()
     }
-    fn finish(&mut self, status: &str) {
+    fn finish(&mut self, status: RunState) {
         self.inner.finish(status)
     }
 }

@@ -70,7 +70,7 @@ fn stepped(s: &Scenario, t: &mut dyn Transport) -> (Vec<Duration>, Duration) {
         world.apply(&mut commands).unwrap();
     }
     let wall = start.elapsed();
-    t.finish("finished");
+    t.finish(platoon::transport::RunState::Finished);
     (times, wall)
 }
 

@@ -19,7 +19,7 @@ use crate::record::summary::{self, RealTime, RunFacts};
 use crate::record::{plots, Recorder, Summary, TraceFormat};
 use crate::scenario::tuning::GainEditRecord;
 use crate::scenario::Scenario;
-use crate::transport::Transport;
+use crate::transport::{RunState, Transport};
 use crate::world::{EventRecord, Observation, World};
 
 /// How a run is carried out.
@@ -300,9 +300,13 @@ pub fn run_fleet(
     })();
     bar.finish_and_clear();
     world.close();
-    let status = if looped.is_ok() { "finished" } else { "failed" };
+    let state = if looped.is_ok() {
+        RunState::Finished
+    } else {
+        RunState::Failed
+    };
     for t in transports.iter_mut() {
-        t.finish(status);
+        t.finish(state);
     }
     // Every platoon's summary says why the loop failed; the first keeps the error itself.
     let failure = looped.as_ref().err().map(|e| format!("{e:#}"));

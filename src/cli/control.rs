@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use crate::transport::zenoh::{ControllerNode, ZenohArgs};
+use crate::transport::RunState;
 use crate::InputError;
 
 /// Arguments of `platoon control`.
@@ -102,14 +103,17 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
     let report = node.serve(super::stop_flag())?;
     println!(
         "run {}: {} commands sent, {} messages rejected ({} forged broadcasts)",
-        report.run_status, report.commands_sent, report.rejected_messages, report.forged_broadcasts
+        report.run_status.map_or("stopped", RunState::as_str),
+        report.commands_sent,
+        report.rejected_messages,
+        report.forged_broadcasts
     );
     if let Some(reason) = &report.reason {
         eprintln!("platoon control: the bridge says: {reason}");
     }
-    Ok(match report.run_status.as_str() {
-        "refused" => 2,
-        "failed" => 1,
+    Ok(match report.run_status {
+        Some(RunState::Refused) => 2,
+        Some(RunState::Failed) => 1,
         _ => 0,
     })
 }

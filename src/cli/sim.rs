@@ -110,7 +110,7 @@ impl Transport for Unstarted {
     }
 
     fn name(&self) -> &'static str {
-        "zenoh"
+        zenoh::NAME
     }
 }
 

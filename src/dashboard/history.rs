@@ -7,6 +7,8 @@ use std::sync::{Arc, Mutex};
 use serde::Deserialize;
 use tokio::sync::{broadcast, watch};
 
+use crate::transport::RunState;
+
 /// Simulated seconds of frames a page that connects late receives.
 pub const HISTORY_S: f64 = 60.0;
 /// At most this many frames are kept, whatever their times say (3000 frames make 60 s at 20 ms).
@@ -76,7 +78,7 @@ struct Gaps {
 /// The fields of a run status the history needs.
 #[derive(Deserialize)]
 struct State {
-    state: String,
+    state: RunState,
     followers: usize,
 }
 
@@ -94,7 +96,7 @@ struct Kept {
 pub struct Hub {
     kept: Mutex<Kept>,
     tx: broadcast::Sender<Message>,
-    done: watch::Sender<Option<String>>,
+    done: watch::Sender<Option<RunState>>,
 }
 
 impl Default for Hub {
@@ -143,7 +145,7 @@ impl Hub {
                 let s: State = serde_json::from_str(&json).map_err(|e| e.to_string())?;
                 kept.followers = kept.followers.max(s.followers);
                 kept.status = Some(json.clone());
-                if s.state != "running" {
+                if s.state.is_final() {
                     self.done.send_replace(Some(s.state));
                 }
             }
@@ -179,8 +181,8 @@ impl Hub {
         self.kept.lock().expect("history lock").followers
     }
 
-    /// Becomes the run's final state ("finished", "failed", "refused") once its status says so.
-    pub fn done(&self) -> watch::Receiver<Option<String>> {
+    /// Becomes the run's final state once its status says so.
+    pub fn done(&self) -> watch::Receiver<Option<RunState>> {
         self.done.subscribe()
     }
 }
@@ -254,7 +256,7 @@ mod tests {
         hub.push(Kind::Status, status.as_bytes()).unwrap();
         assert_eq!(rx.try_recv().unwrap().kind, Kind::Reply);
         assert_eq!(&*rx.try_recv().unwrap().json, status);
-        assert_eq!(done.borrow().as_deref(), Some("finished"));
+        assert_eq!(*done.borrow(), Some(RunState::Finished));
         assert_eq!(hub.followers(), 8);
         assert_eq!(hub.subscribe().0.replies.len(), 1);
     }

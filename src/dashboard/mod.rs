@@ -16,6 +16,7 @@ use anyhow::Context;
 use rand::Rng;
 
 use crate::transport::zenoh::{Keys, ZenohArgs};
+use crate::transport::RunState;
 
 /// What `platoon dashboard` was asked for.
 #[derive(Debug, Clone)]
@@ -103,9 +104,9 @@ async fn serve(
         .with_graceful_shutdown(until)
         .await
         .context("serving the dashboard")?;
-    let end = hub.done().borrow().clone();
-    Ok(match end.as_deref() {
-        Some("failed") | Some("refused") => 1,
+    let end = *hub.done().borrow();
+    Ok(match end {
+        Some(RunState::Failed | RunState::Refused) => 1,
         _ => 0,
     })
 }

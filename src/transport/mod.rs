@@ -9,6 +9,32 @@ use crate::core::Command;
 pub use crate::record::summary::LockStepWaits;
 use crate::world::Sensed;
 
+/// How a run stands, as the bridge announces it (`wire::RunStatus`); serde's names are the wire's.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, strum::IntoStaticStr,
+)]
+#[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
+pub enum RunState {
+    Running,
+    Finished,
+    Failed,
+    /// A controller's claim was refused before step 0.
+    Refused,
+}
+
+impl RunState {
+    /// Whether the run is over: it ends a controller node's service.
+    pub fn is_final(self) -> bool {
+        self != RunState::Running
+    }
+
+    /// The state's name, as the wire spells it.
+    pub fn as_str(self) -> &'static str {
+        self.into()
+    }
+}
+
 /// Counters a transport keeps over a run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct TransportStats {
@@ -46,7 +72,7 @@ pub trait Transport {
     /// Short name for summaries.
     fn name(&self) -> &'static str;
     /// Tells the far side the run is over.
-    fn finish(&mut self, _status: &str) {}
+    fn finish(&mut self, _state: RunState) {}
     /// Whether watchers get live frames through this transport.
     fn carries_live(&self) -> bool {
         false

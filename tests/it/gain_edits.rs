@@ -13,6 +13,7 @@ use platoon::scenario::tuning::recorded_edits;
 use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::{self as zt, credentials, wire, ZenohArgs};
+use platoon::transport::RunState;
 use zenoh::Wait;
 use zenoh_support::{run_pure, scenario, with_tables};
 
@@ -110,7 +111,7 @@ fn an_operator_retunes_k3_live_the_bound_is_enforced_and_the_edits_replay_exactl
     drop(bridge);
     assert_eq!(
         node.unwrap().join().unwrap().unwrap().run_status,
-        "finished"
+        Some(RunState::Finished)
     );
     std::thread::sleep(Duration::from_millis(200));
 

@@ -12,6 +12,7 @@ use platoon::core::{Command, CommandStatus, Measurement, Missing, Mode, V2v};
 use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::{self as zt, wire, ControllerNode, ZenohArgs, ZenohBridge};
+use platoon::transport::RunState;
 use platoon::transport::Transport;
 use proptest::prelude::*;
 use zenoh::Wait;
@@ -114,7 +115,7 @@ fn malformed_and_wrong_step_commands_are_rejected_counted_and_never_applied() {
     let stats = bridge.stats();
     drop(bridge);
     let report = node.expect("a node").join().unwrap().unwrap();
-    assert_eq!(report.run_status, "finished");
+    assert_eq!(report.run_status, Some(RunState::Finished));
     assert_eq!(report.rejected_messages, 10, "{report:?}");
     assert_eq!(stats.rejected_messages, 30, "{stats:?}");
     assert_eq!(stats.late_commands, 0);
@@ -212,7 +213,10 @@ fn a_controller_that_keeps_missing_the_deadline_fails_the_run_by_name() {
         "{msg}"
     );
     drop(bridge);
-    assert_eq!(serving.join().unwrap().unwrap().run_status, "failed");
+    assert_eq!(
+        serving.join().unwrap().unwrap().run_status,
+        Some(RunState::Failed)
+    );
     let trace = platoon::record::Trace::from_csv(&tmp.path().join("trace.csv")).unwrap();
     assert_eq!(
         trace.steps, 2,

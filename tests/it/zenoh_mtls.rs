@@ -12,6 +12,7 @@ use platoon::scenario::Scenario;
 use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::acl::{self, Grant, Identity};
 use platoon::transport::zenoh::{wire, ControllerNode, Keys, ZenohArgs, ZenohBridge};
+use platoon::transport::RunState;
 use serde_json::json;
 use zenoh::Wait;
 use zenoh_support::{certificates, run_pure, scenario, tls, write_config};
@@ -139,8 +140,14 @@ fn over_mtls_a_controller_cannot_command_or_claim_a_follower_it_does_not_hold() 
     let stats = platoon::transport::Transport::stats(&bridge);
     assert_eq!(stats.rejected_messages, 0, "{stats:?}");
     drop(bridge);
-    assert_eq!(serve_a.join().unwrap().unwrap().run_status, "finished");
-    assert_eq!(serve_b.join().unwrap().unwrap().run_status, "finished");
+    assert_eq!(
+        serve_a.join().unwrap().unwrap().run_status,
+        Some(RunState::Finished)
+    );
+    assert_eq!(
+        serve_b.join().unwrap().unwrap().run_status,
+        Some(RunState::Finished)
+    );
     assert!(
         heard.load(Ordering::Relaxed) >= 200,
         "the rogue heard follower 5's measurements"

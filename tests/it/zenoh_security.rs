@@ -14,6 +14,7 @@ use platoon::transport::local::LocalTransport;
 use platoon::transport::zenoh::{
     self as zt, credentials, wire, ControllerNode, ZenohArgs, ZenohBridge,
 };
+use platoon::transport::RunState;
 use zenoh::Wait;
 use zenoh_support::{endpoint, run_pure, scenario};
 
@@ -188,7 +189,7 @@ fn an_observer_can_watch_but_its_commands_measurements_and_claims_change_nothing
     run_pure(&s, &mut bridge, &tmp.path().join("zenoh")).unwrap();
     drop(bridge);
     let report = node.expect("a node").join().unwrap().unwrap();
-    assert_eq!(report.run_status, "finished");
+    assert_eq!(report.run_status, Some(RunState::Finished));
     assert!(
         seen.measurements_seen.load(Ordering::Relaxed) >= 200,
         "the observer watched"
@@ -275,7 +276,11 @@ fn a_controller_running_another_scenario_is_refused_naming_both_fingerprints() {
     );
     drop(bridge);
     let report = serving.join().unwrap().unwrap();
-    assert_eq!(report.run_status, "refused", "the node hears why");
+    assert_eq!(
+        report.run_status,
+        Some(RunState::Refused),
+        "the node hears why"
+    );
     assert!(report
         .reason
         .unwrap_or_default()

@@ -29,6 +29,9 @@ pub use bridge::ZenohBridge;
 pub use keys::Keys;
 pub use node::{ControllerNode, NodeReport};
 
+/// The transport's name in summaries.
+pub const NAME: &str = "zenoh";
+
 use crate::scenario::Scenario;
 
 /// Zenoh connection, security and lock-step settings shared by `run`, `sim --transport zenoh`, `bridge` and `control`.
@@ -259,83 +262,10 @@ impl ZenohArgs {
     }
 
     fn open_as(&self, role: Role, keys: Option<&Keys>) -> anyhow::Result<Opened> {
-        let mut c = match &self.zenoh_config {
-            Some(path) => zenoh::Config::from_file(path).map_err(|e| {
-                crate::InputError::new(path, "(file)", format!("not a Zenoh configuration: {e}"))
-            })?,
-            None => {
-                let mut c = zenoh::Config::default();
-                set(&mut c, "scouting/multicast/enabled", "false")?;
-                set(&mut c, "listen/endpoints", "[]")?;
-                c
-            }
-        };
-        // A step's messages all go at real-time priority. Zenoh's default queue (2 batches of
-        // 64 KB) fills at 512 followers, or behind a slow observer (seen: watch_platoon.py through
-        // a router); a blocked put on the single worker then stalls every link past the deadline.
-        // 16 batches is Zenoh's maximum, allocated lazily; a file that sets its own size keeps it.
-        const QUEUE: &str = "transport/link/tx/queue/size/real_time";
-        if c.get_json(QUEUE).ok() == zenoh::Config::default().get_json(QUEUE).ok() {
-            set(&mut c, QUEUE, "16")?;
-        }
-        // Only copies, live frames and gain replies are droppable. Zenoh waits this long before it
-        // drops one on a congested link, in the caller's thread: the lock-step loop's, or for what
-        // the hub forwards, the thread that reads the sender's link (its commands next). Not at all,
-        // unless a file sets it.
-        const WAIT_BEFORE_DROP: &str =
-            "transport/link/tx/queue/congestion_control/drop/wait_before_drop";
-        if c.get_json(WAIT_BEFORE_DROP).ok()
-            == zenoh::Config::default().get_json(WAIT_BEFORE_DROP).ok()
-        {
-            set(
-                &mut c,
-                WAIT_BEFORE_DROP,
-                &wait_before_drop_default().to_string(),
-            )?;
-        }
-        let wait_before_drop_us = c
-            .get_json(WAIT_BEFORE_DROP)
-            .ok()
-            .and_then(|j| j.trim().parse().ok())
-            .unwrap_or(0);
-        let mode = match (&self.mode, role) {
-            (_, Role::Router) => Some("router"),
-            (Some(m), _) => Some(m.as_str()),
-            (None, _) if self.zenoh_config.is_some() => None,
-            (None, Role::Bridge) => Some("peer"),
-            (None, Role::Controllers | Role::Operator) => Some("client"),
-        };
-        if let Some(mode) = mode {
-            if !["peer", "client", "router"].contains(&mode) {
-                return Err(usage(
-                    "--zenoh-mode",
-                    format!("must be peer, client or router, not {mode:?}"),
-                ));
-            }
-            set(&mut c, "mode", &format!("\"{mode}\""))?;
-        }
-        let (listen, connect) = self.endpoints(role, keys)?;
-        if role.is_client() {
-            // A controller or operator is only ever a client: nobody can reach it but through the bridge.
-            set(&mut c, "listen/endpoints", "[]")?;
-        } else if !listen.is_empty() {
-            set(&mut c, "listen/endpoints", &serde_json::to_string(&listen)?)?;
-        } else if role == Role::Router && self.zenoh_config.is_none() {
-            return Err(usage(
-                "--listen",
-                "a router needs an endpoint to listen on, e.g. tcp/0.0.0.0:7447".into(),
-            ));
-        }
-        if !connect.is_empty() {
-            set(
-                &mut c,
-                "connect/endpoints",
-                &serde_json::to_string(&connect)?,
-            )?;
-            let ms = secs(self.connect_timeout_s, "--connect-timeout-s")?.as_millis();
-            set(&mut c, "connect/timeout_ms", &ms.to_string())?;
-            set(&mut c, "connect/exit_on_failure", "true")?;
-        }
+        let mut c = self.base_config()?;
+        let wait_before_drop_us = tune_queues(&mut c)?;
+        self.set_mode(&mut c, role)?;
+        let (listen, connect) = self.set_endpoints(&mut c, role, keys)?;
         let issued = self.secure(&mut c, role, keys, &listen, &connect)?;
         let security = self.security(role, &listen, &connect);
         default_runtime();
@@ -398,54 +328,156 @@ impl ZenohArgs {
                 ))
             }
             (Security::Credentials, Role::Bridge) => {
-                let keys = keys.context("a bridge has a platoon")?;
-                let issued = credentials::Issued::create(keys.name(), self.credentials.as_deref())?;
-                set(
-                    c,
-                    "transport/auth/usrpwd/dictionary_file",
-                    &serde_json::to_string(&issued.dictionary)?,
-                )?;
-                let acl = acl::access_control(
-                    keys,
-                    &[
-                        (
-                            Identity::User(credentials::CONTROLLER_USER.into()),
-                            Grant::Controller(None),
-                        ),
-                        (
-                            Identity::User(credentials::OBSERVER_USER.into()),
-                            Grant::Observer,
-                        ),
-                        (
-                            Identity::User(credentials::OPERATOR_USER.into()),
-                            Grant::Operator,
-                        ),
-                    ],
-                );
-                set(c, "access_control", &acl.to_string())?;
-                Ok(Some(issued))
+                self.issue(c, keys.context("a bridge has a platoon")?)
             }
             (Security::Credentials, Role::Controllers | Role::Operator) => {
-                let keys = keys.context("a client has a platoon")?;
-                let found = credentials::find(keys.name(), self.credentials.as_deref())?;
-                let login = match role {
-                    Role::Operator => found.operator,
-                    _ => found.controller,
-                };
-                set(
-                    c,
-                    "transport/auth/usrpwd/user",
-                    &serde_json::to_string(&login.user)?,
-                )?;
-                set(
-                    c,
-                    "transport/auth/usrpwd/password",
-                    &serde_json::to_string(&login.password)?,
-                )?;
+                self.log_in(c, role, keys.context("a client has a platoon")?)?;
                 Ok(None)
             }
         }
     }
+
+    /// The --zenoh-config file's configuration, or ours: multicast scouting off, no endpoint.
+    fn base_config(&self) -> anyhow::Result<zenoh::Config> {
+        Ok(match &self.zenoh_config {
+            Some(path) => zenoh::Config::from_file(path).map_err(|e| {
+                crate::InputError::new(path, "(file)", format!("not a Zenoh configuration: {e}"))
+            })?,
+            None => {
+                let mut c = zenoh::Config::default();
+                set(&mut c, "scouting/multicast/enabled", "false")?;
+                set(&mut c, "listen/endpoints", "[]")?;
+                c
+            }
+        })
+    }
+
+    /// Sets the session's mode: --zenoh-mode, else the role's (a file without one keeps its own).
+    fn set_mode(&self, c: &mut zenoh::Config, role: Role) -> anyhow::Result<()> {
+        let mode = match (&self.mode, role) {
+            (_, Role::Router) => Some("router"),
+            (Some(m), _) => Some(m.as_str()),
+            (None, _) if self.zenoh_config.is_some() => None,
+            (None, Role::Bridge) => Some("peer"),
+            (None, Role::Controllers | Role::Operator) => Some("client"),
+        };
+        if let Some(mode) = mode {
+            if !["peer", "client", "router"].contains(&mode) {
+                return Err(usage(
+                    "--zenoh-mode",
+                    format!("must be peer, client or router, not {mode:?}"),
+                ));
+            }
+            set(c, "mode", &format!("\"{mode}\""))?;
+        }
+        Ok(())
+    }
+
+    /// Sets the endpoints to listen on and connect to, and returns them.
+    fn set_endpoints(
+        &self,
+        c: &mut zenoh::Config,
+        role: Role,
+        keys: Option<&Keys>,
+    ) -> anyhow::Result<(Vec<String>, Vec<String>)> {
+        let (listen, connect) = self.endpoints(role, keys)?;
+        if role.is_client() {
+            // A controller or operator is only ever a client: nobody can reach it but through the bridge.
+            set(c, "listen/endpoints", "[]")?;
+        } else if !listen.is_empty() {
+            set(c, "listen/endpoints", &serde_json::to_string(&listen)?)?;
+        } else if role == Role::Router && self.zenoh_config.is_none() {
+            return Err(usage(
+                "--listen",
+                "a router needs an endpoint to listen on, e.g. tcp/0.0.0.0:7447".into(),
+            ));
+        }
+        if !connect.is_empty() {
+            set(c, "connect/endpoints", &serde_json::to_string(&connect)?)?;
+            let ms = secs(self.connect_timeout_s, "--connect-timeout-s")?.as_millis();
+            set(c, "connect/timeout_ms", &ms.to_string())?;
+            set(c, "connect/exit_on_failure", "true")?;
+        }
+        Ok((listen, connect))
+    }
+
+    /// The bridge's per-run logins and their access control, set in `c`.
+    fn issue(
+        &self,
+        c: &mut zenoh::Config,
+        keys: &Keys,
+    ) -> anyhow::Result<Option<credentials::Issued>> {
+        let issued = credentials::Issued::create(keys.name(), self.credentials.as_deref())?;
+        set(
+            c,
+            "transport/auth/usrpwd/dictionary_file",
+            &serde_json::to_string(&issued.dictionary)?,
+        )?;
+        let acl = acl::access_control(
+            keys,
+            &[
+                (
+                    Identity::User(credentials::CONTROLLER_USER.into()),
+                    Grant::Controller(None),
+                ),
+                (
+                    Identity::User(credentials::OBSERVER_USER.into()),
+                    Grant::Observer,
+                ),
+                (
+                    Identity::User(credentials::OPERATOR_USER.into()),
+                    Grant::Operator,
+                ),
+            ],
+        );
+        set(c, "access_control", &acl.to_string())?;
+        Ok(Some(issued))
+    }
+
+    /// A client's login from its platoon's credential file, set in `c`.
+    fn log_in(&self, c: &mut zenoh::Config, role: Role, keys: &Keys) -> anyhow::Result<()> {
+        let found = credentials::find(keys.name(), self.credentials.as_deref())?;
+        let login = match role {
+            Role::Operator => found.operator,
+            _ => found.controller,
+        };
+        set(
+            c,
+            "transport/auth/usrpwd/user",
+            &serde_json::to_string(&login.user)?,
+        )?;
+        set(
+            c,
+            "transport/auth/usrpwd/password",
+            &serde_json::to_string(&login.password)?,
+        )
+    }
+}
+
+/// Zenoh's real-time queue and its wait before dropping, unless a file sets them; the wait in µs.
+fn tune_queues(c: &mut zenoh::Config) -> anyhow::Result<u64> {
+    // A step's messages all go at real-time priority. Zenoh's default queue (2 batches of
+    // 64 KB) fills at 512 followers, or behind a slow observer (seen: watch_platoon.py through
+    // a router); a blocked put on the single worker then stalls every link past the deadline.
+    // 16 batches is Zenoh's maximum, allocated lazily; a file that sets its own size keeps it.
+    const QUEUE: &str = "transport/link/tx/queue/size/real_time";
+    if c.get_json(QUEUE).ok() == zenoh::Config::default().get_json(QUEUE).ok() {
+        set(c, QUEUE, "16")?;
+    }
+    // Only copies, live frames and gain replies are droppable. Zenoh waits this long before it
+    // drops one on a congested link, in the caller's thread: the lock-step loop's, or for what
+    // the hub forwards, the thread that reads the sender's link (its commands next). Not at all,
+    // unless a file sets it.
+    const WAIT_BEFORE_DROP: &str =
+        "transport/link/tx/queue/congestion_control/drop/wait_before_drop";
+    if c.get_json(WAIT_BEFORE_DROP).ok() == zenoh::Config::default().get_json(WAIT_BEFORE_DROP).ok()
+    {
+        set(c, WAIT_BEFORE_DROP, &wait_before_drop_default().to_string())?;
+    }
+    Ok(c.get_json(WAIT_BEFORE_DROP)
+        .ok()
+        .and_then(|j| j.trim().parse().ok())
+        .unwrap_or(0))
 }
 
 /// What to add to a failed open: what Zenoh saw of the last attempt, else what it may have been.
@@ -525,6 +557,11 @@ fn default_runtime() {
             std::env::set_var("ZENOH_RUNTIME", DEFAULT_ZENOH_RUNTIME);
         }
     });
+}
+
+/// Turns a Zenoh error into one that says what was being done.
+fn zerr(what: &str) -> impl FnOnce(zenoh::Error) -> anyhow::Error + '_ {
+    move |e| anyhow::anyhow!("{what}: {e}")
 }
 
 fn set(c: &mut zenoh::Config, key: &str, json5: &str) -> anyhow::Result<()> {

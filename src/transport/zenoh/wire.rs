@@ -7,13 +7,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::core::{Command, CommandStatus, Gain, GainEdit, Link, Measurement, Missing, Mode, V2v};
+use crate::transport::RunState;
 
 /// The run-status message on `platoon/<platoon>/status`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunStatus {
-    /// "running", "finished", "failed" or "refused" (a controller's claim was refused before step 0).
-    pub state: String,
+    pub state: RunState,
     /// Steps recorded so far (the last one is `steps_run - 1`).
     pub steps_run: u64,
     /// Steps the scenario plans (0..=steps_planned).
@@ -212,6 +212,30 @@ pub fn decode_status(bytes: &[u8]) -> Result<RunStatus, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn run_states_travel_as_the_strings_they_always_had() {
+        let names = ["running", "finished", "failed", "refused"];
+        let states = [
+            RunState::Running,
+            RunState::Finished,
+            RunState::Failed,
+            RunState::Refused,
+        ];
+        for (name, state) in names.into_iter().zip(states) {
+            let text =
+                format!(r#"{{"state":"{name}","steps_run":3,"steps_planned":9,"followers":2}}"#);
+            let status = decode_status(text.as_bytes()).unwrap();
+            assert_eq!((status.state, state.as_str()), (state, name));
+            let mut buf = Vec::new();
+            encode(&status, &mut buf);
+            assert_eq!(String::from_utf8(buf).unwrap(), text);
+        }
+        assert!(decode_status(
+            br#"{"state":"stopped","steps_run":0,"steps_planned":0,"followers":1}"#
+        )
+        .is_err());
+    }
 
     #[test]
     fn non_finite_measurement_fields_travel_as_null_and_come_back_non_finite() {
