@@ -4,11 +4,10 @@
 //! when SUMO has loaded it.
 
 use super::{periods, Check};
-use crate::core::controller::LawKind;
 use crate::error::InputError;
 use crate::manoeuvre::spec::{Checker, Keys, Spec};
 use crate::scenario::file::ScenarioFile;
-use crate::scenario::law::{law_kind, law_of};
+use crate::scenario::law::law_of;
 
 impl Checker for Check<'_> {
     fn fail(&self, key: &str, reason: String) -> Result<(), InputError> {
@@ -48,7 +47,7 @@ pub(super) fn check(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
         if f.manoeuvres.is_empty() {
             break;
         }
-        if law_kind(&law_of(f, i)) == LawKind::SumoCc {
+        if law_of(f, i).in_world() {
             c.fail(
                 "manoeuvres",
                 format!(
