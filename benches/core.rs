@@ -42,7 +42,7 @@ fn controller_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
     let cmp = scenario("comparison/paper.toml");
     let car = scenario("real_car/delay_050ms.toml");
-    let mut law = car.file.controller;
+    let mut law = car.sections.controller;
     if let platoon::core::LawSpec::EtEsoDsc(platoon::core::law::et_eso_dsc::EtEsoDscSpec {
         actuator: Some(a),
         ..
@@ -126,7 +126,7 @@ fn controller_step(c: &mut Criterion) {
         .swap_remove(1)
         .unwrap();
     let mut guard = platoon::core::supervisor::Supervisor::new(params, car.control_period_s);
-    let nominal = car.nominal;
+    let nominal = car.vehicles.nominal;
     let mut k = 0u64;
     g.bench_function("et_eso_dsc_aware_50ms_supervised", |b| {
         b.iter(|| {

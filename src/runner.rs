@@ -351,7 +351,7 @@ impl<'a> Member<'a> {
             opts.trace_every,
         )?;
         let n = scenario.follower_count();
-        let o = &scenario.file.objectives;
+        let o = &scenario.sections.objectives;
         let windows = [summary::windows(o), opts.windows.clone()].concat();
         Ok(Self {
             scenario,
@@ -366,7 +366,7 @@ impl<'a> Member<'a> {
             gain_edits: Vec::new(),
             gain_requests_overflowed: vec![0; n],
             live: live.then(|| LiveFeed::new(scenario.control_period_s, scenario.steps, n)),
-            manoeuvres: ManoeuvreLog::new(&scenario.file.manoeuvres, n),
+            manoeuvres: ManoeuvreLog::new(&scenario.sections.manoeuvres, n),
         })
     }
 
@@ -425,12 +425,12 @@ impl<'a> Member<'a> {
             _ => None,
         };
         let stats = transport.stats();
-        let o = &scenario.file.objectives;
+        let o = &scenario.sections.objectives;
         let summary = Summary::compute(
             &self.figures,
             o,
             RunFacts {
-                scenario: &scenario.file.name,
+                scenario: &scenario.name,
                 fleet: scenario.fleet.as_deref(),
                 law: scenario.law_name.as_deref(),
                 backend,
@@ -465,11 +465,11 @@ impl<'a> Member<'a> {
         if let Some(dir) = &self.dir {
             write_summary(&summary, dir)?;
             if let (Some(s), None) = (&self.series, &error) {
-                plots::write_all(s, dir, &format!("{}: spacing errors", scenario.file.name))?;
+                plots::write_all(s, dir, &format!("{}: spacing errors", scenario.name))?;
             }
             if let (Some(f), None) = (&self.frames, &error) {
-                let from_s = scenario.file.objectives.transient_s;
-                animation::write(f, &dir.join(animation::FILE), &scenario.file.name, from_s)?;
+                let from_s = scenario.sections.objectives.transient_s;
+                animation::write(f, &dir.join(animation::FILE), &scenario.name, from_s)?;
             }
         }
         Ok(RunResult {

@@ -29,14 +29,19 @@ pub fn onboard(s: &Scenario) -> Vec<Option<Onboard>> {
         .map(|(i, c)| {
             c.map(|c| {
                 let reception = reception(s, i + 1, c.v2v_use());
-                Onboard::new(c, reception, s.realism.faults[i].clone(), s.nominal)
-                    .with_estimator(estimator(s, i + 1))
-                    .with_supervisor(
-                        s.realism
-                            .supervisor
-                            .map(|p| Supervisor::new(p, s.control_period_s)),
-                    )
-                    .with_tuning(Tuner::new(s, i + 1), s.scheduled_edits(i + 1))
+                Onboard::new(
+                    c,
+                    reception,
+                    s.realism.faults[i].clone(),
+                    s.vehicles.nominal,
+                )
+                .with_estimator(estimator(s, i + 1))
+                .with_supervisor(
+                    s.realism
+                        .supervisor
+                        .map(|p| Supervisor::new(p, s.control_period_s)),
+                )
+                .with_tuning(Tuner::new(s, i + 1), s.scheduled_edits(i + 1))
             })
         })
         .collect()
@@ -50,7 +55,7 @@ pub fn estimator(s: &Scenario, i: usize) -> Option<Estimator> {
     Some(Estimator::new(
         spec,
         &s.realism.sensors,
-        s.nominal,
+        s.vehicles.nominal,
         s.control_period_s,
         input_delay_steps,
     ))
@@ -58,7 +63,7 @@ pub fn estimator(s: &Scenario, i: usize) -> Option<Estimator> {
 
 /// Follower `i`'s radio receiver for a law reading `v2v`.
 pub fn reception(s: &Scenario, i: usize, v2v: V2vUse) -> Reception {
-    Reception::new(s.realism.radio.as_ref(), s.file.run.seed, i as u32, v2v)
+    Reception::new(s.realism.radio.as_ref(), s.run.seed, i as u32, v2v)
 }
 
 /// The receivers of the hosted followers, as `onboard` builds them, replayed for the recorder.
@@ -81,7 +86,7 @@ pub fn recorded(s: &Scenario) -> Vec<FollowerRecord> {
         .map(|(i, f)| FollowerRecord {
             law: LawName::of(&f.law),
             b_hat: f.law.law().b_hat(),
-            constant_gap_m: f.spacing_m - s.vehicle_length_m,
+            constant_gap_m: f.spacing_m - s.vehicles.length_m,
             spacing: controllers[i].as_ref().map_or_else(
                 || {
                     let cc = in_world.iter().find(|c| c.follower == i + 1);

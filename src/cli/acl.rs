@@ -39,7 +39,7 @@ fn bad(args: &AclArgs, key: &str, reason: String) -> anyhow::Error {
 pub fn zenoh_acl(args: &AclArgs) -> anyhow::Result<i32> {
     let scenario = crate::scenario::Scenario::load(&args.scenario)?;
     let n = scenario.follower_count();
-    let keys = Keys::new(args.platoon.as_deref().unwrap_or(&scenario.file.name))?;
+    let keys = Keys::new(args.platoon.as_deref().unwrap_or(&scenario.name))?;
     let mut subjects = Vec::new();
     let mut held = vec![None::<String>; n + 1];
     for c in &args.controller {

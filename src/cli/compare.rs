@@ -221,7 +221,7 @@ fn plan(
     if args.supervisor {
         scenario.supervised()?;
     }
-    let has_sumo = scenario.file.sumo.is_some();
+    let has_sumo = scenario.sections.sumo.is_some();
     let backend = args.backend.unwrap_or(if has_sumo {
         Backend::Sumo
     } else {
@@ -243,7 +243,7 @@ fn plan(
         None => args
             .out
             .clone()
-            .unwrap_or_else(|| Path::new("runs").join(&scenario.file.name).join("compare")),
+            .unwrap_or_else(|| Path::new("runs").join(&scenario.name).join("compare")),
     };
     Ok(Plan {
         scenario,
@@ -446,7 +446,7 @@ struct LawRecord {
 fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<LawRecord>)> {
     let windows: Vec<Window> = plan
         .scenario
-        .file
+        .sections
         .objectives
         .windows_s
         .iter()
@@ -481,11 +481,14 @@ fn collect(plan: &Plan, codes: &[i32]) -> anyhow::Result<(Table, Vec<LawRecord>)
             figures: &rec.figures,
             summary: &rec.run.summary,
         };
-        rows.push(compare::row(&run, &plan.scenario.file.objectives.windows_s));
+        rows.push(compare::row(
+            &run,
+            &plan.scenario.sections.objectives.windows_s,
+        ));
     }
     let table = Table {
-        scenario: plan.scenario.file.name.clone(),
-        windows_s: plan.scenario.file.objectives.windows_s.clone(),
+        scenario: plan.scenario.name.clone(),
+        windows_s: plan.scenario.sections.objectives.windows_s.clone(),
         rows,
     };
     Ok((table, records))
@@ -508,7 +511,11 @@ fn write_outputs(plan: &Plan, table: &Table, records: &[LawRecord]) -> anyhow::R
             series: &r.series,
         })
         .collect();
-    compare::write_figures(&runs, &plan.out, plan.scenario.file.objectives.transient_s)?;
+    compare::write_figures(
+        &runs,
+        &plan.out,
+        plan.scenario.sections.objectives.transient_s,
+    )?;
     if plan.stem.is_none() {
         print!("{md}");
         println!("wrote {}", plan.out.display());

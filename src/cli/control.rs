@@ -62,7 +62,7 @@ pub fn control(args: &ControlArgs) -> anyhow::Result<i32> {
             .map(|v| v.to_string())
             .collect::<Vec<_>>()
             .join(","),
-        args.zenoh.platoon.as_deref().unwrap_or(&scenario.file.name),
+        args.zenoh.platoon.as_deref().unwrap_or(&scenario.name),
         node.zid()
     );
     let report = node.serve(super::stop_flag())?;

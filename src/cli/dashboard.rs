@@ -53,7 +53,7 @@ pub fn dashboard(args: &DashboardArgs) -> anyhow::Result<i32> {
                 )
                 .into());
             }
-            fleet.first().file.name.clone()
+            fleet.first().name.clone()
         }
         (None, None) => unreachable!("clap requires --platoon or --scenario"),
     };

@@ -363,16 +363,17 @@ fn condition(c: &Condition, last: Option<&Condition>, n: usize) -> String {
 fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
     use std::io::IsTerminal;
     let (text, scenario) = tune::check_scenario(&args.scenario)?;
-    let out = args.out.clone().unwrap_or_else(|| {
-        std::path::Path::new("runs").join(format!("tune_{}", scenario.file.name))
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| std::path::Path::new("runs").join(format!("tune_{}", scenario.name)));
     super::out::check_out(&out, "--out")?;
     let journal = out.join(tune::journal::FILE);
     if args.resume && !journal.is_file() {
         let why = format!("no journal to resume: {} does not exist", journal.display());
         return Err(crate::InputError::new(&journal, "--resume", why).into());
     }
-    let seed = args.seed.unwrap_or(scenario.file.run.seed);
+    let seed = args.seed.unwrap_or(scenario.run.seed);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = args.jobs.map_or(cores, |n| n as usize);
     let estimate = estimate(args, &text, seed, jobs.min(cores))?;

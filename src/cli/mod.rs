@@ -116,7 +116,7 @@ pub fn load_fleet(
             .into());
         }
         let s = f.first();
-        let edits = crate::scenario::tuning::recorded_edits(source, &s.file.name)?;
+        let edits = crate::scenario::tuning::recorded_edits(source, &s.name)?;
         f.platoons[0] = s.with_gain_edits(&edits, source)?;
     }
     Ok(f)

@@ -84,7 +84,7 @@ pub fn trace_fits(args: &RunArgs, fleet: &Fleet, out_dir: &Path) -> Result<(), I
         "run.duration_s",
         format!(
             "{} s of {} steps with {} rows a step{} would write up to {:.3} GB of {names} ({MAX_ROW_BYTES} bytes a row at most), more than {what}: {hint}shorten the run, or raise --max-trace-gb",
-            first.file.run.duration_s,
+            first.run.duration_s,
             first.steps + 1,
             rows_per_step(fleet),
             if every > 1 { format!(", every {every}th step recorded") } else { String::new() },
@@ -126,7 +126,7 @@ pub fn envelope_fits(
     };
     let env = Envelope::load(&path)?;
     for s in &fleet.platoons {
-        let (n, duration_s) = (s.follower_count(), s.file.run.duration_s);
+        let (n, duration_s) = (s.follower_count(), s.run.duration_s);
         envelope::fit(&env, n, duration_s)?;
     }
     Ok(Some(env))

@@ -98,7 +98,7 @@ fn scenario_of(args: &ReplayArgs, run: &RunRecord) -> Result<Scenario, InputErro
         None => scenario,
     };
     run.made_from(&scenario)?;
-    if scenario.file.sumo.is_none() {
+    if scenario.sections.sumo.is_none() {
         return Err(InputError::new(
             &path,
             "sumo",
@@ -111,7 +111,7 @@ fn scenario_of(args: &ReplayArgs, run: &RunRecord) -> Result<Scenario, InputErro
 /// Streams the trace (trace.csv or trace.parquet) step by step into the player.
 fn play(trace_path: &Path, scenario: &Scenario, player: &mut Replay) -> anyhow::Result<()> {
     let offset_m = scenario
-        .file
+        .sections
         .sumo
         .as_ref()
         .map_or(0.0, |s| s.position_offset_m);

@@ -59,7 +59,7 @@ pub fn finish_fleet(
 ) -> anyhow::Result<i32> {
     let mut lines = Vec::with_capacity(results.len());
     for (s, r) in fleet.platoons.iter().zip(&results) {
-        let name = s.platoon.as_deref().unwrap_or(&s.file.name);
+        let name = s.platoon.as_deref().unwrap_or(&s.name);
         let held = match (envelope, args.no_check, &r.error) {
             (Some(env), false, None) => {
                 let dir = crate::runner::platoon_dir(out_dir, s);

@@ -187,8 +187,8 @@ impl DesignInput {
                 q_hat0: first.unmodelled_estimate_mps3.unwrap_or(0.0),
             });
         }
-        let v = &s.file.vehicles;
-        let o = &s.file.objectives;
+        let v = &s.vehicles.bounds;
+        let o = &s.sections.objectives;
         Ok(Self {
             followers,
             params: ParameterBox {
@@ -202,7 +202,7 @@ impl DesignInput {
                 s.leader_initial,
                 pulses.0,
                 &pulses.1,
-                s.file.run.duration_s,
+                s.run.duration_s,
                 s.control_period_s,
             ),
             delta: o.delta_m,
@@ -213,7 +213,7 @@ impl DesignInput {
                 .map(|f| f.spacing_m)
                 .fold(f64::INFINITY, f64::min),
             control_period_s: s.control_period_s,
-            plant_step_s: s.file.run.plant_step_s,
+            plant_step_s: s.run.plant_step_s,
             plant_delay_periods: s.realism.actuator.as_ref().map_or(0, |a| a.delay_steps),
             cruise_speed_mps: s.leader_initial[1],
             noise_std: {

@@ -255,7 +255,7 @@ pub fn run_pure_and_check(scenario_path: &Path, out_dir: &Path) -> anyhow::Resul
     // Before anything is written: the envelope exists and can fit this run.
     let path = find_envelope(&scenario.path, None, Some("pure")).ok_or_else(no_envelope)?;
     let envelope = Envelope::load(&path)?;
-    let (n, duration_s) = (scenario.follower_count(), scenario.file.run.duration_s);
+    let (n, duration_s) = (scenario.follower_count(), scenario.run.duration_s);
     fit(&envelope, n, duration_s)?;
     let mut world = PureWorld::new(std::slice::from_ref(&scenario))?;
     let mut transport = LocalTransport::new(crate::assemble::onboard(&scenario));

@@ -16,8 +16,8 @@ pub fn on_car(s: &Scenario, follower: usize) -> OnCar {
     let f = &s.followers[follower - 1];
     OnCar {
         mass_kg: f.params.m,
-        desired_gap_m: f.spacing_m - s.vehicle_length_m,
+        desired_gap_m: f.spacing_m - s.vehicles.length_m,
         control_period_s: s.control_period_s,
-        nominal: s.nominal,
+        nominal: s.vehicles.nominal,
     }
 }

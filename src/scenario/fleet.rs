@@ -56,7 +56,7 @@ impl Fleet {
     pub fn lone(scenario: Scenario) -> Self {
         Self {
             path: scenario.path.clone(),
-            name: scenario.file.name.clone(),
+            name: scenario.name.clone(),
             platoons: vec![scenario],
         }
     }
@@ -157,7 +157,7 @@ impl Fleet {
             ));
         }
         for (i, s) in self.platoons.iter().enumerate().skip(1) {
-            let at = |key: &str| format!("platoons[{}] ({}): {key}", i + 1, s.file.name);
+            let at = |key: &str| format!("platoons[{}] ({}): {key}", i + 1, s.name);
             let fail = |key: &str, what: String| {
                 Err(InputError::new(
                     &self.path,
@@ -165,13 +165,13 @@ impl Fleet {
                     format!("{what}: every platoon of a fleet shares one world and its clock"),
                 ))
             };
-            let (a, b) = (&first.file.run, &s.file.run);
-            if a.control_period_s != b.control_period_s || a.plant_step_s != b.plant_step_s {
+            let (a, b) = (&first.run, &s.run);
+            if first.control_period_s != s.control_period_s || a.plant_step_s != b.plant_step_s {
                 return fail(
                     "run.control_period_s",
                     format!(
                         "{} s with plant step {} s differs from the first platoon's {} s and {} s",
-                        b.control_period_s, b.plant_step_s, a.control_period_s, a.plant_step_s
+                        s.control_period_s, b.plant_step_s, first.control_period_s, a.plant_step_s
                     ),
                 );
             }
@@ -193,7 +193,7 @@ impl Fleet {
                 };
                 return fail("run.duration_s", what);
             }
-            let config = |s: &Scenario| s.file.sumo.as_ref().map(|x| s.dir().join(&x.config));
+            let config = |s: &Scenario| s.sections.sumo.as_ref().map(|x| s.dir().join(&x.config));
             if config(s) != config(first) {
                 return fail(
                     "sumo.config",
@@ -290,7 +290,7 @@ fn platoon(
     if let Some(other) = before.iter().find(|s| s.platoon.as_deref() == Some(&p)) {
         return Err(err(
             &format!("{at}.name"),
-            format!("{p:?} is also {}'s name", other.file.name),
+            format!("{p:?} is also {}'s name", other.name),
         ));
     }
     let depart_s = match entry.remove("depart_s") {

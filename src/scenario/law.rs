@@ -5,7 +5,7 @@ use crate::core::LawSpec;
 use crate::scenario::file::ScenarioFile;
 
 /// Follower i's law (1-based): its override, or the default.
-pub fn law_of(file: &ScenarioFile, i: usize) -> LawSpec {
+pub(in crate::scenario) fn law_of(file: &ScenarioFile, i: usize) -> LawSpec {
     file.controller_override
         .iter()
         .rev()
@@ -15,7 +15,7 @@ pub fn law_of(file: &ScenarioFile, i: usize) -> LawSpec {
 
 /// The table follower `follower`'s law comes from (1-based), as the validator names it:
 /// `controller_override[k].law` or `controller`.
-pub fn law_table(f: &ScenarioFile, follower: usize) -> String {
+pub(in crate::scenario) fn law_table(f: &ScenarioFile, follower: usize) -> String {
     match f
         .controller_override
         .iter()

@@ -13,7 +13,7 @@ use crate::error::InputError;
 use crate::scenario::file::{self, GainEditSpec, LeaderSection, ScenarioFile};
 use crate::scenario::law::law_of;
 use crate::scenario::spec::realism::Realism;
-use crate::scenario::spec::{FollowerSpec, LeaderSpec, Scenario};
+use crate::scenario::spec::{FollowerSpec, LeaderSpec, RunFacts, Scenario, Sections, Vehicles};
 use crate::scenario::{recording, streams, validate};
 
 impl Scenario {
@@ -93,31 +93,49 @@ impl Scenario {
         }
         Self {
             path: path.to_path_buf(),
+            name: file.name.clone(),
+            run: RunFacts {
+                seed: run.seed,
+                duration_s: run.duration_s,
+                plant_step_s: run.plant_step_s,
+                plant_substeps: validate::substeps(run).expect("validated"),
+            },
             control_period_s: run.control_period_s,
-            plant_substeps: validate::substeps(run).expect("validated"),
             steps: (run.duration_s / run.control_period_s).round() as u64,
             leader,
             leader_initial,
             followers,
-            vehicle_length_m: p.vehicle_length_m,
+            vehicles: Vehicles {
+                length_m: p.vehicle_length_m,
+                nominal: nominal_vehicle(&file),
+                max_accel_mps2: file
+                    .vehicles
+                    .max_accel_mps2
+                    .unwrap_or(file::DEFAULT_MAX_ACCEL_MPS2),
+                bounds: file.vehicles.clone(),
+            },
             leader_broadcasts: file.leader.broadcasts(),
-            nominal: nominal_vehicle(&file),
-            max_accel_mps2: file
-                .vehicles
-                .max_accel_mps2
-                .unwrap_or(file::DEFAULT_MAX_ACCEL_MPS2),
             law_name: None,
             realism,
             platoon: None,
             fleet: None,
             depart_step: 0,
-            file,
+            sections: Sections {
+                controller: file.controller,
+                controller_override: file.controller_override.clone(),
+                comparison: file.comparison.clone(),
+                objectives: file.objectives.clone(),
+                sumo: file.sumo.clone(),
+                manoeuvres: file.manoeuvres.clone(),
+                sweep: file.sweep.clone().unwrap_or_default(),
+            },
+            source: file,
         }
     }
 
     /// The same scenario with `law` as every follower's law (no overrides), validated again.
     pub fn with_law(&self, law: LawSpec) -> Result<Scenario, InputError> {
-        let mut file = self.file.clone();
+        let mut file = self.source.clone();
         file.controller = law;
         file.controller_override.clear();
         validate::check(&self.path, &file)?;
@@ -127,10 +145,10 @@ impl Scenario {
 
     /// The same scenario under the safety supervisor: its `[supervisor]`, or an empty one.
     pub fn supervised(&self) -> Result<Scenario, InputError> {
-        if self.file.supervisor.is_some() {
+        if self.source.supervisor.is_some() {
             return Ok(self.clone());
         }
-        let mut file = self.file.clone();
+        let mut file = self.source.clone();
         file.supervisor = Some(Default::default());
         let realism =
             validate::realism::check(&validate::Check::new(&self.path), &file).map_err(|e| {
@@ -158,7 +176,7 @@ impl Scenario {
         edits: &[GainEditSpec],
         source: &Path,
     ) -> Result<Scenario, InputError> {
-        let mut file = self.file.clone();
+        let mut file = self.source.clone();
         file.gain_edits.extend_from_slice(edits);
         validate::check(&self.path, &file).map_err(|e| {
             InputError::new(

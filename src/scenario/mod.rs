@@ -11,7 +11,7 @@ pub mod streams;
 pub mod tuning;
 mod validate;
 
-pub use file::{LeaderSection, ScenarioFile, V2vAccel};
+pub use file::{LeaderSection, V2vAccel};
 pub use fleet::Fleet;
 pub use spec::realism::Realism;
-pub use spec::{FollowerSpec, LeaderSpec, Scenario};
+pub use spec::{FollowerSpec, LeaderSpec, RunFacts, Scenario, Sections, Vehicles};

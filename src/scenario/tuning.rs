@@ -16,7 +16,7 @@ use crate::error::InputError;
 
 /// What an edit of follower `follower`'s (1-based) law is checked against.
 pub fn edit_context(s: &Scenario, follower: usize) -> LawContext {
-    law_context(&s.file, &law_table(&s.file, follower))
+    law_context(&s.source, &law_table(&s.source, follower))
 }
 
 /// `law` (follower `follower`'s law, 1-based, of the scenario file `path`) with `gain` at

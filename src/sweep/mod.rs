@@ -65,7 +65,7 @@ impl Plan {
             None => base,
         };
         let grid = grid_of(req, &scenario)?;
-        if req.backend == Backend::Sumo && scenario.file.sumo.is_none() {
+        if req.backend == Backend::Sumo && scenario.sections.sumo.is_none() {
             return Err(InputError::new(
                 path,
                 "sumo",
@@ -92,9 +92,9 @@ impl Plan {
         }
         let manifest = Manifest {
             program_version: format!("{} ({})", env!("CARGO_PKG_VERSION"), env!("PLATOON_COMMIT")),
-            scenario: scenario.file.name.clone(),
+            scenario: scenario.name.clone(),
             scenario_fingerprint: scenario.fingerprint(),
-            objectives: serde_json::to_value(&scenario.file.objectives)
+            objectives: serde_json::to_value(&scenario.sections.objectives)
                 .expect("objectives serialise"),
             law: req.law.clone(),
             backend: req.backend.as_str().to_string(),
@@ -130,7 +130,7 @@ impl Plan {
 
 /// runs/sweep_<scenario>[_<law>][_shard_i_of_n].
 fn default_dir(s: &Scenario, req: &Request) -> PathBuf {
-    let mut name = format!("sweep_{}", s.file.name);
+    let mut name = format!("sweep_{}", s.name);
     if let Some(l) = &req.law {
         name += &format!("_{l}");
     }
@@ -143,7 +143,7 @@ fn default_dir(s: &Scenario, req: &Request) -> PathBuf {
 /// The grid: seeds from the flag, the file's `[sweep]` or the scenario; axes from the file's
 /// `[sweep].set` and then the flags.
 fn grid_of(req: &Request, s: &Scenario) -> Result<Grid, InputError> {
-    let file = s.file.sweep.clone().unwrap_or_default();
+    let file = s.sections.sweep.clone();
     let seeds = match (&req.seeds, &file.seeds) {
         (Some(t), _) => {
             grid::parse_seeds(t).map_err(|r| InputError::new(&req.scenario, "--seeds", r))?
@@ -151,7 +151,7 @@ fn grid_of(req: &Request, s: &Scenario) -> Result<Grid, InputError> {
         (None, Some(t)) => {
             grid::parse_seeds(t).map_err(|r| InputError::new(&req.scenario, "sweep.seeds", r))?
         }
-        (None, None) => vec![s.file.run.seed],
+        (None, None) => vec![s.run.seed],
     };
     let mut axes: Vec<Axis> = Vec::new();
     let from_file = file.set.iter().map(|t| (t, "sweep.set"));

@@ -253,7 +253,7 @@ fn status_of(summary: &Summary) -> (Status, String) {
 
 /// Each follower's row from a run's figures.
 fn ran_followers(scenario: &crate::scenario::Scenario, fig: &Figures) -> Vec<FollowerRow> {
-    let objectives = &scenario.file.objectives;
+    let objectives = &scenario.sections.objectives;
     let peak = |p: Option<(f64, f64)>| p.map(|(x, _)| x);
     (1..=fig.followers.len() as u32)
         .map(|i| {
@@ -286,7 +286,7 @@ fn ran_followers(scenario: &crate::scenario::Scenario, fig: &Figures) -> Vec<Fol
 
 /// Each follower's row of a run that left no figures: every figure missing, nothing held.
 fn failed_followers(scenario: &crate::scenario::Scenario) -> Vec<FollowerRow> {
-    let windows = scenario.file.objectives.windows_s.len();
+    let windows = scenario.sections.objectives.windows_s.len();
     (1..=scenario.follower_count() as u32)
         .zip(&scenario.followers)
         .map(|(i, f)| FollowerRow {

@@ -112,7 +112,7 @@ pub fn full_braking_n(s: &Scenario) -> Vec<f64> {
         .iter()
         .map(|f| {
             let m = f.params.m;
-            let guard = m * s.max_accel_mps2;
+            let guard = m * s.vehicles.max_accel_mps2;
             s.realism.actuator.as_ref().map_or(guard, |a| {
                 let friction_n = a.tyre_friction.map_or(f64::INFINITY, |mu| mu * m * G);
                 a.max_braking.newtons(m).min(friction_n).min(guard)

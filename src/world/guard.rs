@@ -22,7 +22,7 @@ impl CommandGuard {
             .iter()
             .map(|f| {
                 let in_world = f.law.in_world();
-                (!in_world).then_some(f.params.m * s.max_accel_mps2)
+                (!in_world).then_some(f.params.m * s.vehicles.max_accel_mps2)
             })
             .collect();
         Self::with_bounds(max_force_n)

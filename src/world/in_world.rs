@@ -69,7 +69,7 @@ pub fn cc_followers(s: &Scenario) -> Vec<CcFollower> {
             continue;
         };
         let get = |x: Option<f64>| x.expect("validated: the model's keys are present");
-        let desired_gap_m = f.spacing_m - s.vehicle_length_m;
+        let desired_gap_m = f.spacing_m - s.vehicles.length_m;
         let (spacing, mut params) = match model {
             CcModel::Acc => (
                 SpacingPolicy::ConstantTimeGap {

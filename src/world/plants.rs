@@ -101,8 +101,8 @@ impl Plants {
                     state: f.initial,
                 })
                 .collect(),
-            plant_step_s: s.control_period_s / s.plant_substeps as f64,
-            substeps: s.plant_substeps,
+            plant_step_s: s.control_period_s / s.run.plant_substeps as f64,
+            substeps: s.run.plant_substeps,
         }
     }
 

@@ -2,7 +2,7 @@
 
 use super::actuator::CommandPath;
 use super::ideal_brake::IdealBrakes;
-use super::plants::Plants;
+use super::plants::{Plants, VirtualLeader};
 use super::sensors::Sensors;
 use super::{leader_broadcast, Observation, VehicleRef, VehicleTruth, World, WorldEvent};
 use crate::core::{Command, Measurement, Missing};
@@ -20,6 +20,8 @@ pub struct PureWorld {
 
 /// One platoon on its line.
 struct PurePlatoon {
+    leader: VirtualLeader,
+    /// The followers' plants (the leader is `leader`).
     plants: Plants,
     commands: CommandPath,
     sensors: Sensors,
@@ -59,7 +61,7 @@ impl PurePlatoon {
                 "sumo_cc is SUMO's own CC car-following model and runs only in SUMO: use `platoon run`, or another law for the pure model",
             ));
         }
-        if let Some(m) = s.file.manoeuvres.first() {
+        if let Some(m) = s.sections.manoeuvres.first() {
             return Err(InputError::new(
                 &s.path,
                 "manoeuvres[1].kind",
@@ -69,19 +71,20 @@ impl PurePlatoon {
                 ),
             ));
         }
-        let plants = Plants::new(s);
-        if plants.leader.is_none() {
+        let mut plants = Plants::new(s);
+        let Some(leader) = plants.leader.take() else {
             return Err(InputError::new(
                 &s.path,
                 "leader.kind",
                 "the pure-model backend needs a virtual leader; run this scenario with `platoon run`",
             ));
-        }
+        };
         Ok(Self {
+            leader,
             plants,
             commands: CommandPath::new(s),
-            sensors: Sensors::new(&s.realism.sensors, s.follower_count(), s.file.run.seed),
-            vehicle_length_m: s.vehicle_length_m,
+            sensors: Sensors::new(&s.realism.sensors, s.follower_count(), s.run.seed),
+            vehicle_length_m: s.vehicles.length_m,
             control_period_s: s.control_period_s,
             leader_broadcasts: s.leader_broadcasts,
             depart_step: s.depart_step,
@@ -97,7 +100,7 @@ impl PurePlatoon {
 
     fn observe(&mut self, o: &mut Observation) {
         let t = self.time();
-        let leader = self.plants.leader.as_ref().expect("checked in new").state;
+        let leader = self.leader.state;
         o.reset(self.step, t);
         let states = std::iter::once(leader).chain(self.plants.followers.iter().map(|f| f.state));
         o.truth.vehicles.extend(states.map(|x| VehicleTruth {
@@ -142,8 +145,9 @@ impl PurePlatoon {
     fn apply(&mut self, commands: &mut [Command], o: &mut Observation) -> anyhow::Result<()> {
         let t = self.time();
         let forces = self.commands.forces(commands, &mut o.applied);
-        self.plants.advance(forces, t)?;
         let (h, n) = (self.plants.plant_step_s, self.plants.substeps);
+        self.leader.advance(t, h, n);
+        self.plants.advance(forces, t)?;
         self.floors.advance(t, h, n);
         self.step += 1;
         Ok(())

@@ -115,7 +115,7 @@ impl Check<'_> {
     /// edge is reachable, and a cut-in's car is new to the network with a loaded vType.
     pub fn manoeuvres(&self, r: &RouteStart, l: &Loaded) -> Result<(), InputError> {
         let lanes = r.lane_lengths_m.len();
-        for (k, m) in self.scenario.file.manoeuvres.iter().enumerate() {
+        for (k, m) in self.scenario.sections.manoeuvres.iter().enumerate() {
             let at = |key: &str| format!("manoeuvres[{}].{key}", k + 1);
             let needs = m.spec().network();
             let Some(used) = needs.lane else { continue };
@@ -163,7 +163,7 @@ impl Check<'_> {
 
     /// The platoon's lane when manoeuvre k starts: `sumo.lane`, or the last lane change before.
     fn platoon_lane_at(&self, k: usize) -> (u32, String) {
-        let all = &self.scenario.file.manoeuvres;
+        let all = &self.scenario.sections.manoeuvres;
         let t = all[k].start_s();
         let changes = all.iter().enumerate().filter_map(|(j, m)| {
             let lane = m.spec().network().moves_platoon_to?;
@@ -292,7 +292,7 @@ impl Check<'_> {
 
     /// `platoon.vehicle_length_m` equals the vType's length: gaps are SUMO's, desired gaps ours.
     fn length(&self, t: &VType, used_by: &str) -> Result<(), InputError> {
-        let want = self.scenario.vehicle_length_m;
+        let want = self.scenario.vehicles.length_m;
         if (t.length_m - want).abs() <= LENGTH_TOLERANCE_M {
             return Ok(());
         }
@@ -401,7 +401,7 @@ mod tests {
     }
 
     fn sumo_section() -> SumoSection {
-        scenario().file.sumo.unwrap()
+        scenario().sections.sumo.unwrap()
     }
 
     #[test]

@@ -63,7 +63,7 @@ impl Replay {
         ids: &[String],
     ) -> anyhow::Result<Self> {
         let sumo = scenario
-            .file
+            .sections
             .sumo
             .as_ref()
             .context("a replay needs the scenario's [sumo] section")?;

@@ -27,7 +27,7 @@ fn run_forged(world: &mut dyn World, s: &Scenario) -> f64 {
     let bound_n: Vec<f64> = s
         .followers
         .iter()
-        .map(|f| f.params.m * s.max_accel_mps2)
+        .map(|f| f.params.m * s.vehicles.max_accel_mps2)
         .collect();
     let mut applied_n = vec![0.0; s.follower_count()];
     let (mut forged_rejected, mut top_mps) = (0, 0.0f64);

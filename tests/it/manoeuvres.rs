@@ -31,10 +31,10 @@ fn forces_through_a_cut_in(s: &Scenario, law: &str, ahead: Ahead) -> Vec<f64> {
         .expect("a law of ours");
     let dt = s.control_period_s;
     let plant = s.followers[0].params;
-    let h = dt / f64::from(s.plant_substeps);
+    let h = dt / f64::from(s.run.plant_substeps);
     let spacing = onboard_spacing(&s);
     let mut state = platoon::core::plant::State::new(0.0, 25.0, 0.0);
-    let mut ahead_x = spacing.desired_gap_m(25.0) + s.vehicle_length_m;
+    let mut ahead_x = spacing.desired_gap_m(25.0) + s.vehicles.length_m;
     let mut forces = Vec::new();
     for k in 0..STEPS {
         let t = k as f64 * dt;
@@ -42,7 +42,7 @@ fn forces_through_a_cut_in(s: &Scenario, law: &str, ahead: Ahead) -> Vec<f64> {
         let sway = 0.5 * (0.7 * t).sin();
         let ahead_v = if cut_in { 22.0 } else { 25.0 + sway };
         let (x, v, a) = (state[0], state[1], state[2]);
-        let gap = ahead_x - s.vehicle_length_m - x - if cut_in { 9.0 } else { 0.0 };
+        let gap = ahead_x - s.vehicles.length_m - x - if cut_in { 9.0 } else { 0.0 };
         let m = Measurement {
             seq: k,
             time_s: t,
@@ -71,7 +71,7 @@ fn forces_through_a_cut_in(s: &Scenario, law: &str, ahead: Ahead) -> Vec<f64> {
         let link = (ahead != Ahead::Blind).then_some(&l);
         let c = onboard.step(&m, link, broadcast, broadcast);
         forces.push(c.force_n);
-        state = plant.integrate(&state, c.force_n, t, h, s.plant_substeps);
+        state = plant.integrate(&state, c.force_n, t, h, s.run.plant_substeps);
         // Once cut in, `ahead_x` goes on as the old predecessor; the car is 9 m behind it.
         ahead_x += if cut_in { 22.0 } else { ahead_v } * dt;
     }

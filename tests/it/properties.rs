@@ -16,7 +16,7 @@ fn scenario(rel: &str) -> Scenario {
 fn every_law() -> Vec<(String, AnyController)> {
     let cmp = scenario("comparison/paper.toml");
     let mut all: Vec<(String, AnyController)> = cmp
-        .file
+        .sections
         .comparison
         .as_ref()
         .unwrap()

@@ -112,7 +112,7 @@ impl BandwidthTuner {
     /// The scenario's law with the gains of `bw`.
     fn law(&self, bw: &Bandwidths) -> LawSpec {
         let g = bw.gains();
-        let LawSpec::EtEsoDsc(law) = self.scenario.file.controller else {
+        let LawSpec::EtEsoDsc(law) = self.scenario.sections.controller else {
             unreachable!("checked by check_scenario")
         };
         LawSpec::EtEsoDsc(EtEsoDscSpec {
@@ -172,7 +172,7 @@ impl BandwidthTuner {
         let jerk = worst(|c| c.rms_jerk_mps3);
         // A law without limits of its own is never on them.
         let on = worst(|c| c.on_law_limits_share.or(c.rms_force_n.map(|_| 0.0)));
-        let o = &s.file.objectives;
+        let o = &s.sections.objectives;
         let (e, settle) = (row.worst_error_m(), row.worst_settle_error_m());
         let excess = |x: f64| {
             if x.is_nan() {
@@ -223,7 +223,7 @@ impl BandwidthTuner {
         let result = crate::runner::run(s, &mut world, &mut transport, &opts)?;
         let point = Point {
             run: 0,
-            seed: s.file.run.seed,
+            seed: s.run.seed,
             settings: vec![],
         };
         let row = RunRow::new(

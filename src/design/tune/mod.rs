@@ -311,7 +311,7 @@ pub fn check_scenario(path: &Path) -> Result<(String, Scenario), InputError> {
     let s = Scenario::parse(path, &text)?;
     DesignInput::from_scenario(&s)?;
     crate::world::pure::PureWorld::new(std::slice::from_ref(&s))?;
-    if !s.file.controller_override.is_empty() {
+    if !s.sections.controller_override.is_empty() {
         return Err(InputError::new(
             path,
             "controller_override",
@@ -324,7 +324,7 @@ pub fn check_scenario(path: &Path) -> Result<(String, Scenario), InputError> {
 /// The scenario's gains in [`GAINS`] order.
 fn scenario_gains(s: &Scenario) -> [f64; 6] {
     GAINS.map(|g| {
-        let mut live = s.file.controller.tunable_gains().into_iter();
+        let mut live = s.sections.controller.tunable_gains().into_iter();
         live.find_map(|(n, x)| (n.as_str() == g.key).then_some(x))
             .expect("an et_eso_dsc law: checked by check_scenario")
     })
@@ -354,7 +354,7 @@ fn value(x: f64) -> String {
 /// The 16 corners of (m, c, mu, tau) as sweep axes with degenerate bounds and, with
 /// `CornerDisturbance::Worst`, the disturbance at its worst end.
 fn corner_axes(s: &Scenario, how: CornerDisturbance) -> Vec<Axis> {
-    let v = &s.file.vehicles;
+    let v = &s.vehicles.bounds;
     let d = &v.disturbance;
     let both = |key: &str, b: [f64; 2]| Axis {
         key: format!("vehicles.{key}"),
@@ -423,10 +423,10 @@ impl Tuner {
     /// The tuner of `req`'s scenario, with its journal opened (replayed with `resume`).
     pub fn new(req: &Request, stop: Arc<AtomicBool>, progress: bool) -> anyhow::Result<Self> {
         let (text, scenario) = check_scenario(&req.scenario)?;
-        let seed = req.seed.unwrap_or(scenario.file.run.seed);
+        let seed = req.seed.unwrap_or(scenario.run.seed);
         let header = journal::Header {
             scenario_fingerprint: scenario.fingerprint(),
-            objectives: serde_json::to_value(&scenario.file.objectives)?,
+            objectives: serde_json::to_value(&scenario.sections.objectives)?,
             seed,
             mc_draws: req.mc_draws,
             corner_disturbance: req.corner_disturbance,
@@ -530,7 +530,7 @@ impl Tuner {
         let (corner, draws) = self.grids(&gains);
         let (lp, input) = self.sampled_loop(&gains)?;
         let box_corners = corners(&input.params);
-        let samples = (self.scenario.file.run.duration_s / input.control_period_s).round() + 1.0;
+        let samples = (self.scenario.run.duration_s / input.control_period_s).round() + 1.0;
         let points: Vec<(&Job, Point)> = (0..corner.grid.len())
             .map(|r| (&corner, corner.grid.point(r)))
             .chain((0..draws.grid.len()).map(|r| (&draws, draws.grid.point(r))))
@@ -576,7 +576,7 @@ impl Tuner {
             .enumerate()
             .map(|(k, r)| figures(label(r, k), r, samples))
             .collect();
-        let o = &self.scenario.file.objectives;
+        let o = &self.scenario.sections.objectives;
         let worst = |f: fn(&RunFigures) -> f64| runs.iter().map(f).fold(0.0, f64::max);
         let (e, s) = (
             worst(|r| r.max_abs_error_m),
@@ -692,7 +692,7 @@ impl Tuner {
         best.delay_margin_s = worst_margin(&margins);
         self.bar.finish_and_clear();
         let (_, input) = self.sampled_loop(&best.gains)?;
-        let o = &self.scenario.file.objectives;
+        let o = &self.scenario.sections.objectives;
         Ok(Outcome {
             scenario: self.path.display().to_string(),
             seed: self.seed,
@@ -725,7 +725,7 @@ fn worst_margin(m: &[Option<f64>]) -> Option<f64> {
 
 /// `[controller]` and `[controller.actuator]` of `s` with `gains` set.
 pub fn snippet(s: &Scenario, gains: &[f64]) -> String {
-    let LawSpec::EtEsoDsc(law) = s.file.controller else {
+    let LawSpec::EtEsoDsc(law) = s.sections.controller else {
         unreachable!("checked by check_scenario")
     };
     let section = LawSpec::EtEsoDsc(EtEsoDscSpec {

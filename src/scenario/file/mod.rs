@@ -16,7 +16,7 @@ pub type Bounds = [f64; 2];
 /// The whole scenario file.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
-pub struct ScenarioFile {
+pub(in crate::scenario) struct ScenarioFile {
     pub name: String,
     #[serde(default)]
     pub description: String,

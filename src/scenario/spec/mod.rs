@@ -11,7 +11,11 @@ use crate::core::plant::{FollowerParams, State};
 use crate::core::LawSpec;
 use crate::core::{Gain, V2vUse};
 use crate::error::InputError;
-use crate::scenario::file::ScenarioFile;
+use crate::scenario::file::manoeuvre::ManoeuvreSection;
+use crate::scenario::file::{
+    ComparisonSection, ControllerOverride, ObjectivesSection, ScenarioFile, SumoSection,
+    SweepSection, VehicleSection,
+};
 use crate::scenario::law::law_table;
 use realism::Realism;
 
@@ -50,21 +54,18 @@ pub enum LeaderSpec {
 #[derive(Debug, Clone)]
 pub struct Scenario {
     pub path: PathBuf,
-    pub file: ScenarioFile,
+    /// The file's `name`: its run folders, Zenoh keys and reports are named after it.
+    pub name: String,
+    pub run: RunFacts,
     pub control_period_s: f64,
-    pub plant_substeps: u32,
     /// Number of control periods; steps 0..=steps are recorded.
     pub steps: u64,
     pub leader: LeaderSpec,
     pub leader_initial: State,
     pub followers: Vec<FollowerSpec>,
-    pub vehicle_length_m: f64,
+    pub vehicles: Vehicles,
     /// Whether the leader broadcasts over V2V.
     pub leader_broadcasts: bool,
-    /// The vehicle the lower-level force step assumes.
-    pub nominal: NominalVehicle,
-    /// A command's |force_n| / mass beyond which the world refuses it, m/s^2.
-    pub max_accel_mps2: f64,
     /// The `[comparison.laws]` entry every follower runs, when one was chosen (`--law`).
     pub law_name: Option<String>,
     /// Actuators, sensors, radio and controller faults.
@@ -76,6 +77,54 @@ pub struct Scenario {
     /// The world step at which a fleet's platoon enters (`depart_s`); 0 for a lone platoon. Its
     /// own steps, times and windows count from there.
     pub depart_step: u64,
+    pub sections: Sections,
+    /// The file as parsed, for the fingerprint and for validating a changed copy.
+    pub(in crate::scenario) source: ScenarioFile,
+}
+
+/// `[run]` beside the control clock: the seed and the plant's clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunFacts {
+    /// Where every seeded draw starts: parameters, initial errors, sensors, radio.
+    pub seed: u64,
+    pub duration_s: f64,
+    /// The plant's integration step as written, s.
+    pub plant_step_s: f64,
+    /// Plant integration steps per control period.
+    pub plant_substeps: u32,
+}
+
+/// What every car shares, and the bounds the followers' parameters come from.
+#[derive(Debug, Clone)]
+pub struct Vehicles {
+    /// `platoon.vehicle_length_m`, m.
+    pub length_m: f64,
+    /// The vehicle the lower-level force step assumes.
+    pub nominal: NominalVehicle,
+    /// A command's |force_n| / mass beyond which the world refuses it, m/s^2.
+    pub max_accel_mps2: f64,
+    /// `[vehicles]` as written: the bounds of the seeded draws (or the given cars).
+    pub bounds: VehicleSection,
+}
+
+/// The file's sections that reach their one reader as written: the laws as declared (design
+/// tunes `[controller]`), the summary's objectives, the SUMO world's entry, the manoeuvres and
+/// the default grid of `platoon sweep`.
+#[derive(Debug, Clone)]
+pub struct Sections {
+    /// `[controller]`: every follower's law unless overridden.
+    pub controller: LawSpec,
+    /// `[[controller_override]]`: followers that run another law.
+    pub controller_override: Vec<ControllerOverride>,
+    /// `[comparison]`: the laws `platoon compare` may name.
+    pub comparison: Option<ComparisonSection>,
+    pub objectives: ObjectivesSection,
+    /// `[sumo]`: how the platoon enters the SUMO network; a SUMO run needs it.
+    pub sumo: Option<SumoSection>,
+    /// `[[manoeuvres]]`: changes of the platoon during the run (SUMO only).
+    pub manoeuvres: Vec<ManoeuvreSection>,
+    /// `[sweep]` [default: empty].
+    pub sweep: SweepSection,
 }
 
 impl Scenario {
@@ -86,7 +135,7 @@ impl Scenario {
 
     /// Follower `i`'s `[[gain_edits]]` as (step, gain, value).
     pub fn scheduled_edits(&self, i: usize) -> Vec<(u64, Gain, f64)> {
-        self.file
+        self.source
             .gain_edits
             .iter()
             .filter(|e| e.follower == i)
@@ -96,7 +145,7 @@ impl Scenario {
 
     /// The law named `name` in `[comparison.laws]`.
     pub fn comparison_law(&self, name: &str) -> Result<LawSpec, InputError> {
-        let laws = self.file.comparison.as_ref().map(|c| &c.laws);
+        let laws = self.sections.comparison.as_ref().map(|c| &c.laws);
         laws.and_then(|l| l.get(name)).copied().ok_or_else(|| {
             let known = laws.map_or_else(
                 || "the file has no [comparison.laws]".to_string(),
@@ -120,7 +169,7 @@ impl Scenario {
         if let Some(name) = &self.law_name {
             return format!("comparison.laws.{name}");
         }
-        law_table(&self.file, i)
+        law_table(&self.source, i)
     }
 
     /// Whether any follower's law reads V2V: then every vehicle broadcasts.
@@ -141,7 +190,7 @@ impl Scenario {
     /// program's version. 16 hex digits of SHA-256; equal on every host that runs the same run.
     pub fn fingerprint(&self) -> String {
         use sha2::Digest;
-        let mut file = serde_json::to_value(&self.file).expect("a parsed scenario serialises");
+        let mut file = serde_json::to_value(&self.source).expect("a parsed scenario serialises");
         if let Some(map) = file.as_object_mut() {
             map.remove("description");
             map.remove("objectives");

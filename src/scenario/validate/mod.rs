@@ -528,7 +528,7 @@ pub(super) fn check_law(
 }
 
 /// What the laws of `f` are checked against, for the law in table `at`.
-pub(crate) fn law_context(f: &ScenarioFile, at: &str) -> LawContext {
+pub(in crate::scenario) fn law_context(f: &ScenarioFile, at: &str) -> LawContext {
     LawContext {
         table: at.to_string(),
         control_period_s: f.run.control_period_s,

@@ -187,7 +187,7 @@ fn check_endpoint(endpoint: &str, flag: &str) -> anyhow::Result<()> {
 impl ZenohArgs {
     /// The platoon name: --platoon, or the scenario name.
     pub fn keys(&self, scenario: &Scenario) -> anyhow::Result<Keys> {
-        Keys::new(self.platoon.as_deref().unwrap_or(&scenario.file.name))
+        Keys::new(self.platoon.as_deref().unwrap_or(&scenario.name))
     }
 
     /// --startup-timeout-s as a duration.

@@ -17,8 +17,8 @@ const NO_TARGET_SPEED_MPS: f64 = -1.0;
 impl SumoWorld {
     /// Platoon p's manoeuvres after a step: what the network shows them, and their state.
     pub(super) fn conduct(&mut self, p: usize, t: f64, all: &[VehicleRow]) -> anyhow::Result<()> {
-        let m = &self.platoons[p];
-        let Some(c) = &m.conductor else {
+        let m = &mut self.platoons[p];
+        let Some(c) = &mut m.conductor else {
             return Ok(());
         };
         let ahead: Vec<Option<String>> = m.rows[1..]
@@ -30,8 +30,8 @@ impl SumoWorld {
             .map(|(lane, who)| (lane, who.iter().map(|&i| m.ids[i].clone()).collect()));
         let cars = c.cars();
         let args: ViewArgs = (m.ids.clone(), ahead.clone(), cars.clone(), probe);
-        let (lanes, speeds, car_lanes, lane_clear) = self.manoeuvre_view(args)?;
-        let m = &mut self.platoons[p];
+        let (lanes, speeds, car_lanes, lane_clear) =
+            manoeuvre_view(&self.bridge, &mut self.python_s, args)?;
         let rows = || m.rows.iter().map(|&r| &all[r]);
         let gaps_m: Vec<f64> = rows().skip(1).map(VehicleRow::gap_m).collect();
         let positions_m: Vec<f64> = rows()
@@ -52,7 +52,6 @@ impl SumoWorld {
             })
             .collect();
         m.foreign_speed_mps = speeds;
-        let c = m.conductor.as_mut().expect("checked above");
         c.observe(&View {
             time_s: t,
             ahead: &ahead,
@@ -77,21 +76,6 @@ impl SumoWorld {
                 .hold(i - 1, -hidden.drift_mps3 / hidden.input_gain);
         }
         Ok(())
-    }
-
-    /// The bridge's manoeuvre view for `args`.
-    fn manoeuvre_view(&mut self, args: ViewArgs) -> anyhow::Result<ManoeuvreView> {
-        let start = std::time::Instant::now();
-        let seen = Python::attach(|py| -> anyhow::Result<ManoeuvreView> {
-            let out = self
-                .bridge
-                .bind(py)
-                .call_method1("manoeuvre_view", args)
-                .context("SUMO bridge manoeuvre_view")?;
-            Ok(out.extract()?)
-        });
-        self.python_s += start.elapsed().as_secs_f64();
-        seen
     }
 
     /// Carries out every platoon's manoeuvre actions before the next step.
@@ -119,4 +103,22 @@ impl SumoWorld {
         self.python_s += start.elapsed().as_secs_f64();
         done
     }
+}
+
+/// The bridge's manoeuvre view for `args`; the time in Python is added to `python_s`.
+fn manoeuvre_view(
+    bridge: &Py<PyAny>,
+    python_s: &mut f64,
+    args: ViewArgs,
+) -> anyhow::Result<ManoeuvreView> {
+    let start = std::time::Instant::now();
+    let seen = Python::attach(|py| -> anyhow::Result<ManoeuvreView> {
+        let out = bridge
+            .bind(py)
+            .call_method1("manoeuvre_view", args)
+            .context("SUMO bridge manoeuvre_view")?;
+        Ok(out.extract()?)
+    });
+    *python_s += start.elapsed().as_secs_f64();
+    seen
 }

@@ -44,17 +44,18 @@ impl SumoWorld {
 
     fn open(platoons: &[Scenario], gui: Option<&GuiOptions>) -> anyhow::Result<Self> {
         let first = platoons.first().context("a SUMO world needs a platoon")?;
+        let mut members = Vec::with_capacity(platoons.len());
         for s in platoons {
-            if s.file.sumo.is_none() {
+            let Some(sumo) = &s.sections.sumo else {
                 return Err(InputError::new(
                     &s.path,
                     "sumo",
                     "missing: `platoon run` needs a [sumo] section",
                 )
                 .into());
-            }
+            };
+            members.push(SumoPlatoon::new(s, sumo));
         }
-        let mut members: Vec<SumoPlatoon> = platoons.iter().map(SumoPlatoon::new).collect();
         let owner = owners(platoons, &members)?;
         let (bridge, actions, watched, departures) = start(platoons, &members, gui)?;
         let mut cc_count = 0;
@@ -106,7 +107,7 @@ fn owners(platoons: &[Scenario], members: &[SumoPlatoon]) -> anyhow::Result<Owne
         }
     }
     for (p, s) in platoons.iter().enumerate() {
-        for (k, m) in s.file.manoeuvres.iter().enumerate() {
+        for (k, m) in s.sections.manoeuvres.iter().enumerate() {
             let Some(car) = m.spec().network().car else {
                 continue;
             };
@@ -134,12 +135,7 @@ fn start(
     members: &[SumoPlatoon],
     gui: Option<&GuiOptions>,
 ) -> anyhow::Result<Started> {
-    let first = &platoons[0];
-    let sumo = first
-        .file
-        .sumo
-        .as_ref()
-        .expect("checked by SumoWorld::open");
+    let (first, sumo) = (&platoons[0], &members[0].sumo);
     let cfg = first.dir().join(&sumo.config);
     Python::attach(|py| -> anyhow::Result<Started> {
         let module = import_bridge(py)?;

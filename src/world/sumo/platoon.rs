@@ -10,7 +10,7 @@ use pyo3::types::PyDict;
 use super::shapes::{loaded, route_start, vtype};
 use crate::core::lower_level::NominalVehicle;
 use crate::core::mailbox::Mailbox;
-use crate::scenario::file::AccelSensor;
+use crate::scenario::file::SumoSection;
 use crate::scenario::{LeaderSpec, Scenario};
 use crate::world::actuator::CommandPath;
 use crate::world::in_world::{cc_followers, CcFollower};
@@ -42,7 +42,8 @@ pub(super) struct SumoPlatoon {
     pub(super) radio_on: bool,
     pub(super) nominal: NominalVehicle,
     pub(super) initial_position_m: Vec<f64>,
-    pub(super) accel_sensor: AccelSensor,
+    /// Its `[sumo]` section: where it enters the network and what its accelerometer reads.
+    pub(super) sumo: SumoSection,
     pub(super) leader_broadcasts: bool,
     /// Each CC follower's speed and acceleration at the previous sample (its next broadcast's).
     pub(super) cc_previous: Vec<(f64, f64)>,
@@ -67,7 +68,7 @@ pub(super) struct SumoPlatoon {
 }
 
 impl SumoPlatoon {
-    pub(super) fn new(s: &Scenario) -> Self {
+    pub(super) fn new(s: &Scenario, sumo: &SumoSection) -> Self {
         let n = s.follower_count();
         let plants = Plants::new(s);
         let ids: Vec<String> = std::iter::once(match &s.leader {
@@ -85,11 +86,6 @@ impl SumoPlatoon {
         let driven_index = (usize::from(!virtual_leader)..=n)
             .filter(|&i| i == 0 || !in_world[i - 1])
             .collect();
-        let accel_sensor = s
-            .file
-            .sumo
-            .as_ref()
-            .map_or(AccelSensor::Plant, |x| x.accel_sensor);
         let ids_for_conductor = ids.clone();
         Self {
             cc_previous: vec![(0.0, 0.0); cc.len()],
@@ -97,14 +93,14 @@ impl SumoPlatoon {
             in_world,
             mailbox: Mailbox::new(n),
             radio_on: s.radio_on(),
-            nominal: s.nominal,
+            nominal: s.vehicles.nominal,
             ids,
             driven_index,
             plants,
             commands: CommandPath::new(s),
-            sensors: Sensors::new(&s.realism.sensors, n, s.file.run.seed),
+            sensors: Sensors::new(&s.realism.sensors, n, s.run.seed),
             initial_position_m: (0..=n).map(|i| s.initial(i)[0]).collect(),
-            accel_sensor,
+            sumo: sumo.clone(),
             leader_broadcasts: s.leader_broadcasts,
             rows: Vec::new(),
             first_cc: 0,
@@ -112,10 +108,10 @@ impl SumoPlatoon {
             departure: None,
             path: s.path.clone(),
             name: s.platoon.clone(),
-            conductor: (!s.file.manoeuvres.is_empty()).then(|| {
+            conductor: (!s.sections.manoeuvres.is_empty()).then(|| {
                 let spacing_m = s.followers.iter().map(|f| f.spacing_m).collect();
                 Conductor::new(
-                    &s.file.manoeuvres,
+                    &s.sections.manoeuvres,
                     ids_for_conductor,
                     spacing_m,
                     s.control_period_s,
@@ -134,7 +130,7 @@ impl SumoPlatoon {
         s: &Scenario,
         cfg: &Path,
     ) -> anyhow::Result<Bound<'py, PyAny>> {
-        let sumo = s.file.sumo.as_ref().expect("checked by SumoWorld::new");
+        let sumo = &self.sumo;
         let check = self.check(s, cfg);
         check_network(bridge, s, &check)?;
         let depart = |i: usize| {
@@ -217,10 +213,10 @@ impl SumoPlatoon {
         (k, k as f64 * control_period_s)
     }
 
-    fn check<'a>(&self, s: &'a Scenario, cfg: &'a Path) -> sumo_check::Check<'a> {
+    fn check<'a>(&'a self, s: &'a Scenario, cfg: &'a Path) -> sumo_check::Check<'a> {
         sumo_check::Check {
             scenario: s,
-            sumo: s.file.sumo.as_ref().expect("checked by SumoWorld::new"),
+            sumo: &self.sumo,
             config: cfg,
             uses_cc: !self.cc.is_empty(),
         }
@@ -280,14 +276,14 @@ fn check_network(
 
 /// The edges the scenario's manoeuvres take vehicles to once they have left.
 fn exit_edges(s: &Scenario) -> impl Iterator<Item = String> + '_ {
-    let needs = s.file.manoeuvres.iter().map(|m| m.spec().network());
+    let needs = s.sections.manoeuvres.iter().map(|m| m.spec().network());
     needs.filter_map(|n| n.exit_edge.map(str::to_string))
 }
 
 /// The lane follower i departs on when a manoeuvre says (a joiner drives on its own lane until
 /// it joins).
 fn departure_lane(s: &Scenario, i: usize) -> Option<u32> {
-    let needs = s.file.manoeuvres.iter().map(|m| m.spec().network());
+    let needs = s.sections.manoeuvres.iter().map(|m| m.spec().network());
     needs
         .filter_map(|n| n.departs_on)
         .find_map(|(f, lane)| (f == i).then_some(lane))

@@ -186,7 +186,7 @@ impl SumoPlatoon {
             .iter()
             .map(|&r| &all[r])
             .zip(plant_accel)
-            .map(|(r, plant)| match (self.accel_sensor, plant) {
+            .map(|(r, plant)| match (self.sumo.accel_sensor, plant) {
                 (AccelSensor::Plant, Some(a)) => a,
                 _ => r.accel_mps2,
             })

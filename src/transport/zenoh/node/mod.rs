@@ -251,7 +251,7 @@ impl ControllerNode {
         // Only this session knows it: its commands carry it, its claims its digest.
         let secret = keys::new_secret();
         // In a platoon that changes, the nearest member ahead may be any vehicle ahead.
-        let changing = !scenario.file.manoeuvres.is_empty();
+        let changing = !scenario.sections.manoeuvres.is_empty();
         let slots = declare_slots(&session, &keys, scenario, vehicles, changing)?;
         let uses: Vec<V2vUse> = slots.iter().map(|s| s.v2v).collect();
         let signer = Signer::new();
