@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use super::file::{
-    Bounds, LeaderSection, RoadLoadBounds, RunSection, ScenarioFile, V2vAccel, MAX_GRADE_PERCENT,
-    MAX_WIND_MPS,
+    Bounds, LeaderSection, ObjectivesSection, PlatoonSection, RoadLoadBounds, RunSection,
+    ScenarioFile, SumoSection, V2vAccel, VehicleSection, MAX_GRADE_PERCENT, MAX_WIND_MPS,
 };
 use crate::core::bounds;
 use crate::core::law::LawContext;
@@ -150,10 +150,26 @@ pub(super) fn substeps(run: &RunSection) -> Option<u32> {
     (whole && (1.0..1e6).contains(&n)).then_some(n as u32)
 }
 
-/// Validates every key of the scenario file.
+/// Validates every key of the scenario file, one section at a time; the first problem found is
+/// returned.
 pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
     let c = Check { path };
-    let run = &f.run;
+    check_run(&c, &f.run)?;
+    let jitter_m = check_platoon(&c, &f.platoon)?;
+    check_vehicles(&c, &f.vehicles, f.platoon.followers)?;
+    check_leader(&c, f)?;
+    check_vehicle_model(&c, &f.vehicles)?;
+    check_laws(&c, f)?;
+    check_gain_edits(&c, f)?;
+    manoeuvre::check(&c, f)?;
+    // After the manoeuvres: they say which vehicles are joiners.
+    check_in_line(&c, f, jitter_m)?;
+    check_objectives(&c, &f.objectives, f.run.duration_s)?;
+    check_sumo(&c, f.sumo.as_ref())
+}
+
+/// `[run]`: a positive length, control period and plant step, the step a whole part of the period.
+fn check_run(c: &Check, run: &RunSection) -> Result<(), InputError> {
     c.positive("run.duration_s", run.duration_s)?;
     c.positive("run.control_period_s", run.control_period_s)?;
     c.positive("run.plant_step_s", run.plant_step_s)?;
@@ -169,8 +185,11 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
     if run.duration_s / run.control_period_s > 1e9 {
         c.fail("run.duration_s", "more than 1e9 control periods")?;
     }
+    Ok(())
+}
 
-    let p = &f.platoon;
+/// `[platoon]`: its size, spacings and initial states; returns the largest random spacing error, m.
+fn check_platoon(c: &Check, p: &PlatoonSection) -> Result<f64, InputError> {
     if p.followers == 0 {
         c.fail("platoon.followers", "must be at least 1")?;
     }
@@ -188,7 +207,7 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
     c.all_finite("platoon.initial_position_m", &p.initial_position_m)?;
     c.all_finite("platoon.initial_speed_mps", &p.initial_speed_mps)?;
     c.all_finite("platoon.initial_accel_mps2", &p.initial_accel_mps2)?;
-    let jitter_m = match &p.random_initial {
+    Ok(match &p.random_initial {
         Some(r) => {
             let key = "platoon.random_initial";
             c.non_negative(&format!("{key}.max_spacing_error_m"), r.max_spacing_error_m)?;
@@ -197,8 +216,11 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
             r.max_spacing_error_m
         }
         None => 0.0,
-    };
-    let v = &f.vehicles;
+    })
+}
+
+/// `[vehicles]`: the bounds of the draws, the road load and the given vehicles.
+fn check_vehicles(c: &Check, v: &VehicleSection, followers: usize) -> Result<(), InputError> {
     c.bounds("vehicles.mass_kg", v.mass_kg, true)?;
     c.bounds("vehicles.air_drag_kg_per_m", v.air_drag_kg_per_m, false)?;
     c.bounds("vehicles.rolling_resistance", v.rolling_resistance, false)?;
@@ -225,10 +247,10 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
         false,
     )?;
     if let Some(r) = &v.road_load {
-        check_road_load(&c, r)?;
+        check_road_load(c, r)?;
     }
     if let Some(given) = &v.given {
-        c.len("vehicles.given", given.len(), p.followers)?;
+        c.len("vehicles.given", given.len(), followers)?;
         for g in given {
             c.positive("vehicles.given.mass_kg", g.mass_kg)?;
             c.non_negative("vehicles.given.air_drag_kg_per_m", g.air_drag_kg_per_m)?;
@@ -243,7 +265,11 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
             c.finite("vehicles.given.sine_freq_rad_per_s", g.sine_freq_rad_per_s)?;
         }
     }
+    Ok(())
+}
 
+/// `[leader]`: its delay and manoeuvres, its recording or its SUMO vehicle.
+fn check_leader(c: &Check, f: &ScenarioFile) -> Result<(), InputError> {
     match &f.leader {
         LeaderSection::Virtual {
             inertial_delay_s,
@@ -280,32 +306,37 @@ pub(super) fn check(path: &Path, f: &ScenarioFile) -> Result<(), InputError> {
             }
         }
     }
+    Ok(())
+}
 
+/// `vehicles.max_accel_mps2` and `[vehicles.nominal]`: the command bound and the nominal vehicle.
+fn check_vehicle_model(c: &Check, v: &VehicleSection) -> Result<(), InputError> {
     if let Some(a) = v.max_accel_mps2 {
         c.positive("vehicles.max_accel_mps2", a)?;
     }
-    if let Some(n) = &f.vehicles.nominal {
+    if let Some(n) = &v.nominal {
         c.positive("vehicles.nominal.mass_kg", n.mass_kg)?;
         c.non_negative("vehicles.nominal.air_drag_kg_per_m", n.air_drag_kg_per_m)?;
         c.non_negative("vehicles.nominal.rolling_resistance", n.rolling_resistance)?;
     }
-    check_laws(&c, f)?;
-    check_gain_edits(&c, f)?;
-    manoeuvre::check(&c, f)?;
-    // After the manoeuvres: they say which vehicles are joiners.
-    check_in_line(&c, f, jitter_m)?;
+    Ok(())
+}
 
-    let o = &f.objectives;
+/// `[objectives]`: positive delta and eps, windows in the run of `run_s` seconds.
+fn check_objectives(c: &Check, o: &ObjectivesSection, run_s: f64) -> Result<(), InputError> {
     c.positive("objectives.delta_m", o.delta_m)?;
     c.positive("objectives.eps_m", o.eps_m)?;
-    let run_s = f.run.duration_s;
     c.window_in_run("objectives.settle_window_s", o.settle_window_s, run_s)?;
     for w in &o.windows_s {
         c.window_in_run("objectives.windows_s", *w, run_s)?;
     }
     c.non_negative("objectives.transient_s", o.transient_s)?;
+    Ok(())
+}
 
-    if let Some(s) = &f.sumo {
+/// `[sumo]`: a finite position offset and a named .sumocfg.
+fn check_sumo(c: &Check, sumo: Option<&SumoSection>) -> Result<(), InputError> {
+    if let Some(s) = sumo {
         c.finite("sumo.position_offset_m", s.position_offset_m)?;
         if s.config.is_empty() {
             c.fail("sumo.config", "must name a .sumocfg")?;
