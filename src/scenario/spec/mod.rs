@@ -1,5 +1,6 @@
-//! A validated scenario as plain, typed descriptions: the followers, the leader, the realism, and
-//! the file it came from. `scenario::load` builds it; `assemble` turns it into running parts.
+//! A validated scenario as plain, typed descriptions: the followers, the leader, the realism, the
+//! run's facts and the sections each reader takes as written. The parsed file stays private to
+//! `scenario`. `scenario::load` builds it; `assemble` turns it into running parts.
 
 pub mod realism;
 
