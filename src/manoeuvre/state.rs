@@ -4,8 +4,9 @@
 use serde::{Deserialize, Serialize};
 
 /// A state of a manoeuvre's state machine (after plexe-pyapi's), as events and reports name it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
 pub enum ManoeuvreState {
     Waiting,
     Inserting,
@@ -24,35 +25,9 @@ pub enum ManoeuvreState {
 }
 
 impl ManoeuvreState {
-    /// Its name in summary.json (as serde writes it).
-    fn name(self) -> &'static str {
-        match self {
-            ManoeuvreState::Waiting => "waiting",
-            ManoeuvreState::Inserting => "inserting",
-            ManoeuvreState::CuttingIn => "cutting_in",
-            ManoeuvreState::InGap => "in_gap",
-            ManoeuvreState::CuttingOut => "cutting_out",
-            ManoeuvreState::GoingToPosition => "going_to_position",
-            ManoeuvreState::CatchingUp => "catching_up",
-            ManoeuvreState::WaitingForRoom => "waiting_for_room",
-            ManoeuvreState::ChangingLane => "changing_lane",
-            ManoeuvreState::OpeningGap => "opening_gap",
-            ManoeuvreState::Leaving => "leaving",
-            ManoeuvreState::ClosingUp => "closing_up",
-            ManoeuvreState::Completed => "completed",
-            ManoeuvreState::Failed => "failed",
-        }
-    }
-
     /// Completed or failed: nothing follows.
     pub fn is_final(self) -> bool {
         matches!(self, ManoeuvreState::Completed | ManoeuvreState::Failed)
-    }
-}
-
-impl std::fmt::Display for ManoeuvreState {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
     }
 }
 
