@@ -63,7 +63,7 @@ pub fn dashboard(args: &DashboardArgs) -> anyhow::Result<i32> {
         credentials: args.credentials.clone(),
         zenoh_config: args.zenoh_config.clone(),
         insecure: args.insecure,
-        connect_timeout_s: args.connect_timeout_s,
+        connect_timeout_s: Some(args.connect_timeout_s),
         ..ZenohArgs::default()
     };
     crate::dashboard::run(&Options {

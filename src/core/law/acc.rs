@@ -7,10 +7,6 @@ use crate::message::{V2vAccel, V2vUse};
 use crate::upper_level::UpperLaw;
 
 impl Law for AccParams {
-    fn name(&self) -> &'static str {
-        "acc"
-    }
-
     fn v2v_use(&self) -> V2vUse {
         V2vUse::None
     }

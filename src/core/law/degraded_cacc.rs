@@ -43,10 +43,6 @@ impl DegradedCaccSpec {
 }
 
 impl Law for DegradedCaccSpec {
-    fn name(&self) -> &'static str {
-        "degraded_cacc"
-    }
-
     fn v2v_use(&self) -> V2vUse {
         V2vUse::Predecessor
     }

@@ -68,10 +68,6 @@ fn is_default<T: Default + PartialEq>(x: &T) -> bool {
 }
 
 impl Law for EtEsoDscSpec {
-    fn name(&self) -> &'static str {
-        "et_eso_dsc"
-    }
-
     fn v2v_use(&self) -> V2vUse {
         V2vUse::None
     }

@@ -10,8 +10,6 @@ use crate::upper_level::{AccelLaw, UpperLaw};
 
 /// One law as a scenario names it: its parameters and what they mean.
 pub trait Law {
-    /// The law's name, as scenario files (`kind`), traces and tables write it.
-    fn name(&self) -> &'static str;
     /// Which broadcasts the law reads beside the on-board measurement.
     fn v2v_use(&self) -> V2vUse;
     /// All the law's bounds, checked in `at`; the refusal names the key and the reason.

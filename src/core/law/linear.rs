@@ -8,10 +8,6 @@ use crate::message::V2vUse;
 use crate::tuning::Gain;
 
 impl Law for LinearGains {
-    fn name(&self) -> &'static str {
-        "linear"
-    }
-
     fn v2v_use(&self) -> V2vUse {
         V2vUse::Predecessor
     }

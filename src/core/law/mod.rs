@@ -1,7 +1,7 @@
 //! A law as a scenario names it. Each law's module here gives, through `Law`, its parameters (the
 //! scenario's law table, read with serde), all their bounds, the broadcasts it reads, its live
-//! gains and its controller. `LawSpec` lists the laws: adding one is a module, a variant and its
-//! arm in `each_law!` (the compiler names it), and its name in `LawName::NAMES` (a test names it).
+//! gains and its controller. `laws!` lists them: adding one is a module and its line there; the
+//! compiler names any other match that must decide about it.
 //! Pure: no I/O.
 //!
 //! A law that leaves out a required item of `Law` does not compile:
@@ -11,7 +11,6 @@
 //! use platoon_core::V2vUse;
 //! struct Half;
 //! impl Law for Half {
-//!     fn name(&self) -> &'static str { "half" }
 //!     fn v2v_use(&self) -> V2vUse { V2vUse::None }
 //! }
 //! ```
@@ -51,58 +50,66 @@ use sumo_cc::SumoCcSpec;
 
 pub use interface::{Law, LawContext, OnCar, Refused};
 
-/// The laws a scenario can name, as its `[controller]` tables give them (tag `kind`).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum LawSpec {
-    /// The event-triggered ESO with dynamic-surface control (Section 3).
-    EtEsoDsc(EtEsoDscSpec),
-    /// The linear comparison law, eq. su_i (needs V2V).
-    Linear(LinearGains),
-    /// Rajamani's ACC with a constant time gap, on-board sensors only.
-    Acc(AccParams),
-    /// PATH CACC (Rajamani), constant spacing; predecessor's and leader's broadcasts.
-    PathCacc(PathCaccSpec),
-    /// Ploeg et al. 2011 CACC with a time gap; the predecessor's broadcast acceleration.
-    Ploeg(PloegSpec),
-    /// Degraded CACC (Ploeg et al. 2015): Ploeg's CACC while the predecessor's broadcast is
-    /// fresh, the predecessor's acceleration estimated from radar when it is not.
-    DegradedCacc(DegradedCaccSpec),
-    /// SUMO's own CC car-following model drives the vehicle (SUMO backend only).
-    SumoCc(SumoCcSpec),
-}
+/// The laws: each `Variant(Spec) = "name"` makes a variant of `LawSpec` (its table's `kind`),
+/// its name and its arm in the matches over the laws. The one list of them.
+macro_rules! laws {
+    ($($(#[doc = $doc:literal])* $variant:ident($spec:ty) = $name:literal,)+) => {
+        /// The laws a scenario can name, as its `[controller]` tables give them (tag `kind`).
+        #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+        #[serde(tag = "kind")]
+        pub enum LawSpec {
+            $($(#[doc = $doc])* #[serde(rename = $name)] $variant($spec),)+
+        }
 
-/// `$body` with `$law` bound to the law behind `$spec`'s variant: the one match over the laws.
-macro_rules! each_law {
-    ($spec:expr, $law:ident => $body:expr) => {
-        match $spec {
-            LawSpec::EtEsoDsc($law) => $body,
-            LawSpec::Linear($law) => $body,
-            LawSpec::Acc($law) => $body,
-            LawSpec::PathCacc($law) => $body,
-            LawSpec::Ploeg($law) => $body,
-            LawSpec::DegradedCacc($law) => $body,
-            LawSpec::SumoCc($law) => $body,
+        impl LawSpec {
+            /// The law behind the variant.
+            pub fn law(&self) -> &dyn Law {
+                match self {
+                    $(Self::$variant(l) => l,)+
+                }
+            }
+
+            /// The law behind the variant, to change.
+            pub fn law_mut(&mut self) -> &mut dyn Law {
+                match self {
+                    $(Self::$variant(l) => l,)+
+                }
+            }
+
+            /// The law's name, as scenario files (`kind`), traces and tables write it.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $(Self::$variant(_) => $name,)+
+                }
+            }
+        }
+
+        impl LawName {
+            /// Every law's name, in `LawSpec`'s order.
+            pub const NAMES: &'static [&'static str] = &[$($name,)+];
         }
     };
 }
 
+laws! {
+    /// The event-triggered ESO with dynamic-surface control (Section 3).
+    EtEsoDsc(EtEsoDscSpec) = "et_eso_dsc",
+    /// The linear comparison law, eq. su_i (needs V2V).
+    Linear(LinearGains) = "linear",
+    /// Rajamani's ACC with a constant time gap, on-board sensors only.
+    Acc(AccParams) = "acc",
+    /// PATH CACC (Rajamani), constant spacing; predecessor's and leader's broadcasts.
+    PathCacc(PathCaccSpec) = "path_cacc",
+    /// Ploeg et al. 2011 CACC with a time gap; the predecessor's broadcast acceleration.
+    Ploeg(PloegSpec) = "ploeg",
+    /// Degraded CACC (Ploeg et al. 2015): Ploeg's CACC while the predecessor's broadcast is
+    /// fresh, the predecessor's acceleration estimated from radar when it is not.
+    DegradedCacc(DegradedCaccSpec) = "degraded_cacc",
+    /// SUMO's own CC car-following model drives the vehicle (SUMO backend only).
+    SumoCc(SumoCcSpec) = "sumo_cc",
+}
+
 impl LawSpec {
-    /// The law behind the variant.
-    pub fn law(&self) -> &dyn Law {
-        each_law!(self, l => l)
-    }
-
-    /// The law behind the variant, to change.
-    pub fn law_mut(&mut self) -> &mut dyn Law {
-        each_law!(self, l => l)
-    }
-
-    /// The law's name, as scenario files, traces and tables write it.
-    pub fn name(&self) -> &'static str {
-        self.law().name()
-    }
-
     /// The gains that can change live, with their values; empty for laws that cannot be retuned.
     pub fn tunable_gains(&self) -> Vec<(Gain, f64)> {
         let mut law = *self;
@@ -133,21 +140,9 @@ impl LawSpec {
 pub struct LawName(&'static str);
 
 impl LawName {
-    /// Every law's name: the `kind`s of `LawSpec`, in its order (a test checks them).
-    pub const NAMES: [&'static str; 7] = [
-        "et_eso_dsc",
-        "linear",
-        "acc",
-        "path_cacc",
-        "ploeg",
-        "degraded_cacc",
-        "sumo_cc",
-    ];
-
-    /// The name of `law`. Panics, naming it, for a law left out of `NAMES`.
+    /// The name of `law`.
     pub fn of(law: &LawSpec) -> Self {
-        let name = law.name();
-        Self::parse(name).unwrap_or_else(|| panic!("law {name} is missing from LawName::NAMES"))
+        Self(law.name())
     }
 
     /// The law named `s`, if one is.
@@ -183,6 +178,6 @@ impl Serialize for LawName {
 impl<'de> Deserialize<'de> for LawName {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = <std::borrow::Cow<'de, str>>::deserialize(d)?;
-        Self::parse(&s).ok_or_else(|| serde::de::Error::unknown_variant(&s, &Self::NAMES))
+        Self::parse(&s).ok_or_else(|| serde::de::Error::unknown_variant(&s, Self::NAMES))
     }
 }

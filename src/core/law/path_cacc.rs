@@ -34,10 +34,6 @@ impl PathCaccSpec {
 }
 
 impl Law for PathCaccSpec {
-    fn name(&self) -> &'static str {
-        "path_cacc"
-    }
-
     fn v2v_use(&self) -> V2vUse {
         V2vUse::PredecessorAndLeader
     }

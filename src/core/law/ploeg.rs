@@ -36,10 +36,6 @@ impl PloegSpec {
 }
 
 impl Law for PloegSpec {
-    fn name(&self) -> &'static str {
-        "ploeg"
-    }
-
     fn v2v_use(&self) -> V2vUse {
         V2vUse::Predecessor
     }

@@ -35,10 +35,6 @@ pub struct SumoCcSpec {
 }
 
 impl Law for SumoCcSpec {
-    fn name(&self) -> &'static str {
-        "sumo_cc"
-    }
-
     fn v2v_use(&self) -> V2vUse {
         match self.model {
             CcModel::Acc => V2vUse::None,

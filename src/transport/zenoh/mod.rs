@@ -67,9 +67,9 @@ pub struct ZenohArgs {
     /// How long the bridge waits for every controller's liveliness (and a node for the bridge's)
     #[arg(long, value_name = "S", default_value_t = 30.0)]
     pub startup_timeout_s: f64,
-    /// How long opening a session may try to reach the --connect endpoints
-    #[arg(long, value_name = "S", default_value_t = 5.0)]
-    pub connect_timeout_s: f64,
+    /// How long opening a session may try to reach the --connect endpoints [default: --startup-timeout-s]
+    #[arg(long, value_name = "S")]
+    pub connect_timeout_s: Option<f64>,
     /// Before the first step, wait for this many observers (e.g. watch_platoon.py) to declare liveliness
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub wait_for_observers: usize,
@@ -88,7 +88,7 @@ impl Default for ZenohArgs {
             deadline_ms: 1000,
             max_consecutive_late: 3,
             startup_timeout_s: 30.0,
-            connect_timeout_s: 5.0,
+            connect_timeout_s: None,
             wait_for_observers: 0,
         }
     }
@@ -394,7 +394,9 @@ impl ZenohArgs {
         }
         if !connect.is_empty() {
             set(c, "connect/endpoints", &serde_json::to_string(&connect)?)?;
-            let ms = secs(self.connect_timeout_s, "--connect-timeout-s")?.as_millis();
+            // A node started beside its bridge waits for it as long as for its liveliness.
+            let s = self.connect_timeout_s.unwrap_or(self.startup_timeout_s);
+            let ms = secs(s, "--connect-timeout-s")?.as_millis();
             set(c, "connect/timeout_ms", &ms.to_string())?;
             set(c, "connect/exit_on_failure", "true")?;
         }
