@@ -362,7 +362,7 @@ fn condition(c: &Condition, last: Option<&Condition>, n: usize) -> String {
 /// `platoon design --tune`: every check, the estimate, then the search into a prepared --out.
 fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
     use std::io::IsTerminal;
-    let (text, scenario) = tune::check_scenario(&args.scenario)?;
+    let (_, scenario) = tune::check_scenario(&args.scenario)?;
     let out = args.out.clone().unwrap_or_else(|| {
         std::path::Path::new("runs").join(format!("tune_{}", scenario.file.name))
     });
@@ -375,7 +375,7 @@ fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
     let seed = args.seed.unwrap_or(scenario.file.run.seed);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = args.jobs.map_or(cores, |n| n as usize);
-    let estimate = estimate(args, &text, seed, jobs.min(cores))?;
+    let estimate = estimate(args, &scenario, seed, jobs.min(cores))?;
     eprintln!("platoon: design --tune: {}", estimate.line());
     if !args.resume {
         super::out::prepare(&out)?;
@@ -431,7 +431,7 @@ fn tune(args: &DesignArgs) -> anyhow::Result<i32> {
 /// `threads`; refused (exit 2) when it would hold more than `tune::MAX_RUNS` runs.
 fn estimate(
     args: &DesignArgs,
-    text: &str,
+    scenario: &Scenario,
     seed: u64,
     threads: usize,
 ) -> anyhow::Result<tune::Estimate> {
@@ -463,7 +463,7 @@ fn estimate(
         )
         .into());
     }
-    Ok(probe(tune::probe_run_s(&args.scenario, text, seed)?))
+    Ok(probe(tune::probe_run_s(scenario, seed)?))
 }
 
 /// tune.toml: a comment with the verdict, then the `[controller]` snippet.

@@ -10,7 +10,7 @@ use crate::core::lower_level::NominalVehicle;
 use crate::core::plant::{Disturbance, FollowerParams, RoadLoad, State};
 use crate::core::LawSpec;
 use crate::error::InputError;
-use crate::scenario::file::{self, GainEditSpec, LeaderSection, ScenarioFile};
+use crate::scenario::file::{self, GainEditSpec, LeaderSection, ScenarioFile, VehicleSection};
 use crate::scenario::law::law_of;
 use crate::scenario::spec::realism::Realism;
 use crate::scenario::spec::{FollowerSpec, LeaderSpec, Scenario};
@@ -123,6 +123,18 @@ impl Scenario {
         validate::check(&self.path, &file)?;
         let realism = validate::realism::check(&validate::Check::new(&self.path), &file)?;
         Ok(Self::build(&self.path, file, realism, self.leader.clone()))
+    }
+
+    /// The same scenario drawn again from `seed` in the vehicle box `vehicles`, validated again.
+    pub fn redrawn(&self, seed: u64, vehicles: &VehicleSection) -> Result<Scenario, InputError> {
+        let mut file = self.file.clone();
+        file.run.seed = seed;
+        file.vehicles = vehicles.clone();
+        validate::check(&self.path, &file)?;
+        let realism = validate::realism::check(&validate::Check::new(&self.path), &file)?;
+        let mut s = Self::build(&self.path, file, realism, self.leader.clone());
+        s.law_name = self.law_name.clone();
+        Ok(s)
     }
 
     /// The same scenario under the safety supervisor: its `[supervisor]`, or an empty one.

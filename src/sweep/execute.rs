@@ -88,27 +88,35 @@ pub fn run_point(
         trace_format: job.trace_format,
         ..RunOptions::in_memory(stop)
     };
-    let mut transport = LocalTransport::new(crate::assemble::onboard(&scenario));
-    let result = match job.backend {
+    run_scenario(&scenario, point, job.backend, &opts)
+}
+
+/// Runs `scenario` as `point` on `backend` in this process; None when it was interrupted.
+pub fn run_scenario(
+    scenario: &Scenario,
+    point: &Point,
+    backend: Backend,
+    opts: &RunOptions,
+) -> anyhow::Result<Option<RunRow>> {
+    let mut transport = LocalTransport::new(crate::assemble::onboard(scenario));
+    let result = match backend {
         Backend::Pure => {
-            let mut world = crate::world::pure::PureWorld::new(std::slice::from_ref(&scenario))?;
-            runner::run(&scenario, &mut world, &mut transport, &opts)?
+            let mut world = crate::world::pure::PureWorld::new(std::slice::from_ref(scenario))?;
+            runner::run(scenario, &mut world, &mut transport, opts)?
         }
-        Backend::Sumo => {
-            match crate::world::sumo::SumoWorld::new(std::slice::from_ref(&scenario)) {
-                Ok(mut world) => runner::run(&scenario, &mut world, &mut transport, &opts)?,
-                Err(e) => {
-                    let ended = Ended::Failed(format!("{e:#}"));
-                    return Ok(Some(RunRow::new(point, &scenario, ended)));
-                }
+        Backend::Sumo => match crate::world::sumo::SumoWorld::new(std::slice::from_ref(scenario)) {
+            Ok(mut world) => runner::run(scenario, &mut world, &mut transport, opts)?,
+            Err(e) => {
+                let ended = Ended::Failed(format!("{e:#}"));
+                return Ok(Some(RunRow::new(point, scenario, ended)));
             }
-        }
+        },
     };
     if result.summary.interrupted {
         return Ok(None);
     }
     let ended = Ended::Ran(&result.summary, &result.figures);
-    Ok(Some(RunRow::new(point, &scenario, ended)))
+    Ok(Some(RunRow::new(point, scenario, ended)))
 }
 
 /// Runs `point` in a worker process (`platoon sweep-worker`): the job on its standard input,

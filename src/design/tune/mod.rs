@@ -1,8 +1,10 @@
 //! `platoon design --tune`: a Nelder-Mead search (argmin) over et_eso_dsc's gains for a
 //! scenario's actuator, parameter box and objectives. Unlike the rest of design/, this runs
-//! simulations (the pure model, through the sweep engine's `run_point`) and journals every
+//! simulations (the pure model, through the sweep engine's `run_scenario`) and journals every
 //! evaluated candidate (`journal`), so that a rerun replays the deterministic search from the
 //! cache. The scenario's actuator-aware options (limits, delay, discretisation) are kept as written.
+//! Each candidate is the checked scenario with the gains set (`Scenario::with_law`, which refuses
+//! what the file would), and each of its runs that candidate redrawn from the run's seed and box.
 //!
 //! Searched: ln k1, ln k2, ln k3, ln kappa1, ln kappa2, ln l in [`GAINS`]'s ranges; h1, h2, b_hat
 //! and trigger_threshold_n stay as in the scenario (h1, h2 only rescale the surfaces whose
@@ -39,8 +41,11 @@ use super::DesignInput;
 use crate::core::law::et_eso_dsc::{EtEsoDscSpec, LawActuatorSpec};
 use crate::core::LawSpec;
 use crate::error::InputError;
+use crate::runner::RunOptions;
+use crate::scenario::file::VehicleSection;
 use crate::scenario::Scenario;
-use crate::sweep::{Axis, Backend, Grid, Job, Point, RunRow, Status};
+use crate::sweep::execute::run_scenario;
+use crate::sweep::{Backend, Point, RunRow, Status};
 
 /// One searched gain: its scenario key under `[controller]` and its range.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -163,34 +168,38 @@ impl Estimate {
     }
 }
 
-/// The wall time of one pure run of the scenario as written (no trace), s: the probe behind
-/// [`Estimate::run_s`].
-pub fn probe_run_s(path: &Path, text: &str, seed: u64) -> anyhow::Result<f64> {
-    let job = job(
-        path,
-        text,
-        Grid {
-            seeds: vec![seed],
-            axes: Vec::new(),
-        },
-    );
+/// The wall time of one pure run of the scenario as written at `seed` (no trace), s: the probe
+/// behind [`Estimate::run_s`].
+pub fn probe_run_s(s: &Scenario, seed: u64) -> anyhow::Result<f64> {
     let started = std::time::Instant::now();
-    let row = crate::sweep::execute::run_point(&job, &job.grid.point(0), Arc::default())?;
+    let run = RunSpec {
+        label: String::new(),
+        seed,
+        vehicles: s.file.vehicles.clone(),
+    };
+    let row = run.simulate(s, Arc::default())?;
     anyhow::ensure!(row.is_some(), "the probe run was interrupted");
     Ok(started.elapsed().as_secs_f64())
 }
 
-/// A pure-model job of the scenario `text` (read from `path`) over `grid`, without traces.
-fn job(path: &Path, text: &str, grid: Grid) -> Job {
-    Job {
-        scenario_path: path.to_path_buf(),
-        scenario_text: text.to_string(),
-        law: None,
-        grid,
-        backend: Backend::Pure,
-        traces: None,
-        trace_every: 1,
-        trace_format: Default::default(),
+/// One run of every candidate: its label in the journal, its seed and its vehicle box.
+struct RunSpec {
+    label: String,
+    seed: u64,
+    vehicles: VehicleSection,
+}
+
+impl RunSpec {
+    /// Candidate `s` redrawn from this run's seed and box, run on the pure model without a
+    /// trace; None when it was interrupted.
+    fn simulate(&self, s: &Scenario, stop: Arc<AtomicBool>) -> anyhow::Result<Option<RunRow>> {
+        let run = s.redrawn(self.seed, &self.vehicles)?;
+        let point = Point {
+            run: 0,
+            seed: self.seed,
+            settings: Vec::new(),
+        };
+        run_scenario(&run, &point, Backend::Pure, &RunOptions::in_memory(stop))
     }
 }
 
@@ -264,12 +273,13 @@ impl Evaluation {
 /// The search problem: the scenario, its corner and draw grids, the cache and the journal.
 pub struct Tuner {
     path: PathBuf,
-    text: String,
+    /// The checked scenario, drawn from the tune's seed.
     scenario: Scenario,
     seed: u64,
     mc_draws: u64,
     corner_disturbance: CornerDisturbance,
-    corner_axes: Vec<Axis>,
+    /// Every candidate's runs: the corners, then the draws.
+    runs: Vec<RunSpec>,
     pool: rayon::ThreadPool,
     cache: Mutex<journal::Cache>,
     journal: Mutex<journal::Writer>,
@@ -346,54 +356,54 @@ pub fn gains_of(x: &[f64]) -> (Vec<f64>, f64) {
     (g, outside)
 }
 
-/// `x` written for a scenario value: Rust's shortest round-trip form, always with a point.
+/// `x` as labels and messages write it: Rust's shortest round-trip form, always with a point.
 fn value(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// The 16 corners of (m, c, mu, tau) as sweep axes with degenerate bounds and, with
-/// `CornerDisturbance::Worst`, the disturbance at its worst end.
-fn corner_axes(s: &Scenario, how: CornerDisturbance) -> Vec<Axis> {
-    let v = &s.file.vehicles;
-    let d = &v.disturbance;
-    let both = |key: &str, b: [f64; 2]| Axis {
-        key: format!("vehicles.{key}"),
-        values: b
-            .iter()
-            .map(|&x| format!("[{}, {}]", value(x), value(x)))
-            .collect(),
-    };
-    let one = |key: &str, x: f64| Axis {
-        key: format!("vehicles.disturbance.{key}"),
-        values: vec![format!("[{}, {}]", value(x), value(x))],
-    };
-    let mut axes = vec![
-        both("mass_kg", v.mass_kg),
-        both("air_drag_kg_per_m", v.air_drag_kg_per_m),
-        both("rolling_resistance", v.rolling_resistance),
-        both("inertial_delay_s", v.inertial_delay_s),
-    ];
-    if how == CornerDisturbance::Worst {
-        axes.extend([
-            one("decay_amplitude_mps3", d.decay_amplitude_mps3[1]),
-            one("decay_rate_per_s", d.decay_rate_per_s[0]),
-            one("sine_amplitude_mps3", d.sine_amplitude_mps3[1]),
-            one("sine_freq_rad_per_s", d.sine_freq_rad_per_s[1]),
-        ]);
+/// The 16 corner runs at `seed`: every corner of (m, c, mu, tau) as a degenerate box (the mass
+/// outermost, tau innermost) and, with `CornerDisturbance::Worst`, the disturbance at its worst
+/// end; then the draws at seed+1 ..= seed+draws in the box `v` itself.
+fn run_specs(v: &VehicleSection, how: CornerDisturbance, seed: u64, draws: u64) -> Vec<RunSpec> {
+    let mut at = v.clone();
+    let d = &mut at.disturbance;
+    match how {
+        CornerDisturbance::Worst => {
+            d.decay_amplitude_mps3 = [d.decay_amplitude_mps3[1]; 2];
+            d.decay_rate_per_s = [d.decay_rate_per_s[0]; 2];
+            d.sine_amplitude_mps3 = [d.sine_amplitude_mps3[1]; 2];
+            d.sine_freq_rad_per_s = [d.sine_freq_rad_per_s[1]; 2];
+        }
+        CornerDisturbance::Drawn => {}
     }
-    axes
-}
-
-/// The axes that set `gains` under `[controller]`.
-fn gain_axes(gains: &[f64]) -> Vec<Axis> {
-    GAINS
-        .iter()
-        .zip(gains)
-        .map(|(g, &x)| Axis {
-            key: format!("controller.{}", g.key),
-            values: vec![value(x)],
-        })
-        .collect()
+    let mut runs = Vec::with_capacity((CORNERS + draws) as usize);
+    for m in v.mass_kg {
+        for c in v.air_drag_kg_per_m {
+            for mu in v.rolling_resistance {
+                for tau in v.inertial_delay_s {
+                    let vehicles = VehicleSection {
+                        mass_kg: [m; 2],
+                        air_drag_kg_per_m: [c; 2],
+                        rolling_resistance: [mu; 2],
+                        inertial_delay_s: [tau; 2],
+                        ..at.clone()
+                    };
+                    let (m, c, mu, tau) = (value(m), value(c), value(mu), value(tau));
+                    runs.push(RunSpec {
+                        label: format!("corner m={m} c={c} mu={mu} tau={tau}"),
+                        seed,
+                        vehicles,
+                    });
+                }
+            }
+        }
+    }
+    runs.extend((1..=draws).map(|k| RunSpec {
+        label: format!("draw seed {}", seed.wrapping_add(k)),
+        seed: seed.wrapping_add(k),
+        vehicles: v.clone(),
+    }));
+    runs
 }
 
 /// The worst follower's figures of a run.
@@ -423,6 +433,7 @@ impl Tuner {
     /// The tuner of `req`'s scenario, with its journal opened (replayed with `resume`).
     pub fn new(req: &Request, stop: Arc<AtomicBool>, progress: bool) -> anyhow::Result<Self> {
         let (text, scenario) = check_scenario(&req.scenario)?;
+        refuse_bandwidths(&req.scenario, &text)?;
         let seed = req.seed.unwrap_or(scenario.file.run.seed);
         let header = journal::Header {
             scenario_fingerprint: scenario.fingerprint(),
@@ -454,11 +465,11 @@ impl Tuner {
         } else {
             indicatif::ProgressBar::hidden()
         };
+        let v = &scenario.file.vehicles;
         Ok(Self {
             path: req.scenario.clone(),
-            corner_axes: corner_axes(&scenario, req.corner_disturbance),
-            text,
-            scenario,
+            runs: run_specs(v, req.corner_disturbance, seed, req.mc_draws),
+            scenario: scenario.redrawn(seed, v)?,
             seed,
             mc_draws: req.mc_draws,
             corner_disturbance: req.corner_disturbance,
@@ -473,49 +484,37 @@ impl Tuner {
         })
     }
 
-    fn job(&self, grid: Grid) -> Job {
-        job(&self.path, &self.text, grid)
-    }
-
-    /// The corner grid and the draw grid of `gains`.
-    fn grids(&self, gains: &[f64]) -> (Job, Job) {
-        let mut axes = gain_axes(gains);
-        axes.extend(self.corner_axes.iter().cloned());
-        let corner = self.job(Grid {
-            seeds: vec![self.seed],
-            axes,
-        });
-        let draws = self.job(Grid {
-            seeds: (1..=self.mc_draws)
-                .map(|k| self.seed.wrapping_add(k))
-                .collect(),
-            axes: gain_axes(gains),
-        });
-        (corner, draws)
-    }
-
-    /// The sampled loop of `gains` and the design input it comes from.
-    fn sampled_loop(&self, gains: &[f64]) -> anyhow::Result<(SampledLoop, DesignInput)> {
-        let (_, draws) = self.grids(gains);
-        let point = Point {
-            run: 0,
-            seed: self.seed,
-            settings: draws
-                .grid
-                .axes
-                .iter()
-                .map(|a| a.values[0].clone())
-                .collect(),
+    /// The scenario with `gains` as `[controller]`'s, validated again: the law refuses what it
+    /// would refuse in the file, and the error names the candidate.
+    fn candidate_scenario(&self, gains: &[f64]) -> Result<Scenario, InputError> {
+        let LawSpec::EtEsoDsc(law) = self.scenario.file.controller else {
+            unreachable!("checked by check_scenario")
         };
-        let s = draws.scenario(&point)?;
-        let input = DesignInput::from_scenario(&s)?;
+        let law = LawSpec::EtEsoDsc(with_gains(law, gains));
+        self.scenario.with_law(law).map_err(|e| {
+            let at: Vec<String> = GAINS
+                .iter()
+                .zip(gains)
+                .map(|(g, &x)| format!("controller.{}={}", g.key, value(x)))
+                .chain(std::iter::once(format!("seed {}", self.seed)))
+                .collect();
+            InputError {
+                reason: format!("{} (with {})", e.reason, at.join(", ")),
+                ..e
+            }
+        })
+    }
+
+    /// The sampled loop of candidate `s` and the design input it comes from.
+    fn sampled_loop(s: &Scenario) -> anyhow::Result<(SampledLoop, DesignInput)> {
+        let input = DesignInput::from_scenario(s)?;
         let lp = SampledLoop::of(&input, &input.followers[0]);
         Ok((lp, input))
     }
 
     /// The delay margin of every corner of the box, s.
     pub fn corner_margins(&self, gains: &[f64]) -> anyhow::Result<Vec<Option<f64>>> {
-        let (lp, input) = self.sampled_loop(gains)?;
+        let (lp, input) = Self::sampled_loop(&self.candidate_scenario(gains)?)?;
         let box_corners = corners(&input.params);
         Ok(self.pool.install(|| {
             box_corners
@@ -527,55 +526,52 @@ impl Tuner {
 
     /// Simulates `gains` at every corner and every draw and scores them.
     pub fn evaluate(&self, gains: Vec<f64>, outside: f64) -> anyhow::Result<Evaluation> {
-        let (corner, draws) = self.grids(&gains);
-        let (lp, input) = self.sampled_loop(&gains)?;
+        let candidate = self.candidate_scenario(&gains)?;
+        let (lp, input) = Self::sampled_loop(&candidate)?;
         let box_corners = corners(&input.params);
         let samples = (self.scenario.file.run.duration_s / input.control_period_s).round() + 1.0;
-        let points: Vec<(&Job, Point)> = (0..corner.grid.len())
-            .map(|r| (&corner, corner.grid.point(r)))
-            .chain((0..draws.grid.len()).map(|r| (&draws, draws.grid.point(r))))
-            .collect();
-        let stop = self.stop.clone();
-        let (rows, radii) = self.pool.install(|| {
-            let rows: anyhow::Result<Vec<RunRow>> = points
-                .par_iter()
-                .with_max_len(1)
-                .map(|(job, p)| {
-                    crate::sweep::execute::run_point(job, p, stop.clone())?
-                        .ok_or_else(|| anyhow::anyhow!("interrupted"))
-                })
-                .collect();
+        let (runs, radii) = self.pool.install(|| {
+            let runs = self.simulate(&candidate, samples);
             let radii: Vec<f64> = box_corners.par_iter().map(|p| lp.radius(p)).collect();
-            (rows, radii)
+            (runs, radii)
         });
-        let rows = rows?;
-        let n_corner = corner.grid.len() as usize;
-        let label = |row: &RunRow, k: usize| {
-            if k < n_corner {
-                let s = &row.settings[GAINS.len()..GAINS.len() + 4];
-                let lo = |v: &str| {
-                    v.trim_start_matches('[')
-                        .split(',')
-                        .next()
-                        .unwrap_or("")
-                        .to_string()
-                };
-                format!(
-                    "corner m={} c={} mu={} tau={}",
-                    lo(&s[0]),
-                    lo(&s[1]),
-                    lo(&s[2]),
-                    lo(&s[3])
-                )
-            } else {
-                format!("draw seed {}", row.seed)
-            }
-        };
-        let runs: Vec<RunFigures> = rows
-            .iter()
-            .enumerate()
-            .map(|(k, r)| figures(label(r, k), r, samples))
-            .collect();
+        let runs = runs?;
+        let rho = radii.iter().copied().fold(0.0, f64::max);
+        let (cost, feasible, margin) = self.score(&gains, &runs, rho)?;
+        let (corners, draws) = runs.split_at(CORNERS as usize);
+        Ok(Evaluation {
+            gains,
+            cost: cost + outside,
+            feasible,
+            spectral_radius: rho,
+            delay_margin_s: margin,
+            corners: corners.to_vec(),
+            draws: draws.to_vec(),
+        })
+    }
+
+    /// Every run of candidate `s` (`samples` control samples each), on the pool's threads.
+    fn simulate(&self, s: &Scenario, samples: f64) -> anyhow::Result<Vec<RunFigures>> {
+        self.runs
+            .par_iter()
+            .with_max_len(1)
+            .map(|run| {
+                let row = run
+                    .simulate(s, self.stop.clone())?
+                    .ok_or_else(|| anyhow::anyhow!("interrupted"))?;
+                Ok(figures(run.label.clone(), &row, samples))
+            })
+            .collect()
+    }
+
+    /// The cost of `gains` (the module's doc) from their runs and worst corner radius `rho`,
+    /// whether they are feasible, and the worst corner's delay margin when it was computed.
+    fn score(
+        &self,
+        gains: &[f64],
+        runs: &[RunFigures],
+        rho: f64,
+    ) -> anyhow::Result<(f64, bool, Option<f64>)> {
         let o = &self.scenario.file.objectives;
         let worst = |f: fn(&RunFigures) -> f64| runs.iter().map(f).fold(0.0, f64::max);
         let (e, s) = (
@@ -589,32 +585,18 @@ impl Tuner {
         let excess = |x: f64| (x - 1.0).clamp(0.0, MAX_EXCESS);
         let v = excess(s / o.eps_m) + excess(e / o.delta_m) + 10.0 * bad;
         let v = if v.is_nan() { 2.0 * MAX_EXCESS } else { v };
-        let rho = radii.iter().copied().fold(0.0, f64::max);
-        let feasible = v == 0.0;
-        let mut margin = None;
-        let cost = if !feasible {
-            1.0 + v + (rho - 1.0).max(0.0)
-        } else if rho.is_nan() || rho >= 1.0 {
-            (rho - 1.0).min(0.999)
-        } else {
-            let m = self.corner_margins(&gains)?;
-            let worst = m
-                .iter()
-                .map(|x| x.unwrap_or(0.0))
-                .fold(f64::INFINITY, f64::min);
-            margin = Some(worst);
-            -worst
-        };
-        let (corners, draws) = runs.split_at(n_corner);
-        Ok(Evaluation {
-            gains,
-            cost: cost + outside,
-            feasible,
-            spectral_radius: rho,
-            delay_margin_s: margin,
-            corners: corners.to_vec(),
-            draws: draws.to_vec(),
-        })
+        if v != 0.0 {
+            return Ok((1.0 + v + (rho - 1.0).max(0.0), false, None));
+        }
+        if rho.is_nan() || rho >= 1.0 {
+            return Ok(((rho - 1.0).min(0.999), true, None));
+        }
+        let m = self.corner_margins(gains)?;
+        let worst = m
+            .iter()
+            .map(|x| x.unwrap_or(0.0))
+            .fold(f64::INFINITY, f64::min);
+        Ok((-worst, true, Some(worst)))
     }
 
     /// The evaluation of ln-space point `x`: from the cache, or simulated and journalled.
@@ -691,7 +673,7 @@ impl Tuner {
         let margins = self.corner_margins(&best.gains)?;
         best.delay_margin_s = worst_margin(&margins);
         self.bar.finish_and_clear();
-        let (_, input) = self.sampled_loop(&best.gains)?;
+        let (_, input) = Self::sampled_loop(&self.candidate_scenario(&best.gains)?)?;
         let o = &self.scenario.file.objectives;
         Ok(Outcome {
             scenario: self.path.display().to_string(),
@@ -723,18 +705,44 @@ fn worst_margin(m: &[Option<f64>]) -> Option<f64> {
     m.iter().try_fold(f64::INFINITY, |w, x| x.map(|x| w.min(x)))
 }
 
-/// `[controller]` and `[controller.actuator]` of `s` with `gains` set.
-pub fn snippet(s: &Scenario, gains: &[f64]) -> String {
-    let LawSpec::EtEsoDsc(law) = s.file.controller else {
-        unreachable!("checked by check_scenario")
-    };
-    let section = LawSpec::EtEsoDsc(EtEsoDscSpec {
+/// `law` with `gains` (in [`GAINS`] order) as its k1, k2, k3, kappa1, kappa2 and l.
+fn with_gains(law: EtEsoDscSpec, gains: &[f64]) -> EtEsoDscSpec {
+    EtEsoDscSpec {
         k1: gains[0],
         k2: gains[1],
         k3: gains[2],
         kappa1: gains[3],
         kappa2: gains[4],
         l: gains[5],
+        ..law
+    }
+}
+
+/// A scenario that gives `[controller]` as bandwidths is refused: the search sets the full
+/// gains, which the file may not give beside bandwidths (`--search bandwidths` searches those).
+fn refuse_bandwidths(path: &Path, text: &str) -> Result<(), InputError> {
+    let t: toml::Table = text.parse().unwrap_or_default();
+    let given = t
+        .get("controller")
+        .and_then(|c| c.get("bandwidths"))
+        .is_some();
+    if given {
+        return Err(InputError::new(
+            path,
+            "controller.bandwidths",
+            "--tune searches the full gains (k1, k2, k3, kappa1, kappa2, l): give them instead \
+             of bandwidths, or search the bandwidths with --search bandwidths",
+        ));
+    }
+    Ok(())
+}
+
+/// `[controller]` and `[controller.actuator]` of `s` with `gains` set.
+pub fn snippet(s: &Scenario, gains: &[f64]) -> String {
+    let LawSpec::EtEsoDsc(law) = s.file.controller else {
+        unreachable!("checked by check_scenario")
+    };
+    let section = LawSpec::EtEsoDsc(EtEsoDscSpec {
         actuator: law.actuator.or(Some(LawActuatorSpec {
             max_traction_n: None,
             max_braking_n: None,
@@ -743,7 +751,7 @@ pub fn snippet(s: &Scenario, gains: &[f64]) -> String {
             input_delay_s: 0.0,
             predictor: false,
         })),
-        ..law
+        ..with_gains(law, gains)
     });
     #[derive(Serialize)]
     struct Doc {
