@@ -234,10 +234,6 @@ pub fn run_fleet(
     let bar = progress_bar(first.steps + 1, opts.progress);
     let mut pacer = opts.real_time.then(|| Pacer::new(first.control_period_s));
     let mut interrupted = false;
-    let named = |m: &Member, e: anyhow::Error| match &m.scenario.platoon {
-        Some(p) => e.context(format!("platoon {p}")),
-        None => e,
-    };
     let looped: anyhow::Result<()> = (|| {
         for k in 0..=first.steps {
             if opts.stop.load(Ordering::Relaxed) {
@@ -245,49 +241,9 @@ pub fn run_fleet(
                 break;
             }
             let started = pacer.as_mut().map(|p| p.start_step(k));
-            world.observe()?;
-            let observations = world.observations();
-            let mut finished = false;
-            for (m, obs) in members.iter_mut().zip(observations) {
-                m.events.extend(obs.events.iter().map(|e| EventRecord {
-                    step: obs.step(),
-                    time_s: obs.time_s(),
-                    event: e.clone(),
-                }));
-                finished |= obs.finished;
-            }
             // One platoon that cannot go on ends the run of all: they share the world's clock.
-            if finished {
+            if !step(world, &mut members, transports, &mut commands)? {
                 break;
-            }
-            for ((m, t), obs) in members
-                .iter()
-                .zip(transports.iter_mut())
-                .zip(observations)
-                .filter(moving)
-            {
-                t.send(&obs.sensed).map_err(|e| named(m, e))?;
-            }
-            for (((m, t), c), obs) in members
-                .iter_mut()
-                .zip(transports.iter_mut())
-                .zip(&mut commands)
-                .zip(observations)
-                .filter(moving)
-            {
-                t.receive(&obs.sensed, c).map_err(|e| named(m, e))?;
-                m.radio.step(obs.step(), c)?;
-            }
-            // Applied before it is recorded: a law inside the world reports its command then.
-            world.apply(&mut commands)?;
-            for (((m, c), t), obs) in members
-                .iter_mut()
-                .zip(&commands)
-                .zip(transports.iter_mut())
-                .zip(world.observations())
-                .filter(moving)
-            {
-                m.record(obs, c, &mut **t).map_err(|e| named(m, e))?;
             }
             if let (Some(p), Some(s)) = (pacer.as_mut(), started) {
                 p.end_step(s);
@@ -328,6 +284,68 @@ pub fn run_fleet(
             m.finish(&ended, error, world.backend(), &**t, opts)
         })
         .collect()
+}
+
+/// One lock-step of every platoon: measure, send, collect the commands, apply them, record.
+/// False, before anything is sent, when a platoon has finished.
+fn step(
+    world: &mut dyn World,
+    members: &mut [Member],
+    transports: &mut [&mut dyn Transport],
+    commands: &mut [Vec<crate::core::Command>],
+) -> anyhow::Result<bool> {
+    world.observe()?;
+    let observations = world.observations();
+    let mut finished = false;
+    for (m, obs) in members.iter_mut().zip(observations) {
+        m.events.extend(obs.events.iter().map(|e| EventRecord {
+            step: obs.step(),
+            time_s: obs.time_s(),
+            event: e.clone(),
+        }));
+        finished |= obs.finished;
+    }
+    if finished {
+        return Ok(false);
+    }
+    for ((m, t), obs) in members
+        .iter()
+        .zip(transports.iter_mut())
+        .zip(observations)
+        .filter(moving)
+    {
+        t.send(&obs.sensed).map_err(|e| named(m, e))?;
+    }
+    for (((m, t), c), obs) in members
+        .iter_mut()
+        .zip(transports.iter_mut())
+        .zip(commands.iter_mut())
+        .zip(observations)
+        .filter(moving)
+    {
+        t.receive(&obs.sensed, c).map_err(|e| named(m, e))?;
+        m.radio.step(obs.step(), c)?;
+    }
+    // Applied before it is recorded: a law inside the world reports its command then.
+    world.apply(commands)?;
+    for (((m, c), t), obs) in members
+        .iter_mut()
+        .zip(commands.iter())
+        .zip(transports.iter_mut())
+        .zip(world.observations())
+        .filter(moving)
+    {
+        m.record(obs, c, &mut **t).map_err(|e| named(m, e))?;
+    }
+    Ok(true)
+}
+
+/// `e` with the platoon of `m` named, in a fleet.
+fn named(m: &Member, e: anyhow::Error) -> anyhow::Error {
+    match &m.scenario.platoon {
+        Some(p) => e.context(format!("platoon {p}")),
+        None => e,
+    }
 }
 
 /// For the loop's filters: a platoon that has not departed yet exchanges and records nothing.

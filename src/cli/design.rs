@@ -122,8 +122,6 @@ fn num(x: f64) -> String {
 /// The text report: bounds and their sources, per-follower constants, conditions, readings.
 pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
     let mut s = String::new();
-    let p = &input.params;
-    let b0 = &r.bounds[0];
     let _ = writeln!(
         s,
         "platoon design {}: {} followers, T = {} s, delta = {} m, eps = {} m\n",
@@ -133,6 +131,23 @@ pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
         input.delta,
         input.eps
     );
+    s.push_str(&bounds_used(input, r));
+    s.push_str(&per_follower(input, r));
+    s.push_str(&conditions(input, r));
+    s.push_str(&margins_and_noise(&r.discrete));
+    let _ = writeln!(s, "\nReadings of the paper (typos and open choices):");
+    for line in &r.readings {
+        let _ = writeln!(s, "  - {line}");
+    }
+    s.push_str(&verdict(r));
+    s
+}
+
+/// The bounds the conditions use, each with where it comes from.
+fn bounds_used(input: &DesignInput, r: &Report) -> String {
+    let mut s = String::new();
+    let p = &input.params;
+    let b0 = &r.bounds[0];
     let _ = writeln!(s, "Bounds used, and where they come from:");
     let rows = [
         (
@@ -183,6 +198,12 @@ pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
     for (what, from) in rows {
         let _ = writeln!(s, "  {what:<34} {from}");
     }
+    s
+}
+
+/// Per follower, the constants on the proof's set Omega.
+fn per_follower(input: &DesignInput, r: &Report) -> String {
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "\nPer follower, on the proof's set Omega (|e|, |z1|, |z2|, |eta1|, |eta2| <= delta):"
@@ -225,6 +246,12 @@ pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
         s,
         "  u(0), q_hat(0): the law's first sample (s(0) = 0); e1bar from them (Lemma 1)."
     );
+    s
+}
+
+/// Every condition, then how the discrete loop is linearised.
+fn conditions(input: &DesignInput, r: &Report) -> String {
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "\nConditions (a per-follower condition shows its worst follower):"
@@ -243,29 +270,27 @@ pub fn text(path: &std::path::Path, input: &DesignInput, r: &Report) -> String {
          the largest stable T is the figure to read.",
         input.cruise_speed_mps, input.plant_step_s
     );
-    s.push_str(&margins_and_noise(&r.discrete));
-    let _ = writeln!(s, "\nReadings of the paper (typos and open choices):");
-    for line in &r.readings {
-        let _ = writeln!(s, "  - {line}");
-    }
+    s
+}
+
+/// The verdict line: every condition holds, or which fail.
+fn verdict(r: &Report) -> String {
     let failed: Vec<&str> = r
         .conditions
         .iter()
         .filter(|c| !c.holds)
         .map(|c| c.name.as_str())
         .collect();
-    let _ = if failed.is_empty() {
-        writeln!(s, "\nverdict: every condition holds")
+    if failed.is_empty() {
+        "\nverdict: every condition holds\n".to_string()
     } else {
-        writeln!(
-            s,
-            "\nverdict: {} of {} conditions fail: {}",
+        format!(
+            "\nverdict: {} of {} conditions fail: {}\n",
             failed.len(),
             r.conditions.len(),
             failed.join("; ")
         )
-    };
-    s
+    }
 }
 
 /// Per follower with distinct gains, the worst corner's phase margin and noise amplification.
@@ -524,33 +549,59 @@ fn tune_text(o: &tune::Outcome) -> String {
         );
     }
     for (name, e) in [("start", &o.start), ("found", &o.best)] {
-        let _ = writeln!(
-            s,
-            "\n{name}: cost {}, worst corner spectral radius {}, delay margin {}",
-            num(e.cost),
-            num(e.spectral_radius),
-            e.delay_margin_s.map_or(
-                "none (unstable at the scenario's delay)".to_string(),
-                |m| format!("{} s", num(m))
-            )
-        );
-        let _ = writeln!(
-            s,
-            "  worst over {} corners and {} draws: max|e| {} m, settle max|e| {} m, least gap {} m, \
-             {} collided or failed, least updates saved {}",
-            e.corners.len(),
-            e.draws.len(),
-            num(worst(e, |r| r.max_abs_error_m)),
-            num(worst(e, |r| r.settle_max_abs_error_m)),
-            num(e.runs().map(|r| r.min_gap_m).fold(f64::INFINITY, f64::min)),
-            e.runs()
-                .filter(|r| matches!(r.status, Status::Collided | Status::Failed))
-                .count(),
-            e.runs()
-                .filter_map(|r| r.updates_saved_share)
-                .fold(f64::INFINITY, f64::min)
-        );
+        s.push_str(&tune_evaluation(name, e));
     }
+    s.push_str(&tune_runs(o));
+    s.push_str(&monte_carlo(&o.best));
+    let _ = writeln!(
+        s,
+        "\nverdict: {}",
+        if o.best.feasible {
+            "the found gains hold delta and eps with no collision at every corner and draw"
+                .to_string()
+        } else {
+            "no gain set found holds eps (or delta) at every corner and draw; the best figures are above"
+                .to_string()
+        }
+    );
+    s
+}
+
+/// Candidate `name`'s cost and margin, and its worst figures over every run.
+fn tune_evaluation(name: &str, e: &tune::Evaluation) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\n{name}: cost {}, worst corner spectral radius {}, delay margin {}",
+        num(e.cost),
+        num(e.spectral_radius),
+        e.delay_margin_s.map_or(
+            "none (unstable at the scenario's delay)".to_string(),
+            |m| format!("{} s", num(m))
+        )
+    );
+    let _ = writeln!(
+        s,
+        "  worst over {} corners and {} draws: max|e| {} m, settle max|e| {} m, least gap {} m, \
+         {} collided or failed, least updates saved {}",
+        e.corners.len(),
+        e.draws.len(),
+        num(worst(e, |r| r.max_abs_error_m)),
+        num(worst(e, |r| r.settle_max_abs_error_m)),
+        num(e.runs().map(|r| r.min_gap_m).fold(f64::INFINITY, f64::min)),
+        e.runs()
+            .filter(|r| matches!(r.status, Status::Collided | Status::Failed))
+            .count(),
+        e.runs()
+            .filter_map(|r| r.updates_saved_share)
+            .fold(f64::INFINITY, f64::min)
+    );
+    s
+}
+
+/// The found gains' figures per run (worst follower), with each corner's delay margin.
+fn tune_runs(o: &tune::Outcome) -> String {
+    let mut s = String::new();
     let b = &o.best;
     let _ = writeln!(
         s,
@@ -577,6 +628,12 @@ fn tune_text(o: &tune::Outcome) -> String {
             margin
         );
     }
+    s
+}
+
+/// The shares of the Monte Carlo draws that held delta, eps and no collision; none without draws.
+fn monte_carlo(b: &tune::Evaluation) -> String {
+    let mut s = String::new();
     if !b.draws.is_empty() {
         let n = b.draws.len() as f64;
         let share =
@@ -590,17 +647,6 @@ fn tune_text(o: &tune::Outcome) -> String {
             100.0 * share(|r| !matches!(r.status, Status::Collided | Status::Failed))
         );
     }
-    let _ = writeln!(
-        s,
-        "\nverdict: {}",
-        if b.feasible {
-            "the found gains hold delta and eps with no collision at every corner and draw"
-                .to_string()
-        } else {
-            "no gain set found holds eps (or delta) at every corner and draw; the best figures are above"
-                .to_string()
-        }
-    );
     s
 }
 

@@ -142,51 +142,11 @@ impl DesignInput {
                      which only the virtual leader's manoeuvres give",
             )),
         };
-        let controllers = crate::assemble::controllers(s);
-        let mut followers = Vec::with_capacity(s.followers.len());
-        for (k, f) in s.followers.iter().enumerate() {
-            let i = k + 1;
-            let Some(AnyController::EtEsoDsc(mut c)) = controllers[k].clone() else {
-                return Err(InputError::new(
-                    &s.path,
-                    format!("{}.kind", s.law_key(i)),
-                    format!(
-                        "follower {i} runs {:?}: the paper's conditions are for et_eso_dsc only",
-                        LawName::of(&f.law)
-                    ),
-                ));
-            };
-            let pre = if k == 0 {
-                s.leader_initial
-            } else {
-                s.followers[k - 1].initial
-            };
-            let e0 = pre[0] - f.initial[0] - f.spacing_m;
-            let first = c.step(&crate::core::Measurement {
-                seq: 0,
-                time_s: 0.0,
-                speed_mps: f.initial[1],
-                accel_mps2: f.initial[2],
-                preceding_speed_mps: pre[1],
-                gap_m: c.desired_gap_m + e0,
-                missing: crate::core::message::Missing::NONE,
-            });
-            followers.push(FollowerCase {
-                index: i,
-                eso: c.eso.gains,
-                dsc: c.dsc.gains,
-                actuator: ActuatorModel {
-                    limits: c.limits,
-                    delay_periods: c.line.periods(),
-                    predictor: c.predictor,
-                },
-                initial: f.initial,
-                preceding_initial: pre,
-                e0,
-                u0: first.force_n,
-                q_hat0: first.unmodelled_estimate_mps3.unwrap_or(0.0),
-            });
-        }
+        let followers = crate::assemble::controllers(s)
+            .into_iter()
+            .enumerate()
+            .map(|(k, c)| follower_case(s, k, c))
+            .collect::<Result<Vec<_>, _>>()?;
         let v = &s.file.vehicles;
         let o = &s.file.objectives;
         Ok(Self {
@@ -223,6 +183,56 @@ impl DesignInput {
             low_pass_time_constant_s: DEFAULT_LOW_PASS_S,
         })
     }
+}
+
+/// Follower `k`'s (from 0) design case: its law's gains and its first sample, from its
+/// controller as the scenario builds it; refused unless that is et_eso_dsc.
+fn follower_case(
+    s: &Scenario,
+    k: usize,
+    controller: Option<AnyController>,
+) -> Result<FollowerCase, InputError> {
+    let (i, f) = (k + 1, &s.followers[k]);
+    let Some(AnyController::EtEsoDsc(mut c)) = controller else {
+        return Err(InputError::new(
+            &s.path,
+            format!("{}.kind", s.law_key(i)),
+            format!(
+                "follower {i} runs {:?}: the paper's conditions are for et_eso_dsc only",
+                LawName::of(&f.law)
+            ),
+        ));
+    };
+    let pre = if k == 0 {
+        s.leader_initial
+    } else {
+        s.followers[k - 1].initial
+    };
+    let e0 = pre[0] - f.initial[0] - f.spacing_m;
+    let first = c.step(&crate::core::Measurement {
+        seq: 0,
+        time_s: 0.0,
+        speed_mps: f.initial[1],
+        accel_mps2: f.initial[2],
+        preceding_speed_mps: pre[1],
+        gap_m: c.desired_gap_m + e0,
+        missing: crate::core::message::Missing::NONE,
+    });
+    Ok(FollowerCase {
+        index: i,
+        eso: c.eso.gains,
+        dsc: c.dsc.gains,
+        actuator: ActuatorModel {
+            limits: c.limits,
+            delay_periods: c.line.periods(),
+            predictor: c.predictor,
+        },
+        initial: f.initial,
+        preceding_initial: pre,
+        e0,
+        u0: first.force_n,
+        q_hat0: first.unmodelled_estimate_mps3.unwrap_or(0.0),
+    })
 }
 
 /// A1's bounds from the leader's initial state and its sin^2 manoeuvres.
