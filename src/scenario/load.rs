@@ -138,6 +138,11 @@ impl Scenario {
         let mut file = self.source.clone();
         file.controller = law;
         file.controller_override.clear();
+        self.rebuilt(file)
+    }
+
+    /// `file` in place of this scenario's, validated again.
+    fn rebuilt(&self, file: ScenarioFile) -> Result<Scenario, InputError> {
         validate::check(&self.path, &file)?;
         let realism = validate::realism::check(&validate::Check::new(&self.path), &file)?;
         Ok(Self::build(&self.path, file, realism, self.leader.clone()))
@@ -148,9 +153,7 @@ impl Scenario {
         let mut file = self.source.clone();
         file.run.seed = seed;
         file.vehicles = vehicles.clone();
-        validate::check(&self.path, &file)?;
-        let realism = validate::realism::check(&validate::Check::new(&self.path), &file)?;
-        let mut s = Self::build(&self.path, file, realism, self.leader.clone());
+        let mut s = self.rebuilt(file)?;
         s.law_name = self.law_name.clone();
         Ok(s)
     }
